@@ -1,0 +1,52 @@
+"""inputshaping: design, check, simulate and deploy input shapers.
+
+>>> import inputshaping as ish
+>>> s = ish.zvd(4.0, 0.03)
+>>> float(ish.residual_vibration(s, 4.0, 0.03)) < 1e-12
+True
+"""
+
+from inputshaping._validation import DesignError, ParameterError
+from inputshaping.impulse import ei, zv, zv_n, zvd, zvdd
+from inputshaping.schema import load, save
+from inputshaping.sensitivity import (
+    Band,
+    SensitivityCurve,
+    SensitivitySurface,
+    diagonal_curve,
+    residual_vibration,
+    robust_area,
+    robust_band,
+    sensitivity_curve,
+    sensitivity_surface,
+)
+from inputshaping.shaper import DigitalShaper, Shaper, convolve, discretize
+from inputshaping.systems import MultiMode, SecondOrder, residual_amplitude
+
+__all__ = [
+    "Band",
+    "DesignError",
+    "DigitalShaper",
+    "MultiMode",
+    "ParameterError",
+    "SecondOrder",
+    "SensitivityCurve",
+    "SensitivitySurface",
+    "Shaper",
+    "convolve",
+    "diagonal_curve",
+    "discretize",
+    "ei",
+    "load",
+    "residual_amplitude",
+    "residual_vibration",
+    "robust_area",
+    "robust_band",
+    "save",
+    "sensitivity_curve",
+    "sensitivity_surface",
+    "zv",
+    "zv_n",
+    "zvd",
+    "zvdd",
+]

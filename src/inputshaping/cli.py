@@ -1,0 +1,209 @@
+"""The ``inputshaping`` command.
+
+Verbs: ``design``, ``sensitivity``, ``reproduce``. Exit status 0 on success, 2 for a user error
+(one line on stderr, no traceback, no partial file), 1 for an internal failure.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any, NoReturn
+
+from inputshaping import _validation as check
+from inputshaping import schema
+
+
+class UsageError(Exception):
+    """A bad command line; printed as one line, exit status 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:
+        raise UsageError(f"{self.prog}: {message}")
+
+
+def _print_impulses(shaper: Any) -> None:
+    print(f"{shaper.name or 'shaper'}: {shaper.n_impulses} impulses, "
+          f"duration {shaper.duration:.6g} s")
+    print(f"{'i':>3}  {'time [s]':>14}  {'amplitude':>12}")
+    for i, (t, a) in enumerate(zip(shaper.times, shaper.amplitudes, strict=True)):
+        print(f"{i:>3}  {t:>14.8f}  {a:>12.8f}")
+
+
+def emit_shaper(shaper: Any, args: argparse.Namespace,
+                show: Callable[[Any], None] = _print_impulses) -> None:
+    """Print a designed shaper (table, or JSON with --json) and write it with -o."""
+    if args.out:
+        schema.save(shaper, args.out)
+    if args.json:
+        print(schema.to_json(shaper))
+    else:
+        show(shaper)
+        if args.out:
+            print(f"wrote {args.out}")
+
+
+# design verbs: name -> (add_arguments, build_shaper). Other modules' verbs are added below.
+DesignVerb = tuple[Callable[[argparse.ArgumentParser], None],
+                   Callable[[argparse.Namespace], Any]]
+
+
+def _mode_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--frequency", type=float, required=True, help="natural frequency [Hz]")
+    p.add_argument("--damping", type=float, default=0.0, help="damping ratio (default 0)")
+
+
+def _ei_arguments(p: argparse.ArgumentParser) -> None:
+    _mode_arguments(p)
+    p.add_argument("--vtol", type=float, default=0.05, help="hump height (default 0.05)")
+    p.add_argument("--humps", type=int, default=1, help="1, 2 or 3 (default 1)")
+
+
+def _zv_family(n: int) -> DesignVerb:
+    def build(a: argparse.Namespace) -> Any:
+        from inputshaping.impulse import zv_n
+
+        return zv_n(a.frequency, a.damping, n)
+
+    return _mode_arguments, build
+
+
+def _build_ei(a: argparse.Namespace) -> Any:
+    from inputshaping.impulse import ei
+
+    return ei(a.frequency, a.damping, a.vtol, a.humps)
+
+
+DESIGN_VERBS: dict[str, DesignVerb] = {
+    "zv": _zv_family(1),
+    "zvd": _zv_family(2),
+    "zvdd": _zv_family(3),
+    "ei": (_ei_arguments, _build_ei),
+}
+
+
+def _cmd_design(args: argparse.Namespace) -> int:
+    shaper = DESIGN_VERBS[args.shaper][1](args)
+    emit_shaper(shaper, args)
+    return 0
+
+
+def _cmd_sensitivity(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from inputshaping import sensitivity as sens
+
+    if args.out:
+        from inputshaping._files import output_path
+
+        output_path(args.out)
+    shaper = schema.load(args.shaper)
+    design = dict(shaper.design)
+    fn = args.frequency or design.get("frequency")
+    if not fn:
+        raise check.ParameterError("the shaper file has no design frequency: give --frequency")
+    fn = check.frequency(fn)
+    zn = check.damping(design.get("damping", 0.0) if args.damping is None else args.damping)
+    vtol = check.fraction("vtol", args.vtol)
+    kind = "surface" if args.surface else "diagonal" if args.diagonal else "frequency"
+    metrics = {
+        "shaper": shaper.name, "frequency": fn, "damping": zn, "vtol": vtol,
+        "duration": shaper.duration if hasattr(shaper, "times") else None,
+        "band_frequency": sens.robust_band(shaper, fn, zn, vtol).__dict__,
+        "band_diagonal": sens.robust_band(shaper, fn, zn, vtol, along="diagonal").__dict__,
+        "robust_area": sens.robust_area(shaper, (0.0, 2 * fn), (0.0, min(2 * zn, 0.99)), vtol),
+    }
+    if args.out:
+        from inputshaping import plot
+
+        if kind == "surface":
+            result = sens.sensitivity_surface(shaper, np.linspace(0, 2 * fn, 201),
+                                              np.linspace(0, max(2 * zn, 0.1), 101))
+        elif kind == "diagonal":
+            result = sens.diagonal_curve(shaper, fn, zn, np.linspace(0, 2, 801))
+        else:
+            result = sens.sensitivity_curve(shaper, np.linspace(0, 2 * fn, 801), zn)
+        plot.save_figure(lambda ax: result.plot(ax=ax, **({} if kind == "surface"
+                                                          else {"vtol": vtol})),
+                         args.out, projection="3d" if kind == "surface" else None)
+    if args.json:
+        print(json.dumps(schema._jsonable(metrics), indent=2))
+    else:
+        bf, bd = metrics["band_frequency"], metrics["band_diagonal"]
+        print(f"{shaper.name}: V <= {vtol:g}")
+        print(f"  along frequency: {bf['low']:.4g} .. {bf['high']:.4g} Hz "
+              f"(width {bf['relative_width']:.4g} of f_n)")
+        print(f"  along diagonal:  {bd['low']:.4g} .. {bd['high']:.4g} Hz "
+              f"(width {bd['relative_width']:.4g} of f_n)")
+        print(f"  robust area over [0, 2 f_n] x [0, 2 z_n]: {metrics['robust_area']:.4f}")
+        if args.out:
+            print(f"wrote {args.out}")
+    return 0
+
+
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from inputshaping import reproduce
+
+    out = Path(args.out)
+    if not out.parent.is_dir():
+        raise check.ParameterError(f"output folder does not exist: {out.parent}")
+    out.mkdir(exist_ok=True)
+    for name in reproduce.selected(args.paper):
+        reproduce.run(name, out)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``inputshaping`` command."""
+    parser = _Parser(prog="inputshaping", description="Design, check and deploy input shapers.")
+    verbs = parser.add_subparsers(dest="verb", required=True, parser_class=_Parser)
+
+    design = verbs.add_parser("design", help="design a shaper")
+    kinds = design.add_subparsers(dest="shaper", required=True, parser_class=_Parser)
+    for name, (add_arguments, _) in DESIGN_VERBS.items():
+        p = kinds.add_parser(name, help=f"design a {name.upper()} shaper")
+        add_arguments(p)
+        p.add_argument("--json", action="store_true", help="print the shaper JSON")
+        p.add_argument("-o", "--out", help="write the shaper JSON to this file")
+    design.set_defaults(func=_cmd_design)
+
+    sens = verbs.add_parser("sensitivity", help="sensitivity plot and robustness metrics")
+    sens.add_argument("shaper", help="shaper JSON file")
+    sens.add_argument("--frequency", type=float, help="nominal frequency [Hz] (default: design)")
+    sens.add_argument("--damping", type=float, help="nominal damping (default: design)")
+    sens.add_argument("--vtol", type=float, default=0.05, help="tolerance (default 0.05)")
+    group = sens.add_mutually_exclusive_group()
+    group.add_argument("--diagonal", action="store_true", help="frequency and damping together")
+    group.add_argument("--surface", action="store_true", help="frequency x damping surface")
+    sens.add_argument("--json", action="store_true", help="print the metrics as JSON")
+    sens.add_argument("-o", "--out", help="write the plot (PNG) here")
+    sens.set_defaults(func=_cmd_sensitivity)
+
+    from inputshaping import reproduce
+
+    rep = verbs.add_parser("reproduce", help="reproduce a paper's figures and claims")
+    rep.add_argument("paper", choices=[*reproduce.PAPERS, "all"])
+    rep.add_argument("--out", default="out", help="output folder (default out)")
+    rep.set_defaults(func=_cmd_reproduce)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit status."""
+    try:
+        args = build_parser().parse_args(argv)
+        return int(args.func(args))
+    except (UsageError, check.ParameterError, check.DesignError) as exc:
+        print(f"inputshaping: error: {exc}" if not isinstance(exc, UsageError) else str(exc),
+              file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

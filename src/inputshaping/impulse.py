@@ -1,0 +1,287 @@
+"""The classic impulse shapers: ZV, ZVD, ZVDD, n-fold ZV, and Singhose's (multi-hump) EI.
+
+All designs are exact for damped modes. ZV-type shapers have closed forms; the extra-insensitive
+shapers are solved from their defining constraints (Singhose, Seering and Singer 1994/1996;
+Singhose, Porter, Tuttle and Singer, JDSMC 1997):
+
+* the amplitudes sum to one;
+* zero residual vibration at ``humps + 1`` frequencies around the design frequency;
+* each hump has ``V = vtol`` and ``dV/dw = 0``; an odd hump count puts the middle hump at the
+  design frequency, an even count puts the middle zero there.
+
+V is eq. (1) of the CV paper, evaluated along frequency at the design damping.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import optimize
+
+from inputshaping import _validation as check
+from inputshaping.shaper import Shaper
+
+__all__ = ["ei", "zv", "zv_n", "zvd", "zvdd"]
+
+_NAMES = {1: "ZV", 2: "ZVD", 3: "ZVDD"}
+
+
+def _damped(frequency: float, damping: float) -> tuple[float, float]:
+    """Return (K, half damped period) for a mode."""
+    root = math.sqrt(1.0 - damping**2)
+    k = math.exp(-damping * math.pi / root)
+    return k, 1.0 / (2.0 * frequency * root)
+
+
+def zv_n(frequency: float, damping: float = 0.0, n: int = 1) -> Shaper:
+    """Design the n-fold convolution of the ZV shaper.
+
+    Parameters
+    ----------
+    frequency : float
+        Natural frequency of the mode in Hz, > 0.
+    damping : float, optional
+        Damping ratio, 0 <= damping < 1.
+    n : int, optional
+        Number of ZV factors, >= 1 (1: ZV, 2: ZVD, 3: ZVDD).
+
+    Returns
+    -------
+    Shaper
+        ``n + 1`` impulses ``C(n, j) K^j`` (normalized) at ``j`` half damped periods, with
+        ``K = exp(-z pi / sqrt(1 - z^2))``.
+
+    Examples
+    --------
+    >>> import inputshaping as ish
+    >>> ish.zv_n(4.0, 0.0, 2).amplitudes.tolist()
+    [0.25, 0.5, 0.25]
+    """
+    f = check.frequency(frequency)
+    z = check.damping(damping)
+    n = check.integer("n", n, 1)
+    k, half = _damped(f, z)
+    j = np.arange(n + 1)
+    binom = np.array([math.comb(n, int(i)) for i in j], dtype=float)
+    name = _NAMES.get(n, f"ZV^{n}")
+    return Shaper(binom * k**j, j * half, name=name,
+                  design={"type": name, "frequency": f, "damping": z, "n": n})
+
+
+def zv(frequency: float, damping: float = 0.0) -> Shaper:
+    """Design the zero-vibration (ZV) shaper: two impulses half a damped period apart.
+
+    Parameters
+    ----------
+    frequency : float
+        Natural frequency in Hz, > 0.
+    damping : float, optional
+        Damping ratio, 0 <= damping < 1.
+
+    Returns
+    -------
+    Shaper
+        Amplitudes ``[1, K] / (1 + K)`` at ``[0, pi / w_d]``.
+    """
+    return zv_n(frequency, damping, 1)
+
+
+def zvd(frequency: float, damping: float = 0.0) -> Shaper:
+    """Design the zero-vibration-derivative (ZVD) shaper, ZV convolved with itself.
+
+    Parameters
+    ----------
+    frequency : float
+        Natural frequency in Hz, > 0.
+    damping : float, optional
+        Damping ratio, 0 <= damping < 1.
+
+    Returns
+    -------
+    Shaper
+        Three impulses over one damped period.
+    """
+    return zv_n(frequency, damping, 2)
+
+
+def zvdd(frequency: float, damping: float = 0.0) -> Shaper:
+    """Design the ZVDD shaper, three ZV shapers convolved.
+
+    Parameters
+    ----------
+    frequency : float
+        Natural frequency in Hz, > 0.
+    damping : float, optional
+        Damping ratio, 0 <= damping < 1.
+
+    Returns
+    -------
+    Shaper
+        Four impulses over one and a half damped periods.
+    """
+    return zv_n(frequency, damping, 3)
+
+
+def _ei_undamped(vtol: float, humps: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Closed-form undamped EI amplitudes, times in half periods (Singhose 1997)."""
+    v = vtol
+    if humps == 1:
+        a = np.array([(1 + v) / 4, (1 - v) / 2, (1 + v) / 4])
+    elif humps == 2:
+        x = (v**2 * (math.sqrt(1 - v**2) + 1)) ** (1 / 3)
+        a1 = (3 * x**2 + 2 * x + 3 * v**2) / (16 * x)
+        a = np.array([a1, 0.5 - a1, 0.5 - a1, a1])
+    else:
+        a1 = (1 + 3 * v + 2 * math.sqrt(2 * (v**2 + v))) / 16
+        a2 = (1 - v) / 4
+        a = np.array([a1, a2, 1 - 2 * (a1 + a2), a2, a1])
+    return a, np.arange(humps + 2, dtype=float)
+
+
+def _response(a: NDArray[np.float64], t: NDArray[np.float64], r: NDArray[np.float64],
+              c: complex) -> tuple[NDArray[np.complex128], NDArray[np.complex128]]:
+    """H(r) of eq. (1) (times in units of 1/w_n) and its derivative with respect to r."""
+    tau = t[-1] - t
+    e = np.exp(np.multiply.outer(r * c, tau)) * a
+    return e.sum(axis=-1), (e * (c * tau)).sum(axis=-1)
+
+
+def _features(a: NDArray[np.float64], t: NDArray[np.float64], c: complex,
+              humps: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Locate the zeros and humps of V(r) around r = 1 for a solver seed."""
+    r = np.linspace(0.05, 3.0, 6000)
+    v = np.abs(_response(a, t, r, c)[0])
+    interior = np.arange(1, r.size - 1)
+    minima = interior[(v[interior] <= v[interior - 1]) & (v[interior] < v[interior + 1])]
+    zeros = minima[np.argsort(np.abs(r[minima] - 1.0))[: humps + 1]]
+    zeros = np.sort(r[zeros])
+    maxima = [float(r[lo + np.argmax(v[lo:hi])])
+              for lo, hi in zip(np.searchsorted(r, zeros[:-1]), np.searchsorted(r, zeros[1:]),
+                                strict=True)]
+    return zeros, np.array(maxima)
+
+
+def _ei_equations(humps: int, vtol: float, c: complex):
+    """Build the residual function of the EI constraints; unknown layout in the docstring."""
+    m = humps + 2
+    odd = humps % 2 == 1
+    n_zero = humps + 1 - (0 if odd else 1)
+    n_hump = humps - (1 if odd else 0)
+
+    def split(x):
+        a = x[:m]
+        t = np.concatenate([[0.0], x[m:2 * m - 1]])
+        zeros = x[2 * m - 1:2 * m - 1 + n_zero]
+        hump_r = x[2 * m - 1 + n_zero:]
+        if odd:
+            hump_r = np.insert(hump_r, n_hump // 2, 1.0)
+        else:
+            zeros = np.insert(zeros, n_zero // 2, 1.0)
+        return a, t, zeros, hump_r
+
+    def residual(x):
+        a, t, zeros, hump_r = split(x)
+        hz, _ = _response(a, t, zeros, c)
+        hh, dh = _response(a, t, hump_r, c)
+        return np.concatenate([
+            [a.sum() - 1.0], hz.real, hz.imag,
+            np.abs(hh) ** 2 - vtol**2, 2.0 * (np.conj(hh) * dh).real,
+        ])
+
+    def pack(a, t, zeros, hump_r):
+        if odd:
+            hump_r = np.delete(hump_r, n_hump // 2)
+        else:
+            zeros = np.delete(zeros, n_zero // 2)
+        return np.concatenate([a, t[1:], zeros, hump_r])
+
+    return residual, split, pack
+
+
+def _solve_ei(humps: int, vtol: float, damping: float):
+    """Solve the EI constraints at one damping by continuation from the undamped closed form.
+
+    The damping is raised from 0 in steps of at most 0.05, each solve seeded by the last; a step
+    that fails is halved, so the solution stays on the branch of the closed form.
+    """
+    a, t = _ei_undamped(vtol, humps)
+    t = t * math.pi  # half periods -> units of 1/w_n (undamped)
+    zeros, hump_r = _features(a, t, complex(0, 1), humps)
+    if humps % 2 == 1:
+        hump_r[humps // 2] = 1.0
+    else:
+        zeros[humps // 2] = 1.0
+    _, split, pack = _ei_equations(humps, vtol, complex(0, 1))
+    x = pack(a, t, zeros, hump_r)
+    z_done, step, res = 0.0, 0.05, math.inf
+    while True:
+        z = min(damping, z_done + step)
+        residual, split, _ = _ei_equations(humps, vtol, complex(-z, math.sqrt(1 - z**2)))
+        for method in ("hybr", "lm"):
+            sol = optimize.root(residual, x, method=method, options={"xtol": 1e-14})
+            res = float(np.max(np.abs(residual(sol.x))))
+            if res < 1e-10:
+                break
+        if res < 1e-10:
+            x, z_done = sol.x, z
+            if z_done >= damping:
+                break
+        elif step > 1e-3:
+            step /= 2
+        else:
+            break
+    return split(x), res
+
+
+def ei(frequency: float, damping: float = 0.0, vtol: float = 0.05, humps: int = 1) -> Shaper:
+    """Design Singhose's extra-insensitive (EI) shaper with 1, 2 or 3 humps.
+
+    Parameters
+    ----------
+    frequency : float
+        Design (modeling) frequency in Hz, > 0.
+    damping : float, optional
+        Damping ratio, 0 <= damping < 1; solved for, not curve-fitted. Converges for damping up
+        to 0.3 (0.2 for three humps) and vtol 0.01 to 0.2; beyond that it may raise.
+    vtol : float, optional
+        Hump height, the tolerated residual vibration, 0 < vtol < 1.
+    humps : int, optional
+        1, 2 or 3.
+
+    Returns
+    -------
+    Shaper
+        ``humps + 2`` impulses. ``design`` holds ``residual`` (max constraint error),
+        ``zeros`` and ``hump_frequencies`` (Hz) and the design inputs.
+
+    Raises
+    ------
+    DesignError
+        If the constraints have no solution with positive amplitudes and increasing times.
+
+    Examples
+    --------
+    >>> import inputshaping as ish
+    >>> s = ish.ei(4.0, 0.0, vtol=0.05)
+    >>> [round(x, 4) for x in s.amplitudes]
+    [0.2625, 0.475, 0.2625]
+    """
+    f = check.frequency(frequency)
+    z = check.damping(damping)
+    v = check.fraction("vtol", vtol)
+    h = check.integer("humps", humps, 1, 3)
+    (a, t, zeros, hump_r), res = _solve_ei(h, v, z)
+    if not (res < 1e-9 and np.all(a > 0) and np.all(np.diff(t) > 0)
+            and np.all(np.diff(zeros) > 0)):
+        raise check.DesignError(
+            f"no {h}-hump EI shaper found for damping={z:g}, vtol={v:g} "
+            f"(constraint residual {res:.2g}); try a smaller damping or vtol")
+    w = 2 * math.pi * f
+    name = "EI" if h == 1 else f"EI{h}"
+    return Shaper(a, t / w, name=name, design={
+        "type": "EI", "frequency": f, "damping": z, "vtol": v, "humps": h,
+        "residual": res, "zeros": tuple(float(x) for x in zeros * f),
+        "hump_frequencies": tuple(float(x) for x in hump_r * f),
+    })

@@ -1,0 +1,28 @@
+"""Paper reproductions: each module writes its figures, ``claims.json`` and ``report.md``.
+
+``run(name, out)`` runs one; ``inputshaping reproduce all`` (``make demo``) runs them all. Each
+reproduction writes into its own sub-folder of ``out``.
+"""
+
+from __future__ import annotations
+
+import importlib
+from pathlib import Path
+
+# name -> module (relative to this package) with a ``run(out: Path) -> None``
+PAPERS: dict[str, str] = {
+    "overview": ".overview",
+}
+
+
+def selected(name: str) -> list[str]:
+    """The reproductions that ``name`` ("all" or one of PAPERS) stands for."""
+    return list(PAPERS) if name == "all" else [name]
+
+
+def run(name: str, out: Path) -> None:
+    """Run one reproduction into ``out / name``."""
+    module = importlib.import_module(PAPERS[name], __name__)
+    folder = Path(out) / name
+    folder.mkdir(parents=True, exist_ok=True)
+    module.run(folder)

@@ -1,0 +1,152 @@
+"""The shaper JSON format, one schema for the CLI, the exporters and the tests.
+
+A shaper file is one JSON object::
+
+    {"schema": "inputshaping.shaper", "version": 1,
+     "type": "impulse", "name": "ZVD",
+     "amplitudes": [...], "times": [...],          # type "impulse" (times in s)
+     "delays": [...], "gains": [...], "fs": 1000,  # type "digital"
+     "sos": [[b0, b1, b2, 1, a1, a2], ...], "fs": 100,  # type "iir" (scipy's layout)
+     "design": {...}}                              # design details, informational
+
+Only the fields of the given type are read back; ``design`` is kept as it is.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from inputshaping import _validation as check
+from inputshaping.shaper import DigitalShaper, Shaper
+
+__all__ = ["from_dict", "load", "save", "to_dict", "to_json"]
+
+SCHEMA = "inputshaping.shaper"
+VERSION = 1
+
+
+def _jsonable(value: Any) -> Any:
+    """Turn design details into plain JSON values (shaper factors become their names)."""
+    if isinstance(value, Mapping):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, Shaper | DigitalShaper):
+        return value.name
+    if isinstance(value, list | tuple | np.ndarray):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.generic):
+        return _jsonable(value.item())
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if value is None or isinstance(value, bool | int | float | str):
+        return value
+    if hasattr(value, "to_dict"):
+        return _jsonable(value.to_dict())
+    return repr(value)
+
+
+def to_dict(shaper: Any) -> dict[str, Any]:
+    """Describe a shaper as a JSON-ready dict.
+
+    Parameters
+    ----------
+    shaper : Shaper, DigitalShaper or SosShaper
+        The shaper.
+
+    Returns
+    -------
+    dict
+        The schema's fields (module docstring).
+    """
+    head: dict[str, Any] = {"schema": SCHEMA, "version": VERSION, "name": shaper.name}
+    if isinstance(shaper, Shaper):
+        body = {"type": "impulse", "amplitudes": shaper.amplitudes.tolist(),
+                "times": shaper.times.tolist()}
+    elif isinstance(shaper, DigitalShaper):
+        body = {"type": "digital", "delays": shaper.delays.tolist(),
+                "gains": shaper.gains.tolist(), "fs": shaper.fs}
+    elif hasattr(shaper, "sos") and hasattr(shaper, "fs"):
+        body = {"type": "iir", "sos": np.asarray(shaper.sos).tolist(), "fs": shaper.fs}
+    else:
+        raise TypeError(f"cannot describe {type(shaper).__name__} as a shaper")
+    return {**head, **body, "design": _jsonable(shaper.design)}
+
+
+def to_json(shaper: Any) -> str:
+    """The shaper as a JSON string (see :func:`to_dict`)."""
+    return json.dumps(to_dict(shaper), indent=2, allow_nan=False)
+
+
+def _field(data: Mapping[str, Any], key: str) -> Any:
+    if key not in data:
+        raise check.ParameterError(f"shaper JSON: missing field {key!r}")
+    return data[key]
+
+
+def from_dict(data: Any) -> Any:
+    """Build a shaper from a dict of the schema.
+
+    Parameters
+    ----------
+    data : dict
+        As written by :func:`to_dict`.
+
+    Returns
+    -------
+    Shaper, DigitalShaper or SosShaper
+
+    Raises
+    ------
+    ParameterError
+        For a missing field, an unknown type or invalid values.
+    """
+    if not isinstance(data, Mapping):
+        raise check.ParameterError("shaper JSON: expected an object at the top level")
+    kind = _field(data, "type")
+    name = str(data.get("name", ""))
+    design = data.get("design") or {}
+    if not isinstance(design, Mapping):
+        raise check.ParameterError("shaper JSON: 'design' must be an object")
+    if kind == "impulse":
+        return Shaper(_field(data, "amplitudes"), _field(data, "times"), name=name,
+                      design=design)
+    if kind == "digital":
+        return DigitalShaper(_field(data, "delays"), _field(data, "gains"), _field(data, "fs"),
+                             name=name, design=design)
+    if kind == "iir":
+        from inputshaping.iir import SosShaper
+
+        return SosShaper(_field(data, "sos"), _field(data, "fs"), name=name, design=design)
+    raise check.ParameterError(
+        f"shaper JSON: type must be 'impulse', 'digital' or 'iir', got {kind!r}")
+
+
+def load(path: str | os.PathLike[str]) -> Any:
+    """Read a shaper file; any problem is a :class:`ParameterError` naming the file."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise check.ParameterError(f"cannot read {p}: {exc.strerror or exc}") from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise check.ParameterError(f"{p} is not valid JSON: {exc.msg} at line {exc.lineno}"
+                                   ) from None
+    try:
+        return from_dict(data)
+    except (check.ParameterError, TypeError) as exc:
+        raise check.ParameterError(f"{p}: {exc}") from None
+
+
+def save(shaper: Any, path: str | os.PathLike[str]) -> None:
+    """Write a shaper file atomically (no partial file is left on failure)."""
+    from inputshaping._files import write_text
+
+    write_text(path, to_json(shaper) + "\n")

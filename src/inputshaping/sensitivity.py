@@ -1,0 +1,463 @@
+"""Residual vibration of any shaper, sensitivity curves and surfaces, robustness metrics.
+
+The residual vibration ratio V of a shaper on a 2nd-order mode of frequency f and damping z has
+two conventions (see ``DESIGN.md``), chosen with ``definition``:
+
+``"eq1"``
+    Eq. (1) of the CV paper, the convention of the impulse-shaper literature: the shaped
+    residual amplitude over that of an unshaped impulse applied at the last impulse time t_n,
+    ``V = exp(-z w t_n) |H(p)|``.
+``"ratio"``
+    ``|H(p)|``: the shaped residual amplitude over the unshaped one at the same instant. The only
+    one an IIR shaper (no last impulse) has.
+
+``"auto"`` (default) picks ``"eq1"`` for impulse and digital shapers and ``"ratio"`` for IIR
+shapers. The two agree for undamped modes. Here ``p = -z w + j w sqrt(1 - z^2)`` is the mode's
+pole and H the shaper's transfer function normalized to H(0) = 1 (a sampled filter is evaluated
+at ``exp(p / fs)``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from inputshaping import _validation as check
+
+__all__ = [
+    "Band",
+    "SensitivityCurve",
+    "SensitivitySurface",
+    "diagonal_curve",
+    "residual_vibration",
+    "robust_area",
+    "robust_band",
+    "sensitivity_curve",
+    "sensitivity_surface",
+]
+
+# complex elements evaluated at once: bounds memory to ~64 MB whatever the grid size
+_CHUNK = 1 << 22
+_DEFINITIONS = ("auto", "eq1", "ratio")
+
+
+def _is_impulse(shaper: Any) -> bool:
+    return hasattr(shaper, "amplitudes") and hasattr(shaper, "times")
+
+
+def _definition(shaper: Any, definition: str) -> str:
+    definition = check.choice("definition", definition, _DEFINITIONS)
+    impulse = _is_impulse(shaper)
+    if not impulse and not hasattr(shaper, "transfer"):
+        raise TypeError(f"expected a shaper, got {type(shaper).__name__}")
+    if definition == "auto":
+        return "eq1" if impulse else "ratio"
+    if definition == "eq1" and not impulse:
+        raise check.ParameterError(
+            "definition='eq1' needs an impulse shaper (an IIR shaper has no last impulse); "
+            "use 'ratio'")
+    return definition
+
+
+def _grid_inputs(frequency: ArrayLike, damping: ArrayLike) -> tuple[NDArray[np.float64], ...]:
+    f = check.finite_array("frequency", frequency)
+    z = check.finite_array("damping", damping)
+    if np.any(f < 0):
+        raise check.ParameterError("frequency must be >= 0")
+    if np.any((z < 0) | (z >= 1)):
+        raise check.ParameterError("damping must be in [0, 1)")
+    return f, z
+
+
+def _poles(w: NDArray[np.float64], z: NDArray[np.float64]) -> NDArray[np.complex128]:
+    return w * (-z + 1j * np.sqrt(1.0 - z**2))
+
+
+def _impulse_sum(amplitudes: NDArray[np.float64], tau: NDArray[np.float64],
+                 p: NDArray[np.complex128]) -> NDArray[np.complex128]:
+    """``sum_i A_i exp(p tau_i)`` for a flat array of poles, in bounded-memory chunks."""
+    out = np.empty(p.size, dtype=complex)
+    step = max(1, _CHUNK // tau.size)
+    for lo in range(0, p.size, step):
+        out[lo:lo + step] = np.exp(np.multiply.outer(p[lo:lo + step], tau)) @ amplitudes
+    return out
+
+
+def _impulse_vibration(shaper: Any, w: NDArray[np.float64], z: NDArray[np.float64],
+                       definition: str) -> NDArray[np.float64]:
+    # exp(p (t_n - t_i)) has modulus <= 1, so eq. (1) never overflows
+    a = np.asarray(shaper.amplitudes, dtype=float)
+    t = np.asarray(shaper.times, dtype=float)
+    tau = t[-1] - t
+    v = np.abs(_impulse_sum(a, tau, _poles(w, z).ravel())).reshape(w.shape)
+    v /= abs(a.sum())
+    if definition == "ratio":
+        v *= np.exp(z * w * t[-1])
+    return v
+
+
+def residual_vibration(shaper: Any, frequency: ArrayLike, damping: ArrayLike = 0.0, *,
+                       definition: str = "auto") -> NDArray[np.float64]:
+    """Residual vibration ratio V of a shaper on 2nd-order modes.
+
+    Parameters
+    ----------
+    shaper : Shaper, DigitalShaper or SosShaper
+        Any shaper.
+    frequency : array_like
+        Mode frequencies in Hz, >= 0.
+    damping : array_like, optional
+        Damping ratios in [0, 1); broadcast against `frequency`.
+    definition : {"auto", "eq1", "ratio"}
+        Which convention (module docstring); ``"auto"`` is eq. (1) for impulse shapers.
+
+    Returns
+    -------
+    numpy.ndarray
+        V with the broadcast shape of `frequency` and `damping` (0-d for scalars).
+
+    Examples
+    --------
+    >>> import inputshaping as ish
+    >>> float(ish.residual_vibration(ish.zv(4.0, 0.03), 4.0, 0.03)) < 1e-12
+    True
+    """
+    kind = _definition(shaper, definition)
+    f, z = _grid_inputs(frequency, damping)
+    f, z = np.broadcast_arrays(f, z)
+    w = 2.0 * math.pi * f
+    if _is_impulse(shaper):
+        return _impulse_vibration(shaper, w, z, kind)
+    p = _poles(w, z)
+    return np.abs(shaper.transfer(p)).reshape(p.shape)
+
+
+def _uniform_step(f: NDArray[np.float64]) -> float | None:
+    """The spacing of an increasing uniform grid, or None."""
+    if f.size < 64:
+        return None
+    d = np.diff(f)
+    step = (f[-1] - f[0]) / (f.size - 1)
+    if step > 0 and np.all(np.abs(d - step) <= 1e-9 * step):
+        return float(step)
+    return None
+
+
+def _surface_uniform(shaper: Any, f: NDArray[np.float64], df: float,
+                     z: NDArray[np.float64], definition: str) -> NDArray[np.float64]:
+    """V on a uniform frequency grid by blocks: exp(p_a tau) = exp(p_block tau) exp(p_k tau).
+
+    With frequency index a = m K + k, the sum over impulses of every block is one complex matrix
+    product, so each (point, impulse) costs a multiply-add instead of three transcendentals.
+    """
+    a = np.asarray(shaper.amplitudes, dtype=float)
+    t = np.asarray(shaper.times, dtype=float)
+    tau = t[-1] - t
+    nf = f.size
+    k_block = max(1, math.isqrt(nf))
+    m_block = -(-nf // k_block)
+    w0, dw = 2 * math.pi * f[0], 2 * math.pi * df
+    block_arg = np.multiply.outer(tau, w0 + np.arange(m_block) * k_block * dw)   # (n, M)
+    step_arg = np.multiply.outer(np.arange(k_block) * dw, tau)                   # (K, n)
+    out = np.empty((z.size, m_block * k_block))
+    per_damping = tau.size * (k_block + m_block) + 2 * k_block * m_block
+    chunk = max(1, _CHUNK // per_damping)
+    for lo in range(0, z.size, chunk):
+        c = -z[lo:lo + chunk] + 1j * np.sqrt(1.0 - z[lo:lo + chunk] ** 2)
+        starts = np.exp(c[:, None, None] * block_arg)                           # (B, n, M)
+        starts *= a[:, None]
+        steps = np.exp(c[:, None, None] * step_arg)                             # (B, K, n)
+        h = np.abs(steps @ starts)                                              # (B, K, M)
+        out[lo:lo + chunk] = h.transpose(0, 2, 1).reshape(c.size, -1)
+    v = out[:, :nf].T / abs(a.sum())
+    if definition == "ratio":
+        v = v * np.exp(np.multiply.outer(2 * math.pi * f, z) * t[-1])
+    return v
+
+
+@dataclass(frozen=True, eq=False)
+class SensitivityCurve:
+    """Residual vibration along a line of (frequency, damping) points.
+
+    Attributes
+    ----------
+    frequencies, dampings, vibration : numpy.ndarray
+        The points and V there, all the same length.
+    along : str
+        ``"frequency"`` (fixed damping) or ``"diagonal"`` (frequency and damping scaled
+        together, the CV paper's 2-D curve).
+    scales : numpy.ndarray
+        The scale factor s of each point relative to the nominal (f = s f_n).
+    nominal : tuple of float
+        The nominal (frequency, damping).
+    label : str
+        The shaper's name.
+    """
+
+    frequencies: NDArray[np.float64]
+    dampings: NDArray[np.float64]
+    vibration: NDArray[np.float64]
+    along: str
+    scales: NDArray[np.float64]
+    nominal: tuple[float, float]
+    label: str = ""
+
+    def plot(self, ax: Any = None, *, vtol: float | None = None, **kwargs: Any) -> Any:
+        """Draw V (in %) against frequency or scale; returns the line."""
+        from inputshaping import plot
+
+        return plot.sensitivity_curve(self, ax=ax, vtol=vtol, **kwargs)
+
+
+@dataclass(frozen=True, eq=False)
+class SensitivitySurface:
+    """Residual vibration over a frequency x damping grid.
+
+    Attributes
+    ----------
+    frequencies : numpy.ndarray
+        Shape (nf,), Hz.
+    dampings : numpy.ndarray
+        Shape (nz,).
+    vibration : numpy.ndarray
+        Shape (nf, nz).
+    label : str
+        The shaper's name.
+    """
+
+    frequencies: NDArray[np.float64]
+    dampings: NDArray[np.float64]
+    vibration: NDArray[np.float64]
+    label: str = ""
+
+    def plot(self, ax: Any = None, *, kind: str = "surface", **kwargs: Any) -> Any:
+        """Draw the surface (``kind="surface"``) or a heat map (``"heatmap"``)."""
+        from inputshaping import plot
+
+        return plot.sensitivity_surface(self, ax=ax, kind=kind, **kwargs)
+
+
+def sensitivity_curve(shaper: Any, frequencies: ArrayLike, damping: float = 0.0, *,
+                      definition: str = "auto", nominal: float | None = None
+                      ) -> SensitivityCurve:
+    """Sensitivity along frequency at fixed damping.
+
+    Parameters
+    ----------
+    shaper : Shaper, DigitalShaper or SosShaper
+        Any shaper.
+    frequencies : array_like
+        1-D frequencies in Hz, >= 0.
+    damping : float, optional
+        The mode's damping, in [0, 1).
+    definition : {"auto", "eq1", "ratio"}
+        See :func:`residual_vibration`.
+    nominal : float, optional
+        Nominal frequency for the scale axis; defaults to the shaper's design frequency, or
+        the middle of `frequencies`.
+
+    Returns
+    -------
+    SensitivityCurve
+    """
+    f = check.finite_array("frequencies", frequencies, ndim=1)
+    z = check.damping(damping)
+    fn = _nominal_frequency(shaper, f) if nominal is None else check.frequency(nominal, "nominal")
+    v = residual_vibration(shaper, f, z, definition=definition)
+    return SensitivityCurve(f, np.full(f.shape, z), v, "frequency", f / fn, (fn, z),
+                            getattr(shaper, "name", ""))
+
+
+def diagonal_curve(shaper: Any, frequency: float, damping: float, scales: ArrayLike, *,
+                   definition: str = "auto") -> SensitivityCurve:
+    """Sensitivity where frequency and damping scale together: f = s f_n, z = s z_n.
+
+    Parameters
+    ----------
+    shaper : Shaper, DigitalShaper or SosShaper
+        Any shaper.
+    frequency, damping : float
+        The nominal mode (damping > 0 makes the line leave the fixed-damping plane).
+    scales : array_like
+        1-D scale factors s >= 0 with ``s * damping < 1``; the CV paper uses [0, 2].
+    definition : {"auto", "eq1", "ratio"}
+        See :func:`residual_vibration`.
+
+    Returns
+    -------
+    SensitivityCurve
+    """
+    fn = check.frequency(frequency)
+    zn = check.damping(damping)
+    s = check.finite_array("scales", scales, ndim=1)
+    if np.any(s < 0) or np.any(s * zn >= 1):
+        raise check.ParameterError("scales must be >= 0 with scales * damping < 1")
+    v = residual_vibration(shaper, s * fn, s * zn, definition=definition)
+    return SensitivityCurve(s * fn, s * zn, v, "diagonal", s, (fn, zn),
+                            getattr(shaper, "name", ""))
+
+
+def sensitivity_surface(shaper: Any, frequencies: ArrayLike, dampings: ArrayLike, *,
+                        definition: str = "auto") -> SensitivitySurface:
+    """Residual vibration over a frequency x damping grid.
+
+    Parameters
+    ----------
+    shaper : Shaper, DigitalShaper or SosShaper
+        Any shaper.
+    frequencies : array_like
+        1-D frequencies in Hz, >= 0. A uniform grid takes a fast blocked path.
+    dampings : array_like
+        1-D damping ratios in [0, 1).
+    definition : {"auto", "eq1", "ratio"}
+        See :func:`residual_vibration`.
+
+    Returns
+    -------
+    SensitivitySurface
+        ``.vibration`` has shape ``(len(frequencies), len(dampings))``.
+    """
+    f = check.finite_array("frequencies", frequencies, ndim=1)
+    z = check.finite_array("dampings", dampings, ndim=1)
+    kind = _definition(shaper, definition)
+    _grid_inputs(f, z)
+    step = _uniform_step(f)
+    if _is_impulse(shaper) and step is not None:
+        v = _surface_uniform(shaper, f, step, z, kind)
+    else:
+        v = residual_vibration(shaper, f[:, None], z[None, :], definition=kind)
+    return SensitivitySurface(f, z, v, getattr(shaper, "name", ""))
+
+
+def _nominal_frequency(shaper: Any, f: NDArray[np.float64]) -> float:
+    design = getattr(shaper, "design", {}) or {}
+    fn = design.get("frequency")
+    if isinstance(fn, int | float) and fn > 0:
+        return float(fn)
+    return float(np.median(f)) if np.median(f) > 0 else 1.0
+
+
+@dataclass(frozen=True)
+class Band:
+    """The contiguous band around the nominal point where V <= vtol.
+
+    Attributes
+    ----------
+    low, high : float
+        Edge frequencies in Hz (nan when the nominal point itself exceeds vtol).
+    low_scale, high_scale : float
+        The edges as scale factors s (f = s f_n; along the diagonal z = s z_n too).
+    width : float
+        ``high - low`` in Hz (0 when empty).
+    relative_width : float
+        ``high_scale - low_scale``: the width as a fraction of the nominal frequency.
+    along : str
+        ``"frequency"`` or ``"diagonal"``.
+    vtol : float
+        The tolerance.
+    """
+
+    low: float
+    high: float
+    low_scale: float
+    high_scale: float
+    width: float
+    relative_width: float
+    along: str
+    vtol: float
+
+
+def robust_band(shaper: Any, frequency: float, damping: float = 0.0, vtol: float = 0.05, *,
+                along: str = "frequency", definition: str = "auto", rtol: float = 1e-6,
+                max_scale: float = 20.0) -> Band:
+    """The contiguous band around the nominal mode where V <= vtol.
+
+    Parameters
+    ----------
+    shaper : Shaper, DigitalShaper or SosShaper
+        Any shaper.
+    frequency, damping : float
+        The nominal mode.
+    vtol : float, optional
+        The tolerance, in (0, 1).
+    along : {"frequency", "diagonal"}
+        At fixed damping, or with frequency and damping scaled together.
+    definition : {"auto", "eq1", "ratio"}
+        See :func:`residual_vibration`.
+    rtol : float, optional
+        Relative slack on vtol, so humps designed to equal vtol do not split the band.
+    max_scale : float, optional
+        Largest scale factor searched.
+
+    Returns
+    -------
+    Band
+    """
+    from scipy.optimize import brentq
+
+    fn = check.frequency(frequency)
+    zn = check.damping(damping)
+    vt = check.fraction("vtol", vtol)
+    along = check.choice("along", along, ("frequency", "diagonal"))
+    limit = vt * (1.0 + check.finite("rtol", rtol))
+    s_max = check.positive("max_scale", max_scale)
+    if along == "diagonal" and zn > 0:
+        s_max = min(s_max, (1.0 - 1e-9) / zn)
+
+    def vib(s: ArrayLike) -> NDArray[np.float64]:
+        s = np.asarray(s, dtype=float)
+        zz = s * zn if along == "diagonal" else np.full(s.shape, zn)
+        return residual_vibration(shaper, s * fn, zz, definition=definition)
+
+    s = np.linspace(0.0, s_max, int(4000 * s_max) + 1)
+    ok = vib(s) <= limit
+    i0 = int(np.argmin(np.abs(s - 1.0)))
+    if not ok[i0]:
+        return Band(math.nan, math.nan, math.nan, math.nan, 0.0, 0.0, along, vt)
+    bad = np.flatnonzero(~ok)
+    below, above = bad[bad < i0], bad[bad > i0]
+
+    def edge(i_bad: int, i_good: int) -> float:
+        return float(brentq(lambda x: float(vib(x)) - limit, s[i_bad], s[i_good], xtol=1e-12))
+
+    lo = edge(below[-1], below[-1] + 1) if below.size else 0.0
+    hi = edge(above[0], above[0] - 1) if above.size else s_max
+    return Band(lo * fn, hi * fn, lo, hi, (hi - lo) * fn, hi - lo, along, vt)
+
+
+def robust_area(shaper: Any, frequency_range: tuple[float, float],
+                damping_range: tuple[float, float], vtol: float = 0.05, *,
+                n: int = 201, definition: str = "auto") -> float:
+    """Fraction of a frequency x damping box where V <= vtol.
+
+    Parameters
+    ----------
+    shaper : Shaper, DigitalShaper or SosShaper
+        Any shaper.
+    frequency_range : (float, float)
+        Box edges in Hz, 0 <= low <= high.
+    damping_range : (float, float)
+        Box edges, 0 <= low <= high < 1.
+    vtol : float, optional
+        The tolerance, in (0, 1).
+    n : int, optional
+        Grid points per side (>= 2).
+    definition : {"auto", "eq1", "ratio"}
+        See :func:`residual_vibration`.
+
+    Returns
+    -------
+    float
+        The fraction of grid points, in [0, 1].
+    """
+    f_lo, f_hi = check.interval("frequency_range", frequency_range, closed_low=True)
+    z_lo, z_hi = check.interval("damping_range", damping_range, high=1.0, closed_low=True)
+    vt = check.fraction("vtol", vtol)
+    n = check.integer("n", n, 2)
+    surf = sensitivity_surface(shaper, np.linspace(f_lo, f_hi, n), np.linspace(z_lo, z_hi, n),
+                               definition=definition)
+    return float(np.mean(surf.vibration <= vt))

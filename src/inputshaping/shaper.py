@@ -1,0 +1,321 @@
+"""Impulse shapers and their digital (sample-grid) form.
+
+A :class:`Shaper` is a sequence of non-negative impulses ``amplitudes`` at ``times`` (seconds),
+normalized so the amplitudes sum to one and the first impulse is at t = 0. A
+:class:`DigitalShaper` is what firmware runs: integer sample delays and gains at a rate ``fs``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from inputshaping import _validation as check
+
+__all__ = ["DigitalShaper", "Shaper", "convolve", "discretize"]
+
+# Impulses closer than this (relative to the duration, and at least 1e-15 s) are one impulse.
+_MERGE_RTOL = 1e-12
+
+
+def _frozen(a: NDArray[Any]) -> NDArray[Any]:
+    a = np.array(a, copy=True)
+    a.setflags(write=False)
+    return a
+
+
+def _design_mapping(design: Mapping[str, Any] | None) -> Mapping[str, Any]:
+    return MappingProxyType(dict(design or {}))
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class Shaper:
+    """A normalized sequence of non-negative impulses.
+
+    Parameters
+    ----------
+    amplitudes : array_like
+        Impulse amplitudes, each >= 0, not all zero. They are scaled to sum to one.
+    times : array_like
+        Impulse times in seconds, each >= 0, same length as `amplitudes`. They are sorted and
+        shifted so the first is 0; coincident times are merged.
+    name : str, optional
+        A label such as ``"ZVD"``.
+    design : mapping, optional
+        Design details (solver residual, k values, ...), kept as a read-only mapping.
+
+    Examples
+    --------
+    >>> import inputshaping as ish
+    >>> s = ish.Shaper([1, 1], [0.0, 0.125], name="ZV")
+    >>> s.amplitudes.tolist(), s.duration
+    ([0.5, 0.5], 0.125)
+    """
+
+    amplitudes: NDArray[np.float64]
+    times: NDArray[np.float64]
+    name: str = ""
+    design: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        a = check.finite_array("amplitudes", self.amplitudes, ndim=1)
+        t = check.finite_array("times", self.times, ndim=1)
+        if a.size == 0:
+            raise check.ParameterError("amplitudes must hold at least one impulse")
+        if a.shape != t.shape:
+            raise check.ParameterError(
+                f"amplitudes and times must have the same length, got {a.size} and {t.size}"
+            )
+        if np.any(a < 0):
+            raise check.ParameterError("amplitudes must be >= 0")
+        if np.any(t < 0):
+            raise check.ParameterError("times must be >= 0")
+        total = a.sum()
+        if not total > 0:
+            raise check.ParameterError("amplitudes must not all be zero")
+        keep = a > 0
+        a, t = a[keep] / total, t[keep]
+        order = np.argsort(t, kind="stable")
+        a, t = a[order], t[order] - t[order[0]]
+        tol = max(_MERGE_RTOL * t[-1], 1e-15)
+        group = np.concatenate([[0], np.cumsum(np.diff(t) > tol)])
+        merged_a = np.bincount(group, weights=a)
+        merged_t = np.bincount(group, weights=a * t) / merged_a
+        merged_t -= merged_t[0]
+        object.__setattr__(self, "amplitudes", _frozen(merged_a / merged_a.sum()))
+        object.__setattr__(self, "times", _frozen(merged_t))
+        object.__setattr__(self, "name", str(self.name))
+        object.__setattr__(self, "design", _design_mapping(self.design))
+
+    @property
+    def duration(self) -> float:
+        """Time of the last impulse in seconds (the delay the shaper adds)."""
+        return float(self.times[-1])
+
+    @property
+    def n_impulses(self) -> int:
+        """Number of impulses."""
+        return int(self.amplitudes.size)
+
+    def __matmul__(self, other: Shaper) -> Shaper:
+        if not isinstance(other, Shaper):
+            return NotImplemented
+        return convolve(self, other)
+
+    def __repr__(self) -> str:
+        label = f"{self.name!r}, " if self.name else ""
+        return f"Shaper({label}n_impulses={self.n_impulses}, duration={self.duration:.6g} s)"
+
+    def shape(self, command: ArrayLike, fs: float) -> NDArray[np.float64]:
+        """Apply the shaper to a command sampled at `fs`.
+
+        Impulses between samples are split between the two neighbouring samples (see
+        :func:`discretize`). The command is held at its last value after its end, and the output
+        is longer than the input by the shaper's duration, so the whole move is delivered.
+
+        Parameters
+        ----------
+        command : array_like
+            1-D sampled command.
+        fs : float
+            Sampling rate in Hz, > 0.
+
+        Returns
+        -------
+        numpy.ndarray
+            The shaped command, ``len(command) + max_delay`` samples.
+        """
+        return discretize(self, fs).shape(command)
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class DigitalShaper:
+    """An impulse shaper on a sample grid: integer delays and gains, as firmware runs it.
+
+    Parameters
+    ----------
+    delays : array_like of int
+        Strictly increasing sample delays, the first >= 0.
+    gains : array_like
+        Finite gains, one per delay.
+    fs : float
+        Sampling rate in Hz, > 0.
+    name : str, optional
+        A label.
+    design : mapping, optional
+        Design details, kept read-only.
+    """
+
+    delays: NDArray[np.int64]
+    gains: NDArray[np.float64]
+    fs: float
+    name: str = ""
+    design: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        fs = check.positive("fs", self.fs)
+        g = check.finite_array("gains", self.gains, ndim=1)
+        d_raw = check.finite_array("delays", self.delays, ndim=1)
+        if g.size == 0:
+            raise check.ParameterError("gains must hold at least one tap")
+        if d_raw.shape != g.shape:
+            raise check.ParameterError(
+                f"delays and gains must have the same length, got {d_raw.size} and {g.size}"
+            )
+        d = d_raw.astype(np.int64)
+        if np.any(d != d_raw):
+            raise check.ParameterError("delays must be integers")
+        if d[0] < 0 or np.any(np.diff(d) <= 0):
+            raise check.ParameterError("delays must be >= 0 and strictly increasing")
+        object.__setattr__(self, "fs", fs)
+        object.__setattr__(self, "gains", _frozen(g))
+        object.__setattr__(self, "delays", _frozen(d))
+        object.__setattr__(self, "name", str(self.name))
+        object.__setattr__(self, "design", _design_mapping(self.design))
+
+    @property
+    def amplitudes(self) -> NDArray[np.float64]:
+        """The gains (so a digital shaper answers the questions an impulse shaper does)."""
+        return self.gains
+
+    @property
+    def times(self) -> NDArray[np.float64]:
+        """Tap times in seconds, ``delays / fs``."""
+        return self.delays / self.fs
+
+    @property
+    def duration(self) -> float:
+        """Time of the last tap in seconds."""
+        return float(self.delays[-1] / self.fs)
+
+    @property
+    def max_delay(self) -> int:
+        """The longest delay in samples (the ring buffer needs ``max_delay + 1`` entries)."""
+        return int(self.delays[-1])
+
+    @property
+    def n_impulses(self) -> int:
+        """Number of taps."""
+        return int(self.gains.size)
+
+    @property
+    def dc_gain(self) -> float:
+        """Sum of the gains: 1 for a shaper that preserves the commanded distance."""
+        return float(self.gains.sum())
+
+    def __repr__(self) -> str:
+        label = f"{self.name!r}, " if self.name else ""
+        return (f"DigitalShaper({label}n_impulses={self.n_impulses}, "
+                f"max_delay={self.max_delay}, fs={self.fs:g})")
+
+    def shape(self, command: ArrayLike) -> NDArray[np.float64]:
+        """Apply the taps to a sampled command.
+
+        The command is held at its last value after its end; the output is ``max_delay``
+        samples longer than the input. Each output sample is the sum of ``gains[k] *
+        x[n - delays[k]]`` accumulated in tap order, the order the C library uses.
+
+        Parameters
+        ----------
+        command : array_like
+            1-D sampled command, at this shaper's rate.
+
+        Returns
+        -------
+        numpy.ndarray
+            The shaped command.
+        """
+        x = check.finite_array("command", command, ndim=1)
+        if x.size == 0:
+            raise check.ParameterError("command must hold at least one sample")
+        n_out = x.size + self.max_delay
+        padded = np.concatenate([np.zeros(self.max_delay), x,
+                                 np.full(self.max_delay, x[-1])])
+        start = self.max_delay - self.delays
+        y = np.zeros(n_out)
+        for g, s in zip(self.gains, start, strict=True):
+            y += g * padded[s:s + n_out]
+        return y
+
+
+def convolve(*shapers: Shaper) -> Shaper:
+    """Convolve impulse shapers into one.
+
+    The residual vibration of the result is the product of the factors' (eq. 4 of the CV paper).
+
+    Parameters
+    ----------
+    *shapers : Shaper
+        One or more shapers.
+
+    Returns
+    -------
+    Shaper
+        The convolution, named ``"A*B"`` from the factors' names.
+    """
+    if not shapers:
+        raise check.ParameterError("convolve needs at least one shaper")
+    for s in shapers:
+        if not isinstance(s, Shaper):
+            raise TypeError(f"convolve takes Shaper objects, got {type(s).__name__}")
+    a, t = shapers[0].amplitudes, shapers[0].times
+    for s in shapers[1:]:
+        a = np.multiply.outer(a, s.amplitudes).ravel()
+        t = np.add.outer(t, s.times).ravel()
+    name = "*".join(s.name or "?" for s in shapers)
+    return Shaper(a, t, name=name, design={"factors": tuple(shapers)})
+
+
+def discretize(shaper: Shaper, fs: float, method: str = "split") -> DigitalShaper:
+    """Put an impulse shaper on the sample grid of rate `fs`.
+
+    Parameters
+    ----------
+    shaper : Shaper
+        The continuous-time shaper.
+    fs : float
+        Sampling rate in Hz, > 0.
+    method : {"split", "round"}
+        ``"split"`` (default) gives an impulse at ``t = (m + f) / fs`` gain ``A (1 - f)`` at
+        sample m and ``A f`` at m + 1, which keeps the sum and the mean time of the impulses
+        (error of the residual vibration O((w / fs)^2)); ``"round"`` moves it to the nearest
+        sample (error O(w / fs)).
+
+    Returns
+    -------
+    DigitalShaper
+        Taps with gains summing to one.
+    """
+    if not isinstance(shaper, Shaper):
+        raise TypeError(f"discretize takes a Shaper, got {type(shaper).__name__}")
+    fs = check.positive("fs", fs)
+    method = check.choice("method", method, ("split", "round"))
+    pos = shaper.times * fs
+    if method == "round":
+        idx = np.rint(pos).astype(np.int64)
+        gains = shaper.amplitudes
+    else:
+        base = np.floor(pos)
+        frac = pos - base
+        # a position within rounding of a sample is on it, so no tap of gain ~1e-16 appears
+        on_grid = np.abs(frac) < 1e-9
+        frac = np.where(on_grid, 0.0, frac)
+        near_next = np.abs(1.0 - frac) < 1e-9
+        base, frac = np.where(near_next, base + 1, base), np.where(near_next, 0.0, frac)
+        idx = np.concatenate([base, base + 1]).astype(np.int64)
+        gains = np.concatenate([shaper.amplitudes * (1 - frac), shaper.amplitudes * frac])
+    if idx.max() > 2**31 - 1:
+        raise check.ParameterError(
+            f"fs * duration must be < 2**31 samples, got {shaper.duration * fs:.3g}")
+    delays, inverse = np.unique(idx, return_inverse=True)
+    summed = np.bincount(inverse, weights=gains)
+    keep = summed != 0
+    design = {"source": shaper.name, "method": method,
+              "max_time_error": float(np.max(np.abs(np.rint(pos) - pos)) / fs)
+              if method == "round" else 0.0}
+    return DigitalShaper(delays[keep], summed[keep], fs, name=shaper.name, design=design)
