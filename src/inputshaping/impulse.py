@@ -265,7 +265,7 @@ def ei(frequency: float, damping: float = 0.0, vtol: float = 0.05, humps: int = 
     --------
     >>> import inputshaping as ish
     >>> s = ish.ei(4.0, 0.0, vtol=0.05)
-    >>> [round(x, 4) for x in s.amplitudes]
+    >>> [round(float(x), 4) for x in s.amplitudes]
     [0.2625, 0.475, 0.2625]
     """
     f = check.frequency(frequency)

@@ -128,7 +128,22 @@ def from_dict(data: Any) -> Any:
 
 
 def load(path: str | os.PathLike[str]) -> Any:
-    """Read a shaper file; any problem is a :class:`ParameterError` naming the file."""
+    """Read a shaper file.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The JSON file.
+
+    Returns
+    -------
+    Shaper, DigitalShaper or SosShaper
+
+    Raises
+    ------
+    ParameterError
+        For an unreadable or malformed file, naming the file.
+    """
     p = Path(path)
     try:
         text = p.read_text(encoding="utf-8")
@@ -146,7 +161,15 @@ def load(path: str | os.PathLike[str]) -> Any:
 
 
 def save(shaper: Any, path: str | os.PathLike[str]) -> None:
-    """Write a shaper file atomically (no partial file is left on failure)."""
+    """Write a shaper file atomically (no partial file is left on failure).
+
+    Parameters
+    ----------
+    shaper : Shaper, DigitalShaper or SosShaper
+        The shaper.
+    path : str or os.PathLike
+        The JSON file; its folder must exist.
+    """
     from inputshaping._files import write_text
 
     write_text(path, to_json(shaper) + "\n")

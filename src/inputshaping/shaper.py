@@ -135,7 +135,9 @@ class Shaper:
 
 @dataclass(frozen=True, eq=False, repr=False)
 class DigitalShaper:
-    """An impulse shaper on a sample grid: integer delays and gains, as firmware runs it.
+    """An impulse shaper on a sample grid: integer delays and gains.
+
+    This is what firmware runs.
 
     Parameters
     ----------

@@ -79,7 +79,7 @@ class SecondOrder:
 
 @dataclass(frozen=True)
 class MultiMode:
-    """A sum of unit-DC-gain modes weighted by ``weights`` (a machine with several resonances).
+    """A weighted sum of unit-DC-gain modes: a machine with several resonances.
 
     Parameters
     ----------
@@ -108,7 +108,9 @@ class MultiMode:
 
 def residual_amplitude(response: ArrayLike, fs: float, start: float, mode: SecondOrder,
                        final: float = 1.0) -> float:
-    """Amplitude R of the free vibration ``exp(-z w t) R cos(w_d t + phi)`` after `start`.
+    """Amplitude of the free vibration left after `start`.
+
+    The vibration is ``exp(-z w t) R cos(w_d t + phi)``.
 
     Fits ``y - final`` on the samples at t >= `start` by least squares; the ratio of R for a
     shaped and an unshaped command is the shaper's residual vibration (``definition="ratio"``).
