@@ -108,3 +108,13 @@ def test_console_script_exit_status(tmp_path):
                            "--frequency", "0"], capture_output=True, text=True, check=False)
     assert proc.returncode == 2
     assert proc.stderr.strip() == "inputshaping: error: frequency must be > 0, got 0"
+
+
+def test_examples_run():
+    from pathlib import Path
+
+    for script in sorted((Path(__file__).parents[1] / "examples").glob("*.py")):
+        proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                              check=False, timeout=120)
+        assert proc.returncode == 0, f"{script.name}: {proc.stderr}"
+        assert proc.stdout.strip()
