@@ -1,0 +1,210 @@
+/*
+ * libFuzzer harness: arbitrary parameters (counts, delays, gains, coefficients, buffer sizes,
+ * x0) and arbitrary inputs for init, reset, step and process of all four filters.
+ * Invalid parameters must give a status code; a valid instance must give the same bits from
+ * process (in place, in blocks) as from step. Anything else aborts.
+ */
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "ishape.h"
+
+#define MAX_TAPS 40u
+#define MAX_LEN 2048u
+#define MAX_SECTIONS 8u
+#define MAX_N 512u
+
+typedef struct {
+    const uint8_t *p;
+    size_t left;
+} bytes;
+
+static uint32_t take_u32(bytes *b, unsigned width)
+{
+    uint32_t v = 0u;
+    unsigned i;
+    for (i = 0u; i < width && b->left > 0u; ++i, ++b->p, --b->left) {
+        v = (v << 8) | *b->p;
+    }
+    return v;
+}
+
+static double take_f64(bytes *b)
+{
+    double v = 0.0;
+    uint8_t raw[sizeof v] = {0};
+    size_t k = b->left < sizeof raw ? b->left : sizeof raw;
+    memcpy(raw, b->p, k);
+    b->p += k;
+    b->left -= k;
+    memcpy(&v, raw, sizeof v);
+    return v;
+}
+
+/* Either a raw bit pattern (NaN, inf, huge) or a tame value, so both paths get exercised. */
+static double take_value(bytes *b)
+{
+    return (take_u32(b, 1u) & 1u) ? take_f64(b) : (double)(int8_t)take_u32(b, 1u) / 16.0;
+}
+
+/* Same bits, or both NaN (a compiler may commute an addition, which changes a NaN's payload). */
+static int same64(double a, double b)
+{
+    return memcmp(&a, &b, sizeof a) == 0 || (a != a && b != b);
+}
+
+static int same32(float a, float b)
+{
+    return memcmp(&a, &b, sizeof a) == 0 || (a != a && b != b);
+}
+
+static void fuzz_digital(bytes *b, int single)
+{
+    uint32_t delays[MAX_TAPS];
+    double g64[MAX_TAPS];
+    float g32[MAX_TAPS];
+    static double buf64[2][MAX_LEN];
+    static float buf32[2][MAX_LEN];
+    double x64[MAX_N], y64[MAX_N];
+    float x32[MAX_N], y32[MAX_N];
+    ishape_digital_f64 a, c;
+    ishape_digital_f32 a32, c32;
+    const uint32_t n_taps = take_u32(b, 1u) % (MAX_TAPS + 1u);
+    const uint32_t stride = take_u32(b, 1u) & 1u;
+    uint32_t len, n, k, block;
+    double x0;
+    ishape_status st1, st2;
+    for (k = 0u; k < n_taps; ++k) {
+        /* increasing in most cases, arbitrary when stride == 0 */
+        delays[k] = stride ? (k ? delays[k - 1u] : 0u) + take_u32(b, 1u) % 64u : take_u32(b, 2u);
+        g64[k] = take_value(b);
+        g32[k] = (float)g64[k];
+    }
+    len = take_u32(b, 2u) % (MAX_LEN + 1u);
+    x0 = take_value(b);
+    n = take_u32(b, 2u) % (MAX_N + 1u);
+    block = 1u + take_u32(b, 1u) % 64u;
+    for (k = 0u; k < n; ++k) {
+        x64[k] = take_value(b);
+        x32[k] = (float)x64[k];
+    }
+    if (!single) {
+        st1 = ishape_digital_init_f64(&a, delays, g64, n_taps, buf64[0], len);
+        st2 = ishape_digital_init_f64(&c, delays, g64, n_taps, buf64[1], len);
+        if (st1 != st2 || st1 > 0 || st1 < ISHAPE_ERR_STEADY) {
+            abort();
+        }
+        if (ishape_digital_reset_f64(&a, x0) != ishape_digital_reset_f64(&c, x0)) {
+            abort();
+        }
+        memcpy(y64, x64, sizeof y64);
+        for (k = 0u; k < n; k += block) {
+            ishape_digital_process_f64(&c, y64 + k, y64 + k, n - k < block ? n - k : block);
+        }
+        for (k = 0u; k < n; ++k) {
+            if (!same64(ishape_digital_step_f64(&a, x64[k]), y64[k])) {
+                abort();
+            }
+        }
+    } else {
+        st1 = ishape_digital_init_f32(&a32, delays, g32, n_taps, buf32[0], len);
+        st2 = ishape_digital_init_f32(&c32, delays, g32, n_taps, buf32[1], len);
+        if (st1 != st2 || st1 > 0 || st1 < ISHAPE_ERR_STEADY) {
+            abort();
+        }
+        if (ishape_digital_reset_f32(&a32, (float)x0) != ishape_digital_reset_f32(&c32, (float)x0)) {
+            abort();
+        }
+        memcpy(y32, x32, sizeof y32);
+        for (k = 0u; k < n; k += block) {
+            ishape_digital_process_f32(&c32, y32 + k, y32 + k, n - k < block ? n - k : block);
+        }
+        for (k = 0u; k < n; ++k) {
+            if (!same32(ishape_digital_step_f32(&a32, x32[k]), y32[k])) {
+                abort();
+            }
+        }
+    }
+}
+
+static void fuzz_sos(bytes *b, int single)
+{
+    double sos64[6u * MAX_SECTIONS];
+    float sos32[6u * MAX_SECTIONS];
+    double z64[2][2u * MAX_SECTIONS];
+    float z32[2][2u * MAX_SECTIONS];
+    double x64[MAX_N], y64[MAX_N];
+    float x32[MAX_N], y32[MAX_N];
+    ishape_sos_f64 a, c;
+    ishape_sos_f32 a32, c32;
+    const uint32_t n_sections = take_u32(b, 1u) % (MAX_SECTIONS + 1u);
+    const uint32_t force_a0 = take_u32(b, 1u) & 1u;
+    uint32_t k, n, block;
+    double x0;
+    for (k = 0u; k < 6u * n_sections; ++k) {
+        sos64[k] = (force_a0 && k % 6u == 3u) ? 1.0 : take_value(b);
+        sos32[k] = (float)sos64[k];
+    }
+    x0 = take_value(b);
+    n = take_u32(b, 2u) % (MAX_N + 1u);
+    block = 1u + take_u32(b, 1u) % 64u;
+    for (k = 0u; k < n; ++k) {
+        x64[k] = take_value(b);
+        x32[k] = (float)x64[k];
+    }
+    if (!single) {
+        ishape_status st = ishape_sos_init_f64(&a, sos64, n_sections, z64[0]);
+        if (st != ishape_sos_init_f64(&c, sos64, n_sections, z64[1]) || st > 0
+            || st < ISHAPE_ERR_STEADY) {
+            abort();
+        }
+        if (ishape_sos_reset_f64(&a, x0) != ishape_sos_reset_f64(&c, x0)) {
+            abort();
+        }
+        memcpy(y64, x64, sizeof y64);
+        for (k = 0u; k < n; k += block) {
+            ishape_sos_process_f64(&c, y64 + k, y64 + k, n - k < block ? n - k : block);
+        }
+        for (k = 0u; k < n; ++k) {
+            if (!same64(ishape_sos_step_f64(&a, x64[k]), y64[k])) {
+                abort();
+            }
+        }
+    } else {
+        ishape_status st = ishape_sos_init_f32(&a32, sos32, n_sections, z32[0]);
+        if (st != ishape_sos_init_f32(&c32, sos32, n_sections, z32[1]) || st > 0
+            || st < ISHAPE_ERR_STEADY) {
+            abort();
+        }
+        if (ishape_sos_reset_f32(&a32, (float)x0) != ishape_sos_reset_f32(&c32, (float)x0)) {
+            abort();
+        }
+        memcpy(y32, x32, sizeof y32);
+        for (k = 0u; k < n; k += block) {
+            ishape_sos_process_f32(&c32, y32 + k, y32 + k, n - k < block ? n - k : block);
+        }
+        for (k = 0u; k < n; ++k) {
+            if (!same32(ishape_sos_step_f32(&a32, x32[k]), y32[k])) {
+                abort();
+            }
+        }
+    }
+}
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+{
+    bytes b;
+    uint32_t which;
+    b.p = data;
+    b.left = size;
+    which = take_u32(&b, 1u) % 4u;
+    if (which < 2u) {
+        fuzz_digital(&b, (int)which);
+    } else {
+        fuzz_sos(&b, (int)(which - 2u));
+    }
+    return 0;
+}

@@ -1,0 +1,195 @@
+/*
+ * ishape.h - input shapers for real-time motion control, portable C99.
+ *
+ * Two filters, each in double (_f64) and single (_f32) precision:
+ *
+ *   ishape_digital_*  a digital impulse shaper: y[n] = sum_k gains[k] * x[n - delays[k]],
+ *                     summed in tap order starting from zero, with a ring buffer of past inputs;
+ *   ishape_sos_*      a cascade of second-order sections in direct form II transposed, with
+ *                     scipy's coefficient layout and signs (rows b0 b1 b2 a0 a1 a2, a0 = 1,
+ *                     y = b0 x + z0; z0 = b1 x - a1 y + z1; z1 = b2 x - a2 y) and the state laid
+ *                     out like scipy.signal.sosfilt's zi ([section][2]).
+ *
+ * The library allocates nothing, prints nothing and has no globals: every function works only on
+ * the memory it is given, so instances are reentrant and independent. Coefficient arrays are
+ * read-only and may be shared by any number of instances (one per axis, say) and placed in ROM.
+ *
+ * Verbs, the same for both filters:
+ *   init     check the parameters, store the pointers, clear the state; returns ISHAPE_OK or a
+ *            negative ishape_status. After a failed init the instance passes its input through
+ *            unchanged (step returns x, process copies x to y), so a firmware that ignores the
+ *            status never reads through a bad pointer.
+ *   reset    bumpless start at a command x0: the state becomes the steady state for a constant
+ *            input x0 (the output starts at dc_gain * x0 instead of jumping from 0).
+ *   step     one sample in, one sample out.
+ *   process  n samples; x and y may be the same array (in place); the result is identical,
+ *            bit for bit, to calling step n times.
+ *
+ * Bit-exactness. The arithmetic follows the Python reference (inputshaping.DigitalShaper.shape
+ * and scipy.signal.sosfilt) operation by operation. Compile with floating-point contraction off
+ * (-ffp-contract=off, as the CMake build does) and without -ffast-math, on a target that
+ * evaluates float and double in their own precision (FLT_EVAL_METHOD == 0), and the _f64 results
+ * equal the reference bit for bit.
+ *
+ * Sizes and ranges are given in each comment as [size: n] and as inequalities.
+ */
+#ifndef ISHAPE_H
+#define ISHAPE_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define ISHAPE_VERSION_MAJOR 0
+#define ISHAPE_VERSION_MINOR 1
+
+/* Largest accepted tap count and section count (keeps every size product within 32 bits). */
+#define ISHAPE_MAX_TAPS 65535u
+#define ISHAPE_MAX_SECTIONS 65535u
+/* Largest accepted delay in samples. */
+#define ISHAPE_MAX_DELAY 0x7FFFFFFEu
+
+/*
+ * Number of entries of a digital shaper's ring buffer for a longest delay max_delay and a block
+ * of `block` samples per pass of process() (block >= 1). block = 1 is the minimum memory;
+ * a block of 64 or more lets process() vectorize across samples. Example:
+ *     static double buf[ISHAPE_DIGITAL_BUFFER_LEN(63u, 256u)];
+ */
+#define ISHAPE_DIGITAL_BUFFER_LEN(max_delay, block) ((uint32_t)(max_delay) + (uint32_t)(block))
+/* Number of state entries of an SOS cascade of n_sections sections. */
+#define ISHAPE_SOS_STATE_LEN(n_sections) (2u * (uint32_t)(n_sections))
+/* Number of coefficients of an SOS cascade of n_sections sections. */
+#define ISHAPE_SOS_COEFF_LEN(n_sections) (6u * (uint32_t)(n_sections))
+
+typedef enum ishape_status {
+    ISHAPE_OK = 0,
+    ISHAPE_ERR_NULL = -1,      /* a required pointer is NULL */
+    ISHAPE_ERR_COUNT = -2,     /* n_taps or n_sections is 0 or above its ISHAPE_MAX_ limit */
+    ISHAPE_ERR_DELAYS = -3,    /* delays not strictly increasing, or above ISHAPE_MAX_DELAY */
+    ISHAPE_ERR_NONFINITE = -4, /* a gain, coefficient, x0 or steady state is NaN or infinite */
+    ISHAPE_ERR_BUFFER = -5,    /* buffer_len <= the longest delay */
+    ISHAPE_ERR_A0 = -6,        /* a section's a0 is not exactly 1 */
+    ISHAPE_ERR_STEADY = -7     /* reset(x0 != 0) with a section that has a pole at z = 1 */
+} ishape_status;
+
+/* ---------------------------------------------------------------- digital impulse shaper */
+
+/*
+ * Digital shaper instance. Fill it with ishape_digital_init_*, or statically with
+ * ISHAPE_DIGITAL_STATIC_INIT and a zeroed buffer (that is the state init leaves), in which case
+ * the parameters are trusted as they are.
+ */
+typedef struct ishape_digital_f64 {
+    const uint32_t *delays; /* [size: n_taps] strictly increasing, delays[n_taps-1] < buffer_len */
+    const double *gains;    /* [size: n_taps] finite */
+    double *buffer;         /* [size: buffer_len] past inputs, owned by the caller */
+    uint32_t n_taps;        /* 0 < n_taps <= ISHAPE_MAX_TAPS; 0 after a failed init */
+    uint32_t buffer_len;    /* buffer_len > delays[n_taps - 1] */
+    uint32_t pos;           /* where the next input is written, 0 <= pos < buffer_len */
+} ishape_digital_f64;
+
+typedef struct ishape_digital_f32 {
+    const uint32_t *delays; /* [size: n_taps] strictly increasing, delays[n_taps-1] < buffer_len */
+    const float *gains;     /* [size: n_taps] finite */
+    float *buffer;          /* [size: buffer_len] past inputs, owned by the caller */
+    uint32_t n_taps;        /* 0 < n_taps <= ISHAPE_MAX_TAPS; 0 after a failed init */
+    uint32_t buffer_len;    /* buffer_len > delays[n_taps - 1] */
+    uint32_t pos;           /* where the next input is written, 0 <= pos < buffer_len */
+} ishape_digital_f32;
+
+/* Static initializer: ishape_digital_f64 s = ISHAPE_DIGITAL_STATIC_INIT(d, g, 16u, buf, len); */
+#define ISHAPE_DIGITAL_STATIC_INIT(delays, gains, n_taps, buffer, buffer_len) \
+    { (delays), (gains), (buffer), (n_taps), (buffer_len), 0u }
+
+/*
+ * Check the parameters, store them in *s and clear the history (reset to 0).
+ *   s          instance, not NULL
+ *   delays     [size: n_taps] strictly increasing, delays[n_taps - 1] <= ISHAPE_MAX_DELAY
+ *   gains      [size: n_taps] finite
+ *   n_taps     0 < n_taps <= ISHAPE_MAX_TAPS
+ *   buffer     [size: buffer_len] caller-owned history
+ *   buffer_len buffer_len > delays[n_taps - 1]; see ISHAPE_DIGITAL_BUFFER_LEN
+ * Returns ISHAPE_OK, or ISHAPE_ERR_NULL, _COUNT, _DELAYS, _NONFINITE, _BUFFER.
+ */
+ishape_status ishape_digital_init_f64(ishape_digital_f64 *s, const uint32_t *delays,
+                                      const double *gains, uint32_t n_taps, double *buffer,
+                                      uint32_t buffer_len);
+ishape_status ishape_digital_init_f32(ishape_digital_f32 *s, const uint32_t *delays,
+                                      const float *gains, uint32_t n_taps, float *buffer,
+                                      uint32_t buffer_len);
+
+/*
+ * Fill the history with x0 (finite), so the output starts at sum(gains) * x0.
+ * Returns ISHAPE_OK, ISHAPE_ERR_NULL, or ISHAPE_ERR_NONFINITE (state left unchanged).
+ */
+ishape_status ishape_digital_reset_f64(ishape_digital_f64 *s, double x0);
+ishape_status ishape_digital_reset_f32(ishape_digital_f32 *s, float x0);
+
+/* One sample: store x, return sum_k gains[k] * x[n - delays[k]]. */
+double ishape_digital_step_f64(ishape_digital_f64 *s, double x);
+float ishape_digital_step_f32(ishape_digital_f32 *s, float x);
+
+/*
+ * n samples: x [size: n] in, y [size: n] out; y == x is allowed (other overlaps are not).
+ * Equal, bit for bit, to n calls of step. Works in blocks of buffer_len - delays[n_taps - 1]
+ * samples (see ISHAPE_DIGITAL_BUFFER_LEN).
+ */
+void ishape_digital_process_f64(ishape_digital_f64 *s, const double *x, double *y, size_t n);
+void ishape_digital_process_f32(ishape_digital_f32 *s, const float *x, float *y, size_t n);
+
+/* ---------------------------------------------------------------- SOS cascade (DF2T) */
+
+typedef struct ishape_sos_f64 {
+    const double *sos; /* [size: 6 * n_sections] rows b0 b1 b2 a0 a1 a2, finite, a0 == 1 */
+    double *state;     /* [size: 2 * n_sections] like scipy's zi: state[2 i], state[2 i + 1] */
+    uint32_t n_sections; /* 0 < n_sections <= ISHAPE_MAX_SECTIONS; 0 after a failed init */
+} ishape_sos_f64;
+
+typedef struct ishape_sos_f32 {
+    const float *sos;  /* [size: 6 * n_sections] rows b0 b1 b2 a0 a1 a2, finite, a0 == 1 */
+    float *state;      /* [size: 2 * n_sections] like scipy's zi: state[2 i], state[2 i + 1] */
+    uint32_t n_sections; /* 0 < n_sections <= ISHAPE_MAX_SECTIONS; 0 after a failed init */
+} ishape_sos_f32;
+
+/* Static initializer (zeroed state): ishape_sos_f64 s = ISHAPE_SOS_STATIC_INIT(sos, zi, 2u); */
+#define ISHAPE_SOS_STATIC_INIT(sos, state, n_sections) { (sos), (state), (n_sections) }
+
+/*
+ * Check the coefficients, store them in *s and zero the state.
+ *   sos        [size: 6 * n_sections] finite, a0 == 1 in every row
+ *   n_sections 0 < n_sections <= ISHAPE_MAX_SECTIONS
+ *   state      [size: 2 * n_sections] caller-owned
+ * Returns ISHAPE_OK, or ISHAPE_ERR_NULL, _COUNT, _NONFINITE, _A0.
+ */
+ishape_status ishape_sos_init_f64(ishape_sos_f64 *s, const double *sos, uint32_t n_sections,
+                                  double *state);
+ishape_status ishape_sos_init_f32(ishape_sos_f32 *s, const float *sos, uint32_t n_sections,
+                                  float *state);
+
+/*
+ * Set the state to the steady state for a constant input x0 (finite). Section by section, with
+ * u the section's input (x0 for the first):
+ *     y  = u * ((b0 + b1 + b2) / (1 + a1 + a2));  z1 = b2 u - a2 y;  z0 = b1 u - a1 y + z1;
+ * and y is the next section's input. x0 == 0 always works and zeroes the state.
+ * Returns ISHAPE_OK, ISHAPE_ERR_NULL, ISHAPE_ERR_NONFINITE or ISHAPE_ERR_STEADY; on an error the
+ * state is zeroed.
+ */
+ishape_status ishape_sos_reset_f64(ishape_sos_f64 *s, double x0);
+ishape_status ishape_sos_reset_f32(ishape_sos_f32 *s, float x0);
+
+/* One sample through every section. */
+double ishape_sos_step_f64(ishape_sos_f64 *s, double x);
+float ishape_sos_step_f32(ishape_sos_f32 *s, float x);
+
+/* n samples: x [size: n] in, y [size: n] out; y == x allowed; equal to n calls of step. */
+void ishape_sos_process_f64(ishape_sos_f64 *s, const double *x, double *y, size_t n);
+void ishape_sos_process_f32(ishape_sos_f32 *s, const float *x, float *y, size_t n);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* ISHAPE_H */

@@ -1,0 +1,153 @@
+/* Digital impulse shaper, single precision. digital_f64.c is the same code in double. */
+#include <math.h>
+#include <string.h>
+
+#include "ishape.h"
+
+/* Below this many samples per pass, process() runs step() sample by sample. */
+#define BLOCK_MIN 16u
+/* Samples per pass at most, so the output block stays in the L1 cache. */
+#define BLOCK_MAX 512u
+
+static void make_inert(ishape_digital_f32 *s)
+{
+    s->delays = NULL;
+    s->gains = NULL;
+    s->buffer = NULL;
+    s->n_taps = 0u;
+    s->buffer_len = 0u;
+    s->pos = 0u;
+}
+
+ishape_status ishape_digital_init_f32(ishape_digital_f32 *s, const uint32_t *delays,
+                                      const float *gains, uint32_t n_taps, float *buffer,
+                                      uint32_t buffer_len)
+{
+    uint32_t k;
+    if (s == NULL) {
+        return ISHAPE_ERR_NULL;
+    }
+    make_inert(s);
+    if (delays == NULL || gains == NULL || buffer == NULL) {
+        return ISHAPE_ERR_NULL;
+    }
+    if (n_taps == 0u || n_taps > ISHAPE_MAX_TAPS) {
+        return ISHAPE_ERR_COUNT;
+    }
+    for (k = 0u; k < n_taps; ++k) {
+        if (!isfinite(gains[k])) {
+            return ISHAPE_ERR_NONFINITE;
+        }
+        if (delays[k] > ISHAPE_MAX_DELAY || (k > 0u && delays[k] <= delays[k - 1u])) {
+            return ISHAPE_ERR_DELAYS;
+        }
+    }
+    if (buffer_len <= delays[n_taps - 1u]) {
+        return ISHAPE_ERR_BUFFER;
+    }
+    s->delays = delays;
+    s->gains = gains;
+    s->buffer = buffer;
+    s->n_taps = n_taps;
+    s->buffer_len = buffer_len;
+    return ishape_digital_reset_f32(s, 0.0f);
+}
+
+ishape_status ishape_digital_reset_f32(ishape_digital_f32 *s, float x0)
+{
+    uint32_t i;
+    if (s == NULL) {
+        return ISHAPE_ERR_NULL;
+    }
+    if (!isfinite(x0)) {
+        return ISHAPE_ERR_NONFINITE;
+    }
+    for (i = 0u; i < s->buffer_len; ++i) {
+        s->buffer[i] = x0;
+    }
+    s->pos = 0u;
+    return ISHAPE_OK;
+}
+
+float ishape_digital_step_f32(ishape_digital_f32 *s, float x)
+{
+    const uint32_t pos = s->pos;
+    const uint32_t len = s->buffer_len;
+    const uint32_t *d = s->delays;
+    const float *g = s->gains;
+    const float *b = s->buffer;
+    float acc = 0.0f;
+    uint32_t k;
+    if (s->n_taps == 0u) {
+        return x;
+    }
+    s->buffer[pos] = x;
+    for (k = 0u; k < s->n_taps; ++k) {
+        const uint32_t i = pos >= d[k] ? pos - d[k] : pos + (len - d[k]);
+        acc += g[k] * b[i];
+    }
+    s->pos = pos + 1u == len ? 0u : pos + 1u;
+    return acc;
+}
+
+/* y[j] += g * b[j] for j < m: the tap-outer loop of process(), which vectorizes across samples. */
+static void add_tap(float *restrict y, const float *restrict b, float g, size_t m)
+{
+    size_t j;
+    for (j = 0u; j < m; ++j) {
+        y[j] += g * b[j];
+    }
+}
+
+void ishape_digital_process_f32(ishape_digital_f32 *s, const float *x, float *y, size_t n)
+{
+    const uint32_t len = s->buffer_len;
+    uint32_t block;
+    if (x == NULL || y == NULL) {
+        return;
+    }
+    if (s->n_taps == 0u) {
+        if (x != y && n > 0u) {
+            memmove(y, x, n * sizeof *y);
+        }
+        return;
+    }
+    /* Writing a block of c inputs overwrites the c oldest entries; the oldest the block's first
+     * output reads is delays[n_taps - 1] back, so c <= len - delays[n_taps - 1]. */
+    block = len - s->delays[s->n_taps - 1u];
+    if (block < BLOCK_MIN) {
+        size_t j;
+        for (j = 0u; j < n; ++j) {
+            y[j] = ishape_digital_step_f32(s, x[j]);
+        }
+        return;
+    }
+    if (block > BLOCK_MAX) {
+        block = BLOCK_MAX;
+    }
+    while (n > 0u) {
+        const uint32_t pos = s->pos;
+        size_t c = n < block ? n : block;
+        size_t j;
+        uint32_t k;
+        if (c > (size_t)(len - pos)) {
+            c = len - pos;
+        }
+        /* copy the inputs first: with y == x they are overwritten below */
+        memcpy(s->buffer + pos, x, c * sizeof *x);
+        for (j = 0u; j < c; ++j) {
+            y[j] = 0.0f;
+        }
+        for (k = 0u; k < s->n_taps; ++k) {
+            const uint32_t d = s->delays[k];
+            const uint32_t start = pos >= d ? pos - d : pos + (len - d);
+            const size_t first = c < (size_t)(len - start) ? c : (size_t)(len - start);
+            add_tap(y, s->buffer + start, s->gains[k], first);
+            add_tap(y + first, s->buffer, s->gains[k], c - first);
+        }
+        s->pos = pos + (uint32_t)c == len ? 0u : pos + (uint32_t)c;
+        x += c;
+        y += c;
+        n -= c;
+    }
+}

@@ -1,0 +1,159 @@
+/* SOS cascade in direct form II transposed, single precision. sos_f64.c is the same in double. */
+#include <math.h>
+#include <string.h>
+
+#include "ishape.h"
+
+/* Samples per pass through the sections, so the block stays in the L1 cache. */
+#define BLOCK 1024u
+
+ishape_status ishape_sos_init_f32(ishape_sos_f32 *s, const float *sos, uint32_t n_sections,
+                                  float *state)
+{
+    uint32_t i;
+    if (s == NULL) {
+        return ISHAPE_ERR_NULL;
+    }
+    s->sos = NULL;
+    s->state = NULL;
+    s->n_sections = 0u;
+    if (sos == NULL || state == NULL) {
+        return ISHAPE_ERR_NULL;
+    }
+    if (n_sections == 0u || n_sections > ISHAPE_MAX_SECTIONS) {
+        return ISHAPE_ERR_COUNT;
+    }
+    for (i = 0u; i < 6u * n_sections; ++i) {
+        if (!isfinite(sos[i])) {
+            return ISHAPE_ERR_NONFINITE;
+        }
+    }
+    for (i = 0u; i < n_sections; ++i) {
+        if (sos[6u * i + 3u] != 1.0f) {
+            return ISHAPE_ERR_A0;
+        }
+    }
+    s->sos = sos;
+    s->state = state;
+    s->n_sections = n_sections;
+    return ishape_sos_reset_f32(s, 0.0f);
+}
+
+ishape_status ishape_sos_reset_f32(ishape_sos_f32 *s, float x0)
+{
+    uint32_t i;
+    float u = x0;
+    ishape_status status = ISHAPE_OK;
+    if (s == NULL) {
+        return ISHAPE_ERR_NULL;
+    }
+    if (!isfinite(x0)) {
+        return ISHAPE_ERR_NONFINITE;
+    }
+    for (i = 0u; i < 2u * s->n_sections; ++i) {
+        s->state[i] = 0.0f;
+    }
+    if (x0 == 0.0f) {
+        return ISHAPE_OK;
+    }
+    for (i = 0u; i < s->n_sections && status == ISHAPE_OK; ++i) {
+        const float *c = s->sos + 6u * i;
+        float *z = s->state + 2u * i;
+        const float den = 1.0f + c[4] + c[5];
+        float y;
+        if (den == 0.0f) {
+            status = ISHAPE_ERR_STEADY;
+            break;
+        }
+        y = u * ((c[0] + c[1] + c[2]) / den);
+        z[1] = c[2] * u - c[5] * y;
+        z[0] = c[1] * u - c[4] * y + z[1];
+        if (!isfinite(y) || !isfinite(z[0]) || !isfinite(z[1])) {
+            status = ISHAPE_ERR_NONFINITE;
+        }
+        u = y;
+    }
+    if (status != ISHAPE_OK) {
+        for (i = 0u; i < 2u * s->n_sections; ++i) {
+            s->state[i] = 0.0f;
+        }
+    }
+    return status;
+}
+
+float ishape_sos_step_f32(ishape_sos_f32 *s, float x)
+{
+    uint32_t i;
+    for (i = 0u; i < s->n_sections; ++i) {
+        const float *c = s->sos + 6u * i;
+        float *z = s->state + 2u * i;
+        const float y = c[0] * x + z[0];
+        z[0] = c[1] * x - c[4] * y + z[1];
+        z[1] = c[2] * x - c[5] * y;
+        x = y;
+    }
+    return x;
+}
+
+/* Two sections over the block with the state in registers, so the CPU overlaps their
+ * recurrences; the arithmetic is step()'s, in the same order. */
+static void pair(const float *c, float *z, float *y, size_t n)
+{
+    const float b0 = c[0], b1 = c[1], b2 = c[2], a1 = c[4], a2 = c[5];
+    const float d0 = c[6], d1 = c[7], d2 = c[8], e1 = c[10], e2 = c[11];
+    float z0 = z[0], z1 = z[1], w0 = z[2], w1 = z[3];
+    size_t j;
+    for (j = 0u; j < n; ++j) {
+        const float x = y[j];
+        const float t = b0 * x + z0;
+        float u;
+        z0 = b1 * x - a1 * t + z1;
+        z1 = b2 * x - a2 * t;
+        u = d0 * t + w0;
+        w0 = d1 * t - e1 * u + w1;
+        w1 = d2 * t - e2 * u;
+        y[j] = u;
+    }
+    z[0] = z0;
+    z[1] = z1;
+    z[2] = w0;
+    z[3] = w1;
+}
+
+static void single(const float *c, float *z, float *y, size_t n)
+{
+    const float b0 = c[0], b1 = c[1], b2 = c[2], a1 = c[4], a2 = c[5];
+    float z0 = z[0], z1 = z[1];
+    size_t j;
+    for (j = 0u; j < n; ++j) {
+        const float x = y[j];
+        const float t = b0 * x + z0;
+        z0 = b1 * x - a1 * t + z1;
+        z1 = b2 * x - a2 * t;
+        y[j] = t;
+    }
+    z[0] = z0;
+    z[1] = z1;
+}
+
+void ishape_sos_process_f32(ishape_sos_f32 *s, const float *x, float *y, size_t n)
+{
+    uint32_t i;
+    if (x == NULL || y == NULL || n == 0u) {
+        return;
+    }
+    if (x != y) {
+        memmove(y, x, n * sizeof *y);
+    }
+    while (n > 0u) {
+        const size_t c = n < BLOCK ? n : BLOCK;
+        for (i = 0u; i + 1u < s->n_sections; i += 2u) {
+            pair(s->sos + 6u * i, s->state + 2u * i, y, c);
+        }
+        if (i < s->n_sections) {
+            single(s->sos + 6u * i, s->state + 2u * i, y, c);
+        }
+        y += c;
+        n -= c;
+    }
+}
