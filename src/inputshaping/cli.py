@@ -157,6 +157,13 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_serve(args: argparse.Namespace) -> int:
+    from inputshaping import web
+
+    web.serve(args.host, args.port)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``inputshaping`` command."""
     parser = _Parser(prog="inputshaping", description="Design, check and deploy input shapers.")
@@ -182,6 +189,12 @@ def build_parser() -> argparse.ArgumentParser:
     sens.add_argument("--json", action="store_true", help="print the metrics as JSON")
     sens.add_argument("-o", "--out", help="write the plot (PNG) here")
     sens.set_defaults(func=_cmd_sensitivity)
+
+    srv = verbs.add_parser("serve", help="start the shaper designer in the browser")
+    srv.add_argument("--port", type=int, default=8765, help="TCP port (default 8765)")
+    srv.add_argument("--host", default="127.0.0.1",
+                     help="interface to bind (default 127.0.0.1: this machine only)")
+    srv.set_defaults(func=_cmd_serve)
 
     from inputshaping import reproduce
 

@@ -1,0 +1,75 @@
+"""The shaper designer in the browser: a small ASGI app (FastAPI + uvicorn) over the library.
+
+``inputshaping serve [--port 8765] [--host 127.0.0.1]`` starts it; the endpoints are listed in
+:mod:`inputshaping.web.app` and at ``/docs``. The page adds no numerics of its own: every number
+it shows comes from the library's functions.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import Any
+
+from inputshaping import _validation as check
+
+__all__ = ["create_app", "running", "serve"]
+
+DEFAULT_HOST = "127.0.0.1"
+DEFAULT_PORT = 8765
+
+
+def create_app() -> Any:
+    """Build the designer's ASGI app (see :mod:`inputshaping.web.app`)."""
+    from inputshaping.web.app import create_app as build
+
+    return build()
+
+
+def _config(host: str, port: int) -> Any:
+    import uvicorn
+
+    port = check.integer("port", port, 0, 65535)
+    return uvicorn.Config(create_app(), host=host, port=port, log_level="warning",
+                          access_log=False)
+
+
+def serve(host: str = DEFAULT_HOST, port: int = DEFAULT_PORT) -> None:
+    """Serve the designer until interrupted; prints its address first.
+
+    Parameters
+    ----------
+    host : str, optional
+        Interface to bind; the default, ``127.0.0.1``, is reachable from this machine only.
+    port : int, optional
+        TCP port, 0..65535 (0: any free port).
+    """
+    import uvicorn
+
+    server = uvicorn.Server(_config(host, port))
+    print(f"inputshaping designer on http://{host}:{port}/  (Ctrl-C stops it)", flush=True)
+    server.run()
+
+
+@contextmanager
+def running(host: str = DEFAULT_HOST, port: int = 0) -> Iterator[str]:
+    """Run the designer in a background thread; yields its base URL, stops it on exit.
+
+    For tests and the screenshot script; ``port=0`` takes any free port.
+    """
+    import uvicorn
+
+    server = uvicorn.Server(_config(host, port))
+    thread = threading.Thread(target=server.run, daemon=True)
+    thread.start()
+    try:
+        while not server.started:
+            if not thread.is_alive():
+                raise RuntimeError("the designer's server did not start")
+            thread.join(0.02)
+        bound = server.servers[0].sockets[0].getsockname()
+        yield f"http://{bound[0]}:{bound[1]}"
+    finally:
+        server.should_exit = True
+        thread.join(10)

@@ -1,0 +1,272 @@
+"""What the designer page shows, computed by the library: designs, curves, surface, responses.
+
+Every function here validates its inputs with the library's checks and reports a bad value as a
+:class:`FieldError` naming the request field; grid sizes and shaper counts are capped
+(:data:`LIMITS`) so one request cannot tie up the machine.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from inputshaping import _validation as check
+from inputshaping import schema, sensitivity
+from inputshaping.systems import SecondOrder
+from inputshaping.web.catalog import KINDS, Context, Kind, params
+
+# caps on what one request may ask for: (lowest, highest)
+LIMITS: dict[str, tuple[int, int]] = {
+    "shapers": (1, 6),
+    "curve_points": (16, 2001),
+    "surface_frequencies": (8, 301),
+    "surface_dampings": (8, 151),
+    "response_samples": (100, 20000),
+}
+# points per side of the box grid for the robust area and the worst V in the box
+BOX_POINTS = 61
+# the band search stops at this multiple of the nominal frequency
+BAND_MAX_SCALE = 4.0
+# a step response has settled once it stays within this fraction of its final value
+SETTLE_BAND = 0.01
+
+
+class FieldError(ValueError):
+    """A request value is out of range; ``field`` names it (``"shapers[1].params.vtol"``)."""
+
+    def __init__(self, field: str, message: str) -> None:
+        super().__init__(f"{field}: {message}")
+        self.field = field
+        self.message = message
+
+
+@contextmanager
+def field(name: str, subfields: Sequence[str] = ()) -> Iterator[None]:
+    """Report the library's ParameterError/DesignError as a FieldError on `name`.
+
+    When the message starts with one of `subfields` (the library names its parameter first),
+    the error is put on ``name.params.<that parameter>``.
+    """
+    try:
+        yield
+    except (check.ParameterError, check.DesignError) as exc:
+        text = str(exc)
+        sub = next((s for s in subfields if text.startswith(f"{s} ")), None)
+        raise FieldError(f"{name}.params.{sub}" if sub else name, text) from None
+
+
+def limited(name: str, value: Any, limit: str) -> int:
+    """Check an integer against its cap in :data:`LIMITS`."""
+    low, high = LIMITS[limit]
+    with field(name):
+        return check.integer(name.rsplit(".", 1)[-1], value, low, high)
+
+
+def context(frequency: Any, damping: Any, frequency_range: Any, damping_range: Any,
+            vtol: Any) -> Context:
+    """Check the nominal mode, the box (default: +-20 % in frequency) and the tolerance."""
+    with field("system.frequency"):
+        f = check.frequency(frequency)
+    with field("system.damping"):
+        z = check.damping(damping)
+    with field("vtol"):
+        v = check.fraction("vtol", vtol)
+    with field("box.frequency"):
+        fr = (0.8 * f, 1.2 * f) if frequency_range is None else check.interval(
+            "box.frequency", frequency_range)
+    with field("box.damping"):
+        zr = (max(0.0, z - 0.02), min(0.99, z + 0.02)) if damping_range is None else (
+            check.interval("box.damping", damping_range, high=1.0, closed_low=True))
+    return Context(f, z, fr, zr, v)
+
+
+def design_one(ctx: Context, spec: Mapping[str, Any], name: str) -> Any:
+    """Design one shaper (``{"kind": ..., "params": {...}}``); errors name field `name`."""
+    with field(f"{name}.kind"):
+        kind = KINDS[check.choice("kind", spec.get("kind"), tuple(KINDS))]
+    with field(name, [p.name for p in kind.params]):
+        return kind.build(ctx, params(kind, spec.get("params") or {}))
+
+
+def design(ctx: Context, specs: Sequence[Mapping[str, Any]]) -> list[Any]:
+    """Design each requested shaper for the context (at most the cap of :data:`LIMITS`)."""
+    limited("shapers", len(specs), "shapers")
+    return [design_one(ctx, spec, f"shapers[{i}]") for i, spec in enumerate(specs)]
+
+
+def kind_of(spec: Mapping[str, Any]) -> Kind:
+    """The catalog entry of a (checked) spec."""
+    return KINDS[spec["kind"]]
+
+
+def floats(values: ArrayLike) -> list[Any]:
+    """An array as a JSON list, non-finite values as null."""
+    a = np.asarray(values, dtype=float)
+    if a.ndim > 1:
+        return [floats(row) for row in a]
+    return [x if math.isfinite(x) else None for x in np.atleast_1d(a).tolist()]
+
+
+def _is_impulse(shaper: Any) -> bool:
+    return hasattr(shaper, "times") and hasattr(shaper, "amplitudes")
+
+
+def _band(shaper: Any, ctx: Context, along: str) -> dict[str, Any]:
+    band = sensitivity.robust_band(shaper, ctx.frequency, ctx.damping, ctx.vtol, along=along,
+                                   max_scale=BAND_MAX_SCALE)
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+            for k, v in asdict(band).items()}
+
+
+@dataclass(frozen=True)
+class Grids:
+    """Sizes of the curves and of the surface (checked against :data:`LIMITS`)."""
+
+    curve: int
+    surface_frequencies: int
+    surface_dampings: int
+    response_samples: int
+
+    @classmethod
+    def checked(cls, curve: Any, surface_frequencies: Any, surface_dampings: Any,
+                response_samples: Any) -> Grids:
+        """Check each size against its cap; the field names are the request's."""
+        return cls(limited("grid.curve", curve, "curve_points"),
+                   limited("grid.surface_frequencies", surface_frequencies,
+                           "surface_frequencies"),
+                   limited("grid.surface_dampings", surface_dampings, "surface_dampings"),
+                   limited("grid.response_samples", response_samples, "response_samples"))
+
+
+def _frequency_axis(ctx: Context, n: int) -> NDArray[np.float64]:
+    return np.linspace(0.0, max(2.0 * ctx.frequency, 1.25 * ctx.frequency_range[1]), n)
+
+
+def _damping_axis(ctx: Context, n: int) -> NDArray[np.float64]:
+    top = min(0.95, max(2.0 * ctx.damping, 1.25 * ctx.damping_range[1], 0.1))
+    return np.linspace(0.0, top, n)
+
+
+def _scale_axis(ctx: Context, n: int) -> NDArray[np.float64]:
+    top = 2.0 if ctx.damping == 0 else min(2.0, 0.999 / ctx.damping)
+    return np.linspace(0.0, top, n)
+
+
+def _response_window(ctx: Context, shapers: Sequence[Any]) -> float:
+    """Long enough to show every shaped step end and a few periods after it."""
+    longest = max((s.duration for s in shapers if _is_impulse(s)), default=0.0)
+    return 1.25 * longest + 3.0 / ctx.frequency
+
+
+def _shaped_step(shaper: Any, n: int, fs: float) -> NDArray[np.float64]:
+    step = np.ones(n)
+    out = shaper.shape(step, fs) if _is_impulse(shaper) else shaper.shape(step)
+    out = np.asarray(out, dtype=float)[:n]
+    return np.concatenate([out, np.full(n - out.size, out[-1])]) if out.size < n else out
+
+
+def step_metrics(t: NDArray[np.float64], y: NDArray[np.float64]) -> dict[str, Any]:
+    """Settling time (within :data:`SETTLE_BAND` of 1 for good) and overshoot of a step."""
+    outside = np.flatnonzero(np.abs(y - 1.0) > SETTLE_BAND)
+    if outside.size == 0:
+        settle: float | None = 0.0
+    elif outside[-1] == y.size - 1:
+        settle = None
+    else:
+        settle = float(t[outside[-1] + 1])
+    return {"settling_time": settle, "overshoot": float(max(0.0, y.max() - 1.0))}
+
+
+def _response(ctx: Context, shapers: Sequence[Any], samples: int) -> dict[str, Any]:
+    """Shaped (and unshaped) step responses of the nominal mode, simulated by the library."""
+    plant = SecondOrder(ctx.frequency, ctx.damping)
+    window = _response_window(ctx, shapers)
+    traces = []
+    for i, s in enumerate([None, *shapers]):
+        if s is None or _is_impulse(s):
+            fs, n = (samples - 1) / window, samples
+        else:
+            fs = float(s.fs)
+            n = math.ceil(window * fs) + 1
+        if n > LIMITS["response_samples"][1]:
+            raise FieldError(f"shapers[{i - 1}]",
+                             f"its step response needs {n} samples at fs={fs:g} Hz (cap "
+                             f"{LIMITS['response_samples'][1]}): lower fs")
+        command = np.ones(n) if s is None else _shaped_step(s, n, fs)
+        t = np.arange(n) / fs
+        y = plant.simulate(command, fs)
+        traces.append({"name": "unshaped" if s is None else s.name, "time": floats(t),
+                       "command": floats(command), "output": floats(y),
+                       **step_metrics(t, y)})
+    return {"kind": "step", "window": window, "traces": traces}
+
+
+def _summary(shaper: Any, ctx: Context, response: Mapping[str, Any]) -> dict[str, Any]:
+    fr, zr = ctx.frequency_range, ctx.damping_range
+    box = sensitivity.sensitivity_surface(shaper, np.linspace(*fr, BOX_POINTS),
+                                          np.linspace(*zr, BOX_POINTS))
+    return {
+        "name": shaper.name,
+        "n_impulses": shaper.n_impulses if _is_impulse(shaper) else None,
+        "duration": shaper.duration if _is_impulse(shaper) else None,
+        "residual_nominal": float(sensitivity.residual_vibration(shaper, ctx.frequency,
+                                                                 ctx.damping)),
+        "band_frequency": _band(shaper, ctx, "frequency"),
+        "band_diagonal": _band(shaper, ctx, "diagonal"),
+        "robust_area_box": sensitivity.robust_area(shaper, fr, zr, ctx.vtol, n=BOX_POINTS),
+        "worst_in_box": float(box.vibration.max()),
+        "settling_time": response["settling_time"],
+        "overshoot": response["overshoot"],
+    }
+
+
+def _shape_picture(shaper: Any, frequencies: NDArray[np.float64]) -> dict[str, Any]:
+    if _is_impulse(shaper):
+        return {"impulses": {"times": floats(shaper.times),
+                             "amplitudes": floats(shaper.amplitudes)}}
+    return {"frequency_response": {
+        "frequency": floats(frequencies),
+        "magnitude": floats(np.abs(shaper.frequency_response(frequencies)))}}
+
+
+def analyze(ctx: Context, specs: Sequence[Mapping[str, Any]], shapers: Sequence[Any],
+            grids: Grids, selected: Any) -> dict[str, Any]:
+    """Everything the page plots and tabulates for the designed `shapers`."""
+    with field("selected"):
+        sel = check.integer("selected", selected, 0, len(shapers) - 1)
+    f = _frequency_axis(ctx, grids.curve)
+    s = _scale_axis(ctx, grids.curve)
+    response = _response(ctx, shapers, grids.response_samples)
+    surf_f = _frequency_axis(ctx, grids.surface_frequencies)
+    surf_z = _damping_axis(ctx, grids.surface_dampings)
+    surface = sensitivity.sensitivity_surface(shapers[sel], surf_f, surf_z)
+    items = []
+    for spec, shaper, trace in zip(specs, shapers, response["traces"][1:], strict=True):
+        kind = kind_of(spec)
+        items.append({
+            "kind": kind.name, "family": kind.family, "label": kind.label,
+            "shaper": schema.to_dict(shaper),
+            "metrics": _summary(shaper, ctx, trace),
+            "frequency_curve": floats(sensitivity.sensitivity_curve(
+                shaper, f, ctx.damping).vibration),
+            "diagonal_curve": floats(sensitivity.diagonal_curve(
+                shaper, ctx.frequency, ctx.damping, s).vibration),
+            **_shape_picture(shaper, f),
+        })
+    return {
+        "nominal": {"frequency": ctx.frequency, "damping": ctx.damping},
+        "box": {"frequency": list(ctx.frequency_range), "damping": list(ctx.damping_range)},
+        "vtol": ctx.vtol,
+        "frequency": floats(f),
+        "scale": floats(s),
+        "shapers": items,
+        "surface": {"shaper": sel, "name": shapers[sel].name, "frequency": floats(surf_f),
+                    "damping": floats(surf_z), "vibration": floats(surface.vibration.T)},
+        "response": response,
+    }

@@ -1,0 +1,191 @@
+"""The designer's ASGI app: the page, its static files and the JSON endpoints.
+
+Endpoints (documented with their schemas at ``/docs`` and ``/openapi.json``):
+
+``GET /``
+    The page (``static/index.html``); ``/static/app.js`` its script; ``/static/plotly.min.js``
+    plotly.js as shipped inside the installed ``plotly`` package (no internet needed).
+``GET /api/catalog``
+    The shapers on offer with their parameters, and the caps on a request.
+``POST /api/design``
+    Design shapers for a system; answers the shaper JSON of each (the library's schema).
+``POST /api/analyze``
+    Everything the page shows: impulses or frequency responses, sensitivity along frequency and
+    along the diagonal, the frequency x damping surface of one shaper, step responses and a
+    table of metrics.
+``POST /api/export``
+    One shaper as a download: the shaper JSON.
+
+Bad input is answered with HTTP 422 and ``{"detail": [{"field": ..., "message": ...}]}``; any
+other failure with 500 and a fixed message (the traceback goes to the server's log only).
+Nothing from a request is written to disk.
+"""
+
+from __future__ import annotations
+
+import logging
+import re
+from importlib import resources
+from pathlib import Path
+from typing import Any, Literal
+
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import FileResponse, JSONResponse, Response
+from fastapi.staticfiles import StaticFiles
+from pydantic import BaseModel, ConfigDict, Field
+
+from inputshaping import schema
+from inputshaping.web import analysis
+from inputshaping.web.catalog import KINDS
+
+STATIC = Path(__file__).parent / "static"
+log = logging.getLogger("inputshaping.web")
+
+
+class _Body(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class SystemIn(_Body):
+    """The machine: one vibration mode."""
+
+    frequency: float = Field(1.0, description="natural frequency [Hz], > 0")
+    damping: float = Field(0.0, description="damping ratio, in [0, 1)")
+
+
+class BoxIn(_Body):
+    """The uncertainty box the shapers are judged (and the robust shaper designed) on."""
+
+    frequency: tuple[float, float] | None = Field(
+        None, description="frequency range [Hz]; default nominal +-20 %")
+    damping: tuple[float, float] | None = Field(
+        None, description="damping range; default nominal +-0.02")
+
+
+class ShaperIn(_Body):
+    """One shaper: a kind of ``/api/catalog`` and its parameters (defaults from the catalog)."""
+
+    kind: str = Field(description="a name from /api/catalog, e.g. 'zvd'")
+    params: dict[str, float | int | str] = Field(default_factory=dict)
+
+
+class GridIn(_Body):
+    """Sizes of the computed curves (capped, see /api/catalog)."""
+
+    curve: int = 801
+    surface_frequencies: int = 121
+    surface_dampings: int = 61
+    response_samples: int = 1500
+
+
+class DesignIn(_Body):
+    """Shapers to design for a system."""
+
+    system: SystemIn = SystemIn()
+    box: BoxIn = BoxIn()
+    vtol: float = Field(0.05, description="tolerated residual vibration, in (0, 1)")
+    shapers: list[ShaperIn]
+
+
+class AnalyzeIn(DesignIn):
+    """Shapers to design and compare."""
+
+    selected: int = Field(0, description="index of the shaper whose surface is drawn")
+    grid: GridIn = GridIn()
+
+
+class ExportIn(_Body):
+    """One shaper to download."""
+
+    system: SystemIn = SystemIn()
+    box: BoxIn = BoxIn()
+    vtol: float = 0.05
+    shaper: ShaperIn
+    format: Literal["json"] = "json"
+
+
+def _context(body: DesignIn | ExportIn) -> Any:
+    return analysis.context(body.system.frequency, body.system.damping, body.box.frequency,
+                            body.box.damping, body.vtol)
+
+
+def _specs(shapers: list[ShaperIn]) -> list[dict[str, Any]]:
+    return [s.model_dump() for s in shapers]
+
+
+def _unprocessable(errors: list[dict[str, str]]) -> JSONResponse:
+    return JSONResponse({"detail": errors}, status_code=422)
+
+
+def _loc(loc: tuple[Any, ...]) -> str:
+    out = ""
+    for part in loc[1:] if loc and loc[0] == "body" else loc:
+        out += f"[{part}]" if isinstance(part, int) else f".{part}" if out else str(part)
+    return out or "body"
+
+
+def create_app() -> FastAPI:
+    """Build the app (a new instance each call; it holds no state)."""
+    app = FastAPI(title="inputshaping designer", version="1",
+                  description="Design and compare input shapers; every number comes from "
+                              "the inputshaping library.")
+
+    @app.exception_handler(RequestValidationError)
+    async def _invalid(_: Request, exc: RequestValidationError) -> JSONResponse:
+        return _unprocessable([{"field": _loc(tuple(e.get("loc", ()))), "message": e["msg"]}
+                               for e in exc.errors()])
+
+    @app.exception_handler(analysis.FieldError)
+    async def _bad_field(_: Request, exc: analysis.FieldError) -> JSONResponse:
+        return _unprocessable([{"field": exc.field, "message": exc.message}])
+
+    @app.exception_handler(Exception)
+    async def _internal(request: Request, exc: Exception) -> JSONResponse:
+        log.error("internal error on %s", request.url.path, exc_info=exc)
+        return JSONResponse({"detail": [{"field": "", "message": "internal error"}]},
+                            status_code=500)
+
+    @app.get("/", include_in_schema=False)
+    def page() -> FileResponse:
+        return FileResponse(STATIC / "index.html")
+
+    @app.get("/static/plotly.min.js", include_in_schema=False)
+    def plotly_js() -> FileResponse:
+        path = resources.files("plotly") / "package_data" / "plotly.min.js"
+        return FileResponse(str(path), media_type="text/javascript")
+
+    app.mount("/static", StaticFiles(directory=STATIC), name="static")
+
+    @app.get("/api/catalog")
+    def catalog() -> dict[str, Any]:
+        """The shapers on offer, their parameters and the caps on a request."""
+        return {"shapers": [k.describe() for k in KINDS.values()],
+                "limits": {k: list(v) for k, v in analysis.LIMITS.items()}}
+
+    @app.post("/api/design")
+    def design(body: DesignIn) -> dict[str, Any]:
+        """Design the shapers; each as the library's shaper JSON."""
+        shapers = analysis.design(_context(body), _specs(body.shapers))
+        return {"shapers": [schema.to_dict(s) for s in shapers]}
+
+    @app.post("/api/analyze")
+    def analyze(body: AnalyzeIn) -> dict[str, Any]:
+        """Design and compare the shapers: curves, surface, responses and metrics."""
+        ctx = _context(body)
+        g = body.grid
+        grids = analysis.Grids.checked(g.curve, g.surface_frequencies, g.surface_dampings,
+                                       g.response_samples)
+        specs = _specs(body.shapers)
+        shapers = analysis.design(ctx, specs)
+        return analysis.analyze(ctx, specs, shapers, grids, body.selected)
+
+    @app.post("/api/export")
+    def export(body: ExportIn) -> Response:
+        """One shaper as a file to download."""
+        shaper = analysis.design_one(_context(body), body.shaper.model_dump(), "shaper")
+        stem = re.sub(r"[^A-Za-z0-9_-]", "_", shaper.name or body.shaper.kind)
+        return Response(schema.to_json(shaper) + "\n", media_type="application/json",
+                        headers={"Content-Disposition": f'attachment; filename="{stem}.json"'})
+
+    return app

@@ -1,0 +1,312 @@
+// The designer page: reads the controls, asks /api/analyze, draws the answer with plotly.
+// Every number shown comes from the server (the inputshaping library); nothing is computed here.
+
+const $ = (id) => document.getElementById(id);
+const COLORS = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b"];
+const DEFAULT_SHAPERS = ["zv", "zvd", "ei"];
+const state = { catalog: null, chosen: 0, seq: 0, last: null, updates: 0 };
+
+// ---------- controls ----------
+
+function linkSlider(id, onChange) {
+  const box = $(id), slider = $(`${id}-slider`);
+  slider.addEventListener("input", () => { box.value = slider.value; onChange(); });
+  box.addEventListener("input", () => { slider.value = box.value; onChange(); });
+}
+
+function kindOf(name) {
+  return state.catalog.shapers.find((k) => k.name === name);
+}
+
+function paramControl(p, value) {
+  const label = document.createElement("label");
+  label.textContent = p.label;
+  const slider = Object.assign(document.createElement("input"),
+    { type: "range", min: p.low, max: p.high, step: p.step, value });
+  const box = Object.assign(document.createElement("input"),
+    { type: "number", step: p.step, value });
+  box.dataset.param = p.name;
+  box.dataset.type = p.type;
+  slider.addEventListener("input", () => { box.value = slider.value; schedule(); });
+  box.addEventListener("input", () => { slider.value = box.value; schedule(); });
+  label.append(slider, box);
+  return label;
+}
+
+function addShaperRow(kindName) {
+  const row = document.createElement("div");
+  row.className = "shaper-row";
+  const head = document.createElement("div");
+  head.className = "head";
+  const select = document.createElement("select");
+  select.className = "kind";
+  for (const k of state.catalog.shapers) select.add(new Option(k.label, k.name));
+  select.value = kindName;
+  const remove = Object.assign(document.createElement("button"),
+    { type: "button", textContent: "remove", className: "remove" });
+  const params = document.createElement("div");
+  params.className = "params";
+  const fill = () => {
+    params.replaceChildren(...kindOf(select.value).params.map((p) => paramControl(p, p.default)));
+  };
+  select.addEventListener("change", () => { fill(); schedule(); });
+  remove.addEventListener("click", () => {
+    if ($("shapers").children.length > 1) { row.remove(); state.chosen = 0; schedule(); }
+  });
+  head.append(select, remove);
+  row.append(head, params);
+  fill();
+  $("shapers").append(row);
+}
+
+function readShapers() {
+  return [...$("shapers").children].map((row) => {
+    const params = {};
+    for (const box of row.querySelectorAll(".params input[type=number]")) {
+      params[box.dataset.param] = box.value === "" ? "" : Number(box.value);
+    }
+    return { kind: row.querySelector("select.kind").value, params };
+  });
+}
+
+function number(id) {
+  const text = $(id).value;
+  return text === "" ? text : Number(text);  // "" reaches the server, which names the field
+}
+
+function request() {
+  const n = readShapers().length;
+  return {
+    system: { frequency: number("frequency"), damping: number("damping") },
+    box: { frequency: [number("box-f-lo"), number("box-f-hi")],
+           damping: [number("box-z-lo"), number("box-z-hi")] },
+    vtol: number("vtol") / 100,
+    shapers: readShapers(),
+    selected: Math.min(state.chosen, n - 1),
+  };
+}
+
+// the box keeps its width relative to the nominal frequency when the frequency moves
+let lastFrequency = Number($("frequency").value);
+function frequencyMoved() {
+  const f = Number($("frequency").value);
+  if (f > 0 && lastFrequency > 0) {
+    for (const id of ["box-f-lo", "box-f-hi"]) {
+      $(id).value = +(Number($(id).value) * f / lastFrequency).toPrecision(4);
+    }
+    lastFrequency = f;
+  }
+  schedule();
+}
+
+// ---------- talking to the server ----------
+
+let timer = null;
+function schedule() {
+  clearTimeout(timer);
+  timer = setTimeout(update, 120);
+}
+
+function showStatus(text, error = false) {
+  $("status").textContent = text;
+  $("status").className = error ? "error" : "";
+  document.body.dataset.error = error ? text : "";
+}
+
+async function post(url, body) {
+  const response = await fetch(url, {
+    method: "POST", headers: { "Content-Type": "application/json" }, body: JSON.stringify(body),
+  });
+  if (!response.ok) {
+    const data = await response.json().catch(() => ({}));
+    const detail = (data.detail || [{ field: "", message: response.statusText }])
+      .map((d) => (d.field ? `${d.field}: ${d.message}` : d.message)).join("; ");
+    throw new Error(detail);
+  }
+  return response;
+}
+
+async function update() {
+  const seq = ++state.seq;
+  const started = performance.now();
+  try {
+    const data = await (await post("/api/analyze", request())).json();
+    if (seq !== state.seq) return;  // a newer request is on its way
+    state.last = data;
+    render(data);
+    state.updates += 1;
+    document.body.dataset.updates = String(state.updates);
+    showStatus(`updated in ${((performance.now() - started) / 1000).toFixed(2)} s`);
+  } catch (err) {
+    if (seq === state.seq) showStatus(err.message, true);
+  }
+}
+
+async function download() {
+  const req = request();
+  const body = { system: req.system, box: req.box, vtol: req.vtol,
+                 shaper: req.shapers[req.selected], format: "json" };
+  try {
+    const response = await post("/api/export", body);
+    const name = /filename="([^"]+)"/.exec(response.headers.get("Content-Disposition"))[1];
+    const url = URL.createObjectURL(await response.blob());
+    const a = Object.assign(document.createElement("a"), { href: url, download: name });
+    document.body.append(a);
+    a.click();
+    a.remove();
+    setTimeout(() => URL.revokeObjectURL(url), 1000);
+  } catch (err) {
+    showStatus(err.message, true);
+  }
+}
+
+// ---------- drawing ----------
+
+const LAYOUT = { margin: { l: 55, r: 15, t: 10, b: 40 }, legend: { orientation: "h", y: 1.12 },
+                 hovermode: "closest" };
+const CONFIG = { responsive: true, displaylogo: false };
+const pct = (a) => a.map((v) => (v === null ? null : 100 * v));
+
+function band(x0, x1) {
+  return { type: "rect", xref: "x", yref: "paper", x0, x1, y0: 0, y1: 1,
+           fillcolor: "rgba(255,190,0,0.15)", line: { width: 0 }, layer: "below" };
+}
+function hline(y) {
+  return { type: "line", xref: "paper", x0: 0, x1: 1, y0: y, y1: y,
+           line: { color: "#555", dash: "dash", width: 1 } };
+}
+function vline(x) {
+  return { type: "line", yref: "paper", y0: 0, y1: 1, x0: x, x1: x,
+           line: { color: "#999", dash: "dot", width: 1 } };
+}
+
+function drawShapes(data) {
+  const impulses = [], frf = [];
+  data.shapers.forEach((s, i) => {
+    const color = COLORS[i % COLORS.length];
+    if (s.impulses) {
+      const x = [], y = [];
+      s.impulses.times.forEach((t, k) => { x.push(t, t, null); y.push(0, s.impulses.amplitudes[k], null); });
+      impulses.push({ x, y, mode: "lines", name: s.shaper.name, line: { color, width: 2 },
+                      legendgroup: i, hoverinfo: "skip" });
+      impulses.push({ x: s.impulses.times, y: s.impulses.amplitudes, mode: "markers",
+                      marker: { color }, showlegend: false, legendgroup: i,
+                      name: s.shaper.name });
+    } else {
+      frf.push({ x: s.frequency_response.frequency, y: s.frequency_response.magnitude,
+                 mode: "lines", name: s.shaper.name, line: { color } });
+    }
+  });
+  Plotly.react("plot-shape", impulses, { ...LAYOUT, xaxis: { title: "time [s]" },
+                                          yaxis: { title: "amplitude" } }, CONFIG);
+  $("card-frf").classList.toggle("hidden", frf.length === 0);
+  if (frf.length) {
+    Plotly.react("plot-frf", frf, { ...LAYOUT, xaxis: { title: "frequency [Hz]" },
+                                    yaxis: { title: "|H|", type: "log" } }, CONFIG);
+  }
+}
+
+function drawCurves(data) {
+  const { frequency: fn } = data.nominal;
+  const [flo, fhi] = data.box.frequency;
+  const tol = 100 * data.vtol;
+  const traces = (key, x) => data.shapers.map((s, i) => ({
+    x, y: pct(s[key]), mode: "lines", name: s.shaper.name,
+    line: { color: COLORS[i % COLORS.length] } }));
+  const yaxis = { title: "residual vibration V [%]", range: [0, 100] };
+  Plotly.react("plot-frequency", traces("frequency_curve", data.frequency), {
+    ...LAYOUT, xaxis: { title: "frequency [Hz]" }, yaxis,
+    shapes: [band(flo, fhi), hline(tol), vline(fn)] }, CONFIG);
+  Plotly.react("plot-diagonal", traces("diagonal_curve", data.scale), {
+    ...LAYOUT, xaxis: { title: "scale s" }, yaxis,
+    shapes: [band(flo / fn, fhi / fn), hline(tol), vline(1)] }, CONFIG);
+}
+
+function drawSurface(data) {
+  const s = data.surface;
+  const z = s.vibration.map(pct);
+  $("surface-name").textContent = s.name;
+  const [flo, fhi] = data.box.frequency, [zlo, zhi] = data.box.damping;
+  if ($("surface-kind").value === "surface") {
+    Plotly.react("plot-surface", [{ type: "surface", x: s.frequency, y: s.damping, z,
+      cmin: 0, cmax: 100, colorscale: "Viridis",
+      colorbar: { title: "V [%]" } }], {
+      margin: { l: 0, r: 0, t: 0, b: 0 },
+      scene: { xaxis: { title: "frequency [Hz]" }, yaxis: { title: "damping" },
+               zaxis: { title: "V [%]", range: [0, 100] } } }, CONFIG);
+    return;
+  }
+  const tol = 100 * data.vtol;
+  Plotly.react("plot-surface", [
+    { type: "heatmap", x: s.frequency, y: s.damping, z, zmin: 0, zmax: 100,
+      colorscale: "Viridis", colorbar: { title: "V [%]" } },
+    { type: "contour", x: s.frequency, y: s.damping, z, showscale: false, hoverinfo: "skip",
+      contours: { coloring: "lines", start: tol, end: tol, size: 1 },
+      line: { color: "#fff", width: 1.5 }, name: "V = V_tol" },
+  ], { ...LAYOUT, xaxis: { title: "frequency [Hz]" }, yaxis: { title: "damping" },
+       shapes: [{ type: "rect", x0: flo, x1: fhi, y0: zlo, y1: zhi,
+                  line: { color: "#ff0", width: 2 } }] }, CONFIG);
+}
+
+function drawResponse(data) {
+  const traces = data.response.traces.map((r, i) => ({
+    x: r.time, y: r.output, mode: "lines", name: r.name,
+    line: { color: i === 0 ? "#999" : COLORS[(i - 1) % COLORS.length] } }));
+  Plotly.react("plot-response", traces, { ...LAYOUT, xaxis: { title: "time [s]" },
+                                           yaxis: { title: "output" } }, CONFIG);
+}
+
+const fmt = (v, digits = 3) => (v === null || v === undefined ? "—"
+  : Number(v).toPrecision(digits));
+
+function drawTable(data) {
+  const rows = data.shapers.map((s, i) => {
+    const m = s.metrics;
+    const cells = [m.name, m.n_impulses ?? "IIR", fmt(m.duration), fmt(100 * m.residual_nominal, 2),
+      fmt(100 * m.band_frequency.relative_width), fmt(100 * m.band_diagonal.relative_width),
+      fmt(100 * m.robust_area_box), fmt(100 * m.worst_in_box), fmt(m.settling_time),
+      fmt(100 * m.overshoot, 2)];
+    const tr = document.createElement("tr");
+    const radio = Object.assign(document.createElement("input"),
+      { type: "radio", name: "chosen", checked: i === data.surface.shaper });
+    radio.addEventListener("change", () => { state.chosen = i; schedule(); });
+    const first = document.createElement("td");
+    first.append(radio);
+    tr.append(first, ...cells.map((c) => Object.assign(document.createElement("td"),
+      { textContent: c })));
+    return tr;
+  });
+  $("metrics").tBodies[0].replaceChildren(...rows);
+}
+
+function render(data) {
+  drawShapes(data);
+  drawCurves(data);
+  drawSurface(data);
+  drawResponse(data);
+  drawTable(data);
+}
+
+// ---------- start ----------
+
+async function start() {
+  state.catalog = await (await fetch("/api/catalog")).json();
+  linkSlider("frequency", frequencyMoved);
+  linkSlider("damping", schedule);
+  linkSlider("vtol", schedule);
+  for (const id of ["box-f-lo", "box-f-hi", "box-z-lo", "box-z-hi"]) {
+    $(id).addEventListener("input", schedule);
+  }
+  $("surface-kind").addEventListener("change", () => state.last && drawSurface(state.last));
+  $("add-shaper").addEventListener("click", () => {
+    if ($("shapers").children.length < state.catalog.limits.shapers[1]) {
+      addShaperRow("zv");
+      schedule();
+    }
+  });
+  $("download-json").addEventListener("click", download);
+  for (const name of DEFAULT_SHAPERS) addShaperRow(name);
+  await update();
+}
+
+start();

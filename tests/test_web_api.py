@@ -1,0 +1,256 @@
+"""The designer's JSON API, through FastAPI's test client: every endpoint, good and bad input."""
+
+import json
+import math
+import urllib.request
+
+import numpy as np
+import pytest
+from fastapi.testclient import TestClient
+
+import inputshaping as ish
+from inputshaping import schema
+from inputshaping.cli import main
+from inputshaping.web import analysis, catalog, create_app, running
+
+
+@pytest.fixture(scope="module")
+def client():
+    return TestClient(create_app())
+
+
+def analyze(client, **body):
+    body.setdefault("shapers", [{"kind": "zv"}])
+    return client.post("/api/analyze", json=body)
+
+
+def fields(response):
+    assert response.status_code == 422, response.text
+    assert "Traceback" not in response.text
+    return [d["field"] for d in response.json()["detail"]]
+
+
+def test_page_and_static_files(client):
+    page = client.get("/")
+    assert page.status_code == 200
+    assert '<script type="module" src="/static/app.js">' in page.text
+    assert '<script src="/static/plotly.min.js">' in page.text
+    js = client.get("/static/app.js")
+    assert js.status_code == 200
+    assert "/api/analyze" in js.text
+    plotly = client.get("/static/plotly.min.js")
+    assert plotly.status_code == 200
+    assert "javascript" in plotly.headers["content-type"]
+    assert len(plotly.content) > 1_000_000  # the real bundle, served from the plotly package
+    assert client.get("/static/nothing.js").status_code == 404
+
+
+def test_openapi_documents_every_endpoint(client):
+    paths = client.get("/openapi.json").json()["paths"]
+    assert {"/api/catalog", "/api/design", "/api/analyze", "/api/export"} <= set(paths)
+
+
+def test_catalog_lists_kinds_and_caps(client):
+    data = client.get("/api/catalog").json()
+    names = [k["name"] for k in data["shapers"]]
+    assert names == list(catalog.KINDS)
+    assert {"zv", "zvd", "zvdd", "ei"} <= set(names)
+    ei = next(k for k in data["shapers"] if k["name"] == "ei")
+    assert [p["name"] for p in ei["params"]] == ["vtol", "humps"]
+    assert data["limits"]["shapers"] == list(analysis.LIMITS["shapers"])
+
+
+def test_design_returns_the_library_shapers(client):
+    r = client.post("/api/design", json={
+        "system": {"frequency": 3.0, "damping": 0.04},
+        "shapers": [{"kind": "zvd"}, {"kind": "ei", "params": {"humps": 2, "vtol": 0.03}}]})
+    assert r.status_code == 200
+    zvd, ei2 = (schema.from_dict(d) for d in r.json()["shapers"])
+    np.testing.assert_allclose(zvd.times, ish.zvd(3.0, 0.04).times, rtol=1e-15)
+    np.testing.assert_allclose(ei2.amplitudes, ish.ei(3.0, 0.04, 0.03, 2).amplitudes,
+                               rtol=1e-12)
+
+
+def test_analyze_matches_the_library(client):
+    f, z = 2.5, 0.03
+    r = analyze(client, system={"frequency": f, "damping": z},
+                box={"frequency": [2.0, 3.0], "damping": [0.0, 0.06]}, vtol=0.05,
+                shapers=[{"kind": "zv"}, {"kind": "ei"}], selected=1,
+                grid={"curve": 401, "surface_frequencies": 41, "surface_dampings": 21,
+                      "response_samples": 500})
+    assert r.status_code == 200
+    data = r.json()
+    freq = np.array(data["frequency"])
+    assert freq.size == 401
+    zv = data["shapers"][0]
+    curve = np.array(zv["frequency_curve"])
+    # the ZV curve's zero is at the nominal frequency
+    assert abs(freq[np.argmin(curve)] - f) <= freq[1]
+    np.testing.assert_allclose(curve, ish.residual_vibration(ish.zv(f, z), freq, z),
+                               atol=1e-15)
+    assert zv["metrics"]["duration"] == pytest.approx(ish.zv(f, z).duration, rel=1e-15)
+    band = ish.robust_band(ish.zv(f, z), f, z, 0.05)
+    assert zv["metrics"]["band_frequency"]["relative_width"] == pytest.approx(
+        band.relative_width, rel=1e-9)
+    area = ish.robust_area(ish.ei(f, z), (2.0, 3.0), (0.0, 0.06), 0.05, n=analysis.BOX_POINTS)
+    assert data["shapers"][1]["metrics"]["robust_area_box"] == pytest.approx(area)
+    surface = data["surface"]
+    assert surface["shaper"] == 1
+    assert surface["name"] == "EI"
+    assert np.array(surface["vibration"]).shape == (21, 41)
+    assert zv["impulses"]["amplitudes"] == pytest.approx(ish.zv(f, z).amplitudes.tolist())
+    traces = data["response"]["traces"]
+    assert [t["name"] for t in traces] == ["unshaped", "ZV", "EI"]
+    assert all(len(t["time"]) == 500 for t in traces)
+    # the shaped step ends (within 1 %) no later than the ZV's last impulse; unshaped never
+    assert traces[1]["settling_time"] <= ish.zv(f, z).duration + 1e-9
+    assert traces[0]["settling_time"] is None or traces[0]["settling_time"] > 1.0
+
+
+def test_response_is_the_library_simulation(client):
+    data = analyze(client, system={"frequency": 1.0, "damping": 0.1},
+                   shapers=[{"kind": "zvd"}], grid={"response_samples": 300}).json()
+    trace = data["response"]["traces"][1]
+    t = np.array(trace["time"])
+    fs = 1.0 / (t[1] - t[0])
+    shaped = ish.zvd(1.0, 0.1).shape(np.ones(t.size), fs)[:t.size]
+    np.testing.assert_allclose(trace["command"], shaped, atol=1e-12)
+    y = ish.SecondOrder(1.0, 0.1).simulate(shaped, fs)
+    np.testing.assert_allclose(trace["output"], y, atol=1e-12)
+    assert trace["overshoot"] == pytest.approx(max(0.0, y.max() - 1.0))
+
+
+def test_default_box_is_around_the_nominal(client):
+    data = analyze(client, system={"frequency": 5.0, "damping": 0.05}).json()
+    assert data["box"]["frequency"] == pytest.approx([4.0, 6.0])
+    assert data["box"]["damping"] == pytest.approx([0.03, 0.07])
+
+
+BAD = [
+    ({"system": {"frequency": -1.0}}, "system.frequency"),
+    ({"system": {"frequency": 0}}, "system.frequency"),
+    ({"system": {"frequency": "fast"}}, "system.frequency"),
+    ({"system": {"damping": 1.0}}, "system.damping"),
+    ({"system": {"damping": -0.1}}, "system.damping"),
+    ({"system": {"mass": 3}}, "system.mass"),
+    ({"vtol": 0.0}, "vtol"),
+    ({"vtol": 1.5}, "vtol"),
+    ({"box": {"frequency": [3.0, 2.0]}}, "box.frequency"),
+    ({"box": {"frequency": [0.0, 2.0]}}, "box.frequency"),
+    ({"box": {"damping": [0.0, 1.2]}}, "box.damping"),
+    ({"box": {"damping": [0.1]}}, "box.damping[1]"),
+    ({"shapers": []}, "shapers"),
+    ({"shapers": [{"kind": "zv"}] * 7}, "shapers"),
+    ({"shapers": [{"kind": "nope"}]}, "shapers[0].kind"),
+    ({"shapers": [{"params": {}}]}, "shapers[0].kind"),
+    ({"shapers": [{"kind": "zv"}, {"kind": "ei", "params": {"vtol": 2}}]},
+     "shapers[1].params.vtol"),
+    ({"shapers": [{"kind": "ei", "params": {"humps": 4}}]}, "shapers[0].params.humps"),
+    ({"shapers": [{"kind": "ei", "params": {"humps": 1.5}}]}, "shapers[0].params.humps"),
+    ({"shapers": [{"kind": "ei", "params": {"vtol": ""}}]}, "shapers[0].params.vtol"),
+    ({"shapers": [{"kind": "zv", "params": {"vtol": 0.1}}]}, "shapers[0]"),
+    ({"grid": {"curve": 10**6}}, "grid.curve"),
+    ({"grid": {"curve": 3}}, "grid.curve"),
+    ({"grid": {"surface_frequencies": 5000}}, "grid.surface_frequencies"),
+    ({"grid": {"surface_dampings": 5000}}, "grid.surface_dampings"),
+    ({"grid": {"response_samples": 10**7}}, "grid.response_samples"),
+    ({"grid": {"curve": 1.5}}, "grid.curve"),
+    ({"selected": 3}, "selected"),
+]
+
+
+@pytest.mark.parametrize(("change", "field"), BAD, ids=[b[1] + str(i) for i, b in enumerate(BAD)])
+def test_bad_input_is_422_naming_the_field(client, change, field):
+    body = {"system": {"frequency": 2.0}, "shapers": [{"kind": "zv"}], **change}
+    r = client.post("/api/analyze", json=body)
+    assert field in fields(r)
+    message = r.json()["detail"][0]["message"]
+    assert message
+    assert "Traceback" not in message
+
+
+def test_caps_hold_at_their_edges(client):
+    high = analysis.LIMITS["shapers"][1]
+    assert analyze(client, shapers=[{"kind": "zv"}] * high).status_code == 200
+    grid = {"curve": analysis.LIMITS["curve_points"][1],
+            "surface_frequencies": analysis.LIMITS["surface_frequencies"][1],
+            "surface_dampings": analysis.LIMITS["surface_dampings"][1]}
+    r = analyze(client, grid=grid)
+    assert r.status_code == 200
+    assert len(r.json()["frequency"]) == grid["curve"]
+
+
+def test_non_finite_and_malformed_json_are_422(client):
+    raw = '{"system": {"frequency": NaN}, "shapers": [{"kind": "zv"}]}'
+    r = client.post("/api/analyze", content=raw, headers={"Content-Type": "application/json"})
+    assert "system.frequency" in fields(r)
+    r = client.post("/api/analyze", content="{not json",
+                    headers={"Content-Type": "application/json"})
+    assert r.status_code == 422
+    assert "Traceback" not in r.text
+    assert "shapers" in fields(client.post("/api/analyze", json={}))
+
+
+def test_design_bad_input(client):
+    r = client.post("/api/design", json={"system": {"damping": 2},
+                                         "shapers": [{"kind": "zv"}]})
+    assert fields(r) == ["system.damping"]
+    r = client.post("/api/design", json={"shapers": [{"kind": "zv"}], "grid": {}})
+    assert fields(r) == ["grid"]
+
+
+def test_export_json_round_trips(client):
+    r = client.post("/api/export", json={"system": {"frequency": 4.0, "damping": 0.03},
+                                         "shaper": {"kind": "ei", "params": {"humps": 3}}})
+    assert r.status_code == 200
+    assert r.headers["content-disposition"] == 'attachment; filename="EI3.json"'
+    back = schema.from_dict(json.loads(r.text))
+    np.testing.assert_allclose(back.times, ish.ei(4.0, 0.03, 0.05, 3).times, rtol=1e-12)
+
+
+@pytest.mark.parametrize(("body", "field"), [
+    ({"shaper": {"kind": "ei", "params": {"humps": 0}}}, "shaper.params.humps"),
+    ({"shaper": {"kind": "x"}}, "shaper.kind"),
+    ({"shaper": {"kind": "zv"}, "format": "pdf"}, "format"),
+    ({}, "shaper"),
+])
+def test_export_bad_input(client, body, field):
+    assert field in fields(client.post("/api/export", json=body))
+
+
+def test_internal_errors_do_not_leak(monkeypatch):
+    def broken(ctx, params):
+        raise RuntimeError("secret detail /etc/passwd")
+
+    kind = catalog.KINDS["zv"]
+    monkeypatch.setitem(catalog.KINDS, "zv", catalog.Kind(kind.name, kind.label, kind.family,
+                                                          kind.params, broken))
+    r = TestClient(create_app(), raise_server_exceptions=False).post(
+        "/api/analyze", json={"shapers": [{"kind": "zv"}]})
+    assert r.status_code == 500
+    assert r.json() == {"detail": [{"field": "", "message": "internal error"}]}
+    assert "secret" not in r.text
+
+
+def test_requests_write_nothing(client, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert analyze(client, shapers=[{"kind": "zvd"}]).status_code == 200
+    assert client.post("/api/export", json={"shaper": {"kind": "zv"}}).status_code == 200
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_running_server_binds_localhost():
+    with running() as url:
+        assert url.startswith("http://127.0.0.1:")
+        with urllib.request.urlopen(f"{url}/api/catalog", timeout=10) as r:
+            assert json.loads(r.read())["shapers"]
+
+
+def test_serve_rejects_a_bad_port(capsys):
+    assert main(["serve", "--port", "70000"]) == 2
+    assert "port must be in 0..65535" in capsys.readouterr().err
+
+
+def test_floats_map_non_finite_to_null():
+    assert analysis.floats([1.0, math.nan, math.inf]) == [1.0, None, None]
+    assert analysis.floats([[1.0], [math.nan]]) == [[1.0], [None]]

@@ -1,0 +1,140 @@
+"""The designer page in headless Chromium (Debian's package), driven by Playwright.
+
+Skipped, with the reason, when Chromium or Playwright is missing; ``make test`` in CI installs
+Chromium first, so there these tests run.
+"""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+CHROMIUM = Path("/usr/bin/chromium")
+pytestmark = pytest.mark.skipif(
+    not CHROMIUM.exists(),
+    reason=f"Chromium not found at {CHROMIUM} (Debian: apt-get install chromium)")
+sync_api = pytest.importorskip("playwright.sync_api",
+                               reason="playwright is not installed (pip install playwright)")
+
+from inputshaping.web import running  # noqa: E402
+
+TIMEOUT = 20_000  # ms
+
+
+@pytest.fixture(scope="module")
+def url():
+    with running() as base:
+        yield base
+
+
+@pytest.fixture(scope="module")
+def browser():
+    with sync_api.sync_playwright() as p:
+        b = p.chromium.launch(executable_path=str(CHROMIUM), headless=True)
+        yield b
+        b.close()
+
+
+@pytest.fixture
+def page(browser, url):
+    context = browser.new_context(viewport={"width": 1400, "height": 1000}, accept_downloads=True)
+    pg = context.new_page()
+    errors = []
+    pg.on("pageerror", lambda e: errors.append(str(e)))
+    pg.goto(url)
+    pg.wait_for_function("Number(document.body.dataset.updates) >= 1", timeout=TIMEOUT)
+    yield pg
+    context.close()
+    assert errors == []
+
+
+def updates(page):
+    return int(page.evaluate("document.body.dataset.updates"))
+
+
+def changed(page, action):
+    """Do `action` and wait until the page has drawn a new answer."""
+    before = updates(page)
+    action()
+    page.wait_for_function(
+        f"Number(document.body.dataset.updates) > {before} || document.body.dataset.error",
+        timeout=TIMEOUT)
+    assert page.evaluate("document.body.dataset.error") == ""
+
+
+def traces(page, plot):
+    return page.evaluate(f"""() => document.getElementById({plot!r}).data.map(
+        t => ({{name: t.name, type: t.type || "scatter", x: t.x, y: t.y}}))""")
+
+
+def zero_of(trace):
+    x, y = np.array(trace["x"], dtype=float), np.array(trace["y"], dtype=float)
+    return x[np.argmin(y)], x[1] - x[0]
+
+
+def test_frequency_change_moves_the_zero(page):
+    zv = traces(page, "plot-frequency")[0]
+    assert zv["name"] == "ZV"
+    f0, step = zero_of(zv)
+    assert abs(f0 - 2.0) <= step
+    changed(page, lambda: page.fill("#frequency", "3.3"))
+    zv = traces(page, "plot-frequency")[0]
+    f1, step = zero_of(zv)
+    assert abs(f1 - 3.3) <= step
+    assert abs(f1 - f0) > 1.0
+    # the box keeps its relative width; the diagonal's zero stays at scale 1
+    assert float(page.input_value("#box-f-lo")) == pytest.approx(1.6 * 3.3 / 2, rel=1e-3)
+    s1, step = zero_of(traces(page, "plot-diagonal")[0])
+    assert abs(s1 - 1.0) <= step
+
+
+def test_switching_shapers(page):
+    changed(page, lambda: page.select_option(".shaper-row:nth-child(1) select.kind", "zvd"))
+    impulses = [t for t in traces(page, "plot-shape") if t["name"] == "ZVD"]
+    assert len(impulses[-1]["x"]) == 3
+    assert page.inner_text("#metrics tbody tr:nth-child(1) td:nth-child(2)") == "ZVD"
+    changed(page, lambda: page.click("#add-shaper"))
+    assert len(traces(page, "plot-frequency")) == 4
+    changed(page, lambda: page.click(".shaper-row:nth-child(1) .remove"))
+    names = [t["name"] for t in traces(page, "plot-frequency")]
+    assert names == ["ZVD", "EI", "ZV"]
+    # a hump count for EI: the 2-hump EI has 4 impulses
+    changed(page, lambda: page.fill(".shaper-row:nth-child(2) input[data-param=humps]", "2"))
+    assert page.inner_text("#metrics tbody tr:nth-child(2) td:nth-child(3)") == "4"
+    assert traces(page, "plot-surface")[0]["type"] == "heatmap"
+    page.select_option("#surface-kind", "surface")  # redrawn from the last answer
+    assert traces(page, "plot-surface")[0]["type"] == "surface"
+
+
+def test_bad_input_is_shown_not_drawn(page):
+    before = updates(page)
+    page.fill("#frequency", "-1")
+    page.wait_for_function("document.body.dataset.error", timeout=TIMEOUT)
+    status = page.inner_text("#status")
+    assert "system.frequency" in status
+    assert "> 0" in status
+    assert updates(page) == before
+
+
+def test_download_round_trips_through_the_cli(page, tmp_path):
+    changed(page, lambda: page.check("#metrics tbody tr:nth-child(2) input[type=radio]"))
+    assert page.inner_text("#surface-name") == "ZVD"
+    with page.expect_download(timeout=TIMEOUT) as info:
+        page.click("#download-json")
+    download = info.value
+    assert download.suggested_filename == "ZVD.json"
+    path = tmp_path / download.suggested_filename
+    download.save_as(path)
+    exe = Path(sys.executable).with_name("inputshaping")
+    out = subprocess.run([str(exe), "sensitivity", str(path), "--json"], capture_output=True,
+                         text=True, check=True, timeout=120).stdout
+    metrics = json.loads(out)
+    assert metrics["shaper"] == "ZVD"
+    assert metrics["frequency"] == pytest.approx(2.0)
+    assert metrics["damping"] == pytest.approx(0.02)
+    shown = page.inner_text("#metrics tbody tr:nth-child(2) td:nth-child(6)")
+    assert float(shown) == pytest.approx(100 * metrics["band_frequency"]["relative_width"],
+                                         rel=5e-3)
