@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test test-python lint bench clean
+.PHONY: demo test test-python lint bench clean browser screenshot
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -14,6 +14,7 @@ $(STAMP): pyproject.toml
 
 demo: $(STAMP)
 	$(VENV)/bin/inputshaping reproduce all --out out
+	$(PY) -m inputshaping.web.screenshot out/designer.png --if-available
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check src tests benchmarks examples
@@ -21,7 +22,18 @@ lint: $(STAMP)
 test-python: $(STAMP)
 	$(PY) -m pytest -q
 
-test: lint test-python
+test: lint browser test-python
+
+# the browser tests drive Debian's Chromium: installed here when missing (as root, as in CI)
+browser:
+	@if [ -x /usr/bin/chromium ]; then :; \
+	elif [ "$$(id -u)" = 0 ]; then apt-get update -q && \
+		DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium; \
+	else echo "no Chromium and not root: the browser tests will be skipped"; fi
+
+# the designer page as drawn by headless Chromium
+screenshot: $(STAMP)
+	$(PY) -m inputshaping.web.screenshot out/designer.png
 
 bench: $(STAMP)
 	@for b in benchmarks/bench_*.py; do echo "== $$b"; $(PY) $$b || exit 1; done

@@ -200,6 +200,7 @@ function drawShapes(data) {
   Plotly.react("plot-shape", impulses, { ...LAYOUT, xaxis: { title: "time [s]" },
                                           yaxis: { title: "amplitude" } }, CONFIG);
   $("card-frf").classList.toggle("hidden", frf.length === 0);
+  $("card-response").classList.toggle("wide", frf.length === 0);
   if (frf.length) {
     Plotly.react("plot-frf", frf, { ...LAYOUT, xaxis: { title: "frequency [Hz]" },
                                     yaxis: { title: "|H|", type: "log" } }, CONFIG);
