@@ -7,7 +7,19 @@ True
 """
 
 from inputshaping._validation import DesignError, ParameterError
+from inputshaping.iir import (
+    FrequencyResponse,
+    Quantization,
+    SosShaper,
+    UnstableFilterError,
+    UnstableFilterWarning,
+    cheby2_bandstop,
+    iir_bandstop,
+    iir_for_range,
+    quantize,
+)
 from inputshaping.impulse import ei, zv, zv_n, zvd, zvdd
+from inputshaping.response import StepCosts, settling_time, step_costs
 from inputshaping.schema import load, save
 from inputshaping.sensitivity import (
     Band,
@@ -27,17 +39,27 @@ __all__ = [
     "Band",
     "DesignError",
     "DigitalShaper",
+    "FrequencyResponse",
     "MultiMode",
     "ParameterError",
+    "Quantization",
     "SecondOrder",
     "SensitivityCurve",
     "SensitivitySurface",
     "Shaper",
+    "SosShaper",
+    "StepCosts",
+    "UnstableFilterError",
+    "UnstableFilterWarning",
+    "cheby2_bandstop",
     "convolve",
     "diagonal_curve",
     "discretize",
     "ei",
+    "iir_bandstop",
+    "iir_for_range",
     "load",
+    "quantize",
     "residual_amplitude",
     "residual_vibration",
     "robust_area",
@@ -45,6 +67,8 @@ __all__ = [
     "save",
     "sensitivity_curve",
     "sensitivity_surface",
+    "settling_time",
+    "step_costs",
     "zv",
     "zv_n",
     "zvd",

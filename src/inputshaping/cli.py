@@ -34,15 +34,33 @@ def _print_impulses(shaper: Any) -> None:
         print(f"{i:>3}  {t:>14.8f}  {a:>12.8f}")
 
 
+def _print_sos(shaper: Any) -> None:
+    from inputshaping.response import step_costs
+
+    print(f"{shaper.name or 'filter'}: {shaper.n_sections} second-order sections at "
+          f"fs = {shaper.fs:g} Hz")
+    print(f"  {'stable' if shaper.is_stable else 'UNSTABLE'}, largest pole radius "
+          f"{shaper.max_pole_radius:.8g}, DC gain {shaper.dc_gain:.10g}")
+    if shaper.is_stable:
+        c = step_costs(shaper)
+        print(f"  shaped step: within 1 % after {c.settling_1pct:.4g} s, 0.1 % after "
+              f"{c.settling_01pct:.4g} s, overshoot {100 * c.overshoot:.3g} %, "
+              f"undershoot {100 * c.undershoot:.3g} %, mean delay {c.mean_delay:.4g} s")
+    print(f"{'section':>7}  " + "  ".join(f"{n:>12}" for n in ("b0", "b1", "b2", "a0", "a1",
+                                                                "a2")))
+    for i, row in enumerate(shaper.sos):
+        print(f"{i:>7}  " + "  ".join(f"{c:>12.9f}" for c in row))
+
+
 def emit_shaper(shaper: Any, args: argparse.Namespace,
-                show: Callable[[Any], None] = _print_impulses) -> None:
+                show: Callable[[Any], None] | None = None) -> None:
     """Print a designed shaper (table, or JSON with --json) and write it with -o."""
     if args.out:
         schema.save(shaper, args.out)
     if args.json:
         print(schema.to_json(shaper))
     else:
-        show(shaper)
+        (show or (_print_sos if hasattr(shaper, "sos") else _print_impulses))(shaper)
         if args.out:
             print(f"wrote {args.out}")
 
@@ -78,11 +96,28 @@ def _build_ei(a: argparse.Namespace) -> Any:
     return ei(a.frequency, a.damping, a.vtol, a.humps)
 
 
+def _cheby2_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--band", type=float, nargs=2, required=True, metavar=("LO", "HI"),
+                   help="stop-band edges [Hz]")
+    p.add_argument("--attenuation", type=float, required=True, help="stop-band attenuation [dB]")
+    p.add_argument("--order", type=int, required=True, help="band-stop order (even)")
+    p.add_argument("--fs", type=float, required=True, help="sampling rate [Hz]")
+    p.add_argument("--no-prewarp", action="store_true", help="do not prewarp the band edges")
+
+
+def _build_cheby2(a: argparse.Namespace) -> Any:
+    from inputshaping.iir import cheby2_bandstop
+
+    return cheby2_bandstop(a.order, a.attenuation, tuple(a.band), a.fs,
+                           prewarp=not a.no_prewarp)
+
+
 DESIGN_VERBS: dict[str, DesignVerb] = {
     "zv": _zv_family(1),
     "zvd": _zv_family(2),
     "zvdd": _zv_family(3),
     "ei": (_ei_arguments, _build_ei),
+    "cheby2": (_cheby2_arguments, _build_cheby2),
 }
 
 

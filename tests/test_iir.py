@@ -1,0 +1,358 @@
+import json
+import math
+
+import numpy as np
+import pytest
+from scipy import signal
+
+import inputshaping as ish
+from inputshaping import cli, iir, schema
+from inputshaping.systems import SecondOrder, residual_amplitude
+
+PRINTED_B = [0.7, -2.8, 4.1, -2.8, 0.7]
+PRINTED_A = [1.0, -3.3, 4.0, -2.3, 0.5]
+
+
+def _sorted(x):
+    x = np.asarray(x, dtype=complex)
+    return x[np.lexsort((np.round(x.imag, 9), np.round(x.real, 9)))]
+
+
+@pytest.fixture(scope="module")
+def eq14():
+    return ish.cheby2_bandstop(4, 20.0, (0.38, 4.2), fs=100.0)
+
+
+# --- the paper's recipe equals scipy -----------------------------------------------------
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 5, 8])
+@pytest.mark.parametrize("a_db", [10.0, 20.0, 45.0])
+def test_prototype_matches_scipy(n, a_db):
+    z, p, k = iir.cheby2_prototype(n, a_db)
+    zs, ps, ks = signal.cheb2ap(n, a_db)
+    np.testing.assert_allclose(_sorted(z), _sorted(zs), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(_sorted(p), _sorted(ps), rtol=0, atol=1e-12)
+    assert k == pytest.approx(ks, rel=1e-12)
+
+
+CASES = [(order, a_db, band, fs)
+         for order in (2, 4, 6, 8, 10, 12)
+         for a_db, band, fs in ((20.0, (0.38, 4.2), 100.0), (40.0, (3.0, 5.0), 50.0),
+                                (15.0, (10.0, 200.0), 1000.0), (30.0, (0.2, 0.3), 20.0))]
+
+
+@pytest.mark.parametrize(("order", "a_db", "band", "fs"), CASES)
+def test_cheby2_bandstop_equals_scipy(order, a_db, band, fs):
+    ours = ish.cheby2_bandstop(order, a_db, band, fs)
+    ref = signal.cheby2(order // 2, a_db, band, "bandstop", fs=fs, output="sos")
+    np.testing.assert_allclose(ours.sos, ref, rtol=0, atol=1e-12)
+    f = np.linspace(0, fs / 2, 257)
+    _, h_ref = signal.sosfreqz(ref, worN=f, fs=fs)
+    np.testing.assert_allclose(ours.frequency_response(f).response, h_ref, rtol=0, atol=1e-12)
+    if order <= 6:
+        b, a = signal.cheby2(order // 2, a_db, band, "bandstop", fs=fs)
+        ob, oa = ours.ba()
+        np.testing.assert_allclose(ob, b, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(oa, a, rtol=0, atol=1e-12)
+
+
+def test_stop_band_meets_attenuation(eq14):
+    f = np.linspace(0.38, 4.2, 2001)
+    assert np.max(eq14.frequency_response(f).magnitude) <= 10 ** (-20 / 20) * (1 + 1e-9)
+    # outside the band the attenuation is less: the edges are exactly where it reaches 20 dB
+    assert eq14.frequency_response([0.37, 4.3]).magnitude.min() > 0.1
+
+
+def test_prewarped_design_does_not_depend_on_k():
+    a = ish.cheby2_bandstop(4, 20.0, (0.38, 4.2), 100.0, bilinear_k=1.0)
+    b = ish.cheby2_bandstop(4, 20.0, (0.38, 4.2), 100.0)
+    np.testing.assert_allclose(a.sos, b.sos, rtol=0, atol=1e-12)
+
+
+def test_unwarped_design_is_analog_design_then_bilinear():
+    fs = 100.0
+    ours = ish.cheby2_bandstop(6, 25.0, (0.5, 8.0), fs, prewarp=False)
+    z, p, k = signal.cheby2(3, 25.0, [2 * math.pi * 0.5, 2 * math.pi * 8.0], "bandstop",
+                            analog=True, output="zpk")
+    ref = signal.zpk2sos(*signal.bilinear_zpk(z, p, k, fs))
+    np.testing.assert_allclose(ours.sos, ref, rtol=0, atol=1e-12)
+    # without prewarping the digital stop band edges move down: 8 Hz is no longer at -25 dB
+    assert ours.frequency_response([8.0]).db[0] > -25.0 + 0.1
+
+
+# --- the SosShaper object ----------------------------------------------------------------
+def test_from_ba_round_trip_and_structure():
+    b, a = signal.cheby1(3, 1.0, [2.0, 6.0], "bandstop", fs=40.0)
+    s = ish.SosShaper.from_ba(b, a, 40.0, name="c1")
+    ob, oa = s.ba()
+    np.testing.assert_allclose(ob, b, atol=1e-12)
+    np.testing.assert_allclose(oa, a, atol=1e-12)
+    _z, p, _k = s.zpk()
+    np.testing.assert_allclose(_sorted(p), _sorted(np.roots(a)), atol=1e-9)
+    np.testing.assert_allclose(_sorted(s.poles), _sorted(np.roots(a)),
+                               atol=1e-9)
+    assert s.dc_gain == pytest.approx(np.sum(b) / np.sum(a), rel=1e-10)
+    assert s.is_stable
+    assert s.sos.flags.writeable is False
+
+
+def test_sections_are_normalized():
+    s = ish.SosShaper([[2.0, 0.0, 0.0, 2.0, -1.0, 0.0]], 10.0)
+    np.testing.assert_array_equal(s.sos, [[1.0, 0.0, 0.0, 1.0, -0.5, 0.0]])
+
+
+def test_group_delay_matches_scipy(eq14):
+    sos = signal.butter(4, 3.0, fs=50.0, output="sos")
+    s = ish.SosShaper(sos, 50.0)
+    f = np.linspace(0.1, 20.0, 50)
+    _, gd = signal.group_delay(signal.sos2tf(sos), w=f, fs=50.0)
+    np.testing.assert_allclose(s.group_delay(f), gd / 50.0, rtol=1e-7, atol=1e-9)
+    # the Chebyshev II has zeros on the unit circle and poles near z = 1 (scipy's polynomial
+    # form loses digits there): check against the phase slope of the sections
+    f = np.array([0.05, 0.2, 2.0, 10.0, 30.0])
+    d = 1e-5
+    _, h = signal.sosfreqz(np.array(eq14.sos), worN=np.concatenate([f - d, f + d]), fs=100.0)
+    slope = -np.angle(h[f.size:] / h[:f.size]) / (2 * math.pi * 2 * d)
+    np.testing.assert_allclose(eq14.group_delay(f), slope, rtol=1e-7)
+
+
+def test_transfer_is_dc_normalized(eq14):
+    assert abs(eq14.transfer(np.zeros(3)) - 1.0).max() < 1e-12
+    p = np.array([-0.1 + 3.0j, 2j * math.pi * 0.5573])
+    np.testing.assert_allclose(eq14.transfer(p),
+                               eq14._evaluate(np.exp(p / 100.0)) / eq14.dc_gain)
+
+
+SYSTEMS = [(0.5573, 0.0), (0.8, 0.01), (2.0, 0.02), (0.3, 0.005), (6.0, 0.0), (1.3, 0.05)]
+
+
+@pytest.mark.parametrize(("frequency", "damping"), SYSTEMS)
+def test_residual_vibration_equals_simulation(eq14, frequency, damping):
+    fs = eq14.fs
+    mode = SecondOrder(frequency, damping)
+    shaped = eq14.shape(np.ones(1), settle_tol=1e-11)
+    # measure once the filter's own transient is far below the mode's residual
+    start = (shaped.size + 200) / fs
+    n = shaped.size + 1200
+    command = np.concatenate([shaped, np.full(n - shaped.size, shaped[-1])])
+    r_shaped = residual_amplitude(mode.simulate(command, fs), fs, start, mode,
+                                  final=eq14.dc_gain)
+    r_plain = residual_amplitude(mode.simulate(np.ones(n), fs), fs, start, mode)
+    v = float(ish.residual_vibration(eq14, frequency, damping))
+    assert r_shaped / r_plain / eq14.dc_gain == pytest.approx(v, rel=1e-4)
+
+
+def test_residual_vibration_of_other_families_equals_simulation():
+    fs = 200.0
+    for family in ("butter", "ellip", "notch"):
+        order = 2 if family == "notch" else 4
+        f = ish.iir_bandstop(order, (1.0, 3.0), fs, family=family)
+        mode = SecondOrder(1.7, 0.01)
+        shaped = f.shape(np.ones(1), settle_tol=1e-11)
+        start = (shaped.size + 100) / fs
+        n = shaped.size + 2000
+        command = np.concatenate([shaped, np.full(n - shaped.size, shaped[-1])])
+        r = residual_amplitude(mode.simulate(command, fs), fs, start, mode, final=f.dc_gain)
+        r0 = residual_amplitude(mode.simulate(np.ones(n), fs), fs, start, mode)
+        v = float(ish.residual_vibration(f, 1.7, 0.01))
+        assert r / r0 / f.dc_gain == pytest.approx(v, rel=1e-4), family
+
+
+def test_sensitivity_tools_accept_iir(eq14):
+    curve = ish.sensitivity_curve(eq14, np.linspace(0.0, 10.0, 101))
+    assert curve.nominal[0] == pytest.approx(math.sqrt(0.38 * 4.2))
+    surf = ish.sensitivity_surface(eq14, np.linspace(0.1, 5, 20), np.linspace(0, 0.2, 5))
+    assert surf.vibration.shape == (20, 5)
+    band = ish.robust_band(eq14, 1.0, 0.0, vtol=0.105)
+    assert band.low <= 0.38
+    assert band.high >= 4.2
+
+
+def test_shape_settles_and_delivers_the_whole_move(eq14):
+    x = np.concatenate([np.linspace(0, 1, 50), np.ones(10)])
+    y = eq14.shape(x, settle_tol=1e-6)
+    assert y.size > x.size
+    assert abs(y[-1] - eq14.dc_gain) <= 1e-6
+    ref = signal.sosfilt(np.array(eq14.sos), np.concatenate([x, np.ones(y.size - x.size + 500)]))
+    np.testing.assert_allclose(y, ref[:y.size], atol=1e-14)
+    # it ends with the first settled sample: the one before is still outside the tolerance
+    assert abs(ref[y.size - 2] - eq14.dc_gain) > 1e-6
+    assert np.all(np.abs(ref[y.size - 1:] - eq14.dc_gain) <= 1e-6)
+
+
+def test_shape_with_tail_and_zero_command(eq14):
+    assert eq14.shape(np.ones(3), tail=7).size == 10
+    np.testing.assert_array_equal(eq14.shape(np.zeros(4)), np.zeros(4))
+
+
+def test_unstable_filter_is_never_simulated_silently():
+    printed = ish.SosShaper.from_ba(PRINTED_B, PRINTED_A, 100.0, name="printed")
+    assert not printed.is_stable
+    assert printed.max_pole_radius == pytest.approx(1.52517, abs=1e-5)
+    with pytest.raises(ish.UnstableFilterError, match="unstable"):
+        printed.shape(np.ones(10))
+    with pytest.raises(ish.ParameterError, match="tail"):
+        printed.shape(np.ones(10), allow_unstable=True)
+    with pytest.warns(ish.UnstableFilterWarning, match="pole radius"):
+        y = printed.shape(np.ones(10), allow_unstable=True, tail=200)
+    assert abs(y[-1]) > 1e30
+    with pytest.warns(ish.UnstableFilterWarning):
+        ish.residual_vibration(printed, 0.5573)
+    with pytest.raises(ish.UnstableFilterError):
+        ish.step_costs(printed)
+
+
+# --- quantization ------------------------------------------------------------------------
+def test_quantize_reports_instability_of_one_decimal(eq14):
+    q = ish.quantize(eq14, decimals=1)
+    assert q.form == "ba"
+    assert q.step == pytest.approx(0.1)
+    assert not q.stable
+    assert q.max_pole_radius >= 1.0 - 1e-9
+    assert "UNSTABLE" in q.summary()
+    _b, a = q.shaper.ba()
+    np.testing.assert_allclose(a, np.round(eq14.ba()[1], 1), atol=1e-9)
+    assert q.max_coefficient_error <= 0.05 + 1e-12
+
+
+def test_quantize_fine_rounding_keeps_the_filter(eq14):
+    q = ish.quantize(eq14, decimals=12)
+    assert q.stable
+    assert abs(q.dc_gain_error) < 1e-6
+    np.testing.assert_allclose(q.attenuation_db, q.original_attenuation_db, atol=1e-3)
+    np.testing.assert_allclose(q.frequencies, [math.sqrt(0.38 * 4.2), 0.38, 4.2])
+    assert q.original_attenuation_db[1] == pytest.approx(20.0, abs=1e-9)
+    qs = ish.quantize(eq14, bits=30, form="sos", frequencies=[0.5573])
+    assert qs.stable
+    assert abs(qs.dc_gain_error) < 1e-5
+    np.testing.assert_allclose(qs.shaper.sos * 2**30, np.round(qs.shaper.sos * 2**30))
+
+
+def test_sections_need_fewer_digits_than_ba(eq14):
+    # the cascade is far less sensitive to rounding than the expanded polynomial
+    def first_stable(form):
+        return next(d for d in range(1, 16) if ish.quantize(eq14, decimals=d, form=form).stable
+                    and all(ish.quantize(eq14, decimals=e, form=form).stable
+                            for e in range(d, 16)))
+    assert first_stable("sos") < first_stable("ba")
+
+
+def test_quantize_bad_input(eq14):
+    with pytest.raises(ish.ParameterError, match="exactly one"):
+        ish.quantize(eq14)
+    with pytest.raises(ish.ParameterError, match="exactly one"):
+        ish.quantize(eq14, decimals=2, bits=8)
+    with pytest.raises(ish.ParameterError, match="bits"):
+        ish.quantize(eq14, bits=0)
+    with pytest.raises(ish.ParameterError, match="form"):
+        ish.quantize(eq14, decimals=2, form="zpk")
+
+
+# --- other families, range design --------------------------------------------------------
+@pytest.mark.parametrize("family", ["cheby2", "butter", "cheby1", "ellip"])
+def test_iir_bandstop_families_match_scipy(family):
+    s = ish.iir_bandstop(6, (2.0, 5.0), 60.0, family=family, attenuation_db=30.0,
+                         ripple_db=0.5)
+    design = getattr(signal, family)
+    args = {"cheby2": (3, 30.0), "butter": (3,), "cheby1": (3, 0.5),
+            "ellip": (3, 0.5, 30.0)}[family]
+    ref = design(*args, [2.0, 5.0], "bandstop", fs=60.0, output="sos")
+    np.testing.assert_allclose(s.sos, ref, atol=1e-12)
+    assert s.design["family"] == family
+    assert s.is_stable
+
+
+def test_notch():
+    s = ish.iir_bandstop(2, (1.0, 4.0), 50.0, family="notch")
+    assert s.frequency_response([2.0]).magnitude[0] < 1e-12
+    assert s.dc_gain == pytest.approx(1.0)
+
+
+def test_iir_for_range_meets_tolerance_and_beats_the_naive_design():
+    rng, vtol, fs = (0.498, 0.788), 0.05, 100.0
+    s = ish.iir_for_range(rng, vtol, fs)
+    f = np.linspace(*rng, 5001)
+    assert np.max(ish.residual_vibration(s, f)) <= vtol * (1 + 1e-6)
+    naive = ish.cheby2_bandstop(2, -20 * math.log10(vtol), rng, fs)
+    assert np.max(ish.residual_vibration(naive, f)) <= vtol * (1 + 1e-6)
+    assert s.design["settling_1pct"] <= ish.step_costs(naive).settling_1pct + 1e-12
+    assert s.design["settling_1pct"] == pytest.approx(ish.step_costs(s).settling_1pct)
+
+
+def test_iir_for_range_damped():
+    s = ish.iir_for_range((1.0, 2.0), 0.05, 100.0, damping=0.1, max_order=4)
+    f = np.linspace(1.0, 2.0, 3001)
+    assert np.max(ish.residual_vibration(s, f, 0.1)) <= 0.05 * (1 + 1e-6)
+
+
+# --- bad input ---------------------------------------------------------------------------
+@pytest.mark.parametrize(("kwargs", "name"), [
+    ({"band": (4.2, 0.38)}, r"band\[0\]"),
+    ({"band": (0.38, 50.0)}, r"band\[1\]"),
+    ({"band": (0.38, 60.0)}, r"band\[1\]"),
+    ({"band": (0.0, 4.2)}, r"band\[0\]"),
+    ({"band": (1.0, 1.0)}, r"band\[0\]"),
+    ({"order": 3}, "order"),
+    ({"order": 0}, "order"),
+    ({"attenuation_db": 0.0}, "attenuation_db"),
+    ({"attenuation_db": -3.0}, "attenuation_db"),
+    ({"fs": 0.0}, "fs"),
+])
+def test_cheby2_bad_input(kwargs, name):
+    args = {"order": 4, "attenuation_db": 20.0, "band": (0.38, 4.2), "fs": 100.0, **kwargs}
+    with pytest.raises(ish.ParameterError, match=name):
+        ish.cheby2_bandstop(**args)
+
+
+def test_bad_sos_and_family():
+    with pytest.raises(ish.ParameterError, match="shape"):
+        ish.SosShaper(np.ones((2, 5)), 10.0)
+    with pytest.raises(ish.ParameterError, match="a0"):
+        ish.SosShaper([[1, 0, 0, 0, 0, 0]], 10.0)
+    with pytest.raises(ish.ParameterError, match="family"):
+        ish.iir_bandstop(4, (1.0, 2.0), 10.0, family="bessel")
+    with pytest.raises(ish.ParameterError, match="order"):
+        ish.iir_bandstop(4, (1.0, 2.0), 10.0, family="notch")
+    with pytest.raises(ish.ParameterError, match=r"a\[0\]"):
+        ish.SosShaper.from_ba([1, 2], [0, 1], 10.0)
+
+
+# --- schema and command line -------------------------------------------------------------
+def test_schema_round_trip(eq14, tmp_path):
+    back = schema.from_dict(json.loads(schema.to_json(eq14)))
+    np.testing.assert_array_equal(back.sos, eq14.sos)
+    assert back.fs == eq14.fs
+    assert back.design["band"] == [0.38, 4.2]
+
+
+def test_cli_design_and_sensitivity(tmp_path, capsys):
+    out = tmp_path / "bs.json"
+    code = cli.main(["design", "cheby2", "--band", "0.38", "4.2", "--attenuation", "20",
+                     "--order", "4", "--fs", "100", "-o", str(out)])
+    assert code == 0
+    text = capsys.readouterr().out
+    assert "stable" in text
+    assert "section" in text
+    s = ish.load(out)
+    np.testing.assert_allclose(s.sos, ish.cheby2_bandstop(4, 20.0, (0.38, 4.2), 100.0).sos)
+    assert cli.main(["design", "cheby2", "--band", "0.38", "4.2", "--attenuation", "20",
+                     "--order", "4", "--fs", "100", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["type"] == "iir"
+    assert cli.main(["sensitivity", str(out), "--vtol", "0.11", "--json"]) == 0
+    metrics = json.loads(capsys.readouterr().out)
+    assert metrics["duration"] is None
+    assert metrics["band_frequency"]["low"] <= 0.38
+    assert metrics["band_frequency"]["high"] >= 4.2
+
+
+@pytest.mark.parametrize("argv", [
+    ["--band", "4.2", "0.38", "--attenuation", "20", "--order", "4", "--fs", "100"],
+    ["--band", "0.38", "50", "--attenuation", "20", "--order", "4", "--fs", "100"],
+    ["--band", "0.38", "4.2", "--attenuation", "20", "--order", "3", "--fs", "100"],
+    ["--band", "0.38", "4.2", "--attenuation", "20", "--order", "0", "--fs", "100"],
+    ["--band", "0.38", "4.2", "--attenuation", "0", "--order", "4", "--fs", "100"],
+])
+def test_cli_bad_input_is_one_line_exit_2(argv, capsys):
+    assert cli.main(["design", "cheby2", *argv]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert "error" in err

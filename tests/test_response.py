@@ -1,0 +1,93 @@
+import math
+
+import numpy as np
+import pytest
+
+import inputshaping as ish
+
+
+def test_zv_by_hand():
+    # ZV at 1 Hz undamped: half at 0, half at 0.5 s -> the step is 0.5 until 0.5 s, then 1
+    c = ish.step_costs(ish.zv(1.0))
+    assert c.settling_1pct == 0.5
+    assert c.settling_01pct == 0.5
+    assert c.overshoot == 0.0
+    assert c.undershoot == 0.0
+    assert c.final == pytest.approx(1.0)
+    assert c.mean_delay == pytest.approx(0.25)
+
+
+def test_impulse_settling_with_small_last_impulse():
+    # cumulative 0.2, 0.995, 1.0: within 1 % from the second impulse, within 0.1 % at the third
+    s = ish.Shaper([0.2, 0.795, 0.005], [0.0, 1.0, 3.0])
+    c = ish.step_costs(s)
+    assert c.settling_1pct == 1.0
+    assert c.settling_01pct == 3.0
+    assert c.mean_delay == pytest.approx(0.795 + 3 * 0.005)
+
+
+def test_first_order_iir_by_hand():
+    # y[n] = 0.5 y[n-1] + 0.5 x[n]: the step is 1 - 0.5^(n+1); y[5] = 0.984 (> 1 % away),
+    # y[6] = 0.992 -> settled to 1 % from sample 6; to 0.1 % from sample 9 (1 - 2^-10)
+    s = ish.SosShaper([[0.5, 0.0, 0.0, 1.0, -0.5, 0.0]], fs=10.0)
+    c = ish.step_costs(s)
+    assert c.settling_1pct == pytest.approx(0.6)
+    assert c.settling_01pct == pytest.approx(0.9)
+    assert c.overshoot == 0.0
+    assert c.undershoot == 0.0
+    # mean delay: sum over n of 0.5^(n+1) samples = 1 sample
+    assert c.mean_delay == pytest.approx(0.1, abs=1e-8)
+
+
+def test_fir_overshoot_and_undershoot_by_hand():
+    over = ish.SosShaper([[0.6, 0.6, -0.2, 1.0, 0.0, 0.0]], fs=100.0)   # steps 0.6, 1.2, 1.0
+    c = ish.step_costs(over)
+    assert c.overshoot == pytest.approx(0.2)
+    assert c.undershoot == 0.0
+    assert c.settling_1pct == pytest.approx(0.02)
+    under = ish.SosShaper([[-0.2, 0.6, 0.6, 1.0, 0.0, 0.0]], fs=100.0)  # -0.2, 0.4, 1.0
+    c = ish.step_costs(under)
+    assert c.undershoot == pytest.approx(0.2)
+    assert c.overshoot == 0.0
+    assert c.settling_01pct == pytest.approx(0.02)
+
+
+def test_digital_shaper_with_negative_gain():
+    d = ish.DigitalShaper([0, 2, 5], [1.5, -0.7, 0.2], fs=10.0)   # 1.5, 0.8, 1.0
+    c = ish.step_costs(d)
+    assert c.overshoot == pytest.approx(0.5)
+    assert c.settling_1pct == pytest.approx(0.5)
+    assert ish.settling_time(d, 0.25) == pytest.approx(0.2)
+
+
+def test_iir_mean_delay_is_dc_group_delay():
+    f = ish.cheby2_bandstop(4, 20.0, (0.38, 4.2), fs=100.0)
+    c = ish.step_costs(f)
+    assert c.mean_delay == pytest.approx(float(f.group_delay([0.0])[0]), rel=1e-6)
+    # a band-stop's step first undershoots and overshoots: the user must be told
+    assert c.undershoot > 0.05
+    assert c.overshoot > 0.01
+    assert 0 < c.settling_1pct < c.settling_01pct
+    y = f.shape(np.ones(1))
+    k = round(c.settling_1pct * f.fs)
+    assert abs(y[k - 1] - 1) > 0.01
+    assert np.all(np.abs(y[k:] - 1) <= 0.01)
+
+
+def test_tolerance_order_and_validation():
+    s = ish.zvd(2.0, 0.05)
+    assert ish.settling_time(s, 0.01) <= ish.settling_time(s, 0.001)
+    assert ish.settling_time(s, 0.5) < s.duration
+    with pytest.raises(ish.ParameterError, match="tolerance"):
+        ish.settling_time(s, 0.0)
+    with pytest.raises(TypeError):
+        ish.step_costs(object())
+
+
+def test_plot(tmp_path):
+    from inputshaping import plot
+
+    c = ish.step_costs(ish.cheby2_bandstop(4, 20.0, (0.38, 4.2), fs=100.0))
+    plot.save_figure(lambda ax: c.plot(ax=ax), tmp_path / "step.png")
+    assert (tmp_path / "step.png").stat().st_size > 1000
+    assert math.isfinite(c.mean_delay)
