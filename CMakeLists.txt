@@ -1,0 +1,22 @@
+# The whole project: the standalone C library (c/, usable on its own) and, when built by
+# scikit-build-core (pip install .), its cffi binding inputshaping._ishape_c.
+cmake_minimum_required(VERSION 3.15)
+project(inputshaping LANGUAGES C)
+
+set(ISHAPE_TESTS OFF CACHE BOOL "Build the ishape C tests")
+add_subdirectory(c)
+
+if(SKBUILD)
+  find_package(Python REQUIRED COMPONENTS Interpreter Development.Module)
+  set(_binding_c "${CMAKE_CURRENT_BINARY_DIR}/_ishape_c.c")
+  add_custom_command(
+    OUTPUT "${_binding_c}"
+    COMMAND "${Python_EXECUTABLE}" "${CMAKE_CURRENT_SOURCE_DIR}/src/inputshaping/_cffi_build.py"
+            "${_binding_c}"
+    DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/src/inputshaping/_cffi_build.py"
+            "${CMAKE_CURRENT_SOURCE_DIR}/c/include/ishape.h"
+    VERBATIM)
+  python_add_library(_ishape_c MODULE WITH_SOABI "${_binding_c}")
+  target_link_libraries(_ishape_c PRIVATE ishape)
+  install(TARGETS _ishape_c LIBRARY DESTINATION inputshaping)
+endif()

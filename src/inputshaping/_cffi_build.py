@@ -1,0 +1,66 @@
+"""Generate the C source of the cffi binding of the ishape C library (API mode).
+
+Run by the CMake build (``python _cffi_build.py OUT.c``); the declarations below are a subset of
+``c/include/ishape.h``, and the generated source includes that header, so the C compiler checks
+every declaration against the real one. The structs are opaque to Python (``...;``): their
+layout comes from the header.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import cffi
+
+CDEF = """
+typedef enum {
+    ISHAPE_OK = 0, ISHAPE_ERR_NULL = -1, ISHAPE_ERR_COUNT = -2, ISHAPE_ERR_DELAYS = -3,
+    ISHAPE_ERR_NONFINITE = -4, ISHAPE_ERR_BUFFER = -5, ISHAPE_ERR_A0 = -6, ISHAPE_ERR_STEADY = -7
+} ishape_status;
+#define ISHAPE_MAX_TAPS ...
+#define ISHAPE_MAX_SECTIONS ...
+#define ISHAPE_MAX_DELAY ...
+
+typedef struct { ...; } ishape_digital_f64;
+typedef struct { ...; } ishape_digital_f32;
+typedef struct { ...; } ishape_sos_f64;
+typedef struct { ...; } ishape_sos_f32;
+
+ishape_status ishape_digital_init_f64(ishape_digital_f64 *s, const uint32_t *delays,
+    const double *gains, uint32_t n_taps, double *buffer, uint32_t buffer_len);
+ishape_status ishape_digital_init_f32(ishape_digital_f32 *s, const uint32_t *delays,
+    const float *gains, uint32_t n_taps, float *buffer, uint32_t buffer_len);
+ishape_status ishape_digital_reset_f64(ishape_digital_f64 *s, double x0);
+ishape_status ishape_digital_reset_f32(ishape_digital_f32 *s, float x0);
+double ishape_digital_step_f64(ishape_digital_f64 *s, double x);
+float ishape_digital_step_f32(ishape_digital_f32 *s, float x);
+void ishape_digital_process_f64(ishape_digital_f64 *s, const double *x, double *y, size_t n);
+void ishape_digital_process_f32(ishape_digital_f32 *s, const float *x, float *y, size_t n);
+
+ishape_status ishape_sos_init_f64(ishape_sos_f64 *s, const double *sos, uint32_t n_sections,
+    double *state);
+ishape_status ishape_sos_init_f32(ishape_sos_f32 *s, const float *sos, uint32_t n_sections,
+    float *state);
+ishape_status ishape_sos_reset_f64(ishape_sos_f64 *s, double x0);
+ishape_status ishape_sos_reset_f32(ishape_sos_f32 *s, float x0);
+double ishape_sos_step_f64(ishape_sos_f64 *s, double x);
+float ishape_sos_step_f32(ishape_sos_f32 *s, float x);
+void ishape_sos_process_f64(ishape_sos_f64 *s, const double *x, double *y, size_t n);
+void ishape_sos_process_f32(ishape_sos_f32 *s, const float *x, float *y, size_t n);
+"""
+
+MODULE = "inputshaping._ishape_c"
+
+
+def builder() -> cffi.FFI:
+    """The cffi builder of ``inputshaping._ishape_c``."""
+    ffi = cffi.FFI()
+    ffi.cdef(CDEF)
+    ffi.set_source(MODULE, '#include "ishape.h"')
+    return ffi
+
+
+if __name__ == "__main__":
+    if len(sys.argv) != 2:
+        sys.exit("usage: _cffi_build.py OUTPUT.c")
+    builder().emit_c_code(sys.argv[1])
