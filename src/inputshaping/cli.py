@@ -192,6 +192,96 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _crane_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--rope-length", type=float, required=True, help="rope length [m]")
+    p.add_argument("--distance", type=float, required=True, help="move length [m]")
+    p.add_argument("--axis", choices=("x", "y", "xy"), default="x",
+                   help="move along X, Y or both at once (default x)")
+    p.add_argument("--shaper", help="shaper JSON file to shape the command with")
+    p.add_argument("--hoist", type=float, nargs=2, metavar=("L0", "L1"),
+                   help="the rope goes from L0 to L1 [m] during the move")
+    p.add_argument("--max-velocity", type=float, default=0.4, help="[m/s] (default 0.4)")
+    p.add_argument("--max-acceleration", type=float, default=0.5,
+                   help="[m/s^2] (default 0.5)")
+    p.add_argument("--fs", type=float, help="sampling rate [Hz] (default: the shaper's, or 100)")
+    p.add_argument("--model", choices=("nonlinear", "linear"), default="nonlinear")
+    p.add_argument("--drive", choices=("kinematic", "force"), default="kinematic")
+    p.add_argument("--json", action="store_true", help="print the metrics as JSON")
+    p.add_argument("-o", "--out", help="output folder for plots and metrics.json")
+    p.set_defaults(func=_cmd_crane)
+
+
+def _cmd_crane(args: argparse.Namespace) -> int:
+    import math
+
+    import numpy as np
+
+    from inputshaping import commands, plot
+    from inputshaping.crane import Crane2D, Hoist, simulate_crane
+
+    out = Path(args.out) if args.out else None
+    if out is not None and not out.is_dir():
+        if not out.parent.is_dir():
+            raise check.ParameterError(f"output folder does not exist: {out.parent}")
+        out.mkdir()
+    crane = Crane2D(rope_length=args.rope_length)
+    shaper = schema.load(args.shaper) if args.shaper else None
+    fs = check.positive("fs", args.fs or getattr(shaper, "fs", None) or 100.0)
+    v = commands.trapezoidal_velocity(args.distance, args.max_velocity,
+                                      args.max_acceleration, fs)
+    rope = Hoist(*args.hoist, 0.0, (v.size - 1) / fs) if args.hoist else None
+    move = None
+    by_run = {"unshaped": v}
+    if shaper is not None:
+        move = commands.shape_velocity(v, shaper, fs)
+        by_run["shaped"] = move.velocity
+    longest = max(args.hoist) if args.hoist else crane.rope_length
+    duration = (max(c.size for c in by_run.values()) / fs
+                + max(6 * math.pi * math.sqrt(longest / crane.gravity), 5.0))
+    runs: dict[str, Any] = {
+        name: simulate_crane(crane, cmd if "x" in args.axis else np.zeros_like(cmd),
+                             cmd if "y" in args.axis else None, fs, model=args.model,
+                             drive=args.drive, rope=rope, duration=duration)
+        for name, cmd in by_run.items()}
+    report = {name: r.metrics() for name, r in runs.items()}
+    if move is not None:
+        report["move"] = {"shaper": move.shaper_name, "distance": move.distance,
+                          "shaped_distance": move.shaped_distance, "dc_gain": move.dc_gain,
+                          "relative_error": move.relative_error,
+                          "distance_ok": move.distance_ok, "added_time": move.added_time}
+    if out is not None:
+        from inputshaping._files import write_text
+
+        write_text(out / "metrics.json", json.dumps(schema._jsonable(report), indent=2) + "\n")
+        for kind in ("swing", "position", "path"):
+            def draw(ax: Any, kind: str = kind) -> None:
+                for name, r in runs.items():
+                    r.plot(ax=ax, kind=kind, label=name)
+
+            plot.save_figure(draw, out / f"{kind}.png", legend=True)
+        plot.save_figure(lambda ax: move.plot(ax=ax) if move else ax.plot(
+            np.arange(v.size) / fs, v, label="command"), out / "command.png", legend=True)
+    if args.json:
+        print(json.dumps(schema._jsonable(report), indent=2))
+        return 0
+    print(f"crane: rope {args.rope_length:g} m (f = {crane.natural_frequency:.4g} Hz), "
+          f"{args.distance:g} m along {args.axis}, {args.model} model, {args.drive} drive, "
+          f"v_max {args.max_velocity:g} m/s, a_max {args.max_acceleration:g} m/s^2")
+    if move is not None:
+        print(f"  shaped with {move.shaper_name or args.shaper}: moves {move.shaped_distance:.9g}"
+              f" m (relative error {move.relative_error:.2e}"
+              f"{'' if move.distance_ok else ', DISTANCE NOT KEPT'})")
+    for name, r in runs.items():
+        print(f"  {name:>8}: max swing {math.degrees(r.max_swing_x):.3f} / "
+              f"{math.degrees(r.max_swing_y):.3f} deg, residual swing "
+              f"{math.degrees(r.residual_swing_x):.3f} / {math.degrees(r.residual_swing_y):.3f} "
+              f"deg (x / y), command ends {r.command_end:.2f} s, payload settles "
+              f"{r.settle_time:.2f} s")
+    if out is not None:
+        print(f"wrote {out}")
+    return 0
+
+
 def _cmd_serve(args: argparse.Namespace) -> int:
     from inputshaping import web
 
@@ -230,6 +320,8 @@ def build_parser() -> argparse.ArgumentParser:
     srv.add_argument("--host", default="127.0.0.1",
                      help="interface to bind (default 127.0.0.1: this machine only)")
     srv.set_defaults(func=_cmd_serve)
+
+    _crane_arguments(verbs.add_parser("crane", help="simulate one crane move"))
 
     from inputshaping import reproduce
 

@@ -70,15 +70,21 @@ def trapezoidal_velocity(distance: float, max_velocity: float, max_acceleration:
     >>> v.size, float(v.max()), round(move_distance(v, 100.0), 12)
     (351, 0.4, 1.2)
     """
+    ramp, cruise = _trapezoid_counts(distance, max_velocity, max_acceleration, fs)
+    return _ramp_profile(float(distance), ramp, cruise, float(fs))
+
+
+def _trapezoid_counts(distance: float, max_velocity: float, max_acceleration: float,
+                      fs: float) -> tuple[int, int]:
+    """Ramp and cruise lengths in samples of the sampled trapezoid."""
     d = check.positive("distance", distance)
     vmax = check.positive("max_velocity", max_velocity)
     amax = check.positive("max_acceleration", max_acceleration)
     fs = check.positive("fs", fs)
     if d < vmax * vmax / amax:
-        return triangular_velocity(d, amax, fs)
+        return max(1, math.ceil(math.sqrt(d / amax) * fs - _GRID_SLACK)), 0
     ramp = max(1, math.ceil(vmax / amax * fs - _GRID_SLACK))
-    cruise = max(0, math.ceil(d * fs / vmax - ramp - _GRID_SLACK))
-    return _ramp_profile(d, ramp, cruise, fs)
+    return ramp, max(0, math.ceil(d * fs / vmax - ramp - _GRID_SLACK))
 
 
 def triangular_velocity(distance: float, max_acceleration: float,
@@ -119,7 +125,9 @@ def s_curve_velocity(distance: float, max_velocity: float, max_acceleration: flo
     The trapezoidal profile averaged over a moving window of ``a / max_jerk`` seconds (``a``
     its acceleration): the acceleration then ramps at no more than `max_jerk`, velocity and
     acceleration stay within their limits, and the distance is unchanged. When both limits are
-    reached this is the classic 7-segment profile, of duration ``D / v + v / a + a / j``.
+    reached this is the classic 7-segment profile, of duration ``D / v + v / a + a / j``. If the
+    cruise is shorter than the window, the window is doubled (the acceleration would otherwise
+    swing by ``2 a`` within it): a slower profile, still within every limit.
 
     Parameters
     ----------
@@ -147,9 +155,14 @@ def s_curve_velocity(distance: float, max_velocity: float, max_acceleration: flo
     (1.2, True)
     """
     jmax = check.positive("max_jerk", max_jerk)
-    v = trapezoidal_velocity(distance, max_velocity, max_acceleration, fs)
-    accel = float(np.max(np.diff(v))) * fs
+    ramp, cruise = _trapezoid_counts(distance, max_velocity, max_acceleration, fs)
+    v = _ramp_profile(float(distance), ramp, cruise, float(fs))
+    accel = float(v.max()) * fs / ramp
     window = max(1, math.ceil(accel * fs / jmax - _GRID_SLACK))
+    if window > cruise:
+        # the window would span the end of the acceleration and the start of the deceleration,
+        # where the acceleration changes by 2 a: widen it to keep the jerk within the limit
+        window = max(1, math.ceil(2 * accel * fs / jmax - _GRID_SLACK))
     return np.convolve(v, np.full(window, 1.0 / window))
 
 

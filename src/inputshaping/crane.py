@@ -978,8 +978,10 @@ def simulate_crane_batch(cranes: Crane2D | Sequence[Crane2D], velocity_x: Any,
     shortest = float(np.minimum(l0, l1).min())
     w_fast = math.sqrt(float(col[4].max()) / shortest)
     if drive == "force":
-        w_fast = max(w_fast, float(np.sqrt(kpa / masses).max()),
-                     float((kda / masses).max()))
+        # fastest root of the servo loop s^2 + (kd / M) s + kp / M on the trolley alone
+        b, c = kda / masses, kpa / masses
+        roots = np.abs(0.5 * (b + np.sqrt((b * b - 4 * c).astype(complex))))
+        w_fast = max(w_fast, float(roots.max()))
     if substeps is None:
         substeps = max(1, math.ceil(w_fast / (fs * _RK4_PHASE)))
     substeps = check.integer("substeps", substeps, 1)
