@@ -20,6 +20,7 @@ from inputshaping.iir import (
 )
 from inputshaping.impulse import ei, zv, zv_n, zvd, zvdd
 from inputshaping.response import StepCosts, settling_time, step_costs
+from inputshaping.robust import Box, Candidate, RobustDesign, cv, robust
 from inputshaping.schema import load, save
 from inputshaping.sensitivity import (
     Band,
@@ -37,12 +38,15 @@ from inputshaping.systems import MultiMode, SecondOrder, residual_amplitude
 
 __all__ = [
     "Band",
+    "Box",
+    "Candidate",
     "DesignError",
     "DigitalShaper",
     "FrequencyResponse",
     "MultiMode",
     "ParameterError",
     "Quantization",
+    "RobustDesign",
     "SecondOrder",
     "SensitivityCurve",
     "SensitivitySurface",
@@ -53,6 +57,7 @@ __all__ = [
     "UnstableFilterWarning",
     "cheby2_bandstop",
     "convolve",
+    "cv",
     "diagonal_curve",
     "discretize",
     "ei",
@@ -62,6 +67,7 @@ __all__ = [
     "quantize",
     "residual_amplitude",
     "residual_vibration",
+    "robust",
     "robust_area",
     "robust_band",
     "save",

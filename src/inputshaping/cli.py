@@ -112,18 +112,71 @@ def _build_cheby2(a: argparse.Namespace) -> Any:
                            prewarp=not a.no_prewarp)
 
 
+def _cv_arguments(p: argparse.ArgumentParser) -> None:
+    _ei_arguments(p)
+    p.set_defaults(humps=1)
+    p.add_argument("--along", choices=("diagonal", "frequency"), default="diagonal",
+                   help="measure the humps along the diagonal (default) or along frequency")
+
+
+def _build_cv(a: argparse.Namespace) -> Any:
+    from inputshaping.robust import cv
+
+    return cv(a.frequency, a.damping, a.humps, a.vtol, a.along)
+
+
+def _robust_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--frequency-range", type=float, nargs=2, action="append", required=True,
+                   metavar=("LO", "HI"), help="frequency box [Hz]; repeat for several modes")
+    p.add_argument("--damping-range", type=float, nargs=2, action="append",
+                   metavar=("LO", "HI"), help="damping box (default 0 0); once, or once per "
+                   "--frequency-range")
+    p.add_argument("--vtol", type=float, default=0.05, help="tolerance, eq. (1) (default 0.05)")
+    p.set_defaults(show=_print_robust)
+
+
+def _print_robust(shaper: Any) -> None:
+    _print_impulses(shaper)
+    design = shaper.design
+    print(design["message"])
+    print(f"named shapers placed for the box (V by eq. 1, vtol {design['vtol']:g}):")
+    for c in design["candidates"]:
+        verdict = "meets" if c["meets"] else "fails"
+        print(f"  {c['name']:<5} {verdict}  duration {c['duration']:.6g} s  "
+              f"worst V {c['max_residual']:.4g}")
+
+
+def _build_robust(a: argparse.Namespace) -> Any:
+    from inputshaping.robust import robust
+
+    boxes = [tuple(r) for r in a.frequency_range]
+    damping = [tuple(r) for r in a.damping_range or [(0.0, 0.0)]]
+    if len(damping) not in {1, len(boxes)}:
+        raise check.ParameterError(
+            f"give --damping-range once or once per --frequency-range ({len(boxes)}), "
+            f"got {len(damping)}")
+    result = robust(boxes if len(boxes) > 1 else boxes[0],
+                    damping if len(damping) > 1 else damping[0], a.vtol)
+    if not result.meets:
+        raise check.DesignError(result.message)
+    return result.shaper
+
+
 DESIGN_VERBS: dict[str, DesignVerb] = {
     "zv": _zv_family(1),
     "zvd": _zv_family(2),
     "zvdd": _zv_family(3),
     "ei": (_ei_arguments, _build_ei),
+    "cv": (_cv_arguments, _build_cv),
+    "robust": (_robust_arguments, _build_robust),
     "cheby2": (_cheby2_arguments, _build_cheby2),
 }
 
 
 def _cmd_design(args: argparse.Namespace) -> int:
     shaper = DESIGN_VERBS[args.shaper][1](args)
-    emit_shaper(shaper, args)
+    extra = {"show": args.show} if getattr(args, "show", None) else {}
+    emit_shaper(shaper, args, **extra)
     return 0
 
 
