@@ -120,6 +120,34 @@ def test_response_is_the_library_simulation(client):
     assert trace["overshoot"] == pytest.approx(max(0.0, y.max() - 1.0))
 
 
+def test_crane_move_is_the_library_simulation(client):
+    from inputshaping.commands import shape_velocity, trapezoidal_velocity
+    from inputshaping.crane import Crane2D, simulate_crane
+
+    r = analyze(client, system={"kind": "crane", "rope_length": 0.6},
+                box={"rope_length": [0.4, 1.0]}, shapers=[{"kind": "zv"}, {"kind": "zvd"}],
+                move={"distance": 1.0, "max_velocity": 0.5, "max_acceleration": 1.0,
+                      "fs": 100.0})
+    assert r.status_code == 200
+    data = r.json()
+    crane = Crane2D(rope_length=0.6)
+    assert data["nominal"] == {"frequency": pytest.approx(crane.natural_frequency),
+                               "damping": 0.0}
+    assert data["box"]["frequency"] == pytest.approx(
+        [crane.with_rope_length(1.0).natural_frequency,
+         crane.with_rope_length(0.4).natural_frequency])
+    response = data["response"]
+    assert response["kind"] == "crane"
+    unshaped, zv, _ = response["traces"]
+    v = trapezoidal_velocity(1.0, 0.5, 1.0, 100.0)
+    shaped = shape_velocity(v, ish.zv(crane.natural_frequency), 100.0).velocity
+    sim = simulate_crane(crane, shaped, fs=100.0, duration=response["window"])
+    np.testing.assert_allclose(zv["output"], sim.angles[0], atol=1e-12)
+    assert zv["residual_swing"] == pytest.approx(sim.residual_swing_x)
+    assert zv["residual_swing"] < 0.01 * unshaped["residual_swing"]
+    assert data["shapers"][0]["metrics"]["response"]["residual_swing"] == zv["residual_swing"]
+
+
 def test_default_box_is_around_the_nominal(client):
     data = analyze(client, system={"frequency": 5.0, "damping": 0.05}).json()
     assert data["box"]["frequency"] == pytest.approx([4.0, 6.0])
@@ -156,6 +184,14 @@ BAD = [
     ({"grid": {"response_samples": 10**7}}, "grid.response_samples"),
     ({"grid": {"curve": 1.5}}, "grid.curve"),
     ({"selected": 3}, "selected"),
+    ({"system": {"kind": "boat"}}, "system.kind"),
+    ({"box": {"rope_length": [0.5, 1.0]}}, "box.rope_length"),
+    ({"system": {"kind": "crane", "rope_length": -1}}, "system.rope_length"),
+    ({"system": {"kind": "crane"}, "box": {"rope_length": [1.0, 0.5]}}, "box.rope_length"),
+    ({"system": {"kind": "crane"}, "box": {"frequency": [1.0, 2.0]}}, "box.frequency"),
+    ({"system": {"kind": "crane"}, "move": {"distance": 0}}, "move.distance"),
+    ({"system": {"kind": "crane"}, "move": {"max_velocity": -1}}, "move.max_velocity"),
+    ({"system": {"kind": "crane"}, "move": {"fs": 1e6}}, "move.fs"),
 ]
 
 

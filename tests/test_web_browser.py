@@ -138,3 +138,22 @@ def test_download_round_trips_through_the_cli(page, tmp_path):
     shown = page.inner_text("#metrics tbody tr:nth-child(2) td:nth-child(6)")
     assert float(shown) == pytest.approx(100 * metrics["band_frequency"]["relative_width"],
                                          rel=5e-3)
+
+
+def test_crane_system(page):
+    changed(page, lambda: page.select_option("#system-kind", "crane"))
+    assert page.is_visible("#rope")
+    assert not page.is_visible("#frequency")
+    f, step = zero_of(traces(page, "plot-frequency")[0])
+    pendulum = np.sqrt(9.81 / 0.8) / (2 * np.pi)
+    assert abs(f - pendulum) <= step
+    assert "swing" in page.inner_text("#response-title")
+    swing = traces(page, "plot-response")
+    assert [t["name"] for t in swing] == ["unshaped", "ZV", "ZVD", "EI"]
+    # unshaped, the payload swings by degrees; the ZV-shaped move leaves it nearly still
+    unshaped, zv = (np.abs(np.array(t["y"], dtype=float)) for t in swing[:2])
+    assert unshaped[-200:].max() > 1.0
+    assert zv[-200:].max() < 0.05 * unshaped[-200:].max()
+    changed(page, lambda: page.fill("#rope", "0.4"))
+    f, step = zero_of(traces(page, "plot-frequency")[0])
+    assert abs(f - np.sqrt(9.81 / 0.4) / (2 * np.pi)) <= step

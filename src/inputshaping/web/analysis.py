@@ -86,6 +86,41 @@ def context(frequency: Any, damping: Any, frequency_range: Any, damping_range: A
     return Context(f, z, fr, zr, v)
 
 
+@dataclass(frozen=True)
+class Move:
+    """A crane and the point-to-point move its time response shows."""
+
+    crane: Any
+    distance: float
+    max_velocity: float
+    max_acceleration: float
+    fs: float
+
+
+def crane(rope_length: Any, rope_range: Any, vtol: Any, *, distance: Any, max_velocity: Any,
+          max_acceleration: Any, fs: Any) -> tuple[Context, Move]:
+    """Check a crane system: the mode is its pendulum, the box comes from the rope lengths.
+
+    The rope-length range (default nominal +-25 %) sets the frequency box, undamped.
+    """
+    from inputshaping.crane import Crane2D
+
+    with field("system.rope_length"):
+        c = Crane2D(rope_length=rope_length)
+    with field("box.rope_length"):
+        lo, hi = ((0.75 * c.rope_length, 1.25 * c.rope_length) if rope_range is None else
+                  check.interval("box.rope_length", rope_range))
+    with field("vtol"):
+        v = check.fraction("vtol", vtol)
+    values = {}
+    for name, value in (("distance", distance), ("max_velocity", max_velocity),
+                        ("max_acceleration", max_acceleration), ("fs", fs)):
+        with field(f"move.{name}"):
+            values[name] = check.positive(name, value)
+    f_range = (c.with_rope_length(hi).natural_frequency, c.with_rope_length(lo).natural_frequency)
+    return Context(c.natural_frequency, 0.0, f_range, (0.0, 0.0), v), Move(c, **values)
+
+
 def design_one(ctx: Context, spec: Mapping[str, Any], name: str) -> Any:
     """Design one shaper (``{"kind": ..., "params": {...}}``); errors name field `name`."""
     with field(f"{name}.kind"):
@@ -207,6 +242,41 @@ def _response(ctx: Context, shapers: Sequence[Any], samples: int) -> dict[str, A
     return {"kind": "step", "window": window, "traces": traces}
 
 
+def _crane_response(shapers: Sequence[Any], move: Move) -> dict[str, Any]:
+    """Trapezoidal moves, unshaped and shaped, on the nonlinear crane (the library's model)."""
+    from inputshaping.commands import shape_velocity, trapezoidal_velocity
+    from inputshaping.crane import simulate_crane
+
+    runs = []
+    for i, s in enumerate([None, *shapers]):
+        fs = move.fs if s is None or _is_impulse(s) else float(s.fs)
+        with field("move" if s is None else f"shapers[{i - 1}]"):
+            v = trapezoidal_velocity(move.distance, move.max_velocity, move.max_acceleration, fs)
+            shaped = None if s is None else shape_velocity(v, s, fs)
+        runs.append((s, fs, v if shaped is None else shaped.velocity, shaped))
+    c = move.crane
+    window = max(cmd.size / fs for _, fs, cmd, _ in runs) + max(
+        3 * 2 * math.pi * math.sqrt(c.rope_length / c.gravity), 5.0)
+    traces, tolerance = [], 0.0
+    for i, (s, fs, cmd, shaped) in enumerate(runs):
+        n = math.floor(window * fs) + 1
+        if n > LIMITS["response_samples"][1]:
+            raise FieldError("move.fs" if s is None else f"shapers[{i - 1}]",
+                             f"the move needs {n} samples at fs={fs:g} Hz (cap "
+                             f"{LIMITS['response_samples'][1]}): lower fs")
+        r = simulate_crane(c, cmd, fs=fs, duration=window)
+        tolerance = r.settle_tolerance
+        traces.append({
+            "name": "unshaped" if s is None else s.name, "time": floats(r.time),
+            "command": floats(r.command[0]), "output": floats(r.angles[0]),
+            "settling_time": r.settle_time if math.isfinite(r.settle_time) else None,
+            "max_swing": r.max_swing_x, "residual_swing": r.residual_swing_x,
+            "payload_overshoot": r.payload_overshoot,
+            "distance_error": 0.0 if shaped is None else shaped.distance_error})
+    return {"kind": "crane", "window": window, "settle_tolerance": tolerance,
+            "traces": traces}
+
+
 def _summary(shaper: Any, ctx: Context, response: Mapping[str, Any]) -> dict[str, Any]:
     fr, zr = ctx.frequency_range, ctx.damping_range
     box = sensitivity.sensitivity_surface(shaper, np.linspace(*fr, BOX_POINTS),
@@ -221,8 +291,8 @@ def _summary(shaper: Any, ctx: Context, response: Mapping[str, Any]) -> dict[str
         "band_diagonal": _band(shaper, ctx, "diagonal"),
         "robust_area_box": sensitivity.robust_area(shaper, fr, zr, ctx.vtol, n=BOX_POINTS),
         "worst_in_box": float(box.vibration.max()),
-        "settling_time": response["settling_time"],
-        "overshoot": response["overshoot"],
+        "response": {k: v for k, v in response.items()
+                     if k not in {"name", "time", "command", "output"}},
     }
 
 
@@ -236,13 +306,18 @@ def _shape_picture(shaper: Any, frequencies: NDArray[np.float64]) -> dict[str, A
 
 
 def analyze(ctx: Context, specs: Sequence[Mapping[str, Any]], shapers: Sequence[Any],
-            grids: Grids, selected: Any) -> dict[str, Any]:
-    """Everything the page plots and tabulates for the designed `shapers`."""
+            grids: Grids, *, selected: Any, move: Move | None = None) -> dict[str, Any]:
+    """Everything the page plots and tabulates for the designed `shapers`.
+
+    The time response is the step response of the nominal mode, or with `move` the crane's
+    swing during a shaped trapezoidal move.
+    """
     with field("selected"):
         sel = check.integer("selected", selected, 0, len(shapers) - 1)
     f = _frequency_axis(ctx, grids.curve)
     s = _scale_axis(ctx, grids.curve)
-    response = _response(ctx, shapers, grids.response_samples)
+    response = (_response(ctx, shapers, grids.response_samples) if move is None
+                else _crane_response(shapers, move))
     surf_f = _frequency_axis(ctx, grids.surface_frequencies)
     surf_z = _damping_axis(ctx, grids.surface_dampings)
     surface = sensitivity.sensitivity_surface(shapers[sel], surf_f, surf_z)

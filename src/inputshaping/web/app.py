@@ -35,6 +35,7 @@ from fastapi.responses import FileResponse, JSONResponse, Response
 from fastapi.staticfiles import StaticFiles
 from pydantic import BaseModel, ConfigDict, Field
 
+from inputshaping import _validation as check
 from inputshaping import schema
 from inputshaping.web import analysis
 from inputshaping.web.catalog import KINDS
@@ -48,10 +49,12 @@ class _Body(BaseModel):
 
 
 class SystemIn(_Body):
-    """The machine: one vibration mode."""
+    """The machine: one vibration mode, or an overhead crane (its pendulum mode)."""
 
-    frequency: float = Field(1.0, description="natural frequency [Hz], > 0")
-    damping: float = Field(0.0, description="damping ratio, in [0, 1)")
+    kind: str = Field("mode", description="'mode' or 'crane'")
+    frequency: float = Field(1.0, description="natural frequency [Hz], > 0 (mode)")
+    damping: float = Field(0.0, description="damping ratio, in [0, 1) (mode)")
+    rope_length: float = Field(0.8, description="rope length [m], > 0 (crane)")
 
 
 class BoxIn(_Body):
@@ -61,6 +64,17 @@ class BoxIn(_Body):
         None, description="frequency range [Hz]; default nominal +-20 %")
     damping: tuple[float, float] | None = Field(
         None, description="damping range; default nominal +-0.02")
+    rope_length: tuple[float, float] | None = Field(
+        None, description="rope lengths [m] (crane; sets the frequency box); default +-25 %")
+
+
+class MoveIn(_Body):
+    """The crane's point-to-point move (X axis), a trapezoidal velocity profile."""
+
+    distance: float = Field(1.2, description="[m], > 0")
+    max_velocity: float = Field(0.4, description="[m/s], > 0")
+    max_acceleration: float = Field(0.8, description="[m/s^2], > 0")
+    fs: float = Field(100.0, description="command rate [Hz] for impulse shapers, > 0")
 
 
 class ShaperIn(_Body):
@@ -93,6 +107,7 @@ class AnalyzeIn(DesignIn):
 
     selected: int = Field(0, description="index of the shaper whose surface is drawn")
     grid: GridIn = GridIn()
+    move: MoveIn = MoveIn()
 
 
 class ExportIn(_Body):
@@ -105,9 +120,27 @@ class ExportIn(_Body):
     format: Literal["json"] = "json"
 
 
+def _system(body: DesignIn | ExportIn, move: MoveIn | None = None) -> tuple[Any, Any]:
+    """The design context and, for a crane, the move."""
+    s, b = body.system, body.box
+    with analysis.field("system.kind"):
+        kind = check.choice("kind", s.kind, ("mode", "crane"))
+    if kind == "mode":
+        if b.rope_length is not None:
+            raise analysis.FieldError("box.rope_length", "only for system.kind 'crane'")
+        return analysis.context(s.frequency, s.damping, b.frequency, b.damping,
+                                body.vtol), None
+    for name in ("frequency", "damping"):
+        if getattr(b, name) is not None:
+            raise analysis.FieldError(f"box.{name}", "a crane's box is given by box.rope_length")
+    m = move or MoveIn()
+    return analysis.crane(s.rope_length, b.rope_length, body.vtol, distance=m.distance,
+                          max_velocity=m.max_velocity, max_acceleration=m.max_acceleration,
+                          fs=m.fs)
+
+
 def _context(body: DesignIn | ExportIn) -> Any:
-    return analysis.context(body.system.frequency, body.system.damping, body.box.frequency,
-                            body.box.damping, body.vtol)
+    return _system(body)[0]
 
 
 def _specs(shapers: list[ShaperIn]) -> list[dict[str, Any]]:
@@ -172,13 +205,13 @@ def create_app() -> FastAPI:
     @app.post("/api/analyze")
     def analyze(body: AnalyzeIn) -> dict[str, Any]:
         """Design and compare the shapers: curves, surface, responses and metrics."""
-        ctx = _context(body)
+        ctx, move = _system(body, body.move)
         g = body.grid
         grids = analysis.Grids.checked(g.curve, g.surface_frequencies, g.surface_dampings,
                                        g.response_samples)
         specs = _specs(body.shapers)
         shapers = analysis.design(ctx, specs)
-        return analysis.analyze(ctx, specs, shapers, grids, body.selected)
+        return analysis.analyze(ctx, specs, shapers, grids, selected=body.selected, move=move)
 
     @app.post("/api/export")
     def export(body: ExportIn) -> Response:

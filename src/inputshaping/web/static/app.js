@@ -74,29 +74,36 @@ function number(id) {
   return text === "" ? text : Number(text);  // "" reaches the server, which names the field
 }
 
+const isCrane = () => $("system-kind").value === "crane";
+
 function request() {
-  const n = readShapers().length;
+  const shapers = readShapers();
+  const crane = isCrane();
   return {
-    system: { frequency: number("frequency"), damping: number("damping") },
-    box: { frequency: [number("box-f-lo"), number("box-f-hi")],
-           damping: [number("box-z-lo"), number("box-z-hi")] },
+    system: crane ? { kind: "crane", rope_length: number("rope") }
+      : { kind: "mode", frequency: number("frequency"), damping: number("damping") },
+    box: crane ? { rope_length: [number("box-l-lo"), number("box-l-hi")] }
+      : { frequency: [number("box-f-lo"), number("box-f-hi")],
+          damping: [number("box-z-lo"), number("box-z-hi")] },
     vtol: number("vtol") / 100,
-    shapers: readShapers(),
-    selected: Math.min(state.chosen, n - 1),
+    shapers,
+    selected: Math.min(state.chosen, shapers.length - 1),
+    ...(crane ? { move: { distance: number("distance"), max_velocity: number("max-velocity"),
+                          max_acceleration: number("max-acceleration") } } : {}),
   };
 }
 
-// the box keeps its width relative to the nominal frequency when the frequency moves
-let lastFrequency = Number($("frequency").value);
-function frequencyMoved() {
-  const f = Number($("frequency").value);
-  if (f > 0 && lastFrequency > 0) {
-    for (const id of ["box-f-lo", "box-f-hi"]) {
-      $(id).value = +(Number($(id).value) * f / lastFrequency).toPrecision(4);
+// a box keeps its width relative to its nominal value when that value moves
+function follow(id, range) {
+  let last = Number($(id).value);
+  return () => {
+    const now = Number($(id).value);
+    if (now > 0 && last > 0) {
+      for (const r of range) $(r).value = +(Number($(r).value) * now / last).toPrecision(4);
+      last = now;
     }
-    lastFrequency = f;
-  }
-  schedule();
+    schedule();
+  };
 }
 
 // ---------- talking to the server ----------
@@ -250,23 +257,46 @@ function drawSurface(data) {
 }
 
 function drawResponse(data) {
+  const crane = data.response.kind === "crane";
+  const scale = crane ? 180 / Math.PI : 1;
+  $("response-title").textContent = crane ? "Crane move: payload swing (nonlinear model)"
+    : "Step response of the nominal mode";
   const traces = data.response.traces.map((r, i) => ({
-    x: r.time, y: r.output, mode: "lines", name: r.name,
-    line: { color: i === 0 ? "#999" : COLORS[(i - 1) % COLORS.length] } }));
+    x: r.time, y: r.output.map((v) => (v === null ? null : scale * v)), mode: "lines",
+    name: r.name, line: { color: i === 0 ? "#999" : COLORS[(i - 1) % COLORS.length] } }));
   Plotly.react("plot-response", traces, { ...LAYOUT, xaxis: { title: "time [s]" },
-                                           yaxis: { title: "output" } }, CONFIG);
+    yaxis: { title: crane ? "swing θx [deg]" : "output" } }, CONFIG);
 }
 
 const fmt = (v, digits = 3) => (v === null || v === undefined ? "—"
   : Number(v).toPrecision(digits));
 
+const deg = (v) => (v === null ? null : v * 180 / Math.PI);
+const COLUMNS = [
+  ["shaper", (m) => m.name],
+  ["impulses", (m) => m.n_impulses ?? "IIR"],
+  ["duration [s]", (m) => fmt(m.duration)],
+  ["V nominal [%]", (m) => fmt(100 * m.residual_nominal, 2)],
+  ["band along f [% f<sub>n</sub>]", (m) => fmt(100 * m.band_frequency.relative_width)],
+  ["band diagonal [% f<sub>n</sub>]", (m) => fmt(100 * m.band_diagonal.relative_width)],
+  ["robust area of box [%]", (m) => fmt(100 * m.robust_area_box)],
+  ["worst V in box [%]", (m) => fmt(100 * m.worst_in_box)],
+];
+const RESPONSE_COLUMNS = {
+  step: [["settles to 1 % [s]", (r) => fmt(r.settling_time)],
+         ["overshoot [%]", (r) => fmt(100 * r.overshoot, 2)]],
+  crane: [["payload settles [s]", (r) => fmt(r.settling_time)],
+          ["max swing [deg]", (r) => fmt(deg(r.max_swing))],
+          ["residual swing [deg]", (r) => fmt(deg(r.residual_swing), 2)]],
+};
+
 function drawTable(data) {
+  const extra = RESPONSE_COLUMNS[data.response.kind];
+  $("metrics").tHead.rows[0].innerHTML = ["chosen", ...COLUMNS.map((c) => c[0]),
+    ...extra.map((c) => c[0])].map((h) => `<th>${h}</th>`).join("");
   const rows = data.shapers.map((s, i) => {
     const m = s.metrics;
-    const cells = [m.name, m.n_impulses ?? "IIR", fmt(m.duration), fmt(100 * m.residual_nominal, 2),
-      fmt(100 * m.band_frequency.relative_width), fmt(100 * m.band_diagonal.relative_width),
-      fmt(100 * m.robust_area_box), fmt(100 * m.worst_in_box), fmt(m.settling_time),
-      fmt(100 * m.overshoot, 2)];
+    const cells = [...COLUMNS.map((c) => c[1](m)), ...extra.map((c) => c[1](m.response))];
     const tr = document.createElement("tr");
     const radio = Object.assign(document.createElement("input"),
       { type: "radio", name: "chosen", checked: i === data.surface.shaper });
@@ -292,10 +322,16 @@ function render(data) {
 
 async function start() {
   state.catalog = await (await fetch("/api/catalog")).json();
-  linkSlider("frequency", frequencyMoved);
+  linkSlider("frequency", follow("frequency", ["box-f-lo", "box-f-hi"]));
+  linkSlider("rope", follow("rope", ["box-l-lo", "box-l-hi"]));
+  $("system-kind").addEventListener("change", () => {
+    document.body.classList.toggle("crane", isCrane());
+    schedule();
+  });
   linkSlider("damping", schedule);
   linkSlider("vtol", schedule);
-  for (const id of ["box-f-lo", "box-f-hi", "box-z-lo", "box-z-hi"]) {
+  for (const id of ["box-f-lo", "box-f-hi", "box-z-lo", "box-z-hi", "box-l-lo", "box-l-hi",
+                    "distance", "max-velocity", "max-acceleration"]) {
     $(id).addEventListener("input", schedule);
   }
   $("surface-kind").addEventListener("change", () => state.last && drawSurface(state.last));
