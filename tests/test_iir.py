@@ -356,3 +356,18 @@ def test_cli_bad_input_is_one_line_exit_2(argv, capsys):
     err = capsys.readouterr().err
     assert err.count("\n") == 1
     assert "error" in err
+
+
+# --- eq. (14) of the crane paper ---------------------------------------------------------
+def test_eq14_search_pieces():
+    from inputshaping.reproduce import noh1999_filter as m
+
+    assert m._matches(98.5, True, "cheby2")
+    assert m._matches(98.0, False, "cheby2")
+    assert not m._matches(100.0, True, "cheby2")
+    np.testing.assert_allclose(np.round(m.coefficients(98.9, True), 1), m.PRINTED)
+    printed = m.analyse_printed()
+    assert not printed["stable"]
+    assert printed["dc_gain"] == pytest.approx(1.0)
+    assert np.all(printed["attenuation_db_at_pendulum"] < 1.0)
+    assert m.pendulum_frequency(0.8) * 2 * math.pi == pytest.approx(3.5018, abs=1e-4)

@@ -152,8 +152,8 @@ class FrequencyResponse:
             ax.axvspan(*band, color="0.85", alpha=0.5, lw=0)
         for text, f in (marks or {}).items():
             ax.axvline(f, color="tab:red", lw=0.8, ls=":")
-            ax.annotate(text, (f, floor_db), rotation=90, fontsize=7, va="bottom",
-                        ha="right", color="tab:red")
+            ax.annotate(text, (f, 0.97), xycoords=("data", "axes fraction"), rotation=90,
+                        fontsize=7, va="top", ha="right", color="tab:red")
         ax.set_xlabel("frequency [Hz]")
         ax.set_ylabel("|H| [dB]")
         ax.grid(True, alpha=0.3, which="both")
