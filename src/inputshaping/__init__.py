@@ -18,21 +18,9 @@ from inputshaping.iir import (
     iir_for_range,
     quantize,
 )
-from inputshaping.iir import (
-    FrequencyResponse,
-    Quantization,
-    SosShaper,
-    UnstableFilterError,
-    UnstableFilterWarning,
-    cheby2_bandstop,
-    iir_bandstop,
-    iir_for_range,
-    quantize,
-)
 from inputshaping.impulse import ei, zv, zv_n, zvd, zvdd
 from inputshaping.response import StepCosts, settling_time, step_costs
 from inputshaping.robust import Box, Candidate, RobustDesign, cv, robust
-from inputshaping.response import StepCosts, settling_time, step_costs
 from inputshaping.schema import load, save
 from inputshaping.sensitivity import (
     Band,
