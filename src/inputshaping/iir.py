@@ -271,11 +271,31 @@ class SosShaper:
 
     # --- frequency domain ----------------------------------------------------------------
     def _evaluate(self, z: NDArray[np.complex128]) -> NDArray[np.complex128]:
-        zi = 1.0 / z
-        h = np.ones(z.shape, dtype=complex)
+        return self._evaluate_inverse(1.0 / z)
+
+    def _evaluate_inverse(self, zi: NDArray[np.complex128]) -> NDArray[np.complex128]:
+        """``H`` at points given by ``z^-1``, evaluated in place.
+
+        The sections' numerators and denominators are multiplied separately and divided once
+        (one complex division per point).
+        """
+        num = den = None
         for b0, b1, b2, _, a1, a2 in self.sos:
-            h *= (b0 + zi * (b1 + zi * b2)) / (1.0 + zi * (a1 + zi * a2))
-        return h
+            n = zi * b2
+            n += b1
+            n *= zi
+            n += b0
+            d = zi * a2
+            d += a1
+            d *= zi
+            d += 1.0
+            if num is None:
+                num, den = n, d
+            else:
+                num *= n
+                den *= d
+        num /= den
+        return num
 
     @property
     def dc_gain(self) -> float:
@@ -302,7 +322,7 @@ class SosShaper:
         f = check.finite_array("frequencies", frequencies)
         if np.any(f < 0):
             raise check.ParameterError("frequencies must be >= 0")
-        h = self._evaluate(np.exp(2j * math.pi * f / self.fs))
+        h = self._evaluate_inverse(np.exp(-2j * math.pi * f / self.fs))
         return FrequencyResponse(f, h, self.fs, self.name, self.is_stable)
 
     def transfer(self, p: ArrayLike) -> NDArray[np.complex128]:
@@ -339,7 +359,9 @@ class SosShaper:
             raise check.ParameterError(
                 f"{self._label()} has DC gain {dc:g}: the residual vibration ratio needs a "
                 "finite, non-zero DC gain")
-        return self._evaluate(np.exp(pp / self.fs)) / dc
+        h = self._evaluate_inverse(np.exp(pp * (-1.0 / self.fs)))
+        h /= dc
+        return h
 
     def group_delay(self, frequencies: ArrayLike) -> NDArray[np.float64]:
         """Group delay in seconds at frequencies in Hz.
