@@ -3,6 +3,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy import signal
 
 import inputshaping as ish
@@ -371,3 +373,61 @@ def test_eq14_search_pieces():
     assert printed["dc_gain"] == pytest.approx(1.0)
     assert np.all(printed["attenuation_db_at_pendulum"] < 1.0)
     assert m.pendulum_frequency(0.8) * 2 * math.pi == pytest.approx(3.5018, abs=1e-4)
+
+
+# --- against a 50-digit evaluation of the same recipe ------------------------------------
+def _mp_bandstop(order, a_db, band, fs):
+    """Eq. (10)-(13) in 50-digit arithmetic: (b, a) in powers of z^-1."""
+    mp = pytest.importorskip("mpmath")
+    mp.mp.dps = 50
+    n = order // 2
+    eps = 1 / mp.sqrt(mp.mpf(10) ** (mp.mpf(a_db) / 10) - 1)
+    mu = mp.asinh(1 / eps) / n
+    poles, zeros = [], []
+    for k in range(1, n + 1):
+        t = (2 * k - 1) * mp.pi / (2 * n)
+        poles.append(1 / (-mp.sinh(mu) * mp.sin(t) + 1j * mp.cosh(mu) * mp.cos(t)))
+        if 2 * k - 1 != n:
+            zeros.append(1j / mp.cos(t))
+    kk = 2 * mp.mpf(fs)
+    w1, w2 = (kk * mp.tan(mp.pi * mp.mpf(f) / fs) for f in band)
+    w0, dw = mp.sqrt(w1 * w2), w2 - w1
+
+    def bs(r):
+        h = dw / 2 / r
+        d = mp.sqrt(h * h - w0 * w0)
+        return [h + d, h - d]
+
+    extra = n - len(zeros)
+    zb = [r for z in zeros for r in bs(z)] + [1j * w0] * extra + [-1j * w0] * extra
+    pb = [r for p in poles for r in bs(p)]
+    gain = mp.re(mp.fprod([kk - z for z in zb]) / mp.fprod([kk - p for p in pb]))
+
+    def poly(roots):
+        c = [mp.mpc(1)]
+        for x in roots:
+            c = [u - x * v for u, v in zip([*c, 0], [0, *c], strict=True)]
+        return c
+
+    b = [gain * c for c in poly([(kk + z) / (kk - z) for z in zb])]
+    a = poly([(kk + p) / (kk - p) for p in pb])
+    return (np.array([float(mp.re(c)) for c in b]), np.array([float(mp.re(c)) for c in a]))
+
+
+@settings(max_examples=40, deadline=None)
+@given(order=st.sampled_from([2, 4, 6]), a_db=st.floats(3.0, 80.0),
+       lo=st.floats(0.002, 0.45), width=st.floats(0.01, 0.99), fs=st.floats(1.0, 5000.0))
+def test_cheby2_bandstop_is_accurate(order, a_db, lo, width, fs):
+    hi = lo + width * (0.4995 - lo)
+    b, a = _mp_bandstop(order, a_db, (lo * fs, hi * fs), fs)
+    ob, oa = ish.cheby2_bandstop(order, a_db, (lo * fs, hi * fs), fs).ba()
+    np.testing.assert_allclose(ob, b, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(oa, a, rtol=0, atol=1e-13)
+
+
+def test_high_attenuation_near_nyquist_keeps_full_precision():
+    # scipy 1.17 loses ~4e-11 here (cancellation in the band-stop roots); the recipe does not
+    band, fs = (0.1389420126 * 5312.533, 0.4978076664 * 5312.533), 5312.533
+    b, a = _mp_bandstop(2, 72.37, band, fs)
+    ob, oa = ish.cheby2_bandstop(2, 72.37, band, fs).ba()
+    np.testing.assert_allclose(np.r_[ob, oa], np.r_[b, a], rtol=0, atol=1e-14)

@@ -557,19 +557,32 @@ def cheby2_prototype(n: int, attenuation_db: float
     mu = math.asinh(1.0 / eps) / n
     k = np.arange(1, n + 1)
     t = (2 * k - 1) * math.pi / (2 * n)
-    cheb1 = -math.sinh(mu) * np.sin(t) + 1j * math.cosh(mu) * np.cos(t)
-    poles = 1.0 / cheb1
     finite_zero = 2 * k - 1 != n
-    zeros = 1j / np.cos(t[finite_zero])
+    # sin and cos of t and pi - t differ in the last bit: mirror the upper half so the poles
+    # come in exact conjugate pairs, and keep the middle pole of an odd order exactly real
+    i = np.arange(n)
+    mirror = np.minimum(i, n - 1 - i)
+    sin_t = np.sin(t[mirror])
+    cos_t = np.sign(n - 1 - 2 * i) * np.cos(t[mirror])
+    cheb1 = -math.sinh(mu) * sin_t + 1j * math.cosh(mu) * cos_t
+    poles = 1.0 / cheb1
+    zeros = 1j / cos_t[finite_zero]
     gain = float(np.real(np.prod(-poles) / np.prod(-zeros)))
     return zeros, poles, gain
 
 
 def _to_bandstop(roots: NDArray[np.complex128], w0: float, dw: float) -> NDArray[np.complex128]:
-    """Roots of ``s^2 - (dw / r) s + w0^2`` for each low-pass root r (substitution eq. 12)."""
+    """Roots of ``s^2 - (dw / r) s + w0^2`` for each low-pass root r (substitution eq. 12).
+
+    The root of larger modulus is ``h + d`` with the sign of d chosen to avoid cancellation;
+    the other is ``w0^2`` divided by it (their product), so both keep full precision even when
+    ``|h| >> w0`` (a high attenuation, whose low-pass poles lie near the origin).
+    """
     h = (dw / 2.0) / roots
     d = np.sqrt(h * h - w0 * w0)
-    return np.concatenate([h + d, h - d])
+    d = np.where((h.real * d.real + h.imag * d.imag) < 0, -d, d)
+    big = h + d
+    return np.concatenate([big, (w0 * w0) / big])
 
 
 def cheby2_bandstop(order: int, attenuation_db: float, band: tuple[float, float], fs: float,
