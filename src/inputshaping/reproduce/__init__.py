@@ -12,6 +12,7 @@ from pathlib import Path
 # name -> module (relative to this package) with a ``run(out: Path) -> None``
 PAPERS: dict[str, str] = {
     "overview": ".overview",
+    "park2002": ".park2002",
 }
 
 

@@ -1,0 +1,79 @@
+import json
+
+import numpy as np
+import pytest
+
+import inputshaping as ish
+from inputshaping.cli import main
+from inputshaping.reproduce import PAPERS, park2002
+
+FIGURES = ["fig01_sensitivity_existing.png", "fig02_surface_ZV.png", "fig02_surface_ZVD.png",
+           "fig02_surface_EI.png", "fig04_product.png", "fig05_surface_ZV_low.png",
+           "fig05_surface_ZV_high.png", "fig06_surface_CV1.png", "fig06_surface_CV2.png",
+           "fig07_cv1_diagonal.png", "fig08_surface_CV3.png", "fig09_zv_minima.png",
+           "fig10_cv3_vs_ei3.png", "fig11_response_nominal.png", "fig12_response_plus75.png"]
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory):
+    out = tmp_path_factory.mktemp("repro")
+    assert main(["reproduce", "park2002", "--out", str(out)]) == 0
+    return out / "park2002"
+
+
+@pytest.fixture(scope="module")
+def claims(folder):
+    return json.loads((folder / "claims.json").read_text())
+
+
+def test_registered():
+    assert PAPERS["park2002"] == ".park2002"
+
+
+def test_figures_written(folder):
+    for name in FIGURES:
+        assert (folder / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
+
+
+def test_claims_table_complete(folder, claims):
+    assert len(claims) >= 10
+    for c in claims:
+        assert set(c) == {"claim", "paper", "ours", "tolerance", "holds", "note"}
+        assert isinstance(c["holds"], bool)
+    report = (folder / "report.md").read_text()
+    assert "| claim | paper | ours | tolerance | holds |" in report
+    for shaper in ("CV", "EI", "CV2", "EI2", "CV3", "EI3"):
+        assert f"| {shaper} |" in report
+    rows = json.loads((folder / "comparison.json").read_text())
+    assert [r["shaper"] for r in rows] == ["CV", "EI", "CV2", "EI2", "CV3", "EI3"]
+
+
+def _find(claims, text):
+    return next(c for c in claims if text in c["claim"])
+
+
+def test_claim_values_come_from_the_designs(claims):
+    low = _find(claims, "low ZV design point")
+    comp = ish.cv(4.0, 0.03, 1, 0.05).design["components"][0]
+    assert low["ours"][0] == pytest.approx(comp["frequency"], abs=1e-4)
+    assert low["ours"][1] == pytest.approx(comp["damping"], abs=1e-5)
+    ei_rise = _find(claims, "EI3 residual when frequency and damping rise")
+    v = float(ish.residual_vibration(ish.ei(4.0, 0.03, 0.05, 3), 7.0, 0.0525))
+    assert ei_rise["ours"] == pytest.approx(v, abs=1e-3)
+    cv_rise = _find(claims, "CV3 residual when frequency and damping rise")
+    v = float(ish.residual_vibration(ish.cv(4.0, 0.03, 3, 0.05), 7.0, 0.0525))
+    assert cv_rise["ours"] == pytest.approx(v, abs=1e-3)
+    # a claim holds exactly when ours is within its tolerance of the paper's value
+    for c in (ei_rise, cv_rise):
+        tol = float(c["tolerance"].lstrip("+-"))
+        assert c["holds"] == (abs(c["ours"] - c["paper"]) <= tol)
+
+
+@pytest.mark.parametrize(("frequency", "damping"), [(4.0, 0.03), (7.0, 0.0525), (2.5, 0.0)])
+def test_simulation_matches_residual_vibration(frequency, damping):
+    shaper = ish.cv(4.0, 0.03, 3, 0.05)
+    r = park2002.simulate(shaper, ish.SecondOrder(frequency, damping))
+    assert r["simulated_eq1"] == pytest.approx(r["residual_vibration_eq1"], abs=2e-4)
+    assert r["simulated_ratio"] == pytest.approx(r["residual_vibration_ratio"], abs=2e-4)
+    assert np.all(np.isfinite(r["y"]))
+    assert r["y"][-2000:].mean() == pytest.approx(1.0, abs=0.01)  # settles around the step
