@@ -34,6 +34,7 @@ from inputshaping.sensitivity import (
     sensitivity_surface,
 )
 from inputshaping.shaper import DigitalShaper, Shaper, convolve, discretize
+from inputshaping.stream import StreamShaper
 from inputshaping.systems import MultiMode, SecondOrder, residual_amplitude
 
 __all__ = [
@@ -53,6 +54,7 @@ __all__ = [
     "Shaper",
     "SosShaper",
     "StepCosts",
+    "StreamShaper",
     "UnstableFilterError",
     "UnstableFilterWarning",
     "cheby2_bandstop",

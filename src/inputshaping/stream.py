@@ -1,0 +1,307 @@
+"""Sample-by-sample shaping, as a motion controller runs it: one API, two backends.
+
+:class:`StreamShaper` runs a digital impulse shaper (integer delays and gains) or a cascade of
+second-order sections on a command that arrives sample by sample or block by block. Its state
+carries over between calls, so a command split into pieces gives the same output as in one go.
+
+Backends:
+
+* ``"python"``: the reference, in numpy. A digital shaper accumulates ``gains[k] * x[n -
+  delays[k]]`` in tap order starting from zero (as :meth:`DigitalShaper.shape` does); an SOS
+  cascade is ``scipy.signal.sosfilt`` (direct form II transposed).
+* ``"c"``: the C99 library of ``c/`` through its cffi binding ``inputshaping._ishape_c``, built
+  by the package's own build. In float64 it gives the reference's results bit for bit.
+* ``"auto"``: the C backend when the extension is importable, else the Python reference, with
+  one :class:`BackendWarning` per process saying so.
+
+``dtype="float32"`` runs the single-precision variants (coefficients and samples rounded to
+float32, arithmetic in float32), the precision of many motion controllers.
+"""
+
+from __future__ import annotations
+
+import functools
+import warnings
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy import signal
+
+from inputshaping import _validation as check
+from inputshaping.shaper import DigitalShaper, Shaper, discretize
+
+__all__ = ["BackendWarning", "StreamShaper", "c_backend_available"]
+
+BACKENDS = ("auto", "python", "c")
+DTYPES = ("float64", "float32")
+_SUFFIX = {"float64": "f64", "float32": "f32"}
+_CTYPE = {"float64": "double", "float32": "float"}
+_F32_MAX = float(np.finfo(np.float32).max)
+_STATUS = {
+    -1: "a NULL pointer", -2: "a tap or section count out of range",
+    -3: "delays not strictly increasing or too long", -4: "a non-finite value",
+    -5: "a buffer too small", -6: "a section with a0 != 1",
+    -7: "a section with a pole at z = 1 (no steady state for x0 != 0)",
+}
+
+
+class BackendWarning(UserWarning):
+    """``backend="auto"`` could not load the C extension and runs the Python reference."""
+
+
+@functools.cache
+def _c_module() -> tuple[Any, str]:
+    """The cffi extension module, or None and the reason it cannot be imported."""
+    try:
+        from inputshaping import _ishape_c
+    except ImportError as exc:
+        return None, str(exc)
+    return _ishape_c, ""
+
+
+@functools.cache
+def _warn_fallback(reason: str) -> None:
+    """Warn once per process (per reason) that ``backend="auto"`` fell back to Python."""
+    warnings.warn(f"inputshaping: the C extension is not available ({reason}); "
+                  "StreamShaper runs the Python reference", BackendWarning, stacklevel=4)
+
+
+def c_backend_available() -> bool:
+    """Whether the C extension ``inputshaping._ishape_c`` can be imported."""
+    return _c_module()[0] is not None
+
+
+def _steady_state(sos: NDArray[Any], x0: Any) -> NDArray[Any]:
+    """The DF2T state at rest under a constant input x0, computed as the C library does."""
+    dtype = sos.dtype.type
+    zi = np.zeros((sos.shape[0], 2), dtype=sos.dtype)
+    u = dtype(x0)
+    if u == 0:
+        return zi
+    one = dtype(1)
+    for i, (b0, b1, b2, _, a1, a2) in enumerate(sos):
+        den = one + a1 + a2
+        if den == 0:
+            raise check.ParameterError(f"x0 must be 0: section {i} has a pole at z = 1, "
+                                       "so there is no steady state for a constant input")
+        y = u * ((b0 + b1 + b2) / den)
+        zi[i, 1] = b2 * u - a2 * y
+        zi[i, 0] = b1 * u - a1 * y + zi[i, 1]
+        u = y
+    if not np.all(np.isfinite(zi)):
+        raise check.ParameterError(f"x0 = {float(x0):g} gives a non-finite steady state")
+    return zi
+
+
+class _PythonDigital:
+    def __init__(self, delays: NDArray[np.int64], gains: NDArray[Any]) -> None:
+        self._delays = delays
+        self._gains = gains
+        self._history = np.zeros(int(delays[-1]), dtype=gains.dtype)
+
+    def reset(self, x0: Any) -> None:
+        self._history[:] = x0
+
+    def process(self, x: NDArray[Any]) -> NDArray[Any]:
+        m, n = self._history.size, x.size
+        buf = np.concatenate([self._history, x])
+        y = np.zeros(n, dtype=x.dtype)
+        for g, d in zip(self._gains, self._delays, strict=True):
+            y += g * buf[m - d:m - d + n]
+        self._history = buf[n:].copy()
+        return y
+
+
+class _PythonSos:
+    def __init__(self, sos: NDArray[Any]) -> None:
+        self._sos = sos
+        self._zi = np.zeros((sos.shape[0], 2), dtype=sos.dtype)
+
+    def reset(self, x0: Any) -> None:
+        self._zi = _steady_state(self._sos, x0)
+
+    def process(self, x: NDArray[Any]) -> NDArray[Any]:
+        y, self._zi = signal.sosfilt(self._sos, x, zi=self._zi)
+        return y
+
+
+class _CFilter:
+    """One instance of the C library; owns the coefficient and state memory it points to."""
+
+    def __init__(self, kind: str, dtype: str, coefficients: tuple[NDArray[Any], ...],
+                 state_len: int) -> None:
+        module = _c_module()[0]
+        self._ffi, lib = module.ffi, module.lib
+        suffix = _SUFFIX[dtype]
+        self._ctype = _CTYPE[dtype]
+        self._keep = coefficients
+        self._state = np.zeros(state_len, dtype=dtype)
+        self._s = self._ffi.new(f"ishape_{kind}_{suffix} *")
+        self._step = getattr(lib, f"ishape_{kind}_step_{suffix}")
+        self._process = getattr(lib, f"ishape_{kind}_process_{suffix}")
+        self._reset = getattr(lib, f"ishape_{kind}_reset_{suffix}")
+        init = getattr(lib, f"ishape_{kind}_init_{suffix}")
+        buffers = [self._ffi.from_buffer("uint32_t[]" if c.dtype == np.uint32
+                                         else f"{self._ctype}[]", c) for c in coefficients]
+        state = self._ffi.from_buffer(f"{self._ctype}[]", self._state)
+        if kind == "digital":
+            status = init(self._s, buffers[0], buffers[1], coefficients[0].size, state,
+                          state_len)
+        else:
+            status = init(self._s, buffers[0], coefficients[0].shape[0], state)
+        self._raise_for(status, "the C library rejected the shaper")
+
+    @staticmethod
+    def _raise_for(status: int, what: str) -> None:
+        if status != 0:
+            raise check.ParameterError(f"{what}: {_STATUS.get(status, status)}")
+
+    def reset(self, x0: Any) -> None:
+        self._raise_for(self._reset(self._s, x0), f"cannot reset to x0 = {float(x0):g}")
+
+    def step(self, x: float) -> float:
+        return float(self._step(self._s, x))
+
+    def process(self, x: NDArray[Any]) -> NDArray[Any]:
+        y = np.empty_like(x)
+        self._process(self._s, self._ffi.from_buffer(f"{self._ctype}[]", x),
+                      self._ffi.from_buffer(f"{self._ctype}[]", y), x.size)
+        return y
+
+
+def _as_filter(shaper: Any, fs: float | None, method: str) -> DigitalShaper | Any:
+    if isinstance(shaper, Shaper):
+        if fs is None:
+            raise check.ParameterError("fs is required to stream an impulse Shaper")
+        return discretize(shaper, fs, method)
+    if isinstance(shaper, DigitalShaper) or (hasattr(shaper, "sos") and hasattr(shaper, "fs")):
+        if fs is not None and check.positive("fs", fs) != shaper.fs:
+            raise check.ParameterError(
+                f"fs must equal the shaper's rate {shaper.fs:g} Hz (or be omitted), got {fs:g}")
+        return shaper
+    raise TypeError("StreamShaper takes a Shaper, a DigitalShaper or an SosShaper, "
+                    f"got {type(shaper).__name__}")
+
+
+class StreamShaper:
+    """Stream a command through a shaper, sample by sample or block by block.
+
+    Parameters
+    ----------
+    shaper : Shaper, DigitalShaper or SosShaper
+        An impulse shaper (discretized at `fs` with `method`), a digital shaper, or an IIR
+        shaper in second-order sections.
+    fs : float, optional
+        Sampling rate in Hz, > 0. Required for a :class:`Shaper`; for the others it must equal
+        the shaper's own rate if given.
+    backend : {"auto", "python", "c"}
+        ``"python"`` the numpy/scipy reference, ``"c"`` the C library (a
+        :class:`ParameterError` if its extension is not built), ``"auto"`` the C library when
+        available, else the reference with one :class:`BackendWarning` per process.
+    dtype : {"float64", "float32"}
+        Precision of the coefficients, the state and the arithmetic.
+    method : {"split", "round"}
+        How an impulse shaper is put on the sample grid (see :func:`discretize`).
+    block : int, optional
+        C backend, digital shaper: samples per pass of ``process`` (the ring buffer holds
+        ``max_delay + block`` samples), 1 <= block <= 65536.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import inputshaping as ish
+    >>> s = ish.StreamShaper(ish.zv(4.0), fs=1000.0, backend="python")
+    >>> y = s.process(np.ones(200))
+    >>> float(y[0]), float(y[199])
+    (0.5, 1.0)
+    """
+
+    def __init__(self, shaper: Any, fs: float | None = None, backend: str = "auto", *,
+                 dtype: str = "float64", method: str = "split", block: int = 256) -> None:
+        backend = check.choice("backend", backend, BACKENDS)
+        self._dtype = np.dtype(check.choice("dtype", str(np.dtype(dtype)), DTYPES))
+        block = check.integer("block", block, 1, 65536)
+        self._filter = _as_filter(shaper, fs, method)
+        self._kind = "digital" if isinstance(self._filter, DigitalShaper) else "sos"
+        if backend == "c" and not c_backend_available():
+            raise check.ParameterError(
+                f"backend 'c' needs the C extension, which cannot be loaded: {_c_module()[1]}")
+        if backend == "auto":
+            backend = "c" if c_backend_available() else "python"
+            if backend == "python":
+                _warn_fallback(_c_module()[1])
+        self._backend = backend
+        name = str(self._dtype)
+        if self._kind == "digital":
+            gains = np.asarray(self._filter.gains, dtype=self._dtype)
+            if not np.all(np.isfinite(gains)):
+                raise check.ParameterError(f"gains must be finite in {name}")
+            if backend == "c":
+                delays = np.asarray(self._filter.delays, dtype=np.uint32)
+                self._impl: Any = _CFilter("digital", name, (delays, gains),
+                                           self._filter.max_delay + block)
+            else:
+                self._impl = _PythonDigital(np.asarray(self._filter.delays), gains)
+        else:
+            sos = np.array(self._filter.sos, dtype=self._dtype, order="C")
+            if not np.all(np.isfinite(sos)):
+                raise check.ParameterError(f"sos must be finite in {name}")
+            if backend == "c":
+                self._impl = _CFilter("sos", name, (sos,), 2 * sos.shape[0])
+            else:
+                self._impl = _PythonSos(sos)
+
+    @property
+    def backend(self) -> str:
+        """The backend in use: ``"python"`` or ``"c"``."""
+        return self._backend
+
+    @property
+    def dtype(self) -> np.dtype[Any]:
+        """The precision of the samples and the arithmetic."""
+        return self._dtype
+
+    @property
+    def kind(self) -> str:
+        """``"digital"`` (impulse taps) or ``"sos"`` (second-order sections)."""
+        return self._kind
+
+    @property
+    def filter(self) -> Any:
+        """What runs: the :class:`DigitalShaper` or the SOS shaper."""
+        return self._filter
+
+    def reset(self, x0: float = 0.0) -> None:
+        """Start at rest at the command `x0` (finite): the state becomes its steady state.
+
+        The next outputs are then ``dc_gain * x0`` while the input stays at `x0`, so a shaper
+        switched on in the middle of a held command does not jump.
+        """
+        value = check.finite("x0", x0)
+        if self._dtype == np.float32 and abs(value) > _F32_MAX:
+            raise check.ParameterError(f"x0 must be within +-{_F32_MAX:.6g} in float32")
+        self._impl.reset(self._dtype.type(value))
+
+    def step(self, x: float) -> float:
+        """Shape one sample; returns the output sample."""
+        value = check.finite("x", x)
+        if self._dtype == np.float32 and abs(value) > _F32_MAX:
+            raise check.ParameterError(f"x must be within +-{_F32_MAX:.6g} in float32")
+        value = self._dtype.type(value)
+        if self._backend == "c":
+            return self._impl.step(value)
+        return float(self._impl.process(np.array([value], dtype=self._dtype))[0])
+
+    def process(self, x: ArrayLike) -> NDArray[Any]:
+        """Shape a block of samples; returns an array of the same length in :attr:`dtype`.
+
+        The result equals calling :meth:`step` on each sample in turn.
+        """
+        a = check.finite_array("x", x, ndim=1)
+        if self._dtype == np.float32 and a.size and np.max(np.abs(a)) > _F32_MAX:
+            raise check.ParameterError(f"x must be within +-{_F32_MAX:.6g} in float32")
+        samples = np.ascontiguousarray(a, dtype=self._dtype)
+        if samples.size == 0:
+            return samples
+        return self._impl.process(samples)
