@@ -148,6 +148,43 @@ def test_crane_move_is_the_library_simulation(client):
     assert data["shapers"][0]["metrics"]["response"]["residual_swing"] == zv["residual_swing"]
 
 
+def test_robust_cv_and_iir_kinds_are_the_library_designs(client):
+    from inputshaping.iir import cheby2_bandstop, iir_bandstop, iir_for_range
+    from inputshaping.robust import cv, robust
+
+    f, z, box_f, box_z = 2.0, 0.02, (1.6, 2.4), (0.0, 0.05)
+    r = client.post("/api/analyze", json={
+        "system": {"frequency": f, "damping": z},
+        "box": {"frequency": list(box_f), "damping": list(box_z)}, "vtol": 0.05,
+        "shapers": [{"kind": "cv", "params": {"humps": 3}}, {"kind": "robust"},
+                    {"kind": "cheby2", "params": {"order": 6, "fs": 200}},
+                    {"kind": "iir", "params": {"family": "ellip"}},
+                    {"kind": "iir_box"}],
+        "grid": {"curve": 101, "surface_frequencies": 16, "surface_dampings": 8}})
+    assert r.status_code == 200, r.text
+    items = r.json()["shapers"]
+    shapers = [schema.from_dict(i["shaper"]) for i in items]
+    np.testing.assert_allclose(shapers[0].times, cv(f, z, 3, 0.05).times, rtol=1e-12)
+    design = robust(box_f, box_z, 0.05, candidates=False)
+    np.testing.assert_allclose(shapers[1].times, design.shaper.times, rtol=1e-12)
+    assert items[1]["metrics"]["note"] == design.message
+    assert items[1]["metrics"]["worst_in_box"] <= 0.05 * (1 + 1e-6)
+    np.testing.assert_allclose(shapers[2].sos, cheby2_bandstop(6, 20.0, (0.8 * f, 1.25 * f),
+                                                               200.0).sos, rtol=1e-12)
+    ellip = iir_bandstop(4, (0.8 * f, 1.25 * f), 100.0, family="ellip")
+    np.testing.assert_allclose(shapers[3].sos, ellip.sos, rtol=1e-12)
+    assert "DC gain" in items[3]["metrics"]["note"]  # even-order elliptic: gain 1 - ripple
+    box_iir = iir_for_range(box_f, 0.05, 100.0, damping=z)
+    np.testing.assert_allclose(shapers[4].sos, box_iir.sos, rtol=1e-12)
+    for item in items[2:]:
+        assert item["family"] == "iir"
+        assert "impulses" not in item
+        magnitude = np.array(item["frequency_response"]["magnitude"])
+        assert magnitude.min() < 0.2  # the stop band is in the picture
+        assert item["metrics"]["n_impulses"] is None
+        assert item["metrics"]["shaped_step"]["overshoot"] > 0  # band-stops overshoot
+
+
 def test_default_box_is_around_the_nominal(client):
     data = analyze(client, system={"frequency": 5.0, "damping": 0.05}).json()
     assert data["box"]["frequency"] == pytest.approx([4.0, 6.0])
@@ -184,6 +221,17 @@ BAD = [
     ({"grid": {"response_samples": 10**7}}, "grid.response_samples"),
     ({"grid": {"curve": 1.5}}, "grid.curve"),
     ({"selected": 3}, "selected"),
+    ({"shapers": [{"kind": "cv", "params": {"humps": 5}}]}, "shapers[0].params.humps"),
+    ({"shapers": [{"kind": "cv", "params": {"along": "up"}}]}, "shapers[0].params.along"),
+    ({"shapers": [{"kind": "cheby2", "params": {"order": 3}}]}, "shapers[0].params.order"),
+    ({"shapers": [{"kind": "cheby2", "params": {"attenuation_db": -3}}]},
+     "shapers[0].params.attenuation_db"),
+    ({"shapers": [{"kind": "cheby2", "params": {"band_low": -1}}]}, "shapers[0].params.band_low"),
+    ({"shapers": [{"kind": "cheby2", "params": {"fs": 4}}]}, "shapers[0]"),
+    ({"shapers": [{"kind": "iir", "params": {"family": "bessel"}}]},
+     "shapers[0].params.family"),
+    ({"system": {"frequency": 0.05}, "shapers": [{"kind": "cheby2", "params": {"fs": 2000}}]},
+     "shapers[0]"),
     ({"system": {"kind": "boat"}}, "system.kind"),
     ({"box": {"rope_length": [0.5, 1.0]}}, "box.rope_length"),
     ({"system": {"kind": "crane", "rope_length": -1}}, "system.rope_length"),

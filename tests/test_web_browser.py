@@ -38,16 +38,23 @@ def browser():
         b.close()
 
 
+@pytest.fixture(scope="module")
+def context(browser):
+    # one context for all tests: its HTTP cache keeps plotly.js between page loads
+    ctx = browser.new_context(viewport={"width": 1400, "height": 1000}, accept_downloads=True)
+    yield ctx
+    ctx.close()
+
+
 @pytest.fixture
-def page(browser, url):
-    context = browser.new_context(viewport={"width": 1400, "height": 1000}, accept_downloads=True)
+def page(context, url):
     pg = context.new_page()
     errors = []
     pg.on("pageerror", lambda e: errors.append(str(e)))
     pg.goto(url)
     pg.wait_for_function("Number(document.body.dataset.updates) >= 1", timeout=TIMEOUT)
     yield pg
-    context.close()
+    pg.close()
     assert errors == []
 
 
@@ -157,3 +164,19 @@ def test_crane_system(page):
     changed(page, lambda: page.fill("#rope", "0.4"))
     f, step = zero_of(traces(page, "plot-frequency")[0])
     assert abs(f - np.sqrt(9.81 / 0.4) / (2 * np.pi)) <= step
+
+
+def test_iir_and_robust_shapers(page):
+    assert not page.is_visible("#plot-frf")
+    changed(page, lambda: page.select_option(".shaper-row:nth-child(3) select.kind", "iir"))
+    assert page.is_visible("#plot-frf")
+    changed(page, lambda: page.fill(".shaper-row:nth-child(3) input[data-param=order]", "2"))
+    changed(page, lambda: page.select_option(
+        ".shaper-row:nth-child(3) select[data-param=family]", "notch"))
+    frf = traces(page, "plot-frf")
+    assert [t["name"] for t in frf] == ["Notch"]
+    f, step = zero_of(frf[0])  # the notch sits at the band's geometric centre
+    assert abs(f - 2.0 * np.sqrt(0.8 * 1.25)) <= step
+    assert page.inner_text("#metrics tbody tr:nth-child(3) td:nth-child(3)") == "IIR"
+    changed(page, lambda: page.select_option(".shaper-row:nth-child(1) select.kind", "robust"))
+    assert "shortest shaper found" in page.inner_text("#notes")

@@ -7,6 +7,7 @@ Every function here validates its inputs with the library's checks and reports a
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
@@ -18,6 +19,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from inputshaping import _validation as check
 from inputshaping import schema, sensitivity
+from inputshaping.response import settling_time, step_costs
 from inputshaping.systems import SecondOrder
 from inputshaping.web.catalog import KINDS, Context, Kind, params
 
@@ -35,6 +37,8 @@ BOX_POINTS = 61
 BAND_MAX_SCALE = 4.0
 # a step response has settled once it stays within this fraction of its final value
 SETTLE_BAND = 0.01
+# designs kept in memory (the robust and IIR-for-a-box designs take a second or more)
+DESIGN_CACHE = 128
 
 
 class FieldError(ValueError):
@@ -126,7 +130,14 @@ def design_one(ctx: Context, spec: Mapping[str, Any], name: str) -> Any:
     with field(f"{name}.kind"):
         kind = KINDS[check.choice("kind", spec.get("kind"), tuple(KINDS))]
     with field(name, [p.name for p in kind.params]):
-        return kind.build(ctx, params(kind, spec.get("params") or {}))
+        given = params(kind, spec.get("params") or {})
+        return _build(kind, tuple(sorted(given.items())), ctx)
+
+
+@functools.lru_cache(maxsize=DESIGN_CACHE)
+def _build(kind: Kind, given: tuple[tuple[str, Any], ...], ctx: Context) -> Any:
+    """Designs are pure and their results immutable: a slider move redesigns one shaper."""
+    return kind.build(ctx, dict(given))
 
 
 def design(ctx: Context, specs: Sequence[Mapping[str, Any]]) -> list[Any]:
@@ -194,8 +205,8 @@ def _scale_axis(ctx: Context, n: int) -> NDArray[np.float64]:
 
 
 def _response_window(ctx: Context, shapers: Sequence[Any]) -> float:
-    """Long enough to show every shaped step end and a few periods after it."""
-    longest = max((s.duration for s in shapers if _is_impulse(s)), default=0.0)
+    """Long enough to show every shaped step end (to 1 %) and a few periods after it."""
+    longest = max(settling_time(s, SETTLE_BAND) for s in shapers)
     return 1.25 * longest + 3.0 / ctx.frequency
 
 
@@ -281,6 +292,7 @@ def _summary(shaper: Any, ctx: Context, response: Mapping[str, Any]) -> dict[str
     fr, zr = ctx.frequency_range, ctx.damping_range
     box = sensitivity.sensitivity_surface(shaper, np.linspace(*fr, BOX_POINTS),
                                           np.linspace(*zr, BOX_POINTS))
+    costs = step_costs(shaper)
     return {
         "name": shaper.name,
         "n_impulses": shaper.n_impulses if _is_impulse(shaper) else None,
@@ -291,9 +303,23 @@ def _summary(shaper: Any, ctx: Context, response: Mapping[str, Any]) -> dict[str
         "band_diagonal": _band(shaper, ctx, "diagonal"),
         "robust_area_box": sensitivity.robust_area(shaper, fr, zr, ctx.vtol, n=BOX_POINTS),
         "worst_in_box": float(box.vibration.max()),
+        "shaped_step": {"settling_1pct": costs.settling_1pct,
+                        "settling_01pct": costs.settling_01pct, "overshoot": costs.overshoot,
+                        "undershoot": costs.undershoot, "mean_delay": costs.mean_delay},
+        "note": _note(shaper, costs.final),
         "response": {k: v for k, v in response.items()
                      if k not in {"name", "time", "command", "output"}},
     }
+
+
+def _note(shaper: Any, final: float) -> str:
+    """What a user must be told: a robust design's verdict, a DC gain that is not 1."""
+    message = (getattr(shaper, "design", None) or {}).get("message")
+    notes = [message] if isinstance(message, str) else []
+    if abs(final - 1.0) > 1e-6:
+        notes.append(f"DC gain {final:.6g}: the shaped command ends at {100 * final:.4g} % of "
+                     "the commanded value (a crane move ends short or long)")
+    return "; ".join(notes)
 
 
 def _shape_picture(shaper: Any, frequencies: NDArray[np.float64]) -> dict[str, Any]:
@@ -302,7 +328,7 @@ def _shape_picture(shaper: Any, frequencies: NDArray[np.float64]) -> dict[str, A
                              "amplitudes": floats(shaper.amplitudes)}}
     return {"frequency_response": {
         "frequency": floats(frequencies),
-        "magnitude": floats(np.abs(shaper.frequency_response(frequencies)))}}
+        "magnitude": floats(shaper.frequency_response(frequencies).magnitude)}}
 
 
 def analyze(ctx: Context, specs: Sequence[Mapping[str, Any]], shapers: Sequence[Any],

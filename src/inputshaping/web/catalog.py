@@ -27,15 +27,16 @@ class Context:
 
 @dataclass(frozen=True)
 class Param:
-    """One design parameter and the range of its slider."""
+    """One design parameter: a number with the range of its slider, or a choice."""
 
     name: str
     label: str
     type: str
-    default: float | int
-    low: float
-    high: float
-    step: float
+    default: float | int | str
+    low: float = 0.0
+    high: float = 0.0
+    step: float = 0.0
+    options: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -55,6 +56,11 @@ class Kind:
 
 
 _VTOL = Param("vtol", "hump height V_tol", "float", 0.05, 0.01, 0.2, 0.005)
+_FS = Param("fs", "sampling rate [Hz]", "float", 100.0, 10.0, 2000.0, 10.0)
+_ORDER = Param("order", "band-stop order", "int", 4, 2, 12, 2)
+_ATTENUATION = Param("attenuation_db", "attenuation [dB]", "float", 20.0, 3.0, 60.0, 1.0)
+_BAND = (Param("band_low", "band low [x f_n]", "float", 0.8, 0.2, 1.0, 0.01),
+         Param("band_high", "band high [x f_n]", "float", 1.25, 1.0, 3.0, 0.01))
 
 
 def _zv_family(n: int) -> Callable[[Context, Mapping[str, Any]], Any]:
@@ -72,12 +78,65 @@ def _ei(c: Context, p: Mapping[str, Any]) -> Any:
     return ei(c.frequency, c.damping, vtol=p["vtol"], humps=p["humps"])
 
 
+def _cv(c: Context, p: Mapping[str, Any]) -> Any:
+    from inputshaping.robust import cv
+
+    return cv(c.frequency, c.damping, humps=p["humps"], vtol=p["vtol"], along=p["along"])
+
+
+def _robust(c: Context, _: Mapping[str, Any]) -> Any:
+    from inputshaping.robust import robust
+
+    # the named candidates take as long again; the table compares the shapers the user picks
+    return robust(c.frequency_range, c.damping_range, c.vtol, candidates=False).shaper
+
+
+def _band(c: Context, p: Mapping[str, Any]) -> tuple[float, float]:
+    return (check.positive("band_low", p["band_low"]) * c.frequency,
+            check.positive("band_high", p["band_high"]) * c.frequency)
+
+
+def _cheby2(c: Context, p: Mapping[str, Any]) -> Any:
+    from inputshaping.iir import cheby2_bandstop
+
+    return cheby2_bandstop(p["order"], p["attenuation_db"], _band(c, p), p["fs"])
+
+
+def _iir(c: Context, p: Mapping[str, Any]) -> Any:
+    from inputshaping.iir import iir_bandstop
+
+    return iir_bandstop(p["order"], _band(c, p), p["fs"], family=p["family"],
+                        attenuation_db=p["attenuation_db"], ripple_db=p["ripple_db"])
+
+
+def _iir_box(c: Context, p: Mapping[str, Any]) -> Any:
+    from inputshaping.iir import iir_for_range
+
+    return iir_for_range(c.frequency_range, c.vtol, p["fs"], family=p["family"],
+                         damping=c.damping)
+
+
 KINDS: dict[str, Kind] = {k.name: k for k in (
     Kind("zv", "ZV", "impulse", (), _zv_family(1)),
     Kind("zvd", "ZVD", "impulse", (), _zv_family(2)),
     Kind("zvdd", "ZVDD", "impulse", (), _zv_family(3)),
     Kind("ei", "EI (1-3 humps)", "impulse",
          (_VTOL, Param("humps", "humps", "int", 1, 1, 3, 1)), _ei),
+    Kind("cv", "CV (1-4 humps)", "impulse",
+         (_VTOL, Param("humps", "humps", "int", 1, 1, 4, 1),
+          Param("along", "humps along", "choice", "diagonal",
+                options=("diagonal", "frequency"))), _cv),
+    Kind("robust", "shortest robust for the box", "impulse", (), _robust),
+    Kind("cheby2", "Chebyshev II band-stop (paper)", "iir",
+         (_ORDER, _ATTENUATION, *_BAND, _FS), _cheby2),
+    Kind("iir", "IIR band-stop (scipy families)", "iir",
+         (Param("family", "family", "choice", "butter",
+                options=("butter", "cheby1", "cheby2", "ellip", "notch")),
+          _ORDER, *_BAND, _ATTENUATION,
+          Param("ripple_db", "ripple [dB]", "float", 1.0, 0.1, 6.0, 0.1), _FS), _iir),
+    Kind("iir_box", "IIR band-stop for the box", "iir",
+         (Param("family", "family", "choice", "cheby2", options=("cheby2", "butter")), _FS),
+         _iir_box),
 )}
 
 

@@ -21,6 +21,17 @@ function kindOf(name) {
 function paramControl(p, value) {
   const label = document.createElement("label");
   label.textContent = p.label;
+  if (p.type === "choice") {
+    const select = document.createElement("select");
+    for (const o of p.options) select.add(new Option(o, o));
+    select.value = value;
+    select.dataset.param = p.name;
+    select.dataset.type = p.type;
+    select.addEventListener("change", schedule);
+    label.className = "pair";
+    label.append(select, document.createElement("span"));
+    return label;
+  }
   const slider = Object.assign(document.createElement("input"),
     { type: "range", min: p.low, max: p.high, step: p.step, value });
   const box = Object.assign(document.createElement("input"),
@@ -62,8 +73,9 @@ function addShaperRow(kindName) {
 function readShapers() {
   return [...$("shapers").children].map((row) => {
     const params = {};
-    for (const box of row.querySelectorAll(".params input[type=number]")) {
-      params[box.dataset.param] = box.value === "" ? "" : Number(box.value);
+    for (const box of row.querySelectorAll(".params [data-param]")) {
+      params[box.dataset.param] = box.dataset.type === "choice" || box.value === "" ? box.value
+        : Number(box.value);
     }
     return { kind: row.querySelector("select.kind").value, params };
   });
@@ -281,13 +293,16 @@ const COLUMNS = [
   ["band diagonal [% f<sub>n</sub>]", (m) => fmt(100 * m.band_diagonal.relative_width)],
   ["robust area of box [%]", (m) => fmt(100 * m.robust_area_box)],
   ["worst V in box [%]", (m) => fmt(100 * m.worst_in_box)],
+  ["shaped step settles 1 % [s]", (m) => fmt(m.shaped_step.settling_1pct)],
+  ["shaped step overshoot [%]", (m) => fmt(100 * m.shaped_step.overshoot, 2)],
 ];
 const RESPONSE_COLUMNS = {
-  step: [["settles to 1 % [s]", (r) => fmt(r.settling_time)],
-         ["overshoot [%]", (r) => fmt(100 * r.overshoot, 2)]],
+  step: [["response settles 1 % [s]", (r) => fmt(r.settling_time)],
+         ["response overshoot [%]", (r) => fmt(100 * r.overshoot, 2)]],
   crane: [["payload settles [s]", (r) => fmt(r.settling_time)],
           ["max swing [deg]", (r) => fmt(deg(r.max_swing))],
-          ["residual swing [deg]", (r) => fmt(deg(r.residual_swing), 2)]],
+          ["residual swing [deg]", (r) => fmt(deg(r.residual_swing), 2)],
+          ["distance error [mm]", (r) => fmt(1000 * r.distance_error, 2)]],
 };
 
 function drawTable(data) {
@@ -308,6 +323,8 @@ function drawTable(data) {
     return tr;
   });
   $("metrics").tBodies[0].replaceChildren(...rows);
+  $("notes").replaceChildren(...data.shapers.filter((s) => s.metrics.note).map((s) =>
+    Object.assign(document.createElement("li"), { textContent: `${s.metrics.name}: ${s.metrics.note}` })));
 }
 
 function render(data) {
