@@ -900,7 +900,8 @@ def iir_for_range(frequency_range: tuple[float, float], vtol: float, fs: float,
     -------
     SosShaper
         ``design`` holds the range, vtol, the chosen order and edges, the 1 % settling time,
-        the largest V over the range and the number of candidates tried.
+        the overshoot and undershoot of the shaped step, the largest V over the range and the
+        number of candidates tried.
 
     Raises
     ------
@@ -931,7 +932,7 @@ def iir_for_range(frequency_range: tuple[float, float], vtol: float, fs: float,
     def worst(s: SosShaper) -> float:
         return float(np.max(residual_vibration(s, grid, z)))
 
-    best: tuple[float, int, SosShaper, float] | None = None
+    best: tuple[float, Any, SosShaper, float] | None = None
     tried = 0
     for n in range(2, top + 1, 2):
         for extra in (extras if family == "cheby2" else np.zeros(1)):
@@ -953,15 +954,16 @@ def iir_for_range(frequency_range: tuple[float, float], vtol: float, fs: float,
             tried += 1
             if v > vt * (1 + 1e-9) or not s.is_stable:
                 continue
-            t1 = step_costs(s).settling_1pct
-            if best is None or t1 < best[0] - 1e-12:
-                best = (t1, n, s, v)
+            costs = step_costs(s)
+            if best is None or costs.settling_1pct < best[0] - 1e-12:
+                best = (costs.settling_1pct, costs, s, v)
     if best is None:
         raise check.DesignError(
             f"no {family} band-stop up to order {top} keeps V <= {vt:g} over "
             f"{f_lo:g}..{f_hi:g} Hz at damping {z:g}")
-    t1, n, s, v = best
+    t1, costs, s, v = best
     design = {**s.design, "frequency_range": [f_lo, f_hi], "vtol": vt, "damping": z,
-              "frequency": math.sqrt(f_lo * f_hi), "settling_1pct": t1, "max_vibration": v,
-              "candidates": tried}
+              "frequency": math.sqrt(f_lo * f_hi), "settling_1pct": t1,
+              "overshoot": costs.overshoot, "undershoot": costs.undershoot,
+              "max_vibration": v, "candidates": tried}
     return SosShaper(s.sos, fs, name=f"{s.name} for {f_lo:g}-{f_hi:g} Hz", design=design)
