@@ -251,11 +251,13 @@ def _fig_digits(out: Path, digits: dict[str, Any]) -> None:
         d = np.arange(1, 16)
         for form, label in (("ba", "transfer function (as printed)"),
                             ("sos", "second-order sections")):
-            ax.semilogy(d, np.abs(np.array(digits[form]["radius"]) - 1), "o-", label=label)
+            ax.plot(d, np.array(digits[form]["radius"]) - 1, "o-", label=label)
+        ax.axhline(0.0, color="tab:red", lw=0.8)
+        ax.set_yscale("symlog", linthresh=1e-4)
         ax.set_xlabel("decimals kept")
-        ax.set_ylabel("| largest pole radius - 1 |")
+        ax.set_ylabel("largest pole radius - 1  (> 0: unstable)")
         ax.grid(True, which="both", alpha=0.3)
-        ax.set_title("Rounding the coefficients: distance of the slowest pole from |z| = 1")
+        ax.set_title("Rounding the coefficients: the slowest pole against |z| = 1")
 
     plot.save_figure(draw, out / "quantization.png", legend=True)
 
@@ -291,7 +293,10 @@ def run(out: Path) -> list[Claim]:
     intervals = cheby["cheby2, prewarp=True"]["intervals_hz"]
     intervals_nw = cheby["cheby2, prewarp=False"]["intervals_hz"]
     allpole = [v for k, v in found.items() if v.get("reading") == "all-pole"]
-    mism = cheby["cheby2, prewarp=True"]["mismatches_at_100hz"]
+    names = [f"b{i}" for i in range(5)] + [f"a{i}" for i in range(1, 5)]
+    at_100 = coefficients(NOMINAL_FS, True)
+    off = [f"{n} = {c:.4f} -> {round(c, 1):g} (printed {p:g})"
+           for n, c, p in zip(names, at_100, PRINTED, strict=True) if round(c, 1) != p]
     claims = [
         Claim("eq. (14) = 4th-order Chebyshev II band-stop, 20 dB, 0.38-4.2 Hz, rounded to "
               "1 decimal", f"b = [{_fmt(PRINTED_B)}], a = [{_fmt(PRINTED_A)}]",
@@ -300,7 +305,7 @@ def run(out: Path) -> list[Claim]:
               "every coefficient rounds to the printed digit", bool(intervals), PAPER),
         Claim("sampling period (not printed), from the coefficients", "-",
               f"T = {1e3 / fs_fit:.3f} ms (least-squares fit, prewarped); T = 10 ms gives "
-              f"{mism} of 9 off by one in the last digit",
+              f"{len(off)} of 9 off by one in the last digit: " + "; ".join(off),
               "consistent interval above", bool(intervals), PAPER),
         Claim("prewarping choice, from the coefficients", "-",
               "not identifiable: unprewarped designs match too, for fs in " + "; ".join(
@@ -324,7 +329,7 @@ def run(out: Path) -> list[Claim]:
               f"UNSTABLE: real pole at z = {float(np.max(printed['pole_radii'])):.4f}; "
               f"unit step reaches {printed['step_after_1s']:.3g} after 1 s",
               "all |poles| < 1", printed["stable"], PAPER),
-        Claim("DC gain of eq. (14) as printed", "1 (a shaper keeps the distance)",
+        Claim("DC gain of eq. (14) as printed (a shaper must keep the distance: 1)", "-",
               printed["dc_gain"],
               "1e-9", abs(printed["dc_gain"] - 1) < 1e-9,
               f"by accident: sum b = {printed['sum_b']:.1f}, sum a = {printed['sum_a']:.1f}; "
