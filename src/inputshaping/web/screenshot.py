@@ -12,6 +12,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 CHROMIUM = Path("/usr/bin/chromium")
 
@@ -26,13 +27,16 @@ def _missing() -> str | None:
     return None
 
 
-def screenshot(out: Path, width: int = 1400, height: int = 1000) -> Path:
-    """Draw the designer's default page and write it to `out` as PNG.
+def screenshot(out: Path, kinds: Sequence[str] = ("zvd", "ei", "cv", "cheby2"),
+               width: int = 1400, height: int = 1000) -> Path:
+    """Draw the designer's page comparing `kinds` and write it to `out` as PNG.
 
     Parameters
     ----------
     out : pathlib.Path
         The PNG to write (its folder must exist); written atomically.
+    kinds : sequence of str
+        The shapers to compare (names of ``/api/catalog``), set on the page as a user would.
     width, height : int, optional
         The browser window in CSS pixels; the whole page is captured.
 
@@ -51,12 +55,27 @@ def screenshot(out: Path, width: int = 1400, height: int = 1000) -> Path:
         try:
             page = browser.new_page(viewport={"width": width, "height": height})
             page.goto(url)
-            page.wait_for_function("Number(document.body.dataset.updates) >= 1",
-                                   timeout=30_000)
+            _wait(page, 1)
+            for i, kind in enumerate(kinds, start=1):
+                rows = page.locator(".shaper-row").count()
+                if i > rows:
+                    page.click("#add-shaper")
+                page.select_option(f".shaper-row:nth-child({i}) select.kind", kind)
+            while page.locator(".shaper-row").count() > len(kinds):
+                page.click(f".shaper-row:nth-child({len(kinds) + 1}) .remove")
+            _wait(page, 2)
+            if page.evaluate("document.body.dataset.error"):
+                raise RuntimeError(page.evaluate("document.body.dataset.error"))
             png = page.screenshot(full_page=True)
         finally:
             browser.close()
     return write_with(out, lambda tmp: tmp.write_bytes(png))
+
+
+def _wait(page: Any, updates: int) -> None:
+    """Until the page has drawn `updates` answers and the answer to the latest input."""
+    page.wait_for_function(f"Number(document.body.dataset.updates) >= {updates} && "
+                           "!document.body.dataset.pending", timeout=60_000)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -64,6 +83,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m inputshaping.web.screenshot",
                                      description=__doc__.splitlines()[0])
     parser.add_argument("out", type=Path, help="PNG file to write")
+    parser.add_argument("--kinds", default="zvd,ei,cv,cheby2",
+                        help="shapers to compare, comma-separated (default zvd,ei,cv,cheby2)")
     parser.add_argument("--if-available", action="store_true",
                         help="exit 0 (saying so) when Chromium or Playwright is missing")
     args = parser.parse_args(argv)
@@ -72,7 +93,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"no screenshot: {why}", file=sys.stderr)
         return 0 if args.if_available else 2
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    screenshot(args.out)
+    screenshot(args.out, [k for k in args.kinds.split(",") if k])
     print(f"wrote {args.out}")
     return 0
 

@@ -122,6 +122,7 @@ function follow(id, range) {
 
 let timer = null;
 function schedule() {
+  document.body.dataset.pending = "1";  // cleared once the answer to the latest input is drawn
   clearTimeout(timer);
   timer = setTimeout(update, 120);
 }
@@ -159,6 +160,7 @@ async function update() {
   } catch (err) {
     if (seq === state.seq) showStatus(err.message, true);
   }
+  if (seq === state.seq) document.body.dataset.pending = "";
 }
 
 async function download() {
@@ -219,7 +221,6 @@ function drawShapes(data) {
   Plotly.react("plot-shape", impulses, { ...LAYOUT, xaxis: { title: "time [s]" },
                                           yaxis: { title: "amplitude" } }, CONFIG);
   $("card-frf").classList.toggle("hidden", frf.length === 0);
-  $("card-response").classList.toggle("wide", frf.length === 0);
   if (frf.length) {
     Plotly.react("plot-frf", frf, { ...LAYOUT, xaxis: { title: "frequency [Hz]" },
                                     yaxis: { title: "|H|", type: "log" } }, CONFIG);
@@ -328,6 +329,11 @@ function drawTable(data) {
 }
 
 function render(data) {
+  // without an IIR frequency response the step response takes the whole row
+  const wide = data.shapers.every((s) => !s.frequency_response);
+  const resized = $("card-response").classList.contains("wide") !== wide;
+  $("card-response").classList.toggle("wide", wide);
+  if (resized) Plotly.purge("plot-response");  // plotly sizes a plot when it is first drawn
   drawShapes(data);
   drawCurves(data);
   drawSurface(data);
