@@ -342,6 +342,34 @@ def _cmd_serve(args: argparse.Namespace) -> int:
     return 0
 
 
+def _export_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("shaper", help="shaper JSON file")
+    p.add_argument("--format", dest="fmt", required=True, metavar="FORMAT",
+                   help="c-header, rrf (RepRapFirmware M593) or json")
+    p.add_argument("--fs", type=float, help="sampling rate [Hz], to sample an impulse shaper")
+    p.add_argument("--name", help="C macro prefix (c-header; default: the shaper's name)")
+    p.add_argument("--max-delay", type=int, default=65536,
+                   help="longest delay accepted, in samples (default 65536)")
+    p.add_argument("-o", "--out", help="write here (default: standard output)")
+    p.set_defaults(func=_cmd_export)
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    from inputshaping import export
+    from inputshaping._files import output_path, write_text
+
+    if args.out:
+        output_path(args.out)
+    text = export.export(schema.load(args.shaper), args.fmt, args.fs, args.name,
+                         max_delay=args.max_delay)
+    if args.out:
+        write_text(args.out, text)
+        print(f"wrote {args.out}")
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``inputshaping`` command."""
     parser = _Parser(prog="inputshaping", description="Design, check and deploy input shapers.")
@@ -373,6 +401,8 @@ def build_parser() -> argparse.ArgumentParser:
     srv.add_argument("--host", default="127.0.0.1",
                      help="interface to bind (default 127.0.0.1: this machine only)")
     srv.set_defaults(func=_cmd_serve)
+
+    _export_arguments(verbs.add_parser("export", help="export a shaper for firmware"))
 
     _crane_arguments(verbs.add_parser("crane", help="simulate one crane move"))
 

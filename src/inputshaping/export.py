@@ -1,0 +1,232 @@
+"""Export a shaper for firmware: a C header for the ishape library, a RepRapFirmware command, JSON.
+
+* ``"c-header"``: the digital shaper (an impulse shaper is discretized at `fs`) or the SOS
+  coefficients as initializer macros, in float64 and float32 hex literals that are exact, with
+  the sizes the ishape C library needs (see ``c/include/ishape.h``).
+* ``"rrf"``: ``M593 P"custom" H... T...`` for RepRapFirmware 3.4+, whose custom shaper takes
+  at most five impulses: H lists the cumulative amplitudes of every impulse but the last, T the
+  intervals between successive impulses in seconds.
+* ``"json"``: the shaper file of :mod:`inputshaping.schema`; with `fs`, an impulse shaper is
+  written as the digital shaper that runs at that rate.
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Any
+
+import numpy as np
+
+from inputshaping import _validation as check
+from inputshaping import schema
+from inputshaping.shaper import DigitalShaper, Shaper, discretize
+
+__all__ = ["DEFAULT_MAX_DELAY", "FORMATS", "RRF_MAX_IMPULSES", "c_header", "export",
+           "rrf_command"]
+
+FORMATS = ("c-header", "rrf", "json")
+# Longest delay (samples) exported by default: a 64k-entry history buffer per axis.
+DEFAULT_MAX_DELAY = 65536
+# RepRapFirmware's custom shaper: 4 "extra" impulses after the first (MaxExtraImpulses).
+RRF_MAX_IMPULSES = 5
+_BLOCK = 64
+_IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+
+
+def _is_sos(shaper: Any) -> bool:
+    return hasattr(shaper, "sos") and hasattr(shaper, "fs")
+
+
+def _digital(shaper: Any, fs: float | None, max_delay: int) -> DigitalShaper:
+    if isinstance(shaper, Shaper):
+        if fs is None:
+            raise check.ParameterError("fs is required to export an impulse shaper as samples")
+        shaper = discretize(shaper, fs)
+    elif fs is not None and check.positive("fs", fs) != shaper.fs:
+        raise check.ParameterError(
+            f"fs must equal the digital shaper's rate {shaper.fs:g} Hz, got {fs:g}")
+    if shaper.max_delay > max_delay:
+        raise check.ParameterError(
+            f"the shaper needs a delay of {shaper.max_delay} samples "
+            f"({shaper.duration:.6g} s at {shaper.fs:g} Hz), above the buffer limit "
+            f"max_delay = {max_delay}")
+    return shaper
+
+
+def _macro_name(name: str | None, shaper: Any) -> str:
+    if name is not None:
+        if not _IDENTIFIER.fullmatch(name):
+            raise check.ParameterError(
+                f"name must be a C identifier ([A-Za-z_][A-Za-z0-9_]*), got {name!r}")
+        return name.upper()
+    base = re.sub(r"[^A-Za-z0-9_]", "_", shaper.name or "shaper").strip("_") or "shaper"
+    return ("S_" + base if base[0].isdigit() else base).upper()
+
+
+def _initializer(values: list[str], per_line: int = 4) -> str:
+    rows = [", ".join(values[i:i + per_line]) for i in range(0, len(values), per_line)]
+    return "{ \\\n    " + ", \\\n    ".join(rows) + " \\\n}"
+
+
+def _hex(value: float) -> str:
+    """A C99 hexadecimal float literal, exact, without trailing zeros (0x1.8p-1)."""
+    mantissa, exponent = float(value).hex().split("p")
+    return mantissa.rstrip("0").rstrip(".") + "p" + exponent
+
+
+def _hex64(values: Any) -> list[str]:
+    return [_hex(v) for v in np.asarray(values, dtype=np.float64)]
+
+
+def _hex32(values: Any) -> list[str]:
+    single = np.asarray(values, dtype=np.float64)
+    if np.any(np.abs(single) > np.finfo(np.float32).max):
+        raise check.ParameterError("a coefficient does not fit in float32")
+    return [_hex(v) + "f" for v in single.astype(np.float32)]
+
+
+def c_header(shaper: Any, fs: float | None = None, name: str | None = None, *,
+             max_delay: int = DEFAULT_MAX_DELAY) -> str:
+    """A C header with the shaper as static data for the ishape C library.
+
+    Parameters
+    ----------
+    shaper : Shaper, DigitalShaper or SosShaper
+        The shaper; an impulse shaper is discretized at `fs` (split method).
+    fs : float, optional
+        Sampling rate in Hz, > 0: required for an impulse shaper, must match otherwise.
+    name : str, optional
+        Prefix of the macros, a C identifier (upper-cased); default from the shaper's name.
+    max_delay : int, optional
+        Longest delay accepted in samples, >= 0 (the history buffer limit).
+
+    Returns
+    -------
+    str
+        The header text: sizes and initializer macros (``NAME_DELAYS``, ``NAME_GAINS_F64``,
+        ``NAME_GAINS_F32`` or ``NAME_SOS_F64``, ``NAME_SOS_F32``) and a usage example.
+    """
+    max_delay = check.integer("max_delay", max_delay, 0)
+    if fs is not None:
+        fs = check.positive("fs", fs)
+    if not (_is_sos(shaper) or isinstance(shaper, Shaper | DigitalShaper)):
+        raise TypeError(f"c_header takes a shaper, got {type(shaper).__name__}")
+    macro = _macro_name(name, shaper)
+    guard = f"{macro}_ISHAPE_H"
+    if _is_sos(shaper):
+        if fs is not None and fs != shaper.fs:
+            raise check.ParameterError(
+                f"fs must equal the SOS shaper's rate {shaper.fs:g} Hz, got {fs:g}")
+        sos = np.asarray(shaper.sos, dtype=np.float64)
+        n = sos.shape[0]
+        about = (f" * SOS cascade (direct form II transposed, scipy's layout b0 b1 b2 a0 a1 a2):\n"
+                 f" * {n} sections at fs = {shaper.fs:g} Hz.")
+        usage = (f" *   static const double sos[6 * {macro}_N_SECTIONS] = {macro}_SOS_F64;\n"
+                 f" *   static double state[{macro}_STATE_LEN];\n"
+                 f" *   ishape_sos_f64 axis;\n"
+                 f" *   ishape_sos_init_f64(&axis, sos, {macro}_N_SECTIONS, state);")
+        body = [f"#define {macro}_FS_HZ {float(shaper.fs)!r}",
+                f"#define {macro}_N_SECTIONS {n}u",
+                f"#define {macro}_STATE_LEN {2 * n}u",
+                f"#define {macro}_SOS_F64 {_initializer(_hex64(sos.ravel()), 6)}",
+                f"#define {macro}_SOS_F32 {_initializer(_hex32(sos.ravel()), 6)}"]
+    else:
+        d = _digital(shaper, fs, max_delay)
+        about = (f" * Digital impulse shaper: {d.n_impulses} taps at fs = {d.fs:g} Hz, longest "
+                 f"delay {d.max_delay} samples\n * ({d.duration:.6g} s), gains summing to "
+                 f"{d.dc_gain:.17g}.")
+        usage = (f" *   static const uint32_t delays[{macro}_N_TAPS] = {macro}_DELAYS;\n"
+                 f" *   static const double gains[{macro}_N_TAPS] = {macro}_GAINS_F64;\n"
+                 f" *   static double buffer[{macro}_BUFFER_LEN];\n"
+                 f" *   ishape_digital_f64 axis;\n"
+                 f" *   ishape_digital_init_f64(&axis, delays, gains, {macro}_N_TAPS, buffer,\n"
+                 f" *                           {macro}_BUFFER_LEN);")
+        body = [f"#define {macro}_FS_HZ {float(d.fs)!r}",
+                f"#define {macro}_N_TAPS {d.n_impulses}u",
+                f"#define {macro}_MAX_DELAY {d.max_delay}u",
+                f"/* history for process() blocks of {_BLOCK} samples; "
+                f"{macro}_MAX_DELAY + 1u is the minimum */",
+                f"#define {macro}_BUFFER_LEN ({macro}_MAX_DELAY + {_BLOCK}u)",
+                f"#define {macro}_DELAYS {_initializer([f'{int(v)}u' for v in d.delays], 8)}",
+                f"#define {macro}_GAINS_F64 {_initializer(_hex64(d.gains))}",
+                f"#define {macro}_GAINS_F32 {_initializer(_hex32(d.gains))}"]
+    label = shaper.name or "shaper"
+    head = (f"/*\n * {label} for the ishape C library, written by `inputshaping export`.\n"
+            f"{about}\n * The float literals are hexadecimal: exact in their precision.\n *\n"
+            f" * Usage (float32: the _F32 macros and the _f32 functions):\n"
+            f" *   #include \"ishape.h\"\n{usage}\n */")
+    return "\n".join([head, f"#ifndef {guard}", f"#define {guard}", "", *body, "",
+                      f"#endif /* {guard} */", ""])
+
+
+def rrf_command(shaper: Any) -> str:
+    """The RepRapFirmware ``M593 P"custom"`` command of an impulse shaper (2 to 5 impulses).
+
+    Parameters
+    ----------
+    shaper : Shaper or DigitalShaper
+        An impulse shaper (a digital one needs non-negative gains summing to one).
+
+    Returns
+    -------
+    str
+        ``M593 P"custom" H<h1>:...:<hn-1> T<dt1>:...:<dtn-1>`` with ``h_i`` the cumulative
+        amplitudes and ``dt_i`` the intervals between impulses in seconds.
+    """
+    if _is_sos(shaper):
+        raise check.ParameterError(
+            "the rrf format takes impulse shapers only; an IIR (SOS) shaper has no impulses")
+    if isinstance(shaper, DigitalShaper):
+        if np.any(shaper.gains < 0) or not np.isclose(shaper.dc_gain, 1.0, rtol=0, atol=1e-9):
+            raise check.ParameterError(
+                "the rrf format needs non-negative gains summing to 1")
+        shaper = Shaper(shaper.gains, shaper.times, name=shaper.name)
+    if not isinstance(shaper, Shaper):
+        raise TypeError(f"rrf_command takes a Shaper, got {type(shaper).__name__}")
+    n = shaper.n_impulses
+    if not 2 <= n <= RRF_MAX_IMPULSES:
+        raise check.ParameterError(
+            f"RepRapFirmware's custom shaper takes 2 to {RRF_MAX_IMPULSES} impulses; "
+            f"{shaper.name or 'this shaper'} has {n} (use --format c-header or json)")
+    h = np.cumsum(shaper.amplitudes)[:-1]
+    t = np.diff(shaper.times)
+    return ('M593 P"custom" H' + ":".join(f"{v:.7g}" for v in h)
+            + " T" + ":".join(f"{v:.7g}" for v in t))
+
+
+def export(shaper: Any, fmt: str, fs: float | None = None, name: str | None = None, *,
+           max_delay: int = DEFAULT_MAX_DELAY) -> str:
+    """Export a shaper in one of :data:`FORMATS`; returns the text to write.
+
+    Parameters
+    ----------
+    shaper : Shaper, DigitalShaper or SosShaper
+        The shaper.
+    fmt : {"c-header", "rrf", "json"}
+        The format (module docstring).
+    fs : float, optional
+        Sampling rate in Hz, > 0 (see :func:`c_header`; with ``"json"`` it discretizes an
+        impulse shaper; ``"rrf"`` ignores it).
+    name : str, optional
+        C macro prefix for ``"c-header"``.
+    max_delay : int, optional
+        Longest delay accepted in samples, for the sampled formats.
+
+    Returns
+    -------
+    str
+        The exported text, ending with a newline.
+    """
+    fmt = check.choice("format", fmt, FORMATS)
+    if fs is not None:
+        fs = check.positive("fs", fs)
+    if fmt == "c-header":
+        return c_header(shaper, fs, name, max_delay=max_delay)
+    if fmt == "rrf":
+        return rrf_command(shaper) + "\n"
+    max_delay = check.integer("max_delay", max_delay, 0)
+    if fs is not None and not _is_sos(shaper):
+        shaper = _digital(shaper, fs, max_delay)
+    elif fs is not None and fs != shaper.fs:
+        raise check.ParameterError(f"fs must equal the shaper's rate {shaper.fs:g} Hz")
+    return schema.to_json(shaper) + "\n"
