@@ -431,3 +431,16 @@ def test_high_attenuation_near_nyquist_keeps_full_precision():
     b, a = _mp_bandstop(2, 72.37, band, fs)
     ob, oa = ish.cheby2_bandstop(2, 72.37, band, fs).ba()
     np.testing.assert_allclose(np.r_[ob, oa], np.r_[b, a], rtol=0, atol=1e-14)
+
+
+def test_plots_work_for_iir(eq14, tmp_path):
+    from inputshaping import plot
+
+    curve = ish.sensitivity_curve(eq14, np.linspace(0.0, 10.0, 201))
+    plot.save_figure(lambda ax: curve.plot(ax=ax, vtol=0.1), tmp_path / "curve.png")
+    frf = eq14.frequency_response(np.geomspace(0.01, 50.0, 300))
+    plot.save_figure(lambda ax: frf.plot(ax=ax, band=(0.38, 4.2), marks={"0.8 m": 0.5573}),
+                     tmp_path / "frf.png")
+    assert (tmp_path / "curve.png").stat().st_size > 1000
+    assert (tmp_path / "frf.png").stat().st_size > 1000
+    assert np.all(np.isfinite(frf.phase))
