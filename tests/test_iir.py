@@ -444,3 +444,14 @@ def test_plots_work_for_iir(eq14, tmp_path):
     assert (tmp_path / "curve.png").stat().st_size > 1000
     assert (tmp_path / "frf.png").stat().st_size > 1000
     assert np.all(np.isfinite(frf.phase))
+
+
+def test_iir_for_range_bad_input():
+    with pytest.raises(ish.ParameterError, match=r"frequency_range\[0\]"):
+        ish.iir_for_range((2.0, 1.0), 0.05, 100.0)
+    with pytest.raises(ish.ParameterError, match="vtol"):
+        ish.iir_for_range((1.0, 2.0), 1.5, 100.0)
+    with pytest.raises(ish.ParameterError, match="family"):
+        ish.iir_for_range((1.0, 2.0), 0.05, 100.0, family="ellip")
+    with pytest.raises(ish.ParameterError, match="max_order"):
+        ish.iir_for_range((1.0, 2.0), 0.05, 100.0, max_order=5)

@@ -494,29 +494,29 @@ class SosShaper:
 
 
 # --- design ------------------------------------------------------------------------------
-def _order(order: Any) -> int:
-    n = check.integer("order", order, 2)
+def _order(order: Any, name: str = "order") -> int:
+    n = check.integer(name, order, 2)
     if n % 2:
         raise check.ParameterError(
-            f"order must be even (a band-stop has two poles per prototype pole), got {n}")
+            f"{name} must be even (a band-stop has two poles per prototype pole), got {n}")
     return n
 
 
-def _band(band: Any, fs: float) -> tuple[float, float]:
+def _band(band: Any, fs: float, name: str = "band") -> tuple[float, float]:
     try:
-        lo, hi = (check.finite(f"band[{i}]", v) for i, v in enumerate(band))
+        lo, hi = (check.finite(f"{name}[{i}]", v) for i, v in enumerate(band))
     except (TypeError, ValueError) as exc:
         if isinstance(exc, check.ParameterError):
             raise
-        raise check.ParameterError(f"band must be a pair (low, high) in Hz, got {band!r}"
+        raise check.ParameterError(f"{name} must be a pair (low, high) in Hz, got {band!r}"
                                    ) from None
     if not lo > 0:
-        raise check.ParameterError(f"band[0] must be > 0 Hz, got {lo:g}")
+        raise check.ParameterError(f"{name}[0] must be > 0 Hz, got {lo:g}")
     if not lo < hi:
-        raise check.ParameterError(f"band[0] must be < band[1], got ({lo:g}, {hi:g})")
+        raise check.ParameterError(f"{name}[0] must be < {name}[1], got ({lo:g}, {hi:g})")
     if not hi < fs / 2:
         raise check.ParameterError(
-            f"band[1] must be below the Nyquist frequency fs/2 = {fs / 2:g} Hz, got {hi:g}")
+            f"{name}[1] must be below the Nyquist frequency fs/2 = {fs / 2:g} Hz, got {hi:g}")
     return lo, hi
 
 
@@ -912,11 +912,11 @@ def iir_for_range(frequency_range: tuple[float, float], vtol: float, fs: float,
     from inputshaping.sensitivity import residual_vibration
 
     fs = check.positive("fs", fs)
-    f_lo, f_hi = _band(frequency_range, fs)
+    f_lo, f_hi = _band(frequency_range, fs, "frequency_range")
     vt = check.fraction("vtol", vtol)
     z = check.damping(damping)
     family = check.choice("family", family, ("cheby2", "butter"))
-    top = _order(max_order)
+    top = _order(max_order, "max_order")
     extras = check.finite_array("attenuations_db", attenuations_db, ndim=1)
     if extras.size == 0 or np.any(extras < 0):
         raise check.ParameterError("attenuations_db must be a non-empty list of values >= 0")
