@@ -397,12 +397,16 @@ class SosShaper:
         return f"filter {self.name!r}" if self.name else "the filter"
 
     def settle_window(self, tolerance: float) -> int:
-        """Samples for the slowest pole's envelope to shrink by `tolerance` (>= 1)."""
+        """Samples for the slowest pole's envelope to shrink by `tolerance`, in (0, 1)."""
+        tol = check.fraction("tolerance", tolerance)
         r = self.max_pole_radius
+        if r >= 1.0:
+            raise UnstableFilterError(f"{self._label()} is unstable (largest pole radius "
+                                      f"{r:.6g}): it never settles")
         n_fir = 2 * self.n_sections + 1
         if r == 0.0:
             return n_fir
-        return max(n_fir, math.ceil(math.log(tolerance) / math.log(r)))
+        return max(n_fir, math.ceil(math.log(tol) / math.log(r)))
 
     def shape(self, command: ArrayLike, *, settle_tol: float = 1e-9, tail: int | None = None,
               allow_unstable: bool = False) -> NDArray[np.float64]:
