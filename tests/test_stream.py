@@ -159,6 +159,12 @@ def test_bad_shapers_and_inputs():
         s.reset(-1e300)
     with pytest.raises(ish.ParameterError, match="finite"):
         s.step(np.inf)
+    with pytest.raises(ish.ParameterError, match="finite"):
+        s.process(np.array([1.0, np.inf, -np.inf], dtype=np.float32))
+    with pytest.raises(ish.ParameterError, match="1-dimensional"):
+        s.process(np.zeros((2, 2), dtype=np.float32))
+    huge = np.full(4, 3e38, dtype=np.float32)     # the sum overflows, the samples are finite
+    assert np.all(np.isfinite(s.process(huge)))
     assert s.process([]).size == 0
     assert s.kind == "digital"
     assert s.dtype == np.float32

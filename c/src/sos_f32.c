@@ -97,14 +97,14 @@ float ishape_sos_step_f32(ishape_sos_f32 *s, float x)
 
 /* Two sections over the block with the state in registers, so the CPU overlaps their
  * recurrences; the arithmetic is step()'s, in the same order. */
-static void pair(const float *c, float *z, float *y, size_t n)
+static void pair(const float *c, float *z, const float *x_in, float *y, size_t n)
 {
     const float b0 = c[0], b1 = c[1], b2 = c[2], a1 = c[4], a2 = c[5];
     const float d0 = c[6], d1 = c[7], d2 = c[8], e1 = c[10], e2 = c[11];
     float z0 = z[0], z1 = z[1], w0 = z[2], w1 = z[3];
     size_t j;
     for (j = 0u; j < n; ++j) {
-        const float x = y[j];
+        const float x = x_in[j];
         const float t = b0 * x + z0;
         float u;
         z0 = b1 * x - a1 * t + z1;
@@ -120,13 +120,13 @@ static void pair(const float *c, float *z, float *y, size_t n)
     z[3] = w1;
 }
 
-static void single(const float *c, float *z, float *y, size_t n)
+static void single(const float *c, float *z, const float *x_in, float *y, size_t n)
 {
     const float b0 = c[0], b1 = c[1], b2 = c[2], a1 = c[4], a2 = c[5];
     float z0 = z[0], z1 = z[1];
     size_t j;
     for (j = 0u; j < n; ++j) {
-        const float x = y[j];
+        const float x = x_in[j];
         const float t = b0 * x + z0;
         z0 = b1 * x - a1 * t + z1;
         z1 = b2 * x - a2 * t;
@@ -142,17 +142,24 @@ void ishape_sos_process_f32(ishape_sos_f32 *s, const float *x, float *y, size_t 
     if (x == NULL || y == NULL || n == 0u) {
         return;
     }
-    if (x != y) {
-        memmove(y, x, n * sizeof *y);
+    if (s->n_sections == 0u) {
+        if (x != y) {
+            memmove(y, x, n * sizeof *y);
+        }
+        return;
     }
     while (n > 0u) {
         const size_t c = n < BLOCK ? n : BLOCK;
+        /* the first stage reads x, the later ones work in place on y */
+        const float *in = x;
         for (i = 0u; i + 1u < s->n_sections; i += 2u) {
-            pair(s->sos + 6u * i, s->state + 2u * i, y, c);
+            pair(s->sos + 6u * i, s->state + 2u * i, in, y, c);
+            in = y;
         }
         if (i < s->n_sections) {
-            single(s->sos + 6u * i, s->state + 2u * i, y, c);
+            single(s->sos + 6u * i, s->state + 2u * i, in, y, c);
         }
+        x += c;
         y += c;
         n -= c;
     }

@@ -72,6 +72,25 @@ def c_backend_available() -> bool:
     return _c_module()[0] is not None
 
 
+def _samples(x: ArrayLike, dtype: np.dtype[Any]) -> NDArray[Any]:
+    """A contiguous 1-D array of finite samples in `dtype` (no copy when it already is one)."""
+    a = np.asarray(x)
+    if a.dtype != dtype:
+        a = check.finite_array("x", a, ndim=1)
+        if dtype == np.float32 and a.size and np.max(np.abs(a)) > _F32_MAX:
+            raise check.ParameterError(f"x must be within +-{_F32_MAX:.6g} in float32")
+        return np.ascontiguousarray(a, dtype=dtype)
+    if a.ndim != 1:
+        raise check.ParameterError(f"x must be 1-dimensional, got shape {a.shape}")
+    # a finite sum proves every sample finite (NaN and inf propagate); only an overflowing
+    # sum needs the element-wise check
+    with np.errstate(over="ignore", invalid="ignore"):
+        total = a.sum()
+    if not np.isfinite(total) and not np.all(np.isfinite(a)):
+        raise check.ParameterError("x must contain only finite numbers")
+    return np.ascontiguousarray(a)
+
+
 def _steady_state(sos: NDArray[Any], x0: Any) -> NDArray[Any]:
     """The DF2T state at rest under a constant input x0, computed as the C library does."""
     dtype = sos.dtype.type
@@ -298,10 +317,7 @@ class StreamShaper:
 
         The result equals calling :meth:`step` on each sample in turn.
         """
-        a = check.finite_array("x", x, ndim=1)
-        if self._dtype == np.float32 and a.size and np.max(np.abs(a)) > _F32_MAX:
-            raise check.ParameterError(f"x must be within +-{_F32_MAX:.6g} in float32")
-        samples = np.ascontiguousarray(a, dtype=self._dtype)
+        samples = _samples(x, self._dtype)
         if samples.size == 0:
             return samples
         return self._impl.process(samples)

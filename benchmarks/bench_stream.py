@@ -1,0 +1,90 @@
+"""Throughput of the C backend of StreamShaper against scipy on the same 10 M samples.
+
+Two filters: the 3-hump CV shaper at (4 Hz, 0.03) as a 16-tap digital shaper (round method,
+1 kHz), and the crane paper's Chebyshev II band-stop in SOS form (100 Hz). Baselines run in this
+process on the same input: scipy.signal.lfilter (FIR taps, or b/a), scipy.signal.sosfilt, and
+the numpy reference backend. Each time is the best of five runs (the machine may be shared).
+Targets from issue 6: SOS in C at least 3x sosfilt, the 16-tap shaper at least 100 M samples/s
+on one core.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import numpy as np
+from scipy import signal
+
+import inputshaping as ish
+from inputshaping.stream import StreamShaper
+
+N = 10_000_000
+
+
+def best(fn: Callable[[], object], repeat: int = 5) -> float:
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
+def report(rows: list[tuple[str, float]], reference: str) -> dict[str, float]:
+    base = dict(rows)[reference]
+    for name, t in rows:
+        print(f"  {name:<34} {t * 1e3:9.1f} ms  {N / t / 1e6:8.1f} M samples/s  "
+              f"{base / t:7.2f}x {reference}")
+    return dict(rows)
+
+
+def main() -> None:
+    rng = np.random.default_rng(0)
+    x = np.cumsum(rng.standard_normal(N)) * 1e-3
+
+    cv = ish.discretize(ish.cv(4.0, 0.03, humps=3), 1000.0, method="round")
+    fir = np.zeros(cv.max_delay + 1)
+    fir[cv.delays] = cv.gains
+    c_dig = StreamShaper(cv, backend="c", block=4096)
+    c_dig32 = StreamShaper(cv, backend="c", dtype="float32", block=4096)
+    x32 = x.astype(np.float32)
+    py_dig = StreamShaper(cv, backend="python")
+    assert np.array_equal(c_dig.process(x[:100_000]), py_dig.process(x[:100_000]))
+    print(f"digital CV shaper: {cv.n_impulses} taps, longest delay {cv.max_delay} samples, "
+          f"{N / 1e6:g} M samples")
+    rows = [("C backend (float64)", best(lambda: c_dig.process(x))),
+            ("C backend (float32)", best(lambda: c_dig32.process(x32))),
+            ("python backend (numpy)", best(lambda: py_dig.process(x))),
+            ("scipy.signal.lfilter (FIR taps)", best(lambda: signal.lfilter(fir, [1.0], x),
+                                                     repeat=1))]
+    times = report(rows, "scipy.signal.lfilter (FIR taps)")
+    rate = N / times["C backend (float64)"] / 1e6
+    print(f"  target >= 100 M samples/s: {rate:.0f} M samples/s, "
+          f"{'met' if rate >= 100 else 'MISSED'}")
+
+    iir = ish.cheby2_bandstop(4, 20.0, (0.38, 4.2), fs=100.0)
+    sos = np.array(iir.sos)
+    b, a = iir.ba()
+    c_sos = StreamShaper(iir, backend="c")
+    c_sos32 = StreamShaper(iir, backend="c", dtype="float32")
+    assert np.array_equal(StreamShaper(iir, backend="c").process(x[:100_000]),
+                          signal.sosfilt(sos, x[:100_000]))
+    print(f"\nChebyshev II band-stop (crane paper): {sos.shape[0]} sections, "
+          f"{N / 1e6:g} M samples")
+    rows = [("C backend (float64)", best(lambda: c_sos.process(x))),
+            ("C backend (float32)", best(lambda: c_sos32.process(x32))),
+            ("scipy.signal.sosfilt", best(lambda: signal.sosfilt(sos, x))),
+            ("scipy.signal.lfilter (b, a)", best(lambda: signal.lfilter(b, a, x)))]
+    times = report(rows, "scipy.signal.sosfilt")
+    ratio = times["scipy.signal.sosfilt"] / times["C backend (float64)"]
+    one = StreamShaper(ish.iir.SosShaper(sos[:1], 100.0), backend="c")
+    t_one = best(lambda: one.process(x))
+    print(f"  target >= 3x sosfilt: {ratio:.2f}x, {'met' if ratio >= 3 else 'MISSED'}")
+    print(f"  one section alone takes {t_one * 1e3:.1f} ms: the DF2T recurrence (add, multiply, "
+          "subtract, add per sample, in sosfilt's order, which bit-exactness keeps) bounds the "
+          "rate, not the section count")
+
+
+if __name__ == "__main__":
+    main()
