@@ -135,7 +135,7 @@ def test_robust_meets_box_on_independent_dense_grid(box_result):
     assert r.definition == "eq1"
     f, z = np.meshgrid(np.linspace(3, 7, 1201), np.linspace(0.01, 0.06, 41), indexing="ij")
     v = ish.residual_vibration(r.shaper, f, z, definition="eq1")
-    assert v.max() <= 0.05 * (1 + 1e-4)
+    assert v.max() <= 0.05 * (1 + 1e-6)
     assert r.max_residual <= 0.05
     assert np.all(r.shaper.amplitudes >= 0)
     assert r.shaper.amplitudes.sum() == pytest.approx(1.0)
@@ -165,7 +165,7 @@ def test_robust_two_boxes():
     assert len(r.boxes) == 2
     for (f0, f1), (z0, z1) in [((2, 3), (0, 0.02)), ((9, 12), (0.02, 0.05))]:
         f, z = np.meshgrid(np.linspace(f0, f1, 501), np.linspace(z0, z1, 21), indexing="ij")
-        assert ish.residual_vibration(r.shaper, f, z).max() <= 0.05 * (1 + 1e-4)
+        assert ish.residual_vibration(r.shaper, f, z).max() <= 0.05 * (1 + 1e-6)
 
 
 def test_robust_single_point_is_short():
@@ -225,7 +225,7 @@ def test_cli_design_robust(capsys):
     assert data["design"]["meets"] is True
     assert data["design"]["definition"] == "eq1"
     s = ish.schema.from_dict(data)
-    assert ish.residual_vibration(s, np.linspace(3, 7, 401), 0.01).max() <= 0.05 * (1 + 1e-4)
+    assert ish.residual_vibration(s, np.linspace(3, 7, 401), 0.01).max() <= 0.05 * (1 + 1e-6)
     assert {c["name"] for c in data["design"]["candidates"]} >= {"ZVD", "EI3", "CV4"}
 
 
@@ -246,3 +246,21 @@ def test_cli_bad_input_exit_2(capsys, argv):
     assert out == ""
     assert err.startswith("inputshaping")
     assert err.count("\n") == 1
+
+
+def test_robust_too_short_is_reported():
+    r = ish.robust((3.0, 7.0), (0.01, 0.06), 0.05, max_duration=0.2, candidates=False)
+    assert not r.meets
+    assert r.max_residual > 0.05
+    assert "NO shaper meets the box: within 0.2 s" in r.message
+    # the best effort it returns really has the worst V it reports
+    f, z = np.meshgrid(np.linspace(3, 7, 801), np.linspace(0.01, 0.06, 11), indexing="ij")
+    assert ish.residual_vibration(r.shaper, f, z).max() <= r.max_residual * (1 + 1e-6)
+
+
+def test_robust_plot(box_result, tmp_path):
+    from inputshaping import plot
+
+    path = tmp_path / "box.png"
+    plot.save_figure(lambda ax: box_result.plot(ax=ax), path)
+    assert path.read_bytes()[:4] == b"\x89PNG"

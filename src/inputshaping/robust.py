@@ -38,7 +38,7 @@ _ALONG = ("diagonal", "frequency")
 _HUMP_SCAN = 40
 # largest k: the lowest component ZV stays above 5 % of the nominal frequency
 _K_MAX = 0.95
-_HUMP_XATOL = 1e-10
+_HUMP_XATOL = 1e-9
 
 
 @dataclass(frozen=True)
@@ -261,22 +261,49 @@ def cv(frequency: float, damping: float = 0.0, humps: int = 1, vtol: float = 0.0
 
 def _solve_two(features: Any, targets: Sequence[int], vtol: float, *, seed: NDArray[np.float64],
                k_max: float, humps: int) -> tuple[float, float]:
-    """Solve the two target humps = vtol for (k1, k2) with 0 < k2 < k1 < k_max."""
+    """Solve the two target humps = vtol for (k1, k2) with 0 < k2 < k1 < k_max.
+
+    Newton's method with a forward-difference Jacobian refreshed by Broyden's update (each
+    hump evaluation is a scan plus bounded optimizations, so evaluations are what costs),
+    steps halved to stay inside the admissible triangle; scipy's bounded least squares takes
+    over if that stalls.
+    """
+
+    def admissible(x: NDArray[np.float64]) -> bool:
+        return bool(0 < x[1] < x[0] < k_max)
 
     def equations(x: NDArray[np.float64]) -> NDArray[np.float64]:
-        k1, k2 = x
-        if not 0 < k2 < k1 < k_max:
+        if not admissible(x):
             # outside the admissible triangle: a large residual pushes the solver back
-            return np.array([1.0 + abs(k1), 1.0 + abs(k2)])
-        return features((k1, k2), targets)[2][list(targets)] - vtol
+            return np.array([1.0 + abs(x[0]), 1.0 + abs(x[1])])
+        return features((x[0], x[1]), targets)[2][list(targets)] - vtol
 
-    sol = optimize.root(equations, seed, method="hybr", options={"xtol": 1e-13})
-    x = sol.x
-    if not np.max(np.abs(equations(x))) < 1e-9:
+    x = np.array(seed, dtype=float)
+    f = equations(x)
+    h = 1e-7
+    jac = np.column_stack([(equations(x + h * e) - f) / h for e in np.eye(2)])
+    for _ in range(40):
+        if np.max(np.abs(f)) < 1e-12:
+            break
+        try:
+            dx = -np.linalg.solve(jac, f)
+        except np.linalg.LinAlgError:
+            break
+        step = 1.0
+        while not admissible(x + step * dx) and step > 1e-4:
+            step /= 2
+        x_new = x + step * dx
+        f_new = equations(x_new)
+        d = x_new - x
+        if not d @ d > 0:
+            break
+        jac += np.outer(f_new - f - jac @ d, d) / (d @ d)
+        x, f = x_new, f_new
+    if not (admissible(x) and np.max(np.abs(f)) < 1e-9):
         lsq = optimize.least_squares(equations, seed, bounds=([1e-6, 1e-6], [k_max, k_max]),
                                      xtol=1e-15, ftol=1e-15, gtol=1e-15)
         x = lsq.x
-        if not (0 < x[1] < x[0] < k_max and np.max(np.abs(equations(x))) < 1e-9):
+        if not (admissible(x) and np.max(np.abs(equations(x))) < 1e-9):
             raise check.DesignError(
                 f"no {humps}-hump CV shaper with humps of vtol={vtol:g} found for k1, k2 < "
                 f"{k_max:.3g}; use a smaller vtol")
@@ -550,14 +577,78 @@ def _polish(amp: NDArray[np.float64], time: NDArray[np.float64],
     return a, t * scale
 
 
-def _worst(shaper: Any, checks: Sequence[tuple[NDArray[np.float64], ...]]
-           ) -> tuple[float, tuple[float, float], NDArray[np.float64], NDArray[np.float64]]:
-    """Worst V over the check grids (via residual_vibration), its point, and all points/V."""
-    f = np.concatenate([c[0] for c in checks])
-    z = np.concatenate([c[1] for c in checks])
-    v = residual_vibration(shaper, f, z, definition=_DEFINITION)
-    i = int(np.argmax(v))
-    return float(v[i]), (float(f[i]), float(z[i])), np.stack([f, z]), v
+# local maxima of the check grid above this fraction of the largest are refined (at most
+# _REFINED_MAXIMA per box) by a continuous local search
+_REFINE_ABOVE = 0.8
+_REFINED_MAXIMA = 48
+
+
+@dataclass(frozen=True, eq=False)
+class _Verifier:
+    """Worst V of a shaper over the boxes: a dense grid, its largest local maxima refined.
+
+    The grid alone can miss the top of a narrow peak between its points, so the largest local
+    maxima of the grid are refined by a bounded local search in (frequency, damping).
+    """
+
+    boxes: tuple[Box, ...]
+    n_frequency: int
+    n_damping: int
+
+    def grids(self) -> list[tuple[NDArray[np.float64], ...]]:
+        return [b.grid(self.n_frequency, self.n_damping) for b in self.boxes]
+
+    def grid_worst(self, shaper: Any) -> float:
+        """Worst V on the grid points only."""
+        f, z = (np.concatenate(c) for c in zip(*self.grids(), strict=True))
+        return float(np.max(residual_vibration(shaper, f, z, definition=_DEFINITION)))
+
+    def worst(self, shaper: Any) -> tuple[float, tuple[float, float], NDArray[np.float64]]:
+        """Worst V, where it is, and every refined local maximum (rows of f, z, V)."""
+        found = []
+        for box, (f, z) in zip(self.boxes, self.grids(), strict=True):
+            v = residual_vibration(shaper, f, z, definition=_DEFINITION)
+            nf = 1 + int(np.count_nonzero(f[1:] != f[:-1]) if f.size > 1 else 0)
+            grid = v.reshape(nf, -1)
+            padded = np.pad(grid, 1, constant_values=-np.inf)
+            peak = np.ones(grid.shape, dtype=bool)
+            for di in (-1, 0, 1):
+                for dj in (-1, 0, 1):
+                    if di or dj:
+                        shifted = padded[1 + di:1 + di + grid.shape[0],
+                                         1 + dj:1 + dj + grid.shape[1]]
+                        peak &= grid >= shifted
+            idx = np.flatnonzero(peak.ravel() & (v >= _REFINE_ABOVE * v.max()))
+            idx = idx[np.argsort(v[idx])[::-1][:_REFINED_MAXIMA]]
+            found += [(f[i], z[i], v[i]) for i in idx]
+            found += [self._refine(shaper, box, f[i], z[i]) for i in idx]
+        pts = np.array(found)
+        i = int(np.argmax(pts[:, 2]))
+        return float(pts[i, 2]), (float(pts[i, 0]), float(pts[i, 1])), pts
+
+    def _refine(self, shaper: Any, box: Box, f0: float, z0: float
+                ) -> tuple[float, float, float]:
+        """Maximize V within one grid cell of (f0, z0) (bounded local search)."""
+        (f_lo, f_hi), (z_lo, z_hi) = box.frequency_range, box.damping_range
+        step_f = (f_hi - f_lo) / max(self.n_frequency - 1, 1)
+        step_z = (z_hi - z_lo) / max(self.n_damping - 1, 1)
+        lo = np.array([max(f_lo, f0 - step_f), max(z_lo, z0 - step_z)])
+        hi = np.array([min(f_hi, f0 + step_f), min(z_hi, z0 + step_z)])
+        span = np.maximum(hi - lo, 1e-300)
+
+        def point(x: NDArray[np.float64]) -> NDArray[np.float64]:
+            return np.clip(lo + x * span, lo, hi)
+
+        def neg_v(x: NDArray[np.float64]) -> float:
+            f, z = point(x)
+            return -float(residual_vibration(shaper, f, z, definition=_DEFINITION))
+
+        x0 = (np.array([f0, z0]) - lo) / span
+        bounds = [(0.0, 1.0 if hi[k] > lo[k] else 0.0) for k in range(2)]
+        res = optimize.minimize(neg_v, x0, method="L-BFGS-B", bounds=bounds,
+                                options={"ftol": 1e-15, "gtol": 1e-12, "eps": 1e-7})
+        f, z = point(res.x)
+        return float(f), float(z), -neg_v(res.x)
 
 
 def _named_families(vtol: float) -> list[tuple[str, Any]]:
@@ -572,14 +663,20 @@ def _named_families(vtol: float) -> list[tuple[str, Any]]:
     return families
 
 
-def _place(base: Shaper, check_grid: tuple[NDArray[np.float64], ...], scan_grid: tuple[
-        NDArray[np.float64], ...], box: Box, vtol: float) -> tuple[float, float]:
-    """Place a 1 Hz design on one box: returns (design frequency, worst V on the check grid).
+def _scaled(base: Shaper, frequency: float, name: str) -> Shaper:
+    return Shaper(base.amplitudes, base.times / frequency, name=name)
+
+
+def _place(base: Shaper, verifier: _Verifier, scan_grid: tuple[NDArray[np.float64], ...],
+           vtol: float) -> tuple[float, float]:
+    """Place a 1 Hz design on one box: returns (design frequency, worst V in the box).
 
     The placement is the shortest one (highest design frequency) that meets the box, found on
-    the coarse grid and confirmed on the check grid; if none meets, the one with the smallest
-    worst V.
+    the coarse grid, then on the check grid, then confirmed with the refined worst V; if none
+    meets, the one with the smallest worst V.
     """
+    (box,) = verifier.boxes
+    (check_grid,) = verifier.grids()
     f_lo, f_hi = box.frequency_range
     f_d = np.geomspace(0.5 * max(f_lo, 0.05 * f_hi), 1.5 * f_hi, 64)
 
@@ -596,32 +693,36 @@ def _place(base: Shaper, check_grid: tuple[NDArray[np.float64], ...], scan_grid:
     def fine(x: float) -> float:
         return float(worst(check_grid, x)[0])
 
+    def exact(x: float) -> float:
+        return verifier.worst(_scaled(base, x, ""))[0]
+
     scan = worst(scan_grid, f_d)
     i = int(np.argmin(scan))
     res = optimize.minimize_scalar(coarse, bounds=(f_d[max(i - 1, 0)], f_d[min(i + 1, 63)]),
                                    method="bounded", options={"xatol": 1e-7 * f_d[i]})
     best = float(res.x)
-    best_v = fine(best)
-    if best_v > vtol:
-        return best, best_v
+    best_v = exact(best)
     above = np.flatnonzero((f_d > best) & (scan > vtol))
-    if above.size == 0:
+    if best_v > vtol or above.size == 0:
         return best, best_v
     hi = float(f_d[above[0]])
     edge = optimize.brentq(lambda x: coarse(x) - vtol, best, hi, xtol=1e-10 * hi)
-    edge_v = fine(edge)
-    if edge_v <= vtol:
-        return edge, edge_v
-    # the check grid is stricter than the coarse one: find its own edge below
-    edge = optimize.brentq(lambda x: fine(x) - vtol, best, edge, xtol=1e-10 * hi)
-    edge_v = fine(edge)
-    return (edge, edge_v) if edge_v <= vtol else (best, best_v)
+    if fine(edge) > vtol:
+        edge = optimize.brentq(lambda x: fine(x) - vtol, best, edge, xtol=1e-10 * hi)
+    # the refined worst can exceed the grid's: step back toward the best placement
+    for _ in range(12):
+        edge_v = exact(edge)
+        if edge_v <= vtol:
+            return edge, edge_v
+        edge = 0.5 * (best + edge)
+    return best, best_v
 
 
-def _candidates(boxes: Sequence[Box], checks: Sequence[tuple[NDArray[np.float64], ...]],
+def _candidates(verifiers: Sequence[_Verifier], joint: _Verifier,
                 scans: Sequence[tuple[NDArray[np.float64], ...]], vtol: float
                 ) -> list[Candidate]:
     out = []
+    boxes = joint.boxes
     z_design = [0.5 * (b.damping_range[0] + b.damping_range[1]) for b in boxes]
     for name, family in _named_families(vtol):
         try:
@@ -630,22 +731,21 @@ def _candidates(boxes: Sequence[Box], checks: Sequence[tuple[NDArray[np.float64]
             out.append(Candidate(name, False, math.nan, math.nan, (), tuple(z_design), None,
                                  note=str(exc)))
             continue
-        placed = [_place(bases[z], c, s, b, vtol)
-                  for z, c, s, b in zip(z_design, checks, scans, boxes, strict=True)]
-        parts = [Shaper(bases[z].amplitudes, bases[z].times / fd, name=name)
-                 for z, (fd, _) in zip(z_design, placed, strict=True)]
+        placed = [_place(bases[z], ver, scan, vtol)
+                  for z, ver, scan in zip(z_design, verifiers, scans, strict=True)]
+        parts = [_scaled(bases[z], fd, name) for z, (fd, _) in zip(z_design, placed, strict=True)]
         shaper = convolve(*parts) if len(parts) > 1 else parts[0]
         shaper = Shaper(shaper.amplitudes, shaper.times, name=name, design={
             "type": "placed", "family": name, "frequencies": tuple(p[0] for p in placed),
             "dampings": tuple(z_design)})
-        v, _, _, _ = _worst(shaper, checks)
+        v = joint.worst(shaper)[0]
         out.append(Candidate(name, v <= vtol, shaper.duration, v,
                              tuple(p[0] for p in placed), tuple(z_design), shaper))
     return out
 
 
 def robust(frequency_range: Any, damping_range: Any = (0.0, 0.0), vtol: float = 0.05, *,
-           n_frequency: int = 33, n_damping: int = 5, n_times: int = 120,
+           n_frequency: int = 25, n_damping: int = 3, n_times: int = 120,
            check_factor: int = 8, max_duration: float | None = None,
            candidates: bool = True) -> RobustDesign:
     """Design the shortest shaper keeping V <= vtol over a box of modes.
@@ -711,7 +811,8 @@ def robust(frequency_range: Any, damping_range: Any = (0.0, 0.0), vtol: float = 
         # H(0) = 1 for every shaper with amplitudes summing to one: no duration helps
         t_max = min(t_max, 0.5 / f_max)
     grids = [b.grid(nf, nzd) for b in boxes]
-    checks = [b.grid(cf * (nf - 1) + 1, max(2, cf // 2) * (nzd - 1) + 1) for b in boxes]
+    dense = (cf * (nf - 1) + 1, max(2, cf // 2) * (nzd - 1) + 1)
+    verifier = _Verifier(boxes, *dense)
     poles = _poles(np.concatenate([g[0] for g in grids]), np.concatenate([g[1] for g in grids]))
 
     def lp(duration: float) -> tuple[float, NDArray[np.float64], NDArray[np.float64]]:
@@ -750,18 +851,18 @@ def robust(frequency_range: Any, damping_range: Any = (0.0, 0.0), vtol: float = 
             except check.ParameterError:
                 break
             found.append(polished)
-            worst_v, _, pts, vals = _worst(polished, checks)
+            worst_v, _, pts = verifier.worst(polished)
             if worst_v <= v:
                 break
-            bad = np.argsort(vals)[::-1][: 24]
-            bad = bad[vals[bad] > v * (1 - _POLISH_MARGIN)]
-            extra = np.concatenate([extra, _poles(pts[0, bad], pts[1, bad])])
-    scored = [(s, *_worst(s, checks)[:2]) for s in found]
+            bad = pts[pts[:, 2] > v * (1 - _POLISH_MARGIN)]
+            extra = np.concatenate([extra, _poles(bad[:, 0], bad[:, 1])])
+    scored = [(s, *verifier.worst(s)[:2]) for s in found]
     meeting = [x for x in scored if x[1] <= v]
     shaper, worst_v, worst_at = (min(meeting, key=lambda x: x[0].duration) if meeting
                                  else min(scored, key=lambda x: x[1]))
     meets = worst_v <= v
-    named = _candidates(boxes, checks, grids, v) if candidates else []
+    named = (_candidates([_Verifier((b,), *dense) for b in boxes], verifier, grids, v)
+             if candidates else [])
     named.sort(key=lambda c: (not c.meets, c.duration if c.meets else c.max_residual))
     if meets:
         message = (f"shortest shaper found: {shaper.duration:.6g} s, {shaper.n_impulses} "
@@ -773,11 +874,12 @@ def robust(frequency_range: Any, damping_range: Any = (0.0, 0.0), vtol: float = 
         elif candidates:
             message += "; no named shaper meets the box"
     else:
-        reason = (" (the box reaches 0 Hz, where every shaper has V = 1)" if f_min == 0
-                  else "")
-        message = (f"NO shaper meets the box{reason}: within {t_max:.4g} s the best found "
-                   f"reaches V = {worst_v:.4g} > vtol = {v:g} at {worst_at[0]:.4g} Hz, "
-                   f"damping {worst_at[1]:.4g}")
+        where = (f"V = {worst_v:.4g} > vtol = {v:g} at {worst_at[0]:.4g} Hz, damping "
+                 f"{worst_at[1]:.4g}")
+        message = ("NO shaper meets the box: it reaches 0 Hz, where every shaper (amplitudes "
+                   f"summing to one) has V = 1; the best found reaches {where}" if f_min == 0
+                   else f"NO shaper meets the box: within {t_max:.4g} s the best found reaches "
+                   f"{where}")
     design = {
         "type": "robust", "definition": _DEFINITION, "vtol": v, "meets": meets,
         "max_residual": worst_v, "worst_point": worst_at,
