@@ -76,7 +76,7 @@ _DRIVES = ("kinematic", "force")
 # the command has ended once its speed stays below this fraction of its peak
 _END_FRACTION = 1e-3
 # largest phase advance w * h per step of the batch RK4 (error ~ (w h)^4 per radian of swing)
-_RK4_PHASE = 0.03
+_RK4_PHASE = 0.06
 
 
 @dataclass(frozen=True)
@@ -380,29 +380,23 @@ class _Command:
     """Sampled velocity commands of both axes, velocity linear between samples."""
 
     fs: float
-    velocity: NDArray[np.float64]      # (..., 2, n + 1): last sample 0
-    acceleration: NDArray[np.float64]  # (..., 2, n): constant over each interval
-    position: NDArray[np.float64]      # (..., 2, n + 1): trapezoidal integral
+    velocity: NDArray[np.float64]      # (2, n): the last sample 0
+    acceleration: NDArray[np.float64]  # (2, n - 1): constant over each interval
+    position: NDArray[np.float64]      # (2, n): trapezoidal integral
 
 
 def _commands(velocity_x: ArrayLike, velocity_y: ArrayLike | None, fs: float,
-              n_total: int | None, batch: bool) -> _Command:
-    vx = _velocity_array("velocity_x", velocity_x, batch)
-    vy = np.zeros_like(vx) if velocity_y is None else _velocity_array("velocity_y",
-                                                                       velocity_y, batch)
-    if batch and vx.shape[0] != vy.shape[0] and 1 not in (vx.shape[0], vy.shape[0]):
-        raise check.ParameterError("velocity_x and velocity_y must hold the same number of "
-                                   f"scenarios, got {vx.shape[0]} and {vy.shape[0]}")
-    n = max(vx.shape[-1], vy.shape[-1]) + 1  # one zero appended: the trolley stops
-    if n_total is not None:
-        n = max(n, n_total)
-    lead = np.broadcast_shapes(vx.shape[:-1], vy.shape[:-1])
-    v = np.zeros((*lead, 2, n))
-    v[..., 0, :vx.shape[-1]] = vx
-    v[..., 1, :vy.shape[-1]] = vy
+              n_total: int) -> _Command:
+    vx = _velocity_array("velocity_x", velocity_x, batch=False)
+    vy = np.zeros_like(vx) if velocity_y is None else _velocity_array("velocity_y", velocity_y,
+                                                                       batch=False)
+    n = max(vx.size, vy.size, n_total - 1) + 1  # one zero appended: the trolley stops
+    v = np.zeros((2, n))
+    v[0, :vx.size] = vx
+    v[1, :vy.size] = vy
     acc = np.diff(v, axis=-1) * fs
-    pos = np.concatenate([np.zeros((*lead, 2, 1)),
-                          np.cumsum(0.5 * (v[..., 1:] + v[..., :-1]), axis=-1) / fs], axis=-1)
+    pos = np.concatenate([np.zeros((2, 1)),
+                          np.cumsum(0.5 * (v[:, 1:] + v[:, :-1]), axis=-1) / fs], axis=-1)
     return _Command(fs, v, acc, pos)
 
 
@@ -447,36 +441,37 @@ def _servo_gains(crane_m: NDArray[np.float64], kp: Any, kd: Any, frequency: floa
 # results
 
 
-def _metrics(t: NDArray[np.float64], speed: NDArray[np.float64], theta: NDArray[np.float64], *,
+def _last_moving(speed: NDArray[np.float64]) -> NDArray[np.int64]:
+    """Index of the last sample of each row ``(B, n)`` above 0.1 % of the row's peak (or 0)."""
+    moving = speed > _END_FRACTION * speed.max(axis=-1, keepdims=True)
+    return np.maximum((np.arange(1, speed.shape[-1] + 1) * moving).max(axis=-1) - 1, 0)
+
+
+def _metrics(t: NDArray[np.float64], last: NDArray[np.int64], theta: NDArray[np.float64], *,
              trolley: NDArray[np.float64], payload_h: NDArray[np.float64],
              target: NDArray[np.float64], tol: float) -> dict[str, NDArray[np.float64]]:
-    """Swing and settling metrics over a leading batch axis (arrays ``(B, ..., n)``)."""
-    peak = speed.max(axis=-1, keepdims=True)
-    moving = speed > _END_FRACTION * peak
+    """Swing and settling metrics of time-major series ``(n, 2, B)``; `last` (B,) ends the move."""
     n = t.size
-    last = n - 1 - np.argmax(moving[:, ::-1], axis=-1)
-    last = np.where(moving.any(axis=-1), last, 0)
-    end = t[last]
-    during = np.arange(n) <= last[:, None]
-    abs_th = np.abs(theta)  # (B, 2, n)
-    max_during = np.where(during[:, None, :], abs_th, 0.0).max(axis=-1)
-    after = ~during
-    residual = np.where(after[:, None, :], abs_th, 0.0).max(axis=-1)
-    dist = np.linalg.norm(target, axis=1)
+    during = np.arange(n)[:, None, None] <= last[None, None, :]
+    abs_th = np.abs(theta)
+    # |angle| >= 0, so masking by multiplication leaves the maxima unchanged (and is fast)
+    max_during = (abs_th * during).max(axis=0)
+    residual = (abs_th * ~during).max(axis=0)
+    dist = np.hypot(target[:, 0], target[:, 1])
     direction = target / np.where(dist > 0, dist, 1.0)[:, None]
-    beyond = np.einsum("bkn,bk->bn", payload_h - target[:, :, None], direction)
-    overshoot = np.maximum(beyond.max(axis=-1), 0.0)
+    dx, dy = payload_h[:, 0] - target[:, 0], payload_h[:, 1] - target[:, 1]
+    overshoot = np.maximum((dx * direction[:, 0] + dy * direction[:, 1]).max(axis=0), 0.0)
+    index = np.arange(1, n + 1)[:, None]
 
-    def settled(pos: NDArray[np.float64]) -> NDArray[np.float64]:
-        out = np.linalg.norm(pos - target[:, :, None], axis=1) > tol
-        idx = n - np.argmax(out[:, ::-1], axis=-1)  # first sample of the final in-band run
-        idx = np.where(out.any(axis=-1), idx, 0)
-        return np.where(idx < n, t[np.minimum(idx, n - 1)], np.inf)
+    def settled(ex: NDArray[np.float64], ey: NDArray[np.float64]) -> NDArray[np.float64]:
+        first_in = (index * (ex * ex + ey * ey > tol * tol)).max(axis=0)  # after the last out
+        return np.where(first_in < n, t[np.minimum(first_in, n - 1)], np.inf)
 
-    return {"command_end": end, "max_swing_x": max_during[:, 0], "max_swing_y": max_during[:, 1],
-            "residual_swing_x": residual[:, 0], "residual_swing_y": residual[:, 1],
-            "payload_overshoot": overshoot, "finish_time": settled(trolley),
-            "settle_time": settled(payload_h)}
+    return {"command_end": t[last], "max_swing_x": max_during[0], "max_swing_y": max_during[1],
+            "residual_swing_x": residual[0], "residual_swing_y": residual[1],
+            "payload_overshoot": overshoot,
+            "finish_time": settled(trolley[:, 0] - target[:, 0], trolley[:, 1] - target[:, 1]),
+            "settle_time": settled(dx, dy)}
 
 
 @dataclass(frozen=True, eq=False, repr=False)
@@ -799,7 +794,7 @@ def simulate_crane(crane: Crane2D, velocity_x: ArrayLike, velocity_y: ArrayLike 
     longest = crane.rope_length if profile is None else profile.longest
     n_cmd = max(np.size(velocity_x), 0 if velocity_y is None else np.size(velocity_y)) + 1
     n = _n_total(duration, n_cmd, fs, longest, crane.gravity)
-    cmd = _commands(velocity_x, velocity_y, fs, n, batch=False)
+    cmd = _commands(velocity_x, velocity_y, fs, n)
     cmd = _Command(fs, cmd.velocity[:, :n], cmd.acceleration[:, :n - 1],
                    cmd.position[:, :n])
     th0 = check.finite_array("initial_swing", initial_swing, ndim=1)
@@ -863,12 +858,84 @@ def simulate_crane(crane: Crane2D, velocity_x: ArrayLike, velocity_y: ArrayLike 
     if force_drive:
         force = (kpa[:, None] * (cmd.position - y[0:2]) + kda[:, None] * (cmd.velocity - y[4:6]))
     target = cmd.position[:, -1]
-    m = _metrics(t, np.abs(cmd.velocity).max(axis=0)[None], y[None, 2:4], trolley=y[None, 0:2],
-                 payload_h=_payload(y[0:2], y[2:4], rl)[None, 0:2], target=target[None],
-                 tol=tol)
+    m = _metrics(t, _last_moving(np.abs(cmd.velocity).max(axis=0)[None]), y[2:4].T[:, :, None],
+                 trolley=y[0:2].T[:, :, None],
+                 payload_h=_payload(y[0:2], y[2:4], rl)[0:2].T[:, :, None],
+                 target=target[None], tol=tol)
     return CraneResponse(t, cmd.velocity, y[0:2], y[4:6], y[2:4], y[6:8], rl, rd, force, crane,
                          model, drive, (float(target[0]), float(target[1])), tol,
                          **{k: float(v[0]) for k, v in m.items()})
+
+
+def _kinematic_rk4(out: NDArray[np.float64], acc: NDArray[np.float64], fs: float, *,
+                   substeps: int, g: Any, length: NDArray[np.float64],
+                   hoist: tuple[NDArray[np.float64], ...] | None, model: str) -> None:
+    """RK4 of the swing under a piecewise-constant trolley acceleration, in place.
+
+    `out` is the time-major state ``(n, 8, B)`` with the swing of row 0 set; `acc` is
+    ``(n - 1, 2, B)``. The equations of :func:`_swing` divided through by ``l``::
+
+        thx'' = (2 sy thx' thy' - cx x''/l - (g/l) sx) / cy - 2 (l'/l) thx'
+        thy'' = sy (sx x''/l - (g/l) cx - cy thx'^2) - cy y''/l - 2 (l'/l) thy'
+
+    written with as few array operations as possible, since this loop is what batch
+    simulation spends its time on.
+    """
+    n = acc.shape[0] + 1
+    h = 1.0 / (fs * substeps)
+    half, sixth = 0.5 * h, h / 6.0
+    linear = model == "linear"
+    y = np.concatenate([out[0, 2:4], out[0, 6:8]])  # (thx, thy, thx', thy')
+
+    def f(y: NDArray[np.float64], axs: Any, ays: Any, gl: Any, dlr: Any) -> Any:
+        k = np.empty_like(y)
+        k[0:2] = y[2:4]
+        if linear:
+            k[2] = -(axs + gl * y[0])
+            k[3] = -(ays + gl * y[1])
+        else:
+            sn = np.sin(y[0:2])
+            # |angle| < pi / 2 (checked after the run): cos from sin, half the trigonometry
+            cs = np.sqrt(1.0 - sn * sn)
+            sx, sy = sn
+            cx, cy = cs
+            wx = y[2]
+            a = sy * wx
+            k[2] = (2.0 * a * y[3] - cx * axs - gl * sx) / cy
+            k[3] = sy * (sx * axs - gl * cx - cy * wx * wx) - cy * ays
+        if dlr is not None:
+            k[2:4] -= 2.0 * dlr * y[2:4]
+        return k
+
+    def scaled(t: float, k: int) -> tuple[Any, Any, Any, Any]:
+        rope, dl, _ = _quintic(t, *hoist)
+        inv = 1.0 / rope
+        return acc[k, 0] * inv, acc[k, 1] * inv, g * inv, dl * inv
+
+    if hoist is None:
+        inv_l = 1.0 / length
+        acc_s, gl = acc * inv_l, g * inv_l
+    for k in range(n - 1):
+        for j in range(substeps):
+            if hoist is None:
+                ax, ay = acc_s[k]
+                k1 = f(y, ax, ay, gl, None)
+                k2 = f(y + half * k1, ax, ay, gl, None)
+                k3 = f(y + half * k2, ax, ay, gl, None)
+                k4 = f(y + h * k3, ax, ay, gl, None)
+            else:
+                t = (k + j / substeps) / fs
+                k1 = f(y, *scaled(t, k))
+                mid = scaled(t + half, k)
+                k2 = f(y + half * k1, *mid)
+                k3 = f(y + half * k2, *mid)
+                k4 = f(y + h * k3, *scaled(t + h, k))
+            y = y + sixth * (k1 + 2.0 * (k2 + k3) + k4)
+        out[k + 1, 2:4] = y[0:2]
+        out[k + 1, 6:8] = y[2:4]
+    if not np.all(np.abs(out[:, 2:4]) < 0.5 * math.pi):
+        raise check.ParameterError("a swing angle reached 90 degrees: the command is far too "
+                                   "aggressive for this crane")
 
 
 def simulate_crane_batch(cranes: Crane2D | Sequence[Crane2D], velocity_x: Any,
@@ -965,10 +1032,23 @@ def simulate_crane_batch(cranes: Crane2D | Sequence[Crane2D], velocity_x: Any,
     n_cmd = max(vx.shape[-1], 0 if vy is None else vy.shape[-1]) + 1
     longest = float(np.maximum(l0, l1).max())
     n = _n_total(duration, n_cmd, fs, longest, float(col[4].max()))
-    cmd = _commands(vx, vy, fs, n, batch=True)
-    v = np.broadcast_to(cmd.velocity[..., :n], (bsz, 2, n))
-    acc = np.broadcast_to(cmd.acceleration[..., :n - 1], (bsz, 2, n - 1))
-    pos = np.broadcast_to(cmd.position[..., :n], (bsz, 2, n))
+    # commands in rows (axis, scenario, time): the sums over time run on contiguous memory
+    vrows = np.zeros((2, bsz, n))
+    for axis, cmd_rows in enumerate((vx, vy)):
+        if cmd_rows is not None:
+            rows = np.atleast_2d(cmd_rows)[:, :n]
+            vrows[axis, :, :rows.shape[1]] = rows
+    last = _last_moving(np.maximum(np.abs(vrows[0]), np.abs(vrows[1])))
+    prows = np.empty_like(vrows)
+    prows[..., 0] = 0.0
+    np.cumsum(0.5 * (vrows[..., 1:] + vrows[..., :-1]), axis=-1, out=prows[..., 1:])
+    prows[..., 1:] /= fs
+    # the states are time-major (n, 8, B): each RK4 step reads and writes contiguous rows
+    out = np.empty((n, 8, bsz))
+    out[:, 0:2] = prows.transpose(2, 0, 1)
+    out[:, 4:6] = vrows.transpose(2, 0, 1)
+    pos, v = out[:, 0:2], out[:, 4:6]
+    acc = np.ascontiguousarray((np.diff(vrows, axis=-1) * fs).transpose(2, 0, 1))
     masses = col[0:2] + col[2]
     kpa, kda = _servo_gains(masses, kp, kd, servo_frequency, servo_damping)
     th0 = check.finite_array("initial_swing", initial_swing)
@@ -993,46 +1073,54 @@ def simulate_crane_batch(cranes: Crane2D | Sequence[Crane2D], velocity_x: Any,
         return _quintic(tt, l0, l1, h0, hd)
 
     def deriv(tt: float, s: NDArray[np.float64], k: int) -> NDArray[np.float64]:
+        """Right-hand side under the servo forces (``drive="force"``)."""
         r = rope_at(tt)
         swing = (s[2], s[3], s[6], s[7])
-        if drive == "force":
-            tau = tt - k / fs
-            a_k = acc[:, :, k]
-            xc = pos[:, :, k] + v[:, :, k] * tau + 0.5 * a_k * tau * tau
-            vc = v[:, :, k] + a_k * tau
-            fx = kpa[0] * (xc[:, 0] - s[0]) + kda[0] * (vc[:, 0] - s[4])
-            fy = kpa[1] * (xc[:, 1] - s[1]) + kda[1] * (vc[:, 1] - s[5])
-            ax, ay = _trolley_from_force(p, model, swing, (fx, fy), r)
-        else:
-            ax, ay = acc[:, 0, k], acc[:, 1, k]
+        tau = tt - k / fs
+        xc = pos[k] + v[k] * tau + 0.5 * acc[k] * tau * tau
+        vc = v[k] + acc[k] * tau
+        fx = kpa[0] * (xc[0] - s[0]) + kda[0] * (vc[0] - s[4])
+        fy = kpa[1] * (xc[1] - s[1]) + kda[1] * (vc[1] - s[5])
+        ax, ay = _trolley_from_force(p, model, swing, (fx, fy), r)
         tx, ty = _swing(p, model, swing, (ax, ay), r)
         return np.stack([s[4], s[5], s[6], s[7], ax, ay, tx, ty])
 
-    out = np.empty((bsz, 8, n))
-    s = np.zeros((8, bsz))
-    s[2:4] = th0.T if th0.ndim == 2 else th0[:, None]
-    out[:, :, 0] = s.T
-    for k in range(n - 1):
-        t0 = k / fs
-        for j in range(substeps):
-            tt = t0 + j * h
-            k1 = deriv(tt, s, k)
-            k2 = deriv(tt + 0.5 * h, s + 0.5 * h * k1, k)
-            k3 = deriv(tt + 0.5 * h, s + 0.5 * h * k2, k)
-            k4 = deriv(tt + h, s + h * k3, k)
-            s = s + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
-        out[:, :, k + 1] = s.T
+    command = vrows.transpose(1, 0, 2)
+    out[0, 2:4] = th0.T if th0.ndim == 2 else th0[:, None]
+    out[0, 6:8] = 0.0
+    if drive == "kinematic":
+        # the trolley is known exactly; only the swing is integrated (a lean loop: speed)
+        g = p.g if np.ptp(p.g) > 0 else float(p.g[0])
+        _kinematic_rk4(out, acc, fs, substeps=substeps, g=g, length=l0,
+                       hoist=(l0, l1, h0, hd) if hoisting else None, model=model)
+    else:
+        pos, v = pos.copy(), v.copy()  # the commands; out[:, 0:2] and [:, 4:6] get the states
+        out[0, 0:2], out[0, 4:6] = 0.0, 0.0
+        s = out[0].copy()
+        for k in range(n - 1):
+            t0 = k / fs
+            for j in range(substeps):
+                tt = t0 + j * h
+                k1 = deriv(tt, s, k)
+                k2 = deriv(tt + 0.5 * h, s + 0.5 * h * k1, k)
+                k3 = deriv(tt + 0.5 * h, s + 0.5 * h * k2, k)
+                k4 = deriv(tt + h, s + h * k3, k)
+                s = s + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+            out[k + 1] = s
     t = np.arange(n) / fs
     if hoisting:
-        rl, rd, _ = _quintic(t[None, :], l0[:, None], l1[:, None], h0[:, None], hd[:, None])
+        rl, rd, _ = _quintic(t[:, None], l0, l1, h0, hd)
     else:
-        rl, rd = np.repeat(l0[:, None], n, axis=1), np.zeros((bsz, n))
+        rl, rd = np.broadcast_to(l0, (n, bsz)), np.zeros((n, bsz))
     force = None
     if drive == "force":
-        force = kpa.T[:, :, None] * (pos - out[:, 0:2]) + kda.T[:, :, None] * (v - out[:, 4:6])
-    target = pos[:, :, -1]
-    payload_h = _payload(out[:, 0:2], out[:, 2:4], rl)[:, 0:2]
-    m = _metrics(t, np.abs(v).max(axis=1), out[:, 2:4], trolley=out[:, 0:2],
-                 payload_h=payload_h, target=target, tol=tol)
-    return CraneBatchResponse(t, out, np.array(v), rl, rd, force, crane_list, model, drive,
-                              substeps, np.array(target), tol, m)
+        force = (kpa[None] * (pos - out[:, 0:2]) + kda[None] * (v - out[:, 4:6])).transpose(2, 1,
+                                                                                            0)
+    target = prows[:, :, -1].T.copy()
+    sy = np.sin(out[:, 3])
+    payload_h = np.stack([out[:, 0] + rl * np.sin(out[:, 2]) * np.sqrt(1.0 - sy * sy),
+                          out[:, 1] + rl * sy], axis=1)
+    m = _metrics(t, last, out[:, 2:4], trolley=out[:, 0:2], payload_h=payload_h,
+                 target=target, tol=tol)
+    return CraneBatchResponse(t, out.transpose(2, 1, 0), command, rl.T, rd.T,
+                              force, crane_list, model, drive, substeps, target, tol, m)

@@ -13,6 +13,7 @@ from pathlib import Path
 PAPERS: dict[str, str] = {
     "overview": ".overview",
     "park2002": ".park2002",
+    "noh1999": ".noh1999",
 }
 
 

@@ -1,0 +1,87 @@
+"""Batch RK4 crane integrator vs a loop of solve_ivp calls, at matched accuracy.
+
+1000 nonlinear crane moves of 20 s (random rope lengths 0.3-1.2 m, random X and Y distances,
+trapezoidal commands, trolley following the command). The batch integrator's error is measured
+against a very tight solve_ivp reference on a subset; solve_ivp is then run at the loosest
+tolerance whose error is no larger, and the loop over the scenarios is timed (on a subset,
+extrapolated, if the whole loop would take too long).
+"""
+
+import sys
+import time
+
+import numpy as np
+
+from inputshaping.commands import trapezoidal_velocity
+from inputshaping.crane import Crane2D, simulate_crane, simulate_crane_batch
+
+N = 1000
+DURATION = 20.0
+FS = 100.0
+CHECK = 8            # scenarios used to measure accuracy
+LOOP_BUDGET = 60.0   # s: time the full loop if it should take less than this
+
+
+def scenarios(n, rng):
+    lengths = rng.uniform(0.3, 1.2, n)
+    dx, dy = rng.uniform(0.3, 2.0, n), rng.uniform(0.3, 2.0, n)
+    vx = [trapezoidal_velocity(d, 0.4, 0.5, FS) for d in dx]
+    vy = [trapezoidal_velocity(d, 0.4, 0.5, FS) for d in dy]
+    return [Crane2D(rope_length=x) for x in lengths], vx, vy
+
+
+def matched_loop(scen, idx, refs, err_batch):
+    """The loosest solve_ivp tolerance as accurate as the batch, and the loop's time."""
+    cranes, vx, vy = scen
+    rtol, err = 1e-11, None
+    for tol in (1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11):
+        err = max(np.abs(simulate_crane(cranes[i], vx[i], vy[i], FS, duration=DURATION,
+                                        rtol=tol, atol=tol * 1e-2).angles - refs[i]).max()
+                  for i in idx)
+        if err <= err_batch:
+            rtol = tol
+            break
+
+    def loop(indices):
+        for i in indices:
+            simulate_crane(cranes[i], vx[i], vy[i], FS, duration=DURATION, rtol=rtol,
+                           atol=rtol * 1e-2)
+
+    t0 = time.perf_counter()
+    loop(range(10))
+    per_move = (time.perf_counter() - t0) / 10
+    if per_move * N <= LOOP_BUDGET:
+        t0 = time.perf_counter()
+        loop(range(N))
+        return rtol, err, time.perf_counter() - t0, f"all {N} moves"
+    m = max(20, int(LOOP_BUDGET / per_move))
+    t0 = time.perf_counter()
+    loop(range(m))
+    return rtol, err, (time.perf_counter() - t0) * N / m, f"{m} moves timed, extrapolated to {N}"
+
+
+def main():
+    rng = np.random.default_rng(2026)
+    cranes, vx, vy = scenarios(N, rng)
+    idx = rng.choice(N, CHECK, replace=False)
+    refs = {i: simulate_crane(cranes[i], vx[i], vy[i], FS, duration=DURATION, rtol=1e-13,
+                              atol=1e-14).angles for i in idx}
+    print(f"crane: {N} nonlinear moves of {DURATION:g} s at {FS:g} Hz, rope 0.3-1.2 m, "
+          f"trolley following trapezoidal X and Y commands")
+    for substeps in (None, 2):
+        t0 = time.perf_counter()
+        batch = simulate_crane_batch(cranes, vx, vy, FS, duration=DURATION, substeps=substeps)
+        t_batch = time.perf_counter() - t0
+        err_batch = max(np.abs(batch.angles[i] - refs[i]).max() for i in idx)
+        rtol, err_loop, t_loop, how = matched_loop((cranes, vx, vy), idx, refs, err_batch)
+        label = "default" if substeps is None else "forced"
+        print(f"  batch RK4, {batch.substeps} step(s)/sample ({label}): {t_batch:7.2f} s, "
+              f"max angle error {err_batch:.2e} rad (vs solve_ivp rtol 1e-13 on {CHECK} moves)")
+        print(f"  solve_ivp loop at matched accuracy (DOP853, rtol {rtol:g}): {t_loop:7.2f} s "
+              f"({how}), max angle error {err_loop:.2e} rad")
+        print(f"  ratio loop / batch: {t_loop / t_batch:.1f}x (target >= 30x)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
