@@ -476,7 +476,7 @@ def _metrics(t: NDArray[np.float64], last: NDArray[np.int64], theta: NDArray[np.
 
 @dataclass(frozen=True, eq=False, repr=False)
 class CraneResponse:
-    """One simulated crane move: time series and swing metrics (angles in rad, SI units).
+    """One simulated crane move: time series and swing metrics (SI units, rad).
 
     Attributes
     ----------
