@@ -4,6 +4,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import inputshaping as ish
 from inputshaping.cli import main
@@ -62,6 +64,26 @@ def test_cv_humps_equal_vtol(humps, along):
     # the other humps (all on the high-frequency side) stay below the tolerance
     rest = np.delete(reported, targets)
     assert np.all(rest < vtol)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.floats(0.2, 80.0), st.one_of(st.just(0.0), st.floats(0.0, 0.25)),
+       st.floats(0.01, 0.15), st.integers(1, 4))
+def test_cv_property_diagonal(f, z, vtol, humps):
+    s = ish.cv(f, z, humps, vtol)
+    for c in s.design["components"]:
+        assert float(ish.residual_vibration(s, c["frequency"], c["damping"])) < 1e-10
+    heights = np.array(s.design["hump_heights"])
+    targets = [0] if humps <= 2 else [0, 1]
+    np.testing.assert_allclose(heights[targets], vtol, atol=1e-9)
+    zeros = np.array(s.design["zeros"]) / f
+    assert np.all(np.diff(zeros) > 0)
+    # every reported hump lies between its zeros and is the maximum there (coarse check)
+    loc = np.array(s.design["hump_frequencies"]) / f
+    assert np.all((zeros[:-1] < loc) & (loc < zeros[1:]))
+    for lo, hi, h in zip(zeros[:-1], zeros[1:], heights, strict=True):
+        grid = np.linspace(lo, hi, 2001)
+        assert ish.residual_vibration(s, grid * f, grid * z).max() <= h + 1e-9
 
 
 def test_cv_sensitivity_is_product_of_factors():
@@ -137,6 +159,7 @@ def test_robust_meets_box_on_independent_dense_grid(box_result):
     v = ish.residual_vibration(r.shaper, f, z, definition="eq1")
     assert v.max() <= 0.05 * (1 + 1e-6)
     assert r.max_residual <= 0.05
+    assert r.duration <= r.lp_duration * (1 + 1e-9)  # the polish never lengthens the LP's
     assert np.all(r.shaper.amplitudes >= 0)
     assert r.shaper.amplitudes.sum() == pytest.approx(1.0)
     assert r.shaper.design["meets"] is True
