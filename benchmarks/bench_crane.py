@@ -4,9 +4,11 @@
 trapezoidal commands, trolley following the command). The batch integrator's error is measured
 against a very tight solve_ivp reference on a subset; solve_ivp is then run at the loosest
 tolerance whose error is no larger, and the loop over the scenarios is timed (on a subset,
-extrapolated, if the whole loop would take too long).
+extrapolated, if the whole loop would take too long). The machine's load is printed: on a shared
+2-core machine both timings move with it.
 """
 
+import os
 import sys
 import time
 
@@ -66,20 +68,27 @@ def main():
     idx = rng.choice(N, CHECK, replace=False)
     refs = {i: simulate_crane(cranes[i], vx[i], vy[i], FS, duration=DURATION, rtol=1e-13,
                               atol=1e-14).angles for i in idx}
+    print(f"load average at start: {os.getloadavg()[0]:.2f}")
     print(f"crane: {N} nonlinear moves of {DURATION:g} s at {FS:g} Hz, rope 0.3-1.2 m, "
           f"trolley following trapezoidal X and Y commands")
     for substeps in (None, 2):
-        t0 = time.perf_counter()
-        batch = simulate_crane_batch(cranes, vx, vy, FS, duration=DURATION, substeps=substeps)
-        t_batch = time.perf_counter() - t0
+        runs = []
+        for _ in range(3):  # the batch takes about a second: median of 3 against noise
+            t0 = time.perf_counter()
+            batch = simulate_crane_batch(cranes, vx, vy, FS, duration=DURATION,
+                                         substeps=substeps)
+            runs.append(time.perf_counter() - t0)
+        t_batch = float(np.median(runs))
         err_batch = max(np.abs(batch.angles[i] - refs[i]).max() for i in idx)
         rtol, err_loop, t_loop, how = matched_loop((cranes, vx, vy), idx, refs, err_batch)
         label = "default" if substeps is None else "forced"
-        print(f"  batch RK4, {batch.substeps} step(s)/sample ({label}): {t_batch:7.2f} s, "
+        print(f"  batch RK4, {batch.substeps} step(s)/sample ({label}): {t_batch:7.2f} s "
+              f"(median of 3), "
               f"max angle error {err_batch:.2e} rad (vs solve_ivp rtol 1e-13 on {CHECK} moves)")
         print(f"  solve_ivp loop at matched accuracy (DOP853, rtol {rtol:g}): {t_loop:7.2f} s "
               f"({how}), max angle error {err_loop:.2e} rad")
-        print(f"  ratio loop / batch: {t_loop / t_batch:.1f}x (target >= 30x)")
+        print(f"  ratio loop / batch: {t_loop / t_batch:.1f}x (target >= 30x); load average "
+              f"now {os.getloadavg()[0]:.2f}")
     return 0
 
 

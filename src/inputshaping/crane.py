@@ -869,7 +869,8 @@ def simulate_crane(crane: Crane2D, velocity_x: ArrayLike, velocity_y: ArrayLike 
 
 def _kinematic_rk4(out: NDArray[np.float64], acc: NDArray[np.float64], fs: float, *,
                    substeps: int, g: Any, length: NDArray[np.float64],
-                   hoist: tuple[NDArray[np.float64], ...] | None, model: str) -> None:
+                   hoist: tuple[NDArray[np.float64], ...] | None,
+                   model: str) -> NDArray[np.float64] | None:
     """RK4 of the swing under a piecewise-constant trolley acceleration, in place.
 
     `out` is the time-major state ``(n, 8, B)`` with the swing of row 0 set; `acc` is
@@ -878,14 +879,22 @@ def _kinematic_rk4(out: NDArray[np.float64], acc: NDArray[np.float64], fs: float
         thx'' = (2 sy thx' thy' - cx x''/l - (g/l) sx) / cy - 2 (l'/l) thx'
         thy'' = sy (sx x''/l - (g/l) cx - cy thx'^2) - cy y''/l - 2 (l'/l) thy'
 
-    written with as few array operations as possible, since this loop is what batch
-    simulation spends its time on.
+    For the nonlinear model the sines and cosines are integrated with the angles
+    (``(sin th)' = cos(th) th'``, ``(cos th)' = -sin(th) th'``) instead of evaluated at every
+    stage: the same solution, without the trigonometric functions that would dominate the
+    cost. This loop is what batch simulation spends its time on, hence the few array
+    operations. Returns ``(sx, sy, cx, cy)`` at the samples, ``(n, 4, B)`` (None if linear).
     """
     n = acc.shape[0] + 1
     h = 1.0 / (fs * substeps)
     half, sixth = 0.5 * h, h / 6.0
     linear = model == "linear"
-    y = np.concatenate([out[0, 2:4], out[0, 6:8]])  # (thx, thy, thx', thy')
+    th0 = out[0, 2:4]
+    y = np.concatenate([th0, out[0, 6:8]] if linear else
+                       [th0, out[0, 6:8], np.sin(th0), np.cos(th0)])
+    trig = None if linear else np.empty((n, 4, y.shape[1]))
+    if trig is not None:
+        trig[0] = y[4:8]
 
     def f(y: NDArray[np.float64], axs: Any, ays: Any, gl: Any, dlr: Any) -> Any:
         k = np.empty_like(y)
@@ -894,15 +903,14 @@ def _kinematic_rk4(out: NDArray[np.float64], acc: NDArray[np.float64], fs: float
             k[2] = -(axs + gl * y[0])
             k[3] = -(ays + gl * y[1])
         else:
-            sn = np.sin(y[0:2])
-            # |angle| < pi / 2 (checked after the run): cos from sin, half the trigonometry
-            cs = np.sqrt(1.0 - sn * sn)
-            sx, sy = sn
-            cx, cy = cs
+            sx, sy, cx, cy = y[4], y[5], y[6], y[7]
             wx = y[2]
             a = sy * wx
             k[2] = (2.0 * a * y[3] - cx * axs - gl * sx) / cy
             k[3] = sy * (sx * axs - gl * cx - cy * wx * wx) - cy * ays
+            np.multiply(y[6:8], y[2:4], out=k[4:6])
+            np.multiply(y[4:6], y[2:4], out=k[6:8])
+            np.negative(k[6:8], out=k[6:8])
         if dlr is not None:
             k[2:4] -= 2.0 * dlr * y[2:4]
         return k
@@ -933,9 +941,9 @@ def _kinematic_rk4(out: NDArray[np.float64], acc: NDArray[np.float64], fs: float
             y = y + sixth * (k1 + 2.0 * (k2 + k3) + k4)
         out[k + 1, 2:4] = y[0:2]
         out[k + 1, 6:8] = y[2:4]
-    if not np.all(np.abs(out[:, 2:4]) < 0.5 * math.pi):
-        raise check.ParameterError("a swing angle reached 90 degrees: the command is far too "
-                                   "aggressive for this crane")
+        if trig is not None:
+            trig[k + 1] = y[4:8]
+    return trig
 
 
 def simulate_crane_batch(cranes: Crane2D | Sequence[Crane2D], velocity_x: Any,
@@ -952,8 +960,9 @@ def simulate_crane_batch(cranes: Crane2D | Sequence[Crane2D], velocity_x: Any,
     All scenarios share one time grid; RK4 takes `substeps` steps per sample interval, aligned
     with the samples, so the piecewise-constant command acceleration never changes inside a
     step. The default `substeps` keeps the phase advance per step of the fastest dynamics
-    (shortest rope, or the servo for ``drive="force"``) below 0.03 rad, which agrees with
-    :func:`simulate_crane` to about 1e-7 rad on typical moves.
+    (shortest rope, or the servo for ``drive="force"``) below 0.06 rad; on 20 s moves with
+    swings of about 10 degrees that agrees with :func:`simulate_crane` to better than 1e-6 rad
+    (measured 5e-7 rad for ropes of 0.3-1.2 m at 100 Hz; ``substeps=2`` gives 3e-8 rad).
 
     Parameters
     ----------
@@ -1091,9 +1100,10 @@ def simulate_crane_batch(cranes: Crane2D | Sequence[Crane2D], velocity_x: Any,
     if drive == "kinematic":
         # the trolley is known exactly; only the swing is integrated (a lean loop: speed)
         g = p.g if np.ptp(p.g) > 0 else float(p.g[0])
-        _kinematic_rk4(out, acc, fs, substeps=substeps, g=g, length=l0,
-                       hoist=(l0, l1, h0, hd) if hoisting else None, model=model)
+        trig = _kinematic_rk4(out, acc, fs, substeps=substeps, g=g, length=l0,
+                              hoist=(l0, l1, h0, hd) if hoisting else None, model=model)
     else:
+        trig = None
         pos, v = pos.copy(), v.copy()  # the commands; out[:, 0:2] and [:, 4:6] get the states
         out[0, 0:2], out[0, 4:6] = 0.0, 0.0
         s = out[0].copy()
@@ -1117,9 +1127,11 @@ def simulate_crane_batch(cranes: Crane2D | Sequence[Crane2D], velocity_x: Any,
         force = (kpa[None] * (pos - out[:, 0:2]) + kda[None] * (v - out[:, 4:6])).transpose(2, 1,
                                                                                             0)
     target = prows[:, :, -1].T.copy()
-    sy = np.sin(out[:, 3])
-    payload_h = np.stack([out[:, 0] + rl * np.sin(out[:, 2]) * np.sqrt(1.0 - sy * sy),
-                          out[:, 1] + rl * sy], axis=1)
+    if trig is None:
+        sx, sy, cy = np.sin(out[:, 2]), np.sin(out[:, 3]), np.cos(out[:, 3])
+    else:
+        sx, sy, cy = trig[:, 0], trig[:, 1], trig[:, 3]
+    payload_h = np.stack([out[:, 0] + rl * sx * cy, out[:, 1] + rl * sy], axis=1)
     m = _metrics(t, last, out[:, 2:4], trolley=out[:, 0:2], payload_h=payload_h,
                  target=target, tol=tol)
     return CraneBatchResponse(t, out.transpose(2, 1, 0), command, rl.T, rd.T,
