@@ -232,6 +232,12 @@ BAD = [
      "shapers[0].params.family"),
     ({"system": {"frequency": 0.05}, "shapers": [{"kind": "cheby2", "params": {"fs": 2000}}]},
      "shapers[0]"),
+    ({"shapers": [{"kind": "cheby2", "params": {"order": 22}}]}, "shapers[0].params.order"),
+    ({"box": {"frequency": [0.5, 2.5]}, "shapers": [{"kind": "robust"}]}, "shapers[0]"),
+    ({"vtol": 0.01, "shapers": [{"kind": "robust"}]}, "shapers[0]"),
+    ({"system": {"kind": "crane", "rope_length": 1e-4}}, "move.fs"),
+    ({"system": {"kind": "crane", "rope_length": 0.01},
+      "shapers": [{"kind": "cheby2", "params": {"fs": 50}}]}, "shapers[0]"),
     ({"system": {"kind": "boat"}}, "system.kind"),
     ({"box": {"rope_length": [0.5, 1.0]}}, "box.rope_length"),
     ({"system": {"kind": "crane", "rope_length": -1}}, "system.rope_length"),
@@ -314,6 +320,27 @@ def test_internal_errors_do_not_leak(monkeypatch):
     assert r.status_code == 500
     assert r.json() == {"detail": [{"field": "", "message": "internal error"}]}
     assert "secret" not in r.text
+
+
+def test_busy_server_answers_503(monkeypatch):
+    from inputshaping.web import app as web_app
+
+    monkeypatch.setattr(web_app, "BUSY_WAIT", 0.05)
+    application = create_app()
+    gate = application.state.compute
+    held = 0
+    while gate.acquire(blocking=False):
+        held += 1
+    try:
+        assert held == web_app.COMPUTE_SLOTS
+        r = TestClient(application).post("/api/analyze", json={"shapers": [{"kind": "zv"}]})
+        assert r.status_code == 503
+        assert r.json()["detail"][0]["message"] == "busy: try again"
+    finally:
+        for _ in range(held):
+            gate.release()
+    r = TestClient(application).post("/api/analyze", json={"shapers": [{"kind": "zv"}]})
+    assert r.status_code == 200
 
 
 def test_requests_write_nothing(client, tmp_path, monkeypatch):

@@ -37,6 +37,8 @@ BOX_POINTS = 61
 BAND_MAX_SCALE = 4.0
 # a step response has settled once it stays within this fraction of its final value
 SETTLE_BAND = 0.01
+# a crane move is sampled at least this many times per swing period
+SAMPLES_PER_SWING = 20
 # designs kept in memory (the robust and IIR-for-a-box designs take a second or more)
 DESIGN_CACHE = 128
 
@@ -259,8 +261,13 @@ def _crane_response(shapers: Sequence[Any], move: Move) -> dict[str, Any]:
     from inputshaping.crane import simulate_crane
 
     runs = []
+    f_swing = move.crane.natural_frequency
     for i, s in enumerate([None, *shapers]):
         fs = move.fs if s is None or _is_impulse(s) else float(s.fs)
+        if fs < SAMPLES_PER_SWING * f_swing:
+            raise FieldError("move.fs" if s is None or _is_impulse(s) else f"shapers[{i - 1}]",
+                             f"fs must be >= {SAMPLES_PER_SWING} x the pendulum frequency "
+                             f"{f_swing:.4g} Hz, got {fs:g} Hz")
         with field("move" if s is None else f"shapers[{i - 1}]"):
             v = trapezoidal_velocity(move.distance, move.max_velocity, move.max_acceleration, fs)
             shaped = None if s is None else shape_velocity(v, s, fs)

@@ -17,14 +17,18 @@ Endpoints (documented with their schemas at ``/docs`` and ``/openapi.json``):
     One shaper as a download: the shaper JSON.
 
 Bad input is answered with HTTP 422 and ``{"detail": [{"field": ..., "message": ...}]}``; any
-other failure with 500 and a fixed message (the traceback goes to the server's log only).
-Nothing from a request is written to disk.
+other failure with 500 and a fixed message (the traceback goes to the server's log only). At
+most ``COMPUTE_SLOTS`` requests compute at once; one that waits longer than ``BUSY_WAIT`` s
+gets 503. Nothing from a request is written to disk.
 """
 
 from __future__ import annotations
 
 import logging
 import re
+import threading
+from collections.abc import Callable, Iterator
+from contextlib import AbstractContextManager, contextmanager
 from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
@@ -147,6 +151,28 @@ def _specs(shapers: list[ShaperIn]) -> list[dict[str, Any]]:
     return [s.model_dump() for s in shapers]
 
 
+# requests computing at once; the others wait their turn (up to BUSY_WAIT s, then 503)
+COMPUTE_SLOTS = 2
+BUSY_WAIT = 30.0
+
+
+class BusyError(Exception):
+    """Every compute slot stayed taken for BUSY_WAIT seconds."""
+
+
+def _slots(gate: threading.BoundedSemaphore) -> Callable[[], AbstractContextManager[None]]:
+    @contextmanager
+    def slot() -> Iterator[None]:
+        if not gate.acquire(timeout=BUSY_WAIT):
+            raise BusyError
+        try:
+            yield
+        finally:
+            gate.release()
+
+    return slot
+
+
 def _unprocessable(errors: list[dict[str, str]]) -> JSONResponse:
     return JSONResponse({"detail": errors}, status_code=422)
 
@@ -164,6 +190,9 @@ def create_app() -> FastAPI:
                   description="Design and compare input shapers; every number comes from "
                               "the inputshaping library.")
 
+    app.state.compute = threading.BoundedSemaphore(COMPUTE_SLOTS)
+    slot = _slots(app.state.compute)
+
     @app.exception_handler(RequestValidationError)
     async def _invalid(_: Request, exc: RequestValidationError) -> JSONResponse:
         return _unprocessable([{"field": _loc(tuple(e.get("loc", ()))), "message": e["msg"]}
@@ -172,6 +201,11 @@ def create_app() -> FastAPI:
     @app.exception_handler(analysis.FieldError)
     async def _bad_field(_: Request, exc: analysis.FieldError) -> JSONResponse:
         return _unprocessable([{"field": exc.field, "message": exc.message}])
+
+    @app.exception_handler(BusyError)
+    async def _busy(_: Request, __: BusyError) -> JSONResponse:
+        return JSONResponse({"detail": [{"field": "", "message": "busy: try again"}]},
+                            status_code=503)
 
     @app.exception_handler(Exception)
     async def _internal(request: Request, exc: Exception) -> JSONResponse:
@@ -200,7 +234,8 @@ def create_app() -> FastAPI:
     @app.post("/api/design")
     def design(body: DesignIn) -> dict[str, Any]:
         """Design the shapers; each as the library's shaper JSON."""
-        shapers = analysis.design(_context(body), _specs(body.shapers))
+        with slot():
+            shapers = analysis.design(_context(body), _specs(body.shapers))
         return {"shapers": [schema.to_dict(s) for s in shapers]}
 
     @app.post("/api/analyze")
@@ -211,13 +246,16 @@ def create_app() -> FastAPI:
         grids = analysis.Grids.checked(g.curve, g.surface_frequencies, g.surface_dampings,
                                        g.response_samples)
         specs = _specs(body.shapers)
-        shapers = analysis.design(ctx, specs)
-        return analysis.analyze(ctx, specs, shapers, grids, selected=body.selected, move=move)
+        with slot():
+            shapers = analysis.design(ctx, specs)
+            return analysis.analyze(ctx, specs, shapers, grids, selected=body.selected,
+                                    move=move)
 
     @app.post("/api/export")
     def export(body: ExportIn) -> Response:
         """One shaper as a file to download."""
-        shaper = analysis.design_one(_context(body), body.shaper.model_dump(), "shaper")
+        with slot():
+            shaper = analysis.design_one(_context(body), body.shaper.model_dump(), "shaper")
         stem = re.sub(r"[^A-Za-z0-9_-]", "_", shaper.name or body.shaper.kind)
         return Response(schema.to_json(shaper) + "\n", media_type="application/json",
                         headers={"Content-Disposition": f'attachment; filename="{stem}.json"'})

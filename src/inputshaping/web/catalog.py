@@ -55,9 +55,14 @@ class Kind:
                 "params": [asdict(p) for p in self.params]}
 
 
+# caps on the robust design's box and tolerance (a design then takes seconds, not minutes)
+ROBUST_MAX_RATIO = 4.0
+ROBUST_MAX_DAMPING = 0.3
+ROBUST_MIN_VTOL = 0.02
+
 _VTOL = Param("vtol", "hump height V_tol", "float", 0.05, 0.01, 0.2, 0.005)
 _FS = Param("fs", "sampling rate [Hz]", "float", 100.0, 10.0, 2000.0, 10.0)
-_ORDER = Param("order", "band-stop order", "int", 4, 2, 12, 2)
+_ORDER = Param("order", "band-stop order", "int", 4, 2, 20, 2)
 _ATTENUATION = Param("attenuation_db", "attenuation [dB]", "float", 20.0, 3.0, 60.0, 1.0)
 _BAND = (Param("band_low", "band low [x f_n]", "float", 0.8, 0.2, 1.0, 0.01),
          Param("band_high", "band high [x f_n]", "float", 1.25, 1.0, 3.0, 0.01))
@@ -87,6 +92,18 @@ def _cv(c: Context, p: Mapping[str, Any]) -> Any:
 def _robust(c: Context, _: Mapping[str, Any]) -> Any:
     from inputshaping.robust import robust
 
+    # the linear programs grow with the box and with 1 / vtol: caps keep a design to seconds
+    (f_lo, f_hi), z_hi = c.frequency_range, c.damping_range[1]
+    if f_hi > ROBUST_MAX_RATIO * f_lo:
+        raise check.ParameterError(
+            f"box.frequency: for the robust shaper the box may span at most a factor "
+            f"{ROBUST_MAX_RATIO:g}, got {f_lo:g}..{f_hi:g} Hz")
+    if z_hi > ROBUST_MAX_DAMPING:
+        raise check.ParameterError(f"box.damping: for the robust shaper at most "
+                                   f"{ROBUST_MAX_DAMPING:g}, got {z_hi:g}")
+    if c.vtol < ROBUST_MIN_VTOL:
+        raise check.ParameterError(f"vtol: for the robust shaper at least {ROBUST_MIN_VTOL:g}, "
+                                   f"got {c.vtol:g}")
     # the named candidates take as long again; the table compares the shapers the user picks
     return robust(c.frequency_range, c.damping_range, c.vtol, candidates=False).shaper
 
@@ -149,4 +166,12 @@ def params(kind: Kind, given: Mapping[str, Any]) -> dict[str, Any]:
         raise check.ParameterError(
             f"unknown parameter(s) {', '.join(map(repr, unknown))} for {kind.name!r} "
             f"(allowed: {allowed})")
-    return {p.name: given.get(p.name, p.default) for p in kind.params}
+    out = {}
+    for p in kind.params:
+        value = given.get(p.name, p.default)
+        if p.type == "int":  # orders and hump counts are capped at the slider's range
+            value = check.integer(p.name, value, int(p.low), int(p.high))
+        elif p.type == "choice":
+            value = check.choice(p.name, value, p.options)
+        out[p.name] = value
+    return out

@@ -133,9 +133,10 @@ function showStatus(text, error = false) {
   document.body.dataset.error = error ? text : "";
 }
 
-async function post(url, body) {
+async function post(url, body, signal = undefined) {
   const response = await fetch(url, {
     method: "POST", headers: { "Content-Type": "application/json" }, body: JSON.stringify(body),
+    signal,
   });
   if (!response.ok) {
     const data = await response.json().catch(() => ({}));
@@ -149,8 +150,11 @@ async function post(url, body) {
 async function update() {
   const seq = ++state.seq;
   const started = performance.now();
+  state.inflight?.abort();  // only the answer to the latest input is drawn
+  state.inflight = new AbortController();
+  showStatus("computing…");
   try {
-    const data = await (await post("/api/analyze", request())).json();
+    const data = await (await post("/api/analyze", request(), state.inflight.signal)).json();
     if (seq !== state.seq) return;  // a newer request is on its way
     state.last = data;
     render(data);
@@ -158,7 +162,7 @@ async function update() {
     document.body.dataset.updates = String(state.updates);
     showStatus(`updated in ${((performance.now() - started) / 1000).toFixed(2)} s`);
   } catch (err) {
-    if (seq === state.seq) showStatus(err.message, true);
+    if (seq === state.seq && err.name !== "AbortError") showStatus(err.message, true);
   }
   if (seq === state.seq) document.body.dataset.pending = "";
 }
