@@ -449,8 +449,13 @@ def _last_moving(speed: NDArray[np.float64]) -> NDArray[np.int64]:
 
 def _metrics(t: NDArray[np.float64], last: NDArray[np.int64], theta: NDArray[np.float64], *,
              trolley: NDArray[np.float64], payload_h: NDArray[np.float64],
-             target: NDArray[np.float64], tol: float) -> dict[str, NDArray[np.float64]]:
-    """Swing and settling metrics of time-major series ``(n, 2, B)``; `last` (B,) ends the move."""
+             target: NDArray[np.float64], tol: float,
+             hold: NDArray[np.int64]) -> dict[str, NDArray[np.float64]]:
+    """Swing and settling metrics of time-major series ``(n, 2, B)``; `last` (B,) ends the move.
+
+    Settled means inside `tol` from some sample to the end, and for at least `hold` (B,)
+    samples (a swing period), so a payload passing the target at the end does not count.
+    """
     n = t.size
     during = np.arange(n)[:, None, None] <= last[None, None, :]
     abs_th = np.abs(theta)
@@ -465,7 +470,8 @@ def _metrics(t: NDArray[np.float64], last: NDArray[np.int64], theta: NDArray[np.
 
     def settled(ex: NDArray[np.float64], ey: NDArray[np.float64]) -> NDArray[np.float64]:
         first_in = (index * (ex * ex + ey * ey > tol * tol)).max(axis=0)  # after the last out
-        return np.where(first_in < n, t[np.minimum(first_in, n - 1)], np.inf)
+        ok = (first_in == 0) | (n - first_in >= hold)
+        return np.where(ok, t[np.minimum(first_in, n - 1)], np.inf)
 
     return {"command_end": t[last], "max_swing_x": max_during[0], "max_swing_y": max_during[1],
             "residual_swing_x": residual[0], "residual_swing_y": residual[1],
@@ -518,7 +524,8 @@ class CraneResponse:
         Time (s) from which the trolley stays within `settle_tolerance` of the target.
     settle_time : float
         Time (s) from which the payload (horizontally) stays within `settle_tolerance` of the
-        target; ``inf`` if it does not within the simulated time.
+        target; ``inf`` if it does not, for at least one swing period, within the simulated
+        time.
     """
 
     time: NDArray[np.float64]
@@ -721,6 +728,11 @@ def _check_common(model: str, drive: str, fs: float, settle_tolerance: float
             check.positive("fs", fs), check.positive("settle_tolerance", settle_tolerance))
 
 
+def _period_samples(length: Any, gravity: Any, fs: float) -> Any:
+    """Samples in one small-swing period of a rope of `length` (rounded up)."""
+    return np.ceil(2 * np.pi * np.sqrt(np.asarray(length) / gravity) * fs).astype(np.int64)
+
+
 def _n_total(duration: float | None, n_command: int, fs: float, longest_rope: float,
              gravity: float) -> int:
     if duration is None:
@@ -861,7 +873,8 @@ def simulate_crane(crane: Crane2D, velocity_x: ArrayLike, velocity_y: ArrayLike 
     m = _metrics(t, _last_moving(np.abs(cmd.velocity).max(axis=0)[None]), y[2:4].T[:, :, None],
                  trolley=y[0:2].T[:, :, None],
                  payload_h=_payload(y[0:2], y[2:4], rl)[0:2].T[:, :, None],
-                 target=target[None], tol=tol)
+                 target=target[None], tol=tol,
+                 hold=np.array([_period_samples(longest, crane.gravity, fs)]))
     return CraneResponse(t, cmd.velocity, y[0:2], y[4:6], y[2:4], y[6:8], rl, rd, force, crane,
                          model, drive, (float(target[0]), float(target[1])), tol,
                          **{k: float(v[0]) for k, v in m.items()})
@@ -1133,6 +1146,7 @@ def simulate_crane_batch(cranes: Crane2D | Sequence[Crane2D], velocity_x: Any,
         sx, sy, cy = trig[:, 0], trig[:, 1], trig[:, 3]
     payload_h = np.stack([out[:, 0] + rl * sx * cy, out[:, 1] + rl * sy], axis=1)
     m = _metrics(t, last, out[:, 2:4], trolley=out[:, 0:2], payload_h=payload_h,
-                 target=target, tol=tol)
+                 target=target, tol=tol,
+                 hold=_period_samples(np.maximum(l0, l1), col[4], fs))
     return CraneBatchResponse(t, out.transpose(2, 1, 0), command, rl.T, rd.T,
                               force, crane_list, model, drive, substeps, target, tol, m)
