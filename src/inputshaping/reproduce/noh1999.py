@@ -237,7 +237,7 @@ def _crane_claims(rows: list[dict[str, Any]], cheby: Any, nominal: Crane2D, *,
               "hoisting) than below: f_high / f_n vs f_n / f_low", "0.38-4.2 Hz around 0.557 Hz",
               [up, down], "first > second", up > down,
               f"stop band covers rope lengths {lengths[0]:.3f}-{lengths[1]:.2f} m; "
-              f"|H| at the edges {v_edges[0]:.3f}, {v_edges[1]:.3f}"),
+              f"filter gain at the edges {v_edges[0]:.3f}, {v_edges[1]:.3f}"),
         Claim(f"Robust to rope length: worst residual swing over {ROPE_LENGTHS[-1]:g}-"
               f"{ROPE_LENGTHS[1]:g} m [deg], Cheby2 smaller than every impulse shaper "
               f"designed for {nominal.rope_length:g} m", "robust (Figs. 6-8)", cheby_worst,
@@ -247,10 +247,10 @@ def _crane_claims(rows: list[dict[str, Any]], cheby: Any, nominal: Crane2D, *,
               "-", [cheby_end, zvd_end], "reported", True,
               "the filter's tail is long; the impulse shapers end after their duration"),
         Claim("Residual swing ratio Cheby2 / unshaped in the nonlinear crane equals the "
-              "filter's |H| at each pendulum frequency (linear theory)", "-",
-              [round(r, 5) for r in ratios], "within 0.01 of |H|",
+              "filter gain abs(H) at each pendulum frequency (linear theory)", "-",
+              [round(r, 5) for r in ratios], "within 0.01 of abs(H)",
               bool(np.all(np.abs(np.array(ratios) - h_pend) <= 0.01)),
-              "|H| = " + ", ".join(f"{x:.5f}" for x in h_pend)),
+              "abs(H) = " + ", ".join(f"{x:.5f}" for x in h_pend)),
         Claim("The shaped command still moves the stated distance: Cheby2 relative error",
               "-", cheby_move.relative_error, "<= 1e-6", cheby_move.distance_ok),
         Claim("Batch RK4 integrator agrees with solve_ivp (max angle difference, rad)", "-",
