@@ -9,7 +9,8 @@ Each file holds one shaper (its exact coefficients), an input, and the outputs o
 reference (``StreamShaper(backend="python")``) in float64 and float32, plus ``tol32``, the bound
 the C tests allow between the float32 output and the float64 reference. Inputs are built from
 integer arithmetic only (a smoothstep move, a linear congruential noise, a step), so they are
-the same on every machine; the shapers come from the library's own designs.
+the same on every machine; the shapers come from the library's own designs, rounded to 12
+significant digits (:func:`fixed`).
 
 Format: whitespace-separated tokens; ``#`` starts a comment line; keys ``kind`` (digital or sos),
 ``name``, ``x0`` (the reset value), ``taps`` + ``delays`` + ``gains`` or ``sections`` + ``sos``
@@ -33,6 +34,7 @@ from inputshaping.stream import StreamShaper
 HERE = Path(__file__).resolve().parent
 N_SAMPLES = 1200
 FS = 1000.0                 # Hz, impulse shapers
+CRANE_FS = 100.0            # Hz, the crane filter's rate in this project's examples
 FREQUENCY, DAMPING = 4.0, 0.03
 U32 = 2.0**-24              # unit roundoff of float32
 
@@ -61,6 +63,23 @@ def command(x0: float, target: float, seed: int) -> NDArray[np.float64]:
     return x
 
 
+def fixed(shaper: object) -> object:
+    """The shaper with its coefficients rounded to 12 significant digits.
+
+    The vectors test the streaming code, not the designs: rounding keeps them unchanged when a
+    design routine's last bits move (a refactoring of cv or cheby2_bandstop), while a real
+    change of the design still shows.
+    """
+    def r(values: object) -> NDArray[np.float64]:
+        return np.array([float(f"{v:.12g}") for v in np.ravel(values)]).reshape(np.shape(values))
+
+    if isinstance(shaper, ish.Shaper):
+        return ish.Shaper(r(shaper.amplitudes), r(shaper.times), name=shaper.name)
+    from inputshaping.iir import SosShaper
+
+    return SosShaper(r(shaper.sos), shaper.fs, name=shaper.name)
+
+
 def cv3() -> tuple[ish.Shaper, str]:
     """The 3-hump CV shaper at (4 Hz, 0.03): robust.cv when present, else fixed k values."""
     try:
@@ -76,7 +95,6 @@ def cv3() -> tuple[ish.Shaper, str]:
 def cheby2() -> tuple[object, str]:
     """The crane paper's Chebyshev II band-stop (4th order, 20 dB, 0.38-4.2 Hz)."""
     from inputshaping.iir import cheby2_bandstop
-    from inputshaping.reproduce.noh1999 import FS as CRANE_FS
 
     return (cheby2_bandstop(4, 20.0, (0.38, 4.2), fs=CRANE_FS),
             f"iir.cheby2_bandstop(4, 20 dB, (0.38, 4.2) Hz, fs={CRANE_FS:g})")
@@ -105,10 +123,11 @@ def random_digital() -> ish.DigitalShaper:
 
 def cases() -> Iterator[tuple[str, object, float, str]]:
     """(file name, shaper, x0, description) of every vector."""
-    zv = ish.discretize(ish.zv(FREQUENCY, DAMPING), FS)
-    ei = ish.discretize(ish.ei(FREQUENCY, DAMPING, 0.05), FS)
+    zv = ish.discretize(fixed(ish.zv(FREQUENCY, DAMPING)), FS)
+    ei = ish.discretize(fixed(ish.ei(FREQUENCY, DAMPING, 0.05)), FS)
     cv, cv_source = cv3()
     iir, iir_source = cheby2()
+    cv, iir = fixed(cv), fixed(iir)
     yield "zv", zv, 0.0, "ZV(4 Hz, 0.03) discretized (split) at 1000 Hz"
     yield "ei", ei, 0.25, "EI(4 Hz, 0.03, vtol 0.05) discretized (split) at 1000 Hz"
     yield "cv3", ish.discretize(cv, FS), 0.0, f"3-hump CV: {cv_source}, split at 1000 Hz"
