@@ -298,10 +298,39 @@ def test_export_json_round_trips(client):
     np.testing.assert_allclose(back.times, ish.ei(4.0, 0.03, 0.05, 3).times, rtol=1e-12)
 
 
+def test_export_c_header_and_rrf_are_the_library_exports(client):
+    from inputshaping import export
+    from inputshaping.iir import cheby2_bandstop
+
+    r = client.post("/api/export", json={"system": {"frequency": 4.0}, "format": "c-header",
+                                         "fs": 1000, "name": "axis_x",
+                                         "shaper": {"kind": "zvd"}})
+    assert r.status_code == 200, r.text
+    assert r.headers["content-disposition"] == 'attachment; filename="ZVD.h"'
+    assert r.text == export.c_header(ish.zvd(4.0), 1000.0, "axis_x")
+    assert "#define AXIS_X_DELAYS" in r.text
+    # an IIR shaper keeps its own rate, whatever fs the page sends for impulse shapers
+    r = client.post("/api/export", json={"system": {"frequency": 2.0}, "format": "c-header",
+                                         "fs": 1000, "shaper": {"kind": "cheby2"}})
+    assert r.status_code == 200, r.text
+    assert r.text == export.c_header(cheby2_bandstop(4, 20.0, (1.6, 2.5), 100.0))
+    r = client.post("/api/export", json={"system": {"frequency": 4.0}, "format": "rrf",
+                                         "shaper": {"kind": "ei"}})
+    assert r.status_code == 200, r.text
+    assert r.text == export.rrf_command(ish.ei(4.0)) + "\n"
+    assert r.headers["content-disposition"].endswith('filename="EI-m593.g"')
+
+
 @pytest.mark.parametrize(("body", "field"), [
     ({"shaper": {"kind": "ei", "params": {"humps": 0}}}, "shaper.params.humps"),
     ({"shaper": {"kind": "x"}}, "shaper.kind"),
     ({"shaper": {"kind": "zv"}, "format": "pdf"}, "format"),
+    ({"shaper": {"kind": "zv"}, "format": "c-header"}, "fs"),
+    ({"shaper": {"kind": "zv"}, "format": "c-header", "fs": -5}, "fs"),
+    ({"shaper": {"kind": "zv"}, "format": "c-header", "fs": 100, "name": "1x"}, "name"),
+    ({"shaper": {"kind": "zv"}, "format": "c-header", "fs": 1e9}, "shaper"),
+    ({"shaper": {"kind": "cv", "params": {"humps": 2}}, "format": "rrf"}, "shaper"),
+    ({"shaper": {"kind": "cheby2"}, "format": "rrf"}, "shaper"),
     ({}, "shaper"),
 ])
 def test_export_bad_input(client, body, field):
@@ -360,6 +389,12 @@ def test_running_server_binds_localhost():
 def test_serve_rejects_a_bad_port(capsys):
     assert main(["serve", "--port", "70000"]) == 2
     assert "port must be in 0..65535" in capsys.readouterr().err
+    with running() as url:
+        taken = url.rsplit(":", 1)[1]
+        assert main(["serve", "--port", taken]) == 2
+    err = capsys.readouterr().err
+    assert f"cannot listen on 127.0.0.1:{taken}" in err
+    assert len(err.strip().splitlines()) == 1
 
 
 def test_floats_map_non_finite_to_null():

@@ -145,6 +145,15 @@ def test_download_round_trips_through_the_cli(page, tmp_path):
     shown = page.inner_text("#metrics tbody tr:nth-child(2) td:nth-child(6)")
     assert float(shown) == pytest.approx(100 * metrics["band_frequency"]["relative_width"],
                                          rel=5e-3)
+    page.fill("#export-fs", "500")
+    with page.expect_download(timeout=TIMEOUT) as info:
+        page.click("#download-c")
+    header = tmp_path / info.value.suggested_filename
+    info.value.save_as(header)
+    assert header.name == "ZVD.h"
+    text = header.read_text()
+    assert "#define ZVD_DELAYS" in text
+    assert "fs = 500 Hz" in text
 
 
 def test_crane_system(page):

@@ -7,6 +7,7 @@ it shows comes from the library's functions.
 
 from __future__ import annotations
 
+import socket
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -35,6 +36,24 @@ def _config(host: str, port: int) -> Any:
                           access_log=False)
 
 
+def _listen(host: str, port: int) -> socket.socket:
+    """A socket bound to (host, port); a taken port or unknown host is a ParameterError."""
+    try:
+        family, kind, proto, _, address = socket.getaddrinfo(
+            host, port, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE)[0]
+        sock = socket.socket(family, kind, proto)
+    except OSError as exc:
+        raise check.ParameterError(f"host {host!r} cannot be used: {exc}") from None
+    try:
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        sock.bind(address)
+    except OSError as exc:
+        sock.close()
+        raise check.ParameterError(
+            f"cannot listen on {host}:{port}: {exc.strerror or exc}") from None
+    return sock
+
+
 def serve(host: str = DEFAULT_HOST, port: int = DEFAULT_PORT) -> None:
     """Serve the designer until interrupted; prints its address first.
 
@@ -44,12 +63,19 @@ def serve(host: str = DEFAULT_HOST, port: int = DEFAULT_PORT) -> None:
         Interface to bind; the default, ``127.0.0.1``, is reachable from this machine only.
     port : int, optional
         TCP port, 0..65535 (0: any free port).
+
+    Raises
+    ------
+    ParameterError
+        If the port is taken (or not allowed) or the host unknown.
     """
     import uvicorn
 
     server = uvicorn.Server(_config(host, port))
-    print(f"inputshaping designer on http://{host}:{port}/  (Ctrl-C stops it)", flush=True)
-    server.run()
+    sock = _listen(host, server.config.port)
+    bound = sock.getsockname()
+    print(f"inputshaping designer on http://{host}:{bound[1]}/  (Ctrl-C stops it)", flush=True)
+    server.run(sockets=[sock])
 
 
 @contextmanager

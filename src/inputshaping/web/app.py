@@ -14,7 +14,8 @@ Endpoints (documented with their schemas at ``/docs`` and ``/openapi.json``):
     along the diagonal, the frequency x damping surface of one shaper, step responses and a
     table of metrics.
 ``POST /api/export``
-    One shaper as a download: the shaper JSON.
+    One shaper as a download, by the library's exporters: the shaper JSON, a C header for the
+    ishape C library, or a RepRapFirmware ``M593`` command.
 
 Bad input is answered with HTTP 422 and ``{"detail": [{"field": ..., "message": ...}]}``; any
 other failure with 500 and a fixed message (the traceback goes to the server's log only). At
@@ -31,7 +32,7 @@ from collections.abc import Callable, Iterator
 from contextlib import AbstractContextManager, contextmanager
 from importlib import resources
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
@@ -115,13 +116,22 @@ class AnalyzeIn(DesignIn):
 
 
 class ExportIn(_Body):
-    """One shaper to download."""
+    """One shaper to download, in one of the library's export formats."""
 
     system: SystemIn = SystemIn()
     box: BoxIn = BoxIn()
     vtol: float = 0.05
     shaper: ShaperIn
-    format: Literal["json"] = "json"
+    format: str = Field("json", description="'json', 'c-header' or 'rrf' (RepRapFirmware)")
+    fs: float | None = Field(
+        None, description="sampling rate [Hz]: discretizes an impulse shaper (required for "
+                          "'c-header'); an IIR shaper keeps its own")
+    name: str | None = Field(None, description="C macro prefix for 'c-header'")
+
+
+# export format -> (file suffix, media type)
+_FILES = {"json": (".json", "application/json"), "c-header": (".h", "text/x-c"),
+          "rrf": ("-m593.g", "text/plain")}
 
 
 def _system(body: DesignIn | ExportIn, move: MoveIn | None = None) -> tuple[Any, Any]:
@@ -253,11 +263,24 @@ def create_app() -> FastAPI:
 
     @app.post("/api/export")
     def export(body: ExportIn) -> Response:
-        """One shaper as a file to download."""
+        """One shaper as a file to download: shaper JSON, C header or RepRapFirmware command."""
+        from inputshaping import export as exporter
+
+        with analysis.field("format"):
+            fmt = check.choice("format", body.format, exporter.FORMATS)
         with slot():
             shaper = analysis.design_one(_context(body), body.shaper.model_dump(), "shaper")
+        # an IIR shaper runs at its own rate: a rate sent along for impulse shapers is dropped
+        fs = None if hasattr(shaper, "sos") else body.fs
+        try:
+            text = exporter.export(shaper, fmt, fs, body.name)
+        except check.ParameterError as exc:
+            message = str(exc)
+            where = next((f for f in ("fs", "name") if message.startswith(f"{f} ")), "shaper")
+            raise analysis.FieldError(where, message) from None
+        suffix, media = _FILES[fmt]
         stem = re.sub(r"[^A-Za-z0-9_-]", "_", shaper.name or body.shaper.kind)
-        return Response(schema.to_json(shaper) + "\n", media_type="application/json",
-                        headers={"Content-Disposition": f'attachment; filename="{stem}.json"'})
+        return Response(text, media_type=media,
+                        headers={"Content-Disposition": f'attachment; filename="{stem}{suffix}"'})
 
     return app

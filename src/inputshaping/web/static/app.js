@@ -167,10 +167,11 @@ async function update() {
   if (seq === state.seq) document.body.dataset.pending = "";
 }
 
-async function download() {
+async function download(format) {
   const req = request();
   const body = { system: req.system, box: req.box, vtol: req.vtol,
-                 shaper: req.shapers[req.selected], format: "json" };
+                 shaper: req.shapers[req.selected], format,
+                 ...(format === "c-header" ? { fs: number("export-fs") } : {}) };
   try {
     const response = await post("/api/export", body);
     const name = /filename="([^"]+)"/.exec(response.headers.get("Content-Disposition"))[1];
@@ -368,7 +369,9 @@ async function start() {
       schedule();
     }
   });
-  $("download-json").addEventListener("click", download);
+  $("download-json").addEventListener("click", () => download("json"));
+  $("download-c").addEventListener("click", () => download("c-header"));
+  $("download-rrf").addEventListener("click", () => download("rrf"));
   for (const name of DEFAULT_SHAPERS) addShaperRow(name);
   await update();
 }
