@@ -9,7 +9,7 @@ Each file holds one shaper (its exact coefficients), an input, and the outputs o
 reference (``StreamShaper(backend="python")``) in float64 and float32, plus ``tol32``, the bound
 the C tests allow between the float32 output and the float64 reference. Inputs are built from
 integer arithmetic only (a smoothstep move, a linear congruential noise, a step), so they are
-the same on every machine; the shapers come from the library's own designs, rounded to 12
+the same on every machine; the shapers come from the library's own designs, rounded to 6
 significant digits (:func:`fixed`).
 
 Format: whitespace-separated tokens; ``#`` starts a comment line; keys ``kind`` (digital or sos),
@@ -64,14 +64,14 @@ def command(x0: float, target: float, seed: int) -> NDArray[np.float64]:
 
 
 def fixed(shaper: object) -> object:
-    """The shaper with its coefficients rounded to 12 significant digits.
+    """The shaper with its coefficients rounded to 6 significant digits.
 
     The vectors test the streaming code, not the designs: rounding keeps them unchanged when a
-    design routine's last bits move (a refactoring of cv or cheby2_bandstop), while a real
-    change of the design still shows.
+    design routine moves in its last digits (a refactoring of cv or cheby2_bandstop, a solver
+    tolerance), while a real change of the design still shows.
     """
     def r(values: object) -> NDArray[np.float64]:
-        return np.array([float(f"{v:.12g}") for v in np.ravel(values)]).reshape(np.shape(values))
+        return np.array([float(f"{v:.6g}") for v in np.ravel(values)]).reshape(np.shape(values))
 
     if isinstance(shaper, ish.Shaper):
         return ish.Shaper(r(shaper.amplitudes), r(shaper.times), name=shaper.name)
@@ -81,15 +81,8 @@ def fixed(shaper: object) -> object:
 
 
 def cv3() -> tuple[ish.Shaper, str]:
-    """The 3-hump CV shaper at (4 Hz, 0.03): robust.cv when present, else fixed k values."""
-    try:
-        from inputshaping.robust import cv
-    except ImportError:
-        k1, k2 = 0.3, 0.12
-        points = [(1 - k1), (1 + k1), (1 - k2), (1 + k2)]
-        shaper = ish.convolve(*[ish.zv(p * FREQUENCY, p * DAMPING) for p in points])
-        return shaper, f"convolution of ZV at (1 -/+ {k1:g}), (1 -/+ {k2:g}) x (4 Hz, 0.03)"
-    return cv(FREQUENCY, DAMPING, humps=3), "robust.cv(4 Hz, 0.03, humps=3)"
+    """The 3-hump CV shaper at (4 Hz, 0.03), 16 impulses."""
+    return ish.cv(FREQUENCY, DAMPING, humps=3), "robust.cv(4 Hz, 0.03, humps=3)"
 
 
 def cheby2() -> tuple[object, str]:
