@@ -319,6 +319,8 @@ _POLYGON = 8
 _LAST_IMPULSE = 1e-4
 # the local polish aims this far inside vtol, so the dense check passes with a margin
 _POLISH_MARGIN = 1e-5
+# most frequency points per box of the optimization grid
+_MAX_GRID = 400
 
 
 @dataclass(frozen=True)
@@ -577,6 +579,19 @@ def _polish(amp: NDArray[np.float64], time: NDArray[np.float64],
     return a, t * scale
 
 
+def _vibration(shaper: Any, f: ArrayLike, z: ArrayLike) -> NDArray[np.float64]:
+    """V (eq. 1) of a shaper, or of the convolution of a tuple of shapers.
+
+    For a convolution V is the product of the factors' V (eq. 4 of the CV paper), far cheaper
+    than V of the convolved impulses (their count is the product of the factors').
+    """
+    factors = shaper if isinstance(shaper, tuple) else (shaper,)
+    v = residual_vibration(factors[0], f, z, definition=_DEFINITION)
+    for s in factors[1:]:
+        v = v * residual_vibration(s, f, z, definition=_DEFINITION)
+    return v
+
+
 # local maxima of the check grid above this fraction of the largest are refined (at most
 # _REFINED_MAXIMA per box) by a continuous local search
 _REFINE_ABOVE = 0.8
@@ -592,24 +607,23 @@ class _Verifier:
     """
 
     boxes: tuple[Box, ...]
-    n_frequency: int
-    n_damping: int
+    sizes: tuple[tuple[int, int], ...]
 
     def grids(self) -> list[tuple[NDArray[np.float64], ...]]:
-        return [b.grid(self.n_frequency, self.n_damping) for b in self.boxes]
+        return [b.grid(*size) for b, size in zip(self.boxes, self.sizes, strict=True)]
 
     def grid_worst(self, shaper: Any) -> float:
         """Worst V on the grid points only."""
         f, z = (np.concatenate(c) for c in zip(*self.grids(), strict=True))
-        return float(np.max(residual_vibration(shaper, f, z, definition=_DEFINITION)))
+        return float(np.max(_vibration(shaper, f, z)))
 
     def worst(self, shaper: Any) -> tuple[float, tuple[float, float], NDArray[np.float64]]:
         """Worst V, where it is, and every refined local maximum (rows of f, z, V)."""
         found = []
-        for box, (f, z) in zip(self.boxes, self.grids(), strict=True):
-            v = residual_vibration(shaper, f, z, definition=_DEFINITION)
-            nf = 1 + int(np.count_nonzero(f[1:] != f[:-1]) if f.size > 1 else 0)
-            grid = v.reshape(nf, -1)
+        for box, size, (f, z) in zip(self.boxes, self.sizes, self.grids(), strict=True):
+            v = _vibration(shaper, f, z)
+            (f_lo, f_hi), (z_lo, z_hi) = box.frequency_range, box.damping_range
+            grid = v.reshape(size[0] if f_hi > f_lo else 1, size[1] if z_hi > z_lo else 1)
             padded = np.pad(grid, 1, constant_values=-np.inf)
             peak = np.ones(grid.shape, dtype=bool)
             for di in (-1, 0, 1):
@@ -620,35 +634,39 @@ class _Verifier:
                         peak &= grid >= shifted
             idx = np.flatnonzero(peak.ravel() & (v >= _REFINE_ABOVE * v.max()))
             idx = idx[np.argsort(v[idx])[::-1][:_REFINED_MAXIMA]]
-            found += [(f[i], z[i], v[i]) for i in idx]
-            found += [self._refine(shaper, box, f[i], z[i]) for i in idx]
-        pts = np.array(found)
+            found.append(np.column_stack([f[idx], z[idx], v[idx]]))
+            found.append(self._refine(shaper, box, size, f[idx], z[idx]))
+        pts = np.vstack(found)
         i = int(np.argmax(pts[:, 2]))
         return float(pts[i, 2]), (float(pts[i, 0]), float(pts[i, 1])), pts
 
-    def _refine(self, shaper: Any, box: Box, f0: float, z0: float
-                ) -> tuple[float, float, float]:
-        """Maximize V within one grid cell of (f0, z0) (bounded local search)."""
+    @staticmethod
+    def _refine(shaper: Any, box: Box, size: tuple[int, int], f0: NDArray[np.float64],
+                z0: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Maximize V near each grid point, all at once: a bounded pattern search.
+
+        A 7 x 7 stencil spanning one grid cell each way is evaluated around every point in one
+        call; the best stencil point becomes the centre and the stencil shrinks threefold, so
+        the maximum stays inside it. 14 rounds reach 2e-7 of a cell.
+        """
         (f_lo, f_hi), (z_lo, z_hi) = box.frequency_range, box.damping_range
-        step_f = (f_hi - f_lo) / max(self.n_frequency - 1, 1)
-        step_z = (z_hi - z_lo) / max(self.n_damping - 1, 1)
-        lo = np.array([max(f_lo, f0 - step_f), max(z_lo, z0 - step_z)])
-        hi = np.array([min(f_hi, f0 + step_f), min(z_hi, z0 + step_z)])
-        span = np.maximum(hi - lo, 1e-300)
-
-        def point(x: NDArray[np.float64]) -> NDArray[np.float64]:
-            return np.clip(lo + x * span, lo, hi)
-
-        def neg_v(x: NDArray[np.float64]) -> float:
-            f, z = point(x)
-            return -float(residual_vibration(shaper, f, z, definition=_DEFINITION))
-
-        x0 = (np.array([f0, z0]) - lo) / span
-        bounds = [(0.0, 1.0 if hi[k] > lo[k] else 0.0) for k in range(2)]
-        res = optimize.minimize(neg_v, x0, method="L-BFGS-B", bounds=bounds,
-                                options={"ftol": 1e-15, "gtol": 1e-12, "eps": 1e-7})
-        f, z = point(res.x)
-        return float(f), float(z), -neg_v(res.x)
+        step = np.array([(f_hi - f_lo) / max(size[0] - 1, 1),
+                         (z_hi - z_lo) / max(size[1] - 1, 1)])
+        lo, hi = np.array([f_lo, z_lo]), np.array([f_hi, z_hi])
+        u = np.linspace(-1.0, 1.0, 7)
+        stencil = np.stack(np.meshgrid(u, u, indexing="ij"), axis=-1).reshape(-1, 2)
+        centre = np.column_stack([f0, z0])
+        best = _vibration(shaper, centre[:, 0], centre[:, 1])
+        rows = np.arange(centre.shape[0])
+        for _ in range(14):
+            pts = np.clip(centre[:, None, :] + stencil[None, :, :] * step, lo, hi)
+            v = _vibration(shaper, pts[..., 0], pts[..., 1])
+            j = np.argmax(v, axis=1)
+            better = v[rows, j] > best
+            centre[better] = pts[rows[better], j[better]]
+            best = np.where(better, v[rows, j], best)
+            step = step / 3.0
+        return np.column_stack([centre, best])
 
 
 def _named_families(vtol: float) -> list[tuple[str, Any]]:
@@ -738,7 +756,7 @@ def _candidates(verifiers: Sequence[_Verifier], joint: _Verifier,
         shaper = Shaper(shaper.amplitudes, shaper.times, name=name, design={
             "type": "placed", "family": name, "frequencies": tuple(p[0] for p in placed),
             "dampings": tuple(z_design)})
-        v = joint.worst(shaper)[0]
+        v = joint.worst(tuple(parts))[0]
         out.append(Candidate(name, v <= vtol, shaper.duration, v,
                              tuple(p[0] for p in placed), tuple(z_design), shaper))
     return out
@@ -810,21 +828,28 @@ def robust(frequency_range: Any, damping_range: Any = (0.0, 0.0), vtol: float = 
     if f_min == 0:
         # H(0) = 1 for every shaper with amplitudes summing to one: no duration helps
         t_max = min(t_max, 0.5 / f_max)
-    grids = [b.grid(nf, nzd) for b in boxes]
-    dense = (cf * (nf - 1) + 1, max(2, cf // 2) * (nzd - 1) + 1)
-    verifier = _Verifier(boxes, *dense)
-    poles = _poles(np.concatenate([g[0] for g in grids]), np.concatenate([g[1] for g in grids]))
+
+    def sizes(duration: float) -> tuple[tuple[int, int], ...]:
+        # V of a shaper of duration T varies on a frequency scale ~1/T: >= 4 points per 1/T
+        return tuple((min(_MAX_GRID, max(nf, math.ceil(4 * duration * (b.frequency_range[1] -
+                                                                         b.frequency_range[0]))
+                                         + 1)), nzd) for b in boxes)
+
+    def poles_for(duration: float) -> NDArray[np.complex128]:
+        grids = [b.grid(*size) for b, size in zip(boxes, sizes(duration), strict=True)]
+        return _poles(np.concatenate([g[0] for g in grids]),
+                      np.concatenate([g[1] for g in grids]))
 
     def lp(duration: float) -> tuple[float, NDArray[np.float64], NDArray[np.float64]]:
         n = int(min(2000, max(nt, math.ceil(12 * duration * f_max))))
-        return _lp(poles, duration, n)
+        return _lp(poles_for(duration), duration, n)
 
-    # grow the duration until feasible, then bisect
+    # double the duration until feasible, then bisect
     t_lo, t_hi = 0.0, min(0.5 / f_max, t_max)
     gamma, grid_t, amp = lp(t_hi)
     best = (gamma, t_hi, grid_t, amp)
     while gamma > v and t_hi < t_max:
-        t_lo, t_hi = t_hi, min(1.5 * t_hi, t_max)
+        t_lo, t_hi = t_hi, min(2.0 * t_hi, t_max)
         gamma, grid_t, amp = lp(t_hi)
         if gamma < best[0]:
             best = (gamma, t_hi, grid_t, amp)
@@ -839,6 +864,11 @@ def robust(frequency_range: Any, damping_range: Any = (0.0, 0.0), vtol: float = 
             else:
                 t_lo = mid
     _, lp_t, grid_t, amp = best
+    opt_sizes = sizes(lp_t)
+    poles = poles_for(lp_t)
+    dense = tuple((cf * (n_f - 1) + 1, max(2, cf // 2) * (n_z - 1) + 1)
+                  for n_f, n_z in opt_sizes)
+    verifier = _Verifier(boxes, dense)
     lp_shaper = Shaper(amp, grid_t, name="ROBUST-LP")
     found = [lp_shaper]
     if feasible:
@@ -861,8 +891,9 @@ def robust(frequency_range: Any, damping_range: Any = (0.0, 0.0), vtol: float = 
     shaper, worst_v, worst_at = (min(meeting, key=lambda x: x[0].duration) if meeting
                                  else min(scored, key=lambda x: x[1]))
     meets = worst_v <= v
-    named = (_candidates([_Verifier((b,), *dense) for b in boxes], verifier, grids, v)
-             if candidates else [])
+    grids = [b.grid(*size) for b, size in zip(boxes, opt_sizes, strict=True)]
+    named = (_candidates([_Verifier((b,), (d,)) for b, d in zip(boxes, dense, strict=True)],
+                         verifier, grids, v) if candidates else [])
     named.sort(key=lambda c: (not c.meets, c.duration if c.meets else c.max_residual))
     if meets:
         message = (f"shortest shaper found: {shaper.duration:.6g} s, {shaper.n_impulses} "
