@@ -779,7 +779,8 @@ def robust(frequency_range: Any, damping_range: Any = (0.0, 0.0), vtol: float = 
         The tolerated residual vibration, 0 < vtol < 1, held to eq. (1) of the CV paper
         (``definition="eq1"`` of :func:`~inputshaping.residual_vibration`).
     n_frequency, n_damping : int, optional
-        Grid points per box side the linear programs are written on (>= 2).
+        Grid points per box side the linear programs are written on (>= 2); along frequency
+        at least 4 per 1/T for a duration T (V varies on that scale), up to 400.
     n_times : int, optional
         Impulse-time grid intervals of each linear program (>= 20).
     check_factor : int, optional
@@ -804,8 +805,9 @@ def robust(frequency_range: Any, damping_range: Any = (0.0, 0.0), vtol: float = 
     inside a regular polygon inscribed in the circle |H| = vtol), so each T is a linear program
     (HiGHS); bisection on T finds the shortest feasible one. The solution is polished (runs of
     neighbouring impulses merged, amplitudes and times refined by SLSQP with the exact
-    ``|H|^2 <= vtol^2``), then checked on the denser grid; points where the check fails join
-    the constraints and the polish repeats.
+    ``|H|^2 <= vtol^2``), then checked on the denser grid, whose largest local maxima are
+    refined by a bounded local search (so a peak between grid points is not missed); points
+    where the check fails join the constraints and the polish repeats.
 
     Examples
     --------
