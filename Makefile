@@ -37,13 +37,13 @@ test-c: test-c-release test-c-sanitize fuzz vectors-check
 test-c-release: c-tools
 	CC=gcc cmake -G "Unix Makefiles" -S c -B $(BUILD)/c-release -DCMAKE_BUILD_TYPE=Release -DISHAPE_TESTS=ON >/dev/null
 	cmake --build $(BUILD)/c-release -- -s --no-print-directory
-	ctest --test-dir $(BUILD)/c-release --output-on-failure
+	ctest --test-dir $(BUILD)/c-release -V
 
 test-c-sanitize: c-tools
 	CC=clang cmake -G "Unix Makefiles" -S c -B $(BUILD)/c-sanitize -DCMAKE_BUILD_TYPE=Debug -DISHAPE_TESTS=ON \
 		-DISHAPE_SANITIZE=ON >/dev/null
 	cmake --build $(BUILD)/c-sanitize -- -s --no-print-directory
-	ctest --test-dir $(BUILD)/c-sanitize --output-on-failure
+	ctest --test-dir $(BUILD)/c-sanitize -V
 
 fuzz: c-tools
 	CC=clang cmake -G "Unix Makefiles" -S c -B $(BUILD)/c-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DISHAPE_TESTS=OFF \
