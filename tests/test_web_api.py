@@ -351,6 +351,21 @@ def test_internal_errors_do_not_leak(monkeypatch):
     assert "secret" not in r.text
 
 
+def test_large_bodies_are_refused(client):
+    from inputshaping.web.app import MAX_BODY
+
+    big = json.dumps({"shapers": [{"kind": "zv", "params": {"x" * MAX_BODY: 1}}]})
+    r = client.post("/api/analyze", content=big, headers={"Content-Type": "application/json"})
+    assert r.status_code == 413
+    assert r.json()["detail"][0]["field"] == "body"
+
+    def chunks():  # no Content-Length: refused before anything is read
+        yield b'{"shapers": [{"kind": "zv"}]}'
+
+    r = client.post("/api/analyze", content=chunks(), headers={"Content-Type": "application/json"})
+    assert r.status_code == 411
+
+
 def test_busy_server_answers_503(monkeypatch):
     from inputshaping.web import app as web_app
 

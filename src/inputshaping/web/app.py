@@ -20,7 +20,8 @@ Endpoints (documented with their schemas at ``/docs`` and ``/openapi.json``):
 Bad input is answered with HTTP 422 and ``{"detail": [{"field": ..., "message": ...}]}``; any
 other failure with 500 and a fixed message (the traceback goes to the server's log only). At
 most ``COMPUTE_SLOTS`` requests compute at once; one that waits longer than ``BUSY_WAIT`` s
-gets 503. Nothing from a request is written to disk.
+gets 503; a body over ``MAX_BODY`` bytes gets 413 (411 without a
+Content-Length). Nothing from a request is written to disk.
 """
 
 from __future__ import annotations
@@ -183,6 +184,37 @@ def _slots(gate: threading.BoundedSemaphore) -> Callable[[], AbstractContextMana
     return slot
 
 
+# largest request body accepted (a full request of the page is about 1 kB)
+MAX_BODY = 64 * 1024
+
+
+def _refuse(status: int, message: str) -> JSONResponse:
+    return JSONResponse({"detail": [{"field": "body", "message": message}]}, status_code=status)
+
+
+class _BodyLimit:
+    """ASGI middleware: refuse a body over MAX_BODY before it is read into memory.
+
+    A request with a body must state its length (browsers always do), so nothing is read to
+    find out; the server (uvicorn) holds the client to the length it stated.
+    """
+
+    def __init__(self, app: Any) -> None:
+        self.app = app
+
+    async def __call__(self, scope: Any, receive: Any, send: Any) -> None:
+        if scope["type"] == "http" and scope["method"] not in {"GET", "HEAD", "OPTIONS"}:
+            length = dict(scope["headers"]).get(b"content-length")
+            refusal = (_refuse(411, "a request body must state its Content-Length")
+                       if length is None or not length.isdigit() else
+                       _refuse(413, f"request body larger than {MAX_BODY} bytes")
+                       if int(length) > MAX_BODY else None)
+            if refusal is not None:
+                await refusal(scope, receive, send)
+                return
+        await self.app(scope, receive, send)
+
+
 def _unprocessable(errors: list[dict[str, str]]) -> JSONResponse:
     return JSONResponse({"detail": errors}, status_code=422)
 
@@ -211,6 +243,8 @@ def create_app() -> FastAPI:
     @app.exception_handler(analysis.FieldError)
     async def _bad_field(_: Request, exc: analysis.FieldError) -> JSONResponse:
         return _unprocessable([{"field": exc.field, "message": exc.message}])
+
+    app.add_middleware(_BodyLimit)
 
     @app.exception_handler(BusyError)
     async def _busy(_: Request, __: BusyError) -> JSONResponse:
