@@ -1,11 +1,14 @@
 """Batch RK4 crane integrator vs a loop of solve_ivp calls, at matched accuracy.
 
 1000 nonlinear crane moves of 20 s (random rope lengths 0.3-1.2 m, random X and Y distances,
-trapezoidal commands, trolley following the command). The batch integrator's error is measured
-against a very tight solve_ivp reference on a subset; solve_ivp is then run at the loosest
-tolerance whose error is no larger, and the loop over the scenarios is timed (on a subset,
-extrapolated, if the whole loop would take too long). The machine's load is printed: on a shared
-2-core machine both timings move with it.
+trolley following the command), twice: plain trapezoidal commands (solve_ivp integrates a
+few smooth pieces) and the same commands shaped by the paper's Chebyshev II filter (the
+acceleration changes at every sample, so solve_ivp restarts at every sample).
+
+The batch integrator's error is measured against a very tight solve_ivp reference on a
+subset; solve_ivp is then run at the loosest tolerance whose error is no larger, and the loop
+over the scenarios is timed (on a subset, extrapolated, if the whole loop would take too
+long). The machine's load is printed: on a shared 2-core machine both timings move with it.
 """
 
 import os
@@ -14,14 +17,15 @@ import time
 
 import numpy as np
 
-from inputshaping.commands import trapezoidal_velocity
+from inputshaping.commands import shape_velocity, trapezoidal_velocity
 from inputshaping.crane import Crane2D, simulate_crane, simulate_crane_batch
+from inputshaping.iir import cheby2_bandstop
 
 N = 1000
 DURATION = 20.0
 FS = 100.0
-CHECK = 8            # scenarios used to measure accuracy
-LOOP_BUDGET = 60.0   # s: time the full loop if it should take less than this
+CHECK = 6            # scenarios used to measure accuracy
+LOOP_BUDGET = 20.0   # s: time the full loop if it should take less than this
 
 
 def scenarios(n, rng):
@@ -62,16 +66,13 @@ def matched_loop(scen, idx, refs, err_batch):
     return rtol, err, (time.perf_counter() - t0) * N / m, f"{m} moves timed, extrapolated to {N}"
 
 
-def main():
-    rng = np.random.default_rng(2026)
-    cranes, vx, vy = scenarios(N, rng)
+def run_family(label, scen, *, rng, substeps_list):
+    cranes, vx, vy = scen
     idx = rng.choice(N, CHECK, replace=False)
     refs = {i: simulate_crane(cranes[i], vx[i], vy[i], FS, duration=DURATION, rtol=1e-13,
                               atol=1e-14).angles for i in idx}
-    print(f"load average at start: {os.getloadavg()[0]:.2f}")
-    print(f"crane: {N} nonlinear moves of {DURATION:g} s at {FS:g} Hz, rope 0.3-1.2 m, "
-          f"trolley following trapezoidal X and Y commands")
-    for substeps in (None, 2):
+    print(f"{label}:")
+    for substeps in substeps_list:
         runs = []
         for _ in range(3):  # the batch takes about a second: median of 3 against noise
             t0 = time.perf_counter()
@@ -81,14 +82,28 @@ def main():
         t_batch = float(np.median(runs))
         err_batch = max(np.abs(batch.angles[i] - refs[i]).max() for i in idx)
         rtol, err_loop, t_loop, how = matched_loop((cranes, vx, vy), idx, refs, err_batch)
-        label = "default" if substeps is None else "forced"
-        print(f"  batch RK4, {batch.substeps} step(s)/sample ({label}): {t_batch:7.2f} s "
-              f"(median of 3), "
-              f"max angle error {err_batch:.2e} rad (vs solve_ivp rtol 1e-13 on {CHECK} moves)")
+        kind = "default" if substeps is None else "forced"
+        print(f"  batch RK4, {batch.substeps} step(s)/sample ({kind}): {t_batch:7.2f} s "
+              f"(median of 3), max angle error {err_batch:.2e} rad (vs solve_ivp rtol 1e-13 "
+              f"on {CHECK} moves)")
         print(f"  solve_ivp loop at matched accuracy (DOP853, rtol {rtol:g}): {t_loop:7.2f} s "
               f"({how}), max angle error {err_loop:.2e} rad")
         print(f"  ratio loop / batch: {t_loop / t_batch:.1f}x (target >= 30x); load average "
               f"now {os.getloadavg()[0]:.2f}")
+
+
+def main():
+    rng = np.random.default_rng(2026)
+    cranes, vx, vy = scenarios(N, rng)
+    print(f"load average at start: {os.getloadavg()[0]:.2f}")
+    print(f"crane: {N} nonlinear moves of {DURATION:g} s at {FS:g} Hz, rope 0.3-1.2 m, "
+          f"trolley following X and Y commands")
+    run_family("trapezoidal commands", (cranes, vx, vy), rng=rng, substeps_list=(None, 2))
+    cheby = cheby2_bandstop(4, 20.0, (0.38, 4.2), FS)
+    sx = [shape_velocity(v, cheby, FS).velocity for v in vx]
+    sy = [shape_velocity(v, cheby, FS).velocity for v in vy]
+    run_family("the same, shaped by the Chebyshev II band-stop (0.38-4.2 Hz, 20 dB)",
+               (cranes, sx, sy), rng=rng, substeps_list=(None,))
     return 0
 
 
