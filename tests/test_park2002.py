@@ -11,7 +11,8 @@ FIGURES = ["fig01_sensitivity_existing.png", "fig02_surface_ZV.png", "fig02_surf
            "fig02_surface_EI.png", "fig04_product.png", "fig05_surface_ZV_low.png",
            "fig05_surface_ZV_high.png", "fig06_surface_CV1.png", "fig06_surface_CV2.png",
            "fig07_cv1_diagonal.png", "fig08_surface_CV3.png", "fig09_zv_minima.png",
-           "fig10_cv3_vs_ei3.png", "fig11_response_nominal.png", "fig12_response_plus75.png"]
+           "fig10_cv3_vs_ei3.png", "fig11_response_nominal.png", "fig12_response_plus75.png",
+           "box_robust.png"]
 
 
 @pytest.fixture(scope="module")

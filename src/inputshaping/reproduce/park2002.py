@@ -9,7 +9,8 @@ Every number comes from this library's own designs (:func:`~inputshaping.cv`,
 the same-instant ratio ``|H(p)|`` is shown beside it.
 
 Writes Figs. 1, 2, 4-12 as PNG, ``claims.json``, ``report.md`` (claims table, comparison of the
-1-3 hump CV and EI shapers, simulated residuals) and ``comparison.json``.
+1-3 hump CV and EI shapers, simulated residuals, the shortest shaper for the whole +0..75 % box
+with ``box_robust.png``) and ``comparison.json``.
 """
 
 from __future__ import annotations
@@ -248,6 +249,7 @@ def run(out: Path) -> None:
         # the paper's scenario as a box: the mode anywhere from nominal to +75 % together
         state["box"] = robust_design((FREQUENCY, RISE * FREQUENCY), (DAMPING, RISE * DAMPING),
                                      VTOL)
+        plot.save_figure(lambda ax: state["box"].plot(ax=ax), out / "box_robust.png")
 
     steps = [("designs", design), ("Figs. 1-2", figs_1_2), ("Fig. 4", fig_4),
              ("Figs. 5-6", figs_5_6), ("Fig. 7", fig_7), ("Figs. 8-10", figs_8_9_10),
