@@ -212,7 +212,10 @@ function drawShapes(data) {
     const color = COLORS[i % COLORS.length];
     if (s.impulses) {
       const x = [], y = [];
-      s.impulses.times.forEach((t, k) => { x.push(t, t, null); y.push(0, s.impulses.amplitudes[k], null); });
+      s.impulses.times.forEach((t, k) => {  // a stem per impulse
+        x.push(t, t, null);
+        y.push(0, s.impulses.amplitudes[k], null);
+      });
       impulses.push({ x, y, mode: "lines", name: s.shaper.name, line: { color, width: 2 },
                       legendgroup: i, hoverinfo: "skip" });
       impulses.push({ x: s.impulses.times, y: s.impulses.amplitudes, mode: "markers",
@@ -223,12 +226,12 @@ function drawShapes(data) {
                  mode: "lines", name: s.shaper.name, line: { color } });
     }
   });
-  Plotly.react("plot-shape", impulses, { ...LAYOUT, xaxis: { title: "time [s]" },
-                                          yaxis: { title: "amplitude" } }, CONFIG);
+  Plotly.react("plot-shape", impulses, { ...LAYOUT, xaxis: { title: { text: "time [s]" } },
+                                          yaxis: { title: { text: "amplitude" } } }, CONFIG);
   $("card-frf").classList.toggle("hidden", frf.length === 0);
   if (frf.length) {
-    Plotly.react("plot-frf", frf, { ...LAYOUT, xaxis: { title: "frequency [Hz]" },
-                                    yaxis: { title: "|H|", type: "log" } }, CONFIG);
+    Plotly.react("plot-frf", frf, { ...LAYOUT, xaxis: { title: { text: "frequency [Hz]" } },
+                                    yaxis: { title: { text: "|H|" }, type: "log" } }, CONFIG);
   }
 }
 
@@ -239,12 +242,12 @@ function drawCurves(data) {
   const traces = (key, x) => data.shapers.map((s, i) => ({
     x, y: pct(s[key]), mode: "lines", name: s.shaper.name,
     line: { color: COLORS[i % COLORS.length] } }));
-  const yaxis = { title: "residual vibration V [%]", range: [0, 100] };
+  const yaxis = { title: { text: "residual vibration V [%]" }, range: [0, 100] };
   Plotly.react("plot-frequency", traces("frequency_curve", data.frequency), {
-    ...LAYOUT, xaxis: { title: "frequency [Hz]" }, yaxis,
+    ...LAYOUT, xaxis: { title: { text: "frequency [Hz]" } }, yaxis,
     shapes: [band(flo, fhi), hline(tol), vline(fn)] }, CONFIG);
   Plotly.react("plot-diagonal", traces("diagonal_curve", data.scale), {
-    ...LAYOUT, xaxis: { title: "scale s" }, yaxis,
+    ...LAYOUT, xaxis: { title: { text: "scale s" } }, yaxis,
     shapes: [band(flo / fn, fhi / fn), hline(tol), vline(1)] }, CONFIG);
 }
 
@@ -254,22 +257,28 @@ function drawSurface(data) {
   $("surface-name").textContent = s.name;
   const [flo, fhi] = data.box.frequency, [zlo, zhi] = data.box.damping;
   if ($("surface-kind").value === "surface") {
+    const tol = 100 * data.vtol;  // the box outlined at the height of the tolerance
     Plotly.react("plot-surface", [{ type: "surface", x: s.frequency, y: s.damping, z,
       cmin: 0, cmax: 100, colorscale: "Viridis",
-      colorbar: { title: "V [%]" } }], {
+      colorbar: { title: { text: "V [%]" } } },
+    { type: "scatter3d", mode: "lines", name: "box at V_tol", hoverinfo: "skip",
+      x: [flo, fhi, fhi, flo, flo], y: [zlo, zlo, zhi, zhi, zlo], z: Array(5).fill(tol),
+      line: { color: "#ff0", width: 5 } }], {
       margin: { l: 0, r: 0, t: 0, b: 0 },
-      scene: { xaxis: { title: "frequency [Hz]" }, yaxis: { title: "damping" },
-               zaxis: { title: "V [%]", range: [0, 100] } } }, CONFIG);
+      scene: { xaxis: { title: { text: "frequency [Hz]" } },
+               yaxis: { title: { text: "damping" } },
+               zaxis: { title: { text: "V [%]" }, range: [0, 100] } } }, CONFIG);
     return;
   }
   const tol = 100 * data.vtol;
   Plotly.react("plot-surface", [
     { type: "heatmap", x: s.frequency, y: s.damping, z, zmin: 0, zmax: 100,
-      colorscale: "Viridis", colorbar: { title: "V [%]" } },
+      colorscale: "Viridis", colorbar: { title: { text: "V [%]" } } },
     { type: "contour", x: s.frequency, y: s.damping, z, showscale: false, hoverinfo: "skip",
       contours: { coloring: "lines", start: tol, end: tol, size: 1 },
       line: { color: "#fff", width: 1.5 }, name: "V = V_tol" },
-  ], { ...LAYOUT, xaxis: { title: "frequency [Hz]" }, yaxis: { title: "damping" },
+  ], { ...LAYOUT, xaxis: { title: { text: "frequency [Hz]" } },
+       yaxis: { title: { text: "damping" } },
        shapes: [{ type: "rect", x0: flo, x1: fhi, y0: zlo, y1: zhi,
                   line: { color: "#ff0", width: 2 } }] }, CONFIG);
 }
@@ -282,13 +291,15 @@ function drawResponse(data) {
   const traces = data.response.traces.map((r, i) => ({
     x: r.time, y: r.output.map((v) => (v === null ? null : scale * v)), mode: "lines",
     name: r.name, line: { color: i === 0 ? "#999" : COLORS[(i - 1) % COLORS.length] } }));
-  Plotly.react("plot-response", traces, { ...LAYOUT, xaxis: { title: "time [s]" },
-    yaxis: { title: crane ? "swing θx [deg]" : "output" } }, CONFIG);
+  Plotly.react("plot-response", traces, { ...LAYOUT, xaxis: { title: { text: "time [s]" } },
+    yaxis: { title: { text: crane ? "swing θx [deg]" : "output" } } }, CONFIG);
 }
 
 const fmt = (v, digits = 3) => (v === null || v === undefined ? "—"
   : Number(v).toPrecision(digits));
 
+// not settled within the simulated window: say how long was looked at
+const settled = (t, window) => (t === null ? `> ${fmt(window)}` : fmt(t));
 const deg = (v) => (v === null ? null : v * 180 / Math.PI);
 const COLUMNS = [
   ["shaper", (m) => m.name],
@@ -303,9 +314,9 @@ const COLUMNS = [
   ["shaped step overshoot [%]", (m) => fmt(100 * m.shaped_step.overshoot, 2)],
 ];
 const RESPONSE_COLUMNS = {
-  step: [["response settles 1 % [s]", (r) => fmt(r.settling_time)],
+  step: [["response settles 1 % [s]", (r, w) => settled(r.settling_time, w)],
          ["response overshoot [%]", (r) => fmt(100 * r.overshoot, 2)]],
-  crane: [["payload settles [s]", (r) => fmt(r.settling_time)],
+  crane: [["payload settles [s]", (r, w) => settled(r.settling_time, w)],
           ["max swing [deg]", (r) => fmt(deg(r.max_swing))],
           ["residual swing [deg]", (r) => fmt(deg(r.residual_swing), 2)],
           ["distance error [mm]", (r) => fmt(1000 * r.distance_error, 2)]],
@@ -317,7 +328,7 @@ function drawTable(data) {
     ...extra.map((c) => c[0])].map((h) => `<th>${h}</th>`).join("");
   const rows = data.shapers.map((s, i) => {
     const m = s.metrics;
-    const cells = [...COLUMNS.map((c) => c[1](m)), ...extra.map((c) => c[1](m.response))];
+    const cells = [...COLUMNS.map((c) => c[1](m)), ...extra.map((c) => c[1](m.response, data.response.window))];
     const tr = document.createElement("tr");
     const radio = Object.assign(document.createElement("input"),
       { type: "radio", name: "chosen", checked: i === data.surface.shaper });
@@ -329,8 +340,9 @@ function drawTable(data) {
     return tr;
   });
   $("metrics").tBodies[0].replaceChildren(...rows);
-  $("notes").replaceChildren(...data.shapers.filter((s) => s.metrics.note).map((s) =>
-    Object.assign(document.createElement("li"), { textContent: `${s.metrics.name}: ${s.metrics.note}` })));
+  const notes = data.shapers.filter((s) => s.metrics.note).map((s) => Object.assign(
+    document.createElement("li"), { textContent: `${s.metrics.name}: ${s.metrics.note}` }));
+  $("notes").replaceChildren(...notes);
 }
 
 function render(data) {
