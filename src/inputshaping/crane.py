@@ -447,37 +447,50 @@ def _last_moving(speed: NDArray[np.float64]) -> NDArray[np.int64]:
     return np.maximum((np.arange(1, speed.shape[-1] + 1) * moving).max(axis=-1) - 1, 0)
 
 
-def _metrics(t: NDArray[np.float64], last: NDArray[np.int64], theta: NDArray[np.float64], *,
-             trolley: NDArray[np.float64], payload_h: NDArray[np.float64],
-             target: NDArray[np.float64], tol: float,
+_CHUNK = 128  # samples per block of the metrics pass (the blocks stay in cache)
+
+
+def _metrics(t: NDArray[np.float64], last: NDArray[np.int64], states: NDArray[np.float64], *,
+             rope: NDArray[np.float64], target: NDArray[np.float64], tol: float,
              hold: NDArray[np.int64]) -> dict[str, NDArray[np.float64]]:
-    """Swing and settling metrics of time-major series ``(n, 2, B)``; `last` (B,) ends the move.
+    """Swing and settling metrics of time-major states ``(n, 8, B)`` and rope ``(n, B)``.
 
-    Settled means inside `tol` from some sample to the end, and for at least `hold` (B,)
-    samples (a swing period), so a payload passing the target at the end does not count.
+    `last` (B,) is the last sample of the move. Settled means inside `tol` of `target` (B, 2)
+    from some sample to the end, and for at least `hold` (B,) samples (a swing period), so a
+    payload passing the target at the end does not count. One pass over blocks of samples.
     """
-    n = t.size
-    during = np.arange(n)[:, None, None] <= last[None, None, :]
-    abs_th = np.abs(theta)
-    # |angle| >= 0, so masking by multiplication leaves the maxima unchanged (and is fast)
-    max_during = (abs_th * during).max(axis=0)
-    residual = (abs_th * ~during).max(axis=0)
+    n, _, bsz = states.shape
+    max_during, residual = np.zeros((2, bsz)), np.zeros((2, bsz))
+    overshoot = np.zeros(bsz)
+    out_trolley, out_payload = np.zeros(bsz, dtype=np.int64), np.zeros(bsz, dtype=np.int64)
     dist = np.hypot(target[:, 0], target[:, 1])
-    direction = target / np.where(dist > 0, dist, 1.0)[:, None]
-    dx, dy = payload_h[:, 0] - target[:, 0], payload_h[:, 1] - target[:, 1]
-    overshoot = np.maximum((dx * direction[:, 0] + dy * direction[:, 1]).max(axis=0), 0.0)
-    index = np.arange(1, n + 1)[:, None]
+    ux, uy = target[:, 0] / np.where(dist > 0, dist, 1.0), target[:, 1] / np.where(dist > 0,
+                                                                                 dist, 1.0)
+    tol2 = tol * tol
+    for c0 in range(0, n, _CHUNK):
+        blk = states[c0:c0 + _CHUNK]
+        index = np.arange(c0 + 1, c0 + blk.shape[0] + 1)[:, None]
+        during = (index <= last + 1)[:, None, :]
+        abs_th = np.abs(blk[:, 2:4])
+        # |angle| >= 0, so masking by multiplication leaves the maxima unchanged (and is fast)
+        np.maximum(max_during, (abs_th * during).max(axis=0), out=max_during)
+        np.maximum(residual, (abs_th * ~during).max(axis=0), out=residual)
+        sy, rl = np.sin(blk[:, 3]), rope[c0:c0 + _CHUNK]
+        dx = blk[:, 0] + rl * np.sin(blk[:, 2]) * np.cos(blk[:, 3]) - target[:, 0]
+        dy = blk[:, 1] + rl * sy - target[:, 1]
+        np.maximum(overshoot, (dx * ux + dy * uy).max(axis=0), out=overshoot)
+        np.maximum(out_payload, (index * (dx * dx + dy * dy > tol2)).max(axis=0), out=out_payload)
+        ex, ey = blk[:, 0] - target[:, 0], blk[:, 1] - target[:, 1]
+        np.maximum(out_trolley, (index * (ex * ex + ey * ey > tol2)).max(axis=0), out=out_trolley)
 
-    def settled(ex: NDArray[np.float64], ey: NDArray[np.float64]) -> NDArray[np.float64]:
-        first_in = (index * (ex * ex + ey * ey > tol * tol)).max(axis=0)  # after the last out
+    def settled(first_in: NDArray[np.int64]) -> NDArray[np.float64]:
         ok = (first_in == 0) | (n - first_in >= hold)
         return np.where(ok, t[np.minimum(first_in, n - 1)], np.inf)
 
     return {"command_end": t[last], "max_swing_x": max_during[0], "max_swing_y": max_during[1],
             "residual_swing_x": residual[0], "residual_swing_y": residual[1],
-            "payload_overshoot": overshoot,
-            "finish_time": settled(trolley[:, 0] - target[:, 0], trolley[:, 1] - target[:, 1]),
-            "settle_time": settled(dx, dy)}
+            "payload_overshoot": overshoot, "finish_time": settled(out_trolley),
+            "settle_time": settled(out_payload)}
 
 
 @dataclass(frozen=True, eq=False, repr=False)
@@ -870,10 +883,8 @@ def simulate_crane(crane: Crane2D, velocity_x: ArrayLike, velocity_y: ArrayLike 
     if force_drive:
         force = (kpa[:, None] * (cmd.position - y[0:2]) + kda[:, None] * (cmd.velocity - y[4:6]))
     target = cmd.position[:, -1]
-    m = _metrics(t, _last_moving(np.abs(cmd.velocity).max(axis=0)[None]), y[2:4].T[:, :, None],
-                 trolley=y[0:2].T[:, :, None],
-                 payload_h=_payload(y[0:2], y[2:4], rl)[0:2].T[:, :, None],
-                 target=target[None], tol=tol,
+    m = _metrics(t, _last_moving(np.abs(cmd.velocity).max(axis=0)[None]), y.T[:, :, None],
+                 rope=rl[:, None], target=target[None], tol=tol,
                  hold=np.array([_period_samples(longest, crane.gravity, fs)]))
     return CraneResponse(t, cmd.velocity, y[0:2], y[4:6], y[2:4], y[6:8], rl, rd, force, crane,
                          model, drive, (float(target[0]), float(target[1])), tol,
@@ -882,8 +893,7 @@ def simulate_crane(crane: Crane2D, velocity_x: ArrayLike, velocity_y: ArrayLike 
 
 def _kinematic_rk4(out: NDArray[np.float64], acc: NDArray[np.float64], fs: float, *,
                    substeps: int, g: Any, length: NDArray[np.float64],
-                   hoist: tuple[NDArray[np.float64], ...] | None,
-                   model: str) -> NDArray[np.float64] | None:
+                   hoist: tuple[NDArray[np.float64], ...] | None, model: str) -> None:
     """RK4 of the swing under a piecewise-constant trolley acceleration, in place.
 
     `out` is the time-major state ``(n, 8, B)`` with the swing of row 0 set; `acc` is
@@ -896,7 +906,7 @@ def _kinematic_rk4(out: NDArray[np.float64], acc: NDArray[np.float64], fs: float
     (``(sin th)' = cos(th) th'``, ``(cos th)' = -sin(th) th'``) instead of evaluated at every
     stage: the same solution, without the trigonometric functions that would dominate the
     cost. This loop is what batch simulation spends its time on, hence the few array
-    operations. Returns ``(sx, sy, cx, cy)`` at the samples, ``(n, 4, B)`` (None if linear).
+    operations.
     """
     n = acc.shape[0] + 1
     h = 1.0 / (fs * substeps)
@@ -905,9 +915,6 @@ def _kinematic_rk4(out: NDArray[np.float64], acc: NDArray[np.float64], fs: float
     th0 = out[0, 2:4]
     y = np.concatenate([th0, out[0, 6:8]] if linear else
                        [th0, out[0, 6:8], np.sin(th0), np.cos(th0)])
-    trig = None if linear else np.empty((n, 4, y.shape[1]))
-    if trig is not None:
-        trig[0] = y[4:8]
 
     def f(y: NDArray[np.float64], axs: Any, ays: Any, gl: Any, dlr: Any) -> Any:
         k = np.empty_like(y)
@@ -954,9 +961,6 @@ def _kinematic_rk4(out: NDArray[np.float64], acc: NDArray[np.float64], fs: float
             y = y + sixth * (k1 + 2.0 * (k2 + k3) + k4)
         out[k + 1, 2:4] = y[0:2]
         out[k + 1, 6:8] = y[2:4]
-        if trig is not None:
-            trig[k + 1] = y[4:8]
-    return trig
 
 
 def simulate_crane_batch(cranes: Crane2D | Sequence[Crane2D], velocity_x: Any,
@@ -1113,10 +1117,9 @@ def simulate_crane_batch(cranes: Crane2D | Sequence[Crane2D], velocity_x: Any,
     if drive == "kinematic":
         # the trolley is known exactly; only the swing is integrated (a lean loop: speed)
         g = p.g if np.ptp(p.g) > 0 else float(p.g[0])
-        trig = _kinematic_rk4(out, acc, fs, substeps=substeps, g=g, length=l0,
+        _kinematic_rk4(out, acc, fs, substeps=substeps, g=g, length=l0,
                               hoist=(l0, l1, h0, hd) if hoisting else None, model=model)
     else:
-        trig = None
         pos, v = pos.copy(), v.copy()  # the commands; out[:, 0:2] and [:, 4:6] get the states
         out[0, 0:2], out[0, 4:6] = 0.0, 0.0
         s = out[0].copy()
@@ -1140,12 +1143,7 @@ def simulate_crane_batch(cranes: Crane2D | Sequence[Crane2D], velocity_x: Any,
         force = (kpa[None] * (pos - out[:, 0:2]) + kda[None] * (v - out[:, 4:6])).transpose(2, 1,
                                                                                             0)
     target = prows[:, :, -1].T.copy()
-    if trig is None:
-        sx, sy, cy = np.sin(out[:, 2]), np.sin(out[:, 3]), np.cos(out[:, 3])
-    else:
-        sx, sy, cy = trig[:, 0], trig[:, 1], trig[:, 3]
-    payload_h = np.stack([out[:, 0] + rl * sx * cy, out[:, 1] + rl * sy], axis=1)
-    m = _metrics(t, last, out[:, 2:4], trolley=out[:, 0:2], payload_h=payload_h,
+    m = _metrics(t, last, out, rope=rl,
                  target=target, tol=tol,
                  hold=_period_samples(np.maximum(l0, l1), col[4], fs))
     return CraneBatchResponse(t, out.transpose(2, 1, 0), command, rl.T, rd.T,
