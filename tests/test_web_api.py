@@ -107,6 +107,17 @@ def test_analyze_matches_the_library(client):
     assert traces[0]["settling_time"] is None or traces[0]["settling_time"] > 1.0
 
 
+@pytest.mark.parametrize("definition", ["eq1", "ratio"])
+def test_definition_is_passed_to_the_library(client, definition):
+    f, z = 2.0, 0.1
+    data = analyze(client, system={"frequency": f, "damping": z}, definition=definition,
+                   shapers=[{"kind": "zvd"}], grid={"curve": 101}).json()
+    assert data["definition"] == definition
+    freq = np.array(data["frequency"])
+    expected = ish.residual_vibration(ish.zvd(f, z), freq, z, definition=definition)
+    np.testing.assert_allclose(data["shapers"][0]["frequency_curve"], expected, atol=1e-15)
+
+
 def test_response_is_the_library_simulation(client):
     data = analyze(client, system={"frequency": 1.0, "damping": 0.1},
                    shapers=[{"kind": "zvd"}], grid={"response_samples": 300}).json()
@@ -239,6 +250,8 @@ BAD = [
     ({"system": {"kind": "crane", "rope_length": 0.01},
       "shapers": [{"kind": "cheby2", "params": {"fs": 50}}]}, "shapers[0]"),
     ({"system": {"kind": "boat"}}, "system.kind"),
+    ({"definition": "peak"}, "definition"),
+    ({"definition": "eq1", "shapers": [{"kind": "zv"}, {"kind": "cheby2"}]}, "definition"),
     ({"box": {"rope_length": [0.5, 1.0]}}, "box.rope_length"),
     ({"system": {"kind": "crane", "rope_length": -1}}, "system.rope_length"),
     ({"system": {"kind": "crane"}, "box": {"rope_length": [1.0, 0.5]}}, "box.rope_length"),

@@ -165,9 +165,9 @@ def _is_impulse(shaper: Any) -> bool:
     return hasattr(shaper, "times") and hasattr(shaper, "amplitudes")
 
 
-def _band(shaper: Any, ctx: Context, along: str) -> dict[str, Any]:
+def _band(shaper: Any, ctx: Context, along: str, definition: str) -> dict[str, Any]:
     band = sensitivity.robust_band(shaper, ctx.frequency, ctx.damping, ctx.vtol, along=along,
-                                   max_scale=BAND_MAX_SCALE)
+                                   definition=definition, max_scale=BAND_MAX_SCALE)
     return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
             for k, v in asdict(band).items()}
 
@@ -295,20 +295,22 @@ def _crane_response(shapers: Sequence[Any], move: Move) -> dict[str, Any]:
             "traces": traces}
 
 
-def _summary(shaper: Any, ctx: Context, response: Mapping[str, Any]) -> dict[str, Any]:
+def _summary(shaper: Any, ctx: Context, response: Mapping[str, Any],
+             definition: str) -> dict[str, Any]:
     fr, zr = ctx.frequency_range, ctx.damping_range
     box = sensitivity.sensitivity_surface(shaper, np.linspace(*fr, BOX_POINTS),
-                                          np.linspace(*zr, BOX_POINTS))
+                                          np.linspace(*zr, BOX_POINTS), definition=definition)
     costs = step_costs(shaper)
     return {
         "name": shaper.name,
         "n_impulses": shaper.n_impulses if _is_impulse(shaper) else None,
         "duration": shaper.duration if _is_impulse(shaper) else None,
-        "residual_nominal": float(sensitivity.residual_vibration(shaper, ctx.frequency,
-                                                                 ctx.damping)),
-        "band_frequency": _band(shaper, ctx, "frequency"),
-        "band_diagonal": _band(shaper, ctx, "diagonal"),
-        "robust_area_box": sensitivity.robust_area(shaper, fr, zr, ctx.vtol, n=BOX_POINTS),
+        "residual_nominal": float(sensitivity.residual_vibration(
+            shaper, ctx.frequency, ctx.damping, definition=definition)),
+        "band_frequency": _band(shaper, ctx, "frequency", definition),
+        "band_diagonal": _band(shaper, ctx, "diagonal", definition),
+        "robust_area_box": sensitivity.robust_area(shaper, fr, zr, ctx.vtol, n=BOX_POINTS,
+                                                   definition=definition),
         "worst_in_box": float(box.vibration.max()),
         "shaped_step": {"settling_1pct": costs.settling_1pct,
                         "settling_01pct": costs.settling_01pct, "overshoot": costs.overshoot,
@@ -339,38 +341,48 @@ def _shape_picture(shaper: Any, frequencies: NDArray[np.float64]) -> dict[str, A
 
 
 def analyze(ctx: Context, specs: Sequence[Mapping[str, Any]], shapers: Sequence[Any],
-            grids: Grids, *, selected: Any, move: Move | None = None) -> dict[str, Any]:
+            grids: Grids, *, selected: Any, move: Move | None = None,
+            definition: Any = "auto") -> dict[str, Any]:
     """Everything the page plots and tabulates for the designed `shapers`.
 
     The time response is the step response of the nominal mode, or with `move` the crane's
-    swing during a shaped trapezoidal move.
+    swing during a shaped trapezoidal move. `definition` is the residual vibration's (see
+    :mod:`inputshaping.sensitivity`): "auto" is eq. (1) for impulse shapers, |H| for IIR ones.
     """
     with field("selected"):
         sel = check.integer("selected", selected, 0, len(shapers) - 1)
+    with field("definition"):
+        definition = check.choice("definition", definition, ("auto", "eq1", "ratio"))
+    iir = [i for i, s in enumerate(shapers) if not _is_impulse(s)]
+    if definition == "eq1" and iir:
+        raise FieldError("definition", f"'eq1' is referred to the last impulse and "
+                         f"shapers[{iir[0]}] is an IIR filter: use 'ratio' or 'auto'")
     f = _frequency_axis(ctx, grids.curve)
     s = _scale_axis(ctx, grids.curve)
     response = (_response(ctx, shapers, grids.response_samples) if move is None
                 else _crane_response(shapers, move))
     surf_f = _frequency_axis(ctx, grids.surface_frequencies)
     surf_z = _damping_axis(ctx, grids.surface_dampings)
-    surface = sensitivity.sensitivity_surface(shapers[sel], surf_f, surf_z)
+    surface = sensitivity.sensitivity_surface(shapers[sel], surf_f, surf_z,
+                                              definition=definition)
     items = []
     for spec, shaper, trace in zip(specs, shapers, response["traces"][1:], strict=True):
         kind = kind_of(spec)
         items.append({
             "kind": kind.name, "family": kind.family, "label": kind.label,
             "shaper": schema.to_dict(shaper),
-            "metrics": _summary(shaper, ctx, trace),
+            "metrics": _summary(shaper, ctx, trace, definition),
             "frequency_curve": floats(sensitivity.sensitivity_curve(
-                shaper, f, ctx.damping).vibration),
+                shaper, f, ctx.damping, definition=definition).vibration),
             "diagonal_curve": floats(sensitivity.diagonal_curve(
-                shaper, ctx.frequency, ctx.damping, s).vibration),
+                shaper, ctx.frequency, ctx.damping, s, definition=definition).vibration),
             **_shape_picture(shaper, f),
         })
     return {
         "nominal": {"frequency": ctx.frequency, "damping": ctx.damping},
         "box": {"frequency": list(ctx.frequency_range), "damping": list(ctx.damping_range)},
         "vtol": ctx.vtol,
+        "definition": definition,
         "frequency": floats(f),
         "scale": floats(s),
         "shapers": items,

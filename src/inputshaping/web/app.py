@@ -112,6 +112,8 @@ class AnalyzeIn(DesignIn):
     """Shapers to design and compare."""
 
     selected: int = Field(0, description="index of the shaper whose surface is drawn")
+    definition: str = Field("auto", description="residual vibration: 'auto' (eq. 1 for "
+                                                "impulse shapers, |H| for IIR), 'eq1', 'ratio'")
     grid: GridIn = GridIn()
     move: MoveIn = MoveIn()
 
@@ -293,7 +295,7 @@ def create_app() -> FastAPI:
         with slot():
             shapers = analysis.design(ctx, specs)
             return analysis.analyze(ctx, specs, shapers, grids, selected=body.selected,
-                                    move=move)
+                                    move=move, definition=body.definition)
 
     @app.post("/api/export")
     def export(body: ExportIn) -> Response:

@@ -98,6 +98,7 @@ function request() {
       : { frequency: [number("box-f-lo"), number("box-f-hi")],
           damping: [number("box-z-lo"), number("box-z-hi")] },
     vtol: number("vtol") / 100,
+    definition: $("definition").value,
     shapers,
     selected: Math.min(state.chosen, shapers.length - 1),
     ...(crane ? { move: { distance: number("distance"), max_velocity: number("max-velocity"),
@@ -374,6 +375,7 @@ async function start() {
                     "distance", "max-velocity", "max-acceleration"]) {
     $(id).addEventListener("input", schedule);
   }
+  $("definition").addEventListener("change", schedule);
   $("surface-kind").addEventListener("change", () => state.last && drawSurface(state.last));
   $("add-shaper").addEventListener("click", () => {
     if ($("shapers").children.length < state.catalog.limits.shapers[1]) {
