@@ -612,11 +612,6 @@ class _Verifier:
     def grids(self) -> list[tuple[NDArray[np.float64], ...]]:
         return [b.grid(*size) for b, size in zip(self.boxes, self.sizes, strict=True)]
 
-    def grid_worst(self, shaper: Any) -> float:
-        """Worst V on the grid points only."""
-        f, z = (np.concatenate(c) for c in zip(*self.grids(), strict=True))
-        return float(np.max(_vibration(shaper, f, z)))
-
     def worst(self, shaper: Any) -> tuple[float, tuple[float, float], NDArray[np.float64]]:
         """Worst V, where it is, and every refined local maximum (rows of f, z, V)."""
         found = []
