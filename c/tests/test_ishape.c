@@ -61,6 +61,17 @@ static void test_digital_checks(void)
           "buffer_len == max delay", "digital init");
     check(ishape_digital_step_f64(&s, 3.5) == 3.5, "failed init passes input through",
           "digital init");
+    {
+        const double x[3] = {1.0, -2.0, 0.5};
+        double y[3] = {0.0, 0.0, 0.0};
+        ishape_digital_process_f64(&s, x, y, 3u);
+        check(y[0] == 1.0 && y[1] == -2.0 && y[2] == 0.5, "failed init: process copies",
+              "digital init");
+        ishape_digital_process_f64(&s, NULL, y, 3u);
+        ishape_digital_process_f64(&s, x, NULL, 3u);
+        ishape_digital_process_f64(&s, x, y, 0u);
+        check(y[1] == -2.0, "NULL arrays and n = 0 are no-ops", "digital process");
+    }
     check(ishape_digital_init_f64(&s, d, g, 3u, buf, 10u) == ISHAPE_OK, "valid", "digital init");
     check(ishape_digital_reset_f64(&s, INFINITY) == ISHAPE_ERR_NONFINITE, "infinite x0",
           "digital reset");
@@ -85,6 +96,14 @@ static void test_sos_checks(void)
     check(ishape_sos_init_f64(&s, nan_sos, 1u, zi) == ISHAPE_ERR_NONFINITE, "NaN", "sos init");
     check(ishape_sos_step_f64(&s, -1.25) == -1.25, "failed init passes input through",
           "sos init");
+    {
+        const double x[2] = {4.0, -0.5};
+        double y[2] = {0.0, 0.0};
+        ishape_sos_process_f64(&s, x, y, 2u);
+        check(y[0] == 4.0 && y[1] == -0.5, "failed init: process copies", "sos init");
+        ishape_sos_process_f64(&s, NULL, y, 2u);
+        check(y[0] == 4.0, "NULL input is a no-op", "sos process");
+    }
     check(ishape_sos_init_f64(&s, integrator, 1u, zi) == ISHAPE_OK, "integrator", "sos init");
     check(ishape_sos_reset_f64(&s, 1.0) == ISHAPE_ERR_STEADY, "no steady state", "sos reset");
     check(ishape_sos_reset_f64(&s, 0.0) == ISHAPE_OK, "x0 = 0 always works", "sos reset");
