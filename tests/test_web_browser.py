@@ -96,6 +96,16 @@ def test_frequency_change_moves_the_zero(page):
     assert float(page.input_value("#box-f-lo")) == pytest.approx(1.6 * 3.3 / 2, rel=1e-3)
     s1, step = zero_of(traces(page, "plot-diagonal")[0])
     assert abs(s1 - 1.0) <= step
+    # bad input is shown, not drawn: the plots keep the last good answer
+    before = updates(page)
+    page.fill("#frequency", "-1")
+    page.wait_for_function("document.body.dataset.error", timeout=TIMEOUT)
+    status = page.inner_text("#status")
+    assert "system.frequency" in status
+    assert "> 0" in status
+    assert updates(page) == before
+    f2, step = zero_of(traces(page, "plot-frequency")[0])
+    assert abs(f2 - 3.3) <= step
 
 
 def test_switching_shapers(page):
@@ -114,16 +124,6 @@ def test_switching_shapers(page):
     assert traces(page, "plot-surface")[0]["type"] == "heatmap"
     page.select_option("#surface-kind", "surface")  # redrawn from the last answer
     assert traces(page, "plot-surface")[0]["type"] == "surface"
-
-
-def test_bad_input_is_shown_not_drawn(page):
-    before = updates(page)
-    page.fill("#frequency", "-1")
-    page.wait_for_function("document.body.dataset.error", timeout=TIMEOUT)
-    status = page.inner_text("#status")
-    assert "system.frequency" in status
-    assert "> 0" in status
-    assert updates(page) == before
 
 
 def test_download_round_trips_through_the_cli(page, tmp_path):
