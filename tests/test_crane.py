@@ -254,6 +254,9 @@ def test_metrics_and_plot(tmp_path):
     (lambda: simulate_crane(Crane2D(), [0, 1, 0], rope=0.5), "rope"),
     (lambda: simulate_crane_batch([Crane2D()] * 2, np.zeros((3, 5))), "scenarios"),
     (lambda: simulate_crane_batch(Crane2D(), [0, 1, 0], substeps=0), "substeps"),
+    (lambda: simulate_crane_batch(Crane2D(), np.zeros((3, 5)), np.zeros((2, 5))), "scenarios"),
+    (lambda: simulate_crane_batch(Crane2D(), [0, 1, 0], initial_swing=(1, 2, 3)),
+     "initial_swing"),
 ])
 def test_bad_input(call, match):
     with pytest.raises(ish.ParameterError, match=match):

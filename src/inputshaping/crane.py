@@ -1021,8 +1021,12 @@ def simulate_crane_batch(cranes: Crane2D | Sequence[Crane2D], velocity_x: Any,
     model, drive, fs, tol = _check_common(model, drive, fs, settle_tolerance)
     vx = _velocity_array("velocity_x", velocity_x, batch=True)
     vy = None if velocity_y is None else _velocity_array("velocity_y", velocity_y, batch=True)
-    b_cmd = max(vx.shape[0] if vx.ndim == 2 else 1,
-                vy.shape[0] if vy is not None and vy.ndim == 2 else 1)
+    rows_x = vx.shape[0] if vx.ndim == 2 else 1
+    rows_y = vy.shape[0] if vy is not None and vy.ndim == 2 else 1
+    if 1 not in (rows_x, rows_y) and rows_x != rows_y:
+        raise check.ParameterError(f"velocity_x and velocity_y must hold the same number of "
+                                   f"scenarios, got {rows_x} and {rows_y}")
+    b_cmd = max(rows_x, rows_y)
     if isinstance(cranes, Crane2D):
         crane_list = (cranes,)
     else:
@@ -1118,7 +1122,7 @@ def simulate_crane_batch(cranes: Crane2D | Sequence[Crane2D], velocity_x: Any,
         # the trolley is known exactly; only the swing is integrated (a lean loop: speed)
         g = p.g if np.ptp(p.g) > 0 else float(p.g[0])
         _kinematic_rk4(out, acc, fs, substeps=substeps, g=g, length=l0,
-                              hoist=(l0, l1, h0, hd) if hoisting else None, model=model)
+                       hoist=(l0, l1, h0, hd) if hoisting else None, model=model)
     else:
         pos, v = pos.copy(), v.copy()  # the commands; out[:, 0:2] and [:, 4:6] get the states
         out[0, 0:2], out[0, 4:6] = 0.0, 0.0
@@ -1137,7 +1141,7 @@ def simulate_crane_batch(cranes: Crane2D | Sequence[Crane2D], velocity_x: Any,
     if hoisting:
         rl, rd, _ = _quintic(t[:, None], l0, l1, h0, hd)
     else:
-        rl, rd = np.broadcast_to(l0, (n, bsz)), np.zeros((n, bsz))
+        rl, rd = np.broadcast_to(l0, (n, bsz)), np.broadcast_to(0.0, (n, bsz))
     force = None
     if drive == "force":
         force = (kpa[None] * (pos - out[:, 0:2]) + kda[None] * (v - out[:, 4:6])).transpose(2, 1,
