@@ -113,8 +113,9 @@ def _build_cheby2(a: argparse.Namespace) -> Any:
 
 
 def _cv_arguments(p: argparse.ArgumentParser) -> None:
-    _ei_arguments(p)
-    p.set_defaults(humps=1)
+    _mode_arguments(p)
+    p.add_argument("--vtol", type=float, default=0.05, help="hump height (default 0.05)")
+    p.add_argument("--humps", type=int, default=1, help="1 to 4 (default 1)")
     p.add_argument("--along", choices=("diagonal", "frequency"), default="diagonal",
                    help="measure the humps along the diagonal (default) or along frequency")
 
