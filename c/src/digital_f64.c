@@ -90,12 +90,98 @@ double ishape_digital_step_f64(ishape_digital_f64 *s, double x)
     return acc;
 }
 
-/* y[j] += g * b[j] for j < m: the tap-outer loop of process(), which vectorizes across samples. */
-static void add_tap(double *restrict y, const double *restrict b, double g, size_t m)
+/* Taps per pass over the output block: each pass loads and stores y once for up to four taps,
+ * adding them in tap order, so every sample's sum is still ((0 + t0) + t1) + ... as in step(). */
+#define GROUP 4u
+
+static void add4(double *restrict y, const double *b0, const double *b1, const double *b2,
+                 const double *b3, const double *g, size_t m)
 {
+    const double g0 = g[0], g1 = g[1], g2 = g[2], g3 = g[3];
     size_t j;
     for (j = 0u; j < m; ++j) {
-        y[j] += g * b[j];
+        y[j] = y[j] + g0 * b0[j] + g1 * b1[j] + g2 * b2[j] + g3 * b3[j];
+    }
+}
+
+static void add3(double *restrict y, const double *b0, const double *b1, const double *b2,
+                 const double *g, size_t m)
+{
+    const double g0 = g[0], g1 = g[1], g2 = g[2];
+    size_t j;
+    for (j = 0u; j < m; ++j) {
+        y[j] = y[j] + g0 * b0[j] + g1 * b1[j] + g2 * b2[j];
+    }
+}
+
+static void add2(double *restrict y, const double *b0, const double *b1, const double *g,
+                 size_t m)
+{
+    const double g0 = g[0], g1 = g[1];
+    size_t j;
+    for (j = 0u; j < m; ++j) {
+        y[j] = y[j] + g0 * b0[j] + g1 * b1[j];
+    }
+}
+
+static void add1(double *restrict y, const double *b0, const double *g, size_t m)
+{
+    const double g0 = g[0];
+    size_t j;
+    for (j = 0u; j < m; ++j) {
+        y[j] = y[j] + g0 * b0[j];
+    }
+}
+
+/* Add taps [first, first + nt) to y[0..c) for the inputs written at pos..pos+c-1. The tap's
+ * source run starts at (pos - delay) mod len and wraps at most once; the block is cut where any
+ * of the group's runs wraps, so every piece reads contiguous memory. */
+static void add_group(const ishape_digital_f64 *s, uint32_t pos, uint32_t first, uint32_t nt,
+                      double *y, size_t c)
+{
+    const uint32_t len = s->buffer_len;
+    uint32_t start[GROUP];
+    size_t cut[GROUP + 1u];
+    uint32_t n_cut = 0u, i, k;
+    size_t a = 0u;
+    for (k = 0u; k < nt; ++k) {
+        const uint32_t d = s->delays[first + k];
+        size_t wrap;
+        start[k] = pos >= d ? pos - d : pos + (len - d);
+        wrap = (size_t)(len - start[k]);
+        if (wrap < c) {
+            for (i = n_cut++; i > 0u && cut[i - 1u] > wrap; --i) {
+                cut[i] = cut[i - 1u];
+            }
+            cut[i] = wrap;
+        }
+    }
+    cut[n_cut++] = c;
+    for (i = 0u; i < n_cut; a = cut[i++]) {
+        const double *b[GROUP];
+        const double *g = s->gains + first;
+        const size_t m = cut[i] - a;
+        if (m == 0u) {
+            continue;
+        }
+        for (k = 0u; k < nt; ++k) {
+            const size_t at = (size_t)start[k] + a;
+            b[k] = s->buffer + (at >= len ? at - len : at);
+        }
+        switch (nt) {
+        case 4u:
+            add4(y + a, b[0], b[1], b[2], b[3], g, m);
+            break;
+        case 3u:
+            add3(y + a, b[0], b[1], b[2], g, m);
+            break;
+        case 2u:
+            add2(y + a, b[0], b[1], g, m);
+            break;
+        default:
+            add1(y + a, b[0], g, m);
+            break;
+        }
     }
 }
 
@@ -138,12 +224,9 @@ void ishape_digital_process_f64(ishape_digital_f64 *s, const double *x, double *
         for (j = 0u; j < c; ++j) {
             y[j] = 0.0;
         }
-        for (k = 0u; k < s->n_taps; ++k) {
-            const uint32_t d = s->delays[k];
-            const uint32_t start = pos >= d ? pos - d : pos + (len - d);
-            const size_t first = c < (size_t)(len - start) ? c : (size_t)(len - start);
-            add_tap(y, s->buffer + start, s->gains[k], first);
-            add_tap(y + first, s->buffer, s->gains[k], c - first);
+        for (k = 0u; k < s->n_taps; k += GROUP) {
+            const uint32_t nt = s->n_taps - k < GROUP ? s->n_taps - k : GROUP;
+            add_group(s, pos, k, nt, y, c);
         }
         s->pos = pos + (uint32_t)c == len ? 0u : pos + (uint32_t)c;
         x += c;
