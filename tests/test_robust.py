@@ -287,3 +287,15 @@ def test_robust_plot(box_result, tmp_path):
     path = tmp_path / "box.png"
     plot.save_figure(lambda ax: box_result.plot(ax=ax), path)
     assert path.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_cli_design_robust_two_boxes_table(capsys):
+    code, out, _ = run(capsys, "design", "robust", "--frequency-range", "2", "3",
+                       "--frequency-range", "9", "12", "--damping-range", "0", "0.02",
+                       "--damping-range", "0.02", "0.05")
+    assert code == 0
+    assert out.startswith("ROBUST:")
+    assert "shortest shaper found" in out
+    assert "named shapers placed for the box" in out
+    for name in ("ZVD", "EI3", "CV4"):
+        assert f"  {name} " in out
