@@ -113,7 +113,7 @@ def run(out: Path, *, max_velocity: float = 0.4, max_acceleration: float = 0.5,
             ref.angles - batch.angles[index[(nominal.rope_length, name)]]).max()))
 
     # residual swing over rope length (beyond the paper): a plot sweep and the paper's range
-    sweep_lengths = np.geomspace(0.2, 2.0, 25)
+    sweep_lengths = np.geomspace(0.3, 2.0, 21)
     range_lengths = np.linspace(ROPE_LENGTHS[-1], ROPE_LENGTHS[1], 13)
     all_lengths = np.concatenate([sweep_lengths, range_lengths])
     sweep_vel = [velocities[n] for _ in all_lengths for n in names]
