@@ -98,7 +98,7 @@ def main():
     print(f"load average at start: {os.getloadavg()[0]:.2f}")
     print(f"crane: {N} nonlinear moves of {DURATION:g} s at {FS:g} Hz, rope 0.3-1.2 m, "
           f"trolley following X and Y commands")
-    run_family("trapezoidal commands", (cranes, vx, vy), rng=rng, substeps_list=(None, 2))
+    run_family("trapezoidal commands", (cranes, vx, vy), rng=rng, substeps_list=(None, 1))
     cheby = cheby2_bandstop(4, 20.0, (0.38, 4.2), FS)
     sx = [shape_velocity(v, cheby, FS).velocity for v in vx]
     sy = [shape_velocity(v, cheby, FS).velocity for v in vy]
