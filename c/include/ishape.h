@@ -55,7 +55,8 @@ extern "C" {
 /*
  * Number of entries of a digital shaper's ring buffer for a longest delay max_delay and a block
  * of `block` samples per pass of process() (block >= 1). block = 1 is the minimum memory;
- * a block of 64 or more lets process() vectorize across samples. Example:
+ * process() vectorizes across samples in passes of min(block, 512) samples when block >= 16,
+ * and runs step() sample by sample below that. Example:
  *     static double buf[ISHAPE_DIGITAL_BUFFER_LEN(63u, 256u)];
  */
 #define ISHAPE_DIGITAL_BUFFER_LEN(max_delay, block) ((uint32_t)(max_delay) + (uint32_t)(block))
