@@ -100,6 +100,14 @@ def test_digital_output_matches_the_continuous_shaper(name):
 
 
 @pytest.mark.parametrize("backend", ["python", "c"])
+def test_a_steady_state_that_overflows_is_refused(backend):
+    near_dc_pole = SosShaper([1.0, 0.0, 0.0, 1.0, -1.0 + 2.0**-20, 0.0], FS)
+    s = StreamShaper(near_dc_pole, backend=backend, dtype="float32")
+    with pytest.raises(ish.ParameterError, match="non-finite"):
+        s.reset(3e38)
+
+
+@pytest.mark.parametrize("backend", ["python", "c"])
 def test_a_pole_at_dc_has_no_steady_state(backend):
     integrator = SosShaper([1.0, 0.0, 0.0, 1.0, -1.0, 0.0], FS)
     s = StreamShaper(integrator, backend=backend)

@@ -99,15 +99,16 @@ def _steady_state(sos: NDArray[Any], x0: Any) -> NDArray[Any]:
     if u == 0:
         return zi
     one = dtype(1)
-    for i, (b0, b1, b2, _, a1, a2) in enumerate(sos):
-        den = one + a1 + a2
-        if den == 0:
-            raise check.ParameterError(f"x0 must be 0: section {i} has a pole at z = 1, "
-                                       "so there is no steady state for a constant input")
-        y = u * ((b0 + b1 + b2) / den)
-        zi[i, 1] = b2 * u - a2 * y
-        zi[i, 0] = b1 * u - a1 * y + zi[i, 1]
-        u = y
+    with np.errstate(over="ignore", invalid="ignore"):     # overflow is reported below
+        for i, (b0, b1, b2, _, a1, a2) in enumerate(sos):
+            den = one + a1 + a2
+            if den == 0:
+                raise check.ParameterError(f"x0 must be 0: section {i} has a pole at z = 1, "
+                                           "so there is no steady state for a constant input")
+            y = u * ((b0 + b1 + b2) / den)
+            zi[i, 1] = b2 * u - a2 * y
+            zi[i, 0] = b1 * u - a1 * y + zi[i, 1]
+            u = y
     if not np.all(np.isfinite(zi)):
         raise check.ParameterError(f"x0 = {float(x0):g} gives a non-finite steady state")
     return zi
