@@ -100,6 +100,13 @@ def test_digital_output_matches_the_continuous_shaper(name):
 
 
 @pytest.mark.parametrize("backend", ["python", "c"])
+def test_overflow_gives_inf_like_ieee_arithmetic(backend):
+    gain_two = ish.DigitalShaper([0, 1], [2.0, 1.0], FS)
+    s = StreamShaper(gain_two, backend=backend, dtype="float32")
+    assert s.process(np.full(3, 3e38, dtype=np.float32)).tolist() == [np.inf] * 3
+
+
+@pytest.mark.parametrize("backend", ["python", "c"])
 def test_a_steady_state_that_overflows_is_refused(backend):
     near_dc_pole = SosShaper([1.0, 0.0, 0.0, 1.0, -1.0 + 2.0**-20, 0.0], FS)
     s = StreamShaper(near_dc_pole, backend=backend, dtype="float32")

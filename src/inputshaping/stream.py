@@ -127,8 +127,9 @@ class _PythonDigital:
         m, n = self._history.size, x.size
         buf = np.concatenate([self._history, x])
         y = np.zeros(n, dtype=x.dtype)
-        for g, d in zip(self._gains, self._delays, strict=True):
-            y += g * buf[m - d:m - d + n]
+        with np.errstate(over="ignore", invalid="ignore"):   # IEEE results, as the C library
+            for g, d in zip(self._gains, self._delays, strict=True):
+                y += g * buf[m - d:m - d + n]
         self._history = buf[n:].copy()
         return y
 
