@@ -26,12 +26,12 @@ target_include_directories(ishape PUBLIC
 set_target_properties(ishape PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF
                                         POSITION_INDEPENDENT_CODE ON)
 if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
-  # No fused multiply-add: the results must equal the Python reference bit for bit.
   target_compile_options(ishape PRIVATE -Wall -Wextra -pedantic -Wshadow -Wconversion)
   if(ISHAPE_TESTS)
     target_compile_options(ishape PRIVATE -Werror)
   endif()
-  target_compile_options(ishape PUBLIC -ffp-contract=off)
+  # No fused multiply-add: the results must equal the Python reference bit for bit.
+  target_compile_options(ishape PRIVATE -ffp-contract=off)
   if(NOT CMAKE_BUILD_TYPE OR CMAKE_BUILD_TYPE STREQUAL "Release")
     target_compile_options(ishape PRIVATE -O3)
   endif()
