@@ -3,8 +3,8 @@
 Two filters: the 3-hump CV shaper at (4 Hz, 0.03) as a 16-tap digital shaper (round method,
 1 kHz), and the crane paper's Chebyshev II band-stop in SOS form (100 Hz). Baselines run in this
 process on the same input: scipy.signal.lfilter (FIR taps, or b/a), scipy.signal.sosfilt, and
-the numpy reference backend. "C library alone" calls the binding into a preallocated output;
-"C backend" is StreamShaper.process (input check, new output array). Each time is the best of
+the numpy reference backend. "out= given" writes into a preallocated array (what a firmware
+loop gets); without it each call allocates its output (page faults). Each time is the best of
 five runs (the machine may be shared).
 Targets from issue 6: SOS in C at least 3x sosfilt, the 16-tap shaper at least 100 M samples/s
 on one core.
@@ -22,38 +22,6 @@ import inputshaping as ish
 from inputshaping.stream import StreamShaper
 
 N = 10_000_000
-
-
-def raw_digital(cv: ish.DigitalShaper, x: np.ndarray, block: int) -> Callable[[], object]:
-    """The C library called directly into a preallocated output (what firmware gets)."""
-    from inputshaping._ishape_c import ffi, lib
-
-    delays = np.asarray(cv.delays, dtype=np.uint32)
-    gains = np.asarray(cv.gains, dtype=np.float64)
-    buf = np.zeros(cv.max_delay + block)
-    y = np.empty_like(x)
-    s = ffi.new("ishape_digital_f64 *")
-    lib.ishape_digital_init_f64(s, ffi.from_buffer("uint32_t[]", delays),
-                                ffi.from_buffer("double[]", gains), delays.size,
-                                ffi.from_buffer("double[]", buf), buf.size)
-    px, py = ffi.from_buffer("double[]", x), ffi.from_buffer("double[]", y)
-    keep = (delays, gains, buf, y)
-    return lambda: (lib.ishape_digital_process_f64(s, px, py, x.size), keep)
-
-
-def raw_sos(sos: np.ndarray, x: np.ndarray) -> Callable[[], object]:
-    """The C SOS cascade called directly into a preallocated output."""
-    from inputshaping._ishape_c import ffi, lib
-
-    coef = np.ascontiguousarray(sos, dtype=np.float64)
-    zi = np.zeros(2 * coef.shape[0])
-    y = np.empty_like(x)
-    s = ffi.new("ishape_sos_f64 *")
-    lib.ishape_sos_init_f64(s, ffi.from_buffer("double[]", coef), coef.shape[0],
-                            ffi.from_buffer("double[]", zi))
-    px, py = ffi.from_buffer("double[]", x), ffi.from_buffer("double[]", y)
-    keep = (coef, zi, y)
-    return lambda: (lib.ishape_sos_process_f64(s, px, py, x.size), keep)
 
 
 def best(fn: Callable[[], object], repeat: int = 5) -> float:
@@ -87,15 +55,16 @@ def main() -> None:
     assert np.array_equal(c_dig.process(x[:100_000]), py_dig.process(x[:100_000]))
     print(f"digital CV shaper: {cv.n_impulses} taps, longest delay {cv.max_delay} samples, "
           f"{N / 1e6:g} M samples")
-    rows = [("C library alone (float64)", best(raw_digital(cv, x, 4096))),
+    y = np.empty_like(x)
+    rows = [("C backend, out= given (float64)", best(lambda: c_dig.process(x, out=y))),
             ("C backend (float64)", best(lambda: c_dig.process(x))),
             ("C backend (float32)", best(lambda: c_dig32.process(x32))),
             ("python backend (numpy)", best(lambda: py_dig.process(x))),
             ("scipy.signal.lfilter (FIR taps)", best(lambda: signal.lfilter(fir, [1.0], x),
                                                      repeat=1))]
     times = report(rows, "scipy.signal.lfilter (FIR taps)")
-    rate = N / times["C library alone (float64)"] / 1e6
-    print(f"  target >= 100 M samples/s (the library alone): {rate:.0f} M samples/s, "
+    rate = N / times["C backend, out= given (float64)"] / 1e6
+    print(f"  target >= 100 M samples/s (into out=): {rate:.0f} M samples/s, "
           f"{'met' if rate >= 100 else 'MISSED'}")
 
     iir = ish.cheby2_bandstop(4, 20.0, (0.38, 4.2), fs=100.0)
@@ -107,17 +76,18 @@ def main() -> None:
                           signal.sosfilt(sos, x[:100_000]))
     print(f"\nChebyshev II band-stop (crane paper): {sos.shape[0]} sections, "
           f"{N / 1e6:g} M samples")
-    rows = [("C library alone (float64)", best(raw_sos(sos, x))),
+    rows = [("C backend, out= given (float64)", best(lambda: c_sos.process(x, out=y))),
             ("C backend (float64)", best(lambda: c_sos.process(x))),
             ("C backend (float32)", best(lambda: c_sos32.process(x32))),
             ("scipy.signal.sosfilt", best(lambda: signal.sosfilt(sos, x))),
             ("scipy.signal.lfilter (b, a)", best(lambda: signal.lfilter(b, a, x)))]
     times = report(rows, "scipy.signal.sosfilt")
-    ratio = times["scipy.signal.sosfilt"] / times["C backend (float64)"]
+    ratio = times["scipy.signal.sosfilt"] / times["C backend, out= given (float64)"]
     one = StreamShaper(ish.iir.SosShaper(sos[:1], 100.0), backend="c")
-    t_one = best(lambda: one.process(x))
+    t_one = best(lambda: one.process(x, out=y))
     print(f"  target >= 3x sosfilt: {ratio:.2f}x, {'met' if ratio >= 3 else 'MISSED'}")
-    print(f"  one section alone takes {t_one * 1e3:.1f} ms: the DF2T recurrence (add, multiply, "
+    print(f"  one section alone (out= given) takes {t_one * 1e3:.1f} ms: the DF2T recurrence "
+          "(add, multiply, "
           "subtract, add per sample, in sosfilt's order, which bit-exactness keeps) bounds the "
           "rate, not the section count")
 

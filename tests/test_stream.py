@@ -57,6 +57,25 @@ def test_blocks_and_steps_equal_one_call(backend, cuts, block):
     assert np.array_equal([stepper.step(v) for v in COMMAND[:200]], whole[:200])
 
 
+@pytest.mark.parametrize("name", ["ei", "cheby2"])
+@pytest.mark.parametrize("backend", ["python", "c"])
+def test_out_in_place_and_preallocated(backend, name):
+    shaper = shapers()[name]
+    expected = StreamShaper(shaper, FS, backend=backend).process(COMMAND)
+    s = StreamShaper(shaper, FS, backend=backend)
+    buf = COMMAND.copy()
+    assert s.process(buf, out=buf) is buf
+    assert np.array_equal(buf, expected)
+    s = StreamShaper(shaper, FS, backend=backend)
+    out = np.empty_like(COMMAND)
+    assert s.process(COMMAND, out=out) is out
+    assert np.array_equal(out, expected)
+    with pytest.raises(ish.ParameterError, match="out must be a writable contiguous float64"):
+        s.process(COMMAND, out=np.empty(COMMAND.size, dtype=np.float32))
+    with pytest.raises(ish.ParameterError, match="not overlap"):
+        s.process(buf[:-1], out=buf[1:])
+
+
 @pytest.mark.parametrize("backend", ["python", "c"])
 def test_sos_state_carries_over_like_sosfilt(backend):
     f = shapers()["cheby2"]

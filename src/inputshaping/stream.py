@@ -184,8 +184,8 @@ class _CFilter:
     def step(self, x: float) -> float:
         return float(self._step(self._s, x))
 
-    def process(self, x: NDArray[Any]) -> NDArray[Any]:
-        y = np.empty_like(x)
+    def process(self, x: NDArray[Any], out: NDArray[Any] | None) -> NDArray[Any]:
+        y = np.empty_like(x) if out is None else out
         self._process(self._s, self._ffi.from_buffer(f"{self._ctype}[]", x),
                       self._ffi.from_buffer(f"{self._ctype}[]", y), x.size)
         return y
@@ -314,12 +314,42 @@ class StreamShaper:
             return self._impl.step(value)
         return float(self._impl.process(np.array([value], dtype=self._dtype))[0])
 
-    def process(self, x: ArrayLike) -> NDArray[Any]:
+    def process(self, x: ArrayLike, out: NDArray[Any] | None = None) -> NDArray[Any]:
         """Shape a block of samples; returns an array of the same length in :attr:`dtype`.
 
         The result equals calling :meth:`step` on each sample in turn.
+
+        Parameters
+        ----------
+        x : array_like
+            1-D block of finite samples.
+        out : numpy.ndarray, optional
+            Where to write the result: a writable C-contiguous 1-D array of :attr:`dtype` and
+            the length of `x`; it may be `x` itself (in place), not a shifted view of it.
+            Saves allocating the output when streaming block after block.
+
+        Returns
+        -------
+        numpy.ndarray
+            The shaped block (`out` when given).
         """
         samples = _samples(x, self._dtype)
+        if out is not None:
+            if not (isinstance(out, np.ndarray) and out.dtype == self._dtype
+                    and out.shape == samples.shape and out.flags.c_contiguous
+                    and out.flags.writeable):
+                raise check.ParameterError(
+                    f"out must be a writable contiguous {self._dtype} array of shape "
+                    f"{samples.shape}")
+            if (np.may_share_memory(out, samples) and samples.size
+                    and out.ctypes.data != samples.ctypes.data):
+                raise check.ParameterError("out must be x itself or not overlap it")
         if samples.size == 0:
-            return samples
-        return self._impl.process(samples)
+            return samples if out is None else out
+        if self._backend == "c":
+            return self._impl.process(samples, out)
+        y = self._impl.process(samples)
+        if out is None:
+            return y
+        out[...] = y
+        return out
