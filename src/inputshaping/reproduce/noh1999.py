@@ -3,9 +3,9 @@
 Reproduces Fig. 4 (the trapezoidal velocity command and the shaped one) and Figs. 5-8 (payload
 swing in X and Y for the 1.2 m move, unshaped and shaped, rope lengths 0.8, 1.0, 0.6, 0.4 m, the
 nonlinear model with the trolley following the command), adds ZV, ZVD, EI and CV shapers designed
-for the nominal 0.8 m rope, a sweep of residual swing over rope length, and a claims table. The
-filter's own figures and eq. (14) come from :mod:`inputshaping.reproduce.noh1999_filter`, whose
-claims are merged in.
+for the nominal 0.8 m rope, a sweep of residual swing over rope length, a move with hoisting
+(0.8 -> 0.4 m), and a claims table. The filter's own figures and eq. (14) come from
+:mod:`inputshaping.reproduce.noh1999_filter`, whose claims are merged in.
 
 The paper does not print the velocity and acceleration limits: the defaults here are 0.4 m/s
 and 0.5 m/s^2 (a lab crane; the unshaped move then swings about 10 degrees), options of
@@ -26,7 +26,7 @@ from inputshaping import impulse, plot
 from inputshaping import sensitivity as sens
 from inputshaping._files import write_text
 from inputshaping.commands import shape_velocity, trapezoidal_velocity
-from inputshaping.crane import Crane2D, simulate_crane, simulate_crane_batch
+from inputshaping.crane import Crane2D, Hoist, simulate_crane, simulate_crane_batch
 from inputshaping.iir import cheby2_bandstop
 from inputshaping.reproduce import _claims, noh1999_filter
 from inputshaping.reproduce._claims import Claim
@@ -40,6 +40,7 @@ BAND = (0.38, 4.2)                           # Hz, stop band of the paper's filt
 ATTENUATION_DB = 20.0
 VTOL = 0.05
 DURATION = 20.0                              # s simulated: every command ends by ~12 s
+HOIST_TO = 0.4                               # m: rope shortened during the move
 SMALL_DEG = 0.5                              # "little residual swing" (our threshold)
 LARGE_DEG = 2.0                              # "large swing" unshaped (our threshold)
 
@@ -112,6 +113,26 @@ def run(out: Path, *, max_velocity: float = 0.4, max_acceleration: float = 0.5,
         check_err = max(check_err, float(np.abs(
             ref.angles - batch.angles[index[(nominal.rope_length, name)]]).max()))
 
+    # hoisting during the move (beyond the paper: the reason for the asymmetric band)
+    hoist = Hoist(nominal.rope_length, HOIST_TO, 0.0, (command.size - 1) / fs)
+    hoisted = simulate_crane_batch(nominal, [velocities[n] for n in names],
+                                   [velocities[n] for n in names], fs, hoists=hoist,
+                                   duration=DURATION, settle_tolerance=0.01)
+    hoist_res = {n: math.degrees(max(hoisted.metrics["residual_swing_x"][j],
+                                     hoisted.metrics["residual_swing_y"][j]))
+                 for j, n in enumerate(names)}
+
+    def draw_hoist(ax: Any) -> None:
+        for j, name in enumerate(names):
+            if name in ("unshaped", "Cheby2", "ZV", "CV"):
+                ax.plot(hoisted.time, np.degrees(hoisted.angles[j, 0]), label=name)
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel("swing θx [deg]")
+        ax.grid(True, alpha=0.3)
+        ax.set_title(f"Hoisting {nominal.rope_length:g} -> {HOIST_TO:g} m during the move")
+
+    plot.save_figure(draw_hoist, out / "hoist_swing.png", legend=True)
+
     # residual swing over rope length (beyond the paper): a plot sweep and the paper's range
     sweep_lengths = np.geomspace(0.3, 2.0, 21)
     range_lengths = np.linspace(ROPE_LENGTHS[-1], ROPE_LENGTHS[1], 13)
@@ -133,7 +154,7 @@ def run(out: Path, *, max_velocity: float = 0.4, max_acceleration: float = 0.5,
 
     claims = _crane_claims(rows, designed["Cheby2"], nominal,
                            worst=dict(zip(names, worst, strict=True)), check_err=check_err,
-                           moves=moves)
+                           moves=moves, hoist_res=hoist_res)
     filter_claims = _filter_claims(out)
     distances = "\n".join(
         f"| {n} | {m.shaped_distance:.9f} | {m.relative_error:.2e} | {m.added_time:.2f} |"
@@ -202,7 +223,7 @@ def _table_markdown(rows: list[dict[str, Any]]) -> str:
 
 def _crane_claims(rows: list[dict[str, Any]], cheby: Any, nominal: Crane2D, *,
                   worst: dict[str, float], check_err: float,
-                  moves: dict[str, Any]) -> list[Claim]:
+                  moves: dict[str, Any], hoist_res: dict[str, float]) -> list[Claim]:
     def residual(name: str) -> list[float]:
         return [math.degrees(max(r["residual_swing_x"], r["residual_swing_y"]))
                 for r in rows if r["shaper"] == name]
@@ -253,6 +274,12 @@ def _crane_claims(rows: list[dict[str, Any]], cheby: Any, nominal: Crane2D, *,
               "abs(H) = " + ", ".join(f"{x:.5f}" for x in h_pend)),
         Claim("The shaped command still moves the stated distance: Cheby2 relative error",
               "-", cheby_move.relative_error, "<= 1e-6", cheby_move.distance_ok),
+        Claim(f"Hoisting {nominal.rope_length:g} -> {HOIST_TO:g} m during the move (beyond "
+              f"the paper): residual swing [deg], Cheby2 smaller than every impulse shaper",
+              "hoisting motivates the band", hoist_res["Cheby2"], "< each of the others",
+              hoist_res["Cheby2"] < min(v for n, v in hoist_res.items()
+                                        if n not in ("Cheby2", "unshaped")),
+              ", ".join(f"{n} {v:.3f}" for n, v in hoist_res.items() if n != "Cheby2")),
         Claim("Batch RK4 integrator agrees with solve_ivp (max angle difference, rad)", "-",
               check_err, "<= 1e-6", check_err <= 1e-6),
     ]
