@@ -760,7 +760,7 @@ def simulate_crane(crane: Crane2D, velocity_x: ArrayLike, velocity_y: ArrayLike 
                    rope: Any = None, duration: float | None = None,
                    initial_swing: tuple[float, float] = (0.0, 0.0),
                    kp: Any = None, kd: Any = None, servo_frequency: float = 5.0,
-                   servo_damping: float = 1.0, settle_tolerance: float = 0.005,
+                   servo_damping: float = 1.0, settle_tolerance: float = 0.01,
                    rtol: float = 1e-10, atol: float = 1e-12) -> CraneResponse:
     """Simulate one crane move with ``scipy.integrate.solve_ivp`` (tight tolerances).
 
@@ -971,7 +971,7 @@ def simulate_crane_batch(cranes: Crane2D | Sequence[Crane2D], velocity_x: Any,
                          initial_swing: ArrayLike = (0.0, 0.0), kp: Any = None,
                          kd: Any = None, servo_frequency: float = 5.0,
                          servo_damping: float = 1.0,
-                         settle_tolerance: float = 0.005) -> CraneBatchResponse:
+                         settle_tolerance: float = 0.01) -> CraneBatchResponse:
     """Simulate many crane moves at once with a vectorized fixed-step RK4 integrator.
 
     All scenarios share one time grid; RK4 takes `substeps` steps per sample interval, aligned
