@@ -48,6 +48,14 @@ def test_page_and_static_files(client):
 def test_openapi_documents_every_endpoint(client):
     paths = client.get("/openapi.json").json()["paths"]
     assert {"/api/catalog", "/api/design", "/api/analyze", "/api/export"} <= set(paths)
+    assert set(paths["/api/analyze"]["post"]["responses"]) == {"200", "413", "422", "500",
+                                                               "503"}
+    page = client.get("/api")  # the same, as plain HTML that needs no CDN
+    assert page.status_code == 200
+    for path in ("/api/catalog", "/api/design", "/api/analyze", "/api/export"):
+        assert path in page.text
+    assert "<h3 id=AnalyzeIn>AnalyzeIn</h3>" in page.text
+    assert "residual vibration: &#x27;auto&#x27;" in page.text
 
 
 def test_catalog_lists_kinds_and_caps(client):

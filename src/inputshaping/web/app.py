@@ -1,6 +1,7 @@
 """The designer's ASGI app: the page, its static files and the JSON endpoints.
 
-Endpoints (documented with their schemas at ``/docs`` and ``/openapi.json``):
+Endpoints (documented with their schemas at ``/api`` (plain HTML, works offline), ``/docs``
+(FastAPI's Swagger page, whose assets come from a CDN) and ``/openapi.json``):
 
 ``GET /``
     The page (``static/index.html``); ``/static/app.js`` its script; ``/static/plotly.min.js``
@@ -26,6 +27,8 @@ Content-Length). Nothing from a request is written to disk.
 
 from __future__ import annotations
 
+import html
+import json
 import logging
 import re
 import threading
@@ -37,7 +40,7 @@ from typing import Any
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import FileResponse, JSONResponse, Response
+from fastapi.responses import FileResponse, HTMLResponse, JSONResponse, Response
 from fastapi.staticfiles import StaticFiles
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -137,6 +140,28 @@ _FILES = {"json": (".json", "application/json"), "c-header": (".h", "text/x-c"),
           "rrf": ("-m593.g", "text/plain")}
 
 
+class ErrorItem(BaseModel):
+    """One problem with a request."""
+
+    field: str = Field(description="the request field, e.g. 'shapers[1].params.vtol' "
+                                   "('' when none)")
+    message: str = Field(description="what is wrong and the allowed range")
+
+
+class ErrorOut(BaseModel):
+    """The body of every error answer."""
+
+    detail: list[ErrorItem]
+
+
+_ERRORS: dict[int | str, dict[str, Any]] = {
+    422: {"model": ErrorOut, "description": "bad input: the field and the allowed range"},
+    413: {"model": ErrorOut, "description": "request body too large (411: no Content-Length)"},
+    503: {"model": ErrorOut, "description": "busy: every compute slot stayed taken"},
+    500: {"model": ErrorOut, "description": "internal error (details in the server log only)"},
+}
+
+
 def _system(body: DesignIn | ExportIn, move: MoveIn | None = None) -> tuple[Any, Any]:
     """The design context and, for a crane, the move."""
     s, b = body.system, body.box
@@ -228,6 +253,53 @@ def _loc(loc: tuple[Any, ...]) -> str:
     return out or "body"
 
 
+def _type(prop: dict[str, Any]) -> str:
+    if "$ref" in prop:
+        return prop["$ref"].rsplit("/", 1)[-1]
+    if "anyOf" in prop:
+        return " | ".join(_type(p) for p in prop["anyOf"])
+    if prop.get("type") == "array":
+        return f"list[{_type(prop.get('items', {}))}]"
+    return str(prop.get("type", "any"))
+
+
+def _docs_page(spec: dict[str, Any]) -> str:
+    """The endpoints and their request fields as plain HTML (``/docs`` needs a CDN)."""
+    out = ["<!doctype html><meta charset=utf-8><title>inputshaping designer API</title>",
+           "<style>body{font:14px system-ui;margin:2em;max-width:60em}td,th{padding:2px 8px;"
+           "text-align:left;vertical-align:top}code{background:#f3f3f3}</style>",
+           f"<h1>{html.escape(spec['info']['title'])} API</h1>",
+           "<p>JSON in, JSON out; errors are <code>{\"detail\": [{\"field\": ..., "
+           "\"message\": ...}]}</code>. Machine-readable: <a href=/openapi.json>"
+           "/openapi.json</a>.</p>"]
+    for path, ops in spec["paths"].items():
+        for method, op in ops.items():
+            out.append(f"<h2><code>{method.upper()} {html.escape(path)}</code></h2>"
+                       f"<p>{html.escape(op.get('description', op.get('summary', '')))}</p>")
+            ref = (op.get("requestBody", {}).get("content", {}).get("application/json", {})
+                   .get("schema", {}).get("$ref"))
+            if ref:
+                body = ref.rsplit("/", 1)[-1]
+                out.append(f"<p>Body: <a href=#{body}>{body}</a></p>")
+            codes = ", ".join(f"{c}: {html.escape(r['description'])}"
+                              for c, r in op.get("responses", {}).items())
+            out.append(f"<p>Answers: {codes}</p>")
+    out.append("<h2>Objects</h2>")
+    for name, schema_ in spec.get("components", {}).get("schemas", {}).items():
+        if "properties" not in schema_ or name.endswith("ValidationError"):
+            continue
+        out.append(f"<h3 id={name}>{name}</h3><p>{html.escape(schema_.get('description', ''))}"
+                   "</p><table><tr><th>field</th><th>type</th><th>default</th><th></th></tr>")
+        for field_name, prop in schema_["properties"].items():
+            default = html.escape(json.dumps(prop["default"])) if "default" in prop else (
+                "required" if field_name in schema_.get("required", ()) else "")
+            out.append(f"<tr><td><code>{field_name}</code></td><td>{html.escape(_type(prop))}"
+                       f"</td><td>{default}</td>"
+                       f"<td>{html.escape(prop.get('description', ''))}</td></tr>")
+        out.append("</table>")
+    return "\n".join(out)
+
+
 def create_app() -> FastAPI:
     """Build the app (a new instance each call; it holds no state)."""
     app = FastAPI(title="inputshaping designer", version="1",
@@ -271,20 +343,24 @@ def create_app() -> FastAPI:
 
     app.mount("/static", StaticFiles(directory=STATIC), name="static")
 
+    @app.get("/api", include_in_schema=False)
+    def api_docs() -> HTMLResponse:
+        return HTMLResponse(_docs_page(app.openapi()))
+
     @app.get("/api/catalog")
     def catalog() -> dict[str, Any]:
         """The shapers on offer, their parameters and the caps on a request."""
         return {"shapers": [k.describe() for k in KINDS.values()],
                 "limits": {k: list(v) for k, v in analysis.LIMITS.items()}}
 
-    @app.post("/api/design")
+    @app.post("/api/design", responses=_ERRORS)
     def design(body: DesignIn) -> dict[str, Any]:
         """Design the shapers; each as the library's shaper JSON."""
         with slot():
             shapers = analysis.design(_context(body), _specs(body.shapers))
         return {"shapers": [schema.to_dict(s) for s in shapers]}
 
-    @app.post("/api/analyze")
+    @app.post("/api/analyze", responses=_ERRORS)
     def analyze(body: AnalyzeIn) -> dict[str, Any]:
         """Design and compare the shapers: curves, surface, responses and metrics."""
         ctx, move = _system(body, body.move)
@@ -297,7 +373,7 @@ def create_app() -> FastAPI:
             return analysis.analyze(ctx, specs, shapers, grids, selected=body.selected,
                                     move=move, definition=body.definition)
 
-    @app.post("/api/export")
+    @app.post("/api/export", responses=_ERRORS)
     def export(body: ExportIn) -> Response:
         """One shaper as a file to download: shaper JSON, C header or RepRapFirmware command."""
         from inputshaping import export as exporter
