@@ -6,9 +6,10 @@ few smooth pieces) and the same commands shaped by the paper's Chebyshev II filt
 acceleration changes at every sample, so solve_ivp restarts at every sample).
 
 The batch integrator's error is measured against a very tight solve_ivp reference on a
-subset; solve_ivp is then run at the loosest tolerance whose error is no larger, and the loop
-over the scenarios is timed (on a subset, extrapolated, if the whole loop would take too
-long). The machine's load is printed: on a shared 2-core machine both timings move with it.
+subset; solve_ivp is then run at the loosest tolerance (1-2-5 steps) whose error is no
+larger, and the loop over the scenarios is timed (on a subset, extrapolated, if the whole loop
+would take too long). The machine's load is printed: on a shared 2-core machine both timings
+move with it.
 """
 
 import os
@@ -40,7 +41,7 @@ def matched_loop(scen, idx, refs, err_batch):
     """The loosest solve_ivp tolerance as accurate as the batch, and the loop's time."""
     cranes, vx, vy = scen
     rtol, err = 1e-11, None
-    for tol in (1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11):
+    for tol in [m * 10.0**e for e in range(-5, -12, -1) for m in (5, 2, 1)]:
         err = max(np.abs(simulate_crane(cranes[i], vx[i], vy[i], FS, duration=DURATION,
                                         rtol=tol, atol=tol * 1e-2).angles - refs[i]).max()
                   for i in idx)
@@ -98,7 +99,7 @@ def main():
     print(f"load average at start: {os.getloadavg()[0]:.2f}")
     print(f"crane: {N} nonlinear moves of {DURATION:g} s at {FS:g} Hz, rope 0.3-1.2 m, "
           f"trolley following X and Y commands")
-    run_family("trapezoidal commands", (cranes, vx, vy), rng=rng, substeps_list=(None, 1))
+    run_family("trapezoidal commands", (cranes, vx, vy), rng=rng, substeps_list=(None, 2))
     cheby = cheby2_bandstop(4, 20.0, (0.38, 4.2), FS)
     sx = [shape_velocity(v, cheby, FS).velocity for v in vx]
     sy = [shape_velocity(v, cheby, FS).velocity for v in vy]

@@ -76,7 +76,7 @@ _DRIVES = ("kinematic", "force")
 # the command has ended once its speed stays below this fraction of its peak
 _END_FRACTION = 1e-3
 # largest phase advance w * h per step of the batch RK4 (error ~ (w h)^4 per radian of swing)
-_RK4_PHASE = 0.03
+_RK4_PHASE = 0.06
 
 
 @dataclass(frozen=True)
@@ -977,10 +977,10 @@ def simulate_crane_batch(cranes: Crane2D | Sequence[Crane2D], velocity_x: Any,
     All scenarios share one time grid; RK4 takes `substeps` steps per sample interval, aligned
     with the samples, so the piecewise-constant command acceleration never changes inside a
     step. The default `substeps` keeps the phase advance per step of the fastest dynamics
-    (shortest rope, or the servo for ``drive="force"``) below 0.03 rad; on 20 s moves with
-    swings of about 10 degrees that agrees with :func:`simulate_crane` to about 3e-8 rad
-    (ropes of 0.3-1.2 m at 100 Hz: 2 steps per sample). One step per sample (``substeps=1``)
-    is about twice as fast and still within 1e-6 rad there (measured 5e-7 rad).
+    (shortest rope, or the servo for ``drive="force"``) below 0.06 rad; on 20 s moves with
+    swings of about 10 degrees that agrees with :func:`simulate_crane` to better than 1e-6 rad
+    (measured 2.5e-7 to 6e-7 rad for ropes of 0.3-1.2 m at 100 Hz: one step per sample);
+    ``substeps=2`` takes twice as long and gives about 2e-8 rad.
 
     Parameters
     ----------
