@@ -74,8 +74,9 @@ def run_family(label, scen, *, rng, substeps_list):
                               atol=1e-14).angles for i in idx}
     print(f"{label}:")
     for substeps in substeps_list:
+        simulate_crane_batch(cranes[:50], vx[:50], vy[:50], FS, duration=DURATION)  # warm-up
         runs = []
-        for _ in range(3):  # the batch takes about a second: median of 3 against noise
+        for _ in range(3):  # the batch takes under a second: median of 3 against noise
             t0 = time.perf_counter()
             batch = simulate_crane_batch(cranes, vx, vy, FS, duration=DURATION,
                                          substeps=substeps)
