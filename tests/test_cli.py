@@ -118,3 +118,14 @@ def test_examples_run():
                               check=False, timeout=120)
         assert proc.returncode == 0, f"{script.name}: {proc.stderr}"
         assert proc.stdout.strip()
+
+
+def test_written_files_have_normal_permissions(tmp_path):
+    import os
+    import stat
+
+    ish.save(ish.zv(1.0), tmp_path / "a.json")
+    mode = stat.S_IMODE(os.stat(tmp_path / "a.json").st_mode)
+    umask = os.umask(0)
+    os.umask(umask)
+    assert mode == 0o666 & ~umask

@@ -105,6 +105,21 @@ def test_damped_ei_matches_published_curve_fit():
 def test_ei_without_solution_raises():
     with pytest.raises(ish.DesignError, match="no 2-hump EI"):
         ish.ei(1.0, 0.3, 0.2, 2)
+    with pytest.raises(ish.DesignError, match="too close to resolve"):
+        ish.ei(1.0, 0.0, 1e-9, 1)
+    for vtol in (1e-9, 1e-6, 0.9, 0.99):
+        for humps in (1, 2, 3):
+            try:
+                s = ish.ei(1.0, 0.05, vtol, humps)
+            except ish.DesignError:
+                continue
+            _check_ei(s, 1.0, 0.05, vtol, humps)
+
+
+@pytest.mark.parametrize("vtol", [1e-3, 1e-4])
+def test_small_vtol_solved_to_relative_accuracy(vtol):
+    for humps in (1, 2, 3):
+        _check_ei(ish.ei(2.0, 0.05, vtol, humps), 2.0, 0.05, vtol, humps)
 
 
 @pytest.mark.parametrize(("kwargs", "match"), [

@@ -156,6 +156,10 @@ def _features(a: NDArray[np.float64], t: NDArray[np.float64], c: complex,
     interior = np.arange(1, r.size - 1)
     minima = interior[(v[interior] <= v[interior - 1]) & (v[interior] < v[interior + 1])]
     zeros = minima[np.argsort(np.abs(r[minima] - 1.0))[: humps + 1]]
+    if zeros.size < humps + 1:
+        raise check.DesignError(
+            f"the {humps + 1} zeros of an EI shaper with this vtol are too close to resolve; "
+            "use a larger vtol (or zvd/zvdd, the limit of vtol -> 0)")
     zeros = np.sort(r[zeros])
     maxima = [float(r[lo + np.argmax(v[lo:hi])])
               for lo, hi in zip(np.searchsorted(r, zeros[:-1]), np.searchsorted(r, zeros[1:]),
@@ -163,8 +167,8 @@ def _features(a: NDArray[np.float64], t: NDArray[np.float64], c: complex,
     return zeros, np.array(maxima)
 
 
-def _ei_equations(humps: int, vtol: float, c: complex):
-    """Build the residual function of the EI constraints; unknown layout in the docstring."""
+def _ei_equations(humps: int, vtol: float, c: complex, scale: float = 1.0):
+    """Build the residual function of the EI constraints (hump rows multiplied by `scale`)."""
     m = humps + 2
     odd = humps % 2 == 1
     n_zero = humps + 1 - (0 if odd else 1)
@@ -187,7 +191,7 @@ def _ei_equations(humps: int, vtol: float, c: complex):
         hh, dh = _response(a, t, hump_r, c)
         return np.concatenate([
             [a.sum() - 1.0], hz.real, hz.imag,
-            np.abs(hh) ** 2 - vtol**2, 2.0 * (np.conj(hh) * dh).real,
+            (np.abs(hh) ** 2 - vtol**2) * scale, 2.0 * (np.conj(hh) * dh).real * scale,
         ])
 
     def pack(a, t, zeros, hump_r):
@@ -220,8 +224,10 @@ def _solve_ei(humps: int, vtol: float, damping: float):
         z = min(damping, z_done + step)
         residual, split, _ = _ei_equations(humps, vtol, complex(-z, math.sqrt(1 - z**2)))
         for method in ("hybr", "lm"):
-            sol = optimize.root(residual, x, method=method, options={"xtol": 1e-14})
-            res = float(np.max(np.abs(residual(sol.x))))
+            # trial points far off (negative frequencies) overflow; they just fail
+            with np.errstate(over="ignore", invalid="ignore"):
+                sol = optimize.root(residual, x, method=method, options={"xtol": 1e-14})
+                res = float(np.max(np.abs(residual(sol.x))))
             if res < 1e-10:
                 break
         if res < 1e-10:
@@ -231,8 +237,14 @@ def _solve_ei(humps: int, vtol: float, damping: float):
         elif step > 1e-3:
             step /= 2
         else:
-            break
-    return split(x), res
+            return split(x), res
+    # polish with the hump rows relative to vtol^2, so a small vtol is met to relative accuracy
+    residual, split, _ = _ei_equations(humps, vtol, complex(-z, math.sqrt(1 - z**2)),
+                                       1.0 / vtol**2)
+    with np.errstate(over="ignore", invalid="ignore"):
+        sol = optimize.root(residual, x, method="hybr", options={"xtol": 1e-14})
+        polished = float(np.max(np.abs(residual(sol.x))))
+    return split(sol.x), polished
 
 
 def ei(frequency: float, damping: float = 0.0, vtol: float = 0.05, humps: int = 1) -> Shaper:
@@ -274,10 +286,12 @@ def ei(frequency: float, damping: float = 0.0, vtol: float = 0.05, humps: int = 
     h = check.integer("humps", humps, 1, 3)
     (a, t, zeros, hump_r), res = _solve_ei(h, v, z)
     if not (res < 1e-9 and np.all(a > 0) and np.all(np.diff(t) > 0)
-            and np.all(np.diff(zeros) > 0)):
+            and np.all(np.diff(zeros) > 1e-6)):
         raise check.DesignError(
             f"no {h}-hump EI shaper found for damping={z:g}, vtol={v:g} "
-            f"(constraint residual {res:.2g}); try a smaller damping or vtol")
+            f"(constraint residual {res:.2g}); solutions exist for damping 0..0.3 "
+            "(0..0.2 for 3 humps) and vtol 0.01..0.2, except vtol near 0.2 at the largest "
+            "dampings")
     w = 2 * math.pi * f
     name = "EI" if h == 1 else f"EI{h}"
     return Shaper(a, t / w, name=name, design={
