@@ -317,3 +317,27 @@ def test_reproduction_noh1999(tmp_path):
     for name in ("fig4_command.png", "fig5a_x.png", "fig8b_y.png", "sweep_rope_length.png",
                  "report.md", "filter/fig3_frf.png"):
         assert (tmp_path / name).exists()
+
+
+@pytest.mark.parametrize("model", ["nonlinear", "linear"])
+@pytest.mark.parametrize("hoisting", [False, True])
+def test_batch_equations_equal_the_reference_ones(model, hoisting):
+    """The batch loop's rewritten equations (divided by l, sin/cos as states) match _swing."""
+    rng = np.random.default_rng(7)
+    c = Crane2D()
+    p = crane._params(c)
+    n = 200
+    th, w = rng.uniform(-1.2, 1.2, (2, n)), rng.uniform(-3, 3, (2, n))
+    acc = rng.uniform(-3, 3, (2, n))
+    length = rng.uniform(0.2, 2.0, n)
+    dl = rng.uniform(-0.5, 0.5, n) if hoisting else np.zeros(n)
+    y = np.concatenate([th, w] if model == "linear" else [th, w, np.sin(th), np.cos(th)])
+    k = crane._lean_rhs(y, (acc[0] / length, acc[1] / length), c.gravity / length,
+                        dl / length if hoisting else None, linear=model == "linear")
+    want = crane._swing(p, model, (th[0], th[1], w[0], w[1]), (acc[0], acc[1]),
+                        (length, dl, 0.0))
+    assert np.allclose(k[2:4], want, rtol=1e-12, atol=1e-12)
+    assert np.array_equal(k[0:2], w)
+    if model == "nonlinear":
+        assert np.allclose(k[4:6], np.cos(th) * w, rtol=1e-15)
+        assert np.allclose(k[6:8], -np.sin(th) * w, rtol=1e-15)

@@ -891,6 +891,35 @@ def simulate_crane(crane: Crane2D, velocity_x: ArrayLike, velocity_y: ArrayLike 
                          **{k: float(v[0]) for k, v in m.items()})
 
 
+def _lean_rhs(y: NDArray[np.float64], acc_over_l: tuple[Any, Any], g_over_l: Any,
+              dl_over_l: Any, *, linear: bool) -> NDArray[np.float64]:
+    """Derivative of the batch swing state (see :func:`_kinematic_rk4`).
+
+    `y` is ``(thx, thy, thx', thy')`` (linear) or ``(thx, thy, thx', thy', sx, sy, cx, cy)``
+    (nonlinear), each row ``(B,)``; accelerations and gravity come divided by ``l``, `dl_over_l`
+    is ``l' / l`` or None for a constant rope.
+    """
+    axs, ays = acc_over_l
+    gl = g_over_l
+    k = np.empty_like(y)
+    k[0:2] = y[2:4]
+    if linear:
+        k[2] = -(axs + gl * y[0])
+        k[3] = -(ays + gl * y[1])
+    else:
+        sx, sy, cx, cy = y[4], y[5], y[6], y[7]
+        wx = y[2]
+        a = sy * wx
+        k[2] = (2.0 * a * y[3] - cx * axs - gl * sx) / cy
+        k[3] = sy * (sx * axs - gl * cx - cy * wx * wx) - cy * ays
+        np.multiply(y[6:8], y[2:4], out=k[4:6])
+        np.multiply(y[4:6], y[2:4], out=k[6:8])
+        np.negative(k[6:8], out=k[6:8])
+    if dl_over_l is not None:
+        k[2:4] -= 2.0 * dl_over_l * y[2:4]
+    return k
+
+
 def _kinematic_rk4(out: NDArray[np.float64], acc: NDArray[np.float64], fs: float, *,
                    substeps: int, g: Any, length: NDArray[np.float64],
                    hoist: tuple[NDArray[np.float64], ...] | None, model: str) -> None:
@@ -917,23 +946,7 @@ def _kinematic_rk4(out: NDArray[np.float64], acc: NDArray[np.float64], fs: float
                        [th0, out[0, 6:8], np.sin(th0), np.cos(th0)])
 
     def f(y: NDArray[np.float64], axs: Any, ays: Any, gl: Any, dlr: Any) -> Any:
-        k = np.empty_like(y)
-        k[0:2] = y[2:4]
-        if linear:
-            k[2] = -(axs + gl * y[0])
-            k[3] = -(ays + gl * y[1])
-        else:
-            sx, sy, cx, cy = y[4], y[5], y[6], y[7]
-            wx = y[2]
-            a = sy * wx
-            k[2] = (2.0 * a * y[3] - cx * axs - gl * sx) / cy
-            k[3] = sy * (sx * axs - gl * cx - cy * wx * wx) - cy * ays
-            np.multiply(y[6:8], y[2:4], out=k[4:6])
-            np.multiply(y[4:6], y[2:4], out=k[6:8])
-            np.negative(k[6:8], out=k[6:8])
-        if dlr is not None:
-            k[2:4] -= 2.0 * dlr * y[2:4]
-        return k
+        return _lean_rhs(y, (axs, ays), gl, dlr, linear=linear)
 
     def scaled(t: float, k: int) -> tuple[Any, Any, Any, Any]:
         rope, dl, _ = _quintic(t, *hoist)
