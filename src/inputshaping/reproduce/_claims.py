@@ -31,8 +31,9 @@ def write(folder: Path, title: str, claims: list[Claim], sections: list[str]) ->
              "|---|---|---|---|---|"]
     for c in claims:
         note = f" ({c.note})" if c.note else ""
-        lines.append(f"| {c.claim}{note} | {_fmt(c.paper)} | {_fmt(c.ours)} | {c.tolerance} | "
-                     f"{'yes' if c.holds else '**no**'} |")
+        cells = [f"{c.claim}{note}", _fmt(c.paper), _fmt(c.ours), str(c.tolerance),
+                 "yes" if c.holds else "**no**"]
+        lines.append("| " + " | ".join(cell.replace("|", r"\|") for cell in cells) + " |")
     write_text(folder / "report.md", "\n".join([*lines, "", *sections]) + "\n")
 
 
