@@ -1,7 +1,8 @@
 """The ``inputshaping`` command.
 
-Verbs: ``design``, ``sensitivity``, ``reproduce``. Exit status 0 on success, 2 for a user error
-(one line on stderr, no traceback, no partial file), 1 for an internal failure.
+Verbs: ``design`` (zv, zvd, zvdd, ei, cv, robust, cheby2), ``sensitivity``, ``crane``,
+``export``, ``serve``, ``reproduce``. Exit status 0 on success, 2 for a user error (one line on
+stderr, no traceback, no partial file), 1 for an internal failure.
 """
 
 from __future__ import annotations
@@ -65,7 +66,7 @@ def emit_shaper(shaper: Any, args: argparse.Namespace,
             print(f"wrote {args.out}")
 
 
-# design verbs: name -> (add_arguments, build_shaper). Other modules' verbs are added below.
+# design verbs: name -> (add_arguments, build_shaper)
 DesignVerb = tuple[Callable[[argparse.ArgumentParser], None],
                    Callable[[argparse.Namespace], Any]]
 
