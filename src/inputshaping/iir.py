@@ -177,6 +177,12 @@ class SosShaper:
         Design details (family, order, band, ...), kept read-only. ``design["frequency"]`` is
         the nominal frequency that sensitivity plots use.
 
+    Notes
+    -----
+    ``sos`` is a read-only array, as the shaper is immutable. ``scipy.signal.sosfilt`` refuses
+    read-only coefficients, so hand it a copy: ``sosfilt(np.array(f.sos), x)``; or use
+    :meth:`shape` or :class:`~inputshaping.StreamShaper`.
+
     Examples
     --------
     >>> import inputshaping as ish
