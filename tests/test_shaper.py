@@ -112,3 +112,30 @@ def test_digital_shaper_validation():
         ish.discretize(ish.zv(1), -5)
     with pytest.raises(ish.ParameterError, match="method"):
         ish.discretize(ish.zv(1), 100, "nearest")
+
+
+def test_convolve_many_factors_merges_coincident_impulses():
+    s = ish.convolve(*[ish.zvd(4.0)] * 30)
+    assert s.n_impulses == 61
+    np.testing.assert_allclose(s.amplitudes.sum(), 1.0)
+    np.testing.assert_allclose(s.duration, 30 * ish.zvd(4.0).duration)
+
+
+def test_convolve_refuses_too_many_impulses():
+    factors = [ish.zv(f) for f in np.linspace(1.0, 2.0, 20)]
+    with pytest.raises(ish.ParameterError, match="at most 100000"):
+        ish.convolve(*factors)
+
+
+@pytest.mark.parametrize("fs", [1e300, 1e12])
+def test_discretize_refuses_too_long_a_delay(fs):
+    with pytest.raises(ish.ParameterError, match=r"fs \* duration must be < 2\*\*31"):
+        ish.discretize(ish.zvd(4.0), fs)
+    with pytest.raises(ish.ParameterError, match=r"fs \* duration"):
+        ish.Shaper([1, 1], [0, 1e300]).shape(np.ones(3), 100.0)
+
+
+@pytest.mark.parametrize("delay", [1e12, 1e300, -1e300])
+def test_digital_shaper_refuses_huge_delays(delay):
+    with pytest.raises(ish.ParameterError, match=r"delays must be in 0\.\.2147483647"):
+        ish.DigitalShaper([0, delay], [0.5, 0.5], 100.0)

@@ -21,6 +21,11 @@ __all__ = ["DigitalShaper", "Shaper", "convolve", "discretize"]
 
 # Impulses closer than this (relative to the duration, and at least 1e-15 s) are one impulse.
 _MERGE_RTOL = 1e-12
+# Longest delay a digital shaper may have, in samples (the C library's ring buffer is indexed
+# with 32-bit integers).
+_MAX_DELAY = 2**31 - 1
+# Most impulses a convolution may produce (after merging coincident times).
+_MAX_IMPULSES = 100_000
 
 
 def _frozen(a: NDArray[Any]) -> NDArray[Any]:
@@ -169,6 +174,9 @@ class DigitalShaper:
             raise check.ParameterError(
                 f"delays and gains must have the same length, got {d_raw.size} and {g.size}"
             )
+        if np.any(np.abs(d_raw) > _MAX_DELAY):
+            raise check.ParameterError(
+                f"delays must be in 0..{_MAX_DELAY} samples, got {np.max(np.abs(d_raw)):.3g}")
         d = d_raw.astype(np.int64)
         if np.any(d != d_raw):
             raise check.ParameterError("delays must be integers")
@@ -267,8 +275,13 @@ def convolve(*shapers: Shaper) -> Shaper:
             raise TypeError(f"convolve takes Shaper objects, got {type(s).__name__}")
     a, t = shapers[0].amplitudes, shapers[0].times
     for s in shapers[1:]:
-        a = np.multiply.outer(a, s.amplitudes).ravel()
-        t = np.add.outer(t, s.times).ravel()
+        if a.size * s.n_impulses > _MAX_IMPULSES:
+            raise check.ParameterError(
+                f"convolve would make {a.size * s.n_impulses} impulses; at most "
+                f"{_MAX_IMPULSES} are allowed")
+        # merge coincident impulses at each step, so n copies of a shaper stay small
+        step = Shaper(np.multiply.outer(a, s.amplitudes).ravel(), np.add.outer(t, s.times).ravel())
+        a, t = step.amplitudes, step.times
     name = "*".join(s.name or "?" for s in shapers)
     return Shaper(a, t, name=name, design={"factors": tuple(shapers)})
 
@@ -297,6 +310,9 @@ def discretize(shaper: Shaper, fs: float, method: str = "split") -> DigitalShape
         raise TypeError(f"discretize takes a Shaper, got {type(shaper).__name__}")
     fs = check.positive("fs", fs)
     method = check.choice("method", method, ("split", "round"))
+    if shaper.duration * fs > _MAX_DELAY:
+        raise check.ParameterError(
+            f"fs * duration must be < 2**31 samples, got {shaper.duration * fs:.3g}")
     pos = shaper.times * fs
     if method == "round":
         idx = np.rint(pos).astype(np.int64)
@@ -311,7 +327,7 @@ def discretize(shaper: Shaper, fs: float, method: str = "split") -> DigitalShape
         base, frac = np.where(near_next, base + 1, base), np.where(near_next, 0.0, frac)
         idx = np.concatenate([base, base + 1]).astype(np.int64)
         gains = np.concatenate([shaper.amplitudes * (1 - frac), shaper.amplitudes * frac])
-    if idx.max() > 2**31 - 1:
+    if idx.max() > _MAX_DELAY:
         raise check.ParameterError(
             f"fs * duration must be < 2**31 samples, got {shaper.duration * fs:.3g}")
     delays, inverse = np.unique(idx, return_inverse=True)
