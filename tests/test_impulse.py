@@ -142,3 +142,15 @@ def test_unknown_keyword_is_type_error():
         ish.zv(1.0, dampign=0.1)
     with pytest.raises(ish.ParameterError, match="n must be >= 1"):
         ish.zv_n(1.0, 0.0, 0)
+
+
+@pytest.mark.parametrize("n", [1001, 10**6])
+def test_zv_n_order_out_of_range(n):
+    with pytest.raises(ish.ParameterError, match=r"n must be in 1\.\.1000"):
+        ish.zv_n(4.0, 0.0, n)
+
+
+def test_zv_n_largest_order():
+    s = ish.zv_n(4.0, 0.0, 1000)
+    assert s.n_impulses == 1001
+    np.testing.assert_allclose(s.amplitudes.sum(), 1.0)

@@ -27,6 +27,9 @@ __all__ = ["ei", "zv", "zv_n", "zvd", "zvdd"]
 
 _NAMES = {1: "ZV", 2: "ZVD", 3: "ZVDD"}
 
+# Largest n of zv_n: sum C(n, j) = 2**n must stay a finite float.
+_MAX_ZV_N = 1000
+
 
 def _damped(frequency: float, damping: float) -> tuple[float, float]:
     """Return (K, half damped period) for a mode."""
@@ -45,7 +48,8 @@ def zv_n(frequency: float, damping: float = 0.0, n: int = 1) -> Shaper:
     damping : float, optional
         Damping ratio, 0 <= damping < 1.
     n : int, optional
-        Number of ZV factors, >= 1 (1: ZV, 2: ZVD, 3: ZVDD).
+        Number of ZV factors, 1 to 1000 (1: ZV, 2: ZVD, 3: ZVDD); past 1000 the binomial
+        weights overflow a float.
 
     Returns
     -------
@@ -62,6 +66,8 @@ def zv_n(frequency: float, damping: float = 0.0, n: int = 1) -> Shaper:
     f = check.frequency(frequency)
     z = check.damping(damping)
     n = check.integer("n", n, 1)
+    if n > _MAX_ZV_N:
+        raise check.ParameterError(f"n must be in 1..{_MAX_ZV_N}, got {n}")
     k, half = _damped(f, z)
     j = np.arange(n + 1)
     binom = np.array([math.comb(n, int(i)) for i in j], dtype=float)
