@@ -299,3 +299,8 @@ def test_cli_design_robust_two_boxes_table(capsys):
     assert "named shapers placed for the box" in out
     for name in ("ZVD", "EI3", "CV4"):
         assert f"  {name} " in out
+
+
+def test_cv_vtol_below_the_smallest_hump_is_a_design_error():
+    with pytest.raises(ish.DesignError, match=r"vtol=1e-12 is below the smallest hump"):
+        ish.cv(4.0, 0.0, 1, 1e-12)

@@ -38,6 +38,8 @@ _ALONG = ("diagonal", "frequency")
 _HUMP_SCAN = 40
 # largest k: the lowest component ZV stays above 5 % of the nominal frequency
 _K_MAX = 0.95
+# Smallest k of the one- and two-hump CV root bracket.
+_K_MIN = 1e-6
 _HUMP_XATOL = 1e-9
 
 
@@ -233,7 +235,12 @@ def cv(frequency: float, damping: float = 0.0, humps: int = 1, vtol: float = 0.0
             raise check.DesignError(
                 f"vtol={v:g} is not reached by any k <= {k_max:.3g} for a {h}-hump CV shaper "
                 f"(largest hump {top + v:.3g}); use a smaller vtol")
-        k: tuple[float, ...] = (optimize.brentq(gap, 1e-6, k_max, xtol=1e-15, rtol=1e-15),)
+        bottom = gap(_K_MIN)
+        if bottom > 0:
+            raise check.DesignError(
+                f"vtol={v:g} is below the smallest hump {bottom + v:.3g} a {h}-hump CV shaper "
+                f"reaches (at k = {_K_MIN:g}); use a larger vtol")
+        k: tuple[float, ...] = (optimize.brentq(gap, _K_MIN, k_max, xtol=1e-15, rtol=1e-15),)
     else:
         k = _solve_two(features, targets, v, seed=_seed(h, v, k_max), k_max=k_max, humps=h)
     scales = _component_scales(h, k)
