@@ -170,3 +170,39 @@ def test_plots_return_artists():
         kind="heatmap")
     assert art is not None
     plt.close("all")
+
+
+def test_frequency_and_damping_that_do_not_broadcast():
+    with pytest.raises(ish.ParameterError, match="must broadcast together"):
+        ish.residual_vibration(ish.zvd(4.0), [1.0, 2.0, 3.0], [0.0, 0.1])
+
+
+def test_zero_dc_gain_digital_shaper_is_refused():
+    d = ish.DigitalShaper([0, 1], [1.0, -1.0], 100.0)
+    with pytest.raises(ish.ParameterError, match="DC gain 0"):
+        ish.residual_vibration(d, 4.0)
+    with pytest.raises(ish.ParameterError, match="DC gain 0"):
+        ish.sensitivity_surface(d, np.linspace(0, 5, 11), [0.0, 0.1])
+
+
+def test_empty_sensitivity_curve_is_refused():
+    with pytest.raises(ish.ParameterError, match="frequencies must hold at least one"):
+        ish.sensitivity_curve(ish.zv(4.0), [])
+
+
+def test_grid_size_limits():
+    s = ish.zv(4.0)
+    with pytest.raises(ish.ParameterError, match=r"n must be in 2\.\.7071"):
+        ish.robust_area(s, (1, 5), (0, 0.1), n=100_000)
+    with pytest.raises(ish.ParameterError, match="at most 5e"):
+        ish.sensitivity_surface(s, np.zeros(10**5), np.zeros(10**3))
+
+
+@pytest.mark.parametrize(("kwargs", "match"), [
+    ({"max_scale": 1e300}, r"max_scale must be in \(0, 1000\]"),
+    ({"rtol": -2.0}, r"rtol must be in \[0, 1\)"),
+    ({"rtol": 1.0}, r"rtol must be in \[0, 1\)"),
+])
+def test_robust_band_search_limits(kwargs, match):
+    with pytest.raises(ish.ParameterError, match=match):
+        ish.robust_band(ish.zvd(4.0), 4.0, **kwargs)

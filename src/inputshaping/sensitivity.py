@@ -43,6 +43,10 @@ __all__ = [
 # complex elements evaluated at once: bounds memory to ~64 MB whatever the grid size
 _CHUNK = 1 << 22
 _DEFINITIONS = ("auto", "eq1", "ratio")
+# largest frequency x damping grid of a surface (its result alone is 8 bytes a point)
+_MAX_GRID_POINTS = 50_000_000
+# largest scale factor robust_band searches (its scan has 4000 points per unit of scale)
+_MAX_SCALE = 1000.0
 
 
 def _is_impulse(shaper: Any) -> bool:
@@ -87,10 +91,18 @@ def _impulse_sum(amplitudes: NDArray[np.float64], tau: NDArray[np.float64],
     return out
 
 
+def _amplitudes(shaper: Any) -> NDArray[np.float64]:
+    a = np.asarray(shaper.amplitudes, dtype=float)
+    if a.sum() == 0:
+        raise check.ParameterError(
+            "the shaper's gains sum to 0 (DC gain 0), so its residual vibration is undefined")
+    return a
+
+
 def _impulse_vibration(shaper: Any, w: NDArray[np.float64], z: NDArray[np.float64],
                        definition: str) -> NDArray[np.float64]:
     # exp(p (t_n - t_i)) has modulus <= 1, so eq. (1) never overflows
-    a = np.asarray(shaper.amplitudes, dtype=float)
+    a = _amplitudes(shaper)
     t = np.asarray(shaper.times, dtype=float)
     tau = t[-1] - t
     v = np.abs(_impulse_sum(a, tau, _poles(w, z).ravel())).reshape(w.shape)
@@ -128,7 +140,12 @@ def residual_vibration(shaper: Any, frequency: ArrayLike, damping: ArrayLike = 0
     """
     kind = _definition(shaper, definition)
     f, z = _grid_inputs(frequency, damping)
-    f, z = np.broadcast_arrays(f, z)
+    try:
+        f, z = np.broadcast_arrays(f, z)
+    except ValueError:
+        raise check.ParameterError(
+            f"frequency and damping must broadcast together, got shapes {f.shape} and "
+            f"{z.shape}") from None
     w = 2.0 * math.pi * f
     if _is_impulse(shaper):
         return _impulse_vibration(shaper, w, z, kind)
@@ -154,7 +171,7 @@ def _surface_uniform(shaper: Any, f: NDArray[np.float64], df: float,
     With frequency index a = m K + k, the sum over impulses of every block is one complex matrix
     product, so each (point, impulse) costs a multiply-add instead of three transcendentals.
     """
-    a = np.asarray(shaper.amplitudes, dtype=float)
+    a = _amplitudes(shaper)
     t = np.asarray(shaper.times, dtype=float)
     tau = t[-1] - t
     nf = f.size
@@ -265,6 +282,8 @@ def sensitivity_curve(shaper: Any, frequencies: ArrayLike, damping: float = 0.0,
     SensitivityCurve
     """
     f = check.finite_array("frequencies", frequencies, ndim=1)
+    if f.size == 0:
+        raise check.ParameterError("frequencies must hold at least one frequency")
     z = check.damping(damping)
     fn = _nominal_frequency(shaper, f) if nominal is None else check.frequency(nominal, "nominal")
     v = residual_vibration(shaper, f, z, definition=definition)
@@ -323,6 +342,10 @@ def sensitivity_surface(shaper: Any, frequencies: ArrayLike, dampings: ArrayLike
     """
     f = check.finite_array("frequencies", frequencies, ndim=1)
     z = check.finite_array("dampings", dampings, ndim=1)
+    if f.size * z.size > _MAX_GRID_POINTS:
+        raise check.ParameterError(
+            f"the grid has {f.size} x {z.size} points; at most {_MAX_GRID_POINTS:.0e} "
+            "(frequencies x dampings) are allowed")
     kind = _definition(shaper, definition)
     _grid_inputs(f, z)
     step = _uniform_step(f)
@@ -389,9 +412,10 @@ def robust_band(shaper: Any, frequency: float, damping: float = 0.0, vtol: float
     definition : {"auto", "eq1", "ratio"}
         See :func:`residual_vibration`.
     rtol : float, optional
-        Relative slack on vtol, so humps designed to equal vtol do not split the band.
+        Relative slack on vtol, in [0, 1), so humps designed to equal vtol do not split the
+        band.
     max_scale : float, optional
-        Largest scale factor searched.
+        Largest scale factor searched, in (0, 1000].
 
     Returns
     -------
@@ -403,8 +427,13 @@ def robust_band(shaper: Any, frequency: float, damping: float = 0.0, vtol: float
     zn = check.damping(damping)
     vt = check.fraction("vtol", vtol)
     along = check.choice("along", along, ("frequency", "diagonal"))
-    limit = vt * (1.0 + check.finite("rtol", rtol))
+    slack = check.finite("rtol", rtol)
+    if not 0.0 <= slack < 1.0:
+        raise check.ParameterError(f"rtol must be in [0, 1), got {slack:g}")
+    limit = vt * (1.0 + slack)
     s_max = check.positive("max_scale", max_scale)
+    if s_max > _MAX_SCALE:
+        raise check.ParameterError(f"max_scale must be in (0, {_MAX_SCALE:g}], got {s_max:g}")
     if along == "diagonal" and zn > 0:
         s_max = min(s_max, (1.0 - 1e-9) / zn)
 
@@ -445,7 +474,7 @@ def robust_area(shaper: Any, frequency_range: tuple[float, float],
     vtol : float, optional
         The tolerance, in (0, 1).
     n : int, optional
-        Grid points per side (>= 2).
+        Grid points per side, 2 to 7071 (the grid holds at most 5e7 points).
     definition : {"auto", "eq1", "ratio"}
         See :func:`residual_vibration`.
 
@@ -457,7 +486,7 @@ def robust_area(shaper: Any, frequency_range: tuple[float, float],
     f_lo, f_hi = check.interval("frequency_range", frequency_range, closed_low=True)
     z_lo, z_hi = check.interval("damping_range", damping_range, high=1.0, closed_low=True)
     vt = check.fraction("vtol", vtol)
-    n = check.integer("n", n, 2)
+    n = check.integer("n", n, 2, math.isqrt(_MAX_GRID_POINTS))
     surf = sensitivity_surface(shaper, np.linspace(f_lo, f_hi, n), np.linspace(z_lo, z_hi, n),
                                definition=definition)
     return float(np.mean(surf.vibration <= vt))
