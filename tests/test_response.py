@@ -91,3 +91,10 @@ def test_plot(tmp_path):
     plot.save_figure(lambda ax: c.plot(ax=ax), tmp_path / "step.png")
     assert (tmp_path / "step.png").stat().st_size > 1000
     assert math.isfinite(c.mean_delay)
+
+
+def test_settling_tolerance_finer_than_the_iir_step_is_refused():
+    iir = ish.cheby2_bandstop(4, 20.0, (3.0, 5.0), 100.0)
+    assert ish.settling_time(iir, 1e-8) > 0
+    with pytest.raises(ish.ParameterError, match="tolerance=1e-300 is finer"):
+        ish.settling_time(iir, 1e-300)

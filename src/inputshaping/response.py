@@ -59,6 +59,10 @@ def _settling(times: NDArray[np.float64], values: NDArray[np.float64], final: fl
     bad = np.flatnonzero(np.abs(values - final) > tol * abs(final))
     if bad.size == 0:
         return float(times[0])
+    if bad[-1] + 1 == times.size:
+        raise check.ParameterError(
+            f"tolerance={tol:g} is finer than the computed step response resolves (an IIR "
+            "step is run until it settles to 1e-9); use a tolerance >= 1e-8")
     return float(times[bad[-1] + 1])
 
 
