@@ -15,8 +15,17 @@ if(SKBUILD)
             "${_binding_c}"
     DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/src/inputshaping/_cffi_build.py"
             "${CMAKE_CURRENT_SOURCE_DIR}/c/include/ishape.h"
+            "${CMAKE_CURRENT_SOURCE_DIR}/src/inputshaping/_kernels/crane_rk4.h"
     VERBATIM)
-  python_add_library(_ishape_c MODULE WITH_SOABI "${_binding_c}")
+  # kernels of the Python package only (not part of the C library): the batch crane RK4
+  set(_kernels "${CMAKE_CURRENT_SOURCE_DIR}/src/inputshaping/_kernels")
+  python_add_library(_ishape_c MODULE WITH_SOABI "${_binding_c}" "${_kernels}/crane_rk4.c")
+  target_include_directories(_ishape_c PRIVATE "${_kernels}")
   target_link_libraries(_ishape_c PRIVATE ishape)
+  if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
+    # the library's flags; no fused multiply-add: the same arithmetic as the numpy reference
+    set_source_files_properties("${_kernels}/crane_rk4.c" PROPERTIES COMPILE_OPTIONS
+      "-std=c99;-O3;-ffp-contract=off;-Wall;-Wextra;-pedantic;-Wshadow;-Wconversion")
+  endif()
   install(TARGETS _ishape_c LIBRARY DESTINATION inputshaping)
 endif()

@@ -8,7 +8,7 @@ STAMP := $(VENV)/.installed
 .PHONY: test-c test-c-release test-c-sanitize fuzz vectors-check vectors c-tools
 
 # the C library and its cffi binding are built by pip (scikit-build-core): rebuild on a change
-C_SOURCES := $(wildcard c/include/*.h c/src/*.c) CMakeLists.txt src/inputshaping/_cffi_build.py
+C_SOURCES := $(wildcard c/include/*.h c/src/*.c src/inputshaping/_kernels/*.[ch]) CMakeLists.txt src/inputshaping/_cffi_build.py
 BUILD := build
 FUZZ_SECONDS ?= 45
 

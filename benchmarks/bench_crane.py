@@ -8,8 +8,8 @@ acceleration changes at every sample, so solve_ivp restarts at every sample).
 The batch integrator's error is measured against a very tight solve_ivp reference on a
 subset; solve_ivp is then run at the loosest tolerance (1-2-5 steps) whose error is no
 larger, and the loop over the scenarios is timed (on a subset, extrapolated, if the whole loop
-would take too long). The machine's load is printed: on a shared 2-core machine both timings
-move with it.
+would take too long). The batch is timed after a full-size warm-up call (whose time is printed
+too). The machine's load is printed: on a shared 2-core machine both timings move with it.
 """
 
 import os
@@ -74,7 +74,11 @@ def run_family(label, scen, *, rng, substeps_list):
                               atol=1e-14).angles for i in idx}
     print(f"{label}:")
     for substeps in substeps_list:
-        simulate_crane_batch(cranes[:50], vx[:50], vy[:50], FS, duration=DURATION)  # warm-up
+        # warm-up at full size: the first call also pays for fresh memory pages (the states
+        # of 1000 moves are 128 MB; on this VM first-touch faults cost up to ~1 s), printed
+        t0 = time.perf_counter()
+        simulate_crane_batch(cranes, vx, vy, FS, duration=DURATION, substeps=substeps)
+        t_cold = time.perf_counter() - t0
         runs = []
         for _ in range(3):  # the batch takes under a second: median of 3 against noise
             t0 = time.perf_counter()
@@ -87,10 +91,11 @@ def run_family(label, scen, *, rng, substeps_list):
         kind = "default" if substeps is None else "forced"
         print(f"  batch RK4, {batch.substeps} step(s)/sample ({kind}): {t_batch:7.2f} s "
               f"(median of 3), max angle error {err_batch:.2e} rad (vs solve_ivp rtol 1e-13 "
-              f"on {CHECK} moves)")
+              f"on {CHECK} moves); first (cold) call {t_cold:.2f} s")
         print(f"  solve_ivp loop at matched accuracy (DOP853, rtol {rtol:g}): {t_loop:7.2f} s "
               f"({how}), max angle error {err_loop:.2e} rad")
-        print(f"  ratio loop / batch: {t_loop / t_batch:.1f}x (target >= 30x); load average "
+        print(f"  ratio loop / batch: {t_loop / t_batch:.1f}x (target >= 30x; against the cold "
+              f"first call {t_loop / t_cold:.1f}x); load average "
               f"now {os.getloadavg()[0]:.2f}")
 
 

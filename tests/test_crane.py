@@ -341,3 +341,54 @@ def test_batch_equations_equal_the_reference_ones(model, hoisting):
     if model == "nonlinear":
         assert np.allclose(k[4:6], np.cos(th) * w, rtol=1e-15)
         assert np.allclose(k[6:8], -np.sin(th) * w, rtol=1e-15)
+
+
+def test_compiled_kernel_is_built():
+    """The C kernel of the batch integrator is in the extension (an installed build has it)."""
+    ext = crane._compiled()
+    assert ext is not None
+    assert hasattr(ext.lib, "ishape_crane_kinematic")
+
+
+def _random_batch(rng, nb, hoisting):
+    cranes = [Crane2D(rope_length=x, gravity=g)
+              for x, g in zip(rng.uniform(0.3, 1.2, nb), rng.uniform(9.7, 9.9, nb), strict=True)]
+    vx = [trapezoidal_velocity(d, 0.4, 0.5, FS) for d in rng.uniform(0.2, 2.0, nb)]
+    vy = [shape_velocity(trapezoidal_velocity(d, 0.3, 0.6, FS), ish.zv(0.6), FS).velocity
+          for d in rng.uniform(0.2, 2.0, nb)]
+    hoists = None
+    if hoisting:  # every third scenario keeps its rope
+        hoists = [None if i % 3 == 0 else Hoist(c.rope_length, l1, t0, dur)
+                  for i, (c, l1, t0, dur) in enumerate(zip(
+                      cranes, rng.uniform(0.3, 1.2, nb), rng.uniform(0.0, 3.0, nb),
+                      rng.uniform(0.5, 3.0, nb), strict=True))]
+    return cranes, vx, vy, hoists, rng.uniform(-0.3, 0.3, (nb, 2))
+
+
+@pytest.mark.parametrize("model", ["nonlinear", "linear"])
+@pytest.mark.parametrize("hoisting", [False, True])
+@pytest.mark.parametrize("substeps", [None, 3])
+def test_compiled_kernel_equals_numpy_path(model, hoisting, substeps, monkeypatch):
+    """The C kernel gives the numpy reference's states and metrics (13 scenarios: 2 blocks)."""
+    rng = np.random.default_rng(11 + hoisting)
+    cranes, vx, vy, hoists, th0 = _random_batch(rng, 13, hoisting)
+    kwargs = {"model": model, "hoists": hoists, "substeps": substeps, "initial_swing": th0,
+              "duration": 9.0}
+    fast = simulate_crane_batch(cranes, vx, vy, FS, **kwargs)
+    monkeypatch.setattr(crane, "_compiled", lambda: None)
+    ref = simulate_crane_batch(cranes, vx, vy, FS, **kwargs)
+    assert np.abs(ref.angles).max() > 0.1  # real swings (initial 0.3 rad, 2 m moves)
+    assert np.allclose(fast.states, ref.states, rtol=0.0, atol=1e-12)
+    assert np.allclose(fast.target, ref.target, rtol=0.0, atol=1e-12)
+    for name, value in ref.metrics.items():
+        assert np.allclose(fast.metrics[name], value, rtol=0.0, atol=1e-12), name
+
+
+def test_numpy_fallback_agrees_with_solve_ivp(monkeypatch):
+    """Without the extension the numpy path runs, and it is still accurate."""
+    monkeypatch.setattr(crane, "_compiled", lambda: None)
+    c = Crane2D(rope_length=0.5)
+    v = trapezoidal_velocity(1.0, 0.4, 0.6, FS)
+    ref = simulate_crane(c, v, 0.5 * v, FS, duration=8.0)
+    b = simulate_crane_batch(c, v, 0.5 * v, FS, duration=8.0)
+    assert np.abs(b.angles[0] - ref.angles).max() < 1e-6

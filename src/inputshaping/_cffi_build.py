@@ -3,7 +3,9 @@
 Run by the CMake build (``python _cffi_build.py OUT.c``); the declarations below are a subset of
 ``c/include/ishape.h``, and the generated source includes that header, so the C compiler checks
 every declaration against the real one. The structs are opaque to Python (``...;``): their
-layout comes from the header.
+layout comes from the header. The extension also carries the Python-only compiled kernels of
+``_kernels/`` (the batch crane integrator, ``_kernels/crane_rk4.h``), which are not part of the
+C library.
 """
 
 from __future__ import annotations
@@ -47,6 +49,10 @@ double ishape_sos_step_f64(ishape_sos_f64 *s, double x);
 float ishape_sos_step_f32(ishape_sos_f32 *s, float x);
 void ishape_sos_process_f64(ishape_sos_f64 *s, const double *x, double *y, size_t n);
 void ishape_sos_process_f32(ishape_sos_f32 *s, const float *x, float *y, size_t n);
+
+void ishape_crane_kinematic(double *out, const double *vel, const double *y0, size_t n,
+    size_t nb, double fs, unsigned substeps, int linear, int hoisting, const double *g,
+    const double *rope);
 """
 
 MODULE = "inputshaping._ishape_c"
@@ -56,7 +62,7 @@ def builder() -> cffi.FFI:
     """The cffi builder of ``inputshaping._ishape_c``."""
     ffi = cffi.FFI()
     ffi.cdef(CDEF)
-    ffi.set_source(MODULE, '#include "ishape.h"')
+    ffi.set_source(MODULE, '#include "ishape.h"\n#include "crane_rk4.h"')
     return ffi
 
 

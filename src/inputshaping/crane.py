@@ -49,6 +49,7 @@ Angles are in radians everywhere (degrees only in plots).
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from collections.abc import Sequence
@@ -920,6 +921,16 @@ def _lean_rhs(y: NDArray[np.float64], acc_over_l: tuple[Any, Any], g_over_l: Any
     return k
 
 
+@functools.cache
+def _compiled() -> Any:
+    """The extension holding the compiled crane kernel, or None (then numpy runs it)."""
+    try:
+        from inputshaping import _ishape_c
+    except ImportError:
+        return None
+    return _ishape_c if hasattr(_ishape_c.lib, "ishape_crane_kinematic") else None
+
+
 def _kinematic_rk4(out: NDArray[np.float64], acc: NDArray[np.float64], fs: float, *,
                    substeps: int, g: Any, length: NDArray[np.float64],
                    hoist: tuple[NDArray[np.float64], ...] | None, model: str) -> None:
@@ -934,8 +945,8 @@ def _kinematic_rk4(out: NDArray[np.float64], acc: NDArray[np.float64], fs: float
     For the nonlinear model the sines and cosines are integrated with the angles
     (``(sin th)' = cos(th) th'``, ``(cos th)' = -sin(th) th'``) instead of evaluated at every
     stage: the same solution, without the trigonometric functions that would dominate the
-    cost. This loop is what batch simulation spends its time on, hence the few array
-    operations.
+    cost. This is the numpy reference (and the fallback without the C extension) of
+    :func:`_kinematic_compiled`; here the array operations are the cost.
     """
     n = acc.shape[0] + 1
     h = 1.0 / (fs * substeps)
@@ -976,6 +987,30 @@ def _kinematic_rk4(out: NDArray[np.float64], acc: NDArray[np.float64], fs: float
         out[k + 1, 6:8] = y[2:4]
 
 
+def _kinematic_compiled(ext: Any, out: NDArray[np.float64], vrows: NDArray[np.float64],
+                        th0: NDArray[np.float64], fs: float, *, substeps: int, g: Any,
+                        rope: NDArray[np.float64], hoisting: bool, model: str) -> None:
+    """Fill the time-major states ``(n, 8, B)`` of the kinematic drive in C.
+
+    `vrows` ``(2, B, n)`` are the velocity commands, `th0` ``(2, B)`` the initial angles,
+    `rope` ``(4, B)`` the rows l0, l1, start time and duration of the hoists. The kernel
+    (``_kernels/crane_rk4.c``) does what the numpy path of :func:`simulate_crane_batch` does
+    (trapezoidal trolley position, then :func:`_kinematic_rk4`) with the same operations in
+    the same order, scenario by scenario in blocks: the same numbers without the array
+    overhead and the large temporaries.
+    """
+    n, _, bsz = out.shape
+    linear = model == "linear"
+    y0 = np.concatenate([th0, np.zeros((2, bsz))] if linear else
+                        [th0, np.zeros((2, bsz)), np.sin(th0), np.cos(th0)])
+    buf = functools.partial(ext.ffi.from_buffer, "double[]")
+    arrays = [np.ascontiguousarray(a, dtype=np.float64)
+              for a in (vrows, y0, np.broadcast_to(g, (bsz,)), rope)]
+    ext.lib.ishape_crane_kinematic(buf(out, require_writable=True), buf(arrays[0]),
+                                   buf(arrays[1]), n, bsz, fs, substeps, int(linear),
+                                   int(hoisting), buf(arrays[2]), buf(arrays[3]))
+
+
 def simulate_crane_batch(cranes: Crane2D | Sequence[Crane2D], velocity_x: Any,
                          velocity_y: Any = None, fs: float = 100.0, *,
                          model: str = "nonlinear", drive: str = "kinematic",
@@ -993,7 +1028,9 @@ def simulate_crane_batch(cranes: Crane2D | Sequence[Crane2D], velocity_x: Any,
     (shortest rope, or the servo for ``drive="force"``) below 0.06 rad; on 20 s moves with
     swings of about 10 degrees that agrees with :func:`simulate_crane` to better than 1e-6 rad
     (measured 2.5e-7 to 6e-7 rad for ropes of 0.3-1.2 m at 100 Hz: one step per sample);
-    ``substeps=2`` takes twice as long and gives about 2e-8 rad.
+    ``substeps=2`` takes twice as long and gives about 2e-8 rad. The kinematic drive runs in a
+    compiled kernel of the C extension when it is built (the same arithmetic as the numpy
+    loop, which is the fallback without it).
 
     Parameters
     ----------
@@ -1083,16 +1120,6 @@ def simulate_crane_batch(cranes: Crane2D | Sequence[Crane2D], velocity_x: Any,
             rows = np.atleast_2d(cmd_rows)[:, :n]
             vrows[axis, :, :rows.shape[1]] = rows
     last = _last_moving(np.maximum(np.abs(vrows[0]), np.abs(vrows[1])))
-    prows = np.empty_like(vrows)
-    prows[..., 0] = 0.0
-    np.cumsum(0.5 * (vrows[..., 1:] + vrows[..., :-1]), axis=-1, out=prows[..., 1:])
-    prows[..., 1:] /= fs
-    # the states are time-major (n, 8, B): each RK4 step reads and writes contiguous rows
-    out = np.empty((n, 8, bsz))
-    out[:, 0:2] = prows.transpose(2, 0, 1)
-    out[:, 4:6] = vrows.transpose(2, 0, 1)
-    pos, v = out[:, 0:2], out[:, 4:6]
-    acc = np.ascontiguousarray((np.diff(vrows, axis=-1) * fs).transpose(2, 0, 1))
     masses = col[0:2] + col[2]
     kpa, kda = _servo_gains(masses, kp, kd, servo_frequency, servo_damping)
     th0 = check.finite_array("initial_swing", initial_swing)
@@ -1130,14 +1157,33 @@ def simulate_crane_batch(cranes: Crane2D | Sequence[Crane2D], velocity_x: Any,
         return np.stack([s[4], s[5], s[6], s[7], ax, ay, tx, ty])
 
     command = vrows.transpose(1, 0, 2)
-    out[0, 2:4] = th0.T if th0.ndim == 2 else th0[:, None]
-    out[0, 6:8] = 0.0
-    if drive == "kinematic":
+    th0_rows = np.broadcast_to(th0.T if th0.ndim == 2 else th0[:, None], (2, bsz))
+    g = p.g if np.ptp(p.g) > 0 else float(p.g[0])
+    # the states are time-major (n, 8, B): each RK4 step reads and writes contiguous rows
+    out = np.empty((n, 8, bsz))
+    ext = _compiled() if drive == "kinematic" else None
+    if ext is not None:
+        # the same computation as the numpy path below, in C
+        _kinematic_compiled(ext, out, vrows, th0_rows, fs, substeps=substeps, g=g,
+                            rope=np.stack([l0, l1, h0, hd]), hoisting=hoisting, model=model)
+        target = out[-1, 0:2].T.copy()
+    else:
+        prows = np.empty_like(vrows)
+        prows[..., 0] = 0.0
+        np.cumsum(0.5 * (vrows[..., 1:] + vrows[..., :-1]), axis=-1, out=prows[..., 1:])
+        prows[..., 1:] /= fs
+        target = prows[:, :, -1].T.copy()
+        out[:, 0:2] = prows.transpose(2, 0, 1)
+        out[:, 4:6] = vrows.transpose(2, 0, 1)
+        pos, v = out[:, 0:2], out[:, 4:6]
+        acc = np.ascontiguousarray((np.diff(vrows, axis=-1) * fs).transpose(2, 0, 1))
+        out[0, 2:4] = th0_rows
+        out[0, 6:8] = 0.0
+    if drive == "kinematic" and ext is None:
         # the trolley is known exactly; only the swing is integrated (a lean loop: speed)
-        g = p.g if np.ptp(p.g) > 0 else float(p.g[0])
         _kinematic_rk4(out, acc, fs, substeps=substeps, g=g, length=l0,
                        hoist=(l0, l1, h0, hd) if hoisting else None, model=model)
-    else:
+    elif drive == "force":
         pos, v = pos.copy(), v.copy()  # the commands; out[:, 0:2] and [:, 4:6] get the states
         out[0, 0:2], out[0, 4:6] = 0.0, 0.0
         s = out[0].copy()
@@ -1160,7 +1206,6 @@ def simulate_crane_batch(cranes: Crane2D | Sequence[Crane2D], velocity_x: Any,
     if drive == "force":
         force = (kpa[None] * (pos - out[:, 0:2]) + kda[None] * (v - out[:, 4:6])).transpose(2, 1,
                                                                                             0)
-    target = prows[:, :, -1].T.copy()
     m = _metrics(t, last, out, rope=rl,
                  target=target, tol=tol,
                  hold=_period_samples(np.maximum(l0, l1), col[4], fs))
