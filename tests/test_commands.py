@@ -148,3 +148,20 @@ def test_plot(tmp_path):
     m = shape_velocity(trapezoidal_velocity(1.0, 0.4, 0.5, FS), ish.zvd(0.5), FS)
     plot.save_figure(lambda ax: m.plot(ax=ax), tmp_path / "m.png", legend=True)
     assert (tmp_path / "m.png").stat().st_size > 1000
+
+
+@pytest.mark.parametrize("make", [
+    lambda: ish.trapezoidal_velocity(1e300, 1.0, 1.0, 100.0),
+    lambda: ish.trapezoidal_velocity(1.0, 1e-300, 1.0, 100.0),
+    lambda: ish.trapezoidal_velocity(1e6, 1.0, 1.0, 1000.0),
+    lambda: ish.triangular_velocity(1.0, 1.0, 1e9),
+    lambda: ish.s_curve_velocity(1.0, 1.0, 1.0, 1e-300, 100.0),
+    lambda: ish.s_curve_velocity(1e300, 1e-300, 1e-300, 5.0, 1e300),
+    lambda: ish.step(1.0, 1e300),
+    lambda: ish.shape_velocity(ish.trapezoidal_velocity(1, 1, 1, 100.0),
+                               ish.cheby2_bandstop(4, 20.0, (3.0, 5.0), 100.0), 100.0,
+                               tail=1e300),
+])
+def test_commands_refuse_absurd_sample_counts(make):
+    with pytest.raises(ish.ParameterError, match=r"samples; at most 5e\+07 are allowed"):
+        make()
