@@ -1,3 +1,5 @@
+import math
+
 import numpy as np
 import pytest
 
@@ -80,3 +82,25 @@ def test_bad_input():
         ish.SecondOrder(1, 1.5)
     with pytest.raises(ish.ParameterError, match="fs"):
         ish.SecondOrder(1).simulate([1, 1], 0)
+
+
+def test_sampling_rate_far_below_the_mode_is_refused():
+    mode = ish.SecondOrder(4.0, 0.05)
+    with pytest.raises(ish.ParameterError, match=r"fs must be >= frequency / 1e\+06"):
+        mode.simulate(np.ones(5), 1e-300)
+    np.testing.assert_allclose(mode.simulate(np.ones(3), 4e-6), [0.0, 1.0, 1.0], atol=1e-9)
+
+
+def test_huge_natural_frequency_is_refused():
+    with pytest.raises(ish.ParameterError, match=r"frequency must be in \(0, 1e\+100\]"):
+        ish.SecondOrder(1e300, 0.5)
+
+
+def test_wrong_mode_objects_are_type_errors():
+    with pytest.raises(TypeError, match="modes must be SecondOrder"):
+        ish.MultiMode(("a",), (1.0,))
+    y = ish.SecondOrder(4.0).simulate(np.ones(50), 100.0)
+    with pytest.raises(TypeError, match="mode must be a SecondOrder"):
+        ish.residual_amplitude(y, 100.0, 0.0, None)
+    with pytest.raises(ish.ParameterError, match="final must be a finite number"):
+        ish.residual_amplitude(y, 100.0, 0.0, ish.SecondOrder(4.0), math.nan)

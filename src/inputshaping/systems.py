@@ -18,6 +18,11 @@ from inputshaping import _validation as check
 
 __all__ = ["MultiMode", "SecondOrder", "residual_amplitude"]
 
+# largest natural frequency (omega**2 must stay a finite float)
+_MAX_FREQUENCY = 1e100
+# most periods of the mode per sample the ZOH discretization accepts (expm stays finite)
+_MAX_PERIODS_PER_SAMPLE = 1e6
+
 
 @dataclass(frozen=True)
 class SecondOrder:
@@ -26,7 +31,7 @@ class SecondOrder:
     Parameters
     ----------
     frequency : float
-        Natural frequency in Hz, > 0.
+        Natural frequency in Hz, in (0, 1e100].
     damping : float
         Damping ratio, 0 <= damping < 1.
     """
@@ -35,7 +40,11 @@ class SecondOrder:
     damping: float = 0.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "frequency", check.frequency(self.frequency))
+        f = check.frequency(self.frequency)
+        if f > _MAX_FREQUENCY:
+            raise check.ParameterError(
+                f"frequency must be in (0, {_MAX_FREQUENCY:g}] Hz, got {f:g}")
+        object.__setattr__(self, "frequency", f)
         object.__setattr__(self, "damping", check.damping(self.damping))
 
     @property
@@ -50,8 +59,12 @@ class SecondOrder:
         return a, np.array([[0.0], [w**2]]), np.array([[1.0, 0.0]]), np.zeros((1, 1))
 
     def discretize(self, fs: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Exact ZOH transfer function (b, a) at rate `fs`."""
+        """Exact ZOH transfer function (b, a) at rate `fs`, >= frequency / 1e6."""
         fs = check.positive("fs", fs)
+        if self.frequency / fs > _MAX_PERIODS_PER_SAMPLE:
+            raise check.ParameterError(
+                f"fs must be >= frequency / {_MAX_PERIODS_PER_SAMPLE:g} = "
+                f"{self.frequency / _MAX_PERIODS_PER_SAMPLE:.3g} Hz, got {fs:g}")
         a, b, c, d = self.state_space()
         m = linalg.expm(np.block([[a, b], [np.zeros((1, 3))]]) / fs)
         num, den = signal.ss2tf(m[:2, :2], m[:2, 2:], c, d)
@@ -98,6 +111,9 @@ class MultiMode:
         w = check.finite_array("weights", self.weights, ndim=1)
         if not abs(w.sum()) > 0:
             raise check.ParameterError("weights must not sum to zero")
+        for m in self.modes:
+            if not isinstance(m, SecondOrder):
+                raise TypeError(f"modes must be SecondOrder objects, got {type(m).__name__}")
 
     def simulate(self, command: ArrayLike, fs: float) -> NDArray[np.float64]:
         """Weighted response of all modes to a sampled command (see SecondOrder.simulate)."""
@@ -133,8 +149,12 @@ def residual_amplitude(response: ArrayLike, fs: float, start: float, mode: Secon
     float
         R, the amplitude referred to t = 0.
     """
+    if not isinstance(mode, SecondOrder):
+        raise TypeError(f"mode must be a SecondOrder, got {type(mode).__name__}")
     y = check.finite_array("response", response, ndim=1)
     fs = check.positive("fs", fs)
+    final = check.finite("final", final)
+    start = check.finite("start", start)
     t = np.arange(y.size) / fs
     keep = t >= start - 1e-12
     if keep.sum() < 4:
