@@ -16,6 +16,8 @@ def output_path(path: str | os.PathLike[str]) -> Path:
     folder = p.parent if str(p.parent) else Path(".")
     if not folder.is_dir():
         raise check.ParameterError(f"output folder does not exist: {folder}")
+    if p.is_dir():
+        raise check.ParameterError(f"output file is a folder: {p}")
     return p
 
 

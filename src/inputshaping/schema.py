@@ -64,7 +64,6 @@ def to_dict(shaper: Any) -> dict[str, Any]:
     dict
         The schema's fields (module docstring).
     """
-    head: dict[str, Any] = {"schema": SCHEMA, "version": VERSION, "name": shaper.name}
     if isinstance(shaper, Shaper):
         body = {"type": "impulse", "amplitudes": shaper.amplitudes.tolist(),
                 "times": shaper.times.tolist()}
@@ -75,6 +74,7 @@ def to_dict(shaper: Any) -> dict[str, Any]:
         body = {"type": "iir", "sos": np.asarray(shaper.sos).tolist(), "fs": shaper.fs}
     else:
         raise TypeError(f"cannot describe {type(shaper).__name__} as a shaper")
+    head: dict[str, Any] = {"schema": SCHEMA, "version": VERSION, "name": shaper.name}
     return {**head, **body, "design": _jsonable(shaper.design)}
 
 
@@ -149,6 +149,8 @@ def load(path: str | os.PathLike[str]) -> Any:
         text = p.read_text(encoding="utf-8")
     except OSError as exc:
         raise check.ParameterError(f"cannot read {p}: {exc.strerror or exc}") from None
+    except UnicodeDecodeError:
+        raise check.ParameterError(f"{p} is not UTF-8 text (a shaper JSON file)") from None
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
