@@ -1119,7 +1119,8 @@ def simulate_crane_batch(cranes: Crane2D | Sequence[Crane2D], velocity_x: Any,
         if cmd_rows is not None:
             rows = np.atleast_2d(cmd_rows)[:, :n]
             vrows[axis, :, :rows.shape[1]] = rows
-    last = _last_moving(np.maximum(np.abs(vrows[0]), np.abs(vrows[1])))
+    moving = vrows[..., :min(n, n_cmd)]  # zeros after the commands: the same last index
+    last = _last_moving(np.maximum(np.abs(moving[0]), np.abs(moving[1])))
     masses = col[0:2] + col[2]
     kpa, kda = _servo_gains(masses, kp, kd, servo_frequency, servo_damping)
     th0 = check.finite_array("initial_swing", initial_swing)
