@@ -455,3 +455,26 @@ def test_iir_for_range_bad_input():
         ish.iir_for_range((1.0, 2.0), 0.05, 100.0, family="ellip")
     with pytest.raises(ish.ParameterError, match="max_order"):
         ish.iir_for_range((1.0, 2.0), 0.05, 100.0, max_order=5)
+
+
+@pytest.mark.parametrize(("call", "match"), [
+    (lambda: ish.cheby2_bandstop(400, 20.0, (3.0, 5.0), 100.0),
+     r"order must be even, in 2\.\.200"),
+    (lambda: ish.cheby2_bandstop(10**6, 20.0, (3.0, 5.0), 100.0), r"order must be even, in 2\.\.200"),
+    (lambda: ish.cheby2_bandstop(4, 1e300, (3.0, 5.0), 100.0),
+     r"attenuation_db must be in \(0, 300\] dB"),
+    (lambda: ish.iir_bandstop(4, (3.0, 5.0), 100.0, family="ellip", ripple_db=1e300),
+     r"ripple_db must be in \(0, 300\] dB"),
+    (lambda: ish.cheby2_bandstop(4, 20.0, (3.0, 5.0), 1e12), r"band\[0\] must be >= fs \* 1e-06"),
+    (lambda: ish.iir_for_range((3.0, 5.0), 0.05, 100.0, max_order=200),
+     r"max_order must be even, in 2\.\.60"),
+])
+def test_iir_design_limits(call, match):
+    with pytest.raises(ish.ParameterError, match=match):
+        call()
+
+
+def test_high_order_band_stop_keeps_unit_dc_gain():
+    f = ish.cheby2_bandstop(200, 20.0, (3.0, 5.0), 100.0)
+    assert f.is_stable
+    assert f.dc_gain == pytest.approx(1.0, abs=1e-9)

@@ -47,6 +47,14 @@ __all__ = [
 FAMILIES = ("cheby2", "butter", "cheby1", "ellip", "notch")
 # the longest tail shape() simulates while waiting for the filter to settle
 _MAX_TAIL = 50_000_000
+# Highest band-stop order (degree of H(z)), and the highest order iir_for_range searches up to.
+_MAX_ORDER = 200
+_MAX_SEARCH_ORDER = 60
+# Largest attenuation or ripple in dB (10^(-A/20) far below float64 precision past it).
+_MAX_DB = 300.0
+# Lowest band edge as a fraction of fs: below it the bilinear poles crowd z = 1 and the
+# sections lose their precision (DC gain off by 1e-5 at 3e-7, by 20 % at 3e-9).
+_MIN_EDGE_RATIO = 1e-6
 
 
 class UnstableFilterError(check.DesignError):
@@ -504,11 +512,14 @@ class SosShaper:
 
 
 # --- design ------------------------------------------------------------------------------
-def _order(order: Any, name: str = "order") -> int:
+def _order(order: Any, name: str = "order", high: int | None = None) -> int:
     n = check.integer(name, order, 2)
     if n % 2:
         raise check.ParameterError(
             f"{name} must be even (a band-stop has two poles per prototype pole), got {n}")
+    top = _MAX_ORDER if high is None else high
+    if n > top:
+        raise check.ParameterError(f"{name} must be even, in 2..{top}, got {n}")
     return n
 
 
@@ -527,6 +538,10 @@ def _band(band: Any, fs: float, name: str = "band") -> tuple[float, float]:
     if not hi < fs / 2:
         raise check.ParameterError(
             f"{name}[1] must be below the Nyquist frequency fs/2 = {fs / 2:g} Hz, got {hi:g}")
+    if lo < _MIN_EDGE_RATIO * fs:
+        raise check.ParameterError(
+            f"{name}[0] must be >= fs * {_MIN_EDGE_RATIO:g} = {_MIN_EDGE_RATIO * fs:g} Hz "
+            f"(below it the sections lose their precision; lower fs), got {lo:g}")
     return lo, hi
 
 
@@ -534,6 +549,8 @@ def _attenuation(value: Any, name: str = "attenuation_db") -> float:
     a = check.finite(name, value)
     if not a > 0:
         raise check.ParameterError(f"{name} must be > 0 dB, got {a:g}")
+    if a > _MAX_DB:
+        raise check.ParameterError(f"{name} must be in (0, {_MAX_DB:g}] dB, got {a:g}")
     return a
 
 
@@ -655,7 +672,8 @@ def cheby2_bandstop(order: int, attenuation_db: float, band: tuple[float, float]
     k_bs = k_lp * float(np.real(np.prod(-z_lp) / np.prod(-p_lp)))
     z_d = (k + z_bs) / (k - z_bs)
     p_d = (k + p_bs) / (k - p_bs)
-    k_d = k_bs * float(np.real(np.prod(k - z_bs) / np.prod(k - p_bs)))
+    # a product of ratios, which does not overflow at high orders or rates
+    k_d = k_bs * float(np.real(np.prod((k - z_bs) / (k - p_bs))))
     sos = signal.zpk2sos(z_d, p_d, k_d)
     design = {"family": "cheby2", "order": n, "attenuation_db": a_db, "band": [lo, hi],
               "prewarp": bool(prewarp), "bilinear_k": k, "frequency": math.sqrt(lo * hi),
@@ -926,7 +944,7 @@ def iir_for_range(frequency_range: tuple[float, float], vtol: float, fs: float,
     vt = check.fraction("vtol", vtol)
     z = check.damping(damping)
     family = check.choice("family", family, ("cheby2", "butter"))
-    top = _order(max_order, "max_order")
+    top = _order(max_order, "max_order", _MAX_SEARCH_ORDER)
     extras = check.finite_array("attenuations_db", attenuations_db, ndim=1)
     if extras.size == 0 or np.any(extras < 0):
         raise check.ParameterError("attenuations_db must be a non-empty list of values >= 0")
@@ -934,12 +952,16 @@ def iir_for_range(frequency_range: tuple[float, float], vtol: float, fs: float,
 
     def build(n: int, extra: float, v_eff: float) -> SosShaper:
         a_db = -20.0 * math.log10(v_eff) + extra
+        if a_db > _MAX_DB:
+            raise check.DesignError(f"attenuation {a_db:g} dB is beyond {_MAX_DB:g} dB")
         edges = _edges_for((f_lo, f_hi), _prototype_edge(family, n // 2, a_db, v_eff), fs)
         if not 0 < edges[0] < edges[1] < fs / 2:
             raise check.DesignError("band edges fell outside (0, fs/2)")
         return iir_bandstop(n, edges, fs, family=family, attenuation_db=a_db)
 
     def worst(s: SosShaper) -> float:
+        if not s.is_stable:  # rounding at extreme attenuations; V means nothing then
+            raise check.DesignError(f"{s.name} is unstable")
         return float(np.max(residual_vibration(s, grid, z)))
 
     best: tuple[float, Any, SosShaper, float] | None = None
@@ -964,7 +986,10 @@ def iir_for_range(frequency_range: tuple[float, float], vtol: float, fs: float,
             tried += 1
             if v > vt * (1 + 1e-9) or not s.is_stable:
                 continue
-            costs = step_costs(s)
+            try:
+                costs = step_costs(s)
+            except check.DesignError:  # a step that never settles (rounding near z = 1)
+                continue
             if best is None or costs.settling_1pct < best[0] - 1e-12:
                 best = (costs.settling_1pct, costs, s, v)
     if best is None:
