@@ -460,7 +460,8 @@ def test_iir_for_range_bad_input():
 @pytest.mark.parametrize(("call", "match"), [
     (lambda: ish.cheby2_bandstop(400, 20.0, (3.0, 5.0), 100.0),
      r"order must be even, in 2\.\.200"),
-    (lambda: ish.cheby2_bandstop(10**6, 20.0, (3.0, 5.0), 100.0), r"order must be even, in 2\.\.200"),
+    (lambda: ish.cheby2_bandstop(10**6, 20.0, (3.0, 5.0), 100.0),
+     r"order must be even, in 2\.\.200"),
     (lambda: ish.cheby2_bandstop(4, 1e300, (3.0, 5.0), 100.0),
      r"attenuation_db must be in \(0, 300\] dB"),
     (lambda: ish.iir_bandstop(4, (3.0, 5.0), 100.0, family="ellip", ripple_db=1e300),
