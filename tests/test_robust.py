@@ -304,3 +304,13 @@ def test_cli_design_robust_two_boxes_table(capsys):
 def test_cv_vtol_below_the_smallest_hump_is_a_design_error():
     with pytest.raises(ish.DesignError, match=r"vtol=1e-12 is below the smallest hump"):
         ish.cv(4.0, 0.0, 1, 1e-12)
+
+
+@pytest.mark.parametrize(("args", "match"), [
+    (((0.5, 50.0), (0.0, 0.0), 0.05), "a ratio of 100; robust handles at most 25"),
+    (([(1.0, 2.0), (100.0, 200.0)], (0.0, 0.0), 0.05), "a ratio of 200"),
+    (((3.0, 5.0), (0.0, 0.0), 1e-12), r"vtol must be in \[1e-06, 1\) for robust"),
+])
+def test_robust_refuses_problems_that_would_take_minutes(args, match):
+    with pytest.raises(ish.ParameterError, match=match):
+        ish.robust(*args, candidates=False)

@@ -328,6 +328,10 @@ _LAST_IMPULSE = 1e-4
 _POLISH_MARGIN = 1e-5
 # most frequency points per box of the optimization grid
 _MAX_GRID = 400
+# robust(): largest ratio of the highest to the lowest nonzero box frequency, and the smallest
+# vtol (the LP solver's feasibility tolerance is 1e-7)
+_MAX_SPAN = 25.0
+_MIN_ROBUST_VTOL = 1e-6
 
 
 @dataclass(frozen=True)
@@ -774,11 +778,13 @@ def robust(frequency_range: Any, damping_range: Any = (0.0, 0.0), vtol: float = 
     ----------
     frequency_range : (float, float) or sequence of (float, float)
         The frequencies (Hz) the mode may have, ``0 <= low <= high``; a sequence of pairs gives
-        one box per mode (a machine with several resonances).
+        one box per mode (a machine with several resonances). The highest frequency may be
+        at most 25 times the lowest nonzero one (the time taken grows fast with the ratio: about
+        1 s at 10, 7 s at 20, over a minute at 40).
     damping_range : (float, float) or sequence of (float, float), optional
         Its damping ratios, ``0 <= low <= high < 1``; one pair for all boxes or one per box.
     vtol : float, optional
-        The tolerated residual vibration, 0 < vtol < 1, held to eq. (1) of the CV paper
+        The tolerated residual vibration, 1e-6 <= vtol < 1, held to eq. (1) of the CV paper
         (``definition="eq1"`` of :func:`~inputshaping.residual_vibration`).
     n_frequency, n_damping : int, optional
         Grid points per box side the linear programs are written on (>= 2); along frequency
@@ -820,6 +826,10 @@ def robust(frequency_range: Any, damping_range: Any = (0.0, 0.0), vtol: float = 
     """
     boxes = _boxes(frequency_range, damping_range)
     v = check.fraction("vtol", vtol)
+    if v < _MIN_ROBUST_VTOL:
+        raise check.ParameterError(
+            f"vtol must be in [{_MIN_ROBUST_VTOL:g}, 1) for robust (the linear programs are "
+            f"solved to about 1e-7), got {v:g}")
     nf = check.integer("n_frequency", n_frequency, 2)
     nzd = check.integer("n_damping", n_damping, 2)
     nt = check.integer("n_times", n_times, 20)
@@ -827,6 +837,11 @@ def robust(frequency_range: Any, damping_range: Any = (0.0, 0.0), vtol: float = 
     f_max = max(b.frequency_range[1] for b in boxes)
     f_min = min(b.frequency_range[0] for b in boxes)
     slowest = f_min if f_min > 0 else min(b.frequency_range[1] for b in boxes)
+    if f_max > _MAX_SPAN * slowest:
+        raise check.ParameterError(
+            f"the boxes span {slowest:g} to {f_max:g} Hz, a ratio of {f_max / slowest:.3g}; "
+            f"robust handles at most {_MAX_SPAN:g} (the linear programs grow with the ratio "
+            "and would take minutes)")
     t_max = 12.0 / slowest if max_duration is None else check.positive(
         "max_duration", max_duration)
     if f_min == 0:
