@@ -129,3 +129,23 @@ def test_written_files_have_normal_permissions(tmp_path):
     umask = os.umask(0)
     os.umask(umask)
     assert mode == 0o666 & ~umask
+
+
+@pytest.mark.parametrize("bad", [["--rope-length", "-1"], ["--shaper", "missing.json"]])
+def test_refused_crane_run_leaves_no_output_folder(capsys, tmp_path, bad):
+    out = tmp_path / "run"
+    code, _, err = run(capsys, "crane", "--rope-length", "0.8", "--distance", "1", "-o",
+                       str(out), *[b if b != "missing.json" else str(tmp_path / b) for b in bad])
+    assert code == 2
+    assert len(err.strip().splitlines()) == 1
+    assert not out.exists()
+
+
+def test_crane_output_onto_a_file_is_refused(capsys, tmp_path):
+    target = tmp_path / "file"
+    target.write_text("x")
+    code, _, err = run(capsys, "crane", "--rope-length", "0.8", "--distance", "1", "-o",
+                       str(target))
+    assert code == 2
+    assert "output folder is a file" in err
+    assert target.read_text() == "x"

@@ -276,9 +276,10 @@ def _cmd_crane(args: argparse.Namespace) -> int:
 
     out = Path(args.out) if args.out else None
     if out is not None and not out.is_dir():
+        if out.exists():
+            raise check.ParameterError(f"output folder is a file: {out}")
         if not out.parent.is_dir():
             raise check.ParameterError(f"output folder does not exist: {out.parent}")
-        out.mkdir()
     crane = Crane2D(rope_length=args.rope_length)
     shaper = schema.load(args.shaper) if args.shaper else None
     fs = check.positive("fs", args.fs or getattr(shaper, "fs", None) or 100.0)
@@ -307,6 +308,7 @@ def _cmd_crane(args: argparse.Namespace) -> int:
     if out is not None:
         from inputshaping._files import write_text
 
+        out.mkdir(exist_ok=True)  # only now: a refused command leaves no folder behind
         write_text(out / "metrics.json", json.dumps(schema._jsonable(report), indent=2) + "\n")
         for kind in ("swing", "position", "path"):
             def draw(ax: Any, kind: str = kind) -> None:
