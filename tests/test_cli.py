@@ -149,3 +149,14 @@ def test_crane_output_onto_a_file_is_refused(capsys, tmp_path):
     assert code == 2
     assert "output folder is a file" in err
     assert target.read_text() == "x"
+
+
+def test_sensitivity_of_an_unstable_filter_is_one_line_exit_2(capsys, tmp_path):
+    path = tmp_path / "unstable.json"
+    path.write_text(json.dumps({"schema": "inputshaping.shaper", "version": 1, "type": "iir",
+                                "sos": [[1, 0, 0, 1, -2.5, 1.2]], "fs": 100,
+                                "design": {"frequency": 4}}))
+    code, _, err = run(capsys, "sensitivity", str(path))
+    assert code == 2
+    assert "the filter is unstable" in err
+    assert len(err.strip().splitlines()) == 1

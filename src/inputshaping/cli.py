@@ -192,6 +192,10 @@ def _cmd_sensitivity(args: argparse.Namespace) -> int:
 
         output_path(args.out)
     shaper = schema.load(args.shaper)
+    if not getattr(shaper, "is_stable", True):
+        raise check.DesignError(
+            f"{args.shaper}: the filter is unstable (largest pole radius "
+            f"{shaper.max_pole_radius:.6g}), so it has no residual vibration to plot")
     design = dict(shaper.design)
     fn = args.frequency or design.get("frequency")
     if not fn:
