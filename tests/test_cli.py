@@ -160,3 +160,11 @@ def test_sensitivity_of_an_unstable_filter_is_one_line_exit_2(capsys, tmp_path):
     assert code == 2
     assert "the filter is unstable" in err
     assert len(err.strip().splitlines()) == 1
+
+
+def test_sensitivity_frequency_zero_is_refused_not_replaced(capsys, tmp_path):
+    path = tmp_path / "zvd.json"
+    ish.save(ish.zvd(4.0), path)
+    code, _, err = run(capsys, "sensitivity", str(path), "--frequency", "0")
+    assert code == 2
+    assert "frequency must be > 0, got 0" in err

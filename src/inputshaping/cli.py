@@ -197,8 +197,8 @@ def _cmd_sensitivity(args: argparse.Namespace) -> int:
             f"{args.shaper}: the filter is unstable (largest pole radius "
             f"{shaper.max_pole_radius:.6g}), so it has no residual vibration to plot")
     design = dict(shaper.design)
-    fn = args.frequency or design.get("frequency")
-    if not fn:
+    fn = design.get("frequency") if args.frequency is None else args.frequency
+    if fn is None:
         raise check.ParameterError("the shaper file has no design frequency: give --frequency")
     fn = check.frequency(fn)
     zn = check.damping(design.get("damping", 0.0) if args.damping is None else args.damping)
