@@ -168,3 +168,12 @@ def test_sensitivity_frequency_zero_is_refused_not_replaced(capsys, tmp_path):
     code, _, err = run(capsys, "sensitivity", str(path), "--frequency", "0")
     assert code == 2
     assert "frequency must be > 0, got 0" in err
+
+
+@pytest.mark.parametrize("extra", [["--rope-length", "1e300"], ["--hoist", "0.8", "1e300"]])
+def test_crane_run_too_long_is_one_line_exit_2(capsys, extra):
+    code, _, err = run(capsys, "crane", "--rope-length", "0.8", "--distance", "1", *extra)
+    assert code == 2
+    assert "samples" in err
+    assert "at most 5e+07" in err
+    assert len(err.strip().splitlines()) == 1
