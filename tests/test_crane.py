@@ -392,3 +392,11 @@ def test_numpy_fallback_agrees_with_solve_ivp(monkeypatch):
     ref = simulate_crane(c, v, 0.5 * v, FS, duration=8.0)
     b = simulate_crane_batch(c, v, 0.5 * v, FS, duration=8.0)
     assert np.abs(b.angles[0] - ref.angles).max() < 1e-6
+
+
+def test_simulation_length_is_capped_before_allocating():
+    v = ish.trapezoidal_velocity(1.0, 0.4, 0.5, 100.0)
+    with pytest.raises(ish.ParameterError, match="the simulation would have"):
+        ish.simulate_crane(ish.Crane2D(rope_length=1e300), v, fs=100.0)
+    with pytest.raises(ish.ParameterError, match="the simulation would have"):
+        ish.simulate_crane_batch([ish.Crane2D()], [v], fs=100.0, duration=1e9)

@@ -111,3 +111,15 @@ def interval(name: str, value: Any, *, low: float = 0.0, high: float = math.inf,
             f"{name} must lie in {bracket}{low:g}, {high:g}), got ({lo:g}, {hi:g})"
         )
     return lo, hi
+
+
+# longest sampled signal a public function makes (400 MB of float64)
+MAX_SAMPLES = 50_000_000
+
+
+def sample_count(samples: float, what: str) -> None:
+    """Refuse a signal of more than ``MAX_SAMPLES`` samples before allocating it."""
+    if not samples <= MAX_SAMPLES:
+        raise ParameterError(
+            f"{what} would have {samples:.3g} samples; at most {MAX_SAMPLES:.0e} are allowed "
+            "(lower fs, or shorten the move)")

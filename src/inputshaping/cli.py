@@ -298,11 +298,6 @@ def _cmd_crane(args: argparse.Namespace) -> int:
     longest = max(args.hoist) if args.hoist else crane.rope_length
     duration = (max(c.size for c in by_run.values()) / fs
                 + max(6 * math.pi * math.sqrt(longest / crane.gravity), 5.0))
-    if duration * fs > commands._MAX_SAMPLES:
-        raise check.ParameterError(
-            f"the crane run would have {duration * fs:.3g} samples ({duration:.3g} s at "
-            f"{fs:g} Hz); at most {commands._MAX_SAMPLES:.0e} are allowed (shorter rope or "
-            "lower --fs)")
     runs: dict[str, Any] = {
         name: simulate_crane(crane, cmd if "x" in args.axis else np.zeros_like(cmd),
                              cmd if "y" in args.axis else None, fs, model=args.model,

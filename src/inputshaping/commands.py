@@ -31,18 +31,6 @@ __all__ = [
 
 # a time within this many samples of a whole number of samples is that number
 _GRID_SLACK = 1e-9
-# longest sampled command a function here makes (400 MB of float64)
-_MAX_SAMPLES = 50_000_000
-
-
-def _check_samples(samples: float, what: str) -> None:
-    """Refuse a command of more than ``_MAX_SAMPLES`` samples before allocating it."""
-    if not samples <= _MAX_SAMPLES:
-        raise check.ParameterError(
-            f"{what} would have {samples:.3g} samples; at most {_MAX_SAMPLES:.0e} are allowed "
-            "(lower fs, or shorten the move)")
-
-
 def _ramp_profile(distance: float, ramp: int, cruise: int, fs: float) -> NDArray[np.float64]:
     """Samples of a trapezoid with `ramp`-sample ramps and a `cruise`-sample top."""
     peak = distance * fs / (ramp + cruise)
@@ -92,7 +80,7 @@ def _trapezoid_counts(distance: float, max_velocity: float, max_acceleration: fl
     amax = check.positive("max_acceleration", max_acceleration)
     fs = check.positive("fs", fs)
     ramp_time = vmax / amax
-    _check_samples((2 * math.sqrt(d / amax) if d < vmax * ramp_time
+    check.sample_count((2 * math.sqrt(d / amax) if d < vmax * ramp_time
                     else d / vmax + ramp_time) * fs, "the profile")
     if d < vmax * vmax / amax:
         return max(1, math.ceil(math.sqrt(d / amax) * fs - _GRID_SLACK)), 0
@@ -127,7 +115,7 @@ def triangular_velocity(distance: float, max_acceleration: float,
     d = check.positive("distance", distance)
     amax = check.positive("max_acceleration", max_acceleration)
     fs = check.positive("fs", fs)
-    _check_samples(2 * math.sqrt(d / amax) * fs, "the profile")
+    check.sample_count(2 * math.sqrt(d / amax) * fs, "the profile")
     ramp = max(1, math.ceil(math.sqrt(d / amax) * fs - _GRID_SLACK))
     return _ramp_profile(d, ramp, 0, fs)
 
@@ -172,7 +160,7 @@ def s_curve_velocity(distance: float, max_velocity: float, max_acceleration: flo
     ramp, cruise = _trapezoid_counts(distance, max_velocity, max_acceleration, fs)
     v = _ramp_profile(float(distance), ramp, cruise, float(fs))
     accel = float(v.max()) * fs / ramp
-    _check_samples(v.size + 2 * accel * fs / jmax, "the profile")
+    check.sample_count(v.size + 2 * accel * fs / jmax, "the profile")
     window = max(1, math.ceil(accel * fs / jmax - _GRID_SLACK))
     if window > cruise:
         # the window would span the end of the acceleration and the start of the deceleration,
@@ -212,7 +200,7 @@ def step(duration: float, fs: float, amplitude: float = 1.0,
     t0 = check.finite("delay", delay)
     if not 0 <= t0 <= dur:
         raise check.ParameterError(f"delay must be in [0, {dur:g}], got {t0:g}")
-    _check_samples(dur * fs + 1, "the step")
+    check.sample_count(dur * fs + 1, "the step")
     n = math.floor(dur * fs + _GRID_SLACK) + 1
     return np.where(np.arange(n) >= t0 * fs - _GRID_SLACK, amp, 0.0)
 
@@ -407,7 +395,7 @@ def shape_velocity(velocity: ArrayLike, shaper: Any, fs: float, *, rtol: float =
             raise check.ParameterError(f"the shaper runs at {float(shaper_fs):g} Hz, the "
                                        f"profile at fs = {fs:g} Hz")
         tail_s = _iir_tail(shaper, fs, tail)
-        _check_samples(v.size + tail_s * fs, "the shaped profile with its tail")
+        check.sample_count(v.size + tail_s * fs, "the shaped profile with its tail")
         pad = math.ceil(tail_s * fs)
         full = np.asarray(shaper.shape(np.concatenate([v, np.zeros(pad)])), dtype=float)
         if full.ndim != 1 or not np.all(np.isfinite(full)):

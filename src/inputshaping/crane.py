@@ -751,9 +751,12 @@ def _n_total(duration: float | None, n_command: int, fs: float, longest_rope: fl
              gravity: float) -> int:
     if duration is None:
         period = 2 * math.pi * math.sqrt(longest_rope / gravity)
-        return n_command + math.ceil(max(3 * period, 5.0) * fs)
-    d = check.positive("duration", duration)
-    return max(math.floor(d * fs + 1e-9) + 1, 2)
+        samples = n_command + math.ceil(max(3 * period, 5.0) * fs)
+    else:
+        samples = max(math.floor(check.positive("duration", duration) * fs + 1e-9) + 1, 2)
+    # refuse before allocating: each sample holds 8 states per scenario
+    check.sample_count(samples, "the simulation")
+    return samples
 
 
 def simulate_crane(crane: Crane2D, velocity_x: ArrayLike, velocity_y: ArrayLike | None = None,
