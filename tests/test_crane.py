@@ -7,12 +7,13 @@ import numpy as np
 import pytest
 
 import inputshaping as ish
-from inputshaping import cli, crane
+from inputshaping import cli
 from inputshaping.commands import shape_velocity, trapezoidal_velocity
 from inputshaping.crane import (
     Crane2D,
     Hoist,
     SampledRope,
+    batch,
     simulate_crane,
     simulate_crane_batch,
 )
@@ -83,11 +84,11 @@ def test_kinematic_swing_satisfies_sympy_angle_equations(sympy_model):
     _, _, eom_fn = sympy_model
     rng = np.random.default_rng(2)
     c = Crane2D()
-    p = crane._params(c)
+    dyn = c.dynamics()
     for s in _random_states(rng, 30).T:
         acc = tuple(rng.uniform(-3, 3, 2))
         rope = (rng.uniform(0.2, 2.0), rng.uniform(-0.5, 0.5), rng.uniform(-2, 2))
-        tx, ty = crane._swing(p, "nonlinear", (s[2], s[3], s[6], s[7]), acc, rope)
+        tx, ty = dyn.swing_acceleration("nonlinear", (s[2], s[3], s[6], s[7]), acc, rope)
         res = np.asarray(eom_fn(*s, c.trolley_mass_x, c.trolley_mass_y, c.payload_mass,
                                 c.gravity, 0.0, 0.0, *rope, *acc, tx, ty), dtype=float).ravel()
         assert np.abs(res[2:]).max() < 1e-12 * max(1.0, np.abs([tx, ty]).max())
@@ -181,9 +182,7 @@ def test_batch_agrees_with_solve_ivp(case):
     elif case == "linear":
         kwargs["model"] = "linear"
     ref = simulate_crane(c, v, vy, FS, duration=8.0, **kwargs)
-    batch_kwargs = {("hoists" if k == "rope" else k): val for k, val in kwargs.items()}
-    b = simulate_crane_batch([c, c.with_rope_length(0.9)], v, vy, FS, duration=8.0,
-                             **batch_kwargs)
+    b = simulate_crane_batch([c, c.with_rope_length(0.9)], v, vy, FS, duration=8.0, **kwargs)
     assert np.abs(b.angles[0] - ref.angles).max() < 1e-6
     assert np.abs(b.states[0, 0:2] - ref.trolley).max() < 1e-6
     one = b.response(0)
@@ -325,17 +324,17 @@ def test_batch_equations_equal_the_reference_ones(model, hoisting):
     """The batch loop's rewritten equations (divided by l, sin/cos as states) match _swing."""
     rng = np.random.default_rng(7)
     c = Crane2D()
-    p = crane._params(c)
+    dyn = c.dynamics()
     n = 200
     th, w = rng.uniform(-1.2, 1.2, (2, n)), rng.uniform(-3, 3, (2, n))
     acc = rng.uniform(-3, 3, (2, n))
     length = rng.uniform(0.2, 2.0, n)
     dl = rng.uniform(-0.5, 0.5, n) if hoisting else np.zeros(n)
     y = np.concatenate([th, w] if model == "linear" else [th, w, np.sin(th), np.cos(th)])
-    k = crane._lean_rhs(y, (acc[0] / length, acc[1] / length), c.gravity / length,
+    k = batch.swing_rhs(y, (acc[0] / length, acc[1] / length), c.gravity / length,
                         dl / length if hoisting else None, linear=model == "linear")
-    want = crane._swing(p, model, (th[0], th[1], w[0], w[1]), (acc[0], acc[1]),
-                        (length, dl, 0.0))
+    want = dyn.swing_acceleration(model, (th[0], th[1], w[0], w[1]), (acc[0], acc[1]),
+                                  (length, dl, 0.0))
     assert np.allclose(k[2:4], want, rtol=1e-12, atol=1e-12)
     assert np.array_equal(k[0:2], w)
     if model == "nonlinear":
@@ -345,9 +344,9 @@ def test_batch_equations_equal_the_reference_ones(model, hoisting):
 
 def test_compiled_kernel_is_built():
     """The C kernel of the batch integrator is in the extension (an installed build has it)."""
-    ext = crane._compiled()
+    ext = batch.compiled_kernel()
     assert ext is not None
-    assert hasattr(ext.lib, "ishape_crane_kinematic")
+    assert hasattr(ext.lib, "crane_rk4_kinematic")
 
 
 def _random_batch(rng, nb, hoisting):
@@ -372,10 +371,10 @@ def test_compiled_kernel_equals_numpy_path(model, hoisting, substeps, monkeypatc
     """The C kernel gives the numpy reference's states and metrics (13 scenarios: 2 blocks)."""
     rng = np.random.default_rng(11 + hoisting)
     cranes, vx, vy, hoists, th0 = _random_batch(rng, 13, hoisting)
-    kwargs = {"model": model, "hoists": hoists, "substeps": substeps, "initial_swing": th0,
+    kwargs = {"model": model, "rope": hoists, "substeps": substeps, "initial_swing": th0,
               "duration": 9.0}
     fast = simulate_crane_batch(cranes, vx, vy, FS, **kwargs)
-    monkeypatch.setattr(crane, "_compiled", lambda: None)
+    monkeypatch.setattr(batch, "compiled_kernel", lambda: None)
     ref = simulate_crane_batch(cranes, vx, vy, FS, **kwargs)
     assert np.abs(ref.angles).max() > 0.1  # real swings (initial 0.3 rad, 2 m moves)
     assert np.allclose(fast.states, ref.states, rtol=0.0, atol=1e-12)
@@ -386,7 +385,7 @@ def test_compiled_kernel_equals_numpy_path(model, hoisting, substeps, monkeypatc
 
 def test_numpy_fallback_agrees_with_solve_ivp(monkeypatch):
     """Without the extension the numpy path runs, and it is still accurate."""
-    monkeypatch.setattr(crane, "_compiled", lambda: None)
+    monkeypatch.setattr(batch, "compiled_kernel", lambda: None)
     c = Crane2D(rope_length=0.5)
     v = trapezoidal_velocity(1.0, 0.4, 0.6, FS)
     ref = simulate_crane(c, v, 0.5 * v, FS, duration=8.0)

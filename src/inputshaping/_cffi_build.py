@@ -50,7 +50,7 @@ float ishape_sos_step_f32(ishape_sos_f32 *s, float x);
 void ishape_sos_process_f64(ishape_sos_f64 *s, const double *x, double *y, size_t n);
 void ishape_sos_process_f32(ishape_sos_f32 *s, const float *x, float *y, size_t n);
 
-void ishape_crane_kinematic(double *out, const double *vel, const double *y0, size_t n,
+void crane_rk4_kinematic(double *out, const double *vel, const double *y0, size_t n,
     size_t nb, double fs, unsigned substeps, int linear, int hoisting, const double *g,
     const double *rope);
 """

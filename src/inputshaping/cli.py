@@ -276,7 +276,7 @@ def _cmd_crane(args: argparse.Namespace) -> int:
     import numpy as np
 
     from inputshaping import commands, plot
-    from inputshaping.crane import Crane2D, Hoist, simulate_crane
+    from inputshaping.crane import Crane2D, Hoist, simulate_crane, swing_tail
 
     out = Path(args.out) if args.out else None
     if out is not None and not out.is_dir():
@@ -296,8 +296,7 @@ def _cmd_crane(args: argparse.Namespace) -> int:
         move = commands.shape_velocity(v, shaper, fs)
         by_run["shaped"] = move.velocity
     longest = max(args.hoist) if args.hoist else crane.rope_length
-    duration = (max(c.size for c in by_run.values()) / fs
-                + max(6 * math.pi * math.sqrt(longest / crane.gravity), 5.0))
+    duration = max(c.size for c in by_run.values()) / fs + swing_tail(longest, crane.gravity)
     runs: dict[str, Any] = {
         name: simulate_crane(crane, cmd if "x" in args.axis else np.zeros_like(cmd),
                              cmd if "y" in args.axis else None, fs, model=args.model,

@@ -22,6 +22,7 @@ from inputshaping.shaper import DigitalShaper, Shaper
 __all__ = [
     "ShapedMove",
     "move_distance",
+    "move_position",
     "s_curve_velocity",
     "shape_velocity",
     "step",
@@ -223,6 +224,40 @@ def move_distance(velocity: ArrayLike, fs: float) -> float:
     v = check.finite_array("velocity", velocity, ndim=1)
     fs = check.positive("fs", fs)
     return float(np.trapezoid(v, dx=1.0 / fs))
+
+
+def move_position(velocity: ArrayLike, fs: float) -> NDArray[np.float64]:
+    """Position along a sampled velocity profile (running trapezoidal integral) in m.
+
+    The position at every sample of a velocity read linearly between samples, as the crane
+    simulation's trolley moves: ``x[0] = 0``, ``x[k] = sum_{i<k} (v[i] + v[i+1]) / (2 fs)``;
+    its last value is :func:`move_distance` (summed in order, so up to rounding).
+
+    Parameters
+    ----------
+    velocity : array_like
+        Velocity samples along the last axis (any leading axes: one profile per row).
+    fs : float
+        Sampling rate in Hz, > 0.
+
+    Returns
+    -------
+    numpy.ndarray
+        Positions, the shape of `velocity`.
+
+    Examples
+    --------
+    >>> move_position([0.0, 1.0, 1.0, 0.0], 2.0).tolist()
+    [0.0, 0.25, 0.75, 1.0]
+    """
+    v = check.finite_array("velocity", velocity)
+    fs = check.positive("fs", fs)
+    if v.ndim == 0:
+        raise check.ParameterError("velocity must be an array of samples, got a scalar")
+    out = np.zeros(v.shape)
+    np.cumsum(0.5 * (v[..., 1:] + v[..., :-1]), axis=-1, out=out[..., 1:])
+    out[..., 1:] /= fs
+    return out
 
 
 @dataclass(frozen=True, eq=False, repr=False)

@@ -11,9 +11,10 @@ from typing import Any
 
 import numpy as np
 
+from inputshaping import _validation as check
 from inputshaping._files import output_path, write_with
 
-__all__ = ["impulses", "save_figure", "sensitivity_curve", "sensitivity_surface"]
+__all__ = ["crane_response", "impulses", "save_figure", "sensitivity_curve", "sensitivity_surface"]
 
 
 def _pyplot() -> Any:
@@ -117,6 +118,57 @@ def impulses(shaper: Any, ax: Any = None, **kwargs: Any) -> Any:
     ax.set_ylabel("amplitude")
     ax.grid(True, alpha=0.3)
     return stems
+
+
+def crane_response(response: Any, ax: Any = None, *, kind: str = "swing",
+                   **kwargs: Any) -> Any:
+    """Plot a crane move: swing angles (degrees), positions, or the payload's path.
+
+    Parameters
+    ----------
+    response : CraneResponse
+        From :func:`~inputshaping.simulate_crane` (or ``CraneBatchResponse.response``).
+    ax : matplotlib.axes.Axes, optional
+        Where to draw.
+    kind : {"swing", "position", "path"}
+        Swing angles against time; trolley and payload position against time; the payload's
+        path seen from above.
+    **kwargs
+        Passed to ``ax.plot`` (``label`` prefixes each line's name).
+
+    Returns
+    -------
+    list of matplotlib.lines.Line2D
+    """
+    kind = check.choice("kind", kind, ("swing", "position", "path"))
+    r = response
+    ax = _axes(ax)
+    label = kwargs.pop("label", "")
+    prefix = f"{label} " if label else ""
+    if kind == "swing":
+        lines = [*ax.plot(r.time, np.degrees(r.angles[0]), label=f"{prefix}θx", **kwargs),
+                 *ax.plot(r.time, np.degrees(r.angles[1]), label=f"{prefix}θy", **kwargs)]
+        ax.set_ylabel("swing angle [deg]")
+    elif kind == "position":
+        p = r.payload
+        lines = []
+        for k, axis in enumerate("xy"):
+            lines += ax.plot(r.time, r.trolley[k], label=f"{prefix}trolley {axis}", **kwargs)
+            lines += ax.plot(r.time, p[k], ls="--", label=f"{prefix}payload {axis}", **kwargs)
+        ax.set_ylabel("position [m]")
+    else:
+        p = r.payload
+        lines = ax.plot(p[0], p[1], label=f"{prefix}payload" if label else "payload", **kwargs)
+        ax.plot(*r.target, "k+", ms=12)
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.grid(True, alpha=0.3)
+        return lines
+    ax.axvline(r.command_end, color="0.5", lw=0.8, ls=":")
+    ax.set_xlabel("time [s]")
+    ax.grid(True, alpha=0.3)
+    return lines
 
 
 def save_figure(draw: Callable[[Any], Any], path: str | os.PathLike[str], *,

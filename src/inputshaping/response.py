@@ -20,11 +20,11 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from inputshaping import _validation as check
 
-__all__ = ["StepCosts", "settling_time", "step_costs", "step_staircase"]
+__all__ = ["StepCosts", "settling_time", "step_costs", "step_staircase", "time_to_settle"]
 
 
 def step_staircase(shaper: Any) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
@@ -54,16 +54,66 @@ def step_staircase(shaper: Any) -> tuple[NDArray[np.float64], NDArray[np.float64
     raise TypeError(f"expected a shaper, got {type(shaper).__name__}")
 
 
+def time_to_settle(times: ArrayLike, deviation: ArrayLike, tolerance: Any, *,
+                   hold: Any = 1, axis: int = -1) -> Any:
+    """Time from which a deviation stays within a tolerance to the end, for good.
+
+    The one settling rule of the package (shaped steps, the designer's responses, the crane's
+    trolley and payload): settled from the sample after the last one with
+    ``deviation > tolerance``; at ``times[0]`` if there is none; never (``inf``) if fewer than
+    `hold` samples at the end are inside, so a signal passing through the band at the end of
+    the record does not count.
+
+    Parameters
+    ----------
+    times : array_like
+        ``(n,)`` sample times in s, increasing.
+    deviation : array_like
+        Distances from the final value (``>= 0``: an absolute error, a norm, or its square
+        with `tolerance` squared), ``n`` samples along `axis`.
+    tolerance : float or array_like
+        The band, broadcast against the other axes of `deviation`.
+    hold : int or array_like, optional
+        Samples the end must stay inside, >= 1 (per row, broadcast); default 1.
+    axis : int, optional
+        The time axis of `deviation`.
+
+    Returns
+    -------
+    float or numpy.ndarray
+        Seconds (``inf`` when not settled), a float for a 1-D `deviation`.
+
+    Examples
+    --------
+    >>> time_to_settle([0.0, 1.0, 2.0, 3.0], [1.0, 0.5, 0.01, 0.0], 0.1)
+    2.0
+    >>> time_to_settle([0.0, 1.0, 2.0, 3.0], [1.0, 0.5, 0.01, 0.0], 0.1, hold=3)
+    inf
+    """
+    t = np.asarray(times, dtype=float)
+    if np.any(np.asarray(hold) < 1):
+        raise check.ParameterError(f"hold must be >= 1 sample, got {hold}")
+    outside = np.asarray(deviation, dtype=float) > tolerance
+    n = outside.shape[axis]
+    if t.shape != (n,):
+        raise check.ParameterError(f"times must hold the {n} sample times of deviation, got "
+                                   f"shape {t.shape}")
+    # index after the last sample outside (0 when there is none)
+    first_in = np.where(outside.any(axis=axis),
+                        n - np.argmax(np.flip(outside, axis=axis), axis=axis), 0)
+    ok = (first_in == 0) | (n - first_in >= np.asarray(hold))
+    settled = np.where(ok, t[np.minimum(first_in, n - 1)], np.inf)
+    return float(settled) if settled.ndim == 0 else settled
+
+
 def _settling(times: NDArray[np.float64], values: NDArray[np.float64], final: float,
               tol: float) -> float:
-    bad = np.flatnonzero(np.abs(values - final) > tol * abs(final))
-    if bad.size == 0:
-        return float(times[0])
-    if bad[-1] + 1 == times.size:
+    settled = time_to_settle(times, np.abs(values - final), tol * abs(final))
+    if settled == np.inf:
         raise check.ParameterError(
             f"tolerance={tol:g} is finer than the computed step response resolves (an IIR "
             "step is run until it settles to 1e-9); use a tolerance >= 1e-8")
-    return float(times[bad[-1] + 1])
+    return settled
 
 
 def settling_time(shaper: Any, tolerance: float = 0.01) -> float:

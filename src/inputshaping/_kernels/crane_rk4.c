@@ -1,7 +1,7 @@
 /* RK4 of the crane swing under a piecewise-constant trolley acceleration (kinematic drive).
  *
- * The compiled twin of simulate_crane_batch's kinematic path in inputshaping.crane (trolley
- * rows, then _kinematic_rk4: the numpy reference, the fallback without this extension): the same
+ * The compiled twin of simulate_crane_batch's kinematic path in inputshaping.crane.batch (trolley
+ * rows, then kinematic_rk4: the numpy reference, the fallback without this extension): the same
  * equations divided by the rope length l, the same operations in the same order (built with
  * -ffp-contract=off), the sines and cosines integrated as states for the nonlinear model:
  *
@@ -22,6 +22,8 @@
  * The scenarios are integrated in blocks of BLOCK lanes, scenario-major (each block runs the
  * whole time span): the state stays in a small local array, the lanes vectorize, and every
  * cache line of out is written once.
+ *
+ * Named crane_rk4_*, not ishape_*: that prefix belongs to the firmware library in c/.
  */
 #include "crane_rk4.h"
 
@@ -112,7 +114,7 @@ static void axpy(double dst[NS][BLOCK], double y[NS][BLOCK], double a, double k[
     }
 }
 
-void ishape_crane_kinematic(double *out, const double *vel, const double *y0, size_t n,
+void crane_rk4_kinematic(double *out, const double *vel, const double *y0, size_t n,
                             size_t nb, double fs, unsigned substeps, int linear, int hoisting,
                             const double *g, const double *rope)
 {

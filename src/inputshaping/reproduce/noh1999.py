@@ -116,7 +116,7 @@ def run(out: Path, *, max_velocity: float = 0.4, max_acceleration: float = 0.5,
     # hoisting during the move (beyond the paper: the reason for the asymmetric band)
     hoist = Hoist(nominal.rope_length, HOIST_TO, 0.0, (command.size - 1) / fs)
     hoisted = simulate_crane_batch(nominal, [velocities[n] for n in names],
-                                   [velocities[n] for n in names], fs, hoists=hoist,
+                                   [velocities[n] for n in names], fs, rope=hoist,
                                    duration=DURATION, settle_tolerance=0.01)
     hoist_res = {n: math.degrees(max(hoisted.metrics["residual_swing_x"][j],
                                      hoisted.metrics["residual_swing_y"][j]))

@@ -19,7 +19,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from inputshaping import _validation as check
 from inputshaping import schema, sensitivity
-from inputshaping.response import settling_time, step_costs
+from inputshaping.response import settling_time, step_costs, time_to_settle
 from inputshaping.systems import SecondOrder
 from inputshaping.web.catalog import KINDS, Context, Kind, params
 
@@ -221,14 +221,9 @@ def _shaped_step(shaper: Any, n: int, fs: float) -> NDArray[np.float64]:
 
 def step_metrics(t: NDArray[np.float64], y: NDArray[np.float64]) -> dict[str, Any]:
     """Settling time (within :data:`SETTLE_BAND` of 1 for good) and overshoot of a step."""
-    outside = np.flatnonzero(np.abs(y - 1.0) > SETTLE_BAND)
-    if outside.size == 0:
-        settle: float | None = 0.0
-    elif outside[-1] == y.size - 1:
-        settle = None
-    else:
-        settle = float(t[outside[-1] + 1])
-    return {"settling_time": settle, "overshoot": float(max(0.0, y.max() - 1.0))}
+    settle = time_to_settle(t, np.abs(y - 1.0), SETTLE_BAND)
+    return {"settling_time": settle if math.isfinite(settle) else None,
+            "overshoot": float(max(0.0, y.max() - 1.0))}
 
 
 def _response(ctx: Context, shapers: Sequence[Any], samples: int) -> dict[str, Any]:
@@ -258,7 +253,7 @@ def _response(ctx: Context, shapers: Sequence[Any], samples: int) -> dict[str, A
 def _crane_response(shapers: Sequence[Any], move: Move) -> dict[str, Any]:
     """Trapezoidal moves, unshaped and shaped, on the nonlinear crane (the library's model)."""
     from inputshaping.commands import shape_velocity, trapezoidal_velocity
-    from inputshaping.crane import simulate_crane
+    from inputshaping.crane import simulate_crane, swing_tail
 
     runs = []
     f_swing = move.crane.natural_frequency
@@ -273,8 +268,7 @@ def _crane_response(shapers: Sequence[Any], move: Move) -> dict[str, Any]:
             shaped = None if s is None else shape_velocity(v, s, fs)
         runs.append((s, fs, v if shaped is None else shaped.velocity, shaped))
     c = move.crane
-    window = max(cmd.size / fs for _, fs, cmd, _ in runs) + max(
-        3 * 2 * math.pi * math.sqrt(c.rope_length / c.gravity), 5.0)
+    window = max(cmd.size / fs for _, fs, cmd, _ in runs) + swing_tail(c.rope_length, c.gravity)
     traces, tolerance = [], 0.0
     for i, (s, fs, cmd, shaped) in enumerate(runs):
         n = math.floor(window * fs) + 1

@@ -1,0 +1,421 @@
+"""Many crane moves at once: a vectorized fixed-step RK4, compiled for the kinematic drive.
+
+All scenarios share one time grid. The kinematic drive (the trolley follows its command)
+integrates only the swing, in a lean form of the equations (divided by the rope length, the
+sines and cosines carried as states) that runs in C when the extension is built
+(``_kernels/crane_rk4.c``) and in numpy otherwise, with the same arithmetic. The force drive
+integrates the model's :class:`~inputshaping.crane.model.CraneDynamics` on ``(B,)`` arrays.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from inputshaping import _validation as check
+from inputshaping.commands import move_position
+from inputshaping.crane.inputs import (
+    check_options,
+    servo_gains,
+    simulation_samples,
+    velocity_array,
+)
+from inputshaping.crane.metrics import last_moving, period_samples, swing_metrics
+from inputshaping.crane.model import Crane2D, CraneDynamics
+from inputshaping.crane.results import CraneBatchResponse
+from inputshaping.crane.ropes import Hoist, quintic
+
+__all__ = ["compiled_kernel", "kinematic_compiled", "kinematic_rk4", "simulate_crane_batch",
+           "swing_rhs"]
+
+# largest phase advance w * h per step of the batch RK4 (error ~ (w h)^4 per radian of swing)
+_RK4_PHASE = 0.06
+
+
+def swing_rhs(y: NDArray[np.float64], acc_over_l: tuple[Any, Any], g_over_l: Any,
+              dl_over_l: Any, *, linear: bool) -> NDArray[np.float64]:
+    """Derivative of the batch swing state (see :func:`kinematic_rk4`).
+
+    Parameters
+    ----------
+    y : numpy.ndarray
+        ``(thx, thy, thx', thy')`` (linear) or ``(thx, thy, thx', thy', sx, sy, cx, cy)``
+        (nonlinear), each row ``(B,)``.
+    acc_over_l : tuple
+        Trolley accelerations ``(x'', y'')`` divided by ``l``.
+    g_over_l : float or numpy.ndarray
+        Gravity divided by ``l``.
+    dl_over_l : numpy.ndarray or None
+        ``l' / l``, or None for a constant rope.
+    linear : bool
+        The linearized equations.
+
+    Returns
+    -------
+    numpy.ndarray
+        The derivative, the shape of `y`.
+    """
+    axs, ays = acc_over_l
+    gl = g_over_l
+    k = np.empty_like(y)
+    k[0:2] = y[2:4]
+    if linear:
+        k[2] = -(axs + gl * y[0])
+        k[3] = -(ays + gl * y[1])
+    else:
+        sx, sy, cx, cy = y[4], y[5], y[6], y[7]
+        wx = y[2]
+        a = sy * wx
+        k[2] = (2.0 * a * y[3] - cx * axs - gl * sx) / cy
+        k[3] = sy * (sx * axs - gl * cx - cy * wx * wx) - cy * ays
+        np.multiply(y[6:8], y[2:4], out=k[4:6])
+        np.multiply(y[4:6], y[2:4], out=k[6:8])
+        np.negative(k[6:8], out=k[6:8])
+    if dl_over_l is not None:
+        k[2:4] -= 2.0 * dl_over_l * y[2:4]
+    return k
+
+
+@functools.cache
+def compiled_kernel() -> Any:
+    """The extension holding the compiled crane kernel, or None (then numpy runs it).
+
+    Returns
+    -------
+    module or None
+        ``inputshaping._ishape_c`` when it is built with ``crane_rk4_kinematic``.
+    """
+    try:
+        from inputshaping import _ishape_c
+    except ImportError:
+        return None
+    return _ishape_c if hasattr(_ishape_c.lib, "crane_rk4_kinematic") else None
+
+
+def kinematic_rk4(out: NDArray[np.float64], acc: NDArray[np.float64], fs: float, *,
+                   substeps: int, g: Any, length: NDArray[np.float64],
+                   hoist: tuple[NDArray[np.float64], ...] | None, model: str) -> None:
+    """RK4 of the swing under a piecewise-constant trolley acceleration, in place.
+
+    `out` is the time-major state ``(n, 8, B)`` with the swing of row 0 set; `acc` is
+    ``(n - 1, 2, B)``. The equations of :func:`_swing` divided through by ``l``::
+
+        thx'' = (2 sy thx' thy' - cx x''/l - (g/l) sx) / cy - 2 (l'/l) thx'
+        thy'' = sy (sx x''/l - (g/l) cx - cy thx'^2) - cy y''/l - 2 (l'/l) thy'
+
+    For the nonlinear model the sines and cosines are integrated with the angles
+    (``(sin th)' = cos(th) th'``, ``(cos th)' = -sin(th) th'``) instead of evaluated at every
+    stage: the same solution, without the trigonometric functions that would dominate the
+    cost. This is the numpy reference (and the fallback without the C extension) of
+    :func:`kinematic_compiled`; here the array operations are the cost.
+
+    Parameters
+    ----------
+    out : numpy.ndarray
+        ``(n, 8, B)`` states, filled in place.
+    acc : numpy.ndarray
+        ``(n - 1, 2, B)`` trolley accelerations per sample interval.
+    fs : float
+        Sampling rate in Hz.
+    substeps : int
+        RK4 steps per sample interval.
+    g : float or numpy.ndarray
+        Gravity per scenario.
+    length : numpy.ndarray
+        ``(B,)`` constant rope lengths (without hoisting).
+    hoist : tuple of numpy.ndarray or None
+        ``(l0, l1, start, duration)`` rows of the quintic hoists, or None.
+    model : {"nonlinear", "linear"}
+        The equations.
+    """
+    n = acc.shape[0] + 1
+    h = 1.0 / (fs * substeps)
+    half, sixth = 0.5 * h, h / 6.0
+    linear = model == "linear"
+    th0 = out[0, 2:4]
+    y = np.concatenate([th0, out[0, 6:8]] if linear else
+                       [th0, out[0, 6:8], np.sin(th0), np.cos(th0)])
+
+    def f(y: NDArray[np.float64], axs: Any, ays: Any, gl: Any, dlr: Any) -> Any:
+        return swing_rhs(y, (axs, ays), gl, dlr, linear=linear)
+
+    def scaled(t: float, k: int) -> tuple[Any, Any, Any, Any]:
+        rope, dl, _ = quintic(t, *hoist)
+        inv = 1.0 / rope
+        return acc[k, 0] * inv, acc[k, 1] * inv, g * inv, dl * inv
+
+    if hoist is None:
+        inv_l = 1.0 / length
+        acc_s, gl = acc * inv_l, g * inv_l
+    for k in range(n - 1):
+        for j in range(substeps):
+            if hoist is None:
+                ax, ay = acc_s[k]
+                k1 = f(y, ax, ay, gl, None)
+                k2 = f(y + half * k1, ax, ay, gl, None)
+                k3 = f(y + half * k2, ax, ay, gl, None)
+                k4 = f(y + h * k3, ax, ay, gl, None)
+            else:
+                t = (k + j / substeps) / fs
+                k1 = f(y, *scaled(t, k))
+                mid = scaled(t + half, k)
+                k2 = f(y + half * k1, *mid)
+                k3 = f(y + half * k2, *mid)
+                k4 = f(y + h * k3, *scaled(t + h, k))
+            y = y + sixth * (k1 + 2.0 * (k2 + k3) + k4)
+        out[k + 1, 2:4] = y[0:2]
+        out[k + 1, 6:8] = y[2:4]
+
+
+def kinematic_compiled(ext: Any, out: NDArray[np.float64], vrows: NDArray[np.float64],
+                        th0: NDArray[np.float64], fs: float, *, substeps: int, g: Any,
+                        rope: NDArray[np.float64], hoisting: bool, model: str) -> None:
+    """Fill the time-major states ``(n, 8, B)`` of the kinematic drive in C.
+
+    `vrows` ``(2, B, n)`` are the velocity commands, `th0` ``(2, B)`` the initial angles,
+    `rope` ``(4, B)`` the rows l0, l1, start time and duration of the hoists. The kernel
+    (``_kernels/crane_rk4.c``) does what the numpy path of :func:`simulate_crane_batch` does
+    (trapezoidal trolley position, then :func:`kinematic_rk4`) with the same operations in
+    the same order, scenario by scenario in blocks: the same numbers without the array
+    overhead and the large temporaries.
+
+    Parameters
+    ----------
+    ext : module
+        The extension (:func:`compiled_kernel`).
+    out : numpy.ndarray
+        ``(n, 8, B)`` states, filled.
+    vrows, th0 : numpy.ndarray
+        Commands and initial angles (above).
+    fs : float
+        Sampling rate in Hz.
+    substeps : int
+        RK4 steps per sample interval.
+    g : float or numpy.ndarray
+        Gravity per scenario.
+    rope : numpy.ndarray
+        ``(4, B)`` hoist rows (above).
+    hoisting : bool
+        Whether any rope length changes.
+    model : {"nonlinear", "linear"}
+        The equations.
+    """
+    n, _, bsz = out.shape
+    linear = model == "linear"
+    y0 = np.concatenate([th0, np.zeros((2, bsz))] if linear else
+                        [th0, np.zeros((2, bsz)), np.sin(th0), np.cos(th0)])
+    buf = functools.partial(ext.ffi.from_buffer, "double[]")
+    arrays = [np.ascontiguousarray(a, dtype=np.float64)
+              for a in (vrows, y0, np.broadcast_to(g, (bsz,)), rope)]
+    ext.lib.crane_rk4_kinematic(buf(out, require_writable=True), buf(arrays[0]),
+                                buf(arrays[1]), n, bsz, fs, substeps, int(linear),
+                                int(hoisting), buf(arrays[2]), buf(arrays[3]))
+
+
+def simulate_crane_batch(cranes: Crane2D | Sequence[Crane2D], velocity_x: Any,
+                         velocity_y: Any = None, fs: float = 100.0, *,
+                         model: str = "nonlinear", drive: str = "kinematic",
+                         rope: Sequence[Hoist | None] | Hoist | None = None,
+                         duration: float | None = None, substeps: int | None = None,
+                         initial_swing: ArrayLike = (0.0, 0.0), kp: Any = None,
+                         kd: Any = None, servo_frequency: float = 5.0,
+                         servo_damping: float = 1.0,
+                         settle_tolerance: float = 0.01) -> CraneBatchResponse:
+    """Simulate many crane moves at once with a vectorized fixed-step RK4 integrator.
+
+    All scenarios share one time grid; RK4 takes `substeps` steps per sample interval, aligned
+    with the samples, so the piecewise-constant command acceleration never changes inside a
+    step. The default `substeps` keeps the phase advance per step of the fastest dynamics
+    (shortest rope, or the servo for ``drive="force"``) below 0.06 rad; on 20 s moves with
+    swings of about 10 degrees that agrees with :func:`simulate_crane` to better than 1e-6 rad
+    (measured 2.5e-7 to 6e-7 rad for ropes of 0.3-1.2 m at 100 Hz: one step per sample);
+    ``substeps=2`` takes twice as long and gives about 2e-8 rad. The kinematic drive runs in a
+    compiled kernel of the C extension when it is built (the same arithmetic as the numpy
+    loop, which is the fallback without it).
+
+    Parameters
+    ----------
+    cranes : Crane2D or sequence of Crane2D
+        One crane for every scenario, or one per scenario.
+    velocity_x : array_like
+        ``(B, n)`` or ``(n,)`` (shared) X velocity commands sampled at `fs`, or a list of 1-D
+        arrays (zero-padded to the longest).
+    velocity_y : array_like, optional
+        The same for Y (default: no Y motion).
+    fs : float, optional
+        Sampling rate in Hz.
+    model : {"nonlinear", "linear"}
+        As in :func:`simulate_crane`.
+    drive : {"kinematic", "force"}
+        As in :func:`simulate_crane`.
+    rope : Hoist or sequence of (Hoist or None), optional
+        Rope-length profiles as in :func:`simulate_crane`, one shared or one per scenario
+        (None: the crane's constant rope); the batch integrates the quintic :class:`Hoist`
+        only (a :class:`SampledRope` is refused: use :func:`simulate_crane`).
+    duration : float, optional
+        Simulated time in s; default the longest command plus :func:`swing_tail` (3 swing
+        periods of the longest rope, at least 5 s).
+    substeps : int, optional
+        RK4 steps per sample interval, >= 1.
+    initial_swing : array_like, optional
+        ``(thx, thy)`` at t = 0 in rad, or ``(B, 2)``.
+    kp, kd : float or pair of float, optional
+        Servo gains (see :func:`simulate_crane`).
+    servo_frequency : float, optional
+        Default servo bandwidth in Hz.
+    servo_damping : float, optional
+        Default servo damping ratio.
+    settle_tolerance : float, optional
+        Radius in m for the settling times.
+
+    Returns
+    -------
+    CraneBatchResponse
+        States of every scenario and their metrics.
+    """
+    model, drive, fs, tol = check_options(model, drive, fs, settle_tolerance)
+    vx = velocity_array("velocity_x", velocity_x, batch=True)
+    vy = None if velocity_y is None else velocity_array("velocity_y", velocity_y, batch=True)
+    rows_x = vx.shape[0] if vx.ndim == 2 else 1
+    rows_y = vy.shape[0] if vy is not None and vy.ndim == 2 else 1
+    if 1 not in (rows_x, rows_y) and rows_x != rows_y:
+        raise check.ParameterError(f"velocity_x and velocity_y must hold the same number of "
+                                   f"scenarios, got {rows_x} and {rows_y}")
+    b_cmd = max(rows_x, rows_y)
+    if isinstance(cranes, Crane2D):
+        crane_list = (cranes,)
+    else:
+        crane_list = tuple(cranes)
+        if not crane_list or not all(isinstance(c, Crane2D) for c in crane_list):
+            raise check.ParameterError("cranes must be a Crane2D or a non-empty sequence of them")
+    hoist_list: tuple[Hoist | None, ...]
+    if rope is None or isinstance(rope, Hoist):
+        hoist_list = (rope,)
+    else:
+        hoist_list = tuple(rope) if isinstance(rope, Sequence) else (rope,)
+        if not all(h is None or isinstance(h, Hoist) for h in hoist_list):
+            raise check.ParameterError("rope must be a Hoist or a sequence of Hoist objects or "
+                                       "None (the batch integrates hoists only)")
+    sizes = {len(crane_list), len(hoist_list), b_cmd} - {1}
+    if len(sizes) > 1:
+        raise check.ParameterError(f"cranes, rope and commands disagree on the number of "
+                                   f"scenarios: {sorted(sizes)}")
+    bsz = sizes.pop() if sizes else 1
+    crane_list = crane_list * bsz if len(crane_list) == 1 else crane_list
+    hoist_list = hoist_list * bsz if len(hoist_list) == 1 else hoist_list
+
+    dyn = CraneDynamics.stack(crane_list)
+    gravity = dyn.gravity
+    l0 = np.array([c.rope_length if h is None else h.start_length
+                   for c, h in zip(crane_list, hoist_list, strict=True)])
+    l1 = np.array([c.rope_length if h is None else h.end_length
+                   for c, h in zip(crane_list, hoist_list, strict=True)])
+    h0 = np.array([0.0 if h is None else h.start_time for h in hoist_list])
+    hd = np.array([1.0 if h is None else h.duration for h in hoist_list])
+    hoisting = bool(np.any(l0 != l1))
+
+    n_cmd = max(vx.shape[-1], 0 if vy is None else vy.shape[-1]) + 1
+    longest = float(np.maximum(l0, l1).max())
+    n = simulation_samples(duration, n_cmd, fs, longest, float(gravity.max()))
+    # commands in rows (axis, scenario, time): the sums over time run on contiguous memory
+    vrows = np.zeros((2, bsz, n))
+    for axis, cmd_rows in enumerate((vx, vy)):
+        if cmd_rows is not None:
+            rows = np.atleast_2d(cmd_rows)[:, :n]
+            vrows[axis, :, :rows.shape[1]] = rows
+    moving = vrows[..., :min(n, n_cmd)]  # zeros after the commands: the same last index
+    last = last_moving(np.maximum(np.abs(moving[0]), np.abs(moving[1])))
+    masses = np.stack([c.drive_masses for c in crane_list], axis=-1)
+    kpa, kda = servo_gains(masses, kp, kd, servo_frequency, servo_damping)
+    th0 = check.finite_array("initial_swing", initial_swing)
+    if th0.shape not in ((2,), (bsz, 2)):
+        raise check.ParameterError(f"initial_swing must be (thx, thy) or ({bsz}, 2)")
+
+    shortest = float(np.minimum(l0, l1).min())
+    w_fast = math.sqrt(float(gravity.max()) / shortest)
+    if drive == "force":
+        # fastest root of the servo loop s^2 + (kd / M) s + kp / M on the trolley alone
+        b, c = kda / masses, kpa / masses
+        roots = np.abs(0.5 * (b + np.sqrt((b * b - 4 * c).astype(complex))))
+        w_fast = max(w_fast, float(roots.max()))
+    if substeps is None:
+        substeps = max(1, math.ceil(w_fast / (fs * _RK4_PHASE)))
+    substeps = check.integer("substeps", substeps, 1)
+    h = 1.0 / (fs * substeps)
+
+    def rope_at(tt: float) -> tuple[Any, Any, Any]:
+        if not hoisting:
+            return l0, 0.0, 0.0
+        return quintic(tt, l0, l1, h0, hd)
+
+    def deriv(tt: float, s: NDArray[np.float64], k: int) -> NDArray[np.float64]:
+        """Right-hand side under the servo forces (``drive="force"``)."""
+        r = rope_at(tt)
+        swing = (s[2], s[3], s[6], s[7])
+        tau = tt - k / fs
+        xc = pos[k] + v[k] * tau + 0.5 * acc[k] * tau * tau
+        vc = v[k] + acc[k] * tau
+        fx = kpa[0] * (xc[0] - s[0]) + kda[0] * (vc[0] - s[4])
+        fy = kpa[1] * (xc[1] - s[1]) + kda[1] * (vc[1] - s[5])
+        ax, ay = dyn.trolley_acceleration(model, swing, (fx, fy), r)
+        tx, ty = dyn.swing_acceleration(model, swing, (ax, ay), r)
+        return np.stack([s[4], s[5], s[6], s[7], ax, ay, tx, ty])
+
+    command = vrows.transpose(1, 0, 2)
+    th0_rows = np.broadcast_to(th0.T if th0.ndim == 2 else th0[:, None], (2, bsz))
+    g = gravity if np.ptp(gravity) > 0 else float(gravity[0])
+    # the states are time-major (n, 8, B): each RK4 step reads and writes contiguous rows
+    out = np.empty((n, 8, bsz))
+    ext = compiled_kernel() if drive == "kinematic" else None
+    if ext is not None:
+        # the same computation as the numpy path below, in C
+        kinematic_compiled(ext, out, vrows, th0_rows, fs, substeps=substeps, g=g,
+                           rope=np.stack([l0, l1, h0, hd]), hoisting=hoisting, model=model)
+        target = out[-1, 0:2].T.copy()
+    else:
+        prows = move_position(vrows, fs)
+        target = prows[:, :, -1].T.copy()
+        out[:, 0:2] = prows.transpose(2, 0, 1)
+        out[:, 4:6] = vrows.transpose(2, 0, 1)
+        pos, v = out[:, 0:2], out[:, 4:6]
+        acc = np.ascontiguousarray((np.diff(vrows, axis=-1) * fs).transpose(2, 0, 1))
+        out[0, 2:4] = th0_rows
+        out[0, 6:8] = 0.0
+    if drive == "kinematic" and ext is None:
+        # the trolley is known exactly; only the swing is integrated (a lean loop: speed)
+        kinematic_rk4(out, acc, fs, substeps=substeps, g=g, length=l0,
+                      hoist=(l0, l1, h0, hd) if hoisting else None, model=model)
+    elif drive == "force":
+        pos, v = pos.copy(), v.copy()  # the commands; out[:, 0:2] and [:, 4:6] get the states
+        out[0, 0:2], out[0, 4:6] = 0.0, 0.0
+        s = out[0].copy()
+        for k in range(n - 1):
+            t0 = k / fs
+            for j in range(substeps):
+                tt = t0 + j * h
+                k1 = deriv(tt, s, k)
+                k2 = deriv(tt + 0.5 * h, s + 0.5 * h * k1, k)
+                k3 = deriv(tt + 0.5 * h, s + 0.5 * h * k2, k)
+                k4 = deriv(tt + h, s + h * k3, k)
+                s = s + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+            out[k + 1] = s
+    t = np.arange(n) / fs
+    if hoisting:
+        rl, rd, _ = quintic(t[:, None], l0, l1, h0, hd)
+    else:
+        rl, rd = np.broadcast_to(l0, (n, bsz)), np.broadcast_to(0.0, (n, bsz))
+    force = None
+    if drive == "force":
+        force = (kpa[None] * (pos - out[:, 0:2]) + kda[None] * (v - out[:, 4:6])).transpose(2, 1,
+                                                                                            0)
+    m = swing_metrics(t, last, out, rope=rl, target=target, tol=tol,
+                      hold=period_samples(np.maximum(l0, l1), gravity, fs),
+                      payload=crane_list[0].payload_position)
+    return CraneBatchResponse(t, out.transpose(2, 1, 0), command, rl.T, rd.T,
+                              force, crane_list, model, drive, substeps, target, tol, m)
+

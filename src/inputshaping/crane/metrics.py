@@ -1,0 +1,124 @@
+"""Swing and settling metrics of simulated crane moves (one run or a batch, one pass).
+
+Per move: when the command ends, the largest swing during and after it, how far the payload
+passes the target, and when the trolley and the payload settle within a radius of the target
+(:func:`inputshaping.response.time_to_settle`, held for a swing period).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from inputshaping.response import time_to_settle
+
+__all__ = ["last_moving", "period_samples", "swing_metrics"]
+
+# the command has ended once its speed stays below this fraction of its peak
+END_FRACTION = 1e-3
+_CHUNK = 128  # samples per block of the metrics pass (the blocks stay in cache)
+
+
+def last_moving(speed: NDArray[np.float64]) -> NDArray[np.int64]:
+    """Index of the last sample of each row ``(B, n)`` above 0.1 % of the row's peak (or 0).
+
+    Parameters
+    ----------
+    speed : numpy.ndarray
+        ``(B, n)`` command speeds.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(B,)`` indices.
+    """
+    moving = speed > END_FRACTION * speed.max(axis=-1, keepdims=True)
+    return np.maximum((np.arange(1, speed.shape[-1] + 1) * moving).max(axis=-1) - 1, 0)
+
+
+def period_samples(length: Any, gravity: Any, fs: float) -> Any:
+    """Samples in one small-swing period of a rope of `length` (rounded up).
+
+    Parameters
+    ----------
+    length : float or numpy.ndarray
+        Rope length in m.
+    gravity : float or numpy.ndarray
+        Gravitational acceleration in m/s^2.
+    fs : float
+        Sampling rate in Hz.
+
+    Returns
+    -------
+    numpy.ndarray
+        Integer sample counts.
+    """
+    return np.ceil(2 * np.pi * np.sqrt(np.asarray(length) / gravity) * fs).astype(np.int64)
+
+
+def swing_metrics(t: NDArray[np.float64], last: NDArray[np.int64],
+                  states: NDArray[np.float64], *, rope: NDArray[np.float64],
+                  target: NDArray[np.float64], tol: float, hold: NDArray[np.int64],
+                  payload: Callable[..., NDArray[np.float64]]
+                  ) -> dict[str, NDArray[np.float64]]:
+    """Swing and settling metrics of time-major states ``(n, 8, B)`` and rope ``(n, B)``.
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        ``(n,)`` sample times in s.
+    last : numpy.ndarray
+        ``(B,)`` last sample of each move (see :func:`last_moving`).
+    states : numpy.ndarray
+        ``(n, 8, B)``: ``x, y, thx, thy, x', y', thx', thy'``.
+    rope : numpy.ndarray
+        ``(n, B)`` rope lengths in m.
+    target : numpy.ndarray
+        ``(B, 2)`` commanded final trolley positions in m.
+    tol : float
+        Settling radius in m.
+    hold : numpy.ndarray
+        ``(B,)`` samples a settled move must stay inside (a swing period), so a payload
+        passing the target at the end does not count.
+    payload : callable
+        ``payload(trolley, angles, rope)``: the model's payload position
+        (:meth:`Crane2D.payload_position`).
+
+    Returns
+    -------
+    dict of numpy.ndarray
+        ``(B,)`` arrays: ``command_end``, ``max_swing_x``, ``max_swing_y``,
+        ``residual_swing_x``, ``residual_swing_y``, ``payload_overshoot``, ``finish_time``,
+        ``settle_time``.
+    """
+    n, _, bsz = states.shape
+    max_during, residual = np.zeros((2, bsz)), np.zeros((2, bsz))
+    overshoot = np.zeros(bsz)
+    # squared distances to the target: compared with tol^2, no square root per sample
+    trolley_d2, payload_d2 = np.empty((n, bsz)), np.empty((n, bsz))
+    dist = np.hypot(target[:, 0], target[:, 1])
+    ux, uy = target[:, 0] / np.where(dist > 0, dist, 1.0), target[:, 1] / np.where(dist > 0,
+                                                                                 dist, 1.0)
+    for c0 in range(0, n, _CHUNK):
+        blk = states[c0:c0 + _CHUNK]
+        index = np.arange(c0 + 1, c0 + blk.shape[0] + 1)[:, None]
+        during = (index <= last + 1)[:, None, :]
+        abs_th = np.abs(blk[:, 2:4])
+        # |angle| >= 0, so masking by multiplication leaves the maxima unchanged (and is fast)
+        np.maximum(max_during, (abs_th * during).max(axis=0), out=max_during)
+        np.maximum(residual, (abs_th * ~during).max(axis=0), out=residual)
+        p = payload(blk[:, 0:2], blk[:, 2:4], rope[c0:c0 + _CHUNK])
+        dx, dy = p[:, 0] - target[:, 0], p[:, 1] - target[:, 1]
+        np.maximum(overshoot, (dx * ux + dy * uy).max(axis=0), out=overshoot)
+        payload_d2[c0:c0 + _CHUNK] = dx * dx + dy * dy
+        ex, ey = blk[:, 0] - target[:, 0], blk[:, 1] - target[:, 1]
+        trolley_d2[c0:c0 + _CHUNK] = ex * ex + ey * ey
+    tol2 = tol * tol
+    return {"command_end": t[last], "max_swing_x": max_during[0], "max_swing_y": max_during[1],
+            "residual_swing_x": residual[0], "residual_swing_y": residual[1],
+            "payload_overshoot": overshoot,
+            "finish_time": time_to_settle(t, trolley_d2, tol2, hold=hold, axis=0),
+            "settle_time": time_to_settle(t, payload_d2, tol2, hold=hold, axis=0)}

@@ -1,0 +1,316 @@
+r"""The 2-axis overhead crane model: its equations of motion, nonlinear and linearized.
+
+Model (Noh and Park 1999, Table 1 and eq. 1-8). A trolley of mass ``Mx`` moves along X, one of
+mass ``My`` along Y (each the mass the drive of that axis accelerates), and a point payload of
+mass ``m`` hangs on a massless rope of length ``l`` (constant, or a hoisting profile ``l(t)``
+prescribed by the winch). Generalized coordinates ``x, y, thx, thy``; the payload is at
+
+    p = (x + l sin(thx) cos(thy),  y + l sin(thy),  -l cos(thx) cos(thy)),
+
+so ``thx`` is the swing in the X-Z plane and ``thy`` the out-of-plane swing toward Y; the rope
+direction ``e = (sx cy, sy, -cx cy)`` (``sx = sin thx``, ``cy = cos thy`` ...) is a unit vector.
+With ``T = Mx x'^2 / 2 + My y'^2 / 2 + m |p'|^2 / 2`` and ``V = m g p_z``, Lagrange's equations
+are (this is the repaired form of the paper's eq. 1-4; the paper's OCR dropped the second
+derivatives and every ``l'`` term is ours, for hoisting)::
+
+    (Mx + m) x'' + m l (cx cy thx'' - sx sy thy'' - sx cy (thx'^2 + thy'^2) - 2 cx sy thx' thy')
+        + m l'' sx cy + 2 m l' (cx cy thx' - sx sy thy') = fx                           (1)
+    (My + m) y'' + m l (cy thy'' - sy thy'^2) + m l'' sy + 2 m l' cy thy' = fy           (2)
+    l cy thx'' - 2 l sy thx' thy' + 2 l' cy thx' + cx x'' + g sx = 0                     (3)
+    l thy'' + l sy cy thx'^2 + 2 l' thy' - sx sy x'' + cy y'' + g cx sy = 0              (4)
+
+Equation (3) is the Lagrange equation of ``thx`` divided by ``m l cy``, (4) that of ``thy``
+divided by ``m l``. Solved for the accelerations: (3) and (4) give the swing accelerations from
+the trolley's, and (1), (2) reduce to the trolley seeing the rope tension,
+``Mx x'' + m lam ex = fx``, ``My y'' + m lam ey = fy`` with
+``lam = x'' ex + y'' ey + l'' - l (cy^2 thx'^2 + thy'^2) - g cx cy``, a symmetric 2 x 2 system::
+
+    [Mx + m ex^2    m ex ey  ] [x'']   [fx - m ex c]
+    [m ex ey     My + m ey^2 ] [y''] = [fy - m ey c],   c = l'' - l (cy^2 thx'^2 + thy'^2) - g cx cy
+
+(``ex = sx cy``, ``ey = sy``). Without forces and with a constant rope the energy
+``T + V`` is conserved. The linearized model is the paper's eq. (5)-(8), each axis on its own::
+
+    (Mx + m) x'' = fx,   l thx'' + 2 l' thx' + x'' + g thx = 0
+    (My + m) y'' = fy,   l thy'' + 2 l' thy' + y'' + g thy = 0
+
+(the ``2 l'`` terms vanish for a constant rope, as in the paper). Eq. (5), (7) as printed neglect
+the payload's reaction ``m l thx''`` on the trolley; with ``drive="kinematic"`` that does not
+matter and eq. (6), (8) are exactly the linearization of (3), (4).
+
+Drives. ``drive="kinematic"`` (what input shaping of a velocity command assumes): the trolley
+follows the sampled velocity command exactly, the velocity linear between samples (so the
+acceleration is constant over each sample interval and the position is the trapezoidal integral).
+``drive="force"``: a PD servo per axis, ``f = kp (x_cmd - x) + kd (v_cmd - x')``, pushes the
+trolley masses through eq. (1)-(2).
+
+Angles are in radians everywhere (degrees only in plots).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from inputshaping import _validation as check
+
+__all__ = ["MODELS", "Crane2D", "CraneDynamics"]
+
+# the equations a simulation can use: eq. (1)-(4) or the linearized eq. (5)-(8)
+MODELS = ("nonlinear", "linear")
+
+
+@dataclass(frozen=True)
+class Crane2D:
+    """A 2-axis overhead crane (defaults: Table 1 of Noh and Park 1999).
+
+    Parameters
+    ----------
+    trolley_mass_x : float
+        Mass moved by the X drive in kg, > 0.
+    trolley_mass_y : float
+        Mass moved by the Y drive in kg, > 0.
+    payload_mass : float
+        Payload mass in kg, > 0.
+    rope_length : float
+        Rope length in m, > 0 (the nominal length; a hoisting profile may override it).
+    gravity : float
+        Gravitational acceleration in m/s^2, > 0.
+
+    Examples
+    --------
+    >>> round(Crane2D().natural_frequency, 4)
+    0.5573
+    """
+
+    trolley_mass_x: float = 2.0
+    trolley_mass_y: float = 1.0
+    payload_mass: float = 1.5
+    rope_length: float = 0.8
+    gravity: float = 9.81
+
+    def __post_init__(self) -> None:
+        for name in ("trolley_mass_x", "trolley_mass_y", "payload_mass", "rope_length",
+                     "gravity"):
+            object.__setattr__(self, name, check.positive(name, getattr(self, name)))
+
+    @property
+    def natural_frequency(self) -> float:
+        """Small-swing pendulum frequency ``sqrt(g / l) / (2 pi)`` in Hz."""
+        return math.sqrt(self.gravity / self.rope_length) / (2 * math.pi)
+
+    @property
+    def drive_masses(self) -> NDArray[np.float64]:
+        """Mass each drive's servo moves, ``(Mx + m, My + m)`` in kg."""
+        return np.array([self.trolley_mass_x, self.trolley_mass_y]) + self.payload_mass
+
+    def with_rope_length(self, rope_length: float) -> Crane2D:
+        """The same crane with another rope length in m."""
+        return Crane2D(self.trolley_mass_x, self.trolley_mass_y, self.payload_mass,
+                       rope_length, self.gravity)
+
+    def dynamics(self) -> CraneDynamics:
+        """The equations of motion with this crane's parameters (what a simulation calls)."""
+        return CraneDynamics(self.trolley_mass_x, self.trolley_mass_y, self.payload_mass,
+                             self.gravity)
+
+    @staticmethod
+    def payload_position(trolley: NDArray[np.float64], angles: NDArray[np.float64],
+                         rope: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Payload position ``(px, py, pz)`` in m from trolley, swing and rope length.
+
+        Parameters
+        ----------
+        trolley : numpy.ndarray
+            ``(..., 2, n)`` trolley positions in m.
+        angles : numpy.ndarray
+            ``(..., 2, n)`` swing angles ``(thx, thy)`` in rad.
+        rope : numpy.ndarray
+            Rope lengths in m, broadcast against ``(..., n)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(..., 3, n)``.
+        """
+        thx, thy = angles[..., 0, :], angles[..., 1, :]
+        cy = np.cos(thy)
+        return np.stack([trolley[..., 0, :] + rope * np.sin(thx) * cy,
+                         trolley[..., 1, :] + rope * np.sin(thy),
+                         -rope * np.cos(thx) * cy], axis=-2)
+
+    def accelerations(self, state: ArrayLike, force: ArrayLike = (0.0, 0.0), *,
+                      model: str = "nonlinear", rope: ArrayLike | None = None
+                      ) -> NDArray[np.float64]:
+        """Generalized accelerations ``(x'', y'', thx'', thy'')`` under trolley forces.
+
+        Parameters
+        ----------
+        state : array_like
+            ``(x, y, thx, thy, x', y', thx', thy')``, shape ``(8, ...)``.
+        force : array_like, optional
+            ``(fx, fy)`` in N, broadcast against ``state[0]``.
+        model : {"nonlinear", "linear"}
+            Eq. (1)-(4) or eq. (5)-(8).
+        rope : array_like, optional
+            ``(l, l', l'')``; default the constant ``rope_length``.
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape ``(4, ...)``.
+        """
+        model = check.choice("model", model, MODELS)
+        s = np.asarray(state, dtype=float)
+        fx, fy = np.asarray(force, dtype=float)
+        r = (self.rope_length, 0.0, 0.0) if rope is None else tuple(rope)
+        dyn = self.dynamics()
+        swing = (s[2], s[3], s[6], s[7])
+        ax, ay = dyn.trolley_acceleration(model, swing, (fx, fy), r)
+        tx, ty = dyn.swing_acceleration(model, swing, (ax, ay), r)
+        return np.array([ax, ay, tx, ty])
+
+    def energy(self, state: ArrayLike, rope: ArrayLike | None = None) -> NDArray[np.float64]:
+        """Mechanical energy ``T + V`` in J (``V = 0`` with the payload at the trolley's height).
+
+        Parameters
+        ----------
+        state : array_like
+            ``(x, y, thx, thy, x', y', thx', thy')``, shape ``(8, ...)``.
+        rope : array_like, optional
+            ``(l, l')``; default the constant ``rope_length``.
+
+        Returns
+        -------
+        numpy.ndarray
+            Energy with the shape of ``state[0]``.
+        """
+        s = np.asarray(state, dtype=float)
+        length, dl = (self.rope_length, 0.0) if rope is None else rope[:2]
+        sx, cx, sy, cy = np.sin(s[2]), np.cos(s[2]), np.sin(s[3]), np.cos(s[3])
+        wx, wy = s[6], s[7]
+        px = s[4] + length * (cx * cy * wx - sx * sy * wy) + dl * sx * cy
+        py = s[5] + length * cy * wy + dl * sy
+        pz = length * (sx * cy * wx + cx * sy * wy) - dl * cx * cy
+        m = self.payload_mass
+        return (0.5 * self.trolley_mass_x * s[4] ** 2 + 0.5 * self.trolley_mass_y * s[5] ** 2
+                + 0.5 * m * (px**2 + py**2 + pz**2) - m * self.gravity * length * cx * cy)
+
+
+
+@dataclass(frozen=True)
+class CraneDynamics:
+    """The equations of motion of :class:`Crane2D`, on floats or on arrays.
+
+    The interface a simulation uses (:func:`~inputshaping.crane.simulate_crane` and the force
+    drive of :func:`~inputshaping.crane.simulate_crane_batch`): the swing accelerations under
+    a trolley acceleration, and the trolley accelerations under drive forces. The parameters
+    are floats (one crane) or ``(B,)`` arrays (one per scenario, see :meth:`stack`).
+
+    Parameters
+    ----------
+    trolley_mass_x, trolley_mass_y, payload_mass : float or numpy.ndarray
+        Masses in kg (as :class:`Crane2D`).
+    gravity : float or numpy.ndarray
+        Gravitational acceleration in m/s^2.
+    """
+
+    trolley_mass_x: Any
+    trolley_mass_y: Any
+    payload_mass: Any
+    gravity: Any
+
+    @classmethod
+    def stack(cls, cranes: Sequence[Crane2D]) -> CraneDynamics:
+        """The dynamics of many cranes at once, each parameter a ``(B,)`` array.
+
+        Parameters
+        ----------
+        cranes : sequence of Crane2D
+            One per scenario.
+
+        Returns
+        -------
+        CraneDynamics
+        """
+        col = np.array([[c.trolley_mass_x, c.trolley_mass_y, c.payload_mass, c.gravity]
+                        for c in cranes]).T
+        return cls(col[0], col[1], col[2], col[3])
+
+    def swing_acceleration(self, model: str, swing: tuple[Any, ...],
+                           trolley_acc: tuple[Any, Any], rope: tuple[Any, ...]
+                           ) -> tuple[Any, Any]:
+        """Swing accelerations ``(thx'', thy'')`` from eq. (3)-(4) (or (6), (8)).
+
+        Parameters
+        ----------
+        model : {"nonlinear", "linear"}
+            The equations (not checked: a simulation checks it once).
+        swing : tuple
+            ``(thx, thy, thx', thy')``.
+        trolley_acc : tuple
+            ``(x'', y'')``.
+        rope : tuple
+            ``(l, l', l'')``.
+
+        Returns
+        -------
+        tuple
+            ``(thx'', thy'')``, floats or arrays like the inputs.
+        """
+        thx, thy, wx, wy = swing
+        ax, ay = trolley_acc
+        l, dl = rope[0], rope[1]  # noqa: E741
+        g = self.gravity
+        if model == "linear":
+            return (-(ax + g * thx + 2 * dl * wx) / l, -(ay + g * thy + 2 * dl * wy) / l)
+        sx, cx, sy, cy = _trig(thx, thy)
+        tx = -(cx * ax + g * sx - 2 * l * sy * wx * wy + 2 * dl * cy * wx) / (l * cy)
+        ty = -(cy * ay - sx * sy * ax + g * cx * sy + l * sy * cy * wx * wx + 2 * dl * wy) / l
+        return tx, ty
+
+    def trolley_acceleration(self, model: str, swing: tuple[Any, ...], force: tuple[Any, Any],
+                             rope: tuple[Any, ...]) -> tuple[Any, Any]:
+        """Trolley accelerations ``(x'', y'')`` under drive forces (the module's 2 x 2 system).
+
+        Parameters
+        ----------
+        model : {"nonlinear", "linear"}
+            The equations (not checked).
+        swing : tuple
+            ``(thx, thy, thx', thy')``.
+        force : tuple
+            ``(fx, fy)`` in N.
+        rope : tuple
+            ``(l, l', l'')``.
+
+        Returns
+        -------
+        tuple
+            ``(x'', y'')``.
+        """
+        thx, thy, wx, wy = swing
+        fx, fy = force
+        l, ddl = rope[0], rope[2]  # noqa: E741
+        mx, my, m, g = self.trolley_mass_x, self.trolley_mass_y, self.payload_mass, self.gravity
+        if model == "linear":
+            return fx / (mx + m), fy / (my + m)
+        sx, cx, sy, cy = _trig(thx, thy)
+        ex, ey = sx * cy, sy
+        c = ddl - l * (cy * cy * wx * wx + wy * wy) - g * cx * cy
+        bx, by = fx - m * ex * c, fy - m * ey * c
+        a11, a22, a12 = mx + m * ex * ex, my + m * ey * ey, m * ex * ey
+        det = a11 * a22 - a12 * a12
+        return (a22 * bx - a12 * by) / det, (a11 * by - a12 * bx) / det
+
+
+def _trig(thx: Any, thy: Any) -> tuple[Any, Any, Any, Any]:
+    # math on the floats of solve_ivp's right-hand side: numpy's scalar calls cost more there
+    if isinstance(thx, float):
+        return math.sin(thx), math.cos(thx), math.sin(thy), math.cos(thy)
+    return np.sin(thx), np.cos(thx), np.sin(thy), np.cos(thy)

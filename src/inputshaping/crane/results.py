@@ -1,0 +1,219 @@
+"""Results of crane simulations: one move, or many on one time grid.
+
+Frozen data objects; their pictures are drawn by :mod:`inputshaping.plot`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from inputshaping import _validation as check
+from inputshaping.crane.model import Crane2D
+
+__all__ = ["CraneBatchResponse", "CraneResponse"]
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class CraneResponse:
+    """One simulated crane move: time series and swing metrics (SI units, rad).
+
+    Attributes
+    ----------
+    time : numpy.ndarray
+        Sample times in s, ``(n,)``.
+    command : numpy.ndarray
+        Commanded trolley velocity ``(vx, vy)`` in m/s, ``(2, n)``.
+    trolley : numpy.ndarray
+        Trolley position ``(x, y)`` in m, ``(2, n)``.
+    trolley_velocity : numpy.ndarray
+        ``(x', y')`` in m/s, ``(2, n)``.
+    angles : numpy.ndarray
+        Swing ``(thx, thy)`` in rad, ``(2, n)``.
+    angle_rates : numpy.ndarray
+        ``(thx', thy')`` in rad/s, ``(2, n)``.
+    rope_length : numpy.ndarray
+        ``l(t)`` in m, ``(n,)``.
+    rope_rate : numpy.ndarray
+        ``l'(t)`` in m/s, ``(n,)``.
+    force : numpy.ndarray or None
+        Servo forces ``(fx, fy)`` in N for ``drive="force"``, else None.
+    crane : Crane2D
+        The crane simulated.
+    model, drive : str
+        As passed to :func:`simulate_crane`.
+    target : tuple of float
+        Commanded final trolley position ``(x, y)`` in m.
+    settle_tolerance : float
+        Radius in m used by `finish_time` and `settle_time`.
+    command_end : float
+        Time in s after which the command speed stays below 0.1 % of its peak.
+    max_swing_x, max_swing_y : float
+        Largest ``|thx|``, ``|thy|`` (rad) up to `command_end`.
+    residual_swing_x, residual_swing_y : float
+        Largest ``|thx|``, ``|thy|`` (rad) after `command_end`.
+    payload_overshoot : float
+        How far (m) the payload passes the target along the move direction (0 if never).
+    finish_time : float
+        Time (s) from which the trolley stays within `settle_tolerance` of the target.
+    settle_time : float
+        Time (s) from which the payload (horizontally) stays within `settle_tolerance` of the
+        target; ``inf`` if it does not, for at least one swing period, within the simulated
+        time.
+    """
+
+    time: NDArray[np.float64]
+    command: NDArray[np.float64]
+    trolley: NDArray[np.float64]
+    trolley_velocity: NDArray[np.float64]
+    angles: NDArray[np.float64]
+    angle_rates: NDArray[np.float64]
+    rope_length: NDArray[np.float64]
+    rope_rate: NDArray[np.float64]
+    force: NDArray[np.float64] | None
+    crane: Crane2D
+    model: str
+    drive: str
+    target: tuple[float, float]
+    settle_tolerance: float
+    command_end: float
+    max_swing_x: float
+    max_swing_y: float
+    residual_swing_x: float
+    residual_swing_y: float
+    payload_overshoot: float
+    finish_time: float
+    settle_time: float
+
+    def __repr__(self) -> str:
+        return (f"CraneResponse(model={self.model!r}, drive={self.drive!r}, "
+                f"max_swing=({self.max_swing_x:.4g}, {self.max_swing_y:.4g}) rad, "
+                f"residual_swing=({self.residual_swing_x:.4g}, {self.residual_swing_y:.4g}) rad,"
+                f" settle_time={self.settle_time:.4g} s)")
+
+    @property
+    def fs(self) -> float:
+        """Sampling rate of the time series in Hz."""
+        return float(1.0 / (self.time[1] - self.time[0]))
+
+    @property
+    def payload(self) -> NDArray[np.float64]:
+        """Payload position ``(px, py, pz)`` in m, ``(3, n)``."""
+        return self.crane.payload_position(self.trolley, self.angles, self.rope_length)
+
+    @property
+    def energy(self) -> NDArray[np.float64]:
+        """Mechanical energy ``T + V`` in J at each sample (see :meth:`Crane2D.energy`)."""
+        state = np.concatenate([self.trolley, self.angles, self.trolley_velocity,
+                                self.angle_rates])
+        return self.crane.energy(state, (self.rope_length, self.rope_rate))
+
+    def metrics(self) -> dict[str, Any]:
+        """The scalar metrics as a dict (JSON-ready)."""
+        names = ("command_end", "max_swing_x", "max_swing_y", "residual_swing_x",
+                 "residual_swing_y", "payload_overshoot", "finish_time", "settle_time",
+                 "settle_tolerance")
+        out: dict[str, Any] = {k: float(getattr(self, k)) for k in names}
+        out.update(model=self.model, drive=self.drive, target=list(self.target))
+        return out
+
+    def plot(self, ax: Any = None, *, kind: str = "swing", **kwargs: Any) -> Any:
+        """Plot the swing angles (degrees), the positions, or the payload's path.
+
+        Delegates to :func:`inputshaping.plot.crane_response`.
+
+        Parameters
+        ----------
+        ax : matplotlib.axes.Axes, optional
+            Where to draw.
+        kind : {"swing", "position", "path"}
+            Swing angles against time; trolley and payload position against time; the payload's
+            path seen from above.
+        **kwargs
+            Passed to ``ax.plot``.
+
+        Returns
+        -------
+        list of matplotlib.lines.Line2D
+        """
+        from inputshaping import plot
+
+        return plot.crane_response(self, ax, kind=kind, **kwargs)
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class CraneBatchResponse:
+    """Many simulated crane moves on one time grid (see :func:`simulate_crane_batch`).
+
+    Attributes
+    ----------
+    time : numpy.ndarray
+        ``(n,)`` sample times in s.
+    states : numpy.ndarray
+        ``(B, 8, n)``: ``x, y, thx, thy, x', y', thx', thy'``.
+    command : numpy.ndarray
+        ``(B, 2, n)`` commanded velocities in m/s.
+    rope_length, rope_rate : numpy.ndarray
+        ``(B, n)``.
+    force : numpy.ndarray or None
+        ``(B, 2, n)`` servo forces for ``drive="force"``.
+    cranes : tuple of Crane2D
+        One per scenario.
+    model, drive : str
+        As passed.
+    substeps : int
+        RK4 steps per sample interval.
+    target : numpy.ndarray
+        ``(B, 2)`` commanded final trolley positions in m.
+    settle_tolerance : float
+        Radius in m for the settling times.
+    metrics : dict of numpy.ndarray
+        ``(B,)`` arrays, the scalar metrics of :class:`CraneResponse`.
+    """
+
+    time: NDArray[np.float64]
+    states: NDArray[np.float64]
+    command: NDArray[np.float64]
+    rope_length: NDArray[np.float64]
+    rope_rate: NDArray[np.float64]
+    force: NDArray[np.float64] | None
+    cranes: tuple[Crane2D, ...]
+    model: str
+    drive: str
+    substeps: int
+    target: NDArray[np.float64]
+    settle_tolerance: float
+    metrics: dict[str, NDArray[np.float64]]
+
+    def __len__(self) -> int:
+        return int(self.states.shape[0])
+
+    def __repr__(self) -> str:
+        return (f"CraneBatchResponse({len(self)} moves, {self.time.size} samples, "
+                f"model={self.model!r}, drive={self.drive!r}, substeps={self.substeps})")
+
+    @property
+    def angles(self) -> NDArray[np.float64]:
+        """``(B, 2, n)`` swing angles in rad."""
+        return self.states[:, 2:4]
+
+    @property
+    def payload(self) -> NDArray[np.float64]:
+        """``(B, 3, n)`` payload positions in m."""
+        return self.cranes[0].payload_position(self.states[:, 0:2], self.states[:, 2:4],
+                                               self.rope_length)
+
+    def response(self, index: int) -> CraneResponse:
+        """The move `index` as a :class:`CraneResponse`."""
+        i = check.integer("index", index, -len(self), len(self) - 1)
+        s = self.states[i]
+        return CraneResponse(
+            self.time, self.command[i], s[0:2], s[4:6], s[2:4], s[6:8], self.rope_length[i],
+            self.rope_rate[i], None if self.force is None else self.force[i], self.cranes[i],
+            self.model, self.drive, (float(self.target[i, 0]), float(self.target[i, 1])),
+            self.settle_tolerance, **{k: float(v[i]) for k, v in self.metrics.items()})
+
+
