@@ -165,3 +165,23 @@ def test_plot(tmp_path):
 def test_commands_refuse_absurd_sample_counts(make):
     with pytest.raises(ish.ParameterError, match=r"samples; at most 5e\+07 are allowed"):
         make()
+
+
+def test_move_position_is_the_running_trapezoid():
+    from scipy.integrate import cumulative_trapezoid
+
+    from inputshaping.commands import move_position
+
+    fs = 100.0
+    rows = np.stack([trapezoidal_velocity(1.2, 0.4, 0.8, fs)[:300],
+                     s_curve_velocity(0.9, 0.3, 0.5, 3.0, fs)[:300]])
+    x = move_position(rows, fs)
+    assert x.shape == rows.shape
+    assert np.allclose(x, cumulative_trapezoid(rows, dx=1 / fs, initial=0.0), rtol=0, atol=1e-13)
+    assert np.array_equal(x[1], move_position(rows[1], fs))  # rows are independent
+    v = trapezoidal_velocity(1.2, 0.4, 0.8, fs)
+    assert move_position(v, fs)[-1] == pytest.approx(move_distance(v, fs), abs=1e-13)
+    for bad, match in (((v, 0.0), "fs"), (([0.0, np.nan], fs), "velocity"),
+                       ((1.0, fs), "velocity")):
+        with pytest.raises(ish.ParameterError, match=match):
+            move_position(*bad)

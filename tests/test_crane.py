@@ -11,11 +11,13 @@ from inputshaping import cli
 from inputshaping.commands import shape_velocity, trapezoidal_velocity
 from inputshaping.crane import (
     Crane2D,
+    CraneDynamics,
     Hoist,
     SampledRope,
     batch,
     simulate_crane,
     simulate_crane_batch,
+    swing_tail,
 )
 
 FS = 100.0
@@ -256,6 +258,10 @@ def test_metrics_and_plot(tmp_path):
     (lambda: simulate_crane_batch(Crane2D(), np.zeros((3, 5)), np.zeros((2, 5))), "scenarios"),
     (lambda: simulate_crane_batch(Crane2D(), [0, 1, 0], initial_swing=(1, 2, 3)),
      "initial_swing"),
+    (lambda: simulate_crane_batch(Crane2D(), [0, 1, 0], rope=SampledRope([0.8, 0.7], FS)),
+     "rope"),
+    (lambda: simulate_crane_batch([Crane2D()] * 2, [0, 1, 0], rope=[None] * 3), "scenarios"),
+    (lambda: swing_tail(0.0), "rope_length"),
 ])
 def test_bad_input(call, match):
     with pytest.raises(ish.ParameterError, match=match):
@@ -399,3 +405,49 @@ def test_simulation_length_is_capped_before_allocating():
         ish.simulate_crane(ish.Crane2D(rope_length=1e300), v, fs=100.0)
     with pytest.raises(ish.ParameterError, match="the simulation would have"):
         ish.simulate_crane_batch([ish.Crane2D()], [v], fs=100.0, duration=1e9)
+
+
+def test_swing_tail_is_the_default_run_length():
+    """3 small-swing periods of the longest rope after the command, at least 5 s."""
+    assert swing_tail(1.2, 9.81) == pytest.approx(3 * 2 * math.pi * math.sqrt(1.2 / 9.81))
+    assert swing_tail(0.2) == 5.0  # 3 periods would be 2.7 s
+    v = trapezoidal_velocity(1.0, 0.4, 0.5, FS)
+    r = simulate_crane(Crane2D(rope_length=1.2), v, None, FS)
+    assert r.time.size == v.size + 1 + math.ceil(swing_tail(1.2) * FS)
+    hoisted = simulate_crane_batch(Crane2D(rope_length=0.3), v, None, FS,
+                                   rope=Hoist(0.3, 1.5, 0.0, 2.0))
+    assert hoisted.time.size == v.size + 1 + math.ceil(swing_tail(1.5) * FS)
+
+
+def _lane(values, i):
+    return tuple(float(x[i]) if np.ndim(x) else x for x in values)
+
+
+def test_stacked_dynamics_equal_each_crane():
+    """The batch's (B,) dynamics give, lane by lane, what each crane's float dynamics give."""
+    rng = np.random.default_rng(3)
+    cranes = [Crane2D(*rng.uniform(0.5, 3.0, 3), rope_length=1.0, gravity=g)
+              for g in rng.uniform(9.7, 9.9, 5)]
+    stacked = CraneDynamics.stack(cranes)
+    swing = tuple(rng.uniform(-1, 1, (4, 5)))
+    force, rope = tuple(rng.uniform(-5, 5, (2, 5))), (rng.uniform(0.3, 1.5, 5), 0.2, -0.1)
+    for model in ("nonlinear", "linear"):
+        acc = stacked.trolley_acceleration(model, swing, force, rope)
+        tx, ty = stacked.swing_acceleration(model, swing, acc, rope)
+        for i, c in enumerate(cranes):
+            one = c.dynamics()
+            a1 = one.trolley_acceleration(model, _lane(swing, i), _lane(force, i), _lane(rope, i))
+            assert np.allclose([acc[0][i], acc[1][i]], a1, rtol=1e-14, atol=0)
+            s1 = one.swing_acceleration(model, _lane(swing, i), a1, _lane(rope, i))
+            assert np.allclose([tx[i], ty[i]], s1, rtol=1e-13, atol=1e-15)
+
+
+def test_plot_crane_response_draws_every_kind():
+    from inputshaping import plot
+
+    r = simulate_crane(Crane2D(), trapezoidal_velocity(0.5, 0.4, 0.5, FS), None, FS)
+    assert len(plot.crane_response(r, kind="swing", label="a")) == 2
+    assert len(plot.crane_response(r, kind="position")) == 4
+    assert len(r.plot(kind="path")) == 1
+    with pytest.raises(ish.ParameterError, match="kind"):
+        plot.crane_response(r, kind="surface")

@@ -98,3 +98,45 @@ def test_settling_tolerance_finer_than_the_iir_step_is_refused():
     assert ish.settling_time(iir, 1e-8) > 0
     with pytest.raises(ish.ParameterError, match="tolerance=1e-300 is finer"):
         ish.settling_time(iir, 1e-300)
+
+
+def _settle_by_scan(t, dev, tol, hold):
+    """The settling rule written as a backward walk over the samples (the reference)."""
+    k = len(dev)
+    while k > 0 and dev[k - 1] <= tol:
+        k -= 1
+    if k == 0:
+        return t[0]
+    return t[k] if len(dev) - k >= hold else math.inf
+
+
+def test_time_to_settle_equals_a_backward_scan():
+    from inputshaping.response import time_to_settle
+
+    rng = np.random.default_rng(5)
+    outcomes = set()
+    for _ in range(300):
+        n = int(rng.integers(1, 40))
+        t = np.cumsum(rng.uniform(0.1, 1.0, n))
+        dev = rng.uniform(0, 1, n) * np.exp(-rng.uniform(0, 0.6) * np.arange(n))
+        tol, hold = rng.uniform(0.05, 0.9), int(rng.integers(1, 6))
+        want = _settle_by_scan(t, dev, tol, hold)
+        assert time_to_settle(t, dev, tol, hold=hold) == want
+        outcomes.add("start" if want == t[0] else "never" if want == math.inf else "middle")
+    assert outcomes == {"start", "never", "middle"}  # every branch of the rule was exercised
+    # time along axis 0 with one tolerance and hold per column, as the crane metrics call it
+    t = np.arange(30) / 10.0
+    dev = rng.uniform(0, 1, (30, 7)) * np.exp(-np.arange(30) / 5.0)[:, None]
+    tol, hold = rng.uniform(0.01, 0.3, 7), rng.integers(1, 8, 7)
+    got = time_to_settle(t, dev, tol, hold=hold, axis=0)
+    assert got.tolist() == [_settle_by_scan(t, dev[:, j], tol[j], hold[j]) for j in range(7)]
+
+
+@pytest.mark.parametrize(("kwargs", "match"), [({"hold": 0}, "hold"),
+                                              ({"times": np.arange(3.0)}, "times")])
+def test_time_to_settle_bad_input(kwargs, match):
+    from inputshaping.response import time_to_settle
+
+    args = {"times": np.arange(5.0), "deviation": np.zeros(5), "tolerance": 0.1} | kwargs
+    with pytest.raises(ish.ParameterError, match=match):
+        time_to_settle(**args)
