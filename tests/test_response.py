@@ -140,3 +140,13 @@ def test_time_to_settle_bad_input(kwargs, match):
     args = {"times": np.arange(5.0), "deviation": np.zeros(5), "tolerance": 0.1} | kwargs
     with pytest.raises(ish.ParameterError, match=match):
         time_to_settle(**args)
+
+
+@pytest.mark.parametrize(("first", "match"), [(6, "first_inside"), (-1, "first_inside"),
+                                              ([0, 7], "first_inside")])
+def test_settled_from_bad_index(first, match):
+    from inputshaping.response import settled_from
+
+    assert settled_from(np.arange(5.0), 5) == math.inf  # outside at the end: not settled
+    with pytest.raises(ish.ParameterError, match=match):
+        settled_from(np.arange(5.0), first)

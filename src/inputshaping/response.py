@@ -24,7 +24,14 @@ from numpy.typing import ArrayLike, NDArray
 
 from inputshaping import _validation as check
 
-__all__ = ["StepCosts", "settling_time", "step_costs", "step_staircase", "time_to_settle"]
+__all__ = [
+    "StepCosts",
+    "settled_from",
+    "settling_time",
+    "step_costs",
+    "step_staircase",
+    "time_to_settle",
+]
 
 
 def step_staircase(shaper: Any) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
@@ -62,7 +69,8 @@ def time_to_settle(times: ArrayLike, deviation: ArrayLike, tolerance: Any, *,
     trolley and payload): settled from the sample after the last one with
     ``deviation > tolerance``; at ``times[0]`` if there is none; never (``inf``) if fewer than
     `hold` samples at the end are inside, so a signal passing through the band at the end of
-    the record does not count.
+    the record does not count. :func:`settled_from` applies the rule to the index of that
+    sample when a caller finds it itself (the crane metrics, block by block).
 
     Parameters
     ----------
@@ -90,19 +98,54 @@ def time_to_settle(times: ArrayLike, deviation: ArrayLike, tolerance: Any, *,
     >>> time_to_settle([0.0, 1.0, 2.0, 3.0], [1.0, 0.5, 0.01, 0.0], 0.1, hold=3)
     inf
     """
-    t = np.asarray(times, dtype=float)
-    if np.any(np.asarray(hold) < 1):
-        raise check.ParameterError(f"hold must be >= 1 sample, got {hold}")
     outside = np.asarray(deviation, dtype=float) > tolerance
     n = outside.shape[axis]
-    if t.shape != (n,):
+    if np.shape(times) != (n,):
         raise check.ParameterError(f"times must hold the {n} sample times of deviation, got "
-                                   f"shape {t.shape}")
+                                   f"shape {np.shape(times)}")
     # index after the last sample outside (0 when there is none)
     first_in = np.where(outside.any(axis=axis),
                         n - np.argmax(np.flip(outside, axis=axis), axis=axis), 0)
-    ok = (first_in == 0) | (n - first_in >= np.asarray(hold))
-    settled = np.where(ok, t[np.minimum(first_in, n - 1)], np.inf)
+    return settled_from(times, first_in, hold=hold)
+
+
+def settled_from(times: ArrayLike, first_inside: Any, *, hold: Any = 1) -> Any:
+    """The settling time of :func:`time_to_settle`, given where the final in-band run starts.
+
+    Parameters
+    ----------
+    times : array_like
+        ``(n,)`` sample times in s, increasing.
+    first_inside : int or array_like
+        Index of the sample after the last one outside the band, in ``[0, n]`` (0: never
+        outside; ``n``: outside at the end).
+    hold : int or array_like, optional
+        Samples the end must stay inside, >= 1 (broadcast against `first_inside`).
+
+    Returns
+    -------
+    float or numpy.ndarray
+        ``times[0]`` when never outside, ``times[first_inside]`` when at least `hold`
+        samples follow inside, else ``inf``; a float for a scalar `first_inside`.
+
+    Examples
+    --------
+    >>> settled_from([0.0, 1.0, 2.0, 3.0], [0, 2, 4])
+    array([ 0.,  2., inf])
+    """
+    t = np.asarray(times, dtype=float)
+    first = np.asarray(first_inside)
+    n = t.size
+    if t.ndim != 1 or n == 0:
+        raise check.ParameterError(f"times must be a 1-D array of sample times, got shape "
+                                   f"{t.shape}")
+    if np.any(np.asarray(hold) < 1):
+        raise check.ParameterError(f"hold must be >= 1 sample, got {hold}")
+    if np.any((first < 0) | (first > n)):
+        raise check.ParameterError(f"first_inside must be in [0, {n}] (the {n} samples of "
+                                   "times)")
+    ok = (first == 0) | (n - first >= np.asarray(hold))
+    settled = np.where(ok, t[np.minimum(first, n - 1)], np.inf)
     return float(settled) if settled.ndim == 0 else settled
 
 

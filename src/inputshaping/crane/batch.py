@@ -415,7 +415,7 @@ def simulate_crane_batch(cranes: Crane2D | Sequence[Crane2D], velocity_x: Any,
                                                                                             0)
     m = swing_metrics(t, last, out, rope=rl, target=target, tol=tol,
                       hold=period_samples(np.maximum(l0, l1), gravity, fs),
-                      payload=crane_list[0].payload_position)
+                      payload=crane_list[0].payload_horizontal)
     return CraneBatchResponse(t, out.transpose(2, 1, 0), command, rl.T, rd.T,
                               force, crane_list, model, drive, substeps, target, tol, m)
 

@@ -2,7 +2,7 @@
 
 Per move: when the command ends, the largest swing during and after it, how far the payload
 passes the target, and when the trolley and the payload settle within a radius of the target
-(:func:`inputshaping.response.time_to_settle`, held for a swing period).
+(the rule of :func:`inputshaping.response.time_to_settle`, held for a swing period).
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from inputshaping.response import time_to_settle
+from inputshaping.response import settled_from
 
 __all__ = ["last_moving", "period_samples", "swing_metrics"]
 
@@ -84,8 +84,8 @@ def swing_metrics(t: NDArray[np.float64], last: NDArray[np.int64],
         ``(B,)`` samples a settled move must stay inside (a swing period), so a payload
         passing the target at the end does not count.
     payload : callable
-        ``payload(trolley, angles, rope)``: the model's payload position
-        (:meth:`Crane2D.payload_position`).
+        ``payload(trolley, angles, rope) -> (px, py)``: the model's payload seen from above
+        (:meth:`Crane2D.payload_horizontal`).
 
     Returns
     -------
@@ -97,11 +97,12 @@ def swing_metrics(t: NDArray[np.float64], last: NDArray[np.int64],
     n, _, bsz = states.shape
     max_during, residual = np.zeros((2, bsz)), np.zeros((2, bsz))
     overshoot = np.zeros(bsz)
-    # squared distances to the target: compared with tol^2, no square root per sample
-    trolley_d2, payload_d2 = np.empty((n, bsz)), np.empty((n, bsz))
+    # index after the last sample outside the radius (0: never outside), found block by block
+    out_trolley, out_payload = np.zeros(bsz, dtype=np.int64), np.zeros(bsz, dtype=np.int64)
     dist = np.hypot(target[:, 0], target[:, 1])
     ux, uy = target[:, 0] / np.where(dist > 0, dist, 1.0), target[:, 1] / np.where(dist > 0,
                                                                                  dist, 1.0)
+    tol2 = tol * tol  # squared distances against tol^2: no square root per sample
     for c0 in range(0, n, _CHUNK):
         blk = states[c0:c0 + _CHUNK]
         index = np.arange(c0 + 1, c0 + blk.shape[0] + 1)[:, None]
@@ -110,15 +111,14 @@ def swing_metrics(t: NDArray[np.float64], last: NDArray[np.int64],
         # |angle| >= 0, so masking by multiplication leaves the maxima unchanged (and is fast)
         np.maximum(max_during, (abs_th * during).max(axis=0), out=max_during)
         np.maximum(residual, (abs_th * ~during).max(axis=0), out=residual)
-        p = payload(blk[:, 0:2], blk[:, 2:4], rope[c0:c0 + _CHUNK])
-        dx, dy = p[:, 0] - target[:, 0], p[:, 1] - target[:, 1]
+        px, py = payload(blk[:, 0:2], blk[:, 2:4], rope[c0:c0 + _CHUNK])
+        dx, dy = px - target[:, 0], py - target[:, 1]
         np.maximum(overshoot, (dx * ux + dy * uy).max(axis=0), out=overshoot)
-        payload_d2[c0:c0 + _CHUNK] = dx * dx + dy * dy
+        np.maximum(out_payload, (index * (dx * dx + dy * dy > tol2)).max(axis=0), out=out_payload)
         ex, ey = blk[:, 0] - target[:, 0], blk[:, 1] - target[:, 1]
-        trolley_d2[c0:c0 + _CHUNK] = ex * ex + ey * ey
-    tol2 = tol * tol
+        np.maximum(out_trolley, (index * (ex * ex + ey * ey > tol2)).max(axis=0), out=out_trolley)
     return {"command_end": t[last], "max_swing_x": max_during[0], "max_swing_y": max_during[1],
             "residual_swing_x": residual[0], "residual_swing_y": residual[1],
             "payload_overshoot": overshoot,
-            "finish_time": time_to_settle(t, trolley_d2, tol2, hold=hold, axis=0),
-            "settle_time": time_to_settle(t, payload_d2, tol2, hold=hold, axis=0)}
+            "finish_time": settled_from(t, out_trolley, hold=hold),
+            "settle_time": settled_from(t, out_payload, hold=hold)}

@@ -138,11 +138,28 @@ class Crane2D:
         numpy.ndarray
             ``(..., 3, n)``.
         """
+        px, py = Crane2D.payload_horizontal(trolley, angles, rope)
         thx, thy = angles[..., 0, :], angles[..., 1, :]
-        cy = np.cos(thy)
-        return np.stack([trolley[..., 0, :] + rope * np.sin(thx) * cy,
-                         trolley[..., 1, :] + rope * np.sin(thy),
-                         -rope * np.cos(thx) * cy], axis=-2)
+        return np.stack([px, py, -rope * np.cos(thx) * np.cos(thy)], axis=-2)
+
+    @staticmethod
+    def payload_horizontal(trolley: NDArray[np.float64], angles: NDArray[np.float64],
+                           rope: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+        """Payload position ``(px, py)`` seen from above, in m (the settling metrics' need).
+
+        Parameters
+        ----------
+        trolley, angles, rope : numpy.ndarray
+            As in :meth:`payload_position`.
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            ``(px, py)``, each ``(..., n)``.
+        """
+        thx, thy = angles[..., 0, :], angles[..., 1, :]
+        return (trolley[..., 0, :] + rope * np.sin(thx) * np.cos(thy),
+                trolley[..., 1, :] + rope * np.sin(thy))
 
     def accelerations(self, state: ArrayLike, force: ArrayLike = (0.0, 0.0), *,
                       model: str = "nonlinear", rope: ArrayLike | None = None

@@ -158,7 +158,7 @@ def simulate_crane(crane: Crane2D, velocity_x: ArrayLike, velocity_y: ArrayLike 
     m = swing_metrics(t, last_moving(np.abs(cmd.velocity).max(axis=0)[None]), y.T[:, :, None],
                       rope=rl[:, None], target=target[None], tol=tol,
                       hold=np.array([period_samples(longest, crane.gravity, fs)]),
-                      payload=crane.payload_position)
+                      payload=crane.payload_horizontal)
     return CraneResponse(t, cmd.velocity, y[0:2], y[4:6], y[2:4], y[6:8], rl, rd, force, crane,
                          model, drive, (float(target[0]), float(target[1])), tol,
                          **{k: float(v[0]) for k, v in m.items()})
