@@ -4,6 +4,12 @@ Shared by the single run (:mod:`.simulate`) and the batch (:mod:`.batch`), so bo
 arguments the same way. The commands are velocities sampled at ``fs`` and read linearly
 between samples: the acceleration is constant over each sample interval and the position is the
 running trapezoidal integral of :func:`inputshaping.commands.move_position`.
+
+Drives. ``drive="kinematic"`` (what input shaping of a velocity command assumes): the trolley
+follows the sampled velocity command exactly, the velocity linear between samples (so the
+acceleration is constant over each sample interval and the position is the trapezoidal integral).
+``drive="force"``: a PD servo per axis, ``f = kp (x_cmd - x) + kd (v_cmd - x')``, pushes the
+trolley masses through eq. (1)-(2) of :mod:`.model`.
 """
 
 from __future__ import annotations

@@ -38,12 +38,6 @@ the trolley's, and (1), (2) reduce to the trolley seeing the rope tension,
 the payload's reaction ``m l thx''`` on the trolley; with ``drive="kinematic"`` that does not
 matter and eq. (6), (8) are exactly the linearization of (3), (4).
 
-Drives. ``drive="kinematic"`` (what input shaping of a velocity command assumes): the trolley
-follows the sampled velocity command exactly, the velocity linear between samples (so the
-acceleration is constant over each sample interval and the position is the trapezoidal integral).
-``drive="force"``: a PD servo per axis, ``f = kp (x_cmd - x) + kd (v_cmd - x')``, pushes the
-trolley masses through eq. (1)-(2).
-
 Angles are in radians everywhere (degrees only in plots).
 """
 

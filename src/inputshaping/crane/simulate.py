@@ -53,7 +53,7 @@ def simulate_crane(crane: Crane2D, velocity_x: ArrayLike, velocity_y: ArrayLike 
     fs : float, optional
         Sampling rate of the commands and of the result in Hz, > 0.
     model : {"nonlinear", "linear"}
-        Eq. (1)-(4) or the linearized eq. (5)-(8) (module docstring).
+        Eq. (1)-(4) or the linearized eq. (5)-(8) (see :mod:`inputshaping.crane.model`).
     drive : {"kinematic", "force"}
         The trolley follows the command exactly, or a PD servo drives it with forces.
     rope : Hoist, SampledRope or array_like, optional
