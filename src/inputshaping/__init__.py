@@ -39,6 +39,7 @@ from inputshaping.iir import (
 from inputshaping.impulse import ei, zv, zv_n, zvd, zvdd
 from inputshaping.response import StepCosts, settling_time, step_costs
 from inputshaping.robust import Box, Candidate, RobustDesign, cv, robust
+from inputshaping.schedule import Cell, Schedule, schedule
 from inputshaping.schema import load, save
 from inputshaping.sensitivity import (
     Band,
@@ -54,11 +55,21 @@ from inputshaping.sensitivity import (
 from inputshaping.shaper import DigitalShaper, Shaper, convolve, discretize
 from inputshaping.stream import StreamShaper
 from inputshaping.systems import MultiMode, SecondOrder, residual_amplitude
+from inputshaping.tvshaping import (
+    TimeVaryingIIR,
+    TimeVaryingShaper,
+    Transient,
+    handover_transient,
+    switch_sos,
+    time_varying,
+    time_varying_iir,
+)
 
 __all__ = [
     "Band",
     "Box",
     "Candidate",
+    "Cell",
     "Crane2D",
     "CraneBatchResponse",
     "CraneResponse",
@@ -71,6 +82,7 @@ __all__ = [
     "Quantization",
     "RobustDesign",
     "SampledRope",
+    "Schedule",
     "SecondOrder",
     "SensitivityCurve",
     "SensitivitySurface",
@@ -79,6 +91,9 @@ __all__ = [
     "SosShaper",
     "StepCosts",
     "StreamShaper",
+    "TimeVaryingIIR",
+    "TimeVaryingShaper",
+    "Transient",
     "UnstableFilterError",
     "UnstableFilterWarning",
     "cheby2_bandstop",
@@ -87,6 +102,7 @@ __all__ = [
     "diagonal_curve",
     "discretize",
     "ei",
+    "handover_transient",
     "iir_bandstop",
     "iir_for_range",
     "load",
@@ -99,6 +115,7 @@ __all__ = [
     "robust_band",
     "s_curve_velocity",
     "save",
+    "schedule",
     "sensitivity_curve",
     "sensitivity_surface",
     "settling_time",
@@ -107,6 +124,9 @@ __all__ = [
     "simulate_crane_batch",
     "step",
     "step_costs",
+    "switch_sos",
+    "time_varying",
+    "time_varying_iir",
     "trapezoidal_velocity",
     "triangular_velocity",
     "zv",

@@ -378,6 +378,77 @@ def _cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
+def _schedule_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--variable-range", type=float, nargs=2, required=True, metavar=("LO", "HI"),
+                   help="range of the scheduling variable")
+    curve = p.add_mutually_exclusive_group(required=True)
+    curve.add_argument("--pendulum", action="store_true",
+                       help="the variable is a rope length [m]: f = sqrt(g / l) / (2 pi)")
+    curve.add_argument("--identity", action="store_true", help="the variable is the frequency [Hz]")
+    curve.add_argument("--points", help="measured points 'v:f,v:f,...' (f in Hz), interpolated")
+    p.add_argument("--gravity", type=float, default=9.81, help="[m/s^2] for --pendulum")
+    p.add_argument("--damping-range", type=float, nargs=2, default=(0.0, 0.0),
+                   metavar=("LO", "HI"), help="damping ratios (default 0 0)")
+    p.add_argument("--vtol", type=float, default=0.05, help="tolerance (default 0.05)")
+    p.add_argument("--design", default="robust", help="robust, zvd, ei, cv or cheby2")
+    p.add_argument("--cells", type=int, help="number of cells (or the most allowed)")
+    p.add_argument("--max-duration", type=float, help="longest shaper per cell [s]")
+    p.add_argument("--frequency-tolerance", type=float, default=0.0,
+                   help="relative widening of each cell's frequency box (default 0)")
+    p.add_argument("--fs", type=float, help="sampling rate [Hz] (needed for cheby2)")
+    p.add_argument("--json", action="store_true", help="print the table JSON")
+    p.add_argument("-o", "--out", help="write the table JSON to this file")
+    p.set_defaults(func=_cmd_schedule)
+
+
+def _cmd_schedule(args: argparse.Namespace) -> int:
+    import math
+
+    import numpy as np
+
+    from inputshaping._files import output_path, write_text
+    from inputshaping.schedule import schedule
+
+    if args.out:
+        output_path(args.out)
+    if args.pendulum:
+        g = check.positive("gravity", args.gravity)
+        lo = check.positive("variable-range[0] (a rope length)", args.variable_range[0])
+
+        def curve(v: Any) -> Any:
+            return np.sqrt(g / np.maximum(v, lo)) / (2 * math.pi)
+    elif args.identity:
+        def curve(v: Any) -> Any:
+            return np.asarray(v, dtype=float)
+    else:
+        try:
+            pairs = [tuple(float(x) for x in item.split(":")) for item in args.points.split(",")]
+            curve = np.array(pairs, dtype=float).T
+        except ValueError:
+            raise check.ParameterError(
+                f"--points must be 'v:f,v:f,...' (numbers), got {args.points!r}") from None
+        if curve.ndim != 2 or curve.shape[0] != 2:
+            raise check.ParameterError("--points must be pairs 'v:f' separated by commas")
+    table = schedule(args.variable_range, curve, args.damping_range, args.vtol,
+                     design=args.design, cells=args.cells, max_duration=args.max_duration,
+                     frequency_tolerance=args.frequency_tolerance, fs=args.fs)
+    text = json.dumps(schema._jsonable(table.to_dict()), indent=2) + "\n"
+    if args.out:
+        write_text(args.out, text)
+    if args.json:
+        sys.stdout.write(text)
+        return 0
+    print(table.guarantee)
+    print(f"{'cell':>4}  {'low':>10}  {'high':>10}  {'f_lo [Hz]':>10}  {'f_hi [Hz]':>10}  "
+          f"{'cost [s]':>9}  {'worst V':>8}")
+    for i, c in enumerate(table.cells):
+        print(f"{i:>4}  {c.low:>10.5g}  {c.high:>10.5g}  {c.frequency_range[0]:>10.5g}  "
+              f"{c.frequency_range[1]:>10.5g}  {c.cost:>9.4g}  {c.max_residual:>8.4g}")
+    if args.out:
+        print(f"wrote {args.out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``inputshaping`` command."""
     parser = _Parser(prog="inputshaping", description="Design, check and deploy input shapers.")
@@ -413,6 +484,8 @@ def build_parser() -> argparse.ArgumentParser:
     _export_arguments(verbs.add_parser("export", help="export a shaper for firmware"))
 
     _crane_arguments(verbs.add_parser("crane", help="simulate one crane move"))
+
+    _schedule_arguments(verbs.add_parser("schedule", help="a table of shapers over a variable"))
 
     from inputshaping import reproduce
 
