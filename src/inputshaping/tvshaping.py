@@ -1,16 +1,32 @@
 r"""Time-varying shaping: shapers that follow a rope length l(t) while the crane hoists.
 
-Impulse shapers. A pendulum of length l(t) swings at ``w(t) = sqrt(g / l(t))``; its phase is
-``Phi(t) = integral_0^t w(s) ds``. A shaper form (ZV, ZVD, EI, CV) designed at 1 Hz puts its
-impulses at phases ``phi_i = 2 pi t_i``; the time-varying shaper keeps those phases: at output
-time t the i-th impulse reads the command at the time ``s_i(t)`` with
+Impulse shapers. With a hoisting rope the payload's horizontal offset from the trolley,
+``q = l theta``, obeys ``q'' + w(t)^2 q = -x''`` exactly in the linearized model (expand
+``(l theta)''`` in ``l theta'' + 2 l' theta' + g theta = -x''``), with
+
+    w(t) = sqrt((g - l''(t)) / l(t))
+
+(``sqrt(g / l)`` for a steady rope; ``l''`` is taken from a profile that gives it, such as
+:class:`~inputshaping.Hoist`). Its phase is ``Phi(t) = integral_0^t w(s) ds``. A shaper form
+(ZV, ZVD, EI, CV) designed at 1 Hz puts its impulses at phases ``phi_i = 2 pi t_i``; the
+time-varying shaper keeps those phases: at output time t the i-th impulse reads the command at
+the time ``s_i(t)`` with
 
     Phi(t) - Phi(s_i(t)) = phi_i,     delay tau_i(t) = t - s_i(t),
 
-so for a constant rope it is the fixed shaper exactly. The shaped velocity is
-``sum_i A_i v(s_i(t)) w(t) / w(s_i(t))``: the derivative of the shaped position
-``sum_i A_i x(s_i(t))`` (``ds_i / dt = w(t) / w(s_i)``), so the move's distance is kept whatever the
-hoist does. Before t = 0 and after the profile ends the rope is held at its end length.
+so for a constant rope it is the fixed shaper exactly. Two weightings of the velocity command v:
+
+``"scaled"`` (default)
+    ``c sum_i A_i v(s_i(t))``: the convolution in the phase domain, scaled by the constant c
+    that keeps the move's distance (c differs from 1 by the relative change of the mean delay,
+    about 10 % for a 1 -> 0.4 m hoist in 2 s, so the peak speed changes by as much);
+``"jacobian"``
+    ``sum_i A_i v(s_i(t)) w(t) / w(s_i(t))``: the derivative of the shaped position
+    ``sum_i A_i x(s_i(t))``, which keeps the distance with the peak speed, but weights the
+    impulses so that fast hoists leave several times more swing (measured in the hoisting
+    reproduction and the tests).
+
+Before t = 0 and after the profile ends the rope is held at its end length.
 
 IIR band-stops. :func:`switch_sos` runs a sequence of SOS filters, one chosen per sample, with
 a stated hand-over of the state at each switch:
@@ -20,7 +36,9 @@ a stated hand-over of the state at each switch:
     the coefficients, so a switch leaves a transient);
 ``"history"``
     each section's state is rebuilt under the new coefficients from that section's last two
-    inputs and outputs (direct form I memory, which does not depend on the coefficients);
+    inputs and outputs (direct form I memory, which does not depend on the coefficients; the
+    sections are first scaled to unit DC gain each, so a command at rest or at constant speed
+    switches without any transient);
 ``"reset"``
     the new filter starts at its steady state for the current input (``sosfilt_zi``): bumpless
     only if the command is at rest;
@@ -45,7 +63,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy import signal
+from scipy import integrate, signal
 
 from inputshaping import _validation as check
 from inputshaping.shaper import Shaper
@@ -55,34 +73,44 @@ __all__ = ["TimeVaryingIIR", "TimeVaryingShaper", "Transient", "accumulated_phas
 
 _FORMS = ("zv", "zvd", "ei", "cv")
 _HANDOVERS = ("keep", "history", "reset", "bank", "crossfade")
-# the phase table is this many times finer than the sample grid (trapezoid error ~ 1/oversample^2)
+# the phase table is this many times finer than the sample grid (Simpson error ~ 1/oversample^4)
 _OVERSAMPLE = 16
 _IDENTITY = np.array([1.0, 0.0, 0.0, 1.0, 0.0, 0.0])
 # most filters a lattice may hold
 _MAX_LATTICE = 2000
 
 
-def _lengths(rope: Any, t: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Rope lengths at times `t` from a Hoist, a SampledRope, a callable or a constant."""
+def _rope(rope: Any, t: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``(l, l'')`` at times `t` from a Hoist, a SampledRope, a callable or a constant."""
     if callable(rope):
         out = rope(t)
-        out = out[0] if isinstance(out, tuple) else out
-        lengths = np.broadcast_to(np.asarray(out, dtype=float), t.shape)
+        length, accel = (out[0], out[2]) if isinstance(out, tuple) else (out, 0.0)
+        length = np.broadcast_to(np.asarray(length, dtype=float), t.shape)
+        accel = np.broadcast_to(np.asarray(accel, dtype=float), t.shape)
     else:
-        lengths = np.full(t.shape, check.positive("rope", rope))
-    if not np.all(np.isfinite(lengths)) or np.any(lengths <= 0):
+        length, accel = np.full(t.shape, check.positive("rope", rope)), np.zeros(t.shape)
+    if not np.all(np.isfinite(length)) or np.any(length <= 0) or not np.all(np.isfinite(accel)):
         raise check.ParameterError("rope lengths must be finite and > 0 m")
-    return lengths
+    return length, accel
+
+
+def _omega(rope: Any, t: NDArray[np.float64], gravity: float) -> NDArray[np.float64]:
+    """``sqrt((g - l'') / l)`` in rad/s (module docstring)."""
+    length, accel = _rope(rope, t)
+    if np.any(accel >= gravity):
+        raise check.ParameterError(f"the rope's acceleration l'' must stay below gravity "
+                                   f"({gravity:g} m/s^2), got {float(np.max(accel)):g}")
+    return np.sqrt((gravity - accel) / length)
 
 
 def accumulated_phase(rope: Any, t: ArrayLike, *, gravity: float = 9.81) -> NDArray[np.float64]:
-    """Phase ``Phi(t) = integral_0^t sqrt(g / l(s)) ds`` of a pendulum of varying length (rad).
+    """Phase ``Phi(t) = integral_0^t w(s) ds`` of a pendulum of varying length (rad).
 
     Parameters
     ----------
     rope : Hoist, SampledRope, callable or float
         The rope length in m: a profile returning ``(l, l', l'')`` or ``l`` at an array of
-        times, or a constant.
+        times, or a constant. ``w = sqrt((g - l'') / l)`` (``l'' = 0`` without a profile).
     t : array_like
         Times in s, increasing (negative times allowed: the rope is then at its start length).
     gravity : float, optional
@@ -91,7 +119,7 @@ def accumulated_phase(rope: Any, t: ArrayLike, *, gravity: float = 9.81) -> NDAr
     Returns
     -------
     numpy.ndarray
-        Phi at `t` (0 at t = 0), by the trapezoid rule on a grid 16 times finer than `t`.
+        Phi at `t` (0 at t = 0), by Simpson's rule on a grid 16 times finer than `t`.
     """
     g = check.positive("gravity", gravity)
     tt = check.finite_array("t", t, ndim=1)
@@ -100,8 +128,8 @@ def accumulated_phase(rope: Any, t: ArrayLike, *, gravity: float = 9.81) -> NDAr
     check.sample_count(tt.size * _OVERSAMPLE, "the phase table")
     pts = np.unique(np.append(tt, 0.0))
     fine = np.append(_refine(pts), pts[-1])
-    w = np.sqrt(g / _lengths(rope, fine))
-    phi = np.concatenate([[0.0], np.cumsum(0.5 * (w[1:] + w[:-1]) * np.diff(fine))])
+    w = _omega(rope, fine, g)
+    phi = integrate.cumulative_simpson(w, x=fine, initial=0.0)
     phi -= np.interp(0.0, fine, phi)
     return np.interp(tt, fine, phi)
 
@@ -136,12 +164,15 @@ class TimeVaryingShaper:
         Sampling rate of the commands in Hz.
     gravity : float
         m/s^2.
+    weighting : {"scaled", "jacobian"}
+        How the velocity is shaped (module docstring).
     """
 
     base: Shaper
     rope: Any
     fs: float
     gravity: float = 9.81
+    weighting: str = "scaled"
 
     @property
     def phases(self) -> NDArray[np.float64]:
@@ -154,9 +185,9 @@ class TimeVaryingShaper:
         return self.base.amplitudes
 
     def frequency(self, t: ArrayLike) -> NDArray[np.float64]:
-        """Instantaneous pendulum frequency ``sqrt(g / l(t)) / (2 pi)`` in Hz at times `t`."""
+        """Instantaneous swing frequency ``w(t) / (2 pi)`` in Hz at times `t`."""
         tt = check.finite_array("t", t)
-        return np.sqrt(self.gravity / _lengths(self.rope, tt)) / (2 * math.pi)
+        return _omega(self.rope, tt, self.gravity) / (2 * math.pi)
 
     def _sources(self, t: NDArray[np.float64]) -> NDArray[np.float64]:
         """``s_i(t)``, shape ``(n_impulses, len(t))``, `t` increasing."""
@@ -202,8 +233,9 @@ class TimeVaryingShaper:
         Returns
         -------
         numpy.ndarray
-            ``sum_i A_i v(s_i(t)) w(t) / w(s_i(t))`` at the samples, longer than the command by
-            the longest delay met (module docstring).
+            The shaped velocity at the samples (module docstring: the weightings), longer
+            than the command by the longest delay met; its trapezoidal integral equals the
+            command's.
         """
         x = check.finite_array("command", command, ndim=1)
         if x.size == 0:
@@ -217,12 +249,16 @@ class TimeVaryingShaper:
         t = np.arange(n_out) / self.fs
         src = self._sources(t)
         v = np.interp(src, t_cmd, x, left=0.0, right=x[-1])
-        gain = self.frequency(t)[None, :] / self.frequency(src)
-        return np.sum(self.amplitudes[:, None] * v * gain, axis=0)
+        if self.weighting == "jacobian":
+            gain = self.frequency(t)[None, :] / self.frequency(src)
+            return np.sum(self.amplitudes[:, None] * v * gain, axis=0)
+        y = np.sum(self.amplitudes[:, None] * v, axis=0)
+        moved, shaped = _trapezoid(x), _trapezoid(y)
+        return y * (moved / shaped) if shaped != 0 else y
 
 
 def time_varying(form: str, rope: Any, fs: float, *, damping: float = 0.0, vtol: float = 0.05,
-                 gravity: float = 9.81) -> TimeVaryingShaper:
+                 gravity: float = 9.81, weighting: str = "scaled") -> TimeVaryingShaper:
     """Design a time-varying impulse shaper for a rope-length profile.
 
     Parameters
@@ -239,6 +275,8 @@ def time_varying(form: str, rope: Any, fs: float, *, damping: float = 0.0, vtol:
         Tolerance of the EI and CV forms, in (0, 1).
     gravity : float, optional
         m/s^2, > 0.
+    weighting : {"scaled", "jacobian"}
+        How the velocity is shaped (module docstring).
 
     Returns
     -------
@@ -255,7 +293,13 @@ def time_varying(form: str, rope: Any, fs: float, *, damping: float = 0.0, vtol:
     """
     base = _form(form, damping, vtol)
     return TimeVaryingShaper(base, rope, check.positive("fs", fs),
-                             check.positive("gravity", gravity))
+                             check.positive("gravity", gravity),
+                             check.choice("weighting", weighting, ("scaled", "jacobian")))
+
+
+def _trapezoid(y: NDArray[np.float64]) -> float:
+    """Trapezoidal sum of samples (times the sample interval: the crane's distance)."""
+    return float(np.sum(y) - 0.5 * (y[0] + y[-1]))
 
 
 def _padded(filters: Sequence[Any]) -> NDArray[np.float64]:
@@ -265,8 +309,16 @@ def _padded(filters: Sequence[Any]) -> NDArray[np.float64]:
         raise check.ParameterError("filters must be a non-empty sequence of SOS arrays (n, 6)")
     n = max(m.shape[0] for m in mats)
     out = np.tile(_IDENTITY, (len(mats), n, 1))
-    for k, m in enumerate(mats):
-        out[k, :m.shape[0]] = m / m[:, 3:4]
+    for k, raw in enumerate(mats):
+        m = raw / raw[:, 3:4]
+        # unit DC gain per section (the rest in the first), so that in steady state every
+        # section's input and output are the same whatever the filter: the "history"
+        # hand-over is then bumpless on a command at rest or cruising
+        dc = m[:, :3].sum(axis=1) / m[:, 3:].sum(axis=1)
+        if np.all(np.isfinite(dc)) and np.all(dc != 0):
+            m[:, :3] /= dc[:, None]
+            m[0, :3] *= np.prod(dc)
+        out[k, :m.shape[0]] = m
     return out
 
 
@@ -336,6 +388,8 @@ def switch_sos(command: ArrayLike, filters: Sequence[Any], index: ArrayLike, *,
     for a, b in itertools.pairwise(starts):
         coefs = sos[idx[a]]
         if a > 0:
+            # a padding (identity) section holds no state
+            state[np.all(coefs == _IDENTITY, axis=1)] = 0.0
             if handover == "history":
                 state = _history_state(coefs, hist_u, hist_y)
             elif handover == "reset":
@@ -454,7 +508,7 @@ class TimeVaryingIIR:
     def index(self, t: ArrayLike) -> NDArray[np.int64]:
         """The lattice filter run at each time `t` (nearest centre in log frequency)."""
         tt = check.finite_array("t", t)
-        f = np.sqrt(self.gravity / _lengths(self.rope, tt)) / (2 * math.pi)
+        f = _omega(self.rope, tt, self.gravity) / (2 * math.pi)
         pos = np.interp(np.log(f), np.log(self.centres), np.arange(self.centres.size))
         return np.rint(pos).astype(np.int64)
 
