@@ -174,7 +174,8 @@ class Schedule:
         return self.cells[int(self.cell_index(check.finite("value", value)))].shaper
 
     def shape(self, command: ArrayLike, fs: float, variable: ArrayLike, *,
-              handover: str = "history") -> NDArray[np.float64]:
+              handover: str = "history", fade: int = 8,
+              keep_distance: bool = False) -> NDArray[np.float64]:
         """Shape a command while the variable moves, switching cells sample by sample.
 
         Parameters
@@ -184,10 +185,17 @@ class Schedule:
         fs : float
             Sampling rate in Hz, > 0 (for IIR cells, their rate).
         variable : array_like
-            The scheduling variable at each sample, 1-D, at most as long as the output; held at
-            its last value after its end.
+            The scheduling variable at each sample, 1-D; held at its last value after its end,
+            samples past the output's end ignored.
         handover : str, optional
             IIR cells only: the state hand-over of :func:`inputshaping.tvshaping.switch_sos`.
+        fade : int, optional
+            IIR cells only: the crossfade length in samples for ``handover="crossfade"``.
+        keep_distance : bool, optional
+            For a velocity command: scale the output by the constant that makes its
+            trapezoidal sum the command's. A switch while the shaped velocity changes moves
+            the trolley a little more or less (several % on a hoisting crane); without it,
+            that error is left in the output.
 
         Returns
         -------
@@ -214,19 +222,18 @@ class Schedule:
             digital = [discretize(s, fs) for s in shapers]
             n_out = x.size + max(d.max_delay for d in digital)
         check.sample_count(n_out, "the shaped command")
-        if var.size > n_out:
-            raise check.ParameterError(f"variable must hold at most {n_out} samples (the "
-                                       f"output's length), got {var.size}")
-        held = np.concatenate([var, np.full(n_out - var.size, var[-1])])
+        held = np.concatenate([var, np.full(max(0, n_out - var.size), var[-1])])[:n_out]
         index = self.cell_index(held)
         if self.design == "cheby2":
             padded = np.concatenate([x, np.full(n_out - x.size, x[-1])])
-            return tvshaping.switch_sos(padded, shapers, index, handover=handover)
-        outputs = np.empty((len(digital), n_out))
-        for k, d in enumerate(digital):
-            y = d.shape(x)
-            outputs[k] = np.concatenate([y, np.full(n_out - y.size, y[-1])])
-        return outputs[index, np.arange(n_out)]
+            y = tvshaping.switch_sos(padded, shapers, index, handover=handover, fade=fade)
+        else:
+            outputs = np.empty((len(digital), n_out))
+            for k, d in enumerate(digital):
+                out = d.shape(x)
+                outputs[k] = np.concatenate([out, np.full(n_out - out.size, out[-1])])
+            y = outputs[index, np.arange(n_out)]
+        return tvshaping.same_distance(y, x) if keep_distance else y
 
     def to_dict(self) -> dict[str, Any]:
         """The table as JSON-ready values (each shaper in the shaper schema).

@@ -69,7 +69,8 @@ from inputshaping import _validation as check
 from inputshaping.shaper import Shaper
 
 __all__ = ["TimeVaryingIIR", "TimeVaryingShaper", "Transient", "accumulated_phase",
-           "handover_transient", "switch_sos", "time_varying", "time_varying_iir"]
+           "handover_transient", "same_distance", "switch_sos", "time_varying",
+           "time_varying_iir"]
 
 _FORMS = ("zv", "zvd", "ei", "cv")
 _HANDOVERS = ("keep", "history", "reset", "bank", "crossfade")
@@ -252,9 +253,7 @@ class TimeVaryingShaper:
         if self.weighting == "jacobian":
             gain = self.frequency(t)[None, :] / self.frequency(src)
             return np.sum(self.amplitudes[:, None] * v * gain, axis=0)
-        y = np.sum(self.amplitudes[:, None] * v, axis=0)
-        moved, shaped = _trapezoid(x), _trapezoid(y)
-        return y * (moved / shaped) if shaped != 0 else y
+        return same_distance(np.sum(self.amplitudes[:, None] * v, axis=0), x)
 
 
 def time_varying(form: str, rope: Any, fs: float, *, damping: float = 0.0, vtol: float = 0.05,
@@ -297,9 +296,29 @@ def time_varying(form: str, rope: Any, fs: float, *, damping: float = 0.0, vtol:
                              check.choice("weighting", weighting, ("scaled", "jacobian")))
 
 
-def _trapezoid(y: NDArray[np.float64]) -> float:
-    """Trapezoidal sum of samples (times the sample interval: the crane's distance)."""
-    return float(np.sum(y) - 0.5 * (y[0] + y[-1]))
+def same_distance(shaped: ArrayLike, command: ArrayLike) -> NDArray[np.float64]:
+    """Scale a shaped velocity so it moves as far as the command (trapezoidal sums).
+
+    Parameters
+    ----------
+    shaped : array_like
+        The shaped velocity samples.
+    command : array_like
+        The velocity command it came from, same rate.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``shaped`` times the ratio of the distances (unchanged if it does not move).
+    """
+    y = check.finite_array("shaped", shaped, ndim=1)
+    x = check.finite_array("command", command, ndim=1)
+
+    def distance(a: NDArray[np.float64]) -> float:
+        return float(np.sum(a) - 0.5 * (a[0] + a[-1])) if a.size else 0.0
+
+    moved = distance(y)
+    return y * (distance(x) / moved) if moved != 0 else y
 
 
 def _padded(filters: Sequence[Any]) -> NDArray[np.float64]:
@@ -512,8 +531,8 @@ class TimeVaryingIIR:
         pos = np.interp(np.log(f), np.log(self.centres), np.arange(self.centres.size))
         return np.rint(pos).astype(np.int64)
 
-    def shape(self, command: ArrayLike, *, handover: str = "history",
-              fade: int = 8) -> NDArray[np.float64]:
+    def shape(self, command: ArrayLike, *, handover: str = "history", fade: int = 8,
+              keep_distance: bool = False) -> NDArray[np.float64]:
         """Shape a command while the rope moves.
 
         Parameters
@@ -524,6 +543,9 @@ class TimeVaryingIIR:
             The state hand-over at each switch (see :func:`switch_sos`).
         fade : int, optional
             Crossfade length in samples.
+        keep_distance : bool, optional
+            For a velocity command: scale the output to move as far as the command (see
+            :func:`same_distance`); switches while the filters ring change the distance.
 
         Returns
         -------
@@ -538,7 +560,8 @@ class TimeVaryingIIR:
         check.sample_count(x.size + tail, "the shaped command")
         padded = np.concatenate([x, np.full(tail, x[-1])])
         idx = self.index(np.arange(padded.size) / self.fs)
-        return switch_sos(padded, self.filters, idx, handover=handover, fade=fade)
+        y = switch_sos(padded, self.filters, idx, handover=handover, fade=fade)
+        return same_distance(y, x) if keep_distance else y
 
 
 def time_varying_iir(rope: Any, fs: float, frequency_range: tuple[float, float], *,

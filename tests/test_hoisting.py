@@ -1,0 +1,55 @@
+"""The hoisting reproduction: runs, writes its report, and its numbers mean what they say."""
+
+import json
+
+import pytest
+
+from inputshaping.cli import main
+from inputshaping.reproduce import PAPERS, hoisting
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    out = tmp_path_factory.mktemp("hoisting")
+    mp = pytest.MonkeyPatch()
+    mp.setattr(hoisting, "SPEEDS", (0.6,))  # one speed keeps the test fast
+    try:
+        claims = hoisting.run(out)
+    finally:
+        mp.undo()
+    return out, claims
+
+
+def test_registered():
+    assert PAPERS["hoisting"] == ".hoisting"
+
+
+def test_files_and_claims(report):
+    out, claims = report
+    for name in ("claims.json", "report.md", "table.md", "table.json", "residual_impulse.png",
+                 "residual_iir.png", "peak_impulse.png", "peak_iir.png", "swing_fastest_up.png",
+                 "schedule_zvd.png"):
+        assert (out / name).stat().st_size > 0, name
+    stored = json.loads((out / "claims.json").read_text())
+    assert [c["holds"] for c in stored] == [c.holds for c in claims]
+    assert "**no**" in (out / "report.md").read_text() or all(c.holds for c in claims)
+
+
+def test_rows_are_consistent(report):
+    out, _ = report
+    rows = json.loads((out / "table.json").read_text())
+    assert {r["direction"] for r in rows} == {"up", "down"}
+    for r in rows:
+        assert abs(r["distance_m"] - hoisting.DISTANCE) < 5e-3, r["shaper"]
+        assert r["residual_deg"] >= 0
+    by = {(r["direction"], r["shaper"]): r for r in rows}
+    for d in ("up", "down"):
+        # the time-varying ZVD leaves less swing than every fixed impulse shaper here
+        fixed = min(by[(d, n)]["residual_deg"] for n in hoisting.FIXED["impulse"])
+        assert by[(d, "time-varying")]["residual_deg"] < fixed
+        assert by[(d, "unshaped")]["delay_s"] == 0.0
+
+
+def test_cli_refuses_a_missing_folder(tmp_path, capsys):
+    assert main(["reproduce", "hoisting", "--out", str(tmp_path / "no" / "such")]) == 2
+    assert capsys.readouterr().err.count("\n") == 1
