@@ -163,8 +163,10 @@ def run(out: Path) -> list[Claim]:
     table_md = _table(rows, [*IMPULSE, "time-varying (jacobian)", *IIR])
     summary_md = _summary(rows)
     write_text(out / "table.md", table_md)
-    handover_md = _table(rows, [f"Cheby2 {kind}{'' if h == 'history' else f' ({h})'}"
-                                for kind in ("scheduled", "time-varying") for h in HANDOVERS])
+    handover_md = _summary(rows, tuple(f"Cheby2 {kind}{'' if h == 'history' else f' ({h})'}"
+                                       for kind in ("scheduled", "time-varying")
+                                       for h in HANDOVERS))
+    transient_md = _transients(crane, designs)
     _figures(out, rows, designs, batch, runs)
     sections = [
         "## Setup", "",
@@ -182,7 +184,14 @@ def run(out: Path) -> list[Claim]:
         "Residual: largest |thx| after the command ends; peak: during it; delay: trolley "
         "finish time less the unshaped move's; distance: where the trolley stops (1.5 m asked).",
         "", table_md,
-        "## Hand-over strategies of the IIR shapers (same runs)", "", handover_md,
+        "## Hand-over strategies of the IIR shapers: residual swing [deg] (same runs)", "",
+        handover_md,
+        "## One switch between the band-stops of 1.0 m and 0.4 m (no hoist)", "",
+        "The unhoisted move, switched from the 1.0 m band-stop to the 0.4 m one at one sample. "
+        "Deviation: largest |y - y_new| after the switch over the peak speed (y_new: the new "
+        "filter run from the start); jump: the step at the switch over the largest step of "
+        "y_new; V: residual vibration ratio of the switched output at 0.4 m's frequency.", "",
+        transient_md,
         "## Weighting of the time-varying impulse shaper", "",
         "'time-varying' shapes the velocity by the phase-domain convolution scaled to keep the "
         "distance (the default); 'time-varying (jacobian)' is the derivative of the shaped "
@@ -233,12 +242,29 @@ def _claims_of(rows: list[dict[str, Any]]) -> list[Claim]:
     return claims
 
 
-def _summary(rows: list[dict[str, Any]]) -> str:
+def _transients(crane: Crane2D, designs: dict[str, Any]) -> str:
+    from inputshaping.tvshaping import handover_transient
+
+    old = designs["bandstop"](_frequency(crane, LONG))
+    new = designs["bandstop"](_frequency(crane, SHORT))
+    v = trapezoidal_velocity(DISTANCE, V_MAX, A_MAX, FS)
+    x = np.concatenate([v, np.zeros(max(old.settle_window(1e-9), new.settle_window(1e-9)))])
+    lines = ["| switch at | hand-over | deviation | jump | V |", "|---|---|---|---|---|"]
+    for at, what in ((0.3, "0.3 s (accelerating)"), (2.0, "2.0 s (cruising)")):
+        for h in ("keep", "history", "reset", "bank", "crossfade"):
+            t = handover_transient(old, new, x, round(at * FS), handover=h, fade=FADE,
+                                   frequency=_frequency(crane, SHORT))
+            lines.append(f"| {what} | {h} | {t.max_deviation:.4f} | {t.jump:.3f} | "
+                         f"{t.residual:.4f} |")
+    return "\n".join(lines) + "\n"
+
+
+def _summary(rows: list[dict[str, Any]], names: tuple[str, ...] = (*IMPULSE, *IIR)) -> str:
     scen = [(d, v) for d in ("up", "down") for v in SPEEDS]
     by = {(r["direction"], r["speed"], r["shaper"]): r for r in rows}
     lines = ["| shaper | " + " | ".join(f"{d} {v:g}" for d, v in scen) + " | delay [s] |",
              "|---|" + "---|" * (len(scen) + 1)]
-    for name in ("unshaped", *IMPULSE, *IIR):
+    for name in ("unshaped", *names):
         res = [by[(*s, name)]["residual_deg"] for s in scen]
         delays = [by[(*s, name)]["delay_s"] for s in scen]
         lines.append(f"| {name} | " + " | ".join(f"{x:.3f}" for x in res)
