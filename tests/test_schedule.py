@@ -134,13 +134,39 @@ def test_shape_switches_cells_on_the_variable():
     assert np.all(held[fixed.size:] == fixed[-1])
     # a moving variable: each sample is the current cell's taps on the same history
     variable = np.linspace(0.4, 1.0, v.size)
-    y = table.shape(v, fs, variable)
+    y = table.shape(v, fs, variable, policy="immediate")
     outs = [ish.discretize(c.shaper, fs).shape(v) for c in table.cells]
     idx = table.cell_index(np.concatenate([variable, np.full(y.size - v.size, 1.0)]))
     n = np.arange(y.size)
     expect = np.array([outs[k][min(i, outs[k].size - 1)]
                        for k, i in zip(idx, n, strict=True)])
     assert np.allclose(y, expect, atol=1e-15)
+
+
+def test_steady_policy_switches_only_where_every_cell_agrees():
+    fs = 100.0
+    table = ish.schedule((0.4, 1.0), pendulum, design="zvd", cells=3)
+    outs = [ish.discretize(c.shaper, fs).shape for c in table.cells]
+    # a short move never cruises for a whole shaper: it runs on the cell it started in
+    v = ish.trapezoidal_velocity(1.0, 0.5, 1.0, fs)
+    y = table.shape(v, fs, np.linspace(0.4, 1.0, v.size))
+    first = outs[0](v)
+    assert np.array_equal(y[:first.size], first)
+    # a long cruise: the deceleration runs on the cell of the rope length during the cruise
+    v = ish.trapezoidal_velocity(4.0, 0.5, 1.0, fs)
+    variable = np.where(np.arange(v.size) < 300, 0.45, 0.95)
+    y = table.shape(v, fs, variable)
+    ref_start, ref_end = outs[0](v), outs[2](v)
+    assert np.array_equal(y[:300], ref_start[:300])
+    assert np.allclose(y[-ref_end.size // 2:], ref_end[-ref_end.size // 2:], atol=1e-15)
+    # a switch while cruising moves the stop by the change of mean delay: the trolley
+    # cruises that much longer (keep_distance scales it back)
+    mean = [float(np.dot(c.shaper.amplitudes, c.shaper.times)) for c in table.cells]
+    assert abs(y.sum() / fs - (4.0 + 0.5 * (mean[2] - mean[0]))) < 1e-9
+    kept = table.shape(v, fs, variable, keep_distance=True)
+    assert abs(kept.sum() / fs - 4.0) < 1e-12
+    with pytest.raises(ish.ParameterError, match="policy must be one of"):
+        table.shape(v, fs, variable, policy="soon")
 
 
 def test_shape_iir_cells_hold_scipy_when_the_variable_stays():

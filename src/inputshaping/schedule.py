@@ -22,9 +22,16 @@ Lookup and switching. ``shaper_at(v)`` returns the shaper of the cell with ``low
 (the last cell also takes ``v == high``); a value outside the variable range is an error, never
 extrapolated. Adjacent boxes share their boundary frequency, so at a boundary both shapers are
 covered and switching there is safe; widen the boxes with ``frequency_tolerance`` to allow
-hysteresis or a late switch. :meth:`Schedule.shape` switches per sample: impulse shapers share one
-command history (each output sample is the current cell's taps on the same past samples, as the
-C runtime will do), IIR cells are handed over by :func:`inputshaping.tvshaping.switch_sos`.
+hysteresis or a late switch. :meth:`Schedule.shape` runs a table on a command while the
+variable moves. Impulse cells share one command history (each output sample is the current
+cell's taps on the same past samples, as the C runtime will do) and switch by one of two policies:
+``"steady"`` (default) lets the cell change only where the command has been constant for the
+longest cell's duration, so every cell gives the same output there and the switch makes no jump
+(a transient already started finishes on its cell; a velocity command switched while cruising
+at v moves ``v`` times the change of mean delay further, which ``keep_distance`` scales away);
+``"immediate"`` switches at the sample the variable enters a new cell, which mixes the taps of
+two shapers over the switch (a bump and a small distance error while the command changes). IIR
+cells switch immediately and hand their state over by :func:`inputshaping.tvshaping.switch_sos`.
 """
 
 from __future__ import annotations
@@ -174,7 +181,7 @@ class Schedule:
         return self.cells[int(self.cell_index(check.finite("value", value)))].shaper
 
     def shape(self, command: ArrayLike, fs: float, variable: ArrayLike, *,
-              handover: str = "history", fade: int = 8,
+              policy: str = "steady", handover: str = "history", fade: int = 8,
               keep_distance: bool = False) -> NDArray[np.float64]:
         """Shape a command while the variable moves, switching cells sample by sample.
 
@@ -187,6 +194,8 @@ class Schedule:
         variable : array_like
             The scheduling variable at each sample, 1-D; held at its last value after its end,
             samples past the output's end ignored.
+        policy : {"steady", "immediate"}
+            Impulse cells only: when the cell may change (module docstring).
         handover : str, optional
             IIR cells only: the state hand-over of :func:`inputshaping.tvshaping.switch_sos`.
         fade : int, optional
@@ -224,6 +233,9 @@ class Schedule:
         check.sample_count(n_out, "the shaped command")
         held = np.concatenate([var, np.full(max(0, n_out - var.size), var[-1])])[:n_out]
         index = self.cell_index(held)
+        policy = check.choice("policy", policy, ("steady", "immediate"))
+        if self.design != "cheby2" and policy == "steady":
+            index = _steady_index(index, x, max(d.max_delay for d in digital))
         if self.design == "cheby2":
             padded = np.concatenate([x, np.full(n_out - x.size, x[-1])])
             y = tvshaping.switch_sos(padded, shapers, index, handover=handover, fade=fade)
@@ -319,6 +331,21 @@ class Schedule:
 
 
 SCHEMA = "inputshaping.schedule"
+
+
+def _steady_index(index: NDArray[np.int64], x: NDArray[np.float64],
+                  window: int) -> NDArray[np.int64]:
+    """Hold each cell from the last sample where the command was constant over `window`."""
+    n = index.size
+    held = np.concatenate([x, np.full(n - x.size, x[-1])])
+    # steady at k: the samples k - window .. k are equal to rounding (the command is 0 before
+    # it starts)
+    padded = np.concatenate([np.zeros(window), held])
+    tol = 1e-12 * max(float(np.max(np.abs(held))), 1e-300)
+    changes = np.concatenate([[0], np.cumsum(np.abs(np.diff(padded)) > tol)])
+    steady = changes[window:] == changes[:n]
+    last = np.maximum.accumulate(np.where(steady, np.arange(n), 0))
+    return index[last]
 
 
 def _json_float(x: float) -> float | None:

@@ -11,8 +11,9 @@ family (ZVD form where a form is fixed) and the IIR family (Chebyshev II band-st
 * robust over the whole range (impulse: :func:`~inputshaping.robust`; IIR:
   :func:`~inputshaping.iir_for_range` over 0.50-0.79 Hz), vtol 5 %;
 * scheduled on the rope length (:func:`~inputshaping.schedule`, 3 cells of robust shapers or
-  band-stops; the cell of the current length runs at each sample; IIR cells handed over with the
-  "history" strategy; the switched velocity scaled to keep the distance);
+  band-stops; impulse cells switch by the "steady" policy, "immediate" as an extra row; IIR
+  cells switch at once with the "history" hand-over; the switched velocity is scaled to keep
+  the distance);
 * time-varying (:func:`~inputshaping.time_varying` ZVD, and ZV as an extra row;
   :func:`~inputshaping.time_varying_iir`, a 1 % lattice of +-5 % band-stops, "history"
   hand-over, scaled to keep the distance).
@@ -106,6 +107,8 @@ def _commands(crane: Crane2D, hoist: Hoist, designs: dict[str, Any]
         "ZVD end": shape_velocity(v, zvd(_frequency(crane, l1)), FS).velocity,
         "robust": shape_velocity(v, designs["robust"], FS).velocity,
         "scheduled": designs["table"].shape(v, FS, lengths, keep_distance=True),
+        "scheduled (immediate)": designs["table"].shape(v, FS, lengths, policy="immediate",
+                                                        keep_distance=True),
         "time-varying": time_varying("zvd", hoist, FS).shape(v),
         "time-varying ZV": time_varying("zv", hoist, FS).shape(v),
         "time-varying (jacobian)": time_varying("zvd", hoist, FS,
@@ -160,7 +163,8 @@ def run(out: Path) -> list[Claim]:
     check_err = _check_solver(crane, commands, hoists, batch, runs)
     claims = _claims_of(rows)
     write_text(out / "table.json", json.dumps(_jsonable(rows), indent=2) + "\n")
-    table_md = _table(rows, [*IMPULSE, "time-varying (jacobian)", *IIR])
+    table_md = _table(rows, [*IMPULSE, "scheduled (immediate)", "time-varying (jacobian)",
+                             *IIR])
     summary_md = _summary(rows)
     write_text(out / "table.md", table_md)
     handover_md = _summary(rows, tuple(f"Cheby2 {kind}{'' if h == 'history' else f' ({h})'}"
@@ -192,10 +196,16 @@ def run(out: Path) -> list[Claim]:
         "filter run from the start); jump: the step at the switch over the largest step of "
         "y_new; V: residual vibration ratio of the switched output at 0.4 m's frequency.", "",
         transient_md,
+        "## Switching policy of the scheduled impulse shaper", "",
+        "'scheduled' changes cell only where the command has been constant for the longest "
+        "cell (the 'steady' policy: no jump); 'scheduled (immediate)' switches at the sample the "
+        "rope enters a new cell. Residual swing [deg]:", "",
+        _summary(rows, ("scheduled", "scheduled (immediate)")),
         "## Weighting of the time-varying impulse shaper", "",
         "'time-varying' shapes the velocity by the phase-domain convolution scaled to keep the "
         "distance (the default); 'time-varying (jacobian)' is the derivative of the shaped "
-        "position (module docstring of inputshaping.tvshaping).", "",
+        "position (module docstring of inputshaping.tvshaping). Residual swing [deg]:", "",
+        _summary(rows, ("time-varying", "time-varying (jacobian)")),
     ]
     _claims.write(out, "Shaping while hoisting (issue 12)", claims, sections)
     print(summary_md)
