@@ -224,3 +224,18 @@ def test_switch_errors():
         ish.switch_sos(np.ones(4), sos, np.array([0, 0, 1, 1]), handover="crossfade")
     with pytest.raises(ish.ParameterError, match="step must be in"):
         ish.time_varying_iir(0.8, FS, (0.5, 0.8), step=1.0)
+
+
+def test_keep_distance_after_lattice_switches():
+    rope = ish.Hoist(1.0, 0.4, 0.0, 1.0)
+    lattice = ish.time_varying_iir(rope, FS, (0.49, 0.8))
+    v = ish.trapezoidal_velocity(1.5, 0.5, 1.0, FS)
+    raw = lattice.shape(v)
+    kept = lattice.shape(v, keep_distance=True)
+    # the switches while the filters ring change the distance; the scaling puts it back
+    assert abs(raw.sum() / FS - 1.5) > 1e-3
+    assert abs(kept.sum() / FS - 1.5) < 1e-12
+    scale = (1.5 * FS) / raw.sum()
+    assert np.allclose(kept, scale * raw, rtol=1e-3, atol=1e-15)
+    zeros = np.zeros(5)
+    assert np.array_equal(ish.tvshaping.same_distance(zeros, np.ones(5)), zeros)

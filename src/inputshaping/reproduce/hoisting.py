@@ -299,17 +299,18 @@ def _figures(out: Path, rows: list[dict[str, Any]], designs: dict[str, Any], bat
                        ("peak_deg", "peak swing [deg]")):
         for family, names in (("impulse", IMPULSE), ("iir", IIR)):
             def draw(ax: Any, names: tuple = names, key: str = key, label: str = label) -> None:
-                for name in ("unshaped", *names):
+                for i, name in enumerate(("unshaped", *names)):
                     for direction, style in (("up", "-"), ("down", "--")):
                         pts = [(r["speed"], r[key]) for r in rows
                                if r["shaper"] == name and r["direction"] == direction]
-                        ax.plot(*zip(*pts, strict=True), style, marker="o",
-                                label=f"{name} ({direction})")
+                        ax.plot(*zip(*pts, strict=True), style, marker="o", color=f"C{i}",
+                                label=name if direction == "up" else None)
                 ax.set_xlabel("mean hoist speed [m/s] (solid: up 1.0->0.4 m, dashed: down)")
                 ax.set_ylabel(label)
                 ax.set_yscale("log")
+                ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
             plot.save_figure(draw, out / f"{key.split('_')[0]}_{family}.png",
-                             figsize=(8, 5.5), legend=True)
+                             figsize=(9, 5))
     k_of = {r: i for i, r in enumerate(runs)}
 
     def swing(ax: Any) -> None:
