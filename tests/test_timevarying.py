@@ -90,6 +90,10 @@ def test_errors():
         ish.time_varying("zv", 0.8, FS).delays([1.0, 0.5])
     with pytest.raises(ish.ParameterError, match="fs must be > 0"):
         ish.time_varying("zv", 0.8, 0.0)
+    with pytest.raises(ish.ParameterError, match="weighting must be one of"):
+        ish.time_varying("zv", 0.8, FS, weighting="both")
+    with pytest.raises(ish.ParameterError, match="samples; at most"):
+        ish.time_varying("zv", 0.8, FS).delays([1e9])
 
 
 # ------------------------------------------------------------------------------------------

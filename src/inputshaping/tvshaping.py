@@ -175,6 +175,13 @@ class TimeVaryingShaper:
     gravity: float = 9.81
     weighting: str = "scaled"
 
+    def __post_init__(self) -> None:
+        if not isinstance(self.base, Shaper):
+            raise TypeError(f"base must be a Shaper, got {type(self.base).__name__}")
+        object.__setattr__(self, "fs", check.positive("fs", self.fs))
+        object.__setattr__(self, "gravity", check.positive("gravity", self.gravity))
+        check.choice("weighting", self.weighting, ("scaled", "jacobian"))
+
     @property
     def phases(self) -> NDArray[np.float64]:
         """The impulse phases in rad (``2 pi`` times the 1 Hz form's times)."""
@@ -199,6 +206,7 @@ class TimeVaryingShaper:
         # Phi on a grid 4 times finer than the samples: its linear inversion errs by
         # ~ h^2 |w'| / 8, under 1e-5 rad for ropes of 0.4-1 m hoisted at 1 m/s at 100 Hz
         h = 0.25 / self.fs
+        check.sample_count((t[-1] + lead) / h * _OVERSAMPLE, "the phase table")
         grid = np.arange(math.floor(-lead / h), math.ceil(t[-1] / h) + 1) * h
         phi = accumulated_phase(self.rope, grid, gravity=self.gravity)
         target = np.interp(t, grid, phi)[None, :] - self.phases[:, None]
@@ -518,6 +526,11 @@ class TimeVaryingIIR:
     centres: NDArray[np.float64]
     rope: Any
     gravity: float
+
+    def __post_init__(self) -> None:
+        if not self.filters or len(self.filters) != len(self.centres):
+            raise check.ParameterError("filters and centres must be non-empty and as many")
+        object.__setattr__(self, "gravity", check.positive("gravity", self.gravity))
 
     @property
     def fs(self) -> float:
