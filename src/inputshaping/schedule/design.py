@@ -1,0 +1,345 @@
+"""Building a schedule: the cells' boundaries, their boxes, their shapers and the guarantee.
+
+See :mod:`inputshaping.schedule` for what the guarantee covers.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import interpolate, optimize
+
+from inputshaping import _validation as check
+from inputshaping.schedule.table import DESIGNS, Cell, Schedule
+
+__all__ = ["schedule"]
+
+# points at which frequency_of is sampled over the variable range
+_CURVE_POINTS = 2049
+# candidate cell boundaries (the variable range cut into this many steps)
+_BOUNDARY_STEPS = 128
+# most cells a table may have
+_MAX_CELLS = 64
+# the verification grid over each cell's box (frequency x damping)
+_CHECK_F, _CHECK_Z = 241, 9
+# relative slack of the V <= vtol comparison (rounding of the verification)
+_SLACK = 1e-9
+
+
+def _curve(frequency_of: Any, lo: float, hi: float
+           ) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+    """The (variable, frequency) samples of the curve, and the interpolation-error estimate."""
+    v = np.linspace(lo, hi, _CURVE_POINTS)
+    if callable(frequency_of):
+        f = np.asarray(frequency_of(v), dtype=float)
+        if f.shape != v.shape:
+            raise check.ParameterError(
+                f"frequency_of must map an array of {v.size} values to as many frequencies, "
+                f"got shape {f.shape}")
+        gap = math.nan
+    else:
+        pts = check.finite_array("frequency_of", frequency_of)
+        if pts.ndim == 2 and pts.shape[1] == 2 and pts.shape[0] != 2:
+            pts = pts.T
+        if pts.ndim != 2 or pts.shape[0] != 2 or pts.shape[1] < 2:
+            raise check.ParameterError("frequency_of must be a callable or measured points "
+                                       "(variables, frequencies) with at least 2 points")
+        xs, fs_ = pts
+        if np.any(np.diff(xs) <= 0):
+            raise check.ParameterError("frequency_of: the measured variables must be strictly "
+                                       "increasing")
+        if xs[0] > lo or xs[-1] < hi:
+            raise check.ParameterError(
+                f"frequency_of: the measured points span [{xs[0]:g}, {xs[-1]:g}], which must "
+                f"cover variable_range [{lo:g}, {hi:g}] (no extrapolation)")
+        v = np.union1d(v, xs[(xs > lo) & (xs < hi)])
+        f = np.interp(v, xs, fs_)
+        gap = (float(np.max(np.abs(interpolate.PchipInterpolator(xs, fs_)(v) - f) / f))
+               if xs.size >= 3 else math.nan)
+    if not np.all(np.isfinite(f)) or np.any(f <= 0):
+        raise check.ParameterError("frequency_of must give finite frequencies > 0 Hz over "
+                                   "variable_range")
+    return v, f, gap
+
+
+@dataclass(frozen=True)
+class _Designer:
+    """Designs and verifies the shaper of one frequency box."""
+
+    method: str
+    damping_range: tuple[float, float]
+    vtol: float
+    fs: float | None
+    max_duration: float | None
+
+    def box_grid(self, f_range: tuple[float, float]) -> tuple[NDArray[np.float64], ...]:
+        (f_lo, f_hi), (z_lo, z_hi) = f_range, self.damping_range
+        f = np.linspace(f_lo, f_hi, _CHECK_F if f_hi > f_lo else 1)
+        z = np.linspace(z_lo, z_hi, _CHECK_Z if z_hi > z_lo else 1)
+        ff, zz = np.meshgrid(f, z, indexing="ij")
+        return ff.ravel(), zz.ravel()
+
+    def worst(self, shaper: Any, f_range: tuple[float, float]) -> float:
+        from inputshaping.sensitivity import residual_vibration
+
+        f, z = self.box_grid(f_range)
+        return float(np.max(residual_vibration(shaper, f, z)))
+
+    def design(self, f_range: tuple[float, float]) -> tuple[Any, float] | None:
+        """(shaper, cost), or None when no shaper of the method meets the box."""
+        try:
+            shaper, cost = self._build(f_range)
+        except check.DesignError:
+            return None
+        if self.worst(shaper, f_range) > self.vtol * (1 + _SLACK):
+            return None
+        return shaper, cost
+
+    def _build(self, f_range: tuple[float, float]) -> tuple[Any, float]:
+        from inputshaping import iir, impulse
+        from inputshaping.robust import cv, robust
+
+        z_lo, z_hi = self.damping_range
+        if self.method == "robust":
+            r = robust(f_range, self.damping_range, self.vtol, candidates=False,
+                       max_duration=None if self.max_duration is None
+                       else 1.05 * self.max_duration)
+            if not r.meets:
+                raise check.DesignError(r.message)
+            return r.shaper, r.duration
+        if self.method == "cheby2":
+            assert self.fs is not None
+            s = iir.iir_for_range(f_range if f_range[1] > f_range[0] else
+                                  (f_range[0] * (1 - 1e-6), f_range[1] * (1 + 1e-6)),
+                                  self.vtol, self.fs, damping=z_hi)
+            return s, float(s.design["settling_1pct"])
+        z_mid = 0.5 * (z_lo + z_hi)
+        base = {"zvd": lambda: impulse.zvd(1.0, z_mid),
+                "ei": lambda: impulse.ei(1.0, z_mid, self.vtol),
+                "cv": lambda: cv(1.0, z_mid, 1, self.vtol)}[self.method]()
+        fd = self._place(base, f_range)
+        s = _scaled(base, fd)
+        return s, s.duration
+
+    def _place(self, base: Any, f_range: tuple[float, float]) -> float:
+        """The design frequency of a 1 Hz form minimizing its worst V over the box.
+
+        The minimax placement makes the widest cells (fewest cells); V of the form at design
+        frequency fd is V of the 1 Hz form at f / fd, so every trial is one vectorized call.
+        """
+        from inputshaping.sensitivity import residual_vibration
+
+        f, z = self.box_grid(f_range)
+        f, z = f[::4], z[::4]
+        trial = np.geomspace(f_range[0] / 1.6, f_range[1] * 1.6, 160)
+
+        def worst(fd: NDArray[np.float64]) -> NDArray[np.float64]:
+            return residual_vibration(base, f[None, :] / fd[:, None],
+                                      np.broadcast_to(z, (fd.size, z.size))).max(axis=1)
+
+        i = int(np.argmin(worst(trial)))
+        res = optimize.minimize_scalar(lambda x: float(worst(np.array([x]))[0]),
+                                       bounds=(trial[max(i - 1, 0)], trial[min(i + 1, 159)]),
+                                       method="bounded")
+        return float(res.x)
+
+
+def _scaled(base: Any, frequency: float) -> Any:
+    from inputshaping.shaper import Shaper
+
+    return Shaper(base.amplitudes, base.times / frequency, name=base.name,
+                  design={**base.design, "frequency": frequency})
+
+
+def _box(v: NDArray[np.float64], f: NDArray[np.float64], a: float, b: float,
+         tol: float) -> tuple[float, float]:
+    inside = f[(v >= a) & (v <= b)]
+    both = np.concatenate([inside, np.interp([a, b], v, f)])
+    return float(both.min() * (1 - tol)), float(both.max() * (1 + tol))
+
+
+def _equal_span_cuts(v: NDArray[np.float64], f: NDArray[np.float64], edges: NDArray[np.float64],
+                     n_cells: int, tol: float) -> list[float]:
+    """Boundaries of `n_cells` cells whose boxes have (nearly) equal log-frequency spans.
+
+    V of every form is a function of f / f_design (and damping), so equal spans equalize the
+    worst V of the cells; found by bisection on the span with a greedy cut.
+    """
+    def cuts_for(span: float) -> list[float]:
+        out, i = [float(edges[0])], 0
+        while i < edges.size - 1:
+            j = i + 1
+            while j + 1 < edges.size and _log_span(v, f, edges[i], edges[j + 1], tol) <= span:
+                j += 1
+            out.append(float(edges[j]))
+            i = j
+        return out
+
+    lo, hi = 0.0, _log_span(v, f, edges[0], edges[-1], tol)
+    for _ in range(30):
+        mid = 0.5 * (lo + hi)
+        if len(cuts_for(mid)) - 1 <= n_cells:
+            hi = mid
+        else:
+            lo = mid
+    return cuts_for(hi)
+
+
+def _log_span(v: NDArray[np.float64], f: NDArray[np.float64], a: float, b: float,
+              tol: float) -> float:
+    f_lo, f_hi = _box(v, f, a, b, tol)
+    return math.log(f_hi / f_lo)
+
+
+def schedule(variable_range: Any, frequency_of: Any, damping_range: Any = (0.0, 0.0),
+             vtol: float = 0.05, *, design: str = "robust", cells: int | None = None,
+             max_duration: float | None = None, frequency_tolerance: float = 0.0,
+             fs: float | None = None) -> Schedule:
+    """Build a table of shapers over a scheduling variable, each cell guaranteed.
+
+    Parameters
+    ----------
+    variable_range : (float, float)
+        The range of the scheduling variable, ``low < high``, finite (any unit).
+    frequency_of : callable or array_like
+        The mode frequency in Hz as a function of the variable: a callable taking a numpy
+        array of values, or measured points ``(variables, frequencies)`` (two rows, or an
+        ``(n, 2)`` array; variables increasing and covering `variable_range`), interpolated
+        linearly (module docstring: how the guarantee treats that).
+    damping_range : (float, float), optional
+        Damping ratios of the mode, ``0 <= low <= high < 1``.
+    vtol : float, optional
+        Residual vibration tolerance, in (0, 1).
+    design : {"robust", "zvd", "ei", "cv", "cheby2"}
+        How each cell's shaper is made: :func:`~inputshaping.robust` for the box, a ZVD, EI
+        or CV placed to minimize its worst V over the box, or
+        :func:`~inputshaping.iir_for_range` (needs `fs`).
+    cells : int, optional
+        Number of cells, 1 to 64. Without `max_duration`: the boundaries give the cells equal
+        log-frequency spans, which minimizes the worst V of the forms (and, for ``"robust"``,
+        evens out the durations up to the factor of the frequency across a cell). With it: the
+        most cells allowed.
+    max_duration : float, optional
+        Longest duration (s; for ``"cheby2"`` the 1 % settling time) a cell's shaper may have:
+        the fewest cells that meet it are found greedily from the low end of the variable (each
+        cell as wide as the duration allows, found by bisection on 128 candidate boundaries).
+    frequency_tolerance : float, optional
+        Relative widening of each cell's frequency box, in [0, 0.5): the error allowed between
+        ``frequency_of`` and the true frequency (measurement, interpolation, hysteresis).
+    fs : float, optional
+        Sampling rate in Hz, needed for ``"cheby2"``.
+
+    Returns
+    -------
+    Schedule
+        The cells, whether they all meet vtol, and the guarantee in words.
+
+    Raises
+    ------
+    DesignError
+        When no shaper of the method meets even the narrowest cell within `max_duration`, or
+        more than `cells` cells are needed.
+
+    Examples
+    --------
+    >>> import numpy as np, inputshaping as ish
+    >>> table = ish.schedule((0.4, 1.0), lambda l: np.sqrt(9.81 / l) / (2 * np.pi),
+    ...                      design="zvd", cells=3)
+    >>> len(table.cells), table.meets
+    (3, True)
+    """
+    lo, hi = check.interval("variable_range", variable_range, low=-math.inf)
+    if not hi > lo:
+        raise check.ParameterError(f"variable_range must have low < high, got ({lo:g}, {hi:g})")
+    zr = check.interval("damping_range", damping_range, high=1.0, closed_low=True)
+    vt = check.fraction("vtol", vtol)
+    method = check.choice("design", design, DESIGNS)
+    n_cells = None if cells is None else check.integer("cells", cells, 1, _MAX_CELLS)
+    t_max = None if max_duration is None else check.positive("max_duration", max_duration)
+    tol = check.finite("frequency_tolerance", frequency_tolerance)
+    if not 0.0 <= tol < 0.5:
+        raise check.ParameterError(f"frequency_tolerance must be in [0, 0.5), got {tol:g}")
+    rate = None if fs is None else check.positive("fs", fs)
+    if method == "cheby2" and rate is None:
+        raise check.ParameterError("fs is required for design='cheby2'")
+    if n_cells is None and t_max is None:
+        raise check.ParameterError("give cells, max_duration or both")
+    v, f, gap = _curve(frequency_of, lo, hi)
+    if rate is not None and method == "cheby2" and f.max() * (1 + tol) >= rate / 2:
+        raise check.ParameterError(f"the frequencies reach {f.max() * (1 + tol):g} Hz, beyond "
+                                   f"fs / 2 = {rate / 2:g} Hz")
+    designer = _Designer(method, zr, vt, rate, t_max)
+    edges = np.linspace(lo, hi, _BOUNDARY_STEPS + 1)
+    designs: dict[tuple[float, float], tuple[Any, float] | None] = {}
+
+    def fits(a: float, b: float) -> tuple[Any, float] | None:
+        key = (a, b)
+        if key not in designs:
+            d = designer.design(_box(v, f, a, b, tol))
+            designs[key] = d if d is not None and (t_max is None or d[1] <= t_max) else None
+        return designs[key]
+
+    if t_max is None:
+        cuts = _equal_span_cuts(v, f, edges, n_cells or 1, tol)
+    else:
+        cuts, i = [lo], 0
+        while i < edges.size - 1:
+            if fits(edges[i], edges[-1]) is not None:
+                j = edges.size - 1
+            else:
+                good, bad = i, edges.size - 1
+                while bad - good > 1:
+                    mid = (good + bad) // 2
+                    good, bad = (mid, bad) if fits(edges[i], edges[mid]) else (good, mid)
+                if good == i:
+                    raise check.DesignError(
+                        f"no {method} shaper meets V <= {vt:g} within max_duration = "
+                        f"{t_max:g} s even on a cell of 1/{_BOUNDARY_STEPS} of the range at "
+                        f"{edges[i]:g}; raise max_duration or vtol")
+                j = good
+            cuts.append(float(edges[j]))
+            i = j
+        if n_cells is not None and len(cuts) - 1 > n_cells:
+            raise check.DesignError(f"max_duration = {t_max:g} s needs {len(cuts) - 1} cells, "
+                                    f"more than cells = {n_cells}")
+    out = []
+    for a, b in itertools.pairwise(cuts):
+        box = _box(v, f, a, b, tol)
+        made = fits(a, b) if t_max is not None else designer.design(box)
+        if made is None:  # equal spans too wide for the method: report the best try
+            shaper, cost = designer._build(box)
+        else:
+            shaper, cost = made
+        worst = designer.worst(shaper, box)
+        out.append(Cell(float(a), float(b), box, shaper, worst, float(cost),
+                        worst <= vt * (1 + _SLACK)))
+    meets = all(c.meets for c in out)
+    return Schedule(tuple(out), (lo, hi), zr, vt, method, tol, (v, f), gap, meets,
+                    _guarantee(out, method, vt, zr=zr, tol=tol, gap=gap,
+                               is_callable=callable(frequency_of)))
+
+
+def _guarantee(cells: list[Cell], method: str, vtol: float, *, zr: tuple[float, float],
+               tol: float, gap: float, is_callable: bool) -> str:
+    failing = [i for i, c in enumerate(cells) if not c.meets]
+    what = ("V <= {:g} (eq. 1 of the CV paper)" if method != "cheby2" else
+            "|H(p)| <= {:g}").format(vtol)
+    head = (f"{len(cells)} {method} cells; each keeps {what} over its whole box (the "
+            f"frequency's extremes over the cell, widened by {100 * tol:g} %, x damping "
+            f"{zr[0]:g}..{zr[1]:g}), checked on a {_CHECK_F} x {_CHECK_Z} grid")
+    if failing:
+        head = (f"NOT MET in cells {failing} (worst V "
+                f"{max(cells[i].max_residual for i in failing):.4g} > {vtol:g}); " + head)
+    if is_callable:
+        src = f"frequency_of sampled at {_CURVE_POINTS} points over the range"
+    else:
+        src = ("measured points, linearly interpolated; the guarantee holds where the truth is "
+               f"within {100 * tol:g} % of that interpolant")
+        if not math.isnan(gap):
+            src += f" (a PCHIP interpolant differs by up to {100 * gap:.3g} %)"
+    return f"{head}; {src}."
