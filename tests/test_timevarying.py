@@ -76,7 +76,7 @@ def test_time_varying_beats_fixed_shapers_on_the_hoisting_pendulum():
     tv = ish.time_varying("zvd", rope, FS).shape(v)
     start = ish.zvd(crane.natural_frequency).shape(v, FS)
     end = ish.zvd(crane.with_rope_length(0.4).natural_frequency).shape(v, FS)
-    r = ish.simulate_crane_batch(crane, [tv, start, end], fs=FS, model="linear", hoists=rope)
+    r = ish.simulate_crane_batch(crane, [tv, start, end], fs=FS, model="linear", rope=rope)
     res = r.metrics["residual_swing_x"]
     assert res[0] < 0.2 * min(res[1], res[2])
 

@@ -147,7 +147,7 @@ def run(out: Path) -> list[Claim]:
             commands.append(cmd)
             hoists.append(hoist)
     duration = max(c.size for c in commands) / FS + 8.0
-    batch = simulate_crane_batch(crane, commands, fs=FS, hoists=hoists, duration=duration)
+    batch = simulate_crane_batch(crane, commands, fs=FS, rope=hoists, duration=duration)
     m = batch.metrics
     rows = []
     for k, (direction, speed, name) in enumerate(runs):
