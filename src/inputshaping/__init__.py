@@ -25,6 +25,7 @@ from inputshaping.crane import (
     simulate_crane,
     simulate_crane_batch,
 )
+from inputshaping.cv import cv
 from inputshaping.iir import (
     FrequencyResponse,
     Quantization,
@@ -38,7 +39,7 @@ from inputshaping.iir import (
 )
 from inputshaping.impulse import ei, zv, zv_n, zvd, zvdd
 from inputshaping.response import StepCosts, settling_time, step_costs
-from inputshaping.robust import Box, Candidate, RobustDesign, cv, robust
+from inputshaping.robust import Box, Candidate, RobustDesign, robust
 from inputshaping.schema import load, save
 from inputshaping.sensitivity import (
     Band,

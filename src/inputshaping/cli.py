@@ -122,7 +122,7 @@ def _cv_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _build_cv(a: argparse.Namespace) -> Any:
-    from inputshaping.robust import cv
+    from inputshaping.cv import cv
 
     return cv(a.frequency, a.damping, a.humps, a.vtol, a.along)
 

@@ -27,10 +27,10 @@ from inputshaping import sensitivity as sens
 from inputshaping._files import write_text
 from inputshaping.commands import shape_velocity, trapezoidal_velocity
 from inputshaping.crane import Crane2D, Hoist, simulate_crane, simulate_crane_batch
+from inputshaping.cv import cv
 from inputshaping.iir import cheby2_bandstop
 from inputshaping.reproduce import _claims, noh1999_filter
 from inputshaping.reproduce._claims import Claim
-from inputshaping.robust import cv
 from inputshaping.schema import _jsonable
 
 FS = 100.0

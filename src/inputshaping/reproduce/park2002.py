@@ -27,9 +27,9 @@ from tqdm import tqdm
 from inputshaping import impulse, plot
 from inputshaping import sensitivity as sens
 from inputshaping._files import write_text
+from inputshaping.cv import cv
 from inputshaping.reproduce import _claims
 from inputshaping.reproduce._claims import Claim
-from inputshaping.robust import cv
 from inputshaping.robust import robust as robust_design
 from inputshaping.schema import _jsonable
 from inputshaping.shaper import discretize

@@ -84,7 +84,7 @@ def _ei(c: Context, p: Mapping[str, Any]) -> Any:
 
 
 def _cv(c: Context, p: Mapping[str, Any]) -> Any:
-    from inputshaping.robust import cv
+    from inputshaping.cv import cv
 
     return cv(c.frequency, c.damping, humps=p["humps"], vtol=p["vtol"], along=p["along"])
 
