@@ -38,6 +38,7 @@ from inputshaping.iir import (
     quantize,
 )
 from inputshaping.impulse import ei, zv, zv_n, zvd, zvdd
+from inputshaping.protocol import AnyShaper, FilterLike, ImpulseLike
 from inputshaping.response import StepCosts, settling_time, step_costs
 from inputshaping.robust import Box, Candidate, RobustDesign, robust
 from inputshaping.schema import load, save
@@ -57,6 +58,7 @@ from inputshaping.stream import StreamShaper
 from inputshaping.systems import MultiMode, SecondOrder, residual_amplitude
 
 __all__ = [
+    "AnyShaper",
     "Band",
     "Box",
     "Candidate",
@@ -65,8 +67,10 @@ __all__ = [
     "CraneResponse",
     "DesignError",
     "DigitalShaper",
+    "FilterLike",
     "FrequencyResponse",
     "Hoist",
+    "ImpulseLike",
     "MultiMode",
     "ParameterError",
     "Quantization",

@@ -16,6 +16,7 @@ from typing import Any, NoReturn
 
 from inputshaping import _validation as check
 from inputshaping import schema
+from inputshaping.protocol import AnyShaper, FilterLike, ImpulseLike, is_filter, is_impulse
 
 
 class UsageError(Exception):
@@ -27,7 +28,7 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(f"{self.prog}: {message}")
 
 
-def _print_impulses(shaper: Any) -> None:
+def _print_impulses(shaper: ImpulseLike) -> None:
     print(f"{shaper.name or 'shaper'}: {shaper.n_impulses} impulses, "
           f"duration {shaper.duration:.6g} s")
     print(f"{'i':>3}  {'time [s]':>14}  {'amplitude':>12}")
@@ -35,7 +36,7 @@ def _print_impulses(shaper: Any) -> None:
         print(f"{i:>3}  {t:>14.8f}  {a:>12.8f}")
 
 
-def _print_sos(shaper: Any) -> None:
+def _print_sos(shaper: FilterLike) -> None:
     from inputshaping.response import step_costs
 
     print(f"{shaper.name or 'filter'}: {shaper.n_sections} second-order sections at "
@@ -53,7 +54,7 @@ def _print_sos(shaper: Any) -> None:
         print(f"{i:>7}  " + "  ".join(f"{c:>12.9f}" for c in row))
 
 
-def emit_shaper(shaper: Any, args: argparse.Namespace,
+def emit_shaper(shaper: AnyShaper, args: argparse.Namespace,
                 show: Callable[[Any], None] | None = None) -> None:
     """Print a designed shaper (table, or JSON with --json) and write it with -o."""
     if args.out:
@@ -61,7 +62,7 @@ def emit_shaper(shaper: Any, args: argparse.Namespace,
     if args.json:
         print(schema.to_json(shaper))
     else:
-        (show or (_print_sos if hasattr(shaper, "sos") else _print_impulses))(shaper)
+        (show or (_print_sos if is_filter(shaper) else _print_impulses))(shaper)
         if args.out:
             print(f"wrote {args.out}")
 
@@ -137,7 +138,7 @@ def _robust_arguments(p: argparse.ArgumentParser) -> None:
     p.set_defaults(show=_print_robust)
 
 
-def _print_robust(shaper: Any) -> None:
+def _print_robust(shaper: AnyShaper) -> None:
     _print_impulses(shaper)
     design = shaper.design
     print(design["message"])
@@ -206,7 +207,7 @@ def _cmd_sensitivity(args: argparse.Namespace) -> int:
     kind = "surface" if args.surface else "diagonal" if args.diagonal else "frequency"
     metrics = {
         "shaper": shaper.name, "frequency": fn, "damping": zn, "vtol": vtol,
-        "duration": shaper.duration if hasattr(shaper, "times") else None,
+        "duration": shaper.duration if is_impulse(shaper) else None,
         "band_frequency": sens.robust_band(shaper, fn, zn, vtol).__dict__,
         "band_diagonal": sens.robust_band(shaper, fn, zn, vtol, along="diagonal").__dict__,
         "robust_area": sens.robust_area(shaper, (0.0, 2 * fn), (0.0, min(2 * zn, 0.99)), vtol),

@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from inputshaping import _validation as check
-from inputshaping.shaper import DigitalShaper, Shaper
+from inputshaping.protocol import AnyShaper, check_rate, is_impulse
 
 __all__ = [
     "ShapedMove",
@@ -314,25 +314,18 @@ class ShapedMove:
         return lines
 
 
-def _iir_tail(shaper: Any, fs: float, tail: float | None) -> float:
+def _iir_tail(shaper: AnyShaper, fs: float, tail: float | None) -> float:
     """Seconds of zeros to append so an IIR filter's response decays below 1e-9."""
     if tail is not None:
         return check.positive("tail", tail)
-    sos = getattr(shaper, "sos", None)
-    if sos is None:
+    settle_window = getattr(shaper, "settle_window", None)
+    if settle_window is None:
         return 30.0
-    from scipy import signal
-
-    radius = float(np.max(np.abs(signal.sos2zpk(np.asarray(sos, dtype=float))[1]), initial=0.0))
-    if radius >= 1.0:
-        raise check.DesignError(f"the shaper {getattr(shaper, 'name', '')!r} is not stable "
-                                f"(pole radius {radius:.6g})")
-    if radius == 0.0:
-        return 1.0 / fs
-    return math.log(1e9) / (-math.log(radius) * fs) + 1.0 / fs
+    # one sample more than the slowest pole needs, so the last sample is inside the tolerance
+    return (settle_window(1e-9) + 1) / fs
 
 
-def shape_velocity(velocity: ArrayLike, shaper: Any, fs: float, *, rtol: float = 1e-6,
+def shape_velocity(velocity: ArrayLike, shaper: AnyShaper, fs: float, *, rtol: float = 1e-6,
                    strict: bool = False, tail: float | None = None) -> ShapedMove:
     """Shape a velocity profile with any shaper and check the distance it moves.
 
@@ -382,18 +375,13 @@ def shape_velocity(velocity: ArrayLike, shaper: Any, fs: float, *, rtol: float =
         raise check.ParameterError("velocity must end at 0 (the last sample is "
                                    f"{v[-1]:g}): a move comes to rest")
     truncated = 0.0
-    if isinstance(shaper, Shaper):
+    if is_impulse(shaper):
         shaped = shaper.shape(v, fs)
-    elif isinstance(shaper, DigitalShaper):
-        if not math.isclose(shaper.fs, fs, rel_tol=1e-12):
-            raise check.ParameterError(f"the shaper runs at {shaper.fs:g} Hz, the profile at "
-                                       f"fs = {fs:g} Hz")
-        shaped = shaper.shape(v)
     elif callable(getattr(shaper, "shape", None)):
+        # a filter (its output never ends exactly) or any object with .shape(command)
         shaper_fs = getattr(shaper, "fs", None)
-        if shaper_fs is not None and not math.isclose(float(shaper_fs), fs, rel_tol=1e-12):
-            raise check.ParameterError(f"the shaper runs at {float(shaper_fs):g} Hz, the "
-                                       f"profile at fs = {fs:g} Hz")
+        if shaper_fs is not None:
+            check_rate(float(shaper_fs), fs)
         tail_s = _iir_tail(shaper, fs, tail)
         check.sample_count(v.size + tail_s * fs, "the shaped profile with its tail")
         pad = math.ceil(tail_s * fs)

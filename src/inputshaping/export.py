@@ -19,6 +19,7 @@ import numpy as np
 
 from inputshaping import _validation as check
 from inputshaping import schema
+from inputshaping.protocol import AnyShaper, check_rate, is_filter, require_shaper
 from inputshaping.shaper import DigitalShaper, Shaper, discretize
 
 __all__ = ["DEFAULT_MAX_DELAY", "FORMATS", "RRF_MAX_IMPULSES", "c_header", "export",
@@ -33,18 +34,13 @@ _BLOCK = 64
 _IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 
 
-def _is_sos(shaper: Any) -> bool:
-    return hasattr(shaper, "sos") and hasattr(shaper, "fs")
-
-
-def _digital(shaper: Any, fs: float | None, max_delay: int) -> DigitalShaper:
-    if isinstance(shaper, Shaper):
+def _digital(shaper: AnyShaper, fs: float | None, max_delay: int) -> DigitalShaper:
+    if shaper.kind == "impulse":
         if fs is None:
             raise check.ParameterError("fs is required to export an impulse shaper as samples")
         shaper = discretize(shaper, fs)
-    elif fs is not None and check.positive("fs", fs) != shaper.fs:
-        raise check.ParameterError(
-            f"fs must equal the digital shaper's rate {shaper.fs:g} Hz, got {fs:g}")
+    else:
+        check_rate(shaper.fs, fs)
     if shaper.max_delay > max_delay:
         raise check.ParameterError(
             f"the shaper needs a delay of {shaper.max_delay} samples "
@@ -53,7 +49,7 @@ def _digital(shaper: Any, fs: float | None, max_delay: int) -> DigitalShaper:
     return shaper
 
 
-def _macro_name(name: str | None, shaper: Any) -> str:
+def _macro_name(name: str | None, shaper: AnyShaper) -> str:
     if name is not None:
         if not _IDENTIFIER.fullmatch(name):
             raise check.ParameterError(
@@ -85,7 +81,7 @@ def _hex32(values: Any) -> list[str]:
     return [_hex(v) + "f" for v in single.astype(np.float32)]
 
 
-def c_header(shaper: Any, fs: float | None = None, name: str | None = None, *,
+def c_header(shaper: AnyShaper, fs: float | None = None, name: str | None = None, *,
              max_delay: int = DEFAULT_MAX_DELAY) -> str:
     """A C header with the shaper as static data for the ishape C library.
 
@@ -109,14 +105,11 @@ def c_header(shaper: Any, fs: float | None = None, name: str | None = None, *,
     max_delay = check.integer("max_delay", max_delay, 0)
     if fs is not None:
         fs = check.positive("fs", fs)
-    if not (_is_sos(shaper) or isinstance(shaper, Shaper | DigitalShaper)):
-        raise TypeError(f"c_header takes a shaper, got {type(shaper).__name__}")
+    require_shaper(shaper, "c_header")
     macro = _macro_name(name, shaper)
     guard = f"{macro}_ISHAPE_H"
-    if _is_sos(shaper):
-        if fs is not None and fs != shaper.fs:
-            raise check.ParameterError(
-                f"fs must equal the SOS shaper's rate {shaper.fs:g} Hz, got {fs:g}")
+    if is_filter(shaper):
+        check_rate(shaper.fs, fs)
         sos = np.asarray(shaper.sos, dtype=np.float64)
         n = sos.shape[0]
         about = (f" * SOS cascade (direct form II transposed, scipy's layout b0 b1 b2 a0 a1 a2):\n"
@@ -159,7 +152,7 @@ def c_header(shaper: Any, fs: float | None = None, name: str | None = None, *,
                       f"#endif /* {guard} */", ""])
 
 
-def rrf_command(shaper: Any) -> str:
+def rrf_command(shaper: AnyShaper) -> str:
     """The RepRapFirmware ``M593 P"custom"`` command of an impulse shaper (2 to 5 impulses).
 
     Parameters
@@ -173,10 +166,10 @@ def rrf_command(shaper: Any) -> str:
         ``M593 P"custom" H<h1>:...:<hn-1> T<dt1>:...:<dtn-1>`` with ``h_i`` the cumulative
         amplitudes and ``dt_i`` the intervals between impulses in seconds.
     """
-    if _is_sos(shaper):
+    if is_filter(shaper):
         raise check.ParameterError(
             "the rrf format takes impulse shapers only; an IIR (SOS) shaper has no impulses")
-    if isinstance(shaper, DigitalShaper):
+    if getattr(shaper, "kind", None) == "digital":
         if np.any(shaper.gains < 0) or not np.isclose(shaper.dc_gain, 1.0, rtol=0, atol=1e-9):
             raise check.ParameterError(
                 "the rrf format needs non-negative gains summing to 1")
@@ -194,7 +187,7 @@ def rrf_command(shaper: Any) -> str:
             + " T" + ":".join(f"{v:.7g}" for v in t))
 
 
-def export(shaper: Any, fmt: str, fs: float | None = None, name: str | None = None, *,
+def export(shaper: AnyShaper, fmt: str, fs: float | None = None, name: str | None = None, *,
            max_delay: int = DEFAULT_MAX_DELAY) -> str:
     """Export a shaper in one of :data:`FORMATS`; returns the text to write.
 
@@ -225,8 +218,8 @@ def export(shaper: Any, fmt: str, fs: float | None = None, name: str | None = No
     if fmt == "rrf":
         return rrf_command(shaper) + "\n"
     max_delay = check.integer("max_delay", max_delay, 0)
-    if fs is not None and not _is_sos(shaper):
+    if fs is not None and not is_filter(shaper):
         shaper = _digital(shaper, fs, max_delay)
-    elif fs is not None and fs != shaper.fs:
-        raise check.ParameterError(f"fs must equal the shaper's rate {shaper.fs:g} Hz")
+    elif fs is not None:
+        check_rate(shaper.fs, fs)
     return schema.to_json(shaper) + "\n"

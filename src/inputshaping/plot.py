@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from inputshaping._files import output_path, write_with
+from inputshaping.protocol import ImpulseLike
 
 __all__ = ["impulses", "save_figure", "sensitivity_curve", "sensitivity_surface"]
 
@@ -109,7 +110,7 @@ def sensitivity_surface(surface: Any, ax: Any = None, *, kind: str = "surface",
     return artist
 
 
-def impulses(shaper: Any, ax: Any = None, **kwargs: Any) -> Any:
+def impulses(shaper: ImpulseLike, ax: Any = None, **kwargs: Any) -> Any:
     """Stem plot of a shaper's impulses; returns the stem container."""
     ax = _axes(ax)
     stems = ax.stem(shaper.times, shaper.amplitudes, basefmt=" ", **kwargs)

@@ -23,11 +23,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from inputshaping import _validation as check
+from inputshaping.protocol import AnyShaper, is_filter, is_impulse
 
 __all__ = ["StepCosts", "settling_time", "step_costs", "step_staircase"]
 
 
-def step_staircase(shaper: Any) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+def step_staircase(shaper: AnyShaper) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
     """The shaped unit step as a staircase.
 
     Parameters
@@ -44,10 +45,10 @@ def step_staircase(shaper: Any) -> tuple[NDArray[np.float64], NDArray[np.float64
     final : float
         The settled value (the DC gain).
     """
-    if hasattr(shaper, "sos"):
+    if is_filter(shaper):
         y = shaper.shape(np.ones(1), settle_tol=1e-9)
         return np.arange(y.size) / shaper.fs, y, float(shaper.dc_gain)
-    if hasattr(shaper, "amplitudes") and hasattr(shaper, "times"):
+    if is_impulse(shaper):
         a = np.asarray(shaper.amplitudes, dtype=float)
         c = np.cumsum(a)
         return np.asarray(shaper.times, dtype=float), c, float(c[-1])
@@ -66,7 +67,7 @@ def _settling(times: NDArray[np.float64], values: NDArray[np.float64], final: fl
     return float(times[bad[-1] + 1])
 
 
-def settling_time(shaper: Any, tolerance: float = 0.01) -> float:
+def settling_time(shaper: AnyShaper, tolerance: float = 0.01) -> float:
     """Time from which the shaped unit step stays within `tolerance` of its end.
 
     Parameters
@@ -139,7 +140,7 @@ class StepCosts:
         return line
 
 
-def step_costs(shaper: Any) -> StepCosts:
+def step_costs(shaper: AnyShaper) -> StepCosts:
     """Settling times (1 %, 0.1 %), overshoot, undershoot and mean delay.
 
     Parameters

@@ -23,12 +23,15 @@ from scipy import optimize
 
 from inputshaping import _validation as check
 from inputshaping.cv import cv
+from inputshaping.protocol import AnyShaper
 from inputshaping.sensitivity import residual_vibration
 from inputshaping.shaper import Shaper, convolve
 
 __all__ = ["Box", "Candidate", "RobustDesign", "cv", "robust"]
 
 _DEFINITION = "eq1"
+# a shaper, or the factors of a convolution evaluated without forming it
+_Factors = AnyShaper | tuple[AnyShaper, ...]
 
 # directions of the polygon inscribed in the circle |H| = vtol (linear constraints of the LP)
 _POLYGON = 8
@@ -300,7 +303,7 @@ def _polish(amp: NDArray[np.float64], time: NDArray[np.float64],
     return a, t * scale
 
 
-def _vibration(shaper: Any, f: ArrayLike, z: ArrayLike) -> NDArray[np.float64]:
+def _vibration(shaper: _Factors, f: ArrayLike, z: ArrayLike) -> NDArray[np.float64]:
     """V (eq. 1) of a shaper, or of the convolution of a tuple of shapers.
 
     For a convolution V is the product of the factors' V (eq. 4 of the CV paper), far cheaper
@@ -333,7 +336,7 @@ class _Verifier:
     def grids(self) -> list[tuple[NDArray[np.float64], ...]]:
         return [b.grid(*size) for b, size in zip(self.boxes, self.sizes, strict=True)]
 
-    def worst(self, shaper: Any) -> tuple[float, tuple[float, float], NDArray[np.float64]]:
+    def worst(self, shaper: _Factors) -> tuple[float, tuple[float, float], NDArray[np.float64]]:
         """Worst V, where it is, and every refined local maximum (rows of f, z, V)."""
         found = []
         for box, size, (f, z) in zip(self.boxes, self.sizes, self.grids(), strict=True):
@@ -357,7 +360,7 @@ class _Verifier:
         return float(pts[i, 2]), (float(pts[i, 0]), float(pts[i, 1])), pts
 
     @staticmethod
-    def _refine(shaper: Any, box: Box, size: tuple[int, int], f0: NDArray[np.float64],
+    def _refine(shaper: AnyShaper, box: Box, size: tuple[int, int], f0: NDArray[np.float64],
                 z0: NDArray[np.float64]) -> NDArray[np.float64]:
         """Maximize V near each grid point, all at once: a bounded pattern search.
 

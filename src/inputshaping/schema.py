@@ -24,12 +24,16 @@ from typing import Any
 import numpy as np
 
 from inputshaping import _validation as check
+from inputshaping.protocol import AnyShaper, FilterLike, ImpulseLike
 from inputshaping.shaper import DigitalShaper, Shaper
 
 __all__ = ["from_dict", "load", "save", "to_dict", "to_json"]
 
 SCHEMA = "inputshaping.shaper"
 VERSION = 1
+# the coefficient fields of each kind of shaper, in the order they are written
+_FIELDS = {"impulse": ("amplitudes", "times"), "digital": ("delays", "gains", "fs"),
+           "iir": ("sos", "fs")}
 
 
 def _jsonable(value: Any) -> Any:
@@ -51,7 +55,7 @@ def _jsonable(value: Any) -> Any:
     return repr(value)
 
 
-def to_dict(shaper: Any) -> dict[str, Any]:
+def to_dict(shaper: AnyShaper) -> dict[str, Any]:
     """Describe a shaper as a JSON-ready dict.
 
     Parameters
@@ -64,21 +68,16 @@ def to_dict(shaper: Any) -> dict[str, Any]:
     dict
         The schema's fields (module docstring).
     """
-    if isinstance(shaper, Shaper):
-        body = {"type": "impulse", "amplitudes": shaper.amplitudes.tolist(),
-                "times": shaper.times.tolist()}
-    elif isinstance(shaper, DigitalShaper):
-        body = {"type": "digital", "delays": shaper.delays.tolist(),
-                "gains": shaper.gains.tolist(), "fs": shaper.fs}
-    elif hasattr(shaper, "sos") and hasattr(shaper, "fs"):
-        body = {"type": "iir", "sos": np.asarray(shaper.sos).tolist(), "fs": shaper.fs}
-    else:
+    kind = getattr(shaper, "kind", None)
+    if kind not in _FIELDS or not isinstance(shaper, ImpulseLike | FilterLike):
         raise TypeError(f"cannot describe {type(shaper).__name__} as a shaper")
+    body = {"type": kind, **{k: (np.asarray(getattr(shaper, k)).tolist() if k != "fs"
+                                 else shaper.fs) for k in _FIELDS[kind]}}
     head: dict[str, Any] = {"schema": SCHEMA, "version": VERSION, "name": shaper.name}
     return {**head, **body, "design": _jsonable(shaper.design)}
 
 
-def to_json(shaper: Any) -> str:
+def to_json(shaper: AnyShaper) -> str:
     """The shaper as a JSON string (see :func:`to_dict`)."""
     return json.dumps(to_dict(shaper), indent=2, allow_nan=False)
 
@@ -162,7 +161,7 @@ def load(path: str | os.PathLike[str]) -> Any:
         raise check.ParameterError(f"{p}: {exc}") from None
 
 
-def save(shaper: Any, path: str | os.PathLike[str]) -> None:
+def save(shaper: AnyShaper, path: str | os.PathLike[str]) -> None:
     """Write a shaper file atomically (no partial file is left on failure).
 
     Parameters

@@ -27,6 +27,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from inputshaping import _validation as check
+from inputshaping.protocol import AnyShaper, is_filter, is_impulse
 
 __all__ = [
     "Band",
@@ -49,14 +50,10 @@ _MAX_GRID_POINTS = 50_000_000
 _MAX_SCALE = 1000.0
 
 
-def _is_impulse(shaper: Any) -> bool:
-    return hasattr(shaper, "amplitudes") and hasattr(shaper, "times")
-
-
-def _definition(shaper: Any, definition: str) -> str:
+def _definition(shaper: AnyShaper, definition: str) -> str:
     definition = check.choice("definition", definition, _DEFINITIONS)
-    impulse = _is_impulse(shaper)
-    if not impulse and not hasattr(shaper, "transfer"):
+    impulse = is_impulse(shaper)
+    if not impulse and not is_filter(shaper):
         raise TypeError(f"expected a shaper, got {type(shaper).__name__}")
     if definition == "auto":
         return "eq1" if impulse else "ratio"
@@ -91,7 +88,7 @@ def _impulse_sum(amplitudes: NDArray[np.float64], tau: NDArray[np.float64],
     return out
 
 
-def _amplitudes(shaper: Any) -> NDArray[np.float64]:
+def _amplitudes(shaper: AnyShaper) -> NDArray[np.float64]:
     a = np.asarray(shaper.amplitudes, dtype=float)
     if a.sum() == 0:
         raise check.ParameterError(
@@ -99,7 +96,7 @@ def _amplitudes(shaper: Any) -> NDArray[np.float64]:
     return a
 
 
-def _impulse_vibration(shaper: Any, w: NDArray[np.float64], z: NDArray[np.float64],
+def _impulse_vibration(shaper: AnyShaper, w: NDArray[np.float64], z: NDArray[np.float64],
                        definition: str) -> NDArray[np.float64]:
     # exp(p (t_n - t_i)) has modulus <= 1, so eq. (1) never overflows
     a = _amplitudes(shaper)
@@ -112,7 +109,7 @@ def _impulse_vibration(shaper: Any, w: NDArray[np.float64], z: NDArray[np.float6
     return v
 
 
-def residual_vibration(shaper: Any, frequency: ArrayLike, damping: ArrayLike = 0.0, *,
+def residual_vibration(shaper: AnyShaper, frequency: ArrayLike, damping: ArrayLike = 0.0, *,
                        definition: str = "auto") -> NDArray[np.float64]:
     """Residual vibration ratio V of a shaper on 2nd-order modes.
 
@@ -147,7 +144,7 @@ def residual_vibration(shaper: Any, frequency: ArrayLike, damping: ArrayLike = 0
             f"frequency and damping must broadcast together, got shapes {f.shape} and "
             f"{z.shape}") from None
     w = 2.0 * math.pi * f
-    if _is_impulse(shaper):
+    if is_impulse(shaper):
         return _impulse_vibration(shaper, w, z, kind)
     p = _poles(w, z)
     return np.abs(shaper.transfer(p)).reshape(p.shape)
@@ -164,7 +161,7 @@ def _uniform_step(f: NDArray[np.float64]) -> float | None:
     return None
 
 
-def _surface_uniform(shaper: Any, f: NDArray[np.float64], df: float,
+def _surface_uniform(shaper: AnyShaper, f: NDArray[np.float64], df: float,
                      z: NDArray[np.float64], definition: str) -> NDArray[np.float64]:
     """V on a uniform frequency grid by blocks: exp(p_a tau) = exp(p_block tau) exp(p_k tau).
 
@@ -258,7 +255,7 @@ class SensitivitySurface:
         return plot.sensitivity_surface(self, ax=ax, kind=kind, **kwargs)
 
 
-def sensitivity_curve(shaper: Any, frequencies: ArrayLike, damping: float = 0.0, *,
+def sensitivity_curve(shaper: AnyShaper, frequencies: ArrayLike, damping: float = 0.0, *,
                       definition: str = "auto", nominal: float | None = None
                       ) -> SensitivityCurve:
     """Sensitivity along frequency at fixed damping.
@@ -291,7 +288,7 @@ def sensitivity_curve(shaper: Any, frequencies: ArrayLike, damping: float = 0.0,
                             getattr(shaper, "name", ""))
 
 
-def diagonal_curve(shaper: Any, frequency: float, damping: float, scales: ArrayLike, *,
+def diagonal_curve(shaper: AnyShaper, frequency: float, damping: float, scales: ArrayLike, *,
                    definition: str = "auto") -> SensitivityCurve:
     """Sensitivity where frequency and damping scale together: f = s f_n, z = s z_n.
 
@@ -320,7 +317,7 @@ def diagonal_curve(shaper: Any, frequency: float, damping: float, scales: ArrayL
                             getattr(shaper, "name", ""))
 
 
-def sensitivity_surface(shaper: Any, frequencies: ArrayLike, dampings: ArrayLike, *,
+def sensitivity_surface(shaper: AnyShaper, frequencies: ArrayLike, dampings: ArrayLike, *,
                         definition: str = "auto") -> SensitivitySurface:
     """Residual vibration over a frequency x damping grid.
 
@@ -349,14 +346,14 @@ def sensitivity_surface(shaper: Any, frequencies: ArrayLike, dampings: ArrayLike
     kind = _definition(shaper, definition)
     _grid_inputs(f, z)
     step = _uniform_step(f)
-    if _is_impulse(shaper) and step is not None:
+    if is_impulse(shaper) and step is not None:
         v = _surface_uniform(shaper, f, step, z, kind)
     else:
         v = residual_vibration(shaper, f[:, None], z[None, :], definition=kind)
     return SensitivitySurface(f, z, v, getattr(shaper, "name", ""))
 
 
-def _nominal_frequency(shaper: Any, f: NDArray[np.float64]) -> float:
+def _nominal_frequency(shaper: AnyShaper, f: NDArray[np.float64]) -> float:
     design = getattr(shaper, "design", {}) or {}
     fn = design.get("frequency")
     if isinstance(fn, int | float) and fn > 0:
@@ -394,7 +391,7 @@ class Band:
     vtol: float
 
 
-def robust_band(shaper: Any, frequency: float, damping: float = 0.0, vtol: float = 0.05, *,
+def robust_band(shaper: AnyShaper, frequency: float, damping: float = 0.0, vtol: float = 0.05, *,
                 along: str = "frequency", definition: str = "auto", rtol: float = 1e-6,
                 max_scale: float = 20.0) -> Band:
     """The contiguous band around the nominal mode where V <= vtol.
@@ -458,7 +455,7 @@ def robust_band(shaper: Any, frequency: float, damping: float = 0.0, vtol: float
     return Band(lo * fn, hi * fn, lo, hi, (hi - lo) * fn, hi - lo, along, vt)
 
 
-def robust_area(shaper: Any, frequency_range: tuple[float, float],
+def robust_area(shaper: AnyShaper, frequency_range: tuple[float, float],
                 damping_range: tuple[float, float], vtol: float = 0.05, *,
                 n: int = 201, definition: str = "auto") -> float:
     """Fraction of a frequency x damping box where V <= vtol.

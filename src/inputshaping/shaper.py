@@ -10,12 +10,13 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from inputshaping import _validation as check
+from inputshaping.protocol import check_rate
 
 __all__ = ["DigitalShaper", "Shaper", "convolve", "discretize"]
 
@@ -66,6 +67,8 @@ class Shaper:
     times: NDArray[np.float64]
     name: str = ""
     design: Mapping[str, Any] = field(default_factory=dict)
+    #: the protocol's kind tag (the shaper JSON format's ``type``)
+    kind: ClassVar[str] = "impulse"
 
     def __post_init__(self) -> None:
         a = check.finite_array("amplitudes", self.amplitudes, ndim=1)
@@ -116,7 +119,7 @@ class Shaper:
         label = f"{self.name!r}, " if self.name else ""
         return f"Shaper({label}n_impulses={self.n_impulses}, duration={self.duration:.6g} s)"
 
-    def shape(self, command: ArrayLike, fs: float) -> NDArray[np.float64]:
+    def shape(self, command: ArrayLike, fs: float | None = None) -> NDArray[np.float64]:
         """Apply the shaper to a command sampled at `fs`.
 
         Impulses between samples are split between the two neighbouring samples (see
@@ -128,13 +131,17 @@ class Shaper:
         command : array_like
             1-D sampled command.
         fs : float
-            Sampling rate in Hz, > 0.
+            Sampling rate in Hz, > 0. Required: an impulse shaper has no rate of its own (the
+            default None is the protocol's signature, shared with the digital kinds).
 
         Returns
         -------
         numpy.ndarray
             The shaped command, ``len(command) + max_delay`` samples.
         """
+        if fs is None:
+            raise check.ParameterError(
+                "fs is required to shape a command with an impulse Shaper (its times are in s)")
         return discretize(self, fs).shape(command)
 
 
@@ -163,6 +170,8 @@ class DigitalShaper:
     fs: float
     name: str = ""
     design: Mapping[str, Any] = field(default_factory=dict)
+    #: the protocol's kind tag (the shaper JSON format's ``type``)
+    kind: ClassVar[str] = "digital"
 
     def __post_init__(self) -> None:
         fs = check.positive("fs", self.fs)
@@ -223,7 +232,7 @@ class DigitalShaper:
         return (f"DigitalShaper({label}n_impulses={self.n_impulses}, "
                 f"max_delay={self.max_delay}, fs={self.fs:g})")
 
-    def shape(self, command: ArrayLike) -> NDArray[np.float64]:
+    def shape(self, command: ArrayLike, fs: float | None = None) -> NDArray[np.float64]:
         """Apply the taps to a sampled command.
 
         The command is held at its last value after its end; the output is ``max_delay``
@@ -234,12 +243,15 @@ class DigitalShaper:
         ----------
         command : array_like
             1-D sampled command, at this shaper's rate.
+        fs : float, optional
+            The command's rate in Hz; if given it must equal the shaper's own `fs`.
 
         Returns
         -------
         numpy.ndarray
             The shaped command.
         """
+        check_rate(self.fs, fs)
         x = check.finite_array("command", command, ndim=1)
         if x.size == 0:
             raise check.ParameterError("command must hold at least one sample")

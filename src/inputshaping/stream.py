@@ -29,7 +29,8 @@ from numpy.typing import ArrayLike, NDArray
 from scipy import signal
 
 from inputshaping import _validation as check
-from inputshaping.shaper import DigitalShaper, Shaper, discretize
+from inputshaping.protocol import AnyShaper, check_rate, is_filter, require_shaper
+from inputshaping.shaper import discretize
 
 __all__ = ["BackendWarning", "StreamShaper", "c_backend_available"]
 
@@ -191,18 +192,14 @@ class _CFilter:
         return y
 
 
-def _as_filter(shaper: Any, fs: float | None, method: str) -> DigitalShaper | Any:
-    if isinstance(shaper, Shaper):
+def _as_filter(shaper: AnyShaper, fs: float | None, method: str) -> AnyShaper:
+    shaper = require_shaper(shaper, "StreamShaper")
+    if shaper.kind == "impulse":
         if fs is None:
             raise check.ParameterError("fs is required to stream an impulse Shaper")
         return discretize(shaper, fs, method)
-    if isinstance(shaper, DigitalShaper) or (hasattr(shaper, "sos") and hasattr(shaper, "fs")):
-        if fs is not None and check.positive("fs", fs) != shaper.fs:
-            raise check.ParameterError(
-                f"fs must equal the shaper's rate {shaper.fs:g} Hz (or be omitted), got {fs:g}")
-        return shaper
-    raise TypeError("StreamShaper takes a Shaper, a DigitalShaper or an SosShaper, "
-                    f"got {type(shaper).__name__}")
+    check_rate(shaper.fs, fs)
+    return shaper
 
 
 class StreamShaper:
@@ -238,13 +235,13 @@ class StreamShaper:
     (0.5, 1.0)
     """
 
-    def __init__(self, shaper: Any, fs: float | None = None, backend: str = "auto", *,
+    def __init__(self, shaper: AnyShaper, fs: float | None = None, backend: str = "auto", *,
                  dtype: str = "float64", method: str = "split", block: int = 256) -> None:
         backend = check.choice("backend", backend, BACKENDS)
         self._dtype = np.dtype(check.choice("dtype", str(np.dtype(dtype)), DTYPES))
         block = check.integer("block", block, 1, 65536)
         self._filter = _as_filter(shaper, fs, method)
-        self._kind = "digital" if isinstance(self._filter, DigitalShaper) else "sos"
+        self._kind = "sos" if is_filter(self._filter) else "digital"
         if backend == "c" and not c_backend_available():
             raise check.ParameterError(
                 f"backend 'c' needs the C extension, which cannot be loaded: {_c_module()[1]}")

@@ -12,13 +12,14 @@ import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import signal
 
 from inputshaping import _validation as check
+from inputshaping.protocol import check_rate
 
 __all__ = ["FrequencyResponse", "SosShaper", "UnstableFilterError", "UnstableFilterWarning"]
 
@@ -174,6 +175,8 @@ class SosShaper:
     fs: float
     name: str = ""
     design: Mapping[str, Any] = field(default_factory=dict)
+    #: the protocol's kind tag (the shaper JSON format's ``type``)
+    kind: ClassVar[str] = "iir"
 
     def __post_init__(self) -> None:
         s = check.finite_array("sos", self.sos)
@@ -391,8 +394,8 @@ class SosShaper:
             return n_fir
         return max(n_fir, math.ceil(math.log(tol) / math.log(r)))
 
-    def shape(self, command: ArrayLike, *, settle_tol: float = 1e-9, tail: int | None = None,
-              allow_unstable: bool = False) -> NDArray[np.float64]:
+    def shape(self, command: ArrayLike, fs: float | None = None, *, settle_tol: float = 1e-9,
+              tail: int | None = None, allow_unstable: bool = False) -> NDArray[np.float64]:
         """Filter a sampled command, running on until the output has settled.
 
         The filter starts at rest; after its end the command is held at its last value. With
@@ -406,6 +409,8 @@ class SosShaper:
         ----------
         command : array_like
             1-D sampled command at this filter's rate.
+        fs : float, optional
+            The command's rate in Hz; if given it must equal the filter's own `fs`.
         settle_tol : float, optional
             Relative settling tolerance, in (0, 1); default 1e-9.
         tail : int, optional
@@ -423,6 +428,7 @@ class SosShaper:
         UnstableFilterError
             For an unstable filter unless `allow_unstable` is True.
         """
+        check_rate(self.fs, fs)
         x = check.finite_array("command", command, ndim=1)
         if x.size == 0:
             raise check.ParameterError("command must hold at least one sample")

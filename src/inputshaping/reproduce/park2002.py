@@ -28,6 +28,7 @@ from inputshaping import impulse, plot
 from inputshaping import sensitivity as sens
 from inputshaping._files import write_text
 from inputshaping.cv import cv
+from inputshaping.protocol import AnyShaper
 from inputshaping.reproduce import _claims
 from inputshaping.reproduce._claims import Claim
 from inputshaping.robust import robust as robust_design
@@ -42,12 +43,12 @@ SIM_TIME = 3.0                    # s simulated
 SCALES = np.linspace(0.0, 2.0, 1601)
 
 
-def _surface(shaper: Any) -> sens.SensitivitySurface:
+def _surface(shaper: AnyShaper) -> sens.SensitivitySurface:
     return sens.sensitivity_surface(shaper, np.linspace(0, 2 * FREQUENCY, 161),
                                     np.linspace(0, 2 * DAMPING, 81))
 
 
-def _save_surface(shaper: Any, path: Path, title: str) -> None:
+def _save_surface(shaper: AnyShaper, path: Path, title: str) -> None:
     surf = _surface(shaper)
 
     def draw(ax: Any) -> None:
@@ -58,11 +59,11 @@ def _save_surface(shaper: Any, path: Path, title: str) -> None:
     plot.save_figure(draw, path, projection="3d")
 
 
-def _diagonal(shaper: Any) -> sens.SensitivityCurve:
+def _diagonal(shaper: AnyShaper) -> sens.SensitivityCurve:
     return sens.diagonal_curve(shaper, FREQUENCY, DAMPING, SCALES)
 
 
-def simulate(shaper: Any, mode: SecondOrder) -> dict[str, Any]:
+def simulate(shaper: AnyShaper, mode: SecondOrder) -> dict[str, Any]:
     """Step response of `mode` to the shaped (and unshaped) unit step, and the fitted residuals.
 
     The shaper is put on the simulation grid by :func:`~inputshaping.discretize` (split). The
@@ -98,7 +99,7 @@ def simulate(shaper: Any, mode: SecondOrder) -> dict[str, Any]:
     }
 
 
-def _metrics(shaper: Any) -> dict[str, Any]:
+def _metrics(shaper: AnyShaper) -> dict[str, Any]:
     band = sens.robust_band(shaper, FREQUENCY, DAMPING, VTOL, along="diagonal")
     return {
         "shaper": shaper.name, "impulses": shaper.n_impulses, "duration_s": shaper.duration,
@@ -110,7 +111,7 @@ def _metrics(shaper: Any) -> dict[str, Any]:
     }
 
 
-def _local_minima(shaper: Any, f0: float, z0: float) -> list[tuple[float, float]]:
+def _local_minima(shaper: AnyShaper, f0: float, z0: float) -> list[tuple[float, float]]:
     """Local minima of V along frequency at damping z0 up to 8 f0: (f / f0, V)."""
     from scipy.optimize import minimize_scalar
 

@@ -19,6 +19,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from inputshaping import _validation as check
 from inputshaping import schema, sensitivity
+from inputshaping.protocol import AnyShaper, is_impulse
 from inputshaping.response import settling_time, step_costs
 from inputshaping.systems import SecondOrder
 from inputshaping.web.catalog import KINDS, Context, Kind, params
@@ -161,11 +162,7 @@ def floats(values: ArrayLike) -> list[Any]:
     return [x if math.isfinite(x) else None for x in np.atleast_1d(a).tolist()]
 
 
-def _is_impulse(shaper: Any) -> bool:
-    return hasattr(shaper, "times") and hasattr(shaper, "amplitudes")
-
-
-def _band(shaper: Any, ctx: Context, along: str, definition: str) -> dict[str, Any]:
+def _band(shaper: AnyShaper, ctx: Context, along: str, definition: str) -> dict[str, Any]:
     band = sensitivity.robust_band(shaper, ctx.frequency, ctx.damping, ctx.vtol, along=along,
                                    definition=definition, max_scale=BAND_MAX_SCALE)
     return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
@@ -206,15 +203,14 @@ def _scale_axis(ctx: Context, n: int) -> NDArray[np.float64]:
     return np.linspace(0.0, top, n)
 
 
-def _response_window(ctx: Context, shapers: Sequence[Any]) -> float:
+def _response_window(ctx: Context, shapers: Sequence[AnyShaper]) -> float:
     """Long enough to show every shaped step end (to 1 %) and a few periods after it."""
     longest = max(settling_time(s, SETTLE_BAND) for s in shapers)
     return 1.25 * longest + 3.0 / ctx.frequency
 
 
-def _shaped_step(shaper: Any, n: int, fs: float) -> NDArray[np.float64]:
-    step = np.ones(n)
-    out = shaper.shape(step, fs) if _is_impulse(shaper) else shaper.shape(step)
+def _shaped_step(shaper: AnyShaper, n: int, fs: float) -> NDArray[np.float64]:
+    out = shaper.shape(np.ones(n), fs)
     out = np.asarray(out, dtype=float)[:n]
     return np.concatenate([out, np.full(n - out.size, out[-1])]) if out.size < n else out
 
@@ -231,13 +227,13 @@ def step_metrics(t: NDArray[np.float64], y: NDArray[np.float64]) -> dict[str, An
     return {"settling_time": settle, "overshoot": float(max(0.0, y.max() - 1.0))}
 
 
-def _response(ctx: Context, shapers: Sequence[Any], samples: int) -> dict[str, Any]:
+def _response(ctx: Context, shapers: Sequence[AnyShaper], samples: int) -> dict[str, Any]:
     """Shaped (and unshaped) step responses of the nominal mode, simulated by the library."""
     plant = SecondOrder(ctx.frequency, ctx.damping)
     window = _response_window(ctx, shapers)
     traces = []
     for i, s in enumerate([None, *shapers]):
-        if s is None or _is_impulse(s):
+        if s is None or is_impulse(s):
             fs, n = (samples - 1) / window, samples
         else:
             fs = float(s.fs)
@@ -255,7 +251,7 @@ def _response(ctx: Context, shapers: Sequence[Any], samples: int) -> dict[str, A
     return {"kind": "step", "window": window, "traces": traces}
 
 
-def _crane_response(shapers: Sequence[Any], move: Move) -> dict[str, Any]:
+def _crane_response(shapers: Sequence[AnyShaper], move: Move) -> dict[str, Any]:
     """Trapezoidal moves, unshaped and shaped, on the nonlinear crane (the library's model)."""
     from inputshaping.commands import shape_velocity, trapezoidal_velocity
     from inputshaping.crane import simulate_crane
@@ -263,9 +259,9 @@ def _crane_response(shapers: Sequence[Any], move: Move) -> dict[str, Any]:
     runs = []
     f_swing = move.crane.natural_frequency
     for i, s in enumerate([None, *shapers]):
-        fs = move.fs if s is None or _is_impulse(s) else float(s.fs)
+        fs = move.fs if s is None or is_impulse(s) else float(s.fs)
         if fs < SAMPLES_PER_SWING * f_swing:
-            raise FieldError("move.fs" if s is None or _is_impulse(s) else f"shapers[{i - 1}]",
+            raise FieldError("move.fs" if s is None or is_impulse(s) else f"shapers[{i - 1}]",
                              f"fs must be >= {SAMPLES_PER_SWING} x the pendulum frequency "
                              f"{f_swing:.4g} Hz, got {fs:g} Hz")
         with field("move" if s is None else f"shapers[{i - 1}]"):
@@ -295,7 +291,7 @@ def _crane_response(shapers: Sequence[Any], move: Move) -> dict[str, Any]:
             "traces": traces}
 
 
-def _summary(shaper: Any, ctx: Context, response: Mapping[str, Any],
+def _summary(shaper: AnyShaper, ctx: Context, response: Mapping[str, Any],
              definition: str) -> dict[str, Any]:
     fr, zr = ctx.frequency_range, ctx.damping_range
     box = sensitivity.sensitivity_surface(shaper, np.linspace(*fr, BOX_POINTS),
@@ -303,8 +299,8 @@ def _summary(shaper: Any, ctx: Context, response: Mapping[str, Any],
     costs = step_costs(shaper)
     return {
         "name": shaper.name,
-        "n_impulses": shaper.n_impulses if _is_impulse(shaper) else None,
-        "duration": shaper.duration if _is_impulse(shaper) else None,
+        "n_impulses": shaper.n_impulses if is_impulse(shaper) else None,
+        "duration": shaper.duration if is_impulse(shaper) else None,
         "residual_nominal": float(sensitivity.residual_vibration(
             shaper, ctx.frequency, ctx.damping, definition=definition)),
         "band_frequency": _band(shaper, ctx, "frequency", definition),
@@ -321,7 +317,7 @@ def _summary(shaper: Any, ctx: Context, response: Mapping[str, Any],
     }
 
 
-def _note(shaper: Any, final: float) -> str:
+def _note(shaper: AnyShaper, final: float) -> str:
     """What a user must be told: a robust design's verdict, a DC gain that is not 1."""
     message = (getattr(shaper, "design", None) or {}).get("message")
     notes = [message] if isinstance(message, str) else []
@@ -331,8 +327,8 @@ def _note(shaper: Any, final: float) -> str:
     return "; ".join(notes)
 
 
-def _shape_picture(shaper: Any, frequencies: NDArray[np.float64]) -> dict[str, Any]:
-    if _is_impulse(shaper):
+def _shape_picture(shaper: AnyShaper, frequencies: NDArray[np.float64]) -> dict[str, Any]:
+    if is_impulse(shaper):
         return {"impulses": {"times": floats(shaper.times),
                              "amplitudes": floats(shaper.amplitudes)}}
     return {"frequency_response": {
@@ -340,7 +336,7 @@ def _shape_picture(shaper: Any, frequencies: NDArray[np.float64]) -> dict[str, A
         "magnitude": floats(shaper.frequency_response(frequencies).magnitude)}}
 
 
-def analyze(ctx: Context, specs: Sequence[Mapping[str, Any]], shapers: Sequence[Any],
+def analyze(ctx: Context, specs: Sequence[Mapping[str, Any]], shapers: Sequence[AnyShaper],
             grids: Grids, *, selected: Any, move: Move | None = None,
             definition: Any = "auto") -> dict[str, Any]:
     """Everything the page plots and tabulates for the designed `shapers`.
@@ -353,7 +349,7 @@ def analyze(ctx: Context, specs: Sequence[Mapping[str, Any]], shapers: Sequence[
         sel = check.integer("selected", selected, 0, len(shapers) - 1)
     with field("definition"):
         definition = check.choice("definition", definition, ("auto", "eq1", "ratio"))
-    iir = [i for i, s in enumerate(shapers) if not _is_impulse(s)]
+    iir = [i for i, s in enumerate(shapers) if not is_impulse(s)]
     if definition == "eq1" and iir:
         raise FieldError("definition", f"'eq1' is referred to the last impulse and "
                          f"shapers[{iir[0]}] is an IIR filter: use 'ratio' or 'auto'")

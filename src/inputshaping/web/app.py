@@ -46,6 +46,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from inputshaping import _validation as check
 from inputshaping import schema
+from inputshaping.protocol import is_filter
 from inputshaping.web import analysis
 from inputshaping.web.catalog import KINDS
 
@@ -383,7 +384,7 @@ def create_app() -> FastAPI:
         with slot():
             shaper = analysis.design_one(_context(body), body.shaper.model_dump(), "shaper")
         # an IIR shaper runs at its own rate: a rate sent along for impulse shapers is dropped
-        fs = None if hasattr(shaper, "sos") else body.fs
+        fs = None if is_filter(shaper) else body.fs
         try:
             text = exporter.export(shaper, fmt, fs, body.name)
         except check.ParameterError as exc:

@@ -1,0 +1,163 @@
+"""The shaper protocol: what every kind of shaper answers, so callers never ask which kind.
+
+Two structural kinds (:class:`typing.Protocol`) cover every shaper of the package:
+
+- :class:`ImpulseLike`: impulses ``amplitudes`` at ``times`` (an impulse :class:`~inputshaping.
+  Shaper` and a :class:`~inputshaping.DigitalShaper` on its sample grid);
+- :class:`FilterLike`: a digital filter in second-order sections at its rate ``fs`` (an
+  :class:`~inputshaping.SosShaper`), answering through its transfer function.
+
+:data:`AnyShaper` is either. Both kinds shape a sampled command with ``shape(command, fs=None)``;
+a shaper with its own rate checks `fs` against it (:func:`check_rate`).
+"""
+
+from __future__ import annotations
+
+from typing import Protocol, TypeAlias, runtime_checkable
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from inputshaping import _validation as check
+
+__all__ = ["AnyShaper", "FilterLike", "ImpulseLike", "check_rate", "is_filter", "is_impulse",
+           "require_shaper"]
+
+
+@runtime_checkable
+class ImpulseLike(Protocol):
+    """Impulses at times: what the sensitivity engine and the step staircase read."""
+
+    #: ``"impulse"`` (times in seconds) or ``"digital"`` (taps on the grid of a rate ``fs``)
+    kind: str
+
+    @property
+    def amplitudes(self) -> NDArray[np.float64]:
+        """Impulse amplitudes (gains)."""
+
+    @property
+    def times(self) -> NDArray[np.float64]:
+        """Impulse times in seconds, increasing."""
+
+    def shape(self, command: ArrayLike, fs: float | None = None) -> NDArray[np.float64]:
+        """Shape a sampled command (fs in Hz)."""
+
+
+@runtime_checkable
+class FilterLike(Protocol):
+    """A digital filter in second-order sections, answering by its transfer."""
+
+    #: ``"iir"``
+    kind: str
+
+    @property
+    def sos(self) -> NDArray[np.float64]:
+        """Sections in scipy's ``(n, 6)`` layout."""
+
+    @property
+    def fs(self) -> float:
+        """The filter's sampling rate in Hz."""
+
+    @property
+    def dc_gain(self) -> float:
+        """``H(z = 1)``."""
+
+    def transfer(self, p: ArrayLike) -> NDArray[np.complex128]:
+        """``H(exp(p / fs)) / H(1)`` at continuous-time poles p (rad/s)."""
+
+    def settle_window(self, tolerance: float) -> int:
+        """Samples for the slowest pole's envelope to shrink by `tolerance`."""
+
+    def shape(self, command: ArrayLike, fs: float | None = None) -> NDArray[np.float64]:
+        """Shape a sampled command at the filter's rate."""
+
+
+AnyShaper: TypeAlias = ImpulseLike | FilterLike
+
+
+def is_filter(shaper: object) -> bool:
+    """Whether `shaper` is filter-like (second-order sections at a rate).
+
+    Parameters
+    ----------
+    shaper : object
+        Anything.
+
+    Returns
+    -------
+    bool
+    """
+    return isinstance(shaper, FilterLike)
+
+
+def is_impulse(shaper: object) -> bool:
+    """Whether `shaper` holds impulses: ``amplitudes`` at ``times``.
+
+    Only the two arrays are required (the sensitivity engine reads nothing else), so bare
+    impulses a solver builds qualify too.
+
+    Parameters
+    ----------
+    shaper : object
+        Anything.
+
+    Returns
+    -------
+    bool
+    """
+    return hasattr(shaper, "amplitudes") and hasattr(shaper, "times")
+
+
+def require_shaper(shaper: object, who: str) -> AnyShaper:
+    """Return `shaper` if it is of either kind, else raise a TypeError naming `who`.
+
+    Parameters
+    ----------
+    shaper : object
+        The candidate.
+    who : str
+        The function asking, for the message.
+
+    Returns
+    -------
+    AnyShaper
+        `shaper` itself.
+
+    Raises
+    ------
+    TypeError
+        If `shaper` is neither impulse-like nor filter-like.
+    """
+    if isinstance(shaper, ImpulseLike | FilterLike):
+        return shaper
+    raise TypeError(f"{who} takes a Shaper, a DigitalShaper or an SosShaper, "
+                    f"got {type(shaper).__name__}")
+
+
+def check_rate(own: float, fs: float | None) -> float:
+    """Check a caller's `fs` against a shaper's own rate; return the rate.
+
+    Parameters
+    ----------
+    own : float
+        The shaper's rate in Hz.
+    fs : float or None
+        The caller's rate in Hz (None: take the shaper's).
+
+    Returns
+    -------
+    float
+        `own`.
+
+    Raises
+    ------
+    ParameterError
+        If `fs` is given and differs from `own` (relative 1e-12).
+    """
+    if fs is None:
+        return own
+    fs = check.positive("fs", fs)
+    if abs(fs - own) > 1e-12 * own:
+        raise check.ParameterError(
+            f"fs must equal the shaper's rate {own:g} Hz (or be omitted), got {fs:g}")
+    return own
