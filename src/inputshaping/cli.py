@@ -1,6 +1,7 @@
 """The ``inputshaping`` command.
 
-Verbs: ``design`` (zv, zvd, zvdd, ei, cv, robust, cheby2), ``sensitivity``, ``crane``,
+Verbs: ``design`` (one per design of :mod:`inputshaping.designs`: zv, zvd, zvdd, ei, cv,
+robust, cheby2, iir, iir_box), ``sensitivity``, ``crane``,
 ``export``, ``serve``, ``reproduce``. Exit status 0 on success, 2 for a user error (one line on
 stderr, no traceback, no partial file), 1 for an internal failure.
 """
@@ -16,6 +17,7 @@ from typing import Any, NoReturn
 
 from inputshaping import _validation as check
 from inputshaping import schema
+from inputshaping.designs import CONTEXT_FIELDS, DESIGNS, Context, Design, params
 from inputshaping.protocol import AnyShaper, FilterLike, ImpulseLike, is_filter, is_impulse
 
 
@@ -72,30 +74,48 @@ DesignVerb = tuple[Callable[[argparse.ArgumentParser], None],
                    Callable[[argparse.Namespace], Any]]
 
 
-def _mode_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--frequency", type=float, required=True, help="natural frequency [Hz]")
-    p.add_argument("--damping", type=float, default=0.0, help="damping ratio (default 0)")
+# what a command line gives for each context field a design reads
+_CONTEXT_ARGUMENTS: dict[str, tuple[tuple[str, ...], dict[str, Any]]] = {
+    "frequency": (("--frequency",), {"type": float, "required": True,
+                                     "help": "natural frequency [Hz]"}),
+    "damping": (("--damping",), {"type": float, "default": 0.0,
+                                 "help": "damping ratio (default 0)"}),
+    "frequency_range": (("--frequency-range",), {
+        "type": float, "nargs": 2, "required": True, "metavar": ("LO", "HI"),
+        "help": "frequency box [Hz]"}),
+    "damping_range": (("--damping-range",), {
+        "type": float, "nargs": 2, "default": (0.0, 0.0), "metavar": ("LO", "HI"),
+        "help": "damping box (default 0 0)"}),
+    "vtol": (("--vtol",), {"type": float, "default": 0.05,
+                           "help": "tolerated residual vibration (default 0.05)"}),
+}
 
 
-def _ei_arguments(p: argparse.ArgumentParser) -> None:
-    _mode_arguments(p)
-    p.add_argument("--vtol", type=float, default=0.05, help="hump height (default 0.05)")
-    p.add_argument("--humps", type=int, default=1, help="1, 2 or 3 (default 1)")
+def _registry_verb(design: Design) -> DesignVerb:
+    """The command line of a registry design: its context fields, then its parameters."""
 
+    def add_arguments(p: argparse.ArgumentParser) -> None:
+        for name in CONTEXT_FIELDS:
+            if name in design.uses:
+                flags, kwargs = _CONTEXT_ARGUMENTS[name]
+                p.add_argument(*flags, dest=name, **kwargs)
+        for q in design.params:
+            flag = "--" + q.name.replace("_", "-")
+            if q.type == "choice":
+                p.add_argument(flag, dest=q.name, choices=q.options, default=q.default,
+                               help=f"{q.label} (default {q.default})")
+            else:
+                p.add_argument(flag, dest=q.name, type=int if q.type == "int" else float,
+                               default=q.default, help=f"{q.label} (default {q.default:g}; "
+                               f"range {q.low:g} to {q.high:g})")
 
-def _zv_family(n: int) -> DesignVerb:
-    def build(a: argparse.Namespace) -> Any:
-        from inputshaping.impulse import zv_n
+    def build(a: argparse.Namespace) -> AnyShaper:
+        ctx = Context(**{name: tuple(getattr(a, name)) if name.endswith("_range")
+                         else getattr(a, name) for name in design.uses})
+        return design.build(ctx, params(design, {q.name: getattr(a, q.name)
+                                                 for q in design.params}))
 
-        return zv_n(a.frequency, a.damping, n)
-
-    return _mode_arguments, build
-
-
-def _build_ei(a: argparse.Namespace) -> Any:
-    from inputshaping.impulse import ei
-
-    return ei(a.frequency, a.damping, a.vtol, a.humps)
+    return add_arguments, build
 
 
 def _cheby2_arguments(p: argparse.ArgumentParser) -> None:
@@ -112,20 +132,6 @@ def _build_cheby2(a: argparse.Namespace) -> Any:
 
     return cheby2_bandstop(a.order, a.attenuation, tuple(a.band), a.fs,
                            prewarp=not a.no_prewarp)
-
-
-def _cv_arguments(p: argparse.ArgumentParser) -> None:
-    _mode_arguments(p)
-    p.add_argument("--vtol", type=float, default=0.05, help="hump height (default 0.05)")
-    p.add_argument("--humps", type=int, default=1, help="1 to 4 (default 1)")
-    p.add_argument("--along", choices=("diagonal", "frequency"), default="diagonal",
-                   help="measure the humps along the diagonal (default) or along frequency")
-
-
-def _build_cv(a: argparse.Namespace) -> Any:
-    from inputshaping.cv import cv
-
-    return cv(a.frequency, a.damping, a.humps, a.vtol, a.along)
 
 
 def _robust_arguments(p: argparse.ArgumentParser) -> None:
@@ -165,19 +171,22 @@ def _build_robust(a: argparse.Namespace) -> Any:
     return result.shaper
 
 
-DESIGN_VERBS: dict[str, DesignVerb] = {
-    "zv": _zv_family(1),
-    "zvd": _zv_family(2),
-    "zvdd": _zv_family(3),
-    "ei": (_ei_arguments, _build_ei),
-    "cv": (_cv_arguments, _build_cv),
-    "robust": (_robust_arguments, _build_robust),
+# designs whose command line is not the registry's: cheby2 takes absolute band edges as the
+# crane paper prints them, robust several boxes and a report of the named candidates
+_OWN_COMMAND_LINE: dict[str, DesignVerb] = {
     "cheby2": (_cheby2_arguments, _build_cheby2),
+    "robust": (_robust_arguments, _build_robust),
 }
 
 
+def design_verbs() -> dict[str, DesignVerb]:
+    """The ``design`` verbs: one per registry design (:data:`inputshaping.designs.DESIGNS`)."""
+    return {name: _OWN_COMMAND_LINE.get(name) or _registry_verb(d)
+            for name, d in DESIGNS.items()}
+
+
 def _cmd_design(args: argparse.Namespace) -> int:
-    shaper = DESIGN_VERBS[args.shaper][1](args)
+    shaper = design_verbs()[args.shaper][1](args)
     extra = {"show": args.show} if getattr(args, "show", None) else {}
     emit_shaper(shaper, args, **extra)
     return 0
@@ -386,8 +395,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     design = verbs.add_parser("design", help="design a shaper")
     kinds = design.add_subparsers(dest="shaper", required=True, parser_class=_Parser)
-    for name, (add_arguments, _) in DESIGN_VERBS.items():
-        p = kinds.add_parser(name, help=f"design a {name.upper()} shaper")
+    for name, (add_arguments, _) in design_verbs().items():
+        p = kinds.add_parser(name, help=f"design: {DESIGNS[name].label}")
         add_arguments(p)
         p.add_argument("--json", action="store_true", help="print the shaper JSON")
         p.add_argument("-o", "--out", help="write the shaper JSON to this file")

@@ -23,6 +23,7 @@ from scipy import optimize
 
 from inputshaping import _validation as check
 from inputshaping.cv import cv
+from inputshaping.designs import robust_candidates
 from inputshaping.protocol import AnyShaper
 from inputshaping.sensitivity import residual_vibration
 from inputshaping.shaper import Shaper, convolve
@@ -388,18 +389,6 @@ class _Verifier:
         return np.column_stack([centre, best])
 
 
-def _named_families(vtol: float) -> list[tuple[str, Any]]:
-    from inputshaping import impulse
-
-    families: list[tuple[str, Any]] = [
-        ("ZVD", lambda z: impulse.zvd(1.0, z)), ("ZVDD", lambda z: impulse.zvdd(1.0, z))]
-    families += [("EI" if h == 1 else f"EI{h}", lambda z, h=h: impulse.ei(1.0, z, vtol, h))
-                 for h in (1, 2, 3)]
-    families += [("CV" if h == 1 else f"CV{h}", lambda z, h=h: cv(1.0, z, h, vtol))
-                 for h in (1, 2, 3, 4)]
-    return families
-
-
 def _scaled(base: Shaper, frequency: float, name: str) -> Shaper:
     return Shaper(base.amplitudes, base.times / frequency, name=name)
 
@@ -461,9 +450,9 @@ def _candidates(verifiers: Sequence[_Verifier], joint: _Verifier,
     out = []
     boxes = joint.boxes
     z_design = [0.5 * (b.damping_range[0] + b.damping_range[1]) for b in boxes]
-    for name, family in _named_families(vtol):
+    for name, family in robust_candidates():
         try:
-            bases = {z: family(z) for z in set(z_design)}
+            bases = {z: family(z, vtol) for z in set(z_design)}
         except check.DesignError as exc:
             out.append(Candidate(name, False, math.nan, math.nan, (), tuple(z_design), None,
                                  note=str(exc)))

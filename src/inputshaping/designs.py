@@ -1,0 +1,275 @@
+"""The one registry of named designs: the CLI's design verbs, the designer's catalog, robust().
+
+Each :class:`Design` names a shaper, says which fields of the request's :class:`Context` (the
+nominal mode, the uncertainty box, the tolerance) it reads, lists its own parameters
+(:class:`Param`, with the range of the designer's slider and a help text) and builds the shaper
+with the library's design function. The parameter ranges size sliders and command-line help; the
+design functions check the values. ``candidates`` are the 1 Hz designs :func:`~inputshaping.robust`
+places on a box (the named impulse shapers it compares with its own).
+
+>>> from inputshaping.designs import DESIGNS, Context
+>>> d = DESIGNS["ei"]
+>>> d.uses, [p.name for p in d.params]
+(('frequency', 'damping'), ['vtol', 'humps'])
+>>> d.build(Context(frequency=4.0, damping=0.03), params(d, {"humps": 2})).name
+'EI2'
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import asdict, dataclass
+from typing import Any
+
+from inputshaping import _validation as check
+from inputshaping.protocol import AnyShaper
+from inputshaping.shaper import Shaper
+
+__all__ = ["CONTEXT_FIELDS", "DESIGNS", "ROBUST_MAX_DAMPING", "ROBUST_MAX_RATIO", "ROBUST_MIN_VTOL",
+           "Context", "Design", "Param", "params", "robust_candidates"]
+
+_NAN_PAIR = (math.nan, math.nan)
+
+
+@dataclass(frozen=True)
+class Context:
+    """What every design may use: the nominal mode, the uncertainty box and the tolerance.
+
+    A field a design does not read (see :attr:`Design.uses`) may be left at its NaN default.
+    """
+
+    frequency: float = math.nan
+    damping: float = math.nan
+    frequency_range: tuple[float, float] = _NAN_PAIR
+    damping_range: tuple[float, float] = _NAN_PAIR
+    vtol: float = math.nan
+
+
+#: the fields of :class:`Context`, in the order a command line lists them
+CONTEXT_FIELDS = ("frequency", "damping", "frequency_range", "damping_range", "vtol")
+
+
+@dataclass(frozen=True)
+class Param:
+    """One design parameter: a number with the range of its slider, or a choice."""
+
+    name: str
+    label: str
+    type: str
+    default: float | int | str
+    low: float = 0.0
+    high: float = 0.0
+    step: float = 0.0
+    options: tuple[str, ...] = ()
+
+
+Builder = Callable[[Context, Mapping[str, Any]], AnyShaper]
+# a 1 Hz design for robust() from the box's mid damping and vtol
+Candidate = tuple[str, Callable[[float, float], Shaper]]
+
+
+@dataclass(frozen=True)
+class Design:
+    """A named shaper design: its parameters, what it reads of the context, its builder."""
+
+    name: str
+    label: str
+    family: str
+    params: tuple[Param, ...]
+    build: Builder
+    uses: tuple[str, ...] = ("frequency", "damping")
+    candidates: tuple[Candidate, ...] = ()
+
+    def describe(self) -> dict[str, Any]:
+        """The design as JSON for the page (without the builder)."""
+        return {"name": self.name, "label": self.label, "family": self.family,
+                "params": [asdict(p) for p in self.params]}
+
+
+# caps on the designer's robust design's box and tolerance (a design then takes seconds)
+ROBUST_MAX_RATIO = 4.0
+ROBUST_MAX_DAMPING = 0.3
+ROBUST_MIN_VTOL = 0.02
+
+_VTOL = Param("vtol", "hump height V_tol", "float", 0.05, 0.01, 0.2, 0.005)
+_FS = Param("fs", "sampling rate [Hz]", "float", 100.0, 10.0, 2000.0, 10.0)
+_ORDER = Param("order", "band-stop order", "int", 4, 2, 20, 2)
+_ATTENUATION = Param("attenuation_db", "attenuation [dB]", "float", 20.0, 3.0, 60.0, 1.0)
+_BAND = (Param("band_low", "band low [x f_n]", "float", 0.8, 0.2, 1.0, 0.01),
+         Param("band_high", "band high [x f_n]", "float", 1.25, 1.0, 3.0, 0.01))
+
+
+def _zv_family(n: int) -> Builder:
+    def build(c: Context, _: Mapping[str, Any]) -> AnyShaper:
+        from inputshaping.impulse import zv_n
+
+        return zv_n(c.frequency, c.damping, n)
+
+    return build
+
+
+def _ei(c: Context, p: Mapping[str, Any]) -> AnyShaper:
+    from inputshaping.impulse import ei
+
+    return ei(c.frequency, c.damping, vtol=p["vtol"], humps=p["humps"])
+
+
+def _cv(c: Context, p: Mapping[str, Any]) -> AnyShaper:
+    from inputshaping.cv import cv
+
+    return cv(c.frequency, c.damping, humps=p["humps"], vtol=p["vtol"], along=p["along"])
+
+
+def _robust(c: Context, _: Mapping[str, Any]) -> AnyShaper:
+    from inputshaping.robust import robust
+
+    # the linear programs grow with the box and with 1 / vtol: caps keep a design to seconds
+    (f_lo, f_hi), z_hi = c.frequency_range, c.damping_range[1]
+    if f_hi > ROBUST_MAX_RATIO * f_lo:
+        raise check.ParameterError(
+            f"box.frequency: for the robust shaper the box may span at most a factor "
+            f"{ROBUST_MAX_RATIO:g}, got {f_lo:g}..{f_hi:g} Hz")
+    if z_hi > ROBUST_MAX_DAMPING:
+        raise check.ParameterError(f"box.damping: for the robust shaper at most "
+                                   f"{ROBUST_MAX_DAMPING:g}, got {z_hi:g}")
+    if c.vtol < ROBUST_MIN_VTOL:
+        raise check.ParameterError(f"vtol: for the robust shaper at least {ROBUST_MIN_VTOL:g}, "
+                                   f"got {c.vtol:g}")
+    # the named candidates take as long again; the table compares the shapers the user picks
+    return robust(c.frequency_range, c.damping_range, c.vtol, candidates=False).shaper
+
+
+def _band(c: Context, p: Mapping[str, Any]) -> tuple[float, float]:
+    return (check.positive("band_low", p["band_low"]) * c.frequency,
+            check.positive("band_high", p["band_high"]) * c.frequency)
+
+
+def _cheby2(c: Context, p: Mapping[str, Any]) -> AnyShaper:
+    from inputshaping.iir import cheby2_bandstop
+
+    return cheby2_bandstop(p["order"], p["attenuation_db"], _band(c, p), p["fs"])
+
+
+def _iir(c: Context, p: Mapping[str, Any]) -> AnyShaper:
+    from inputshaping.iir import iir_bandstop
+
+    return iir_bandstop(p["order"], _band(c, p), p["fs"], family=p["family"],
+                        attenuation_db=p["attenuation_db"], ripple_db=p["ripple_db"])
+
+
+def _iir_box(c: Context, p: Mapping[str, Any]) -> AnyShaper:
+    from inputshaping.iir import iir_for_range
+
+    return iir_for_range(c.frequency_range, c.vtol, p["fs"], family=p["family"],
+                         damping=c.damping)
+
+
+def _zvd_candidate(n: int) -> Callable[[float, float], Shaper]:
+    def build(z: float, _: float) -> Shaper:
+        from inputshaping.impulse import zv_n
+
+        return zv_n(1.0, z, n)
+
+    return build
+
+
+def _ei_candidate(humps: int) -> Candidate:
+    def build(z: float, vtol: float) -> Shaper:
+        from inputshaping.impulse import ei
+
+        return ei(1.0, z, vtol, humps)
+
+    return ("EI" if humps == 1 else f"EI{humps}", build)
+
+
+def _cv_candidate(humps: int) -> Candidate:
+    def build(z: float, vtol: float) -> Shaper:
+        from inputshaping.cv import cv
+
+        return cv(1.0, z, humps, vtol)
+
+    return ("CV" if humps == 1 else f"CV{humps}", build)
+
+
+_HUMPS_EI = Param("humps", "humps", "int", 1, 1, 3, 1)
+_HUMPS_CV = Param("humps", "humps", "int", 1, 1, 4, 1)
+_ALONG = Param("along", "humps along", "choice", "diagonal", options=("diagonal", "frequency"))
+_BOX = ("frequency_range", "damping_range", "vtol")
+
+#: every named design, in the order the page lists them and robust() compares candidates
+DESIGNS: dict[str, Design] = {d.name: d for d in (
+    Design("zv", "ZV", "impulse", (), _zv_family(1)),
+    # modified ZV shapers (impulse.mzv) get their row here, next to the ZV family
+    Design("zvd", "ZVD", "impulse", (), _zv_family(2),
+           candidates=(("ZVD", _zvd_candidate(2)),)),
+    Design("zvdd", "ZVDD", "impulse", (), _zv_family(3),
+           candidates=(("ZVDD", _zvd_candidate(3)),)),
+    Design("ei", "EI (1-3 humps)", "impulse", (_VTOL, _HUMPS_EI), _ei,
+           candidates=tuple(_ei_candidate(h) for h in (1, 2, 3))),
+    Design("cv", "CV (1-4 humps)", "impulse", (_VTOL, _HUMPS_CV, _ALONG), _cv,
+           candidates=tuple(_cv_candidate(h) for h in (1, 2, 3, 4))),
+    Design("robust", "shortest robust for the box", "impulse", (), _robust, uses=_BOX),
+    Design("cheby2", "Chebyshev II band-stop (paper)", "iir",
+           (_ORDER, _ATTENUATION, *_BAND, _FS), _cheby2, uses=("frequency",)),
+    Design("iir", "IIR band-stop (scipy families)", "iir",
+           (Param("family", "family", "choice", "butter",
+                  options=("butter", "cheby1", "cheby2", "ellip", "notch")),
+            _ORDER, *_BAND, _ATTENUATION,
+            Param("ripple_db", "ripple [dB]", "float", 1.0, 0.1, 6.0, 0.1), _FS), _iir,
+           uses=("frequency",)),
+    Design("iir_box", "IIR band-stop for the box", "iir",
+           (Param("family", "family", "choice", "cheby2", options=("cheby2", "butter")), _FS),
+           _iir_box, uses=("frequency_range", "damping", "vtol")),
+)}
+
+
+def robust_candidates() -> list[Candidate]:
+    """The named 1 Hz designs robust() places on a box, in registry order.
+
+    Returns
+    -------
+    list of (str, callable)
+        Each name (``"ZVD"``, ``"EI2"``, ``"CV4"``, ...) with its builder ``(damping, vtol) ->
+        Shaper`` at 1 Hz.
+    """
+    return [c for d in DESIGNS.values() for c in d.candidates]
+
+
+def params(design: Design, given: Mapping[str, Any]) -> dict[str, Any]:
+    """The design's parameters: defaults overridden by `given`; unknown names are an error.
+
+    Parameters
+    ----------
+    design : Design
+        The design.
+    given : mapping
+        Parameter values by name (the rest take their defaults).
+
+    Returns
+    -------
+    dict
+        Every parameter of the design; integers checked against their slider's range (orders
+        and hump counts are capped there) and choices against their options.
+
+    Raises
+    ------
+    ParameterError
+        For an unknown name, an integer out of range or an unknown choice.
+    """
+    names = [p.name for p in design.params]
+    unknown = sorted(set(given) - set(names))
+    if unknown:
+        allowed = ", ".join(names) or "none"
+        raise check.ParameterError(
+            f"unknown parameter(s) {', '.join(map(repr, unknown))} for {design.name!r} "
+            f"(allowed: {allowed})")
+    out = {}
+    for p in design.params:
+        value = given.get(p.name, p.default)
+        if p.type == "int":
+            value = check.integer(p.name, value, int(p.low), int(p.high))
+        elif p.type == "choice":
+            value = check.choice(p.name, value, p.options)
+        out[p.name] = value
+    return out
