@@ -235,7 +235,7 @@ def _cmd_sensitivity(args: argparse.Namespace) -> int:
                                                           else {"vtol": vtol})),
                          args.out, projection="3d" if kind == "surface" else None)
     if args.json:
-        print(json.dumps(schema._jsonable(metrics), indent=2))
+        print(json.dumps(schema.jsonable(metrics), indent=2))
     else:
         bf, bd = metrics["band_frequency"], metrics["band_diagonal"]
         print(f"{shaper.name}: V <= {vtol:g}")
@@ -323,7 +323,7 @@ def _cmd_crane(args: argparse.Namespace) -> int:
         from inputshaping._files import write_text
 
         out.mkdir(exist_ok=True)  # only now: a refused command leaves no folder behind
-        write_text(out / "metrics.json", json.dumps(schema._jsonable(report), indent=2) + "\n")
+        write_text(out / "metrics.json", json.dumps(schema.jsonable(report), indent=2) + "\n")
         for kind in ("swing", "position", "path"):
             def draw(ax: Any, kind: str = kind) -> None:
                 for name, r in runs.items():
@@ -333,7 +333,7 @@ def _cmd_crane(args: argparse.Namespace) -> int:
         plot.save_figure(lambda ax: move.plot(ax=ax) if move else ax.plot(
             np.arange(v.size) / fs, v, label="command"), out / "command.png", legend=True)
     if args.json:
-        print(json.dumps(schema._jsonable(report), indent=2))
+        print(json.dumps(schema.jsonable(report), indent=2))
         return 0
     print(f"crane: rope {args.rope_length:g} m (f = {crane.natural_frequency:.4g} Hz), "
           f"{args.distance:g} m along {args.axis}, {args.model} model, {args.drive} drive, "

@@ -289,29 +289,11 @@ class ShapedMove:
     def plot(self, ax: Any = None, **kwargs: Any) -> Any:
         """Plot both velocity profiles against time (the paper's Fig. 4).
 
-        Parameters
-        ----------
-        ax : matplotlib.axes.Axes, optional
-            Where to draw.
-        **kwargs
-            Passed to ``ax.plot`` for the shaped profile.
-
-        Returns
-        -------
-        list of matplotlib.lines.Line2D
+        Parameters and return value as :func:`inputshaping.plot.shaped_move`.
         """
-        from inputshaping.plot import _axes
+        from inputshaping import plot
 
-        ax = _axes(ax)
-        lines = ax.plot(np.arange(self.original.size) / self.fs, self.original, color="0.4",
-                        ls="--", label="command")
-        kwargs.setdefault("label", f"shaped ({self.shaper_name})" if self.shaper_name
-                          else "shaped")
-        lines += ax.plot(np.arange(self.velocity.size) / self.fs, self.velocity, **kwargs)
-        ax.set_xlabel("time [s]")
-        ax.set_ylabel("velocity [m/s]")
-        ax.grid(True, alpha=0.3)
-        return lines
+        return plot.shaped_move(self, ax, **kwargs)
 
 
 def _iir_tail(shaper: AnyShaper, fs: float, tail: float | None) -> float:

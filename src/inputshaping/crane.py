@@ -614,7 +614,7 @@ class CraneResponse:
         -------
         list of matplotlib.lines.Line2D
         """
-        from inputshaping.plot import _axes
+        from inputshaping.plot import axes as _axes
 
         kind = check.choice("kind", kind, ("swing", "position", "path"))
         ax = _axes(ax)

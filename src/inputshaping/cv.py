@@ -10,7 +10,6 @@ shaper's last impulse time.
 from __future__ import annotations
 
 import itertools
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -20,6 +19,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy import optimize
 
 from inputshaping import _validation as check
+from inputshaping.impulse import zv_impulses
 from inputshaping.sensitivity import residual_vibration
 from inputshaping.shaper import Shaper, convolve
 
@@ -44,16 +44,10 @@ class _Impulses:
     times: NDArray[np.float64]
 
 
-def _zv_impulses(frequency: float, damping: float) -> tuple[NDArray[np.float64], ...]:
-    root = math.sqrt(1.0 - damping**2)
-    k = math.exp(-damping * math.pi / root)
-    return np.array([1.0, k]) / (1.0 + k), np.array([0.0, 0.5 / (frequency * root)])
-
-
 def _convolved(points: Sequence[tuple[float, float]]) -> _Impulses:
     a, t = np.ones(1), np.zeros(1)
     for f, z in points:
-        za, zt = _zv_impulses(f, z)
+        za, zt = zv_impulses(f, z)
         a = np.multiply.outer(a, za).ravel()
         t = np.add.outer(t, zt).ravel()
     order = np.argsort(t, kind="stable")
@@ -243,7 +237,7 @@ def cv(frequency: float, damping: float = 0.0, humps: int = 1, vtol: float = 0.0
     if residual > 1e-7:
         raise check.DesignError(
             f"the {h}-hump CV solve did not converge (hump error {residual:.2g})")
-    shaper = convolve(*(Shaper(*_zv_impulses(f, z), name="ZV") for f, z in points))
+    shaper = convolve(*(Shaper(*zv_impulses(f, z), name="ZV") for f, z in points))
     z_line = (lambda s: s * zn) if along == "diagonal" else (lambda s: np.full_like(s, zn))
     name = "CV" if h == 1 else f"CV{h}"
     return Shaper(shaper.amplitudes, shaper.times, name=name, design={

@@ -38,6 +38,15 @@ def _damped(frequency: float, damping: float) -> tuple[float, float]:
     return k, 1.0 / (2.0 * frequency * root)
 
 
+def zv_impulses(frequency: float, damping: float) -> tuple[NDArray[np.float64], ...]:
+    """Amplitudes and times of the ZV shaper, unchecked and unnormalized by a Shaper.
+
+    For solvers that evaluate many ZV factors (the CV design); the inputs are trusted.
+    """
+    k, half = _damped(frequency, damping)
+    return np.array([1.0, k]) / (1.0 + k), np.array([0.0, half])
+
+
 def zv_n(frequency: float, damping: float = 0.0, n: int = 1) -> Shaper:
     """Design the n-fold convolution of the ZV shaper.
 

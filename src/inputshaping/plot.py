@@ -6,7 +6,7 @@ Every function takes ``ax=`` (a new figure when None) and returns what it drew.
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
@@ -14,7 +14,8 @@ import numpy as np
 from inputshaping._files import output_path, write_with
 from inputshaping.protocol import ImpulseLike
 
-__all__ = ["impulses", "save_figure", "sensitivity_curve", "sensitivity_surface"]
+__all__ = ["axes", "frequency_response", "impulses", "robust_design", "save_figure",
+           "sensitivity_curve", "sensitivity_surface", "shaped_move", "step_costs"]
 
 
 def _pyplot() -> Any:
@@ -27,7 +28,8 @@ def _pyplot() -> Any:
     return plt
 
 
-def _axes(ax: Any, projection: str | None = None) -> Any:
+def axes(ax: Any, projection: str | None = None) -> Any:
+    """`ax` itself, or the axes of a new figure when None (with `projection`)."""
     if ax is not None:
         return ax
     plt = _pyplot()
@@ -54,7 +56,7 @@ def sensitivity_curve(curve: Any, ax: Any = None, *, vtol: float | None = None,
     -------
     matplotlib.lines.Line2D
     """
-    ax = _axes(ax)
+    ax = axes(ax)
     if curve.along == "diagonal":
         x = curve.scales
         ax.set_xlabel(r"scale $s$  ($\omega = s\,\omega_n$, $\zeta = s\,\zeta_n$)")
@@ -89,7 +91,7 @@ def sensitivity_surface(surface: Any, ax: Any = None, *, kind: str = "surface",
     -------
     The artist drawn.
     """
-    ax = _axes(ax, "3d" if kind == "surface" else None)
+    ax = axes(ax, "3d" if kind == "surface" else None)
     f, z = np.meshgrid(surface.frequencies, surface.dampings, indexing="ij")
     v = 100 * surface.vibration
     if kind == "surface":
@@ -112,12 +114,143 @@ def sensitivity_surface(surface: Any, ax: Any = None, *, kind: str = "surface",
 
 def impulses(shaper: ImpulseLike, ax: Any = None, **kwargs: Any) -> Any:
     """Stem plot of a shaper's impulses; returns the stem container."""
-    ax = _axes(ax)
+    ax = axes(ax)
     stems = ax.stem(shaper.times, shaper.amplitudes, basefmt=" ", **kwargs)
     ax.set_xlabel("time [s]")
     ax.set_ylabel("amplitude")
     ax.grid(True, alpha=0.3)
     return stems
+
+
+def shaped_move(move: Any, ax: Any = None, **kwargs: Any) -> Any:
+    """Plot a move's command and shaped velocity profiles against time.
+
+    Parameters
+    ----------
+    move : ShapedMove
+        From :func:`~inputshaping.shape_velocity`.
+    ax : matplotlib.axes.Axes, optional
+        Where to draw.
+    **kwargs
+        Passed to ``ax.plot`` for the shaped profile.
+
+    Returns
+    -------
+    list of matplotlib.lines.Line2D
+    """
+    ax = axes(ax)
+    lines = ax.plot(np.arange(move.original.size) / move.fs, move.original, color="0.4",
+                    ls="--", label="command")
+    kwargs.setdefault("label", f"shaped ({move.shaper_name})" if move.shaper_name
+                      else "shaped")
+    lines += ax.plot(np.arange(move.velocity.size) / move.fs, move.velocity, **kwargs)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("velocity [m/s]")
+    ax.grid(True, alpha=0.3)
+    return lines
+
+
+def step_costs(costs: Any, ax: Any = None, **kwargs: Any) -> Any:
+    """Draw a shaped unit step (a staircase) with its 1 % band; returns the line.
+
+    Parameters
+    ----------
+    costs : StepCosts
+        From :func:`~inputshaping.step_costs`.
+    ax : matplotlib.axes.Axes, optional
+        Where to draw.
+    **kwargs
+        Passed to ``ax.step``.
+
+    Returns
+    -------
+    matplotlib.lines.Line2D
+    """
+    ax = axes(ax)
+    t = np.concatenate([[min(0.0, costs.times[0]) - 1e-9], costs.times,
+                        [costs.times[-1] + max(costs.settling_01pct, 1e-3) * 0.1]])
+    v = np.concatenate([[0.0], costs.values, [costs.values[-1]]])
+    kwargs.setdefault("label", costs.label or None)
+    (line,) = ax.step(t, v, where="post", **kwargs)
+    for s in (-1, 1):
+        ax.axhline(costs.final * (1 + s * 0.01), color="0.5", lw=0.6, ls="--")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("shaped unit step")
+    ax.grid(True, alpha=0.3)
+    return line
+
+
+def frequency_response(response: Any, ax: Any = None, *,
+                       band: tuple[float, float] | None = None,
+                       marks: Mapping[str, float] | None = None, floor_db: float = -80.0,
+                       **kwargs: Any) -> Any:
+    """Draw a filter's magnitude in dB against frequency in Hz; returns the line.
+
+    Parameters
+    ----------
+    response : FrequencyResponse
+        From :meth:`~inputshaping.SosShaper.frequency_response`.
+    ax : matplotlib.axes.Axes, optional
+        Where to draw.
+    band : (float, float), optional
+        A stop band to shade (Hz).
+    marks : mapping of str to float, optional
+        Labelled vertical lines (e.g. pendulum frequencies).
+    floor_db : float, optional
+        The lowest dB drawn (exact zeros are -inf).
+    **kwargs
+        Passed to ``ax.plot``.
+
+    Returns
+    -------
+    matplotlib.lines.Line2D
+    """
+    ax = axes(ax)
+    kwargs.setdefault("label", response.label or None)
+    (line,) = ax.plot(response.frequencies, np.maximum(response.db, floor_db), **kwargs)
+    if band is not None:
+        ax.axvspan(*band, color="0.85", alpha=0.5, lw=0)
+    for text, f in (marks or {}).items():
+        ax.axvline(f, color="tab:red", lw=0.8, ls=":")
+        ax.annotate(text, (f, 0.97), xycoords=("data", "axes fraction"), rotation=90,
+                    fontsize=7, va="top", ha="right", color="tab:red")
+    ax.set_xlabel("frequency [Hz]")
+    ax.set_ylabel("|H| [dB]")
+    ax.grid(True, alpha=0.3, which="both")
+    return line
+
+
+def robust_design(design: Any, ax: Any = None, **kwargs: Any) -> Any:
+    """Heat map of a robust design's V over (and around) its boxes, the boxes outlined.
+
+    Parameters
+    ----------
+    design : RobustDesign
+        From :func:`~inputshaping.robust`.
+    ax : matplotlib.axes.Axes, optional
+        Where to draw.
+    **kwargs
+        Passed to :func:`sensitivity_surface`.
+
+    Returns
+    -------
+    The mesh drawn.
+    """
+    from inputshaping.sensitivity import sensitivity_surface as surface_of
+
+    f_hi = max(b.frequency_range[1] for b in design.boxes)
+    z_hi = max(b.damping_range[1] for b in design.boxes)
+    surf = surface_of(design.shaper, np.linspace(0, 1.3 * f_hi, 261),
+                      np.linspace(0, min(0.99, 1.3 * z_hi + 0.01), 61))
+    kwargs.setdefault("vmax", 100 * min(1.0, 4 * design.vtol))
+    mesh = sensitivity_surface(surf, ax=ax, kind="heatmap", **kwargs)
+    drawn = mesh.axes
+    for b in design.boxes:
+        (f0, f1), (z0, z1) = b.frequency_range, b.damping_range
+        drawn.plot([f0, f1, f1, f0, f0], [z0, z0, z1, z1, z0], color="w", lw=1.2)
+    drawn.set_title(f"{design.shaper.name}: V <= {100 * design.vtol:g} % "
+                    f"{'met' if design.meets else 'NOT met'}, {design.duration:.4g} s")
+    return mesh
 
 
 def save_figure(draw: Callable[[Any], Any], path: str | os.PathLike[str], *,

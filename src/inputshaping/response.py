@@ -126,18 +126,7 @@ class StepCosts:
         """Draw the shaped step with the 1 % band; returns the line."""
         from inputshaping import plot
 
-        ax = plot._axes(ax)
-        t = np.concatenate([[min(0.0, self.times[0]) - 1e-9], self.times,
-                            [self.times[-1] + max(self.settling_01pct, 1e-3) * 0.1]])
-        v = np.concatenate([[0.0], self.values, [self.values[-1]]])
-        kwargs.setdefault("label", self.label or None)
-        (line,) = ax.step(t, v, where="post", **kwargs)
-        for s in (-1, 1):
-            ax.axhline(self.final * (1 + s * 0.01), color="0.5", lw=0.6, ls="--")
-        ax.set_xlabel("time [s]")
-        ax.set_ylabel("shaped unit step")
-        ax.grid(True, alpha=0.3)
-        return line
+        return plot.step_costs(self, ax, **kwargs)
 
 
 def step_costs(shaper: AnyShaper) -> StepCosts:

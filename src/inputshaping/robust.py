@@ -25,8 +25,8 @@ from inputshaping import _validation as check
 from inputshaping.cv import cv
 from inputshaping.designs import robust_candidates
 from inputshaping.protocol import AnyShaper
-from inputshaping.sensitivity import residual_vibration
-from inputshaping.shaper import Shaper, convolve
+from inputshaping.sensitivity import poles, residual_vibration
+from inputshaping.shaper import Shaper, convolve, merge_impulses
 
 __all__ = ["Box", "Candidate", "RobustDesign", "cv", "robust"]
 
@@ -174,21 +174,8 @@ class RobustDesign:
         The mesh drawn.
         """
         from inputshaping import plot
-        from inputshaping.sensitivity import sensitivity_surface
 
-        f_hi = max(b.frequency_range[1] for b in self.boxes)
-        z_hi = max(b.damping_range[1] for b in self.boxes)
-        surf = sensitivity_surface(self.shaper, np.linspace(0, 1.3 * f_hi, 261),
-                                   np.linspace(0, min(0.99, 1.3 * z_hi + 0.01), 61))
-        kwargs.setdefault("vmax", 100 * min(1.0, 4 * self.vtol))
-        mesh = plot.sensitivity_surface(surf, ax=ax, kind="heatmap", **kwargs)
-        axes = mesh.axes
-        for b in self.boxes:
-            (f0, f1), (z0, z1) = b.frequency_range, b.damping_range
-            axes.plot([f0, f1, f1, f0, f0], [z0, z0, z1, z1, z0], color="w", lw=1.2)
-        axes.set_title(f"{self.shaper.name}: V <= {100 * self.vtol:g} % "
-                       f"{'met' if self.meets else 'NOT met'}, {self.duration:.4g} s")
-        return mesh
+        return plot.robust_design(self, ax, **kwargs)
 
 
 def _boxes(frequency_range: Any, damping_range: Any) -> tuple[Box, ...]:
@@ -215,8 +202,7 @@ def _boxes(frequency_range: Any, damping_range: Any) -> tuple[Box, ...]:
 
 
 def _poles(f: NDArray[np.float64], z: NDArray[np.float64]) -> NDArray[np.complex128]:
-    w = 2 * math.pi * f
-    return w * (-z + 1j * np.sqrt(1.0 - z**2))
+    return poles(2 * math.pi * f, z)
 
 
 def _lp(poles: NDArray[np.complex128], duration: float, n_times: int
@@ -248,8 +234,7 @@ def _merge(t: NDArray[np.float64], a: NDArray[np.float64]) -> tuple[NDArray[np.f
     """Merge runs of neighbouring nonzero grid impulses into one (sum, mean time)."""
     nz = np.flatnonzero(a > 1e-9)
     group = np.concatenate([[0], np.cumsum(np.diff(nz) > 1)])
-    amp = np.bincount(group, weights=a[nz])
-    time = np.bincount(group, weights=a[nz] * t[nz]) / amp
+    amp, time = merge_impulses(group, a[nz], t[nz])
     return amp / amp.sum(), time - time[0]
 
 

@@ -27,7 +27,7 @@ from inputshaping import _validation as check
 from inputshaping.protocol import AnyShaper, FilterLike, ImpulseLike
 from inputshaping.shaper import DigitalShaper, Shaper
 
-__all__ = ["from_dict", "load", "save", "to_dict", "to_json"]
+__all__ = ["from_dict", "jsonable", "load", "save", "to_dict", "to_json"]
 
 SCHEMA = "inputshaping.shaper"
 VERSION = 1
@@ -36,22 +36,22 @@ _FIELDS = {"impulse": ("amplitudes", "times"), "digital": ("delays", "gains", "f
            "iir": ("sos", "fs")}
 
 
-def _jsonable(value: Any) -> Any:
+def jsonable(value: Any) -> Any:
     """Turn design details into plain JSON values (shaper factors become their names)."""
     if isinstance(value, Mapping):
-        return {str(k): _jsonable(v) for k, v in value.items()}
+        return {str(k): jsonable(v) for k, v in value.items()}
     if isinstance(value, Shaper | DigitalShaper):
         return value.name
     if isinstance(value, list | tuple | np.ndarray):
-        return [_jsonable(v) for v in value]
+        return [jsonable(v) for v in value]
     if isinstance(value, np.generic):
-        return _jsonable(value.item())
+        return jsonable(value.item())
     if isinstance(value, float) and not math.isfinite(value):
         return None
     if value is None or isinstance(value, bool | int | float | str):
         return value
     if hasattr(value, "to_dict"):
-        return _jsonable(value.to_dict())
+        return jsonable(value.to_dict())
     return repr(value)
 
 
@@ -74,7 +74,7 @@ def to_dict(shaper: AnyShaper) -> dict[str, Any]:
     body = {"type": kind, **{k: (np.asarray(getattr(shaper, k)).tolist() if k != "fs"
                                  else shaper.fs) for k in _FIELDS[kind]}}
     head: dict[str, Any] = {"schema": SCHEMA, "version": VERSION, "name": shaper.name}
-    return {**head, **body, "design": _jsonable(shaper.design)}
+    return {**head, **body, "design": jsonable(shaper.design)}
 
 
 def to_json(shaper: AnyShaper) -> str:

@@ -74,7 +74,8 @@ def _grid_inputs(frequency: ArrayLike, damping: ArrayLike) -> tuple[NDArray[np.f
     return f, z
 
 
-def _poles(w: NDArray[np.float64], z: NDArray[np.float64]) -> NDArray[np.complex128]:
+def poles(w: NDArray[np.float64], z: NDArray[np.float64]) -> NDArray[np.complex128]:
+    """Poles ``-z w + j w sqrt(1 - z^2)`` of modes at angular frequencies w (rad/s)."""
     return w * (-z + 1j * np.sqrt(1.0 - z**2))
 
 
@@ -102,7 +103,7 @@ def _impulse_vibration(shaper: AnyShaper, w: NDArray[np.float64], z: NDArray[np.
     a = _amplitudes(shaper)
     t = np.asarray(shaper.times, dtype=float)
     tau = t[-1] - t
-    v = np.abs(_impulse_sum(a, tau, _poles(w, z).ravel())).reshape(w.shape)
+    v = np.abs(_impulse_sum(a, tau, poles(w, z).ravel())).reshape(w.shape)
     v /= abs(a.sum())
     if definition == "ratio":
         v *= np.exp(z * w * t[-1])
@@ -146,7 +147,7 @@ def residual_vibration(shaper: AnyShaper, frequency: ArrayLike, damping: ArrayLi
     w = 2.0 * math.pi * f
     if is_impulse(shaper):
         return _impulse_vibration(shaper, w, z, kind)
-    p = _poles(w, z)
+    p = poles(w, z)
     return np.abs(shaper.transfer(p)).reshape(p.shape)
 
 

@@ -29,10 +29,22 @@ _MAX_DELAY = 2**31 - 1
 _MAX_IMPULSES = 100_000
 
 
-def _frozen(a: NDArray[Any]) -> NDArray[Any]:
+def frozen(a: NDArray[Any]) -> NDArray[Any]:
+    """A read-only copy of `a` (the arrays of an immutable shaper)."""
     a = np.array(a, copy=True)
     a.setflags(write=False)
     return a
+
+
+def merge_impulses(group: NDArray[np.int64], amplitudes: NDArray[np.float64],
+                   times: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+    """Merge impulses with the same group label into one: (summed amplitude, mean time).
+
+    The merged impulse keeps the group's total amplitude and its first moment, so the low
+    frequency response is unchanged.
+    """
+    merged_a = np.bincount(group, weights=amplitudes)
+    return merged_a, np.bincount(group, weights=amplitudes * times) / merged_a
 
 
 def _design_mapping(design: Mapping[str, Any] | None) -> Mapping[str, Any]:
@@ -92,11 +104,10 @@ class Shaper:
         a, t = a[order], t[order] - t[order[0]]
         tol = max(_MERGE_RTOL * t[-1], 1e-15)
         group = np.concatenate([[0], np.cumsum(np.diff(t) > tol)])
-        merged_a = np.bincount(group, weights=a)
-        merged_t = np.bincount(group, weights=a * t) / merged_a
+        merged_a, merged_t = merge_impulses(group, a, t)
         merged_t -= merged_t[0]
-        object.__setattr__(self, "amplitudes", _frozen(merged_a / merged_a.sum()))
-        object.__setattr__(self, "times", _frozen(merged_t))
+        object.__setattr__(self, "amplitudes", frozen(merged_a / merged_a.sum()))
+        object.__setattr__(self, "times", frozen(merged_t))
         object.__setattr__(self, "name", str(self.name))
         object.__setattr__(self, "design", _design_mapping(self.design))
 
@@ -192,8 +203,8 @@ class DigitalShaper:
         if d[0] < 0 or np.any(np.diff(d) <= 0):
             raise check.ParameterError("delays must be >= 0 and strictly increasing")
         object.__setattr__(self, "fs", fs)
-        object.__setattr__(self, "gains", _frozen(g))
-        object.__setattr__(self, "delays", _frozen(d))
+        object.__setattr__(self, "gains", frozen(g))
+        object.__setattr__(self, "delays", frozen(d))
         object.__setattr__(self, "name", str(self.name))
         object.__setattr__(self, "design", _design_mapping(self.design))
 

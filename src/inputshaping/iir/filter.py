@@ -20,11 +20,10 @@ from scipy import signal
 
 from inputshaping import _validation as check
 from inputshaping.protocol import check_rate
+from inputshaping.shaper import frozen
 
 __all__ = ["FrequencyResponse", "SosShaper", "UnstableFilterError", "UnstableFilterWarning"]
 
-# the longest tail shape() simulates while waiting for the filter to settle
-_MAX_TAIL = 50_000_000
 
 
 class UnstableFilterError(check.DesignError):
@@ -33,12 +32,6 @@ class UnstableFilterError(check.DesignError):
 
 class UnstableFilterWarning(RuntimeWarning):
     """A result computed for an unstable filter describes no steady state."""
-
-
-def _frozen(a: NDArray[Any]) -> NDArray[Any]:
-    a = np.array(a, copy=True)
-    a.setflags(write=False)
-    return a
 
 
 def _section_roots(coefs: NDArray[np.float64]) -> NDArray[np.complex128]:
@@ -108,34 +101,12 @@ class FrequencyResponse:
              **kwargs: Any) -> Any:
         """Draw the magnitude in dB against frequency in Hz; returns the line.
 
-        Parameters
-        ----------
-        ax : matplotlib.axes.Axes, optional
-            Where to draw.
-        band : (float, float), optional
-            A stop band to shade (Hz).
-        marks : mapping of str to float, optional
-            Labelled vertical lines (e.g. pendulum frequencies).
-        floor_db : float, optional
-            The lowest dB drawn (exact zeros are -inf).
-        **kwargs
-            Passed to ``ax.plot``.
+        Parameters and return value as :func:`inputshaping.plot.frequency_response`.
         """
         from inputshaping import plot
 
-        ax = plot._axes(ax)
-        kwargs.setdefault("label", self.label or None)
-        (line,) = ax.plot(self.frequencies, np.maximum(self.db, floor_db), **kwargs)
-        if band is not None:
-            ax.axvspan(*band, color="0.85", alpha=0.5, lw=0)
-        for text, f in (marks or {}).items():
-            ax.axvline(f, color="tab:red", lw=0.8, ls=":")
-            ax.annotate(text, (f, 0.97), xycoords=("data", "axes fraction"), rotation=90,
-                        fontsize=7, va="top", ha="right", color="tab:red")
-        ax.set_xlabel("frequency [Hz]")
-        ax.set_ylabel("|H| [dB]")
-        ax.grid(True, alpha=0.3, which="both")
-        return line
+        return plot.frequency_response(self, ax, band=band, marks=marks, floor_db=floor_db,
+                                       **kwargs)
 
 
 @dataclass(frozen=True, eq=False, repr=False)
@@ -187,7 +158,7 @@ class SosShaper:
         if np.any(s[:, 3] == 0):
             raise check.ParameterError("sos[:, 3] (a0 of each section) must be non-zero")
         s = s / s[:, 3:4]
-        object.__setattr__(self, "sos", _frozen(s))
+        object.__setattr__(self, "sos", frozen(s))
         object.__setattr__(self, "fs", check.positive("fs", self.fs))
         object.__setattr__(self, "name", str(self.name))
         object.__setattr__(self, "design", MappingProxyType(dict(self.design or {})))
@@ -472,9 +443,9 @@ class SosShaper:
             if np.ptp(block) <= limit:
                 final = float(block[-1])
                 break
-            if total > _MAX_TAIL:
-                raise check.DesignError(
-                    f"{self._label()} did not settle to {tol:g} within {_MAX_TAIL} samples")
+            if x.size + total > check.MAX_SAMPLES:
+                raise check.DesignError(f"{self._label()} did not settle to {tol:g} within "
+                                        f"{check.MAX_SAMPLES:.0e} samples")
         out = np.concatenate(blocks)
         bad = np.flatnonzero(np.abs(out - final) > limit)
         end = max(x.size, int(bad[-1]) + 2 if bad.size else 0)

@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from inputshaping._files import write_text
-from inputshaping.schema import _jsonable
+from inputshaping.schema import jsonable
 
 
 @dataclass(frozen=True)
@@ -26,7 +26,7 @@ class Claim:
 def write(folder: Path, title: str, claims: list[Claim], sections: list[str]) -> None:
     """Write ``claims.json`` and ``report.md`` (claims table first, then `sections`)."""
     write_text(folder / "claims.json",
-               json.dumps(_jsonable([asdict(c) for c in claims]), indent=2) + "\n")
+               json.dumps(jsonable([asdict(c) for c in claims]), indent=2) + "\n")
     lines = [f"# {title}", "", "| claim | paper | ours | tolerance | holds |",
              "|---|---|---|---|---|"]
     for c in claims:

@@ -31,7 +31,7 @@ from inputshaping.cv import cv
 from inputshaping.iir import cheby2_bandstop
 from inputshaping.reproduce import _claims, noh1999_filter
 from inputshaping.reproduce._claims import Claim
-from inputshaping.schema import _jsonable
+from inputshaping.schema import jsonable
 
 FS = 100.0
 DISTANCE = 1.2
@@ -148,7 +148,7 @@ def run(out: Path, *, max_velocity: float = 0.4, max_acceleration: float = 0.5,
     _figures(out, moves, batch, index=index, names=names, sweep_lengths=sweep_lengths,
              sweep_res=sweep_res)
     rows = _table_rows(batch, index, names)
-    write_text(out / "table.json", json.dumps(_jsonable(rows), indent=2) + "\n")
+    write_text(out / "table.json", json.dumps(jsonable(rows), indent=2) + "\n")
     table_md = _table_markdown(rows)
     write_text(out / "table.md", table_md)
 

@@ -31,7 +31,7 @@ from inputshaping._files import write_text
 from inputshaping.iir import SosShaper, cheby2_bandstop, quantize
 from inputshaping.reproduce._claims import Claim
 from inputshaping.response import step_costs
-from inputshaping.schema import _jsonable
+from inputshaping.schema import jsonable
 from inputshaping.sensitivity import residual_vibration
 
 PAPER = "Noh & Park 1999"
@@ -396,7 +396,7 @@ def run(out: Path) -> list[Claim]:
               f"- fitted design (fs = {fitted.fs:.3f} Hz): stable {fitted.is_stable}"]
     write_text(out / "eq14.md", "\n".join(lines) + "\n")
     printed_json = {k: v for k, v in printed.items() if k != "step"}
-    write_text(out / "eq14.json", json.dumps(_jsonable(
+    write_text(out / "eq14.json", json.dumps(jsonable(
         {"search": found, "printed": printed_json, "digits": digits,
          "step_costs": {"settling_1pct": costs.settling_1pct,
                         "settling_01pct": costs.settling_01pct,

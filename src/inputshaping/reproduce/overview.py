@@ -15,7 +15,7 @@ import numpy as np
 from inputshaping import impulse, plot
 from inputshaping import sensitivity as sens
 from inputshaping._files import write_text
-from inputshaping.schema import _jsonable
+from inputshaping.schema import jsonable
 
 FREQUENCY, DAMPING, VTOL = 4.0, 0.03, 0.05
 
@@ -63,7 +63,7 @@ def run(out: Path) -> None:
         plot.save_figure(lambda ax, surf=surf: surf.plot(ax=ax), out / f"surface_{sh.name}.png",
                          projection="3d")
     rows = [metrics(sh) for sh in designed]
-    write_text(out / "metrics.json", json.dumps(_jsonable(rows), indent=2) + "\n")
+    write_text(out / "metrics.json", json.dumps(jsonable(rows), indent=2) + "\n")
     lines = ["| shaper | impulses | duration [s] | band along f | band along diagonal | "
              "robust area |", "|---|---|---|---|---|---|"]
     lines += [f"| {r['shaper']} | {r['impulses']} | {r['duration_s']:.4f} | "

@@ -32,7 +32,7 @@ from inputshaping.protocol import AnyShaper
 from inputshaping.reproduce import _claims
 from inputshaping.reproduce._claims import Claim
 from inputshaping.robust import robust as robust_design
-from inputshaping.schema import _jsonable
+from inputshaping.schema import jsonable
 from inputshaping.shaper import discretize
 from inputshaping.systems import SecondOrder, residual_amplitude
 
@@ -244,7 +244,7 @@ def run(out: Path) -> None:
     def comparison() -> None:
         rows = [_metrics(state[kind][h]) for h in (1, 2, 3) for kind in ("cv", "ei")]
         state["rows"] = rows
-        write_text(out / "comparison.json", json.dumps(_jsonable(rows), indent=2) + "\n")
+        write_text(out / "comparison.json", json.dumps(jsonable(rows), indent=2) + "\n")
 
     def beyond() -> None:
         # the paper's scenario as a box: the mode anywhere from nominal to +75 % together
