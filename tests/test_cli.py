@@ -9,19 +9,13 @@ import inputshaping as ish
 from inputshaping.cli import main
 
 
-def run(capsys, *argv):
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def test_design_table_and_json(capsys, tmp_path):
-    code, out, _ = run(capsys, "design", "ei", "--frequency", "4", "--damping", "0.03",
+def test_design_table_and_json(run, tmp_path):
+    code, out, _ = run("design", "ei", "--frequency", "4", "--damping", "0.03",
                        "--humps", "2")
     assert code == 0
     assert "EI2: 4 impulses" in out
     path = tmp_path / "s.json"
-    code, out, _ = run(capsys, "design", "zvd", "--frequency", "4", "--json", "-o", str(path))
+    code, out, _ = run("design", "zvd", "--frequency", "4", "--json", "-o", str(path))
     assert code == 0
     data = json.loads(out)
     assert data["type"] == "impulse"
@@ -45,15 +39,15 @@ def test_json_roundtrip_keeps_design(tmp_path):
 
 
 @pytest.mark.parametrize("flag", [[], ["--diagonal"], ["--surface"]])
-def test_sensitivity_plot_and_metrics(capsys, tmp_path, flag):
+def test_sensitivity_plot_and_metrics(run, tmp_path, flag):
     shaper = tmp_path / "ei.json"
     ish.save(ish.ei(4, 0.03), shaper)
     png = tmp_path / "plot.png"
-    code, out, _ = run(capsys, "sensitivity", str(shaper), *flag, "-o", str(png))
+    code, out, _ = run("sensitivity", str(shaper), *flag, "-o", str(png))
     assert code == 0
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "robust area" in out
-    code, out, _ = run(capsys, "sensitivity", str(shaper), "--json")
+    code, out, _ = run("sensitivity", str(shaper), "--json")
     metrics = json.loads(out)
     assert metrics["band_frequency"]["low"] < 4 < metrics["band_frequency"]["high"]
 
@@ -70,8 +64,8 @@ def test_sensitivity_plot_and_metrics(capsys, tmp_path, flag):
     (["sensitivity", "/nonexistent.json"], "cannot read"),
     (["frobnicate"], "invalid choice"),
 ])
-def test_bad_input_one_line_exit_2(capsys, argv, match):
-    code, _, err = run(capsys, *argv)
+def test_bad_input_one_line_exit_2(run, argv, match):
+    code, _, err = run(*argv)
     assert code == 2
     assert match in err
     assert len(err.strip().splitlines()) == 1
@@ -85,19 +79,19 @@ def test_bad_input_one_line_exit_2(capsys, argv, match):
     ('{"type": "impulse", "amplitudes": [1, -1], "times": [0, 1]}', "amplitudes must be >= 0"),
     ("[1, 2]", "expected an object"),
 ])
-def test_malformed_shaper_file(capsys, tmp_path, content, match):
+def test_malformed_shaper_file(run, tmp_path, content, match):
     path = tmp_path / "bad.json"
     path.write_text(content)
     png = tmp_path / "p.png"
-    code, _, err = run(capsys, "sensitivity", str(path), "-o", str(png))
+    code, _, err = run("sensitivity", str(path), "-o", str(png))
     assert code == 2
     assert match in err
     assert not png.exists()
 
 
-def test_no_partial_file_on_error(capsys, tmp_path):
+def test_no_partial_file_on_error(run, tmp_path):
     out = tmp_path / "x.json"
-    code, _, _ = run(capsys, "design", "ei", "--frequency", "1", "--damping", "0.3",
+    code, _, _ = run("design", "ei", "--frequency", "1", "--damping", "0.3",
                      "--vtol", "0.2", "--humps", "2", "-o", str(out))
     assert code == 2
     assert list(tmp_path.iterdir()) == []
@@ -132,48 +126,177 @@ def test_written_files_have_normal_permissions(tmp_path):
 
 
 @pytest.mark.parametrize("bad", [["--rope-length", "-1"], ["--shaper", "missing.json"]])
-def test_refused_crane_run_leaves_no_output_folder(capsys, tmp_path, bad):
+def test_refused_crane_run_leaves_no_output_folder(run, tmp_path, bad):
     out = tmp_path / "run"
-    code, _, err = run(capsys, "crane", "--rope-length", "0.8", "--distance", "1", "-o",
+    code, _, err = run("crane", "--rope-length", "0.8", "--distance", "1", "-o",
                        str(out), *[b if b != "missing.json" else str(tmp_path / b) for b in bad])
     assert code == 2
     assert len(err.strip().splitlines()) == 1
     assert not out.exists()
 
 
-def test_crane_output_onto_a_file_is_refused(capsys, tmp_path):
+def test_crane_output_onto_a_file_is_refused(run, tmp_path):
     target = tmp_path / "file"
     target.write_text("x")
-    code, _, err = run(capsys, "crane", "--rope-length", "0.8", "--distance", "1", "-o",
+    code, _, err = run("crane", "--rope-length", "0.8", "--distance", "1", "-o",
                        str(target))
     assert code == 2
     assert "output folder is a file" in err
     assert target.read_text() == "x"
 
 
-def test_sensitivity_of_an_unstable_filter_is_one_line_exit_2(capsys, tmp_path):
+def test_sensitivity_of_an_unstable_filter_is_one_line_exit_2(run, tmp_path):
     path = tmp_path / "unstable.json"
     path.write_text(json.dumps({"schema": "inputshaping.shaper", "version": 1, "type": "iir",
                                 "sos": [[1, 0, 0, 1, -2.5, 1.2]], "fs": 100,
                                 "design": {"frequency": 4}}))
-    code, _, err = run(capsys, "sensitivity", str(path))
+    code, _, err = run("sensitivity", str(path))
     assert code == 2
     assert "the filter is unstable" in err
     assert len(err.strip().splitlines()) == 1
 
 
-def test_sensitivity_frequency_zero_is_refused_not_replaced(capsys, tmp_path):
+def test_sensitivity_frequency_zero_is_refused_not_replaced(run, tmp_path):
     path = tmp_path / "zvd.json"
     ish.save(ish.zvd(4.0), path)
-    code, _, err = run(capsys, "sensitivity", str(path), "--frequency", "0")
+    code, _, err = run("sensitivity", str(path), "--frequency", "0")
     assert code == 2
     assert "frequency must be > 0, got 0" in err
 
 
 @pytest.mark.parametrize("extra", [["--rope-length", "1e300"], ["--hoist", "0.8", "1e300"]])
-def test_crane_run_too_long_is_one_line_exit_2(capsys, extra):
-    code, _, err = run(capsys, "crane", "--rope-length", "0.8", "--distance", "1", *extra)
+def test_crane_run_too_long_is_one_line_exit_2(run, extra):
+    code, _, err = run("crane", "--rope-length", "0.8", "--distance", "1", *extra)
     assert code == 2
     assert "samples" in err
     assert "at most 5e+07" in err
     assert len(err.strip().splitlines()) == 1
+
+
+def test_cli_design_cv(run, tmp_path):
+    code, out, _ = run("design", "cv", "--frequency", "4", "--damping", "0.03",
+                       "--humps", "3", "--json", "-o", str(tmp_path / "cv.json"))
+    assert code == 0
+    data = json.loads(out)
+    assert data["name"] == "CV3"
+    assert len(data["design"]["k"]) == 2
+    s = ish.load(tmp_path / "cv.json")
+    np.testing.assert_allclose(s.amplitudes, ish.cv(4, 0.03, 3).amplitudes)
+    code, out, _ = run("design", "cv", "--frequency", "4", "--along", "frequency")
+    assert code == 0
+    assert out.startswith("CV: 4 impulses")
+
+
+def test_cli_design_robust(run):
+    code, out, _ = run("design", "robust", "--frequency-range", "3", "7",
+                       "--damping-range", "0.01", "0.06", "--json")
+    assert code == 0
+    data = json.loads(out)
+    assert data["design"]["meets"] is True
+    assert data["design"]["definition"] == "eq1"
+    s = ish.schema.from_dict(data)
+    assert ish.residual_vibration(s, np.linspace(3, 7, 401), 0.01).max() <= 0.05 * (1 + 1e-6)
+    assert {c["name"] for c in data["design"]["candidates"]} >= {"ZVD", "EI3", "CV4"}
+
+
+@pytest.mark.parametrize("argv", [
+    ["design", "cv", "--frequency", "4", "--humps", "7"],
+    ["design", "cv", "--frequency", "4", "--vtol", "0.995"],
+    ["design", "cv", "--frequency", "0"],
+    ["design", "cv", "--frequency", "4", "--along", "up"],
+    ["design", "robust", "--frequency-range", "7", "3"],
+    ["design", "robust", "--frequency-range", "3"],
+    ["design", "robust", "--frequency-range", "0", "5"],
+    ["design", "robust", "--frequency-range", "3", "4", "--frequency-range", "8", "9",
+     "--damping-range", "0", "0.1", "--damping-range", "0", "0.1", "--damping-range", "0", "1"],
+])
+def test_cli_bad_input_exit_2(run, argv):
+    code, out, err = run(*argv)
+    assert code == 2
+    assert out == ""
+    assert err.startswith("inputshaping")
+    assert err.count("\n") == 1
+
+
+def test_cli_design_robust_two_boxes_table(run):
+    code, out, _ = run("design", "robust", "--frequency-range", "2", "3",
+                       "--frequency-range", "9", "12", "--damping-range", "0", "0.02",
+                       "--damping-range", "0.02", "0.05")
+    assert code == 0
+    assert out.startswith("ROBUST:")
+    assert "shortest shaper found" in out
+    assert "named shapers placed for the box" in out
+    for name in ("ZVD", "EI3", "CV4"):
+        assert f"  {name} " in out
+
+
+def test_cli_design_and_sensitivity(tmp_path, capsys):
+    out = tmp_path / "bs.json"
+    code = main(["design", "cheby2", "--band", "0.38", "4.2", "--attenuation", "20",
+                     "--order", "4", "--fs", "100", "-o", str(out)])
+    assert code == 0
+    text = capsys.readouterr().out
+    assert "stable" in text
+    assert "section" in text
+    s = ish.load(out)
+    np.testing.assert_allclose(s.sos, ish.cheby2_bandstop(4, 20.0, (0.38, 4.2), 100.0).sos)
+    assert main(["design", "cheby2", "--band", "0.38", "4.2", "--attenuation", "20",
+                     "--order", "4", "--fs", "100", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["type"] == "iir"
+    assert main(["sensitivity", str(out), "--vtol", "0.11", "--json"]) == 0
+    metrics = json.loads(capsys.readouterr().out)
+    assert metrics["duration"] is None
+    assert metrics["band_frequency"]["low"] <= 0.38
+    assert metrics["band_frequency"]["high"] >= 4.2
+
+
+@pytest.mark.parametrize("argv", [
+    ["--band", "4.2", "0.38", "--attenuation", "20", "--order", "4", "--fs", "100"],
+    ["--band", "0.38", "50", "--attenuation", "20", "--order", "4", "--fs", "100"],
+    ["--band", "0.38", "4.2", "--attenuation", "20", "--order", "3", "--fs", "100"],
+    ["--band", "0.38", "4.2", "--attenuation", "20", "--order", "0", "--fs", "100"],
+    ["--band", "0.38", "4.2", "--attenuation", "0", "--order", "4", "--fs", "100"],
+])
+def test_cheby2_bad_input_is_one_line_exit_2(argv, capsys):
+    assert main(["design", "cheby2", *argv]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert "error" in err
+
+
+# --- eq. (14) of the crane paper ---------------------------------------------------------
+
+
+def test_cli_design_iir_is_the_library_design(capsys):
+    assert main(["design", "iir", "--frequency", "4", "--family", "ellip", "--order", "6",
+                     "--band-low", "0.7", "--band-high", "1.4", "--fs", "200",
+                     "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    want = ish.iir_bandstop(6, (0.7 * 4, 1.4 * 4), 200.0, family="ellip", attenuation_db=20.0,
+                            ripple_db=1.0)
+    assert data["type"] == "iir"
+    assert np.array_equal(np.array(data["sos"]), want.sos)
+
+
+def test_cli_design_iir_box_is_the_library_design(capsys):
+    assert main(["design", "iir_box", "--frequency-range", "3", "5", "--vtol", "0.1",
+                     "--fs", "200", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    want = ish.iir_for_range((3.0, 5.0), 0.1, 200.0)
+    assert np.array_equal(np.array(data["sos"]), want.sos)
+    worst = ish.residual_vibration(ish.SosShaper(np.array(data["sos"]), 200.0),
+                                   np.linspace(3.0, 5.0, 201))
+    assert worst.max() <= 0.1 + 1e-9
+
+
+@pytest.mark.parametrize(("argv", "match"), [
+    (["iir", "--frequency", "4", "--order", "3"], "order must be"),
+    (["iir", "--frequency", "4", "--family", "bessel"], "invalid choice"),
+    (["iir_box", "--frequency-range", "5", "3", "--fs", "200"], "frequency_range"),
+    (["iir_box", "--fs", "200"], "required"),
+])
+def test_cli_new_verbs_refuse_bad_input_in_one_line(capsys, argv, match):
+    assert main(["design", *argv]) == 2
+    err = capsys.readouterr().err
+    assert match in err
+    assert err.count("\n") == 1

@@ -1,9 +1,7 @@
 """The one registry of designs feeds the CLI, the designer's catalog and robust()."""
 
-import json
 import re
 
-import numpy as np
 import pytest
 
 import inputshaping as ish
@@ -58,37 +56,3 @@ def test_params_checks_names_and_ranges():
     with pytest.raises(ish.ParameterError, match="family"):
         designs.params(designs.DESIGNS["iir"], {"family": "bessel"})
 
-
-def test_cli_design_iir_is_the_library_design(capsys):
-    assert cli.main(["design", "iir", "--frequency", "4", "--family", "ellip", "--order", "6",
-                     "--band-low", "0.7", "--band-high", "1.4", "--fs", "200",
-                     "--json"]) == 0
-    data = json.loads(capsys.readouterr().out)
-    want = ish.iir_bandstop(6, (0.7 * 4, 1.4 * 4), 200.0, family="ellip", attenuation_db=20.0,
-                            ripple_db=1.0)
-    assert data["type"] == "iir"
-    assert np.array_equal(np.array(data["sos"]), want.sos)
-
-
-def test_cli_design_iir_box_is_the_library_design(capsys):
-    assert cli.main(["design", "iir_box", "--frequency-range", "3", "5", "--vtol", "0.1",
-                     "--fs", "200", "--json"]) == 0
-    data = json.loads(capsys.readouterr().out)
-    want = ish.iir_for_range((3.0, 5.0), 0.1, 200.0)
-    assert np.array_equal(np.array(data["sos"]), want.sos)
-    worst = ish.residual_vibration(ish.SosShaper(np.array(data["sos"]), 200.0),
-                                   np.linspace(3.0, 5.0, 201))
-    assert worst.max() <= 0.1 + 1e-9
-
-
-@pytest.mark.parametrize(("argv", "match"), [
-    (["iir", "--frequency", "4", "--order", "3"], "order must be"),
-    (["iir", "--frequency", "4", "--family", "bessel"], "invalid choice"),
-    (["iir_box", "--frequency-range", "5", "3", "--fs", "200"], "frequency_range"),
-    (["iir_box", "--fs", "200"], "required"),
-])
-def test_cli_new_verbs_refuse_bad_input_in_one_line(capsys, argv, match):
-    assert cli.main(["design", *argv]) == 2
-    err = capsys.readouterr().err
-    assert match in err
-    assert err.count("\n") == 1

@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 from scipy import signal
 
 import inputshaping as ish
-from inputshaping import cli, iir, schema
+from inputshaping import iir, schema
 from inputshaping.systems import SecondOrder, residual_amplitude
 
 PRINTED_B = [0.7, -2.8, 4.1, -2.8, 0.7]
@@ -120,8 +120,11 @@ def test_group_delay_matches_scipy(eq14):
 def test_transfer_is_dc_normalized(eq14):
     assert abs(eq14.transfer(np.zeros(3)) - 1.0).max() < 1e-12
     p = np.array([-0.1 + 3.0j, 2j * math.pi * 0.5573])
-    np.testing.assert_allclose(eq14.transfer(p),
-                               eq14._evaluate(np.exp(p / 100.0)) / eq14.dc_gain)
+    # H(z) from the transfer-function coefficients, z^-1 = exp(-p / fs)
+    b, a = eq14.ba()
+    zi = np.exp(-p / 100.0)
+    h = np.polyval(b[::-1], zi) / np.polyval(a[::-1], zi)
+    np.testing.assert_allclose(eq14.transfer(p), h / eq14.dc_gain)
 
 
 SYSTEMS = [(0.5573, 0.0), (0.8, 0.01), (2.0, 0.02), (0.3, 0.005), (6.0, 0.0), (1.3, 0.05)]
@@ -326,41 +329,6 @@ def test_schema_round_trip(eq14, tmp_path):
     assert back.design["band"] == [0.38, 4.2]
 
 
-def test_cli_design_and_sensitivity(tmp_path, capsys):
-    out = tmp_path / "bs.json"
-    code = cli.main(["design", "cheby2", "--band", "0.38", "4.2", "--attenuation", "20",
-                     "--order", "4", "--fs", "100", "-o", str(out)])
-    assert code == 0
-    text = capsys.readouterr().out
-    assert "stable" in text
-    assert "section" in text
-    s = ish.load(out)
-    np.testing.assert_allclose(s.sos, ish.cheby2_bandstop(4, 20.0, (0.38, 4.2), 100.0).sos)
-    assert cli.main(["design", "cheby2", "--band", "0.38", "4.2", "--attenuation", "20",
-                     "--order", "4", "--fs", "100", "--json"]) == 0
-    assert json.loads(capsys.readouterr().out)["type"] == "iir"
-    assert cli.main(["sensitivity", str(out), "--vtol", "0.11", "--json"]) == 0
-    metrics = json.loads(capsys.readouterr().out)
-    assert metrics["duration"] is None
-    assert metrics["band_frequency"]["low"] <= 0.38
-    assert metrics["band_frequency"]["high"] >= 4.2
-
-
-@pytest.mark.parametrize("argv", [
-    ["--band", "4.2", "0.38", "--attenuation", "20", "--order", "4", "--fs", "100"],
-    ["--band", "0.38", "50", "--attenuation", "20", "--order", "4", "--fs", "100"],
-    ["--band", "0.38", "4.2", "--attenuation", "20", "--order", "3", "--fs", "100"],
-    ["--band", "0.38", "4.2", "--attenuation", "20", "--order", "0", "--fs", "100"],
-    ["--band", "0.38", "4.2", "--attenuation", "0", "--order", "4", "--fs", "100"],
-])
-def test_cli_bad_input_is_one_line_exit_2(argv, capsys):
-    assert cli.main(["design", "cheby2", *argv]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1
-    assert "error" in err
-
-
-# --- eq. (14) of the crane paper ---------------------------------------------------------
 def test_eq14_search_pieces():
     from inputshaping.reproduce import noh1999_filter as m
 

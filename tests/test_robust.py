@@ -1,5 +1,4 @@
 import itertools
-import json
 import math
 
 import numpy as np
@@ -8,7 +7,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import inputshaping as ish
-from inputshaping.cli import main
 
 F, Z = 4.0, 0.03
 
@@ -220,57 +218,6 @@ def test_robust_bad_input(args, match):
         ish.robust(*args)
 
 
-def run(capsys, *argv):
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def test_cli_design_cv(capsys, tmp_path):
-    code, out, _ = run(capsys, "design", "cv", "--frequency", "4", "--damping", "0.03",
-                       "--humps", "3", "--json", "-o", str(tmp_path / "cv.json"))
-    assert code == 0
-    data = json.loads(out)
-    assert data["name"] == "CV3"
-    assert len(data["design"]["k"]) == 2
-    s = ish.load(tmp_path / "cv.json")
-    np.testing.assert_allclose(s.amplitudes, ish.cv(4, 0.03, 3).amplitudes)
-    code, out, _ = run(capsys, "design", "cv", "--frequency", "4", "--along", "frequency")
-    assert code == 0
-    assert out.startswith("CV: 4 impulses")
-
-
-def test_cli_design_robust(capsys):
-    code, out, _ = run(capsys, "design", "robust", "--frequency-range", "3", "7",
-                       "--damping-range", "0.01", "0.06", "--json")
-    assert code == 0
-    data = json.loads(out)
-    assert data["design"]["meets"] is True
-    assert data["design"]["definition"] == "eq1"
-    s = ish.schema.from_dict(data)
-    assert ish.residual_vibration(s, np.linspace(3, 7, 401), 0.01).max() <= 0.05 * (1 + 1e-6)
-    assert {c["name"] for c in data["design"]["candidates"]} >= {"ZVD", "EI3", "CV4"}
-
-
-@pytest.mark.parametrize("argv", [
-    ["design", "cv", "--frequency", "4", "--humps", "7"],
-    ["design", "cv", "--frequency", "4", "--vtol", "0.995"],
-    ["design", "cv", "--frequency", "0"],
-    ["design", "cv", "--frequency", "4", "--along", "up"],
-    ["design", "robust", "--frequency-range", "7", "3"],
-    ["design", "robust", "--frequency-range", "3"],
-    ["design", "robust", "--frequency-range", "0", "5"],
-    ["design", "robust", "--frequency-range", "3", "4", "--frequency-range", "8", "9",
-     "--damping-range", "0", "0.1", "--damping-range", "0", "0.1", "--damping-range", "0", "1"],
-])
-def test_cli_bad_input_exit_2(capsys, argv):
-    code, out, err = run(capsys, *argv)
-    assert code == 2
-    assert out == ""
-    assert err.startswith("inputshaping")
-    assert err.count("\n") == 1
-
-
 def test_robust_too_short_is_reported():
     r = ish.robust((3.0, 7.0), (0.01, 0.06), 0.05, max_duration=0.2, candidates=False)
     assert not r.meets
@@ -287,18 +234,6 @@ def test_robust_plot(box_result, tmp_path):
     path = tmp_path / "box.png"
     plot.save_figure(lambda ax: box_result.plot(ax=ax), path)
     assert path.read_bytes()[:4] == b"\x89PNG"
-
-
-def test_cli_design_robust_two_boxes_table(capsys):
-    code, out, _ = run(capsys, "design", "robust", "--frequency-range", "2", "3",
-                       "--frequency-range", "9", "12", "--damping-range", "0", "0.02",
-                       "--damping-range", "0.02", "0.05")
-    assert code == 0
-    assert out.startswith("ROBUST:")
-    assert "shortest shaper found" in out
-    assert "named shapers placed for the box" in out
-    for name in ("ZVD", "EI3", "CV4"):
-        assert f"  {name} " in out
 
 
 def test_cv_vtol_below_the_smallest_hump_is_a_design_error():

@@ -1,7 +1,7 @@
 """Residual vibration of any shaper, sensitivity curves and surfaces, robustness metrics.
 
 The residual vibration ratio V of a shaper on a 2nd-order mode of frequency f and damping z has
-two conventions (see ``DESIGN.md``), chosen with ``definition``:
+two conventions, chosen with ``definition``:
 
 ``"eq1"``
     Eq. (1) of the CV paper, the convention of the impulse-shaper literature: the shaped

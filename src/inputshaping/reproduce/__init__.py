@@ -9,7 +9,8 @@ from __future__ import annotations
 import importlib
 from pathlib import Path
 
-# name -> module (relative to this package) with a ``run(out: Path) -> None``
+# name -> module (relative to this package) with a ``run(out: Path)`` writing into out (some
+# also return their claims; run() below keeps only the files)
 PAPERS: dict[str, str] = {
     "overview": ".overview",
     "park2002": ".park2002",
