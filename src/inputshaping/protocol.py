@@ -78,6 +78,10 @@ AnyShaper: TypeAlias = ImpulseLike | FilterLike
 def is_filter(shaper: object) -> bool:
     """Whether `shaper` is filter-like (second-order sections at a rate).
 
+    The structural test of :class:`FilterLike` on the members that tell the kinds apart:
+    ``isinstance`` against the protocol would evaluate every property (``dc_gain`` included),
+    which costs more than a residual vibration the engine asks it for.
+
     Parameters
     ----------
     shaper : object
@@ -87,7 +91,8 @@ def is_filter(shaper: object) -> bool:
     -------
     bool
     """
-    return isinstance(shaper, FilterLike)
+    return (hasattr(shaper, "sos") and hasattr(shaper, "fs")
+            and callable(getattr(shaper, "transfer", None)))
 
 
 def is_impulse(shaper: object) -> bool:
