@@ -25,6 +25,7 @@ from inputshaping.crane import (
     simulate_crane,
     simulate_crane_batch,
 )
+from inputshaping.cv import cv
 from inputshaping.iir import (
     FrequencyResponse,
     Quantization,
@@ -37,8 +38,9 @@ from inputshaping.iir import (
     quantize,
 )
 from inputshaping.impulse import ei, zv, zv_n, zvd, zvdd
+from inputshaping.protocol import AnyShaper, FilterLike, ImpulseLike
 from inputshaping.response import StepCosts, settling_time, step_costs
-from inputshaping.robust import Box, Candidate, RobustDesign, cv, robust
+from inputshaping.robust import Box, Candidate, RobustDesign, robust
 from inputshaping.schedule import Cell, Schedule, schedule
 from inputshaping.schema import load, save
 from inputshaping.sensitivity import (
@@ -66,6 +68,7 @@ from inputshaping.tvshaping import (
 )
 
 __all__ = [
+    "AnyShaper",
     "Band",
     "Box",
     "Candidate",
@@ -75,8 +78,10 @@ __all__ = [
     "CraneResponse",
     "DesignError",
     "DigitalShaper",
+    "FilterLike",
     "FrequencyResponse",
     "Hoist",
+    "ImpulseLike",
     "MultiMode",
     "ParameterError",
     "Quantization",

@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from inputshaping import _validation as check
+from inputshaping.protocol import AnyShaper, is_filter, is_impulse
 
 __all__ = [
     "StepCosts",
@@ -34,7 +35,7 @@ __all__ = [
 ]
 
 
-def step_staircase(shaper: Any) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+def step_staircase(shaper: AnyShaper) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
     """The shaped unit step as a staircase.
 
     Parameters
@@ -51,10 +52,10 @@ def step_staircase(shaper: Any) -> tuple[NDArray[np.float64], NDArray[np.float64
     final : float
         The settled value (the DC gain).
     """
-    if hasattr(shaper, "sos"):
+    if is_filter(shaper):
         y = shaper.shape(np.ones(1), settle_tol=1e-9)
         return np.arange(y.size) / shaper.fs, y, float(shaper.dc_gain)
-    if hasattr(shaper, "amplitudes") and hasattr(shaper, "times"):
+    if is_impulse(shaper):
         a = np.asarray(shaper.amplitudes, dtype=float)
         c = np.cumsum(a)
         return np.asarray(shaper.times, dtype=float), c, float(c[-1])
@@ -159,7 +160,7 @@ def _settling(times: NDArray[np.float64], values: NDArray[np.float64], final: fl
     return settled
 
 
-def settling_time(shaper: Any, tolerance: float = 0.01) -> float:
+def settling_time(shaper: AnyShaper, tolerance: float = 0.01) -> float:
     """Time from which the shaped unit step stays within `tolerance` of its end.
 
     Parameters
@@ -218,21 +219,10 @@ class StepCosts:
         """Draw the shaped step with the 1 % band; returns the line."""
         from inputshaping import plot
 
-        ax = plot._axes(ax)
-        t = np.concatenate([[min(0.0, self.times[0]) - 1e-9], self.times,
-                            [self.times[-1] + max(self.settling_01pct, 1e-3) * 0.1]])
-        v = np.concatenate([[0.0], self.values, [self.values[-1]]])
-        kwargs.setdefault("label", self.label or None)
-        (line,) = ax.step(t, v, where="post", **kwargs)
-        for s in (-1, 1):
-            ax.axhline(self.final * (1 + s * 0.01), color="0.5", lw=0.6, ls="--")
-        ax.set_xlabel("time [s]")
-        ax.set_ylabel("shaped unit step")
-        ax.grid(True, alpha=0.3)
-        return line
+        return plot.step_costs(self, ax, **kwargs)
 
 
-def step_costs(shaper: Any) -> StepCosts:
+def step_costs(shaper: AnyShaper) -> StepCosts:
     """Settling times (1 %, 0.1 %), overshoot, undershoot and mean delay.
 
     Parameters

@@ -10,12 +10,13 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from inputshaping import _validation as check
+from inputshaping.protocol import check_rate
 
 __all__ = ["DigitalShaper", "Shaper", "convolve", "discretize"]
 
@@ -28,10 +29,22 @@ _MAX_DELAY = 2**31 - 1
 _MAX_IMPULSES = 100_000
 
 
-def _frozen(a: NDArray[Any]) -> NDArray[Any]:
+def frozen(a: NDArray[Any]) -> NDArray[Any]:
+    """A read-only copy of `a` (the arrays of an immutable shaper)."""
     a = np.array(a, copy=True)
     a.setflags(write=False)
     return a
+
+
+def merge_impulses(group: NDArray[np.int64], amplitudes: NDArray[np.float64],
+                   times: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+    """Merge impulses with the same group label into one: (summed amplitude, mean time).
+
+    The merged impulse keeps the group's total amplitude and its first moment, so the low
+    frequency response is unchanged.
+    """
+    merged_a = np.bincount(group, weights=amplitudes)
+    return merged_a, np.bincount(group, weights=amplitudes * times) / merged_a
 
 
 def _design_mapping(design: Mapping[str, Any] | None) -> Mapping[str, Any]:
@@ -66,6 +79,8 @@ class Shaper:
     times: NDArray[np.float64]
     name: str = ""
     design: Mapping[str, Any] = field(default_factory=dict)
+    #: the protocol's kind tag (the shaper JSON format's ``type``)
+    kind: ClassVar[str] = "impulse"
 
     def __post_init__(self) -> None:
         a = check.finite_array("amplitudes", self.amplitudes, ndim=1)
@@ -89,11 +104,10 @@ class Shaper:
         a, t = a[order], t[order] - t[order[0]]
         tol = max(_MERGE_RTOL * t[-1], 1e-15)
         group = np.concatenate([[0], np.cumsum(np.diff(t) > tol)])
-        merged_a = np.bincount(group, weights=a)
-        merged_t = np.bincount(group, weights=a * t) / merged_a
+        merged_a, merged_t = merge_impulses(group, a, t)
         merged_t -= merged_t[0]
-        object.__setattr__(self, "amplitudes", _frozen(merged_a / merged_a.sum()))
-        object.__setattr__(self, "times", _frozen(merged_t))
+        object.__setattr__(self, "amplitudes", frozen(merged_a / merged_a.sum()))
+        object.__setattr__(self, "times", frozen(merged_t))
         object.__setattr__(self, "name", str(self.name))
         object.__setattr__(self, "design", _design_mapping(self.design))
 
@@ -116,7 +130,7 @@ class Shaper:
         label = f"{self.name!r}, " if self.name else ""
         return f"Shaper({label}n_impulses={self.n_impulses}, duration={self.duration:.6g} s)"
 
-    def shape(self, command: ArrayLike, fs: float) -> NDArray[np.float64]:
+    def shape(self, command: ArrayLike, fs: float | None = None) -> NDArray[np.float64]:
         """Apply the shaper to a command sampled at `fs`.
 
         Impulses between samples are split between the two neighbouring samples (see
@@ -128,13 +142,17 @@ class Shaper:
         command : array_like
             1-D sampled command.
         fs : float
-            Sampling rate in Hz, > 0.
+            Sampling rate in Hz, > 0. Required: an impulse shaper has no rate of its own (the
+            default None is the protocol's signature, shared with the digital kinds).
 
         Returns
         -------
         numpy.ndarray
             The shaped command, ``len(command) + max_delay`` samples.
         """
+        if fs is None:
+            raise check.ParameterError(
+                "fs is required to shape a command with an impulse Shaper (its times are in s)")
         return discretize(self, fs).shape(command)
 
 
@@ -163,6 +181,8 @@ class DigitalShaper:
     fs: float
     name: str = ""
     design: Mapping[str, Any] = field(default_factory=dict)
+    #: the protocol's kind tag (the shaper JSON format's ``type``)
+    kind: ClassVar[str] = "digital"
 
     def __post_init__(self) -> None:
         fs = check.positive("fs", self.fs)
@@ -183,8 +203,8 @@ class DigitalShaper:
         if d[0] < 0 or np.any(np.diff(d) <= 0):
             raise check.ParameterError("delays must be >= 0 and strictly increasing")
         object.__setattr__(self, "fs", fs)
-        object.__setattr__(self, "gains", _frozen(g))
-        object.__setattr__(self, "delays", _frozen(d))
+        object.__setattr__(self, "gains", frozen(g))
+        object.__setattr__(self, "delays", frozen(d))
         object.__setattr__(self, "name", str(self.name))
         object.__setattr__(self, "design", _design_mapping(self.design))
 
@@ -223,7 +243,7 @@ class DigitalShaper:
         return (f"DigitalShaper({label}n_impulses={self.n_impulses}, "
                 f"max_delay={self.max_delay}, fs={self.fs:g})")
 
-    def shape(self, command: ArrayLike) -> NDArray[np.float64]:
+    def shape(self, command: ArrayLike, fs: float | None = None) -> NDArray[np.float64]:
         """Apply the taps to a sampled command.
 
         The command is held at its last value after its end; the output is ``max_delay``
@@ -234,12 +254,15 @@ class DigitalShaper:
         ----------
         command : array_like
             1-D sampled command, at this shaper's rate.
+        fs : float, optional
+            The command's rate in Hz; if given it must equal the shaper's own `fs`.
 
         Returns
         -------
         numpy.ndarray
             The shaped command.
         """
+        check_rate(self.fs, fs)
         x = check.finite_array("command", command, ndim=1)
         if x.size == 0:
             raise check.ParameterError("command must hold at least one sample")

@@ -44,7 +44,7 @@ from inputshaping.reproduce import _claims
 from inputshaping.reproduce._claims import Claim
 from inputshaping.robust import robust
 from inputshaping.schedule import plot_schedule, schedule
-from inputshaping.schema import _jsonable
+from inputshaping.schema import jsonable
 from inputshaping.tvshaping import time_varying, time_varying_iir
 
 FS = 100.0
@@ -162,7 +162,7 @@ def run(out: Path) -> list[Claim]:
         r["delay_s"] = r["finish_s"] - base["finish_s"]
     check_err = _check_solver(crane, commands, hoists, batch, runs)
     claims = _claims_of(rows)
-    write_text(out / "table.json", json.dumps(_jsonable(rows), indent=2) + "\n")
+    write_text(out / "table.json", json.dumps(jsonable(rows), indent=2) + "\n")
     table_md = _table(rows, [*IMPULSE, "scheduled (immediate)", "time-varying (jacobian)",
                              *IIR])
     summary_md = _summary(rows)

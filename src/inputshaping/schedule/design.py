@@ -102,7 +102,8 @@ class _Designer:
 
     def _build(self, f_range: tuple[float, float]) -> tuple[Any, float]:
         from inputshaping import iir, impulse
-        from inputshaping.robust import cv, robust
+        from inputshaping.cv import cv
+        from inputshaping.robust import robust
 
         z_lo, z_hi = self.damping_range
         if self.method == "robust":

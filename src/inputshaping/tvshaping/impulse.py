@@ -19,8 +19,8 @@ _FORMS = ("zv", "zvd", "ei", "cv")
 
 
 def _form(form: str, damping: float, vtol: float) -> Shaper:
+    from inputshaping.cv import cv
     from inputshaping.impulse import ei, zv, zvd
-    from inputshaping.robust import cv
 
     form = check.choice("form", form, _FORMS)
     z = check.damping(damping)
