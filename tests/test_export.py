@@ -101,14 +101,41 @@ def test_c_header_compiles_and_runs_like_streamshaper(which, tmp_path):
     assert np.array_equal(y32, ref32.astype(np.float64))
 
 
-def test_c_header_literals_are_exact():
+LITERAL = r"-?\d[\d.]*(?:e[+-]\d+)?"
+
+
+def _literals(header: str, macro: str) -> list[str]:
+    block = header.split(f"#define {macro}")[1].split("}", maxsplit=1)[0]
+    return re.findall(LITERAL + r"f?(?=[,\s])", block.split("{", 1)[1] + " ")
+
+
+def test_c_header_literals_are_decimal_and_exact():
     d = ish.discretize(ish.cv(4.0, 0.03, humps=3), FS)
     header = export.c_header(d, name="cv")
-    block = header.split("#define CV_GAINS_F64")[1].split("}")[0]
-    gains = [float.fromhex(v) for v in re.findall(r"-?0x[0-9a-f.]+p[+-]\d+", block)]
-    assert gains == d.gains.tolist()
+    assert "0x" not in header                    # no hex floats: C++ before 17 rejects them
+    gains64 = _literals(header, "CV_GAINS_F64")
+    gains32 = _literals(header, "CV_GAINS_F32")
+    assert [float(v) for v in gains64] == d.gains.tolist()
+    assert all(v.endswith("f") for v in gains32)
+    assert np.array_equal(np.array([v[:-1] for v in gains32], dtype=np.float32),
+                          d.gains.astype(np.float32))
+    digits = [len(re.sub(r"e.*|[-.]", "", v).lstrip("0")) for v in gains64]
+    assert max(digits) == 17                      # 17 significant digits where needed
     assert f"#define CV_N_TAPS {d.n_impulses}u" in header
     assert f"#define CV_MAX_DELAY {d.max_delay}u" in header
+    sos = export.c_header(cheby2_bandstop(4, 20.0, (0.38, 4.2), FS), name="ax")
+    values = [float(v) for v in _literals(sos, "AX_SOS_F64")]
+    assert values == np.asarray(cheby2_bandstop(4, 20.0, (0.38, 4.2), FS).sos).ravel().tolist()
+
+
+def test_c_header_says_why_impulses_become_more_taps():
+    cv = ish.cv(4.0, 0.03, humps=3)
+    header = export.c_header(cv, FS, "cv")
+    taps = ish.discretize(cv, FS).n_impulses
+    assert cv.n_impulses == 16
+    assert taps == 31
+    assert f"{taps} taps" in header
+    assert "From 16 impulses, discretized with the split method" in header
 
 
 def test_rrf_command_is_cumulative_amplitudes_and_intervals():

@@ -137,5 +137,5 @@ def test_discretize_refuses_too_long_a_delay(fs):
 
 @pytest.mark.parametrize("delay", [1e12, 1e300, -1e300])
 def test_digital_shaper_refuses_huge_delays(delay):
-    with pytest.raises(ish.ParameterError, match=r"delays must be in 0\.\.2147483647"):
+    with pytest.raises(ish.ParameterError, match=r"delays must be in 0\.\.2147483646"):
         ish.DigitalShaper([0, delay], [0.5, 0.5], 100.0)

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy import signal
 
 import inputshaping as ish
 from inputshaping import stream
@@ -136,7 +137,7 @@ def test_a_steady_state_that_overflows_is_refused(backend):
 @pytest.mark.parametrize("backend", ["python", "c"])
 def test_a_pole_at_dc_has_no_steady_state(backend):
     integrator = SosShaper([1.0, 0.0, 0.0, 1.0, -1.0, 0.0], FS)
-    s = StreamShaper(integrator, backend=backend)
+    s = StreamShaper(integrator, backend=backend, allow_unstable=True)
     s.reset(0.0)
     with pytest.raises(ish.ParameterError, match="pole at z = 1"):
         s.reset(1.0)
@@ -202,3 +203,117 @@ def test_bad_shapers_and_inputs():
     assert s.process([]).size == 0
     assert s.kind == "digital"
     assert s.dtype == np.float32
+
+
+# ---------------------------------------------------------------- hardening (issue 14, 12-15)
+
+def _resonator(radius, angle=0.3):
+    return SosShaper([1.0, 0.0, 0.0, 1.0, -2.0 * radius * np.cos(angle), radius**2], FS)
+
+
+@pytest.mark.parametrize("backend", ["python", "c"])
+@pytest.mark.parametrize("dtype", ["float64", "float32"])
+def test_unstable_sections_are_refused_unless_asked(backend, dtype):
+    for sos in ([1.0, 0.0, 0.0, 1.0, 0.0, 1.5], [1.0, 0.0, 0.0, 1.0, 0.0, 1.0],
+                [1.0, 0.0, 0.0, 1.0, -1.95, 0.95], [1.0, 0.0, 0.0, 1.0, 1.0, 0.0]):
+        shaper = SosShaper(sos, FS)
+        with pytest.raises(ish.ParameterError, match="pole on or outside the unit circle"):
+            StreamShaper(shaper, backend=backend, dtype=dtype)
+        s = StreamShaper(shaper, backend=backend, dtype=dtype, allow_unstable=True)
+        assert s.process(np.array([1.0, 0.0, 0.0], dtype=dtype))[0] == 1.0
+    StreamShaper(_resonator(0.99995), backend=backend, dtype=dtype)
+
+
+def test_the_stability_test_agrees_with_the_poles():
+    rng = np.random.default_rng(7)
+    sos = np.tile([1.0, 0.0, 0.0, 1.0, 0.0, 0.0], (4000, 1))
+    sos[:, 4] = rng.uniform(-2.5, 2.5, 4000)
+    sos[:, 5] = rng.uniform(-1.5, 1.5, 4000)
+    radius = np.array([np.max(np.abs(np.roots([1.0, a1, a2]))) for a1, a2 in sos[:, 4:]])
+    clear = np.abs(radius - 1.0) > 1e-9
+    unstable = np.zeros(4000, dtype=bool)
+    unstable[stream._unstable_sections(sos)] = True
+    assert np.array_equal(unstable[clear], radius[clear] >= 1.0)
+    assert 1000 < unstable.sum() < 3000          # both kinds are well represented
+
+
+@pytest.mark.parametrize("dtype", ["float64", "float32"])
+def test_silence_flushes_the_state_to_zero_in_both_backends(dtype):
+    shaper = _resonator(0.995)
+    n = 150_000 if dtype == "float64" else 20_000
+    x = np.zeros(n, dtype=dtype)
+    x[0] = 1.0
+    outs = {}
+    for backend in ("python", "c"):
+        s = StreamShaper(shaper, backend=backend, dtype=dtype)
+        outs[backend] = np.concatenate([s.process(x[:777]), s.process(x[777:])])
+        state = s._impl._zi if backend == "python" else s._impl._state
+        assert not np.any(state)
+    assert np.array_equal(outs["python"].view(np.uint8), outs["c"].view(np.uint8))
+    # without the flush the state cycles among subnormals: sosfilt never reaches zero
+    sos = np.array(shaper.sos, dtype=dtype)
+    _, zf = signal.sosfilt(sos, x, zi=np.zeros((1, 2), dtype=dtype))
+    _, zf = signal.sosfilt(sos, np.zeros(n, dtype=dtype), zi=zf)
+    assert np.any(zf != 0)
+    assert np.all(np.abs(zf) < np.finfo(dtype).tiny * 4)
+    first = int(np.argmax(outs["c"][1:] == 0)) + 1
+    assert np.all(outs["c"][first:] == 0)
+    assert np.array_equal(outs["c"][:first], signal.sosfilt(sos, x)[:first])
+
+
+@pytest.mark.parametrize("dtype", ["float64", "float32"])
+def test_flushes_many_times_agree_between_backends(dtype):
+    tiny = float(np.finfo(dtype).tiny)
+    rng = np.random.default_rng(11)
+    x = (rng.integers(-3, 4, 6000) * tiny * 0.25).astype(dtype)   # input at the threshold
+    x[::1500] = 1.0
+    shaper = SosShaper([[0.5, 0.2, 0.1, 1.0, -1.2, 0.5], [1.0, -0.3, 0.2, 1.0, 0.1, 0.3]], FS)
+    y_py = StreamShaper(shaper, backend="python", dtype=dtype).process(x)
+    c = StreamShaper(shaper, backend="c", dtype=dtype)
+    y_c = np.concatenate([c.process(x[:1234]), [c.step(v) for v in x[1234:1300]],
+                          c.process(x[1300:])]).astype(dtype)
+    assert np.array_equal(y_py.view(np.uint8), y_c.view(np.uint8))
+
+
+@pytest.mark.parametrize("backend", ["python", "c"])
+@pytest.mark.parametrize("name", ["zv", "cheby2"])
+def test_process_checked_reports_nonfinite_input_and_keeps_the_state(backend, name):
+    checked = StreamShaper(shapers()[name], FS, backend=backend)
+    twin = StreamShaper(shapers()[name], FS, backend=backend)
+    y = np.full(COMMAND.size, 7.0)
+    assert checked.process_checked(COMMAND, y) == ish.StreamStatus.OK
+    assert np.array_equal(y, twin.process(COMMAND))
+    bad = COMMAND.copy()
+    bad[100] = np.nan
+    y[:] = 7.0
+    assert checked.process_checked(bad, y) is ish.StreamStatus.NONFINITE
+    assert np.all(y == 7.0)
+    bad[100] = -np.inf
+    assert checked.process_checked(bad, bad) is ish.StreamStatus.NONFINITE
+    assert np.array_equal(checked.process(COMMAND), twin.process(COMMAND))
+
+
+@pytest.mark.parametrize("backend", ["python", "c"])
+def test_process_checked_reports_overflow(backend):
+    growing = StreamShaper(SosShaper([1.0, 0.0, 0.0, 1.0, -2.0, 0.0], FS), backend=backend,
+                           allow_unstable=True)
+    y = np.empty(2000)
+    assert growing.process_checked(np.r_[1.0, np.zeros(1999)], y) is ish.StreamStatus.OVERFLOW
+    assert not np.isfinite(y[-1])
+    growing.reset(0.0)
+    assert growing.process_checked(np.ones(4), y[:4]) is ish.StreamStatus.OK
+    f32 = StreamShaper(ish.DigitalShaper([0, 1], [0.75, 0.75], FS), backend=backend,
+                       dtype="float32")
+    y32 = np.empty(2, dtype=np.float32)
+    assert f32.process_checked([3e38, 3e38], y32) is ish.StreamStatus.OVERFLOW
+    assert f32.process_checked([1e39, 0.0], y32) is ish.StreamStatus.NONFINITE  # no float32
+    with pytest.raises(ish.ParameterError, match="out must be"):
+        f32.process_checked([1.0, 2.0], np.empty(2))
+
+
+def test_python_and_c_refuse_the_same_delays():
+    limit = stream._c_module()[0].lib.ISHAPE_MAX_DELAY
+    assert limit == 2**31 - 2
+    assert ish.DigitalShaper([0, limit], [0.5, 0.5], FS).max_delay == limit
+    with pytest.raises(ish.ParameterError, match=f"0..{limit} samples"):
+        ish.DigitalShaper([0, limit + 1], [0.5, 0.5], FS)

@@ -21,9 +21,33 @@
  *            status never reads through a bad pointer.
  *   reset    bumpless start at a command x0: the state becomes the steady state for a constant
  *            input x0 (the output starts at dc_gain * x0 instead of jumping from 0).
- *   step     one sample in, one sample out.
+ *   step     one sample in, one sample out. With s == NULL it returns x.
  *   process  n samples; x and y may be the same array (in place); the result is identical,
- *            bit for bit, to calling step n times.
+ *            bit for bit, to calling step n times. With s, x or y NULL it does nothing.
+ *   process_checked  process that reports non-finite values through a status (below).
+ *
+ * Non-finite input (NaN or infinity). step and process do not look at their input: a NaN that
+ * enters a digital shaper's history, or an SOS state, makes every output that depends on it NaN
+ * (for an SOS cascade: every later output) until reset. Firmware that cannot rule such input
+ * out calls process_checked, which refuses a block holding a non-finite sample before it touches
+ * the state (ISHAPE_ERR_NONFINITE: state and y unchanged, so the firmware can hold its last
+ * output or reset), and returns ISHAPE_ERR_OVERFLOW when finite input made an output or the
+ * state overflow to infinity or NaN (then reset before going on).
+ *
+ * Subnormal flush. With zero input an SOS state decays towards zero, but rounding in the
+ * subnormal range (below DBL_MIN = 2.2e-308, FLT_MIN = 1.2e-38) can hold it at a few units of
+ * the smallest subnormal forever, and subnormal arithmetic is 15-75x slower on many CPUs. So after
+ * every sample, a section whose state (z0, z1) is not zero but has |z0| < DBL_MIN and
+ * |z1| < DBL_MIN (FLT_MIN in _f32: the smallest normal numbers) gets the state (+0, +0). Both
+ * entries at once: zeroing one alone would inject an error of the threshold's size at every
+ * crossing and sustain a limit cycle just above it. Results equal scipy.signal.sosfilt until a
+ * section's state falls that low (never on the shared test vectors), and the Python reference
+ * (inputshaping.StreamShaper, backend "python") flushes the same, bit for bit.
+ *
+ * Stability. init refuses a section whose poles are not strictly inside the unit circle
+ * (ISHAPE_ERR_UNSTABLE; the test is |a2| < 1 and |a1| < 1 + a2 on the coefficients as stored);
+ * ishape_sos_init_unstable_* accepts them, for a caller that wants an integrator or an
+ * oscillator on purpose.
  *
  * Bit-exactness. The arithmetic follows the Python reference (inputshaping.DigitalShaper.shape
  * and scipy.signal.sosfilt) operation by operation. Compile with floating-point contraction off
@@ -49,7 +73,7 @@ extern "C" {
 /* Largest accepted tap count and section count (keeps every size product within 32 bits). */
 #define ISHAPE_MAX_TAPS 65535u
 #define ISHAPE_MAX_SECTIONS 65535u
-/* Largest accepted delay in samples. */
+/* Largest accepted delay in samples (inputshaping.DigitalShaper has the same limit). */
 #define ISHAPE_MAX_DELAY 0x7FFFFFFEu
 
 /*
@@ -58,12 +82,15 @@ extern "C" {
  * process() vectorizes across samples in passes of min(block, 512) samples when block >= 16,
  * and runs step() sample by sample below that. Example:
  *     static double buf[ISHAPE_DIGITAL_BUFFER_LEN(63u, 256u)];
+ * The sizing macros compute in 64 bits (uint64_t), so they never wrap for arguments up to
+ * 2^32 - 1 (an array too large for the target is then a compile-time error, not a tiny array);
+ * a length above UINT32_MAX cannot be passed to init, which takes a uint32_t.
  */
-#define ISHAPE_DIGITAL_BUFFER_LEN(max_delay, block) ((uint32_t)(max_delay) + (uint32_t)(block))
+#define ISHAPE_DIGITAL_BUFFER_LEN(max_delay, block) ((uint64_t)(max_delay) + (uint64_t)(block))
 /* Number of state entries of an SOS cascade of n_sections sections. */
-#define ISHAPE_SOS_STATE_LEN(n_sections) (2u * (uint32_t)(n_sections))
+#define ISHAPE_SOS_STATE_LEN(n_sections) (2u * (uint64_t)(n_sections))
 /* Number of coefficients of an SOS cascade of n_sections sections. */
-#define ISHAPE_SOS_COEFF_LEN(n_sections) (6u * (uint32_t)(n_sections))
+#define ISHAPE_SOS_COEFF_LEN(n_sections) (6u * (uint64_t)(n_sections))
 
 typedef enum ishape_status {
     ISHAPE_OK = 0,
@@ -73,7 +100,9 @@ typedef enum ishape_status {
     ISHAPE_ERR_NONFINITE = -4, /* a gain, coefficient, x0 or steady state is NaN or infinite */
     ISHAPE_ERR_BUFFER = -5,    /* buffer_len <= the longest delay */
     ISHAPE_ERR_A0 = -6,        /* a section's a0 is not exactly 1 */
-    ISHAPE_ERR_STEADY = -7     /* reset(x0 != 0) with a section that has a pole at z = 1 */
+    ISHAPE_ERR_STEADY = -7,    /* reset(x0 != 0) with a section that has a pole at z = 1 */
+    ISHAPE_ERR_UNSTABLE = -8,  /* a section has a pole on or outside the unit circle */
+    ISHAPE_ERR_OVERFLOW = -9   /* process_checked: an output or the state is not finite */
 } ishape_status;
 
 /* ---------------------------------------------------------------- digital impulse shaper */
@@ -129,7 +158,7 @@ ishape_status ishape_digital_init_f32(ishape_digital_f32 *s, const uint32_t *del
 ishape_status ishape_digital_reset_f64(ishape_digital_f64 *s, double x0);
 ishape_status ishape_digital_reset_f32(ishape_digital_f32 *s, float x0);
 
-/* One sample: store x, return sum_k gains[k] * x[n - delays[k]]. */
+/* One sample: store x, return sum_k gains[k] * x[n - delays[k]] (x itself when s is NULL). */
 double ishape_digital_step_f64(ishape_digital_f64 *s, double x);
 float ishape_digital_step_f32(ishape_digital_f32 *s, float x);
 
@@ -140,6 +169,17 @@ float ishape_digital_step_f32(ishape_digital_f32 *s, float x);
  */
 void ishape_digital_process_f64(ishape_digital_f64 *s, const double *x, double *y, size_t n);
 void ishape_digital_process_f32(ishape_digital_f32 *s, const float *x, float *y, size_t n);
+
+/*
+ * process with checks. Returns ISHAPE_ERR_NULL (s, or x or y with n > 0, NULL; nothing done),
+ * ISHAPE_ERR_COUNT (an instance whose init failed; x copied to y), ISHAPE_ERR_NONFINITE (a NaN
+ * or infinite x[j]: nothing done, history and y unchanged), ISHAPE_ERR_OVERFLOW (done, but an
+ * output overflowed to infinity; the history holds only finite inputs) or ISHAPE_OK.
+ */
+ishape_status ishape_digital_process_checked_f64(ishape_digital_f64 *s, const double *x,
+                                                 double *y, size_t n);
+ishape_status ishape_digital_process_checked_f32(ishape_digital_f32 *s, const float *x,
+                                                 float *y, size_t n);
 
 /* ---------------------------------------------------------------- SOS cascade (DF2T) */
 
@@ -160,15 +200,21 @@ typedef struct ishape_sos_f32 {
 
 /*
  * Check the coefficients, store them in *s and zero the state.
- *   sos        [size: 6 * n_sections] finite, a0 == 1 in every row
+ *   sos        [size: 6 * n_sections] finite, a0 == 1 in every row, stable in every row
+ *              (|a2| < 1 and |a1| < 1 + a2)
  *   n_sections 0 < n_sections <= ISHAPE_MAX_SECTIONS
  *   state      [size: 2 * n_sections] caller-owned
- * Returns ISHAPE_OK, or ISHAPE_ERR_NULL, _COUNT, _NONFINITE, _A0.
+ * Returns ISHAPE_OK, or ISHAPE_ERR_NULL, _COUNT, _NONFINITE, _A0, _UNSTABLE.
  */
 ishape_status ishape_sos_init_f64(ishape_sos_f64 *s, const double *sos, uint32_t n_sections,
                                   double *state);
 ishape_status ishape_sos_init_f32(ishape_sos_f32 *s, const float *sos, uint32_t n_sections,
                                   float *state);
+/* init without the stability check: for a filter that is meant to be unstable or marginal. */
+ishape_status ishape_sos_init_unstable_f64(ishape_sos_f64 *s, const double *sos,
+                                           uint32_t n_sections, double *state);
+ishape_status ishape_sos_init_unstable_f32(ishape_sos_f32 *s, const float *sos,
+                                           uint32_t n_sections, float *state);
 
 /*
  * Set the state to the steady state for a constant input x0 (finite). Section by section, with
@@ -181,13 +227,24 @@ ishape_status ishape_sos_init_f32(ishape_sos_f32 *s, const float *sos, uint32_t 
 ishape_status ishape_sos_reset_f64(ishape_sos_f64 *s, double x0);
 ishape_status ishape_sos_reset_f32(ishape_sos_f32 *s, float x0);
 
-/* One sample through every section. */
+/* One sample through every section (x itself when s is NULL). */
 double ishape_sos_step_f64(ishape_sos_f64 *s, double x);
 float ishape_sos_step_f32(ishape_sos_f32 *s, float x);
 
 /* n samples: x [size: n] in, y [size: n] out; y == x allowed; equal to n calls of step. */
 void ishape_sos_process_f64(ishape_sos_f64 *s, const double *x, double *y, size_t n);
 void ishape_sos_process_f32(ishape_sos_f32 *s, const float *x, float *y, size_t n);
+
+/*
+ * process with checks. Returns ISHAPE_ERR_NULL (s, or x or y with n > 0, NULL; nothing done),
+ * ISHAPE_ERR_COUNT (an instance whose init failed; x copied to y), ISHAPE_ERR_NONFINITE (a NaN
+ * or infinite x[j]: nothing done, state and y unchanged), ISHAPE_ERR_OVERFLOW (done, but an
+ * output or the state is not finite: reset before going on) or ISHAPE_OK.
+ */
+ishape_status ishape_sos_process_checked_f64(ishape_sos_f64 *s, const double *x, double *y,
+                                             size_t n);
+ishape_status ishape_sos_process_checked_f32(ishape_sos_f32 *s, const float *x, float *y,
+                                             size_t n);
 
 #ifdef __cplusplus
 }

@@ -71,16 +71,19 @@ ishape_status ishape_digital_reset_f64(ishape_digital_f64 *s, double x0)
 
 double ishape_digital_step_f64(ishape_digital_f64 *s, double x)
 {
-    const uint32_t pos = s->pos;
-    const uint32_t len = s->buffer_len;
-    const uint32_t *d = s->delays;
-    const double *g = s->gains;
-    const double *b = s->buffer;
+    uint32_t pos, len, k;
+    const uint32_t *d;
+    const double *g;
+    const double *b;
     double acc = 0.0;
-    uint32_t k;
-    if (s->n_taps == 0u) {
+    if (s == NULL || s->n_taps == 0u) {
         return x;
     }
+    pos = s->pos;
+    len = s->buffer_len;
+    d = s->delays;
+    g = s->gains;
+    b = s->buffer;
     s->buffer[pos] = x;
     for (k = 0u; k < s->n_taps; ++k) {
         const uint32_t i = pos >= d[k] ? pos - d[k] : pos + (len - d[k]);
@@ -187,11 +190,11 @@ static void add_group(const ishape_digital_f64 *s, uint32_t pos, uint32_t first,
 
 void ishape_digital_process_f64(ishape_digital_f64 *s, const double *x, double *y, size_t n)
 {
-    const uint32_t len = s->buffer_len;
-    uint32_t block;
-    if (x == NULL || y == NULL) {
+    uint32_t len, block;
+    if (s == NULL || x == NULL || y == NULL) {
         return;
     }
+    len = s->buffer_len;
     if (s->n_taps == 0u) {
         if (x != y && n > 0u) {
             memmove(y, x, n * sizeof *y);
@@ -233,4 +236,28 @@ void ishape_digital_process_f64(ishape_digital_f64 *s, const double *x, double *
         y += c;
         n -= c;
     }
+}
+
+ishape_status ishape_digital_process_checked_f64(ishape_digital_f64 *s, const double *x,
+                                                 double *y, size_t n)
+{
+    size_t j;
+    if (s == NULL || (n > 0u && (x == NULL || y == NULL))) {
+        return ISHAPE_ERR_NULL;
+    }
+    for (j = 0u; j < n; ++j) {
+        if (!isfinite(x[j])) {
+            return ISHAPE_ERR_NONFINITE;
+        }
+    }
+    ishape_digital_process_f64(s, x, y, n);
+    if (s->n_taps == 0u) {
+        return ISHAPE_ERR_COUNT;
+    }
+    for (j = 0u; j < n; ++j) {
+        if (!isfinite(y[j])) {
+            return ISHAPE_ERR_OVERFLOW;
+        }
+    }
+    return ISHAPE_OK;
 }

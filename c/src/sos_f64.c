@@ -1,4 +1,5 @@
 /* SOS cascade in direct form II transposed, double precision. sos_f32.c is the same in float. */
+#include <float.h>
 #include <math.h>
 #include <string.h>
 
@@ -7,8 +8,26 @@
 /* Samples per pass through the sections, so the block stays in the L1 cache. */
 #define BLOCK 1024u
 
-ishape_status ishape_sos_init_f64(ishape_sos_f64 *s, const double *sos, uint32_t n_sections,
-                                  double *state)
+/* Poles of z^2 + a1 z + a2 strictly inside the unit circle (the Jury test). */
+static int stable(const double *c)
+{
+    return c[5] < 1.0 && c[5] > -1.0 && c[4] < 1.0 + c[5] && -c[4] < 1.0 + c[5];
+}
+
+/* A section state (z0, z1) that is not zero but has both entries below DBL_MIN in magnitude
+ * becomes (+0, +0) (see "Subnormal flush" in ishape.h). Both at once: zeroing one entry alone
+ * injects an error of the threshold's size, which sustains a limit cycle just above it. */
+#define FLUSH(z0, z1)                                                                          \
+    do {                                                                                       \
+        if ((z0) < DBL_MIN && (z0) > -DBL_MIN && (z1) < DBL_MIN && (z1) > -DBL_MIN &&          \
+            ((z0) != 0.0 || (z1) != 0.0)) {                                                    \
+            (z0) = 0.0;                                                                        \
+            (z1) = 0.0;                                                                        \
+        }                                                                                      \
+    } while (0)
+
+static ishape_status init(ishape_sos_f64 *s, const double *sos, uint32_t n_sections,
+                          double *state, int check_stable)
 {
     uint32_t i;
     if (s == NULL) {
@@ -32,11 +51,26 @@ ishape_status ishape_sos_init_f64(ishape_sos_f64 *s, const double *sos, uint32_t
         if (sos[6u * i + 3u] != 1.0) {
             return ISHAPE_ERR_A0;
         }
+        if (check_stable && !stable(sos + 6u * i)) {
+            return ISHAPE_ERR_UNSTABLE;
+        }
     }
     s->sos = sos;
     s->state = state;
     s->n_sections = n_sections;
     return ishape_sos_reset_f64(s, 0.0);
+}
+
+ishape_status ishape_sos_init_f64(ishape_sos_f64 *s, const double *sos, uint32_t n_sections,
+                                  double *state)
+{
+    return init(s, sos, n_sections, state, 1);
+}
+
+ishape_status ishape_sos_init_unstable_f64(ishape_sos_f64 *s, const double *sos,
+                                           uint32_t n_sections, double *state)
+{
+    return init(s, sos, n_sections, state, 0);
 }
 
 ishape_status ishape_sos_reset_f64(ishape_sos_f64 *s, double x0)
@@ -84,12 +118,16 @@ ishape_status ishape_sos_reset_f64(ishape_sos_f64 *s, double x0)
 double ishape_sos_step_f64(ishape_sos_f64 *s, double x)
 {
     uint32_t i;
+    if (s == NULL) {
+        return x;
+    }
     for (i = 0u; i < s->n_sections; ++i) {
         const double *c = s->sos + 6u * i;
         double *z = s->state + 2u * i;
         const double y = c[0] * x + z[0];
         z[0] = c[1] * x - c[4] * y + z[1];
         z[1] = c[2] * x - c[5] * y;
+        FLUSH(z[0], z[1]);
         x = y;
     }
     return x;
@@ -109,9 +147,11 @@ static void pair(const double *c, double *z, const double *x_in, double *y, size
         double u;
         z0 = b1 * x - a1 * t + z1;
         z1 = b2 * x - a2 * t;
+        FLUSH(z0, z1);
         u = d0 * t + w0;
         w0 = d1 * t - e1 * u + w1;
         w1 = d2 * t - e2 * u;
+        FLUSH(w0, w1);
         y[j] = u;
     }
     z[0] = z0;
@@ -130,6 +170,7 @@ static void single(const double *c, double *z, const double *x_in, double *y, si
         const double t = b0 * x + z0;
         z0 = b1 * x - a1 * t + z1;
         z1 = b2 * x - a2 * t;
+        FLUSH(z0, z1);
         y[j] = t;
     }
     z[0] = z0;
@@ -139,7 +180,7 @@ static void single(const double *c, double *z, const double *x_in, double *y, si
 void ishape_sos_process_f64(ishape_sos_f64 *s, const double *x, double *y, size_t n)
 {
     uint32_t i;
-    if (x == NULL || y == NULL || n == 0u) {
+    if (s == NULL || x == NULL || y == NULL || n == 0u) {
         return;
     }
     if (s->n_sections == 0u) {
@@ -163,4 +204,34 @@ void ishape_sos_process_f64(ishape_sos_f64 *s, const double *x, double *y, size_
         y += c;
         n -= c;
     }
+}
+
+ishape_status ishape_sos_process_checked_f64(ishape_sos_f64 *s, const double *x, double *y,
+                                             size_t n)
+{
+    size_t j;
+    uint32_t i;
+    if (s == NULL || (n > 0u && (x == NULL || y == NULL))) {
+        return ISHAPE_ERR_NULL;
+    }
+    for (j = 0u; j < n; ++j) {
+        if (!isfinite(x[j])) {
+            return ISHAPE_ERR_NONFINITE;
+        }
+    }
+    ishape_sos_process_f64(s, x, y, n);
+    if (s->n_sections == 0u) {
+        return ISHAPE_ERR_COUNT;
+    }
+    for (j = 0u; j < n; ++j) {
+        if (!isfinite(y[j])) {
+            return ISHAPE_ERR_OVERFLOW;
+        }
+    }
+    for (i = 0u; i < 2u * s->n_sections; ++i) {
+        if (!isfinite(s->state[i])) {
+            return ISHAPE_ERR_OVERFLOW;
+        }
+    }
+    return ISHAPE_OK;
 }

@@ -104,7 +104,10 @@ static void test_sos_checks(void)
         ishape_sos_process_f64(&s, NULL, y, 2u);
         check(y[0] == 4.0, "NULL input is a no-op", "sos process");
     }
-    check(ishape_sos_init_f64(&s, integrator, 1u, zi) == ISHAPE_OK, "integrator", "sos init");
+    check(ishape_sos_init_f64(&s, integrator, 1u, zi) == ISHAPE_ERR_UNSTABLE,
+          "an integrator is refused by init", "sos init");
+    check(ishape_sos_init_unstable_f64(&s, integrator, 1u, zi) == ISHAPE_OK,
+          "integrator accepted on request", "sos init");
     check(ishape_sos_reset_f64(&s, 1.0) == ISHAPE_ERR_STEADY, "no steady state", "sos reset");
     check(ishape_sos_reset_f64(&s, 0.0) == ISHAPE_OK, "x0 = 0 always works", "sos reset");
     check(ishape_sos_init_f64(&s, sos, 2u, zi) == ISHAPE_OK, "valid", "sos init");
@@ -114,6 +117,200 @@ static void test_sos_checks(void)
     }
     /* dc gain: (1.2 / 0.9) * (1 / 1.1) */
     check(fabs(y - 3.0 * (1.2 / 0.9) / 1.1) < 1e-12, "steady output after reset", "sos reset");
+}
+
+/* step and process of every variant take a NULL instance (and NULL arrays) without reading it. */
+static void test_null(void)
+{
+    double x64[3] = {1.0, 2.0, 3.0}, y64[3] = {7.0, 7.0, 7.0};
+    float x32[3] = {1.0f, 2.0f, 3.0f}, y32[3] = {7.0f, 7.0f, 7.0f};
+    const char *w = "NULL instance";
+    check(ishape_digital_step_f64(NULL, 1.5) == 1.5, "digital step f64 returns x", w);
+    check(ishape_digital_step_f32(NULL, 1.5f) == 1.5f, "digital step f32 returns x", w);
+    check(ishape_sos_step_f64(NULL, 1.5) == 1.5, "sos step f64 returns x", w);
+    check(ishape_sos_step_f32(NULL, 1.5f) == 1.5f, "sos step f32 returns x", w);
+    ishape_digital_process_f64(NULL, x64, y64, 3u);
+    ishape_sos_process_f64(NULL, x64, y64, 3u);
+    ishape_digital_process_f32(NULL, x32, y32, 3u);
+    ishape_sos_process_f32(NULL, x32, y32, 3u);
+    check(y64[0] == 7.0 && y32[2] == 7.0f, "process with NULL s leaves y", w);
+    check(ishape_digital_process_checked_f64(NULL, x64, y64, 3u) == ISHAPE_ERR_NULL &&
+              ishape_digital_process_checked_f32(NULL, x32, y32, 3u) == ISHAPE_ERR_NULL &&
+              ishape_sos_process_checked_f64(NULL, x64, y64, 3u) == ISHAPE_ERR_NULL &&
+              ishape_sos_process_checked_f32(NULL, x32, y32, 3u) == ISHAPE_ERR_NULL,
+          "process_checked with NULL s is ISHAPE_ERR_NULL", w);
+    {
+        static const uint32_t d[1] = {0u};
+        static const double g[1] = {1.0};
+        static const double sos[6] = {1.0, 0.0, 0.0, 1.0, 0.0, 0.0};
+        double buf[2], zi[2];
+        ishape_digital_f64 a;
+        ishape_sos_f64 b;
+        check(ishape_digital_init_f64(&a, d, g, 1u, buf, 2u) == ISHAPE_OK &&
+                  ishape_sos_init_f64(&b, sos, 1u, zi) == ISHAPE_OK, "init", w);
+        ishape_digital_process_f64(&a, x64, NULL, 3u);
+        ishape_digital_process_f64(&a, NULL, y64, 3u);
+        ishape_sos_process_f64(&b, x64, NULL, 3u);
+        check(y64[0] == 7.0, "process with a NULL array is a no-op", w);
+        check(ishape_digital_process_checked_f64(&a, NULL, y64, 3u) == ISHAPE_ERR_NULL &&
+                  ishape_sos_process_checked_f64(&b, x64, NULL, 3u) == ISHAPE_ERR_NULL,
+              "process_checked with a NULL array is ISHAPE_ERR_NULL", w);
+        check(ishape_digital_process_checked_f64(&a, NULL, NULL, 0u) == ISHAPE_OK &&
+                  ishape_sos_process_checked_f64(&b, NULL, NULL, 0u) == ISHAPE_OK,
+              "n = 0 needs no arrays", w);
+    }
+}
+
+/* The sizing macros never wrap: 64-bit results, also as constant expressions. */
+typedef char buffer_len_does_not_wrap[ISHAPE_DIGITAL_BUFFER_LEN(0xFFFFFFFFu, 1u) > 0xFFFFFFFFu
+                                          ? 1 : -1];
+typedef char state_len_does_not_wrap[ISHAPE_SOS_STATE_LEN(0x80000000u) == 0x100000000u ? 1 : -1];
+
+static void test_macros(void)
+{
+    /* volatile: evaluated at run time, where UBSan watches the arithmetic */
+    volatile uint32_t big = 0xFFFFFFFFu, delay = ISHAPE_MAX_DELAY;
+    volatile size_t wide = (size_t)0xFFFFFFFFu;
+    const char *w = "sizing macros";
+    check(ISHAPE_DIGITAL_BUFFER_LEN(big, big) == 0x1FFFFFFFEull, "buffer len of 2 x (2^32-1)", w);
+    check(ISHAPE_DIGITAL_BUFFER_LEN(delay, 512u) == 0x7FFFFFFEull + 512u, "max delay + 512", w);
+    check(ISHAPE_DIGITAL_BUFFER_LEN(wide, 1u) == 0x100000000ull, "size_t argument", w);
+    check(ISHAPE_SOS_STATE_LEN(big) == 2ull * 0xFFFFFFFFull, "state len", w);
+    check(ISHAPE_SOS_COEFF_LEN(big) == 6ull * 0xFFFFFFFFull, "coefficient len", w);
+    check(ISHAPE_DIGITAL_BUFFER_LEN(63u, 256u) == 319u && ISHAPE_SOS_STATE_LEN(3u) == 6u &&
+              ISHAPE_SOS_COEFF_LEN(3u) == 18u, "small values", w);
+}
+
+/* init refuses poles on or outside the unit circle; init_unstable takes them. */
+static void test_unstable(void)
+{
+    static const double outside[6] = {1.0, 0.0, 0.0, 1.0, 0.0, 1.5};
+    static const double on_circle[6] = {1.0, 0.0, 0.0, 1.0, 0.0, 1.0};
+    static const double real_out[6] = {1.0, 0.0, 0.0, 1.0, -1.95, 0.95};
+    static const double inside[6] = {1.0, 0.0, 0.0, 1.0, -1.9, 0.9999};
+    static const float outside32[6] = {1.0f, 0.0f, 0.0f, 1.0f, 1.0f, 0.0f};
+    double zi[2];
+    float zi32[2];
+    ishape_sos_f64 s;
+    ishape_sos_f32 s32;
+    const char *w = "sos stability";
+    check(ishape_sos_init_f64(&s, outside, 1u, zi) == ISHAPE_ERR_UNSTABLE, "|a2| > 1", w);
+    check(ishape_sos_step_f64(&s, 2.0) == 2.0, "refused: passes input through", w);
+    check(ishape_sos_init_f64(&s, on_circle, 1u, zi) == ISHAPE_ERR_UNSTABLE, "poles +-j", w);
+    check(ishape_sos_init_f64(&s, real_out, 1u, zi) == ISHAPE_ERR_UNSTABLE, "pole at 1.0", w);
+    check(ishape_sos_init_f64(&s, inside, 1u, zi) == ISHAPE_OK, "radius 0.99995 accepted", w);
+    check(ishape_sos_init_f32(&s32, outside32, 1u, zi32) == ISHAPE_ERR_UNSTABLE, "f32: z = -1",
+          w);
+    check(ishape_sos_init_unstable_f64(&s, outside, 1u, zi) == ISHAPE_OK &&
+              ishape_sos_init_unstable_f32(&s32, outside32, 1u, zi32) == ISHAPE_OK,
+          "init_unstable accepts", w);
+    check(ishape_sos_step_f64(&s, 1.0) == 1.0 && ishape_sos_step_f64(&s, 0.0) == 0.0 &&
+              ishape_sos_step_f64(&s, 0.0) == -1.5, "and runs it", w);
+}
+
+/* After an impulse, a lightly damped section decays to an exact zero state, where the decay
+ * crosses DBL_MIN (FLT_MIN), instead of cycling in the subnormal range; process() agrees with
+ * step() through the flush. */
+static void test_flush(void)
+{
+    /* poles at radius 0.995, angle 0.3 rad */
+    static const double sos[6] = {1.0, 0.0, 0.0, 1.0, -2.0 * 0.995 * 0.955336489125606,
+                                  0.995 * 0.995};
+    static float sos32[6];
+    static double x[200000];
+    static double y[200000];
+    double zi[2], zi_b[2];
+    float zi32[2];
+    ishape_sos_f64 s, b;
+    ishape_sos_f32 s32;
+    unsigned long j, subnormal = 0u, zero_at = 0u, zero_at32 = 0u, differ = 0u;
+    const char *w = "subnormal flush";
+    for (j = 0u; j < 6u; ++j) {
+        sos32[j] = (float)sos[j];
+    }
+    check(ishape_sos_init_f64(&s, sos, 1u, zi) == ISHAPE_OK &&
+              ishape_sos_init_f64(&b, sos, 1u, zi_b) == ISHAPE_OK &&
+              ishape_sos_init_f32(&s32, sos32, 1u, zi32) == ISHAPE_OK, "init", w);
+    x[0] = 1.0;
+    for (j = 0u; j < 200000u; ++j) {
+        const double out = ishape_sos_step_f64(&s, x[j]);
+        (void)ishape_sos_step_f32(&s32, (float)x[j]);
+        y[j] = out;
+        subnormal += (zi[0] != 0.0 || zi[1] != 0.0) && fabs(zi[0]) < DBL_MIN &&
+                     fabs(zi[1]) < DBL_MIN;
+        if (zero_at == 0u && zi[0] == 0.0 && zi[1] == 0.0) {
+            zero_at = j;
+        }
+        if (zero_at32 == 0u && zi32[0] == 0.0f && zi32[1] == 0.0f) {
+            zero_at32 = j;
+        }
+    }
+    check(subnormal == 0u, "never both entries subnormal", w);
+    check(zero_at > 0u && zi[0] == 0.0 && zi[1] == 0.0, "float64 state reaches exact zero", w);
+    check(zero_at32 > 0u && zi32[0] == 0.0f && zi32[1] == 0.0f, "float32 state reaches zero", w);
+    /* |z| ~ 0.995^n: below DBL_MIN after about 141,700 samples, FLT_MIN after 17,500 */
+    check(zero_at > 130000u && zero_at < 150000u, "float64 zero where the decay says", w);
+    check(zero_at32 > 15000u && zero_at32 < 20000u, "float32 zero where the decay says", w);
+    ishape_sos_process_f64(&b, x, x, 200000u);
+    for (j = 0u; j < 200000u; ++j) {
+        differ += !same_bits64(x[j], y[j]);
+    }
+    check(differ == 0u, "process equals step bit for bit through the flush", w);
+}
+
+/* process_checked: non-finite input is refused before it reaches the state; overflow reported. */
+static void test_checked(void)
+{
+    static const uint32_t d[2] = {0u, 2u};
+    static const double g[2] = {0.75, 0.75};
+    static const float g32[2] = {0.75f, 0.75f};
+    static const double sos[6] = {0.5, 0.5, 0.0, 1.0, -0.5, 0.0};
+    static const float sos32[6] = {0.5f, 0.5f, 0.0f, 1.0f, -0.5f, 0.0f};
+    double buf[3], zi[2], ref_zi[2];
+    float buf32[3], zi32[2];
+    ishape_digital_f64 dg;
+    ishape_digital_f32 dg32;
+    ishape_sos_f64 sf, ref;
+    ishape_sos_f32 sf32;
+    double x[3] = {1.0, NAN, 2.0}, y[3] = {9.0, 9.0, 9.0};
+    float x32[3] = {1.0f, INFINITY, 2.0f}, y32[3] = {9.0f, 9.0f, 9.0f};
+    const double ok[2] = {1.0, 2.0};
+    const double huge[2] = {DBL_MAX, DBL_MAX};
+    double out[2];
+    const char *w = "process_checked";
+    check(ishape_digital_init_f64(&dg, d, g, 2u, buf, 3u) == ISHAPE_OK &&
+              ishape_digital_init_f32(&dg32, d, g32, 2u, buf32, 3u) == ISHAPE_OK &&
+              ishape_sos_init_f64(&sf, sos, 1u, zi) == ISHAPE_OK &&
+              ishape_sos_init_f64(&ref, sos, 1u, ref_zi) == ISHAPE_OK &&
+              ishape_sos_init_f32(&sf32, sos32, 1u, zi32) == ISHAPE_OK, "init", w);
+    check(ishape_sos_process_checked_f64(&sf, ok, out, 2u) == ISHAPE_OK, "finite block", w);
+    ishape_sos_process_f64(&ref, ok, out, 2u);
+    check(ishape_sos_process_checked_f64(&sf, x, y, 3u) == ISHAPE_ERR_NONFINITE &&
+              y[0] == 9.0 && same_bits64(zi[0], ref_zi[0]) && same_bits64(zi[1], ref_zi[1]),
+          "sos f64: NaN refused, state and y unchanged", w);
+    check(ishape_digital_process_checked_f64(&dg, x, y, 3u) == ISHAPE_ERR_NONFINITE &&
+              y[2] == 9.0 && buf[0] == 0.0 && buf[1] == 0.0, "digital f64: NaN refused", w);
+    check(ishape_sos_process_checked_f32(&sf32, x32, y32, 3u) == ISHAPE_ERR_NONFINITE &&
+              ishape_digital_process_checked_f32(&dg32, x32, y32, 3u) == ISHAPE_ERR_NONFINITE &&
+              y32[0] == 9.0f, "f32: infinity refused", w);
+    check(ishape_digital_process_checked_f64(&dg, huge, out, 2u) == ISHAPE_OK,
+          "0.75 DBL_MAX is finite", w);
+    check(ishape_digital_process_checked_f64(&dg, huge, out, 2u) == ISHAPE_ERR_OVERFLOW &&
+              isinf(out[0]), "digital: overflow reported", w);
+    check(ishape_sos_process_checked_f64(&sf, huge, out, 2u) == ISHAPE_ERR_OVERFLOW,
+          "sos: overflow reported", w);
+    /* the documented policy: unchecked, one NaN poisons every later SOS output until reset */
+    ishape_sos_process_f64(&ref, x, y, 3u);
+    check(isnan(y[1]) && isnan(y[2]) && isnan(ishape_sos_step_f64(&ref, 0.0)),
+          "unchecked: NaN propagates", w);
+    check(ishape_sos_reset_f64(&ref, 0.0) == ISHAPE_OK && ishape_sos_step_f64(&ref, 1.0) == 0.5,
+          "reset clears it", w);
+    check(ishape_sos_init_f64(&sf, sos, 0u, zi) == ISHAPE_ERR_COUNT &&
+              ishape_sos_process_checked_f64(&sf, ok, out, 2u) == ISHAPE_ERR_COUNT &&
+              out[1] == 2.0, "failed init: copies and says so", w);
+    check(ishape_digital_init_f64(&dg, d, g, 0u, buf, 3u) == ISHAPE_ERR_COUNT &&
+              ishape_digital_process_checked_f64(&dg, ok, out, 2u) == ISHAPE_ERR_COUNT,
+          "failed digital init: says so", w);
 }
 
 /* process() in any split, in place or not, equals step() bit for bit. */
@@ -418,6 +615,11 @@ int main(int argc, char **argv)
     test_sos_checks();
     test_digital_blocks();
     test_static_init();
+    test_null();
+    test_macros();
+    test_unstable();
+    test_flush();
+    test_checked();
     for (i = 1; i < argc; ++i) {
         test_vector(argv[i]);
     }

@@ -52,7 +52,7 @@ from inputshaping.sensitivity import (
     sensitivity_surface,
 )
 from inputshaping.shaper import DigitalShaper, Shaper, convolve, discretize
-from inputshaping.stream import StreamShaper
+from inputshaping.stream import StreamShaper, StreamStatus
 from inputshaping.systems import MultiMode, SecondOrder, residual_amplitude
 
 __all__ = [
@@ -79,6 +79,7 @@ __all__ = [
     "SosShaper",
     "StepCosts",
     "StreamShaper",
+    "StreamStatus",
     "UnstableFilterError",
     "UnstableFilterWarning",
     "cheby2_bandstop",

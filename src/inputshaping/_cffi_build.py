@@ -17,7 +17,8 @@ import cffi
 CDEF = """
 typedef enum {
     ISHAPE_OK = 0, ISHAPE_ERR_NULL = -1, ISHAPE_ERR_COUNT = -2, ISHAPE_ERR_DELAYS = -3,
-    ISHAPE_ERR_NONFINITE = -4, ISHAPE_ERR_BUFFER = -5, ISHAPE_ERR_A0 = -6, ISHAPE_ERR_STEADY = -7
+    ISHAPE_ERR_NONFINITE = -4, ISHAPE_ERR_BUFFER = -5, ISHAPE_ERR_A0 = -6, ISHAPE_ERR_STEADY = -7,
+    ISHAPE_ERR_UNSTABLE = -8, ISHAPE_ERR_OVERFLOW = -9
 } ishape_status;
 #define ISHAPE_MAX_TAPS ...
 #define ISHAPE_MAX_SECTIONS ...
@@ -38,17 +39,29 @@ double ishape_digital_step_f64(ishape_digital_f64 *s, double x);
 float ishape_digital_step_f32(ishape_digital_f32 *s, float x);
 void ishape_digital_process_f64(ishape_digital_f64 *s, const double *x, double *y, size_t n);
 void ishape_digital_process_f32(ishape_digital_f32 *s, const float *x, float *y, size_t n);
+ishape_status ishape_digital_process_checked_f64(ishape_digital_f64 *s, const double *x,
+    double *y, size_t n);
+ishape_status ishape_digital_process_checked_f32(ishape_digital_f32 *s, const float *x,
+    float *y, size_t n);
 
 ishape_status ishape_sos_init_f64(ishape_sos_f64 *s, const double *sos, uint32_t n_sections,
     double *state);
 ishape_status ishape_sos_init_f32(ishape_sos_f32 *s, const float *sos, uint32_t n_sections,
     float *state);
+ishape_status ishape_sos_init_unstable_f64(ishape_sos_f64 *s, const double *sos,
+    uint32_t n_sections, double *state);
+ishape_status ishape_sos_init_unstable_f32(ishape_sos_f32 *s, const float *sos,
+    uint32_t n_sections, float *state);
 ishape_status ishape_sos_reset_f64(ishape_sos_f64 *s, double x0);
 ishape_status ishape_sos_reset_f32(ishape_sos_f32 *s, float x0);
 double ishape_sos_step_f64(ishape_sos_f64 *s, double x);
 float ishape_sos_step_f32(ishape_sos_f32 *s, float x);
 void ishape_sos_process_f64(ishape_sos_f64 *s, const double *x, double *y, size_t n);
 void ishape_sos_process_f32(ishape_sos_f32 *s, const float *x, float *y, size_t n);
+ishape_status ishape_sos_process_checked_f64(ishape_sos_f64 *s, const double *x, double *y,
+    size_t n);
+ishape_status ishape_sos_process_checked_f32(ishape_sos_f32 *s, const float *x, float *y,
+    size_t n);
 
 void ishape_crane_kinematic(double *out, const double *vel, const double *y0, size_t n,
     size_t nb, double fs, unsigned substeps, int linear, int hoisting, const double *g,

@@ -1,8 +1,11 @@
 """Export a shaper for firmware: a C header for the ishape library, a RepRapFirmware command, JSON.
 
 * ``"c-header"``: the digital shaper (an impulse shaper is discretized at `fs`) or the SOS
-  coefficients as initializer macros, in float64 and float32 hex literals that are exact, with
-  the sizes the ishape C library needs (see ``c/include/ishape.h``).
+  coefficients as initializer macros, in float64 and float32 decimal literals with 17
+  significant digits (round-trip exact, and valid C89/C99/C++98 and later), with the sizes the
+  ishape C library needs (see ``c/include/ishape.h``). An impulse shaper discretized with the
+  split method has up to two taps per impulse (each impulse between two samples is split onto
+  both), so a 16-impulse shaper with its first impulse at t = 0 becomes 31 taps.
 * ``"rrf"``: ``M593 P"custom" H... T...`` for RepRapFirmware 3.4+, whose custom shaper takes
   at most five impulses: H lists the cumulative amplitudes of every impulse but the last, T the
   intervals between successive impulses in seconds.
@@ -68,21 +71,25 @@ def _initializer(values: list[str], per_line: int = 4) -> str:
     return "{ \\\n    " + ", \\\n    ".join(rows) + " \\\n}"
 
 
-def _hex(value: float) -> str:
-    """A C99 hexadecimal float literal, exact, without trailing zeros (0x1.8p-1)."""
-    mantissa, exponent = float(value).hex().split("p")
-    return mantissa.rstrip("0").rstrip(".") + "p" + exponent
+def _decimal(value: float) -> str:
+    """A C decimal floating literal with 17 significant digits: round-trip exact in float64.
+
+    Decimal, not hexadecimal: C++ before C++17 has no hex float literals.
+    """
+    text = f"{float(value):.17g}"
+    return text if any(ch in text for ch in ".e") else text + ".0"
 
 
-def _hex64(values: Any) -> list[str]:
-    return [_hex(v) for v in np.asarray(values, dtype=np.float64)]
+def _literals64(values: Any) -> list[str]:
+    return [_decimal(v) for v in np.asarray(values, dtype=np.float64)]
 
 
-def _hex32(values: Any) -> list[str]:
+def _literals32(values: Any) -> list[str]:
     single = np.asarray(values, dtype=np.float64)
     if np.any(np.abs(single) > np.finfo(np.float32).max):
         raise check.ParameterError("a coefficient does not fit in float32")
-    return [_hex(v) + "f" for v in single.astype(np.float32)]
+    # 17 digits of the float32 value itself: the compiler's rounding to float gives it back
+    return [_decimal(v) + "f" for v in single.astype(np.float32)]
 
 
 def c_header(shaper: Any, fs: float | None = None, name: str | None = None, *,
@@ -128,13 +135,17 @@ def c_header(shaper: Any, fs: float | None = None, name: str | None = None, *,
         body = [f"#define {macro}_FS_HZ {float(shaper.fs)!r}",
                 f"#define {macro}_N_SECTIONS {n}u",
                 f"#define {macro}_STATE_LEN {2 * n}u",
-                f"#define {macro}_SOS_F64 {_initializer(_hex64(sos.ravel()), 6)}",
-                f"#define {macro}_SOS_F32 {_initializer(_hex32(sos.ravel()), 6)}"]
+                f"#define {macro}_SOS_F64 {_initializer(_literals64(sos.ravel()), 6)}",
+                f"#define {macro}_SOS_F32 {_initializer(_literals32(sos.ravel()), 6)}"]
     else:
         d = _digital(shaper, fs, max_delay)
         about = (f" * Digital impulse shaper: {d.n_impulses} taps at fs = {d.fs:g} Hz, longest "
                  f"delay {d.max_delay} samples\n * ({d.duration:.6g} s), gains summing to "
                  f"{d.dc_gain:.17g}.")
+        if isinstance(shaper, Shaper):
+            about += (f"\n * From {shaper.n_impulses} impulses, discretized with the split "
+                      "method: an impulse between two\n * samples becomes two taps (one on "
+                      "each), so n impulses give up to 2n taps.")
         usage = (f" *   static const uint32_t delays[{macro}_N_TAPS] = {macro}_DELAYS;\n"
                  f" *   static const double gains[{macro}_N_TAPS] = {macro}_GAINS_F64;\n"
                  f" *   static double buffer[{macro}_BUFFER_LEN];\n"
@@ -148,11 +159,12 @@ def c_header(shaper: Any, fs: float | None = None, name: str | None = None, *,
                 f"{macro}_MAX_DELAY + 1u is the minimum */",
                 f"#define {macro}_BUFFER_LEN ({macro}_MAX_DELAY + {_BLOCK}u)",
                 f"#define {macro}_DELAYS {_initializer([f'{int(v)}u' for v in d.delays], 8)}",
-                f"#define {macro}_GAINS_F64 {_initializer(_hex64(d.gains))}",
-                f"#define {macro}_GAINS_F32 {_initializer(_hex32(d.gains))}"]
+                f"#define {macro}_GAINS_F64 {_initializer(_literals64(d.gains))}",
+                f"#define {macro}_GAINS_F32 {_initializer(_literals32(d.gains))}"]
     label = shaper.name or "shaper"
     head = (f"/*\n * {label} for the ishape C library, written by `inputshaping export`.\n"
-            f"{about}\n * The float literals are hexadecimal: exact in their precision.\n *\n"
+            f"{about}\n * The float literals are decimal with 17 significant digits: exact in "
+            "their precision.\n *\n"
             f" * Usage (float32: the _F32 macros and the _f32 functions):\n"
             f" *   #include \"ishape.h\"\n{usage}\n */")
     return "\n".join([head, f"#ifndef {guard}", f"#define {guard}", "", *body, "",

@@ -22,8 +22,8 @@ __all__ = ["DigitalShaper", "Shaper", "convolve", "discretize"]
 # Impulses closer than this (relative to the duration, and at least 1e-15 s) are one impulse.
 _MERGE_RTOL = 1e-12
 # Longest delay a digital shaper may have, in samples (the C library's ring buffer is indexed
-# with 32-bit integers).
-_MAX_DELAY = 2**31 - 1
+# with 32-bit integers and caps delays at ISHAPE_MAX_DELAY = 2**31 - 2: one limit for both).
+_MAX_DELAY = 2**31 - 2
 # Most impulses a convolution may produce (after merging coincident times).
 _MAX_IMPULSES = 100_000
 

@@ -16,10 +16,27 @@ Backends:
 
 ``dtype="float32"`` runs the single-precision variants (coefficients and samples rounded to
 float32, arithmetic in float32), the precision of many motion controllers.
+
+Both backends share three rules of the C library (``c/include/ishape.h``):
+
+* **Subnormal flush.** After every sample, a section whose state ``(z0, z1)`` is not zero but
+  has both entries below the smallest normal number of the dtype in magnitude (2.2e-308 in
+  float64, 1.2e-38 in float32) gets the state ``(+0, +0)``. Without it, silence after any input
+  leaves the state cycling near the smallest subnormal forever, 15-75x slower. Results equal
+  ``scipy.signal.sosfilt`` until a state falls that low.
+* **Stability.** A section with a pole on or outside the unit circle (``|a2| >= 1`` or
+  ``|a1| >= 1 + a2``, on the coefficients in the dtype) is refused unless
+  ``allow_unstable=True``.
+* **Non-finite values.** :meth:`StreamShaper.process` refuses non-finite input with a
+  :class:`ParameterError` before touching the state. Once the state has overflowed (finite input
+  into an unstable filter), every later output is non-finite until :meth:`StreamShaper.reset`.
+  :meth:`StreamShaper.process_checked` reports both through a :class:`StreamStatus`, as the C
+  library's ``process_checked`` does for firmware.
 """
 
 from __future__ import annotations
 
+import enum
 import functools
 import warnings
 from typing import Any
@@ -31,7 +48,7 @@ from scipy import signal
 from inputshaping import _validation as check
 from inputshaping.shaper import DigitalShaper, Shaper, discretize
 
-__all__ = ["BackendWarning", "StreamShaper", "c_backend_available"]
+__all__ = ["BackendWarning", "StreamShaper", "StreamStatus", "c_backend_available"]
 
 BACKENDS = ("auto", "python", "c")
 DTYPES = ("float64", "float32")
@@ -43,7 +60,25 @@ _STATUS = {
     -3: "delays not strictly increasing or too long", -4: "a non-finite value",
     -5: "a buffer too small", -6: "a section with a0 != 1",
     -7: "a section with a pole at z = 1 (no steady state for x0 != 0)",
+    -8: "a section with a pole on or outside the unit circle (pass allow_unstable=True)",
 }
+# Samples per sosfilt call after a subnormal flush: the segments double while no flush happens,
+# so a flush costs O(this) work, not a refilter of the whole block.
+_FLUSH_SEGMENT = 1024
+
+
+class StreamStatus(enum.IntEnum):
+    """What :meth:`StreamShaper.process_checked` found: the C library's status codes.
+
+    ``OK`` (0): every input, output and state value is finite. ``NONFINITE`` (-4): the block
+    holds a NaN or infinite sample (or one beyond float32's range with ``dtype="float32"``);
+    nothing was done, state and output unchanged. ``OVERFLOW`` (-9): the block was shaped, but an
+    output or the state overflowed; call :meth:`StreamShaper.reset` before going on.
+    """
+
+    OK = 0
+    NONFINITE = -4
+    OVERFLOW = -9
 
 
 class BackendWarning(UserWarning):
@@ -114,6 +149,45 @@ def _steady_state(sos: NDArray[Any], x0: Any) -> NDArray[Any]:
     return zi
 
 
+def _unstable_sections(sos: NDArray[Any]) -> NDArray[np.intp]:
+    """Sections failing the C library's Jury test |a2| < 1, |a1| < 1 + a2 (in sos's dtype)."""
+    a1, a2 = sos[:, 4], sos[:, 5]
+    stable = (np.abs(a2) < 1) & (np.abs(a1) < sos.dtype.type(1) + a2)
+    return np.flatnonzero(~stable)
+
+
+def _section_flushed(c: NDArray[Any], x: NDArray[Any], z: NDArray[Any]) -> NDArray[Any]:
+    """One DF2T section over x from state z (updated in place), with the C library's flush.
+
+    sosfilt runs the section; the state after each sample is rebuilt from its input and output
+    with the same operations as the C code, and at the first sample where the flush rule fires
+    the state is zeroed and sosfilt restarts there. Between flushes this is sosfilt, bit for bit.
+    """
+    tiny = np.finfo(x.dtype).tiny
+    b1, b2, a1, a2 = c[1], c[2], c[4], c[5]
+    y = np.empty_like(x)
+    start, seg = 0, x.size
+    with np.errstate(all="ignore"):                         # IEEE results, as the C library
+        while start < x.size:
+            xs = x[start:start + seg]
+            ys, zf = signal.sosfilt(c[None, :], xs, zi=z[None, :])
+            z1 = b2 * xs - a2 * ys
+            z0 = b1 * xs - a1 * ys + np.concatenate(([z[1]], z1[:-1]))
+            fire = (np.abs(z0) < tiny) & (np.abs(z1) < tiny) & ((z0 != 0) | (z1 != 0))
+            if not fire.any():
+                y[start:start + xs.size] = ys
+                z[:] = zf[0]
+                start += xs.size
+                seg *= 2
+                continue
+            k = int(np.argmax(fire))
+            y[start:start + k + 1] = ys[:k + 1]
+            z[:] = 0
+            start += k + 1
+            seg = _FLUSH_SEGMENT
+    return y
+
+
 class _PythonDigital:
     def __init__(self, delays: NDArray[np.int64], gains: NDArray[Any]) -> None:
         self._delays = delays
@@ -133,6 +207,10 @@ class _PythonDigital:
         self._history = buf[n:].copy()
         return y
 
+    def state_finite(self) -> bool:
+        # the history holds only inputs, which process_checked has found finite
+        return True
+
 
 class _PythonSos:
     def __init__(self, sos: NDArray[Any]) -> None:
@@ -143,15 +221,22 @@ class _PythonSos:
         self._zi = _steady_state(self._sos, x0)
 
     def process(self, x: NDArray[Any]) -> NDArray[Any]:
-        y, self._zi = signal.sosfilt(self._sos, x, zi=self._zi)
+        zi = self._zi.copy()
+        y = x
+        for c, z in zip(self._sos, zi, strict=True):
+            y = _section_flushed(c, y, z)
+        self._zi = zi
         return y
+
+    def state_finite(self) -> bool:
+        return bool(np.all(np.isfinite(self._zi)))
 
 
 class _CFilter:
     """One instance of the C library; owns the coefficient and state memory it points to."""
 
     def __init__(self, kind: str, dtype: str, coefficients: tuple[NDArray[Any], ...],
-                 state_len: int) -> None:
+                 state_len: int, *, allow_unstable: bool = False) -> None:
         module = _c_module()[0]
         self._ffi, lib = module.ffi, module.lib
         suffix = _SUFFIX[dtype]
@@ -162,7 +247,9 @@ class _CFilter:
         self._step = getattr(lib, f"ishape_{kind}_step_{suffix}")
         self._process = getattr(lib, f"ishape_{kind}_process_{suffix}")
         self._reset = getattr(lib, f"ishape_{kind}_reset_{suffix}")
-        init = getattr(lib, f"ishape_{kind}_init_{suffix}")
+        self._checked = getattr(lib, f"ishape_{kind}_process_checked_{suffix}")
+        unstable = "_unstable" if allow_unstable else ""
+        init = getattr(lib, f"ishape_{kind}_init{unstable}_{suffix}")
         buffers = [self._ffi.from_buffer("uint32_t[]" if c.dtype == np.uint32
                                          else f"{self._ctype}[]", c) for c in coefficients]
         state = self._ffi.from_buffer(f"{self._ctype}[]", self._state)
@@ -189,6 +276,10 @@ class _CFilter:
         self._process(self._s, self._ffi.from_buffer(f"{self._ctype}[]", x),
                       self._ffi.from_buffer(f"{self._ctype}[]", y), x.size)
         return y
+
+    def process_checked(self, x: NDArray[Any], out: NDArray[Any]) -> int:
+        return int(self._checked(self._s, self._ffi.from_buffer(f"{self._ctype}[]", x),
+                                 self._ffi.from_buffer(f"{self._ctype}[]", out), x.size))
 
 
 def _as_filter(shaper: Any, fs: float | None, method: str) -> DigitalShaper | Any:
@@ -227,6 +318,9 @@ class StreamShaper:
     block : int, optional
         C backend, digital shaper: samples per pass of ``process`` (the ring buffer holds
         ``max_delay + block`` samples), 1 <= block <= 65536.
+    allow_unstable : bool, optional
+        Run an SOS cascade with a section whose poles are on or outside the unit circle
+        (refused by default, as by the C library's init; see the module notes).
 
     Examples
     --------
@@ -239,7 +333,8 @@ class StreamShaper:
     """
 
     def __init__(self, shaper: Any, fs: float | None = None, backend: str = "auto", *,
-                 dtype: str = "float64", method: str = "split", block: int = 256) -> None:
+                 dtype: str = "float64", method: str = "split", block: int = 256,
+                 allow_unstable: bool = False) -> None:
         backend = check.choice("backend", backend, BACKENDS)
         self._dtype = np.dtype(check.choice("dtype", str(np.dtype(dtype)), DTYPES))
         block = check.integer("block", block, 1, 65536)
@@ -268,8 +363,15 @@ class StreamShaper:
             sos = np.array(self._filter.sos, dtype=self._dtype, order="C")
             if not np.all(np.isfinite(sos)):
                 raise check.ParameterError(f"sos must be finite in {name}")
+            bad = _unstable_sections(sos)
+            if bad.size and not allow_unstable:
+                raise check.ParameterError(
+                    f"sos section {bad[0]} has a pole on or outside the unit circle in {name} "
+                    "(|a2| < 1 and |a1| < 1 + a2 are needed); pass allow_unstable=True to run "
+                    "it anyway")
             if backend == "c":
-                self._impl = _CFilter("sos", name, (sos,), 2 * sos.shape[0])
+                self._impl = _CFilter("sos", name, (sos,), 2 * sos.shape[0],
+                                      allow_unstable=bool(allow_unstable))
             else:
                 self._impl = _PythonSos(sos)
 
@@ -314,6 +416,17 @@ class StreamShaper:
             return self._impl.step(value)
         return float(self._impl.process(np.array([value], dtype=self._dtype))[0])
 
+    def _check_out(self, out: Any, samples: NDArray[Any]) -> None:
+        if not (isinstance(out, np.ndarray) and out.dtype == self._dtype
+                and out.shape == samples.shape and out.flags.c_contiguous
+                and out.flags.writeable):
+            raise check.ParameterError(
+                f"out must be a writable contiguous {self._dtype} array of shape "
+                f"{samples.shape}")
+        if (np.may_share_memory(out, samples) and samples.size
+                and out.ctypes.data != samples.ctypes.data):
+            raise check.ParameterError("out must be x itself or not overlap it")
+
     def process(self, x: ArrayLike, out: NDArray[Any] | None = None) -> NDArray[Any]:
         """Shape a block of samples; returns an array of the same length in :attr:`dtype`.
 
@@ -335,15 +448,7 @@ class StreamShaper:
         """
         samples = _samples(x, self._dtype)
         if out is not None:
-            if not (isinstance(out, np.ndarray) and out.dtype == self._dtype
-                    and out.shape == samples.shape and out.flags.c_contiguous
-                    and out.flags.writeable):
-                raise check.ParameterError(
-                    f"out must be a writable contiguous {self._dtype} array of shape "
-                    f"{samples.shape}")
-            if (np.may_share_memory(out, samples) and samples.size
-                    and out.ctypes.data != samples.ctypes.data):
-                raise check.ParameterError("out must be x itself or not overlap it")
+            self._check_out(out, samples)
         if samples.size == 0:
             return samples if out is None else out
         if self._backend == "c":
@@ -353,3 +458,49 @@ class StreamShaper:
             return y
         out[...] = y
         return out
+
+    def process_checked(self, x: ArrayLike, out: NDArray[Any]) -> StreamStatus:
+        """Shape a block into `out` and report non-finite values, as firmware would.
+
+        Unlike :meth:`process`, a NaN or infinite sample is no error: the block is refused as a
+        whole (state and `out` unchanged) and the status says so, so the caller can hold its
+        last output or reset. The C backend calls the library's ``process_checked``.
+
+        Parameters
+        ----------
+        x : array_like
+            1-D block of samples.
+        out : numpy.ndarray
+            A writable C-contiguous 1-D array of :attr:`dtype` and the length of `x`; it may be
+            `x` itself (in place).
+
+        Returns
+        -------
+        StreamStatus
+            ``OK``, ``NONFINITE`` (nothing done) or ``OVERFLOW`` (done; an output or the state
+            is not finite: :meth:`reset` before going on).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> import inputshaping as ish
+        >>> s = ish.StreamShaper(ish.zv(4.0), fs=1000.0, backend="python")
+        >>> y = np.zeros(3)
+        >>> s.process_checked(np.array([1.0, np.nan, 1.0]), y).name
+        'NONFINITE'
+        """
+        a = np.asarray(x)
+        if a.ndim != 1:
+            raise check.ParameterError(f"x must be 1-dimensional, got shape {a.shape}")
+        with np.errstate(over="ignore", invalid="ignore"):   # out of float32 range: inf
+            samples = np.ascontiguousarray(a, dtype=self._dtype)
+        self._check_out(out, samples)
+        if self._backend == "c":
+            return StreamStatus(self._impl.process_checked(samples, out))
+        if not np.all(np.isfinite(samples)):
+            return StreamStatus.NONFINITE
+        if samples.size:
+            out[...] = self._impl.process(samples)
+        if not (np.all(np.isfinite(out)) and self._impl.state_finite()):
+            return StreamStatus.OVERFLOW
+        return StreamStatus.OK
