@@ -4,6 +4,8 @@ cmake_minimum_required(VERSION 3.15)
 project(inputshaping LANGUAGES C)
 
 set(ISHAPE_TESTS OFF CACHE BOOL "Build the ishape C tests")
+# the C library's own install() rules (lib/, include/ of a prefix) do not belong in a wheel
+set(ISHAPE_INSTALL OFF)
 add_subdirectory(c)
 
 if(SKBUILD)
@@ -28,4 +30,9 @@ if(SKBUILD)
       "-std=c99;-O3;-ffp-contract=off;-Wall;-Wextra;-pedantic;-Wshadow;-Wconversion")
   endif()
   install(TARGETS _ishape_c LIBRARY DESTINATION inputshaping)
+  # the C library's header and sources ship inside the package, for firmware builds:
+  # inputshaping.c_include() and inputshaping.c_sources() find them there
+  install(FILES c/include/ishape.h DESTINATION inputshaping/c/include)
+  file(GLOB _ishape_sources "${CMAKE_CURRENT_SOURCE_DIR}/c/src/*.c")
+  install(FILES ${_ishape_sources} DESTINATION inputshaping/c/src)
 endif()

@@ -3,6 +3,8 @@
 #   ISHAPE_TESTS     build the C tests and register them with CTest (default ON at top level)
 #   ISHAPE_FUZZ      build the libFuzzer harness (clang only)
 #   ISHAPE_SANITIZE  build everything with AddressSanitizer and UndefinedBehaviorSanitizer
+#   ISHAPE_INSTALL   install() rules (default ON at top level): the static library, ishape.h, a
+#                    CMake package (find_package(ishape) -> target ishape::ishape) and ishape.pc
 #   ISHAPE_VECTORS_DIR  folder of the shared test vectors (*.txt) the C tests check
 cmake_minimum_required(VERSION 3.15)
 project(ishape VERSION 0.1.0 LANGUAGES C)
@@ -15,14 +17,18 @@ endif()
 option(ISHAPE_TESTS "Build the ishape C tests" ${_ishape_top})
 option(ISHAPE_FUZZ "Build the libFuzzer harness (clang)" OFF)
 option(ISHAPE_SANITIZE "Build with ASan and UBSan" OFF)
+option(ISHAPE_INSTALL "Install the library, header, CMake package and pkg-config file"
+       ${_ishape_top})
 set(ISHAPE_VECTORS_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../tests/vectors"
     CACHE PATH "Folder of the shared test vectors")
 
+include(GNUInstallDirs)
 add_library(ishape STATIC
   src/digital_f64.c src/digital_f32.c src/sos_f64.c src/sos_f32.c)
+add_library(ishape::ishape ALIAS ishape)
 target_include_directories(ishape PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
-  $<INSTALL_INTERFACE:include>)
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 set_target_properties(ishape PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF
                                         POSITION_INDEPENDENT_CODE ON)
 if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
@@ -67,4 +73,26 @@ if(ISHAPE_FUZZ)
   target_link_options(fuzz_ishape PRIVATE -fsanitize=fuzzer,address,undefined)
   target_compile_options(ishape PRIVATE -fsanitize=fuzzer-no-link,address,undefined
                                        -fno-sanitize-recover=all)
+endif()
+
+if(ISHAPE_INSTALL)
+  include(CMakePackageConfigHelpers)
+  set(_cmake_dir "${CMAKE_INSTALL_LIBDIR}/cmake/ishape")
+  install(TARGETS ishape EXPORT ishapeTargets
+          ARCHIVE DESTINATION "${CMAKE_INSTALL_LIBDIR}"
+          INCLUDES DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}")
+  install(FILES include/ishape.h DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}")
+  install(EXPORT ishapeTargets NAMESPACE ishape:: DESTINATION "${_cmake_dir}")
+  configure_package_config_file(cmake/ishapeConfig.cmake.in
+    "${CMAKE_CURRENT_BINARY_DIR}/ishapeConfig.cmake" INSTALL_DESTINATION "${_cmake_dir}")
+  write_basic_package_version_file("${CMAKE_CURRENT_BINARY_DIR}/ishapeConfigVersion.cmake"
+    COMPATIBILITY SameMinorVersion)
+  install(FILES "${CMAKE_CURRENT_BINARY_DIR}/ishapeConfig.cmake"
+                "${CMAKE_CURRENT_BINARY_DIR}/ishapeConfigVersion.cmake"
+          DESTINATION "${_cmake_dir}")
+  # relative to the .pc file, so `cmake --install --prefix` anywhere gives a working file
+  file(RELATIVE_PATH ISHAPE_PC_UP "/r/${CMAKE_INSTALL_LIBDIR}/pkgconfig" "/r")
+  configure_file(cmake/ishape.pc.in "${CMAKE_CURRENT_BINARY_DIR}/ishape.pc" @ONLY)
+  install(FILES "${CMAKE_CURRENT_BINARY_DIR}/ishape.pc"
+          DESTINATION "${CMAKE_INSTALL_LIBDIR}/pkgconfig")
 endif()

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import json
+import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -10,6 +14,8 @@ from scipy import signal
 
 import inputshaping as ish
 from inputshaping.stream import StreamShaper, _steady_state
+
+ROOT = Path(__file__).resolve().parents[1]
 
 VECTORS = sorted((Path(__file__).parent / "vectors").glob("*.txt"))
 
@@ -136,3 +142,31 @@ def test_sos_vectors_agree_with_sosfilt_started_from_sosfilt_zi(name):
     scale = np.max(np.abs(y))
     # only the initial state differs (solved by scipy vs our recursion): rounding level
     assert np.max(np.abs(y - vector["output64"])) <= 1e-13 * scale
+
+
+# ---------------------------------------------------------------- the C files in the package
+
+def test_c_files_are_found_and_build_with_the_documented_one_liner(tmp_path):
+    include, sources = Path(ish.c_include()), [Path(p) for p in ish.c_sources()]
+    assert (include / "ishape.h").is_file()
+    assert [p.name for p in sources] == ["digital_f32.c", "digital_f64.c", "sos_f32.c",
+                                         "sos_f64.c"]
+    assert (include / "ishape.h").read_bytes() == (ROOT / "c/include/ishape.h").read_bytes()
+    cc = shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
+    assert cc, "a C compiler is needed to build the package and for this test"
+    exe = tmp_path / "consumer"
+    # the README's one-line build, with the paths the CLI prints
+    cli = [sys.executable, "-m", "inputshaping.cli", "c-path"]
+    inc = subprocess.run([*cli, "--include"], check=True, capture_output=True,
+                         text=True).stdout.strip()
+    src = subprocess.run([*cli, "--sources"], check=True, capture_output=True,
+                         text=True).stdout.split()
+    assert inc == str(include)
+    assert src == [str(p) for p in sources]
+    subprocess.run([cc, "-std=c99", "-O2", "-ffp-contract=off", f"-I{inc}",
+                    str(ROOT / "c/tests/consumer/main.c"), *src, "-o", str(exe)], check=True)
+    run = subprocess.run([str(exe)], check=True, capture_output=True, text=True)
+    assert run.stdout.strip() == "consumer: ishape works"
+    as_json = json.loads(subprocess.run([*cli, "--json"], check=True, capture_output=True,
+                                        text=True).stdout)
+    assert as_json == {"include": inc, "sources": src}

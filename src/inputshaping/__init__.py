@@ -7,6 +7,7 @@ True
 """
 
 from inputshaping._validation import DesignError, ParameterError
+from inputshaping.clib import c_include, c_sources
 from inputshaping.commands import (
     ShapedMove,
     move_distance,
@@ -82,6 +83,8 @@ __all__ = [
     "StreamStatus",
     "UnstableFilterError",
     "UnstableFilterWarning",
+    "c_include",
+    "c_sources",
     "cheby2_bandstop",
     "convolve",
     "cv",

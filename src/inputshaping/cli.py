@@ -378,6 +378,28 @@ def _cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
+def _c_path_arguments(p: argparse.ArgumentParser) -> None:
+    what = p.add_mutually_exclusive_group()
+    what.add_argument("--include", action="store_true",
+                      help="the folder of ishape.h, for -I (the default)")
+    what.add_argument("--sources", action="store_true",
+                      help="the C sources, space-separated, to compile with a program")
+    what.add_argument("--json", action="store_true", help="both, as JSON")
+    p.set_defaults(func=_cmd_c_path)
+
+
+def _cmd_c_path(args: argparse.Namespace) -> int:
+    from inputshaping.clib import c_include, c_sources
+
+    if args.json:
+        print(json.dumps({"include": c_include(), "sources": c_sources()}))
+    elif args.sources:
+        print(" ".join(c_sources()))
+    else:
+        print(c_include())
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``inputshaping`` command."""
     parser = _Parser(prog="inputshaping", description="Design, check and deploy input shapers.")
@@ -413,6 +435,9 @@ def build_parser() -> argparse.ArgumentParser:
     _export_arguments(verbs.add_parser("export", help="export a shaper for firmware"))
 
     _crane_arguments(verbs.add_parser("crane", help="simulate one crane move"))
+
+    _c_path_arguments(verbs.add_parser(
+        "c-path", help="where the ishape C library's header and sources are installed"))
 
     from inputshaping import reproduce
 

@@ -74,6 +74,13 @@ class StreamStatus(enum.IntEnum):
     holds a NaN or infinite sample (or one beyond float32's range with ``dtype="float32"``);
     nothing was done, state and output unchanged. ``OVERFLOW`` (-9): the block was shaped, but an
     output or the state overflowed; call :meth:`StreamShaper.reset` before going on.
+
+    Parameters
+    ----------
+    value : int
+        A status code, as the C library returns it: ``StreamStatus(-4)`` is ``NONFINITE``.
+    names, module, qualname, type, start, boundary
+        :class:`enum.Enum`'s functional API, not used here.
     """
 
     OK = 0
