@@ -6,6 +6,7 @@ STAMP := $(VENV)/.installed
 
 .PHONY: demo test test-python lint bench clean browser screenshot
 .PHONY: test-c test-c-release test-c-sanitize fuzz vectors-check vectors c-tools
+.PHONY: test-c-drift test-c-install test-c-header test-c-arm arm-tools
 
 # the C library and its cffi binding are built by pip (scikit-build-core): rebuild on a change
 C_SOURCES := $(wildcard c/include/*.h c/src/*.c src/inputshaping/_kernels/*.[ch]) CMakeLists.txt src/inputshaping/_cffi_build.py
@@ -31,8 +32,73 @@ test-python: $(STAMP)
 test: lint browser test-python test-c
 
 # The C library on its own: gcc release build + CTest, clang ASan+UBSan build + CTest, a bounded
-# libFuzzer run, and the shared test vectors regenerated and compared with the checked-in ones.
-test-c: test-c-release test-c-sanitize fuzz vectors-check
+# libFuzzer run, the shared test vectors regenerated and compared with the checked-in ones, the
+# float32/float64 copies diffed up to types, an install consumed by find_package and pkg-config,
+# exported headers compiled as C99 and C++11, and a Cortex-M4F cross-build.
+test-c: test-c-drift test-c-release test-c-sanitize fuzz vectors-check test-c-install \
+	test-c-header test-c-arm
+
+test-c-drift:
+	sh c/tools/check_drift.sh
+
+# install to a fresh prefix, then build c/tests/consumer with find_package(ishape) and with
+# pkg-config, and run both
+C_INSTALL := $(abspath $(BUILD))/c-install
+test-c-install: c-tools
+	rm -rf $(C_INSTALL)
+	cmake -G "Unix Makefiles" -S c -B $(C_INSTALL)/build -DCMAKE_BUILD_TYPE=Release \
+		-DISHAPE_TESTS=OFF -DCMAKE_INSTALL_LIBDIR=lib >/dev/null
+	cmake --build $(C_INSTALL)/build -- -s --no-print-directory
+	cmake --install $(C_INSTALL)/build --prefix $(C_INSTALL)/prefix >/dev/null
+	cmake -G "Unix Makefiles" -S c/tests/consumer -B $(C_INSTALL)/consumer \
+		-DCMAKE_PREFIX_PATH=$(C_INSTALL)/prefix >/dev/null
+	cmake --build $(C_INSTALL)/consumer -- -s --no-print-directory
+	$(C_INSTALL)/consumer/consumer
+	cc -std=c99 -Wall -Wextra -pedantic -Werror c/tests/consumer/main.c \
+		$$(PKG_CONFIG_PATH=$(C_INSTALL)/prefix/lib/pkgconfig pkg-config --cflags --libs ishape) \
+		-o $(C_INSTALL)/consumer-pkgconfig
+	$(C_INSTALL)/consumer-pkgconfig
+
+# headers written by `inputshaping export` (a 31-tap CV digital shaper, a Chebyshev II SOS),
+# used by one program compiled as C99 and as C++11 (no hex floats: C++ before 17 rejects them)
+C_HEADER := $(BUILD)/c-header
+test-c-header: $(STAMP) c-tools
+	rm -rf $(C_HEADER) && mkdir -p $(C_HEADER)
+	$(VENV)/bin/inputshaping design cv --frequency 4 --damping 0.03 --humps 3 -o $(C_HEADER)/cv.json >/dev/null
+	$(VENV)/bin/inputshaping export $(C_HEADER)/cv.json --format c-header --fs 1000 --name dg \
+		-o $(C_HEADER)/dg.h >/dev/null
+	$(PY) -c "import inputshaping as ish, inputshaping.export as e; print(e.c_header(ish.cheby2_bandstop(4, 20.0, \
+		(0.38, 4.2), fs=100.0), name='so'), end='')" >$(C_HEADER)/so.h
+	gcc -std=c99 -pedantic -Wall -Wextra -Werror -ffp-contract=off -Ic/include -I$(C_HEADER) \
+		c/tests/header_consumer.c c/src/*.c -o $(C_HEADER)/consumer-c99
+	$(C_HEADER)/consumer-c99
+	for f in c/src/*.c; do gcc -std=c99 -O2 -ffp-contract=off -Ic/include -c $$f \
+		-o $(C_HEADER)/$$(basename $$f .c).o || exit 1; done
+	g++ -std=c++11 -pedantic -Wall -Wextra -Werror -Ic/include -I$(C_HEADER) -x c++ \
+		c/tests/header_consumer.c -x none $(C_HEADER)/*.o -o $(C_HEADER)/consumer-cxx11
+	$(C_HEADER)/consumer-cxx11
+
+# Cortex-M4F cross-build with Debian's gcc-arm-none-eabi: any warning fails, so does a
+# double-precision helper (__aeabi_d*) in a float32 object; prints the code size of each file
+ARM_FLAGS := -std=c99 -mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16 -O2 -Wall \
+	-Wextra -pedantic -Wconversion -Wdouble-promotion -Werror
+test-c-arm: arm-tools
+	@mkdir -p $(BUILD)/c-arm
+	@for f in c/src/*.c; do o=$(BUILD)/c-arm/$$(basename $$f .c).o; \
+		arm-none-eabi-gcc $(ARM_FLAGS) -Ic/include -c $$f -o $$o || exit 1; done
+	@for o in $(BUILD)/c-arm/*_f32.o; do \
+		if arm-none-eabi-nm -u $$o | grep '__aeabi_d'; then \
+			echo "$$o needs double-precision helpers (above)" >&2; exit 1; fi; done
+	@echo "Cortex-M4F (-O2 -mfpu=fpv4-sp-d16), code size per file; no __aeabi_d* in the _f32 objects:"
+	@arm-none-eabi-size $(BUILD)/c-arm/*.o
+
+arm-tools:
+	@if command -v arm-none-eabi-gcc >/dev/null && echo '#include <math.h>' | \
+		arm-none-eabi-gcc -x c -fsyntax-only - 2>/dev/null; then :; \
+	elif [ "$$(id -u)" = 0 ]; then apt-get update -q && \
+		DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends \
+			gcc-arm-none-eabi libnewlib-arm-none-eabi; \
+	else echo "arm-none-eabi-gcc (with newlib) is missing and we are not root" >&2; exit 1; fi
 
 test-c-release: c-tools
 	CC=gcc cmake -G "Unix Makefiles" -S c -B $(BUILD)/c-release -DCMAKE_BUILD_TYPE=Release -DISHAPE_TESTS=ON >/dev/null
@@ -62,14 +128,15 @@ vectors-check: $(STAMP)
 vectors: $(STAMP)
 	$(PY) tests/vectors/generate.py
 
-# cmake, and clang with libFuzzer: installed here when missing (as root, as in CI)
+# cmake, clang with libFuzzer, g++ and pkg-config: installed here when missing (as root, as in CI)
 c-tools:
 	@mkdir -p $(BUILD)
 	@fuzzer='int LLVMFuzzerTestOneInput(const unsigned char *d, unsigned long n) { (void)d; return (int)n * 0; }'; \
-	if command -v cmake >/dev/null && echo "$$fuzzer" | clang -fsanitize=fuzzer -x c - \
+	if command -v cmake >/dev/null && command -v g++ >/dev/null && command -v pkg-config >/dev/null \
+		&& echo "$$fuzzer" | clang -fsanitize=fuzzer -x c - \
 		-o $(BUILD)/.fuzzer-check 2>/dev/null; then :; \
 	elif [ "$$(id -u)" = 0 ]; then apt-get update -q && \
-		DEBIAN_FRONTEND=noninteractive apt-get install -y -q cmake clang && \
+		DEBIAN_FRONTEND=noninteractive apt-get install -y -q cmake clang g++ pkg-config && \
 		DEBIAN_FRONTEND=noninteractive apt-get install -y -q \
 			libclang-rt-$$(clang -dumpversion | cut -d. -f1)-dev; \
 	else echo "cmake, or clang with libFuzzer, is missing and we are not root" >&2; exit 1; fi

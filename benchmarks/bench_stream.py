@@ -8,6 +8,11 @@ loop gets); without it each call allocates its output (page faults). Each time i
 five runs (the machine may be shared).
 Targets from issue 6: SOS in C at least 3x sosfilt, the 16-tap shaper at least 100 M samples/s
 on one core.
+
+Silence (issue 14): the same band-stop on zeros after an impulse has decayed. Without a flush
+the state cycles among subnormals forever (sosfilt, and both backends before the flush); with
+it (both backends now) the state is exactly zero and silence runs at the normal rate or faster.
+The baseline is sosfilt from the same subnormal state; "normal input" is the C backend on x.
 """
 
 from __future__ import annotations
@@ -92,5 +97,40 @@ def main() -> None:
           "rate, not the section count")
 
 
+def silence() -> None:
+    iir = ish.cheby2_bandstop(4, 20.0, (0.38, 4.2), fs=100.0)
+    sos = np.array(iir.sos)
+    warm = np.zeros(1_000_000)
+    warm[0] = 1.0
+    zeros = np.zeros(N)
+    zeros32 = zeros.astype(np.float32)
+    _, zi = signal.sosfilt(sos, warm, zi=np.zeros((sos.shape[0], 2)))
+    z_max = float(np.max(np.abs(zi)))
+    kind = "subnormal" if z_max < np.finfo(np.float64).tiny else "normal"
+    print(f"\nsilence after an impulse, {N / 1e6:g} M zeros; sosfilt's state after 1 M samples: "
+          f"max |z| = {z_max:.3g} ({kind})")
+    streams = {}
+    for backend, dtype in (("c", "float64"), ("c", "float32"), ("python", "float64")):
+        s = StreamShaper(iir, backend=backend, dtype=dtype)
+        s.process(warm.astype(dtype))
+        streams[backend, dtype] = s
+    y = np.empty_like(zeros)
+    x = np.cumsum(np.random.default_rng(0).standard_normal(N)) * 1e-3
+    normal = StreamShaper(iir, backend="c")
+    rows = [("C backend, out= given (float64)",
+             best(lambda: streams["c", "float64"].process(zeros, out=y))),
+            ("C backend (float32)", best(lambda: streams["c", "float32"].process(zeros32))),
+            ("python backend (float64)",
+             best(lambda: streams["python", "float64"].process(zeros), repeat=1)),
+            ("scipy.signal.sosfilt (no flush)",
+             best(lambda: signal.sosfilt(sos, zeros, zi=zi), repeat=1)),
+            ("C backend on normal input, out=", best(lambda: normal.process(x, out=y)))]
+    times = report(rows, "scipy.signal.sosfilt (no flush)")
+    ratio = times["C backend on normal input, out="] / times["C backend, out= given (float64)"]
+    print(f"  C on silence runs {ratio:.2f}x its rate on normal input "
+          f"({'no subnormal slowdown' if ratio >= 0.9 else 'SLOWER'})")
+
+
 if __name__ == "__main__":
     main()
+    silence()

@@ -1,8 +1,9 @@
 /*
  * libFuzzer harness: arbitrary parameters (counts, delays, gains, coefficients, buffer sizes,
- * x0) and arbitrary inputs for init, reset, step and process of all four filters.
- * Invalid parameters must give a status code; a valid instance must give the same bits from
- * process (in place, in blocks) as from step. Anything else aborts.
+ * x0) and arbitrary inputs for init (with and without the stability check), reset, step,
+ * process and process_checked of all four filters. Invalid parameters must give a status code;
+ * a valid instance must give the same bits from process (in place, in blocks) as from step, and
+ * process_checked a documented status. Anything else aborts.
  */
 #include <stdint.h>
 #include <stdlib.h>
@@ -140,6 +141,7 @@ static void fuzz_sos(bytes *b, int single)
     ishape_sos_f32 a32, c32;
     const uint32_t n_sections = take_u32(b, 1u) % (MAX_SECTIONS + 1u);
     const uint32_t force_a0 = take_u32(b, 1u) & 1u;
+    const uint32_t unstable = take_u32(b, 1u) & 1u;
     uint32_t k, n, block;
     double x0;
     for (k = 0u; k < 6u * n_sections; ++k) {
@@ -154,9 +156,11 @@ static void fuzz_sos(bytes *b, int single)
         x32[k] = (float)x64[k];
     }
     if (!single) {
-        ishape_status st = ishape_sos_init_f64(&a, sos64, n_sections, z64[0]);
-        if (st != ishape_sos_init_f64(&c, sos64, n_sections, z64[1]) || st > 0
-            || st < ISHAPE_ERR_STEADY) {
+        ishape_status (*init)(ishape_sos_f64 *, const double *, uint32_t, double *) =
+            unstable ? ishape_sos_init_unstable_f64 : ishape_sos_init_f64;
+        ishape_status st = init(&a, sos64, n_sections, z64[0]);
+        if (st != init(&c, sos64, n_sections, z64[1]) || st > 0 || st < ISHAPE_ERR_UNSTABLE
+            || (unstable && st == ISHAPE_ERR_UNSTABLE)) {
             abort();
         }
         if (ishape_sos_reset_f64(&a, x0) != ishape_sos_reset_f64(&c, x0)) {
@@ -171,10 +175,17 @@ static void fuzz_sos(bytes *b, int single)
                 abort();
             }
         }
+        st = ishape_sos_process_checked_f64(&a, x64, y64, n);
+        if (st != ISHAPE_OK && st != ISHAPE_ERR_NONFINITE && st != ISHAPE_ERR_OVERFLOW
+            && st != ISHAPE_ERR_COUNT) {
+            abort();
+        }
     } else {
-        ishape_status st = ishape_sos_init_f32(&a32, sos32, n_sections, z32[0]);
-        if (st != ishape_sos_init_f32(&c32, sos32, n_sections, z32[1]) || st > 0
-            || st < ISHAPE_ERR_STEADY) {
+        ishape_status (*init)(ishape_sos_f32 *, const float *, uint32_t, float *) =
+            unstable ? ishape_sos_init_unstable_f32 : ishape_sos_init_f32;
+        ishape_status st = init(&a32, sos32, n_sections, z32[0]);
+        if (st != init(&c32, sos32, n_sections, z32[1]) || st > 0 || st < ISHAPE_ERR_UNSTABLE
+            || (unstable && st == ISHAPE_ERR_UNSTABLE)) {
             abort();
         }
         if (ishape_sos_reset_f32(&a32, (float)x0) != ishape_sos_reset_f32(&c32, (float)x0)) {
@@ -188,6 +199,11 @@ static void fuzz_sos(bytes *b, int single)
             if (!same32(ishape_sos_step_f32(&a32, x32[k]), y32[k])) {
                 abort();
             }
+        }
+        st = ishape_sos_process_checked_f32(&a32, x32, y32, n);
+        if (st != ISHAPE_OK && st != ISHAPE_ERR_NONFINITE && st != ISHAPE_ERR_OVERFLOW
+            && st != ISHAPE_ERR_COUNT) {
+            abort();
         }
     }
 }

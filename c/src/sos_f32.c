@@ -17,13 +17,13 @@ static int stable(const float *c)
 /* A section state (z0, z1) that is not zero but has both entries below FLT_MIN in magnitude
  * becomes (+0, +0) (see "Subnormal flush" in ishape.h). Both at once: zeroing one entry alone
  * injects an error of the threshold's size, which sustains a limit cycle just above it. */
-#define FLUSH(z0, z1)                                                                          \
-    do {                                                                                       \
-        if ((z0) < FLT_MIN && (z0) > -FLT_MIN && (z1) < FLT_MIN && (z1) > -FLT_MIN &&          \
-            ((z0) != 0.0f || (z1) != 0.0f)) {                                                    \
-            (z0) = 0.0f;                                                                        \
-            (z1) = 0.0f;                                                                        \
-        }                                                                                      \
+#define FLUSH(z0, z1) \
+    do { \
+        if (((z0) != 0.0f || (z1) != 0.0f) && (z0) < FLT_MIN && (z0) > -FLT_MIN && \
+            (z1) < FLT_MIN && (z1) > -FLT_MIN) { \
+            (z0) = 0.0f; \
+            (z1) = 0.0f; \
+        } \
     } while (0)
 
 static ishape_status init(ishape_sos_f32 *s, const float *sos, uint32_t n_sections,

@@ -17,13 +17,13 @@ static int stable(const double *c)
 /* A section state (z0, z1) that is not zero but has both entries below DBL_MIN in magnitude
  * becomes (+0, +0) (see "Subnormal flush" in ishape.h). Both at once: zeroing one entry alone
  * injects an error of the threshold's size, which sustains a limit cycle just above it. */
-#define FLUSH(z0, z1)                                                                          \
-    do {                                                                                       \
-        if ((z0) < DBL_MIN && (z0) > -DBL_MIN && (z1) < DBL_MIN && (z1) > -DBL_MIN &&          \
-            ((z0) != 0.0 || (z1) != 0.0)) {                                                    \
-            (z0) = 0.0;                                                                        \
-            (z1) = 0.0;                                                                        \
-        }                                                                                      \
+#define FLUSH(z0, z1) \
+    do { \
+        if (((z0) != 0.0 || (z1) != 0.0) && (z0) < DBL_MIN && (z0) > -DBL_MIN && \
+            (z1) < DBL_MIN && (z1) > -DBL_MIN) { \
+            (z0) = 0.0; \
+            (z1) = 0.0; \
+        } \
     } while (0)
 
 static ishape_status init(ishape_sos_f64 *s, const double *sos, uint32_t n_sections,

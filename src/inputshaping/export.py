@@ -145,7 +145,8 @@ def c_header(shaper: Any, fs: float | None = None, name: str | None = None, *,
         if isinstance(shaper, Shaper):
             about += (f"\n * From {shaper.n_impulses} impulses, discretized with the split "
                       "method: an impulse between two\n * samples becomes two taps (one on "
-                      "each), so n impulses give up to 2n taps.")
+                      "each), one on a sample (the first, at t = 0) stays one,\n * so n "
+                      "impulses give up to 2n - 1 taps.")
         usage = (f" *   static const uint32_t delays[{macro}_N_TAPS] = {macro}_DELAYS;\n"
                  f" *   static const double gains[{macro}_N_TAPS] = {macro}_GAINS_F64;\n"
                  f" *   static double buffer[{macro}_BUFFER_LEN];\n"
