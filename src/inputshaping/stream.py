@@ -65,6 +65,8 @@ _STATUS = {
 # Samples per sosfilt call after a subnormal flush: the segments double while no flush happens,
 # so a flush costs O(this) work, not a refilter of the whole block.
 _FLUSH_SEGMENT = 1024
+# Samples per chunk of the flush scan: its temporaries stay in the cache.
+_SCAN = 1 << 15
 
 
 class StreamStatus(enum.IntEnum):
@@ -163,31 +165,46 @@ def _unstable_sections(sos: NDArray[Any]) -> NDArray[np.intp]:
     return np.flatnonzero(~stable)
 
 
-def _section_flushed(c: NDArray[Any], x: NDArray[Any], z: NDArray[Any]) -> NDArray[Any]:
-    """One DF2T section over x from state z (updated in place), with the C library's flush.
+def _first_flush(c: NDArray[Any], x: NDArray[Any], y: NDArray[Any], z1: Any) -> int:
+    """Index of the first sample after which the flush rule fires (-1 if none).
 
-    sosfilt runs the section; the state after each sample is rebuilt from its input and output
-    with the same operations as the C code, and at the first sample where the flush rule fires
-    the state is zeroed and sosfilt restarts there. Between flushes this is sosfilt, bit for bit.
+    The state after each sample is rebuilt from the section's input x and output y with the C
+    code's operations (z1 the state entry before x[0]); the scan goes in cache-sized chunks.
     """
     tiny = np.finfo(x.dtype).tiny
     b1, b2, a1, a2 = c[1], c[2], c[4], c[5]
+    for lo in range(0, x.size, _SCAN):
+        xs, ys = x[lo:lo + _SCAN], y[lo:lo + _SCAN]
+        z1s = b2 * xs - a2 * ys
+        before = np.empty_like(z1s)
+        before[0], before[1:] = z1, z1s[:-1]
+        big = np.maximum(np.abs(b1 * xs - a1 * ys + before), np.abs(z1s))
+        fire = (big < tiny) & (big > 0)        # NaN fires nowhere, as in C
+        if fire.any():
+            return lo + int(np.argmax(fire))
+        z1 = z1s[-1]
+    return -1
+
+
+def _section_flushed(c: NDArray[Any], x: NDArray[Any], z: NDArray[Any]) -> NDArray[Any]:
+    """One DF2T section over x from state z (updated in place), with the C library's flush.
+
+    sosfilt runs the section; at the first sample where the flush rule fires the state is
+    zeroed and sosfilt restarts after it. Between flushes this is sosfilt, bit for bit.
+    """
     y = np.empty_like(x)
     start, seg = 0, x.size
     with np.errstate(all="ignore"):                         # IEEE results, as the C library
         while start < x.size:
             xs = x[start:start + seg]
             ys, zf = signal.sosfilt(c[None, :], xs, zi=z[None, :])
-            z1 = b2 * xs - a2 * ys
-            z0 = b1 * xs - a1 * ys + np.concatenate(([z[1]], z1[:-1]))
-            fire = (np.abs(z0) < tiny) & (np.abs(z1) < tiny) & ((z0 != 0) | (z1 != 0))
-            if not fire.any():
+            k = _first_flush(c, xs, ys, z[1])
+            if k < 0:
                 y[start:start + xs.size] = ys
                 z[:] = zf[0]
                 start += xs.size
                 seg *= 2
                 continue
-            k = int(np.argmax(fire))
             y[start:start + k + 1] = ys[:k + 1]
             z[:] = 0
             start += k + 1
