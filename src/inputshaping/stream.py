@@ -176,6 +176,9 @@ def _first_flush(c: NDArray[Any], x: NDArray[Any], y: NDArray[Any], z1: Any) -> 
     for lo in range(0, x.size, _SCAN):
         xs, ys = x[lo:lo + _SCAN], y[lo:lo + _SCAN]
         z1s = b2 * xs - a2 * ys
+        if not (np.abs(z1s) < tiny).any():      # both entries must be tiny: most chunks end here
+            z1 = z1s[-1]
+            continue
         before = np.empty_like(z1s)
         before[0], before[1:] = z1, z1s[:-1]
         big = np.maximum(np.abs(b1 * xs - a1 * ys + before), np.abs(z1s))
