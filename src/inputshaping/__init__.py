@@ -7,6 +7,7 @@ True
 """
 
 from inputshaping._validation import DesignError, ParameterError
+from inputshaping.clib import c_include, c_sources
 from inputshaping.commands import (
     ShapedMove,
     move_distance,
@@ -55,7 +56,7 @@ from inputshaping.sensitivity import (
     sensitivity_surface,
 )
 from inputshaping.shaper import DigitalShaper, Shaper, convolve, discretize
-from inputshaping.stream import StreamShaper
+from inputshaping.stream import StreamShaper, StreamStatus
 from inputshaping.systems import MultiMode, SecondOrder, residual_amplitude
 from inputshaping.tvshaping import (
     TimeVaryingIIR,
@@ -96,11 +97,14 @@ __all__ = [
     "SosShaper",
     "StepCosts",
     "StreamShaper",
+    "StreamStatus",
     "TimeVaryingIIR",
     "TimeVaryingShaper",
     "Transient",
     "UnstableFilterError",
     "UnstableFilterWarning",
+    "c_include",
+    "c_sources",
     "cheby2_bandstop",
     "convolve",
     "cv",
