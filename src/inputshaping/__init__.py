@@ -53,6 +53,7 @@ from inputshaping.sensitivity import (
 )
 from inputshaping.shaper import DigitalShaper, Shaper, convolve, discretize
 from inputshaping.stream import StreamShaper
+from inputshaping.study import MonteCarlo, map_chunks, monte_carlo
 from inputshaping.systems import MultiMode, SecondOrder, residual_amplitude
 
 __all__ = [
@@ -66,6 +67,7 @@ __all__ = [
     "DigitalShaper",
     "FrequencyResponse",
     "Hoist",
+    "MonteCarlo",
     "MultiMode",
     "ParameterError",
     "Quantization",
@@ -90,6 +92,8 @@ __all__ = [
     "iir_bandstop",
     "iir_for_range",
     "load",
+    "map_chunks",
+    "monte_carlo",
     "move_distance",
     "quantize",
     "residual_amplitude",

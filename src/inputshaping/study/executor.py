@@ -1,0 +1,169 @@
+"""The ``executor=`` convention: map chunks of a batch over any concurrent.futures.Executor.
+
+Every heavy function of the package takes ``executor=`` and ``chunk=`` and hands its work to
+:func:`map_chunks`: the batch of ``n`` items is cut into consecutive index ranges of ``chunk``
+items, ``fn(start, stop, *args)`` is called once per range, and the results come back in index
+order. The caller's ``fn`` must compute item ``i`` from ``i`` alone (never from the chunk it
+lands in), which is what makes results independent of the executor and of the chunk size.
+
+Where the chunks run:
+
+- ``executor=None`` (and ``workers=None``): in this process, one chunk after the other;
+- ``workers=N``: a local :class:`concurrent.futures.ProcessPoolExecutor` of N processes, made
+  for this call and shut down at its end;
+- any :class:`concurrent.futures.Executor` the caller owns, including a Dask
+  ``distributed.Client`` (its ``get_executor()`` is used) or that executor itself. The library
+  never starts a cluster: a user starts one and hands it in.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import math
+from collections.abc import Callable, Iterator
+from typing import Any
+
+from inputshaping import _validation as check
+
+# most chunks one call submits: beyond this the scheduler's bookkeeping outweighs the work
+MAX_CHUNKS = 100_000
+
+
+def chunk_ranges(n: int, chunk: int) -> list[tuple[int, int]]:
+    """Consecutive ``(start, stop)`` ranges of at most `chunk` items covering ``range(n)``.
+
+    Parameters
+    ----------
+    n : int
+        Number of items, >= 1.
+    chunk : int
+        Items per range, >= 1.
+
+    Returns
+    -------
+    list of tuple of int
+        The ranges in index order.
+
+    Examples
+    --------
+    >>> chunk_ranges(10, 4)
+    [(0, 4), (4, 8), (8, 10)]
+    """
+    n = check.integer("n", n, 1)
+    chunk = check.integer("chunk", chunk, 1)
+    if math.ceil(n / chunk) > MAX_CHUNKS:
+        raise check.ParameterError(
+            f"chunk must be >= {math.ceil(n / MAX_CHUNKS)} for n = {n} (at most {MAX_CHUNKS} "
+            f"chunks), got {chunk}")
+    return [(a, min(a + chunk, n)) for a in range(0, n, chunk)]
+
+
+def resolve_executor(executor: Any) -> Any:
+    """The :class:`concurrent.futures.Executor` behind `executor` (a Dask client's included).
+
+    Parameters
+    ----------
+    executor : Executor, distributed.Client or None
+        What the user handed in.
+
+    Returns
+    -------
+    Executor or None
+        `executor` itself, or ``executor.get_executor()`` for a Dask client.
+    """
+    if executor is None or isinstance(executor, cf.Executor):
+        return executor
+    get = getattr(executor, "get_executor", None)
+    if callable(get):
+        return get()
+    raise check.ParameterError(
+        f"executor must be a concurrent.futures.Executor or a distributed.Client, got "
+        f"{type(executor).__name__}")
+
+
+ChunkArgs = tuple[Any, ...] | Callable[[int, int], tuple[Any, ...]]
+
+
+def map_chunks(fn: Callable[..., Any], n: int, *, chunk: int, args: ChunkArgs = (),
+               executor: Any = None, workers: int | None = None,
+               progress: Callable[[int, int], None] | None = None) -> list[Any]:
+    """Call `fn` on every chunk of ``range(n)``; the results in index order.
+
+    Parameters
+    ----------
+    fn : callable
+        A module-level function (it is pickled by name for other processes) that computes the
+        items ``start .. stop - 1``.
+    n : int
+        Number of items, >= 1.
+    chunk : int
+        Items per call, >= 1 (at most ``MAX_CHUNKS`` calls): ``fn(start, stop, *args)``.
+    args : tuple or callable, optional
+        Further arguments of `fn` (picklable): a tuple, the same for every chunk, or
+        ``args(start, stop) -> tuple``, called here for each chunk, to send a chunk only its
+        slice of a large input (per-scenario arrays, cranes, commands).
+    executor : Executor or distributed.Client, optional
+        Where to run (module docstring); default in this process.
+    workers : int, optional
+        Run on a local process pool of this many processes (not with `executor`).
+    progress : callable, optional
+        ``progress(done, total)`` after each completed chunk, in completion order.
+
+    Returns
+    -------
+    list
+        ``fn``'s results, one per chunk, in index order.
+
+    Raises
+    ------
+    ParameterError
+        For a bad `n`, `chunk`, `workers` or `executor`.
+
+    Notes
+    -----
+    On any exception, ``KeyboardInterrupt`` included, the chunks not yet started are cancelled
+    before the exception propagates (a chunk already running on a worker finishes there; its
+    result is dropped).
+
+    Examples
+    --------
+    >>> map_chunks(divmod, 10, chunk=4)
+    [(0, 0), (0, 4), (0, 8)]
+    """
+    ranges = chunk_ranges(n, chunk)
+    if workers is not None:
+        workers = check.integer("workers", workers, 1, 1024)
+        if executor is not None:
+            raise check.ParameterError("give executor or workers, not both")
+    pool = resolve_executor(executor)
+    def call(a: int, b: int) -> tuple[Any, ...]:
+        return (a, b, *(args(a, b) if callable(args) else args))
+
+    if pool is None and workers is None:
+        return list(_serial(fn, [call(a, b) for a, b in ranges], progress))
+    owned = pool is None
+    if owned:
+        pool = cf.ProcessPoolExecutor(max_workers=workers)
+    futures: list[cf.Future[Any]] = []
+    try:
+        futures = [pool.submit(fn, *call(a, b)) for a, b in ranges]
+        for done, future in enumerate(cf.as_completed(futures), 1):
+            future.result()  # a failed chunk stops the whole map at once
+            if progress is not None:
+                progress(done, len(ranges))
+        return [f.result() for f in futures]
+    except BaseException:
+        for f in futures:
+            f.cancel()
+        raise
+    finally:
+        if owned:
+            pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _serial(fn: Callable[..., Any], calls: list[tuple[Any, ...]],
+            progress: Callable[[int, int], None] | None) -> Iterator[Any]:
+    for done, call in enumerate(calls, 1):
+        yield fn(*call)
+        if progress is not None:
+            progress(done, len(calls))

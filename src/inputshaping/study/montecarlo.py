@@ -1,0 +1,416 @@
+"""Monte Carlo of a shaper over an uncertain plant: a vibration mode or an overhead crane."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from inputshaping import _validation as check
+from inputshaping.study import draws
+from inputshaping.study.executor import map_chunks
+
+MAX_SCENARIOS = 20_000_000  # the table holds ~12 float64 columns: 2 GB at this size
+
+# parameter -> (low, high, closed_low): the range a drawn value must stay in
+MODE_PARAMETERS = {"frequency": (0.0, math.inf, False), "damping": (0.0, 1.0, True)}
+CRANE_PARAMETERS = {
+    "rope_length": (0.0, math.inf, False), "payload_mass": (0.0, math.inf, False),
+    "trolley_mass_x": (0.0, math.inf, False), "trolley_mass_y": (0.0, math.inf, False),
+    "gravity": (0.0, math.inf, False),
+    "initial_swing_x": (-math.pi / 2, math.pi / 2, False),
+    "initial_swing_y": (-math.pi / 2, math.pi / 2, False),
+}
+_CRANE_FIELDS = ("trolley_mass_x", "trolley_mass_y", "payload_mass", "rope_length", "gravity")
+# the crane metrics kept in the table (command_end is the same for every scenario)
+CRANE_QUANTITIES = ("residual_swing", "max_swing", "residual_swing_x", "residual_swing_y",
+                    "max_swing_x", "max_swing_y", "settle_time", "finish_time",
+                    "payload_overshoot")
+
+
+@dataclass(frozen=True)
+class _Setup:
+    """Everything a chunk needs, picklable (sent to the workers)."""
+
+    system: str
+    seed: int
+    dists: dict[str, draws.Distribution]
+    shaper: Any = None
+    crane: Any = None
+    velocity: NDArray[np.float64] | None = None
+    options: dict[str, Any] = field(default_factory=dict)
+
+    def restrict(self, start: int, stop: int) -> tuple[_Setup]:
+        """The setup of one chunk: given samples cut to its scenarios."""
+        if all(d.samples is None for d in self.dists.values()):
+            return (self,)
+        cut = {k: d.restrict(start, stop) for k, d in self.dists.items()}
+        return (_Setup(self.system, self.seed, cut, self.shaper, self.crane, self.velocity,
+                       self.options),)
+
+
+def _parameters(setup: _Setup, start: int, stop: int) -> dict[str, NDArray[np.float64]]:
+    return {k: draws.draw(d, setup.seed, k, start, stop) for k, d in setup.dists.items()}
+
+
+def _mode_chunk(start: int, stop: int, setup: _Setup) -> dict[str, NDArray[np.float64]]:
+    from inputshaping.sensitivity import residual_vibration
+
+    p = _parameters(setup, start, stop)
+    damping = p.get("damping", 0.0)
+    v = residual_vibration(setup.shaper, p["frequency"], damping, **setup.options)
+    return {**p, "residual_vibration": np.asarray(v, dtype=float)}
+
+
+def _crane_chunk(start: int, stop: int, setup: _Setup) -> dict[str, NDArray[np.float64]]:
+    from inputshaping.crane import Crane2D, simulate_crane_batch
+
+    p = _parameters(setup, start, stop)
+    base = setup.crane
+    drawn = [k for k in _CRANE_FIELDS if k in p]
+    cranes: Any = base
+    if drawn:
+        # simulate_crane_batch takes Crane2D objects; one per scenario when a field varies
+        cols = [p[k] if k in p else np.full(stop - start, getattr(base, k))
+                for k in _CRANE_FIELDS]
+        cranes = [Crane2D(*row) for row in np.column_stack(cols).tolist()]
+    swing = np.column_stack([p.get("initial_swing_x", np.zeros(stop - start)),
+                             p.get("initial_swing_y", np.zeros(stop - start))])
+    r = simulate_crane_batch(cranes, np.broadcast_to(setup.velocity, (stop - start,
+                                                                     setup.velocity.size)),
+                             initial_swing=swing, **setup.options)
+    m = r.metrics
+    out = {k: m[k] for k in CRANE_QUANTITIES if k in m}
+    out["residual_swing"] = np.maximum(m["residual_swing_x"], m["residual_swing_y"])
+    out["max_swing"] = np.maximum(m["max_swing_x"], m["max_swing_y"])
+    return {**p, **{k: out[k] for k in CRANE_QUANTITIES}}
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class MonteCarlo:
+    """The outcome of :func:`monte_carlo`: one row per scenario.
+
+    Attributes
+    ----------
+    table : dict of numpy.ndarray
+        Name -> ``(n,)`` array: the drawn parameters, then the quantities.
+    parameters : tuple of str
+        The names of the drawn (or given) parameters in `table`.
+    quantities : tuple of str
+        The names of the computed quantities in `table` (``residual_vibration`` for a mode;
+        ``residual_swing``, ``max_swing`` (rad, the larger axis), per-axis swings,
+        ``settle_time``, ``finish_time`` (s, inf if never settled), ``payload_overshoot`` (m)
+        for a crane).
+    system : {"mode", "crane"}
+        What was simulated.
+    n : int
+        Number of scenarios.
+    seed : int
+        The seed (the entropy drawn when ``seed=None`` was given): passing it again repeats
+        the study.
+    chunk : int
+        Scenarios per chunk of the run (the numbers do not depend on it).
+    plant : dict
+        The distributions as JSON-ready data.
+    _setup : object
+        What a chunk needs (the shaper or command, the crane, the options): :meth:`rerun`
+        uses it.
+    """
+
+    table: dict[str, NDArray[np.float64]]
+    parameters: tuple[str, ...]
+    quantities: tuple[str, ...]
+    system: str
+    n: int
+    seed: int
+    chunk: int
+    plant: dict[str, Any]
+    _setup: _Setup
+
+    def __len__(self) -> int:
+        return self.n
+
+    def __repr__(self) -> str:
+        return (f"MonteCarlo({self.n} {self.system} scenarios, parameters "
+                f"{list(self.parameters)}, seed={self.seed})")
+
+    def _index(self, index: int) -> int:
+        return check.integer("index", index, -self.n, self.n - 1) % self.n
+
+    def _column(self, name: str) -> NDArray[np.float64]:
+        if name not in self.table:
+            raise check.ParameterError(f"name must be one of {', '.join(self.table)}, got "
+                                       f"{name!r}")
+        return self.table[name]
+
+    def percentile(self, name: str, q: ArrayLike, *, method: str = "linear") -> Any:
+        """Percentiles of one column (:func:`numpy.percentile`).
+
+        Parameters
+        ----------
+        name : str
+            A key of `table`.
+        q : float or array_like
+            Percentages in [0, 100].
+        method : str, optional
+            numpy's interpolation method.
+
+        Returns
+        -------
+        float or numpy.ndarray
+            One value per `q`.
+        """
+        qs = check.finite_array("q", q)
+        if np.any((qs < 0) | (qs > 100)):
+            raise check.ParameterError("q must lie in [0, 100]")
+        out = np.percentile(self._column(name), qs, method=method)
+        return float(out) if out.ndim == 0 else out
+
+    def worst(self, name: str, k: int = 10) -> NDArray[np.int64]:
+        """Indices of the `k` scenarios with the largest `name`, largest first.
+
+        Parameters
+        ----------
+        name : str
+            A key of `table`.
+        k : int, optional
+            How many, >= 1 (at most `n`).
+
+        Returns
+        -------
+        numpy.ndarray
+            Scenario indices (ties: the lower index first); :meth:`rerun` repeats one.
+        """
+        col = self._column(name)
+        k = check.integer("k", k, 1, self.n)
+        return np.argsort(-col, kind="stable")[:k]
+
+    def scenario(self, index: int) -> dict[str, float]:
+        """The parameters of scenario `index`.
+
+        Parameters
+        ----------
+        index : int
+            In ``-n .. n - 1``.
+
+        Returns
+        -------
+        dict of float
+            Parameter name -> value.
+        """
+        i = self._index(index)
+        return {k: float(self.table[k][i]) for k in self.parameters}
+
+    def rerun(self, index: int) -> Any:
+        """Repeat scenario `index` alone, with the same numbers as in the table.
+
+        Parameters
+        ----------
+        index : int
+            A scenario, as in :meth:`scenario`.
+
+        Returns
+        -------
+        float or CraneResponse
+            The residual vibration of a mode, or the crane's full response (time series and
+            metrics) to plot or inspect.
+        """
+        i = self._index(index)
+        setup = self._setup.restrict(i, i + 1)[0]
+        if self.system == "mode":
+            return float(_mode_chunk(i, i + 1, setup)["residual_vibration"][0])
+        from inputshaping.crane import Crane2D, simulate_crane_batch
+
+        p = self.scenario(i)
+        crane = Crane2D(*(p.get(k, getattr(setup.crane, k)) for k in _CRANE_FIELDS))
+        swing = (p.get("initial_swing_x", 0.0), p.get("initial_swing_y", 0.0))
+        assert setup.velocity is not None
+        return simulate_crane_batch(crane, setup.velocity[None], initial_swing=swing,
+                                    **setup.options).response(0)
+
+    def plot(self, ax: Any = None, name: str | None = None, **kwargs: Any) -> Any:
+        """Plot the empirical distribution (CDF) of one quantity.
+
+        Parameters
+        ----------
+        ax : matplotlib.axes.Axes, optional
+            Where to draw.
+        name : str, optional
+            A key of `table` (default the first quantity).
+        **kwargs
+            Passed to ``ax.plot``.
+
+        Returns
+        -------
+        list of matplotlib.lines.Line2D
+        """
+        from inputshaping.study.figures import cdf
+
+        return cdf(self._column(name or self.quantities[0]), ax=ax,
+                   label=kwargs.pop("label", name or self.quantities[0]),
+                   xlabel=name or self.quantities[0], **kwargs)
+
+
+def monte_carlo(shaper_or_move: Any, *, plant: dict[str, Any], n: int, seed: int | None = None,
+                crane: Any = None, fs: float = 100.0, executor: Any = None,
+                workers: int | None = None, chunk: int | None = None,
+                progress: Any = None, **options: Any) -> MonteCarlo:
+    """Simulate a shaper (or a shaped move) over `n` plants drawn from distributions.
+
+    Two systems: a vibration mode (give a shaper and ``plant`` keys ``frequency`` and
+    optionally ``damping``; V is :func:`~inputshaping.residual_vibration` over the drawn
+    arrays, vectorized) or an overhead crane (give a velocity command, or a
+    :class:`~inputshaping.ShapedMove`, and ``crane=Crane2D(...)``; plant keys among
+    ``rope_length``, ``payload_mass``, ``trolley_mass_x``, ``trolley_mass_y``, ``gravity``,
+    ``initial_swing_x``, ``initial_swing_y`` in rad; each chunk runs
+    :func:`~inputshaping.simulate_crane_batch` on the X axis).
+
+    Parameters
+    ----------
+    shaper_or_move : Shaper, DigitalShaper, SosShaper, ShapedMove or array_like
+        The shaper (mode) or the X velocity command in m/s sampled at `fs` (crane).
+    plant : dict
+        Parameter name -> distribution: ``("uniform", low, high)``, ``("normal", mean, std)``,
+        ``("normal", mean, std, low, high)`` (truncated to the bounds), a number (fixed), or
+        `n` given samples (scenario ``i`` takes sample ``i``). Every value drawn must lie in the
+        parameter's range (a normal needs bounds where the range is bounded).
+    n : int
+        Number of scenarios, 1 .. 2e7.
+    seed : int, optional
+        Seed, >= 0; default fresh entropy (recorded in the result).
+    crane : Crane2D, optional
+        The crane whose fields are not drawn; giving it selects the crane system.
+    fs : float, optional
+        Sampling rate of the command in Hz (crane).
+    executor : Executor or distributed.Client, optional
+        Where the chunks run (see :func:`~inputshaping.study.map_chunks`); default here.
+    workers : int, optional
+        Run on a local process pool of this many processes instead.
+    chunk : int, optional
+        Scenarios per task (default 65536 for a mode, 512 for a crane). The numbers do not
+        depend on it.
+    progress : callable, optional
+        ``progress(done, total)`` after each completed chunk.
+    **options
+        For a mode: ``definition`` of :func:`~inputshaping.residual_vibration`. For a crane:
+        ``model``, ``drive``, ``settle_tolerance``, ``substeps``, ``duration``, ``kp``, ``kd``,
+        ``servo_frequency``, ``servo_damping`` of :func:`~inputshaping.simulate_crane_batch`.
+
+    Returns
+    -------
+    MonteCarlo
+        The table of parameters and quantities, with percentiles and the worst scenarios.
+
+    Notes
+    -----
+    Same seed, same numbers, bit for bit, whatever the executor and the chunk size: scenario
+    ``i``'s parameters come from a random stream of its block of 4096 scenarios, seeded by
+    ``SeedSequence(seed, spawn_key=(i // 4096, crc32(parameter)))``, and every chunk draws the
+    blocks it overlaps (``inputshaping.study.draws``). For the crane, the time grid and the RK4
+    step are fixed from the whole plant range (the longest rope sets the duration, the shortest
+    the substeps), not per chunk, so a scenario is integrated the same way in every chunk.
+
+    Examples
+    --------
+    >>> import inputshaping as ish
+    >>> mc = ish.monte_carlo(ish.zvd(4.0, 0.03), plant={"frequency": ("uniform", 3.0, 5.0),
+    ...                      "damping": ("uniform", 0.01, 0.05)}, n=10_000, seed=1)
+    >>> bool(mc.percentile("residual_vibration", 95) < 0.3)
+    True
+    """
+    n = check.integer("n", n, 1, MAX_SCENARIOS)
+    if seed is None:
+        seed = int(np.random.SeedSequence().entropy)
+    seed = check.integer("seed", seed, 0)
+    if not isinstance(plant, dict) or not plant:
+        raise check.ParameterError("plant must be a non-empty dict of parameter -> "
+                                   "distribution")
+    system = "mode" if crane is None else "crane"
+    allowed = MODE_PARAMETERS if system == "mode" else CRANE_PARAMETERS
+    unknown = sorted(set(plant) - set(allowed))
+    if unknown:
+        raise check.ParameterError(f"plant: unknown parameter(s) {', '.join(unknown)} for a "
+                                   f"{system}; allowed: {', '.join(allowed)}")
+    dists = {k: draws.parse(k, plant[k], n, allowed[k]) for k in plant}
+    if system == "mode":
+        setup, default_chunk = _mode_setup(shaper_or_move, dists, seed, options), 65_536
+    else:
+        setup = _crane_setup(shaper_or_move, crane, _Setup("crane", seed, dists), fs, options)
+        default_chunk = 512
+    chunk = check.integer("chunk", default_chunk if chunk is None else chunk, 1, 10_000_000)
+    if system == "crane":
+        # one chunk holds (chunk, 8, samples) float64 states: bound it before any worker runs
+        samples = math.floor(setup.options["duration"] * fs + 1e-9) + 1
+        check.sample_count(chunk * 8 * samples, f"one chunk ({chunk} scenarios) of the study")
+    fn = _mode_chunk if system == "mode" else _crane_chunk
+    parts = map_chunks(fn, n, chunk=min(chunk, n), args=setup.restrict, executor=executor,
+                       workers=workers, progress=progress)
+    table = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+    names = tuple(dists)
+    return MonteCarlo(table, names, tuple(k for k in table if k not in dists), system, n,
+                      seed, min(chunk, n), {k: d.describe() for k, d in dists.items()}, setup)
+
+
+def _mode_setup(shaper: Any, dists: dict[str, draws.Distribution], seed: int,
+                options: dict[str, Any]) -> _Setup:
+    if "frequency" not in dists:
+        raise check.ParameterError("plant needs 'frequency' for a vibration mode (or give "
+                                   "crane= for a crane)")
+    if not (callable(getattr(shaper, "transfer", None)) or hasattr(shaper, "amplitudes")):
+        raise check.ParameterError(f"shaper_or_move must be a shaper for a vibration mode, got "
+                                   f"{type(shaper).__name__}")
+    extra = sorted(set(options) - {"definition"})
+    if extra:
+        raise TypeError(f"unrecognized keyword(s): {', '.join(extra)}")
+    return _Setup("mode", seed, dists, shaper=shaper, options=dict(options))
+
+
+_CRANE_OPTIONS = ("model", "drive", "settle_tolerance", "substeps", "duration", "kp", "kd",
+                  "servo_frequency", "servo_damping")
+
+
+def _crane_setup(move: Any, crane: Any, base: _Setup, fs: float, options: dict[str, Any]
+                 ) -> _Setup:
+    from inputshaping.crane import _RK4_PHASE, Crane2D
+
+    if not isinstance(crane, Crane2D):
+        raise check.ParameterError(f"crane must be a Crane2D, got {type(crane).__name__}")
+    extra = sorted(set(options) - set(_CRANE_OPTIONS))
+    if extra:
+        raise TypeError(f"unrecognized keyword(s): {', '.join(extra)}")
+    fs = check.positive("fs", fs)
+    dists = base.dists
+    velocity = getattr(move, "velocity", move)
+    velocity = check.finite_array("shaper_or_move", velocity, ndim=1)
+    if velocity.size < 2:
+        raise check.ParameterError("shaper_or_move must be a velocity command of >= 2 samples "
+                                   "(or a ShapedMove) for a crane")
+    check.sample_count(velocity.size, "the command")
+
+    def span(name: str) -> tuple[float, float]:
+        d = dists.get(name)
+        v = getattr(crane, name)
+        return (v, v) if d is None else (d.low, d.high)
+
+    (l_lo, l_hi), (g_lo, g_hi) = span("rope_length"), span("gravity")
+    opts = dict(options)
+    if opts.get("duration") is None:
+        # the default of simulate_crane_batch, from the longest rope of the whole study
+        period = 2 * math.pi * math.sqrt(l_hi / g_lo)
+        opts["duration"] = (velocity.size + math.ceil(max(3 * period, 5.0) * fs)) / fs
+    if opts.get("substeps") is None:
+        # simulate_crane_batch's rule (phase per step < _RK4_PHASE) over the whole plant range,
+        # not per chunk: the shortest rope, or the servo's fastest root for drive="force"
+        w_fast = math.sqrt(g_hi / l_lo)
+        if opts.get("drive") == "force":
+            if opts.get("kp") is not None or opts.get("kd") is not None:
+                raise check.ParameterError("give substeps= with drive='force' and kp or kd")
+            w = 2 * math.pi * check.positive("servo_frequency", opts.get("servo_frequency", 5.0))
+            z = check.positive("servo_damping", opts.get("servo_damping", 1.0))
+            w_fast = max(w_fast, w * (z + math.sqrt(max(z * z - 1.0, 0.0))))
+        opts["substeps"] = max(1, math.ceil(w_fast / (fs * _RK4_PHASE)))
+    opts["fs"] = fs
+    return _Setup("crane", base.seed, dists, crane=crane, velocity=velocity, options=opts)
