@@ -1,8 +1,8 @@
 """The ``inputshaping`` command.
 
 Verbs: ``design`` (zv, zvd, zvdd, ei, cv, robust, cheby2), ``sensitivity``, ``crane``,
-``export``, ``serve``, ``reproduce``. Exit status 0 on success, 2 for a user error (one line on
-stderr, no traceback, no partial file), 1 for an internal failure.
+``study``, ``export``, ``serve``, ``reproduce``. Exit status 0 on success, 2 for a user error
+(one line on stderr, no traceback, no partial file), 1 for an internal failure.
 """
 
 from __future__ import annotations
@@ -343,6 +343,56 @@ def _cmd_crane(args: argparse.Namespace) -> int:
     return 0
 
 
+def _study_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("spec", help="study file (JSON: plant ranges, shapers, moves, n)")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--scheduler", metavar="ADDRESS",
+                       help="run on this Dask scheduler (tcp://host:8786)")
+    where.add_argument("--workers", type=int, metavar="N",
+                       help="run on a local pool of N processes (default: this process)")
+    p.add_argument("-o", "--out", required=True, help="output folder")
+    p.set_defaults(func=_cmd_study)
+
+
+def _cmd_study(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from inputshaping.study import spec
+
+    study = spec.read(args.spec)
+    client = None
+    if args.scheduler:
+        try:
+            from distributed import Client
+        except ImportError:
+            raise check.ParameterError(
+                "--scheduler needs Dask: pip install 'inputshaping[dask]'") from None
+        try:
+            client = Client(args.scheduler, timeout="10s")
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise check.ParameterError(
+                f"--scheduler {args.scheduler}: cannot connect ({exc})") from None
+    bar = tqdm(total=None, unit="chunk", desc="study", file=sys.stderr, mininterval=0.5)
+
+    def progress(done: int, total: int) -> None:
+        bar.total = total
+        bar.update(done - bar.n)
+
+    try:
+        summary = spec.run(study, args.out, executor=client, workers=args.workers,
+                           progress=progress)
+    finally:
+        bar.close()
+        if client is not None:
+            client.close()
+    q = study.main_quantity
+    for case, table in summary.items():
+        p = table[q]
+        print(f"{case}: {q} median {p['50.0']:.4g}, 95 % {p['95.0']:.4g}, max {p['100.0']:.4g}")
+    print(f"wrote {args.out}")
+    return 0
+
+
 def _cmd_serve(args: argparse.Namespace) -> int:
     from inputshaping import web
 
@@ -413,6 +463,8 @@ def build_parser() -> argparse.ArgumentParser:
     _export_arguments(verbs.add_parser("export", help="export a shaper for firmware"))
 
     _crane_arguments(verbs.add_parser("crane", help="simulate one crane move"))
+
+    _study_arguments(verbs.add_parser("study", help="Monte Carlo study from a JSON file"))
 
     from inputshaping import reproduce
 

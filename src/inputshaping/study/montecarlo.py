@@ -29,6 +29,10 @@ _CRANE_FIELDS = ("trolley_mass_x", "trolley_mass_y", "payload_mass", "rope_lengt
 CRANE_QUANTITIES = ("residual_swing", "max_swing", "residual_swing_x", "residual_swing_y",
                     "max_swing_x", "max_swing_y", "settle_time", "finish_time",
                     "payload_overshoot")
+_UNITS = {"residual_vibration": "", "payload_overshoot": " [m]", "settle_time": " [s]",
+          "finish_time": " [s]", "frequency": " [Hz]", "damping": "", "rope_length": " [m]",
+          "payload_mass": " [kg]", "trolley_mass_x": " [kg]", "trolley_mass_y": " [kg]",
+          "gravity": " [m/s^2]"}
 
 
 @dataclass(frozen=True)
@@ -156,7 +160,8 @@ class MonteCarlo:
         q : float or array_like
             Percentages in [0, 100].
         method : str, optional
-            numpy's interpolation method.
+            numpy's interpolation method. With ``"linear"``, an interpolation that reaches a
+            scenario at +inf (never settled) is +inf.
 
         Returns
         -------
@@ -166,8 +171,17 @@ class MonteCarlo:
         qs = check.finite_array("q", q)
         if np.any((qs < 0) | (qs > 100)):
             raise check.ParameterError("q must lie in [0, 100]")
-        out = np.percentile(self._column(name), qs, method=method)
-        return float(out) if out.ndim == 0 else out
+        col = self._column(name)
+        with np.errstate(invalid="ignore"):
+            out = np.percentile(col, qs, method=method)
+        if method == "linear" and np.isposinf(col).any():
+            # numpy's interpolation next to +inf (a scenario that never settled) gives
+            # inf - inf = NaN; the value is the lower neighbour at weight 0, else +inf
+            rank = qs / 100.0 * (col.size - 1)
+            lower = np.percentile(col, qs, method="lower")
+            out = np.where(np.isnan(out) & ~np.isnan(lower),
+                           np.where(rank == np.floor(rank), lower, np.inf), out)
+        return float(out) if np.ndim(out) == 0 else out
 
     def worst(self, name: str, k: int = 10) -> NDArray[np.int64]:
         """Indices of the `k` scenarios with the largest `name`, largest first.
@@ -249,9 +263,11 @@ class MonteCarlo:
         """
         from inputshaping.study.figures import cdf
 
-        return cdf(self._column(name or self.quantities[0]), ax=ax,
-                   label=kwargs.pop("label", name or self.quantities[0]),
-                   xlabel=name or self.quantities[0], **kwargs)
+        name = name or self.quantities[0]
+        kwargs.setdefault("label", name)
+        # every quantity and parameter not listed is an angle
+        return cdf(self._column(name), ax=ax, xlabel=name + _UNITS.get(name, " [rad]"),
+                   **kwargs)
 
 
 def monte_carlo(shaper_or_move: Any, *, plant: dict[str, Any], n: int, seed: int | None = None,

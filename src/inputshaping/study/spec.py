@@ -1,0 +1,244 @@
+"""The study file of ``inputshaping study``: every shaper (x every move) over one drawn plant.
+
+A study file is JSON::
+
+    {"n": 100000, "seed": 1,
+     "plant": {"rope_length": ["uniform", 0.4, 1.0]},
+     "crane": {"payload_mass": 1.5},
+     "fs": 100,
+     "shapers": [{"name": "zv", "design": "zv", "frequency": 0.557},
+                 {"name": "none", "design": "none"},
+                 {"name": "mine", "file": "shaper.json"}],
+     "moves": [{"name": "1 m", "distance": 1.0, "max_velocity": 0.4,
+                "max_acceleration": 0.5}]}
+
+With ``moves`` (or ``crane``) it is a crane study, otherwise a vibration-mode study (``plant``
+keys ``frequency`` and ``damping``, no moves). Optional keys: ``chunk``, ``options`` (the
+keywords of :func:`~inputshaping.monte_carlo`). Every case uses the same seed, so the cases
+are compared on the same plants (common random numbers). ``design`` is one of zv, zvd, zvdd,
+ei (with ``vtol``, ``humps``) or none; ``file`` is a shaper JSON file, relative to the study
+file. The output folder receives ``results.parquet`` (one row per case and scenario; the spec
+and the package version in its metadata), ``summary.json`` (percentiles per case) and one CDF
+figure per main quantity.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import tempfile
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from inputshaping import _validation as check
+
+_KEYS = {"n", "seed", "chunk", "plant", "crane", "fs", "shapers", "moves", "options"}
+_MOVE_KEYS = {"name", "distance", "max_velocity", "max_acceleration"}
+_DESIGNS = ("zv", "zvd", "zvdd", "ei", "none")
+PERCENTILES = (50.0, 90.0, 95.0, 99.0, 100.0)
+PARQUET_HINT = "writing the Parquet table needs pyarrow: pip install 'inputshaping[parquet]'"
+
+
+@dataclass(frozen=True)
+class Case:
+    """One shaper (and move) of a study, ready for :func:`~inputshaping.monte_carlo`."""
+
+    shaper: str
+    move: str
+    subject: Any  # the shaper (mode) or the shaped velocity command (crane)
+
+
+@dataclass(frozen=True)
+class Study:
+    """A checked study file."""
+
+    spec: dict[str, Any]
+    cases: tuple[Case, ...]
+    kwargs: dict[str, Any]  # the keywords of monte_carlo shared by every case
+
+    @property
+    def main_quantity(self) -> str:
+        """The quantity the figures show."""
+        return "residual_swing" if "crane" in self.kwargs else "residual_vibration"
+
+
+def read(path: str | os.PathLike[str]) -> Study:
+    """Read and check a study file; every problem is a ParameterError naming the key."""
+    p = Path(path)
+    try:
+        spec = json.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise check.ParameterError(f"study file not found: {p}") from None
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise check.ParameterError(f"{p}: not a JSON study file ({exc})") from None
+    if not isinstance(spec, dict):
+        raise check.ParameterError(f"{p}: a study file holds a JSON object")
+    unknown = sorted(set(spec) - _KEYS)
+    if unknown:
+        raise check.ParameterError(f"{p}: unknown key(s) {', '.join(unknown)}; allowed: "
+                                   f"{', '.join(sorted(_KEYS))}")
+    for key in ("n", "plant", "shapers"):
+        if key not in spec:
+            raise check.ParameterError(f"{p}: the key {key!r} is missing")
+    crane_study = "moves" in spec or "crane" in spec
+    fs = check.positive("fs", spec.get("fs", 100.0))
+    options = spec.get("options", {})
+    if not isinstance(options, dict):
+        raise check.ParameterError("options must be a JSON object")
+    kwargs: dict[str, Any] = {"plant": spec["plant"], "n": spec["n"],
+                              "seed": spec.get("seed", 0), "chunk": spec.get("chunk"),
+                              **options}
+    shapers = _shapers(spec["shapers"], p.parent, fs if crane_study else None)
+    if not crane_study:
+        cases = tuple(Case(name, "", s) for name, s in shapers)
+    else:
+        from inputshaping.crane import Crane2D
+
+        fields = spec.get("crane", {})
+        if not isinstance(fields, dict):
+            raise check.ParameterError("crane must be a JSON object of Crane2D fields")
+        try:
+            kwargs["crane"] = Crane2D(**fields)
+        except TypeError:
+            raise check.ParameterError(f"crane: unknown field(s) in {sorted(fields)}") from None
+        kwargs["fs"] = fs
+        cases = tuple(Case(sname, mname, _shaped(v, s, fs))
+                      for mname, v in _moves(spec.get("moves"), fs) for sname, s in shapers)
+    return Study(spec, cases, kwargs)
+
+
+def _named_list(value: Any, what: str) -> list[dict[str, Any]]:
+    if not isinstance(value, list) or not value or not all(isinstance(e, dict) for e in value):
+        raise check.ParameterError(f"{what} must be a non-empty list of JSON objects")
+    names = [str(e.get("name", "")) for e in value]
+    if "" in names or len(set(names)) != len(names):
+        raise check.ParameterError(f"every entry of {what} needs a distinct 'name', got {names}")
+    return value
+
+
+def _shapers(value: Any, folder: Path, fs: float | None) -> list[tuple[str, Any]]:
+    from inputshaping import impulse, schema
+    from inputshaping.shaper import Shaper
+
+    out = []
+    for e in _named_list(value, "shapers"):
+        name = e["name"]
+        if "file" in e:
+            out.append((name, schema.load(folder / str(e["file"]))))
+            continue
+        design = check.choice(f"shapers[{name!r}].design", e.get("design"), _DESIGNS)
+        if design == "none":
+            out.append((name, None if fs is not None else Shaper([1.0], [0.0], name="none")))
+            continue
+        args = {k: v for k, v in e.items() if k not in {"name", "design"}}
+        allowed = {"frequency", "damping"} | ({"vtol", "humps"} if design == "ei" else set())
+        if set(args) - allowed or "frequency" not in args:
+            raise check.ParameterError(f"shapers[{name!r}]: a {design} design takes "
+                                       f"{', '.join(sorted(allowed))} (frequency required)")
+        if design == "ei":
+            out.append((name, impulse.ei(**args)))
+        else:
+            out.append((name, impulse.zv_n(n={"zv": 1, "zvd": 2, "zvdd": 3}[design], **args)))
+    return out
+
+
+def _moves(value: Any, fs: float) -> list[tuple[str, Any]]:
+    from inputshaping.commands import trapezoidal_velocity
+
+    out = []
+    for e in _named_list(value, "moves"):
+        if set(e) != _MOVE_KEYS:
+            raise check.ParameterError(f"moves[{e['name']!r}] needs exactly the keys "
+                                       f"{', '.join(sorted(_MOVE_KEYS))}")
+        out.append((e["name"], trapezoidal_velocity(e["distance"], e["max_velocity"],
+                                                    e["max_acceleration"], fs)))
+    return out
+
+
+def _shaped(velocity: Any, shaper: Any, fs: float) -> Any:
+    from inputshaping.commands import shape_velocity
+
+    return velocity if shaper is None else shape_velocity(velocity, shaper, fs).velocity
+
+
+def run(study: Study, out: str | os.PathLike[str], *, executor: Any = None,
+        workers: int | None = None, progress: Callable[[int, int], None] | None = None
+        ) -> dict[str, Any]:
+    """Run every case and write the output folder; nothing is left behind on any error.
+
+    The files are written into a temporary folder beside `out` and moved into `out` (made if
+    needed) only when all are complete: an interrupted study leaves neither `out` nor any
+    partial file.
+    """
+    from inputshaping import plot
+    from inputshaping.study.montecarlo import monte_carlo
+
+    target = Path(out)
+    if target.exists() and not target.is_dir():
+        raise check.ParameterError(f"output folder is a file: {target}")
+    parent = target.parent if str(target.parent) else Path(".")
+    if not parent.is_dir():
+        raise check.ParameterError(f"output folder does not exist: {parent}")
+    try:
+        import pyarrow  # noqa: F401
+    except ImportError:
+        raise check.ParameterError(PARQUET_HINT) from None
+    results = []
+    # the chunks of all cases in one count, for one progress bar
+    n = check.integer("n", study.kwargs["n"], 1)
+    per_case = math.ceil(n / min(n, study.kwargs["chunk"] or (512 if "crane" in study.kwargs
+                                                               else 65_536)))
+    for k, case in enumerate(study.cases):
+        def step(done: int, _total: int, k: int = k) -> None:
+            if progress is not None:
+                progress(k * per_case + done, per_case * len(study.cases))
+
+        results.append(monte_carlo(case.subject, executor=executor, workers=workers,
+                                   progress=step, **study.kwargs))
+    summary = {f"{c.shaper}|{c.move}" if c.move else c.shaper: {
+        q: dict(zip(map(str, PERCENTILES), r.percentile(q, PERCENTILES).tolist(), strict=True))
+        for q in r.quantities} for c, r in zip(study.cases, results, strict=True)}
+    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=parent))
+    try:
+        _write_parquet(tmp / "results.parquet", study, results)
+        (tmp / "summary.json").write_text(json.dumps(summary, indent=2) + "\n",
+                                          encoding="utf-8")
+        q = study.main_quantity
+
+        def draw(ax: Any) -> None:
+            for c, r in zip(study.cases, results, strict=True):
+                r.plot(ax=ax, name=q, label=f"{c.shaper} {c.move}".strip())
+
+        plot.save_figure(draw, tmp / f"{q}_cdf.png", legend=True)
+        target.mkdir(exist_ok=True)
+        for f in sorted(tmp.iterdir()):
+            os.replace(f, target / f.name)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return summary
+
+
+def _write_parquet(path: Path, study: Study, results: list[Any]) -> None:
+    from importlib.metadata import version
+
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    cols: dict[str, Any] = {"shaper": [], "move": [], "scenario": []}
+    for c, r in zip(study.cases, results, strict=True):
+        cols["shaper"].append(np.full(r.n, c.shaper, dtype=object))
+        cols["move"].append(np.full(r.n, c.move, dtype=object))
+        cols["scenario"].append(np.arange(r.n))
+        for k, v in r.table.items():
+            cols.setdefault(k, []).append(v)
+    table = pa.table({k: pa.array(np.concatenate(v)) for k, v in cols.items()})
+    meta = {"inputshaping.spec": json.dumps(study.spec),
+            "inputshaping.version": version("inputshaping"),
+            "inputshaping.seed": str(results[0].seed)}
+    pq.write_table(table.replace_schema_metadata(meta), path)
