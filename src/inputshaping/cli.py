@@ -372,17 +372,20 @@ def _cmd_study(args: argparse.Namespace) -> int:
         except (OSError, TimeoutError, ValueError) as exc:
             raise check.ParameterError(
                 f"--scheduler {args.scheduler}: cannot connect ({exc})") from None
-    bar = tqdm(total=None, unit="chunk", desc="study", file=sys.stderr, mininterval=0.5)
+    bars: list[Any] = []  # made at the first completed chunk: a refused study prints no bar
 
     def progress(done: int, total: int) -> None:
-        bar.total = total
-        bar.update(done - bar.n)
+        if not bars:
+            bars.append(tqdm(total=total, unit="chunk", desc="study", file=sys.stderr,
+                             mininterval=0.5))
+        bars[0].update(done - bars[0].n)
 
     try:
         summary = spec.run(study, args.out, executor=client, workers=args.workers,
                            progress=progress)
     finally:
-        bar.close()
+        for bar in bars:
+            bar.close()
         if client is not None:
             client.close()
     q = study.main_quantity

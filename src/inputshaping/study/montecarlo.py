@@ -41,6 +41,7 @@ class _Setup:
 
     system: str
     seed: int
+    n: int
     dists: dict[str, draws.Distribution]
     shaper: Any = None
     crane: Any = None
@@ -51,9 +52,11 @@ class _Setup:
         """The setup of one chunk: given samples cut to its scenarios."""
         if all(d.samples is None for d in self.dists.values()):
             return (self,)
+        if self.system == "mode":
+            start, stop = _aligned(start, stop, self.n)
         cut = {k: d.restrict(start, stop) for k, d in self.dists.items()}
-        return (_Setup(self.system, self.seed, cut, self.shaper, self.crane, self.velocity,
-                       self.options),)
+        return (_Setup(self.system, self.seed, self.n, cut, self.shaper, self.crane,
+                       self.velocity, self.options),)
 
 
 def _parameters(setup: _Setup, start: int, stop: int) -> dict[str, NDArray[np.float64]]:
@@ -63,10 +66,24 @@ def _parameters(setup: _Setup, start: int, stop: int) -> dict[str, NDArray[np.fl
 def _mode_chunk(start: int, stop: int, setup: _Setup) -> dict[str, NDArray[np.float64]]:
     from inputshaping.sensitivity import residual_vibration
 
-    p = _parameters(setup, start, stop)
-    damping = p.get("damping", 0.0)
-    v = residual_vibration(setup.shaper, p["frequency"], damping, **setup.options)
-    return {**p, "residual_vibration": np.asarray(v, dtype=float)}
+    # V is evaluated on whole blocks of draws.BLOCK scenarios and then cut: the BLAS product
+    # inside residual_vibration rounds a lone row differently from a row of a larger array,
+    # so the same scenario must always be computed as part of the same array
+    lo, hi = _aligned(start, stop, setup.n)
+    p = _parameters(setup, lo, hi)
+    parts = []
+    for a in range(0, hi - lo, draws.BLOCK):
+        f = p["frequency"][a:a + draws.BLOCK]
+        z = p["damping"][a:a + draws.BLOCK] if "damping" in p else 0.0
+        parts.append(residual_vibration(setup.shaper, f, z, **setup.options))
+    cut = slice(start - lo, stop - lo)
+    return {**{k: v[cut] for k, v in p.items()},
+            "residual_vibration": np.concatenate(parts)[cut]}
+
+
+def _aligned(start: int, stop: int, n: int) -> tuple[int, int]:
+    """The smallest range of whole blocks (the last one may be short) covering a chunk."""
+    return start // draws.BLOCK * draws.BLOCK, min(-(-stop // draws.BLOCK) * draws.BLOCK, n)
 
 
 def _crane_chunk(start: int, stop: int, setup: _Setup) -> dict[str, NDArray[np.float64]]:
@@ -352,9 +369,10 @@ def monte_carlo(shaper_or_move: Any, *, plant: dict[str, Any], n: int, seed: int
                                    f"{system}; allowed: {', '.join(allowed)}")
     dists = {k: draws.parse(k, plant[k], n, allowed[k]) for k in plant}
     if system == "mode":
-        setup, default_chunk = _mode_setup(shaper_or_move, dists, seed, options), 65_536
+        setup, default_chunk = _mode_setup(shaper_or_move, dists, seed, n, options), 65_536
     else:
-        setup = _crane_setup(shaper_or_move, crane, _Setup("crane", seed, dists), fs, options)
+        setup = _crane_setup(shaper_or_move, crane, _Setup("crane", seed, n, dists), fs,
+                             options)
         default_chunk = 512
     chunk = check.integer("chunk", default_chunk if chunk is None else chunk, 1, 10_000_000)
     if system == "crane":
@@ -370,7 +388,7 @@ def monte_carlo(shaper_or_move: Any, *, plant: dict[str, Any], n: int, seed: int
                       seed, min(chunk, n), {k: d.describe() for k, d in dists.items()}, setup)
 
 
-def _mode_setup(shaper: Any, dists: dict[str, draws.Distribution], seed: int,
+def _mode_setup(shaper: Any, dists: dict[str, draws.Distribution], seed: int, n: int,
                 options: dict[str, Any]) -> _Setup:
     if "frequency" not in dists:
         raise check.ParameterError("plant needs 'frequency' for a vibration mode (or give "
@@ -381,7 +399,7 @@ def _mode_setup(shaper: Any, dists: dict[str, draws.Distribution], seed: int,
     extra = sorted(set(options) - {"definition"})
     if extra:
         raise TypeError(f"unrecognized keyword(s): {', '.join(extra)}")
-    return _Setup("mode", seed, dists, shaper=shaper, options=dict(options))
+    return _Setup("mode", seed, n, dists, shaper=shaper, options=dict(options))
 
 
 _CRANE_OPTIONS = ("model", "drive", "settle_tolerance", "substeps", "duration", "kp", "kd",
@@ -429,4 +447,4 @@ def _crane_setup(move: Any, crane: Any, base: _Setup, fs: float, options: dict[s
             w_fast = max(w_fast, w * (z + math.sqrt(max(z * z - 1.0, 0.0))))
         opts["substeps"] = max(1, math.ceil(w_fast / (fs * _RK4_PHASE)))
     opts["fs"] = fs
-    return _Setup("crane", base.seed, dists, crane=crane, velocity=velocity, options=opts)
+    return _Setup("crane", base.seed, base.n, dists, crane=crane, velocity=velocity, options=opts)
