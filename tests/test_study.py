@@ -348,6 +348,7 @@ def test_cli_study_on_a_scheduler_and_workers(tmp_path, cluster):
 
 @pytest.mark.parametrize(("changes", "match"), [
     ({"n": "many"}, "n must be an integer"),
+    ({"chunk": "big"}, "chunk must be an integer"),
     ({"colour": 1}, "unknown key"),
     ({"plant": {"rope_length": ["uniform", -1, 1]}}, "rope_length"),
     ({"shapers": []}, "shapers must be a non-empty list"),

@@ -13,6 +13,8 @@ from inputshaping import _validation as check
 from inputshaping.study import draws
 from inputshaping.study.executor import map_chunks
 
+# scenarios per task: a mode evaluates whole 4096-blocks, a crane chunk holds its states
+DEFAULT_CHUNK = {"mode": 65_536, "crane": 512}
 MAX_SCENARIOS = 20_000_000  # the table holds ~12 float64 columns: 2 GB at this size
 
 # parameter -> (low, high, closed_low): the range a drawn value must stay in
@@ -369,12 +371,12 @@ def monte_carlo(shaper_or_move: Any, *, plant: dict[str, Any], n: int, seed: int
                                    f"{system}; allowed: {', '.join(allowed)}")
     dists = {k: draws.parse(k, plant[k], n, allowed[k]) for k in plant}
     if system == "mode":
-        setup, default_chunk = _mode_setup(shaper_or_move, dists, seed, n, options), 65_536
+        setup = _mode_setup(shaper_or_move, dists, seed, n, options)
     else:
         setup = _crane_setup(shaper_or_move, crane, _Setup("crane", seed, n, dists), fs,
                              options)
-        default_chunk = 512
-    chunk = check.integer("chunk", default_chunk if chunk is None else chunk, 1, 10_000_000)
+    chunk = check.integer("chunk", DEFAULT_CHUNK[system] if chunk is None else chunk, 1,
+                          10_000_000)
     if system == "crane":
         # one chunk holds (chunk, 8, samples) float64 states: bound it before any worker runs
         samples = math.floor(setup.options["duration"] * fs + 1e-9) + 1

@@ -177,7 +177,7 @@ def run(study: Study, out: str | os.PathLike[str], *, executor: Any = None,
     partial file.
     """
     from inputshaping import plot
-    from inputshaping.study.montecarlo import monte_carlo
+    from inputshaping.study.montecarlo import DEFAULT_CHUNK, monte_carlo
 
     target = Path(out)
     if target.exists() and not target.is_dir():
@@ -192,8 +192,10 @@ def run(study: Study, out: str | os.PathLike[str], *, executor: Any = None,
     results = []
     # the chunks of all cases in one count, for one progress bar
     n = check.integer("n", study.kwargs["n"], 1)
-    per_case = math.ceil(n / min(n, study.kwargs["chunk"] or (512 if "crane" in study.kwargs
-                                                               else 65_536)))
+    chunk = study.kwargs["chunk"]
+    chunk = check.integer("chunk", DEFAULT_CHUNK["crane" if "crane" in study.kwargs else "mode"]
+                          if chunk is None else chunk, 1)
+    per_case = math.ceil(n / min(n, chunk))
     for k, case in enumerate(study.cases):
         def step(done: int, _total: int, k: int = k) -> None:
             if progress is not None:
