@@ -408,3 +408,20 @@ def test_ctrl_c_cancels_and_leaves_nothing(tmp_path):
         assert proc.wait(60) == 130
         reader.join(10)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["spec.json"]
+
+
+def test_cli_mode_study(tmp_path, capsys):
+    spec = {"n": 5000, "seed": 3, "plant": {"frequency": ["uniform", 3, 5],
+                                          "damping": ["normal", 0.03, 0.01, 0.0, 0.1]},
+            "shapers": [{"name": "ei", "design": "ei", "frequency": 4.0, "damping": 0.03},
+                        {"name": "none", "design": "none"}]}
+    path = tmp_path / "mode.json"
+    path.write_text(json.dumps(spec), encoding="utf-8")
+    assert main(["study", str(path), "-o", str(tmp_path / "out")]) == 0
+    assert "none: residual_vibration median 1," in capsys.readouterr().out
+    rows = pq.read_table(tmp_path / "out" / "results.parquet").to_pydict()
+    mc = ish.monte_carlo(ish.ei(4.0, 0.03), plant={k: tuple(v) for k, v in spec["plant"].items()},
+                         n=5000, seed=3)
+    assert rows["residual_vibration"][:5000] == mc.table["residual_vibration"].tolist()
+    assert rows["move"] == [""] * 10_000
+    assert (tmp_path / "out" / "residual_vibration_cdf.png").stat().st_size > 0
