@@ -425,3 +425,32 @@ def test_cli_mode_study(tmp_path, capsys):
     assert rows["residual_vibration"][:5000] == mc.table["residual_vibration"].tolist()
     assert rows["move"] == [""] * 10_000
     assert (tmp_path / "out" / "residual_vibration_cdf.png").stat().st_size > 0
+
+
+@pytest.mark.parametrize(("q", "n"), [(50, 101), (95, 400), (99, 1000)])
+def test_percentile_interval_covers_as_often_as_it_claims(q, n):
+    # 1000 seeded synthetic studies whose true percentile is known (given exponential
+    # samples of rate 1: the q-th percentile is -log(1 - q / 100))
+    truth = -math.log(1 - q / 100)
+    rng = np.random.default_rng(q)
+    hits = 0
+    for _ in range(1000):
+        # (+1e-300: a frequency must be > 0, and exponential() may return 0.0)
+        mc = ish.monte_carlo(ish.zv(4.0), plant={"frequency": rng.exponential(1.0, n) + 1e-300},
+                             n=n, seed=0)
+        lo, hi = mc.percentile_interval("frequency", q, 0.9)
+        hits += lo <= truth <= hi
+    # at least 90 % (3 standard errors of 1000 trials below), and not far more (the ranks are
+    # integers, so the exact coverage is a little above the claim)
+    assert 0.9 - 3 * math.sqrt(0.09 / 1000) <= hits / 1000 <= 0.96
+
+
+def test_percentile_interval_edges():
+    mc = ish.monte_carlo(ish.zv(4.0), plant=MODE_PLANT, n=10, seed=1)
+    assert mc.percentile_interval("frequency", 99, 0.95)[1] == math.inf
+    lo, hi = mc.percentile_interval("frequency", 50, 0.5)
+    assert lo <= mc.percentile("frequency", 50) <= hi
+    with pytest.raises(ish.ParameterError, match="confidence"):
+        mc.percentile_interval("frequency", 50, 1.0)
+    with pytest.raises(ish.ParameterError, match="q / 100"):
+        mc.percentile_interval("frequency", 100)

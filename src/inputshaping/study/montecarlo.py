@@ -202,6 +202,41 @@ class MonteCarlo:
                            np.where(rank == np.floor(rank), lower, np.inf), out)
         return float(out) if np.ndim(out) == 0 else out
 
+    def percentile_interval(self, name: str, q: float, confidence: float = 0.95
+                            ) -> tuple[float, float]:
+        """A distribution-free confidence interval for the `q`-th percentile of `name`.
+
+        The interval between two order statistics: with ``B ~ Binomial(n, q / 100)`` the number
+        of scenarios below the true percentile, ranks ``l = ppf((1 - c) / 2)`` and
+        ``u = ppf((1 + c) / 2) + 1`` of B give ``P(x_(l) <= true <= x_(u)) >= c`` for any
+        continuous distribution (exact binomial, no normal approximation). It says how far
+        the sampled percentile may be from the plant's, not how well the model fits.
+
+        Parameters
+        ----------
+        name : str
+            A key of `table`.
+        q : float
+            Percentage in (0, 100).
+        confidence : float, optional
+            Coverage probability in (0, 1).
+
+        Returns
+        -------
+        tuple of float
+            ``(low, high)``; ``-inf`` or ``+inf`` where `n` is too small for the confidence.
+        """
+        from scipy.stats import binom
+
+        col = np.sort(self._column(name))
+        p = check.fraction("q / 100", check.finite("q", q) / 100.0)
+        c = check.fraction("confidence", confidence)
+        lo = int(binom.ppf((1.0 - c) / 2.0, col.size, p))
+        hi = int(binom.ppf((1.0 + c) / 2.0, col.size, p)) + 1
+        # ranks are 1-based: rank 0 or n + 1 means no order statistic is far enough out
+        return (float(col[lo - 1]) if lo >= 1 else -math.inf,
+                float(col[hi - 1]) if hi <= col.size else math.inf)
+
     def worst(self, name: str, k: int = 10) -> NDArray[np.int64]:
         """Indices of the `k` scenarios with the largest `name`, largest first.
 
