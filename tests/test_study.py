@@ -454,3 +454,19 @@ def test_percentile_interval_edges():
         mc.percentile_interval("frequency", 50, 1.0)
     with pytest.raises(ish.ParameterError, match="q / 100"):
         mc.percentile_interval("frequency", 100)
+
+
+EXTRAS = {"distributed": (["--scheduler", "tcp://127.0.0.1:8786"], "inputshaping[dask]"),
+          "pyarrow": ([], "inputshaping[parquet]")}
+
+
+@pytest.mark.parametrize("module", sorted(EXTRAS))
+def test_cli_study_says_how_to_install_an_extra(tmp_path, capsys, monkeypatch, module):
+    args, extra = EXTRAS[module]
+    path, _ = write_spec(tmp_path)
+    monkeypatch.setitem(sys.modules, module, None)  # as if the extra were not installed
+    assert main(["study", str(path), *args, "-o", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    assert f"pip install '{extra}'" in err[0]
+    assert not (tmp_path / "out").exists()
