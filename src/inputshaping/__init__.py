@@ -57,6 +57,7 @@ from inputshaping.sensitivity import (
 )
 from inputshaping.shaper import DigitalShaper, Shaper, convolve, discretize
 from inputshaping.stream import StreamShaper, StreamStatus
+from inputshaping.study import MonteCarlo, map_chunks, monte_carlo
 from inputshaping.systems import MultiMode, SecondOrder, residual_amplitude
 from inputshaping.tvshaping import (
     TimeVaryingIIR,
@@ -83,6 +84,7 @@ __all__ = [
     "FrequencyResponse",
     "Hoist",
     "ImpulseLike",
+    "MonteCarlo",
     "MultiMode",
     "ParameterError",
     "Quantization",
@@ -115,6 +117,8 @@ __all__ = [
     "iir_bandstop",
     "iir_for_range",
     "load",
+    "map_chunks",
+    "monte_carlo",
     "move_distance",
     "quantize",
     "residual_amplitude",

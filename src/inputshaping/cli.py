@@ -1,9 +1,9 @@
 """The ``inputshaping`` command.
 
 Verbs: ``design`` (one per design of :mod:`inputshaping.designs`: zv, zvd, zvdd, ei, cv,
-robust, cheby2, iir, iir_box), ``sensitivity``, ``crane``,
-``export``, ``serve``, ``reproduce``. Exit status 0 on success, 2 for a user error (one line on
-stderr, no traceback, no partial file), 1 for an internal failure.
+robust, cheby2, iir, iir_box), ``sensitivity``, ``crane``, ``schedule``, ``study``,
+``export``, ``c-path``, ``serve``, ``reproduce``. Exit status 0 on success, 2 for a user
+error (one line on stderr, no traceback, no partial file), 1 for an internal failure.
 """
 
 from __future__ import annotations
@@ -352,6 +352,59 @@ def _cmd_crane(args: argparse.Namespace) -> int:
     return 0
 
 
+def _study_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("spec", help="study file (JSON: plant ranges, shapers, moves, n)")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--scheduler", metavar="ADDRESS",
+                       help="run on this Dask scheduler (tcp://host:8786)")
+    where.add_argument("--workers", type=int, metavar="N",
+                       help="run on a local pool of N processes (default: this process)")
+    p.add_argument("-o", "--out", required=True, help="output folder")
+    p.set_defaults(func=_cmd_study)
+
+
+def _cmd_study(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from inputshaping.study import spec
+
+    study = spec.read(args.spec)
+    client = None
+    if args.scheduler:
+        try:
+            from distributed import Client
+        except ImportError:
+            raise check.ParameterError(
+                "--scheduler needs Dask: pip install 'inputshaping[dask]'") from None
+        try:
+            client = Client(args.scheduler, timeout="10s")
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise check.ParameterError(
+                f"--scheduler {args.scheduler}: cannot connect ({exc})") from None
+    bars: list[Any] = []  # made at the first completed chunk: a refused study prints no bar
+
+    def progress(done: int, total: int) -> None:
+        if not bars:
+            bars.append(tqdm(total=total, unit="chunk", desc="study", file=sys.stderr,
+                             mininterval=0.5))
+        bars[0].update(done - bars[0].n)
+
+    try:
+        summary = spec.run(study, args.out, executor=client, workers=args.workers,
+                           progress=progress)
+    finally:
+        for bar in bars:
+            bar.close()
+        if client is not None:
+            client.close()
+    q = study.main_quantity
+    for case, table in summary.items():
+        p = table[q]
+        print(f"{case}: {q} median {p['50.0']:.4g}, 95 % {p['95.0']:.4g}, max {p['100.0']:.4g}")
+    print(f"wrote {args.out}")
+    return 0
+
+
 def _cmd_serve(args: argparse.Namespace) -> int:
     from inputshaping import web
 
@@ -519,6 +572,7 @@ def build_parser() -> argparse.ArgumentParser:
     _schedule_arguments(verbs.add_parser("schedule", help="a table of shapers over a variable"))
     _c_path_arguments(verbs.add_parser(
         "c-path", help="where the ishape C library's header and sources are installed"))
+    _study_arguments(verbs.add_parser("study", help="Monte Carlo study from a JSON file"))
 
     from inputshaping import reproduce
 

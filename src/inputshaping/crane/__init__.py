@@ -21,7 +21,7 @@ pendulum) is one more file providing the same.
 Angles are in radians everywhere (degrees only in plots).
 """
 
-from inputshaping.crane.batch import simulate_crane_batch
+from inputshaping.crane.batch import rk4_substeps, simulate_crane_batch
 from inputshaping.crane.inputs import swing_tail
 from inputshaping.crane.model import Crane2D, CraneDynamics
 from inputshaping.crane.results import CraneBatchResponse, CraneResponse
@@ -35,6 +35,7 @@ __all__ = [
     "CraneResponse",
     "Hoist",
     "SampledRope",
+    "rk4_substeps",
     "simulate_crane",
     "simulate_crane_batch",
     "swing_tail",

@@ -30,11 +30,38 @@ from inputshaping.crane.model import Crane2D, CraneDynamics
 from inputshaping.crane.results import CraneBatchResponse
 from inputshaping.crane.ropes import Hoist, quintic
 
-__all__ = ["compiled_kernel", "kinematic_compiled", "kinematic_rk4", "simulate_crane_batch",
-           "swing_rhs"]
+__all__ = ["compiled_kernel", "kinematic_compiled", "kinematic_rk4", "rk4_substeps",
+           "simulate_crane_batch", "swing_rhs"]
 
 # largest phase advance w * h per step of the batch RK4 (error ~ (w h)^4 per radian of swing)
 _RK4_PHASE = 0.06
+
+
+def rk4_substeps(fastest: float, fs: float) -> int:
+    """RK4 steps per sample so the fastest motion advances < 0.06 rad of phase per step.
+
+    The default of :func:`simulate_crane_batch` (within ~1e-6 rad of solve_ivp); studies that
+    split one run into chunks use it over the whole plant range so every chunk steps alike.
+
+    Parameters
+    ----------
+    fastest : float
+        Fastest angular frequency of the run in rad/s (shortest rope, or the servo's root).
+    fs : float
+        Sampling rate in Hz.
+
+    Returns
+    -------
+    int
+        At least 1.
+
+    Examples
+    --------
+    >>> rk4_substeps(2 * math.pi * 0.56, 100.0)
+    1
+    """
+    return max(1, math.ceil(check.positive("fastest", fastest)
+                            / (check.positive("fs", fs) * _RK4_PHASE)))
 
 
 def swing_rhs(y: NDArray[np.float64], acc_over_l: tuple[Any, Any], g_over_l: Any,
@@ -344,7 +371,7 @@ def simulate_crane_batch(cranes: Crane2D | Sequence[Crane2D], velocity_x: Any,
         roots = np.abs(0.5 * (b + np.sqrt((b * b - 4 * c).astype(complex))))
         w_fast = max(w_fast, float(roots.max()))
     if substeps is None:
-        substeps = max(1, math.ceil(w_fast / (fs * _RK4_PHASE)))
+        substeps = rk4_substeps(w_fast, fs)
     substeps = check.integer("substeps", substeps, 1)
     h = 1.0 / (fs * substeps)
 
