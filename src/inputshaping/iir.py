@@ -460,6 +460,7 @@ class SosShaper:
         tol = check.fraction("settle_tol", settle_tol)
         if tail is not None:
             tail = check.integer("tail", tail, 0)
+            check.sample_count(x.size + tail, "the shaped command (command + tail)")
         if not self.is_stable:
             why = (f"{self._label()} is unstable (largest pole radius "
                    f"{self.max_pole_radius:.6g} >= 1): its output grows without bound")
@@ -482,10 +483,19 @@ class SosShaper:
             return y
         limit = tol * scale
         window = self.settle_window(tol)
+        # the cost is known before anything is allocated: a pole this close to z = 1 needs a
+        # quiet window longer than the whole tail allowed
+        if window > _MAX_TAIL:
+            raise check.DesignError(
+                f"{self._label()} cannot settle to {tol:g} within {_MAX_TAIL} samples (its "
+                f"slowest pole, radius {self.max_pole_radius:.12g}, needs {window:.3g})")
         blocks = [y]
         held = np.full(window, x[-1])
         total = 0
         while True:
+            if total + window > _MAX_TAIL:  # checked before the block is made
+                raise check.DesignError(
+                    f"{self._label()} did not settle to {tol:g} within {_MAX_TAIL} samples")
             block, zi = signal.sosfilt(np.array(self.sos), held, zi=zi)
             blocks.append(block)
             total += window
@@ -497,9 +507,6 @@ class SosShaper:
             if np.ptp(block) <= limit:
                 final = float(block[-1])
                 break
-            if total > _MAX_TAIL:
-                raise check.DesignError(
-                    f"{self._label()} did not settle to {tol:g} within {_MAX_TAIL} samples")
         out = np.concatenate(blocks)
         bad = np.flatnonzero(np.abs(out - final) > limit)
         end = max(x.size, int(bad[-1]) + 2 if bad.size else 0)

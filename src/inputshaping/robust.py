@@ -212,7 +212,9 @@ def cv(frequency: float, damping: float = 0.0, humps: int = 1, vtol: float = 0.0
     h = check.integer("humps", humps, 1, 4)
     v = check.fraction("vtol", vtol)
     along = check.choice("along", along, _ALONG)
-    line = _Line(fn, zn, along)
+    # V depends on frequency x time only: solve at 1 Hz and scale the times by 1 / fn, so a
+    # subnormal fn cannot underflow inside the solve
+    line = _Line(1.0, zn, along)
     k_max = _k_limit(zn)
     if not k_max > 0.01:
         raise check.DesignError(
@@ -221,7 +223,7 @@ def cv(frequency: float, damping: float = 0.0, humps: int = 1, vtol: float = 0.0
     def features(k: Sequence[float], which: Sequence[int] | None
                  ) -> tuple[NDArray[np.float64], ...]:
         scales = _component_scales(h, k)
-        imp = _convolved([(c * fn, c * zn) for c in scales])
+        imp = _convolved([(c, c * zn) for c in scales])
         zeros = line.zeros(imp, scales)
         return (zeros, *line.humps(imp, zeros, which))
 
@@ -250,7 +252,14 @@ def cv(frequency: float, damping: float = 0.0, humps: int = 1, vtol: float = 0.0
     if residual > 1e-7:
         raise check.DesignError(
             f"the {h}-hump CV solve did not converge (hump error {residual:.2g})")
-    shaper = convolve(*(Shaper(*_zv_impulses(f, z), name="ZV") for f, z in points))
+    unit = convolve(*(Shaper(*_zv_impulses(c, c * zn), name="ZV") for c in scales))
+    with np.errstate(over="ignore"):
+        times = unit.times / fn
+    if not np.isfinite(times[-1]):
+        raise check.ParameterError(
+            f"frequency={fn:g} Hz is too low: the {h}-hump CV shaper lasts {unit.duration:.3g} "
+            "periods, which overflows float64 seconds")
+    shaper = Shaper(unit.amplitudes, times)
     z_line = (lambda s: s * zn) if along == "diagonal" else (lambda s: np.full_like(s, zn))
     name = "CV" if h == 1 else f"CV{h}"
     return Shaper(shaper.amplitudes, shaper.times, name=name, design={
