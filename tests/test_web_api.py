@@ -7,6 +7,7 @@ import urllib.request
 import numpy as np
 import pytest
 from fastapi.testclient import TestClient
+from threadpoolctl import threadpool_limits
 
 import inputshaping as ish
 from inputshaping import schema
@@ -16,7 +17,7 @@ from inputshaping.web import analysis, catalog, create_app, running
 
 @pytest.fixture(scope="module")
 def client():
-    return TestClient(create_app())
+    return TestClient(create_app(), base_url="http://localhost")
 
 
 def analyze(client, **body):
@@ -48,7 +49,7 @@ def test_page_and_static_files(client):
 def test_openapi_documents_every_endpoint(client):
     paths = client.get("/openapi.json").json()["paths"]
     assert {"/api/catalog", "/api/design", "/api/analyze", "/api/export"} <= set(paths)
-    assert set(paths["/api/analyze"]["post"]["responses"]) == {"200", "413", "422", "500",
+    assert set(paths["/api/analyze"]["post"]["responses"]) == {"200", "400", "413", "422", "500",
                                                                "503"}
     page = client.get("/api")  # the same, as plain HTML that needs no CDN
     assert page.status_code == 200
@@ -184,7 +185,9 @@ def test_robust_cv_and_iir_kinds_are_the_library_designs(client):
     items = r.json()["shapers"]
     shapers = [schema.from_dict(i["shaper"]) for i in items]
     np.testing.assert_allclose(shapers[0].times, cv(f, z, 3, 0.05).times, rtol=1e-12)
-    design = robust(box_f, box_z, 0.05, candidates=False)
+    # the server's workers hold BLAS to one thread; the LP's answer moves by 2e-7 with more
+    with threadpool_limits(1):
+        design = robust(box_f, box_z, 0.05, candidates=False)
     np.testing.assert_allclose(shapers[1].times, design.shaper.times, rtol=1e-12)
     assert items[1]["metrics"]["note"] == design.message
     assert items[1]["metrics"]["worst_in_box"] <= 0.05 * (1 + 1e-6)
@@ -365,47 +368,31 @@ def test_internal_errors_do_not_leak(monkeypatch):
     kind = catalog.KINDS["zv"]
     monkeypatch.setitem(catalog.KINDS, "zv", catalog.Kind(kind.name, kind.label, kind.family,
                                                           kind.params, broken))
-    r = TestClient(create_app(), raise_server_exceptions=False).post(
-        "/api/analyze", json={"shapers": [{"kind": "zv"}]})
+    # a ZV design is computed in the server's process (the cheap lane), where the patch holds
+    r = TestClient(create_app(), raise_server_exceptions=False, base_url="http://localhost").post(
+        "/api/design", json={"shapers": [{"kind": "zv"}]})
     assert r.status_code == 500
     assert r.json() == {"detail": [{"field": "", "message": "internal error"}]}
     assert "secret" not in r.text
 
 
 def test_large_bodies_are_refused(client):
-    from inputshaping.web.app import MAX_BODY
+    from inputshaping.web.guard import MAX_BODY
 
     big = json.dumps({"shapers": [{"kind": "zv", "params": {"x" * MAX_BODY: 1}}]})
     r = client.post("/api/analyze", content=big, headers={"Content-Type": "application/json"})
     assert r.status_code == 413
     assert r.json()["detail"][0]["field"] == "body"
 
-    def chunks():  # no Content-Length: refused before anything is read
-        yield b'{"shapers": [{"kind": "zv"}]}'
+    def chunks(n):  # chunked, no Content-Length: the bytes read are counted
+        yield b'{"shapers": [{"kind": "zv"}], "vtol": 0.05' + b" " * n
+        yield b"}"
 
-    r = client.post("/api/analyze", content=chunks(), headers={"Content-Type": "application/json"})
-    assert r.status_code == 411
-
-
-def test_busy_server_answers_503(monkeypatch):
-    from inputshaping.web import app as web_app
-
-    monkeypatch.setattr(web_app, "BUSY_WAIT", 0.05)
-    application = create_app()
-    gate = application.state.compute
-    held = 0
-    while gate.acquire(blocking=False):
-        held += 1
-    try:
-        assert held == web_app.COMPUTE_SLOTS
-        r = TestClient(application).post("/api/analyze", json={"shapers": [{"kind": "zv"}]})
-        assert r.status_code == 503
-        assert r.json()["detail"][0]["message"] == "busy: try again"
-    finally:
-        for _ in range(held):
-            gate.release()
-    r = TestClient(application).post("/api/analyze", json={"shapers": [{"kind": "zv"}]})
+    r = client.post("/api/design", content=chunks(10), headers={"Content-Type": "application/json"})
     assert r.status_code == 200
+    r = client.post("/api/design", content=chunks(MAX_BODY),
+                    headers={"Content-Type": "application/json"})
+    assert r.status_code == 413
 
 
 def test_requests_write_nothing(client, tmp_path, monkeypatch):

@@ -407,7 +407,8 @@ def build_parser() -> argparse.ArgumentParser:
     srv = verbs.add_parser("serve", help="start the shaper designer in the browser")
     srv.add_argument("--port", type=int, default=8765, help="TCP port (default 8765)")
     srv.add_argument("--host", default="127.0.0.1",
-                     help="interface to bind (default 127.0.0.1: this machine only)")
+                     help="interface to bind (default 127.0.0.1: this machine only); the "
+                          "server answers only to this name and the loopback names")
     srv.set_defaults(func=_cmd_serve)
 
     _export_arguments(verbs.add_parser("export", help="export a shaper for firmware"))

@@ -21,19 +21,32 @@ DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 8765
 
 
-def create_app() -> Any:
-    """Build the designer's ASGI app (see :mod:`inputshaping.web.app`)."""
+def create_app(hosts: Any = None) -> Any:
+    """Build the designer's ASGI app (see :mod:`inputshaping.web.app`).
+
+    Parameters
+    ----------
+    hosts : iterable of str, optional
+        Host header names it answers to; default the loopback names.
+
+    Returns
+    -------
+    FastAPI
+        The app.
+    """
     from inputshaping.web.app import create_app as build
 
-    return build()
+    return build(hosts)
 
 
 def _config(host: str, port: int) -> Any:
     import uvicorn
 
+    from inputshaping.web.guard import allowed_hosts
+
     port = check.integer("port", port, 0, 65535)
-    return uvicorn.Config(create_app(), host=host, port=port, log_level="warning",
-                          access_log=False)
+    return uvicorn.Config(create_app(allowed_hosts(host)), host=host, port=port,
+                          log_level="warning", access_log=False)
 
 
 def _listen(host: str, port: int) -> socket.socket:
@@ -61,6 +74,8 @@ def serve(host: str = DEFAULT_HOST, port: int = DEFAULT_PORT) -> None:
     ----------
     host : str, optional
         Interface to bind; the default, ``127.0.0.1``, is reachable from this machine only.
+        The server answers only requests whose Host header is a loopback name or `host` (for
+        ``0.0.0.0``, also this machine's names): to reach it by another name, bind that name.
     port : int, optional
         TCP port, 0..65535 (0: any free port).
 

@@ -18,25 +18,30 @@ Endpoints (documented with their schemas at ``/api`` (plain HTML, works offline)
     One shaper as a download, by the library's exporters: the shaper JSON, a C header for the
     ishape C library, or a RepRapFirmware ``M593`` command.
 
-Bad input is answered with HTTP 422 and ``{"detail": [{"field": ..., "message": ...}]}``; any
-other failure with 500 and a fixed message (the traceback goes to the server's log only). At
-most ``COMPUTE_SLOTS`` requests compute at once; one that waits longer than ``BUSY_WAIT`` s
-gets 503; a body over ``MAX_BODY`` bytes gets 413 (411 without a
-Content-Length). Nothing from a request is written to disk.
+Bad input is answered with HTTP 422 and ``{"detail": [{"field": ..., "message": ...}]}``, and so
+is a request that would exceed its memory or time budget (:mod:`inputshaping.web.compute`);
+any other failure with 500 and a fixed message (the traceback goes to the server's log only).
+Closed-form impulse designs (:data:`CHEAP_KINDS`) are computed beside the event loop; the rest in
+worker processes behind a bounded queue: when it is full the answer is 503 with ``Retry-After``,
+and a request whose client disconnects is cancelled (its worker killed). A body over
+``guard.MAX_BODY`` bytes (counted as read) gets 413, a Host header that is not this server's 400
+(:mod:`inputshaping.web.guard`). The OpenAPI schema states the enums and ranges the models
+enforce; numbers are strict (``"2001"`` is not a number, ``2001.0`` not an integer). Nothing from
+a request is written to disk.
 """
 
 from __future__ import annotations
 
+import asyncio
 import html
 import json
 import logging
 import re
-import threading
-from collections.abc import Callable, Iterator
-from contextlib import AbstractContextManager, contextmanager
+from collections.abc import AsyncIterator, Awaitable, Callable, Iterable
+from contextlib import asynccontextmanager
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
@@ -46,7 +51,9 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from inputshaping import _validation as check
 from inputshaping import schema
-from inputshaping.web import analysis
+from inputshaping.systems import _MAX_FREQUENCY as MAX_FREQUENCY
+from inputshaping.systems import SecondOrder
+from inputshaping.web import analysis, compute, guard
 from inputshaping.web.catalog import KINDS
 
 STATIC = Path(__file__).parent / "static"
@@ -54,52 +61,70 @@ log = logging.getLogger("inputshaping.web")
 
 
 class _Body(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    # strict: a number sent as a string, or 2001.0 for an integer, is refused as the schema says
+    model_config = ConfigDict(extra="forbid", strict=True)
+
+
+def _lim(name: str) -> dict[str, int]:
+    low, high = analysis.LIMITS[name]
+    return {"ge": low, "le": high}
+
+
+# a pair (low, high); the order is checked by the library (the schema cannot say it)
+_Pair = tuple[float, float] | None
 
 
 class SystemIn(_Body):
     """The machine: one vibration mode, or an overhead crane (its pendulum mode)."""
 
-    kind: str = Field("mode", description="'mode' or 'crane'")
-    frequency: float = Field(1.0, description="natural frequency [Hz], > 0 (mode)")
-    damping: float = Field(0.0, description="damping ratio, in [0, 1) (mode)")
-    rope_length: float = Field(0.8, description="rope length [m], > 0 (crane)")
+    kind: Literal["mode", "crane"] = Field("mode", description="'mode' or 'crane'")
+    frequency: float = Field(1.0, gt=0, le=MAX_FREQUENCY,
+                             description="natural frequency [Hz], in (0, 1e100] (mode)")
+    damping: float = Field(0.0, ge=0, lt=1, description="damping ratio, in [0, 1) (mode)")
+    rope_length: float = Field(0.8, gt=0, description="rope length [m], > 0 (crane)")
 
 
 class BoxIn(_Body):
     """The uncertainty box the shapers are judged (and the robust shaper designed) on."""
 
-    frequency: tuple[float, float] | None = Field(
-        None, description="frequency range [Hz]; default nominal +-20 %")
-    damping: tuple[float, float] | None = Field(
-        None, description="damping range; default nominal +-0.02")
-    rope_length: tuple[float, float] | None = Field(
-        None, description="rope lengths [m] (crane; sets the frequency box); default +-25 %")
+    frequency: _Pair = Field(None, strict=False,
+                             description="frequency range [Hz], 0 < low <= high; "
+                                         "default nominal +-20 %")
+    damping: _Pair = Field(None, strict=False,
+                           description="damping range, 0 <= low <= high < 1; "
+                                       "default nominal +-0.02")
+    rope_length: _Pair = Field(
+        None, strict=False,
+        description="rope lengths [m], 0 < low <= high (crane; sets the frequency box); "
+                    "default +-25 %")
 
 
 class MoveIn(_Body):
     """The crane's point-to-point move (X axis), a trapezoidal velocity profile."""
 
-    distance: float = Field(1.2, description="[m], > 0")
-    max_velocity: float = Field(0.4, description="[m/s], > 0")
-    max_acceleration: float = Field(0.8, description="[m/s^2], > 0")
-    fs: float = Field(100.0, description="command rate [Hz] for impulse shapers, > 0")
+    distance: float = Field(1.2, gt=0, description="[m], > 0")
+    max_velocity: float = Field(0.4, gt=0, description="[m/s], > 0")
+    max_acceleration: float = Field(0.8, gt=0, description="[m/s^2], > 0")
+    fs: float = Field(100.0, gt=0, description="command rate [Hz] for impulse shapers, > 0")
 
 
 class ShaperIn(_Body):
     """One shaper: a kind of ``/api/catalog`` and its parameters (defaults from the catalog)."""
 
-    kind: str = Field(description="a name from /api/catalog, e.g. 'zvd'")
-    params: dict[str, float | int | str] = Field(default_factory=dict)
+    kind: Literal[tuple(KINDS)] = Field(  # type: ignore[valid-type]
+        description="a name from /api/catalog, e.g. 'zvd'")
+    params: dict[str, float | int | str] = Field(
+        default_factory=dict, description="the kind's parameters (names, types and ranges in "
+                                          "/api/catalog); others are refused")
 
 
 class GridIn(_Body):
     """Sizes of the computed curves (capped, see /api/catalog)."""
 
-    curve: int = 801
-    surface_frequencies: int = 121
-    surface_dampings: int = 61
-    response_samples: int = 1500
+    curve: int = Field(801, **_lim("curve_points"))
+    surface_frequencies: int = Field(121, **_lim("surface_frequencies"))
+    surface_dampings: int = Field(61, **_lim("surface_dampings"))
+    response_samples: int = Field(1500, **_lim("response_samples"))
 
 
 class DesignIn(_Body):
@@ -107,16 +132,19 @@ class DesignIn(_Body):
 
     system: SystemIn = SystemIn()
     box: BoxIn = BoxIn()
-    vtol: float = Field(0.05, description="tolerated residual vibration, in (0, 1)")
-    shapers: list[ShaperIn]
+    vtol: float = Field(0.05, gt=0, lt=1, description="tolerated residual vibration, in (0, 1)")
+    shapers: list[ShaperIn] = Field(min_length=analysis.LIMITS["shapers"][0],
+                                    max_length=analysis.LIMITS["shapers"][1])
 
 
 class AnalyzeIn(DesignIn):
     """Shapers to design and compare."""
 
-    selected: int = Field(0, description="index of the shaper whose surface is drawn")
-    definition: str = Field("auto", description="residual vibration: 'auto' (eq. 1 for "
-                                                "impulse shapers, |H| for IIR), 'eq1', 'ratio'")
+    selected: int = Field(0, ge=0, lt=analysis.LIMITS["shapers"][1],
+                          description="index of the shaper whose surface is drawn")
+    definition: Literal["auto", "eq1", "ratio"] = Field(
+        "auto", description="residual vibration: 'auto' (eq. 1 for impulse shapers, |H| for "
+                            "IIR), 'eq1', 'ratio'")
     grid: GridIn = GridIn()
     move: MoveIn = MoveIn()
 
@@ -126,13 +154,14 @@ class ExportIn(_Body):
 
     system: SystemIn = SystemIn()
     box: BoxIn = BoxIn()
-    vtol: float = 0.05
+    vtol: float = Field(0.05, gt=0, lt=1, description="tolerated residual vibration, in (0, 1)")
     shaper: ShaperIn
-    format: str = Field("json", description="'json', 'c-header' or 'rrf' (RepRapFirmware)")
+    format: Literal["json", "c-header", "rrf"] = Field(
+        "json", description="'json', 'c-header' or 'rrf' (RepRapFirmware)")
     fs: float | None = Field(
-        None, description="sampling rate [Hz]: discretizes an impulse shaper (required for "
-                          "'c-header'); an IIR shaper keeps its own")
-    name: str | None = Field(None, description="C macro prefix for 'c-header'")
+        None, gt=0, description="sampling rate [Hz]: discretizes an impulse shaper (required "
+                                "for 'c-header'); an IIR shaper keeps its own")
+    name: str | None = Field(None, max_length=64, description="C macro prefix for 'c-header'")
 
 
 # export format -> (file suffix, media type)
@@ -155,19 +184,28 @@ class ErrorOut(BaseModel):
 
 
 _ERRORS: dict[int | str, dict[str, Any]] = {
-    422: {"model": ErrorOut, "description": "bad input: the field and the allowed range"},
-    413: {"model": ErrorOut, "description": "request body too large (411: no Content-Length)"},
-    503: {"model": ErrorOut, "description": "busy: every compute slot stayed taken"},
+    400: {"model": ErrorOut, "description": "the Host header names another server"},
+    422: {"model": ErrorOut, "description": "bad input (the field and the allowed range), or "
+                                            "a request over its memory or time budget"},
+    413: {"model": ErrorOut, "description": "request body too large"},
+    503: {"model": ErrorOut, "description": "busy: the compute queue is full; retry after "
+                                            "the Retry-After header's seconds",
+          "headers": {"Retry-After": {"schema": {"type": "integer"},
+                                      "description": "seconds to wait"}}},
     500: {"model": ErrorOut, "description": "internal error (details in the server log only)"},
 }
+_EXPORTED = {200: {"description": "the file, in the media type of its format",
+                   "content": {"application/json": {"schema": {"type": "object"}},
+                               "text/x-c": {"schema": {"type": "string"}},
+                               "text/plain": {"schema": {"type": "string"}}}}}
 
 
 def _system(body: DesignIn | ExportIn, move: MoveIn | None = None) -> tuple[Any, Any]:
     """The design context and, for a crane, the move."""
     s, b = body.system, body.box
-    with analysis.field("system.kind"):
-        kind = check.choice("kind", s.kind, ("mode", "crane"))
-    if kind == "mode":
+    if s.kind == "mode":
+        with analysis.field("system.frequency"):  # the simulated mode's own range
+            SecondOrder(s.frequency, s.damping)
         if b.rope_length is not None:
             raise analysis.FieldError("box.rope_length", "only for system.kind 'crane'")
         return analysis.context(s.frequency, s.damping, b.frequency, b.damping,
@@ -181,65 +219,99 @@ def _system(body: DesignIn | ExportIn, move: MoveIn | None = None) -> tuple[Any,
                           fs=m.fs)
 
 
-def _context(body: DesignIn | ExportIn) -> Any:
-    return _system(body)[0]
-
-
 def _specs(shapers: list[ShaperIn]) -> list[dict[str, Any]]:
     return [s.model_dump() for s in shapers]
 
 
-# requests computing at once; the others wait their turn (up to BUSY_WAIT s, then 503)
-COMPUTE_SLOTS = 2
-BUSY_WAIT = 30.0
+# closed-form impulse designs (milliseconds): computed beside the event loop, not queued
+CHEAP_KINDS = frozenset({"zv", "zvd", "zvdd", "ei", "cv"})
+# cheap computations at once; one more is answered 503
+CHEAP_SLOTS = 8
+# an IIR shaper's step must settle (to 1e-9) within this many samples for the page's costs
+MAX_SETTLE = 2_000_000
 
 
-class BusyError(Exception):
-    """Every compute slot stayed taken for BUSY_WAIT seconds."""
+def design_job(body: DesignIn) -> dict[str, Any]:
+    """``POST /api/design``'s computation (run in a worker or beside the event loop)."""
+    shapers = analysis.design(_system(body)[0], _specs(body.shapers))
+    return {"shapers": [schema.to_dict(s) for s in shapers]}
 
 
-def _slots(gate: threading.BoundedSemaphore) -> Callable[[], AbstractContextManager[None]]:
-    @contextmanager
-    def slot() -> Iterator[None]:
-        if not gate.acquire(timeout=BUSY_WAIT):
-            raise BusyError
+def _affordable(shapers: list[Any]) -> None:
+    """Refuse, before any of it runs, a filter whose settled step would be too long to make."""
+    for i, s in enumerate(shapers):
+        if hasattr(s, "sos"):
+            with analysis.field(f"shapers[{i}]"):
+                n = s.settle_window(1e-9)
+            if n > MAX_SETTLE:
+                raise analysis.FieldError(
+                    f"shapers[{i}]", f"its step needs {n:.3g} samples to settle to 1e-9 (cap "
+                                     f"{MAX_SETTLE:.0e}): widen the band or lower the order")
+
+
+def analyze_job(body: AnalyzeIn) -> dict[str, Any]:
+    """``POST /api/analyze``'s computation (run in a worker)."""
+    ctx, move = _system(body, body.move)
+    g = body.grid
+    grids = analysis.Grids.checked(g.curve, g.surface_frequencies, g.surface_dampings,
+                                   g.response_samples)
+    specs = _specs(body.shapers)
+    shapers = analysis.design(ctx, specs)
+    _affordable(shapers)
+    return analysis.analyze(ctx, specs, shapers, grids, selected=body.selected, move=move,
+                            definition=body.definition)
+
+
+def export_job(body: ExportIn) -> tuple[str, str]:
+    """``POST /api/export``'s computation: the text and the file's stem."""
+    from inputshaping import export as exporter
+
+    shaper = analysis.design_one(_system(body)[0], body.shaper.model_dump(), "shaper")
+    # an IIR shaper runs at its own rate: a rate sent along for impulse shapers is dropped
+    fs = None if hasattr(shaper, "sos") else body.fs
+    try:
+        text = exporter.export(shaper, body.format, fs, body.name)
+    except check.ParameterError as exc:
+        message = str(exc)
+        where = next((f for f in ("fs", "name") if message.startswith(f"{f} ")), "shaper")
+        raise analysis.FieldError(where, message) from None
+    return text, re.sub(r"[^A-Za-z0-9_-]", "_", shaper.name or body.shaper.kind)
+
+
+class _Cheap:
+    """Cheap jobs run in threads beside the event loop, at most CHEAP_SLOTS at once."""
+
+    def __init__(self) -> None:
+        self.running = 0
+
+    async def run(self, fn: Callable[..., Any], *args: Any) -> Any:
+        if self.running >= CHEAP_SLOTS:
+            raise compute.BusyError(1)
+        self.running += 1
         try:
-            yield
+            return await asyncio.to_thread(fn, *args)
         finally:
-            gate.release()
-
-    return slot
+            self.running -= 1
 
 
-# largest request body accepted (a full request of the page is about 1 kB)
-MAX_BODY = 64 * 1024
+class _GoneError(Exception):
+    """The client closed its connection before its answer was ready."""
 
 
-def _refuse(status: int, message: str) -> JSONResponse:
-    return JSONResponse({"detail": [{"field": "body", "message": message}]}, status_code=status)
-
-
-class _BodyLimit:
-    """ASGI middleware: refuse a body over MAX_BODY before it is read into memory.
-
-    A request with a body must state its length (browsers always do), so nothing is read to
-    find out; the server (uvicorn) holds the client to the length it stated.
-    """
-
-    def __init__(self, app: Any) -> None:
-        self.app = app
-
-    async def __call__(self, scope: Any, receive: Any, send: Any) -> None:
-        if scope["type"] == "http" and scope["method"] not in {"GET", "HEAD", "OPTIONS"}:
-            length = dict(scope["headers"]).get(b"content-length")
-            refusal = (_refuse(411, "a request body must state its Content-Length")
-                       if length is None or not length.isdigit() else
-                       _refuse(413, f"request body larger than {MAX_BODY} bytes")
-                       if int(length) > MAX_BODY else None)
-            if refusal is not None:
-                await refusal(scope, receive, send)
-                return
-        await self.app(scope, receive, send)
+async def _unless_gone(request: Request, job: Awaitable[Any]) -> Any:
+    """Await `job`, cancelling it (its worker is killed) if the client disconnects."""
+    task = asyncio.ensure_future(job)
+    try:
+        while True:
+            done, _ = await asyncio.wait({task}, timeout=0.2)
+            if done:
+                return task.result()
+            if await request.is_disconnected():
+                task.cancel()
+                raise _GoneError
+    finally:
+        if not task.done():
+            task.cancel()
 
 
 def _unprocessable(errors: list[dict[str, str]]) -> JSONResponse:
@@ -300,14 +372,36 @@ def _docs_page(spec: dict[str, Any]) -> str:
     return "\n".join(out)
 
 
-def create_app() -> FastAPI:
-    """Build the app (a new instance each call; it holds no state)."""
-    app = FastAPI(title="inputshaping designer", version="1",
+def create_app(hosts: Iterable[str] | None = None, pool: compute.Pool | None = None) -> FastAPI:
+    """Build the app (a new instance each call).
+
+    Parameters
+    ----------
+    hosts : iterable of str, optional
+        Host names the app answers to (default: the loopback names; see
+        :func:`inputshaping.web.guard.allowed_hosts`).
+    pool : Pool, optional
+        The worker processes that compute (default: a new :class:`~compute.Pool`, started on
+        the first request that needs it, stopped when the app shuts down).
+
+    Returns
+    -------
+    FastAPI
+        The app.
+    """
+    workers = compute.Pool() if pool is None else pool
+
+    @asynccontextmanager
+    async def lifespan(_: FastAPI) -> AsyncIterator[None]:
+        yield
+        workers.close()
+
+    app = FastAPI(title="inputshaping designer", version="1", lifespan=lifespan,
                   description="Design and compare input shapers; every number comes from "
                               "the inputshaping library.")
-
-    app.state.compute = threading.BoundedSemaphore(COMPUTE_SLOTS)
-    slot = _slots(app.state.compute)
+    app.state.pool = workers
+    cheap = _Cheap()
+    app.add_middleware(guard.Guard, hosts=guard.allowed_hosts() if hosts is None else hosts)
 
     @app.exception_handler(RequestValidationError)
     async def _invalid(_: Request, exc: RequestValidationError) -> JSONResponse:
@@ -318,12 +412,27 @@ def create_app() -> FastAPI:
     async def _bad_field(_: Request, exc: analysis.FieldError) -> JSONResponse:
         return _unprocessable([{"field": exc.field, "message": exc.message}])
 
-    app.add_middleware(_BodyLimit)
+    @app.exception_handler(compute.RefusedError)
+    async def _refused(_: Request, exc: compute.RefusedError) -> JSONResponse:
+        return _unprocessable([{"field": exc.field, "message": exc.message}])
 
-    @app.exception_handler(BusyError)
-    async def _busy(_: Request, __: BusyError) -> JSONResponse:
+    @app.exception_handler(check.ParameterError)
+    @app.exception_handler(check.DesignError)
+    async def _library(_: Request, exc: ValueError) -> JSONResponse:
+        return _unprocessable([{"field": "", "message": str(exc)}])
+
+    @app.exception_handler(compute.OverBudgetError)
+    async def _over(_: Request, exc: compute.OverBudgetError) -> JSONResponse:
+        return _unprocessable([{"field": "", "message": exc.message}])
+
+    @app.exception_handler(compute.BusyError)
+    async def _busy(_: Request, exc: compute.BusyError) -> JSONResponse:
         return JSONResponse({"detail": [{"field": "", "message": "busy: try again"}]},
-                            status_code=503)
+                            status_code=503, headers={"Retry-After": str(exc.retry_after)})
+
+    @app.exception_handler(_GoneError)
+    async def _gone(_: Request, __: _GoneError) -> Response:
+        return Response(status_code=499)  # nobody reads it: the client has gone
 
     @app.exception_handler(Exception)
     async def _internal(request: Request, exc: Exception) -> JSONResponse:
@@ -332,11 +441,11 @@ def create_app() -> FastAPI:
                             status_code=500)
 
     @app.get("/", include_in_schema=False)
-    def page() -> FileResponse:
+    async def page() -> FileResponse:
         return FileResponse(STATIC / "index.html")
 
     @app.get("/static/plotly.min.js", include_in_schema=False)
-    def plotly_js() -> FileResponse:
+    async def plotly_js() -> FileResponse:
         path = resources.files("plotly") / "package_data" / "plotly.min.js"
         return FileResponse(str(path), media_type="text/javascript",
                             headers={"Cache-Control": "max-age=86400"})
@@ -344,54 +453,34 @@ def create_app() -> FastAPI:
     app.mount("/static", StaticFiles(directory=STATIC), name="static")
 
     @app.get("/api", include_in_schema=False)
-    def api_docs() -> HTMLResponse:
+    async def api_docs() -> HTMLResponse:
         return HTMLResponse(_docs_page(app.openapi()))
 
     @app.get("/api/catalog")
-    def catalog() -> dict[str, Any]:
+    async def catalog() -> dict[str, Any]:
         """The shapers on offer, their parameters and the caps on a request."""
         return {"shapers": [k.describe() for k in KINDS.values()],
                 "limits": {k: list(v) for k, v in analysis.LIMITS.items()}}
 
+    def runner(kinds: list[str]) -> Callable[..., Awaitable[Any]]:
+        return cheap.run if set(kinds) <= CHEAP_KINDS else workers.run
+
     @app.post("/api/design", responses=_ERRORS)
-    def design(body: DesignIn) -> dict[str, Any]:
+    async def design(body: DesignIn, request: Request) -> dict[str, Any]:
         """Design the shapers; each as the library's shaper JSON."""
-        with slot():
-            shapers = analysis.design(_context(body), _specs(body.shapers))
-        return {"shapers": [schema.to_dict(s) for s in shapers]}
+        run = runner([s.kind for s in body.shapers])
+        return await _unless_gone(request, run(design_job, body))  # type: ignore[no-any-return]
 
     @app.post("/api/analyze", responses=_ERRORS)
-    def analyze(body: AnalyzeIn) -> dict[str, Any]:
+    async def analyze(body: AnalyzeIn, request: Request) -> dict[str, Any]:
         """Design and compare the shapers: curves, surface, responses and metrics."""
-        ctx, move = _system(body, body.move)
-        g = body.grid
-        grids = analysis.Grids.checked(g.curve, g.surface_frequencies, g.surface_dampings,
-                                       g.response_samples)
-        specs = _specs(body.shapers)
-        with slot():
-            shapers = analysis.design(ctx, specs)
-            return analysis.analyze(ctx, specs, shapers, grids, selected=body.selected,
-                                    move=move, definition=body.definition)
+        return await _unless_gone(request, workers.run(analyze_job, body))  # type: ignore[no-any-return]
 
-    @app.post("/api/export", responses=_ERRORS)
-    def export(body: ExportIn) -> Response:
+    @app.post("/api/export", responses={**_ERRORS, **_EXPORTED}, response_class=Response)
+    async def export(body: ExportIn, request: Request) -> Response:
         """One shaper as a file to download: shaper JSON, C header or RepRapFirmware command."""
-        from inputshaping import export as exporter
-
-        with analysis.field("format"):
-            fmt = check.choice("format", body.format, exporter.FORMATS)
-        with slot():
-            shaper = analysis.design_one(_context(body), body.shaper.model_dump(), "shaper")
-        # an IIR shaper runs at its own rate: a rate sent along for impulse shapers is dropped
-        fs = None if hasattr(shaper, "sos") else body.fs
-        try:
-            text = exporter.export(shaper, fmt, fs, body.name)
-        except check.ParameterError as exc:
-            message = str(exc)
-            where = next((f for f in ("fs", "name") if message.startswith(f"{f} ")), "shaper")
-            raise analysis.FieldError(where, message) from None
-        suffix, media = _FILES[fmt]
-        stem = re.sub(r"[^A-Za-z0-9_-]", "_", shaper.name or body.shaper.kind)
+        text, stem = await _unless_gone(request, runner([body.shaper.kind])(export_job, body))
+        suffix, media = _FILES[body.format]
         return Response(text, media_type=media,
                         headers={"Content-Disposition": f'attachment; filename="{stem}{suffix}"'})
 
