@@ -35,7 +35,12 @@ def _damped(frequency: float, damping: float) -> tuple[float, float]:
     """Return (K, half damped period) for a mode."""
     root = math.sqrt(1.0 - damping**2)
     k = math.exp(-damping * math.pi / root)
-    return k, 1.0 / (2.0 * frequency * root)
+    half = 1.0 / (2.0 * frequency * root) if 2.0 * frequency * root > 0 else math.inf
+    if not math.isfinite(half):  # a subnormal frequency: the period overflows float64
+        raise check.ParameterError(
+            f"frequency must be >= {1.0 / (2.0 * root * 1.7e308):.3g} Hz here (its half "
+            f"period must be a finite number of seconds), got {frequency:g}")
+    return k, half
 
 
 def zv_n(frequency: float, damping: float = 0.0, n: int = 1) -> Shaper:
@@ -299,8 +304,13 @@ def ei(frequency: float, damping: float = 0.0, vtol: float = 0.05, humps: int = 
             "(0..0.2 for 3 humps) and vtol 0.01..0.2, except vtol near 0.2 at the largest "
             "dampings")
     w = 2 * math.pi * f
+    with np.errstate(over="ignore"):
+        times = t / w
+    if not np.isfinite(times[-1]):  # a subnormal frequency: the duration overflows float64
+        raise check.ParameterError(f"frequency={f:g} Hz is too low: the {h}-hump EI shaper's "
+                                   "duration overflows float64 seconds")
     name = "EI" if h == 1 else f"EI{h}"
-    return Shaper(a, t / w, name=name, design={
+    return Shaper(a, times, name=name, design={
         "type": "EI", "frequency": f, "damping": z, "vtol": v, "humps": h,
         "residual": res, "zeros": tuple(float(x) for x in zeros * f),
         "hump_frequencies": tuple(float(x) for x in hump_r * f),

@@ -853,6 +853,10 @@ def robust(frequency_range: Any, damping_range: Any = (0.0, 0.0), vtol: float = 
             "and would take minutes)")
     t_max = 12.0 / slowest if max_duration is None else check.positive(
         "max_duration", max_duration)
+    if not math.isfinite(12.0 / slowest):  # subnormal frequencies: the times overflow float64
+        raise check.ParameterError(
+            f"frequency_range must lie above {12.0 / 1.7e308:.3g} Hz (the shaper's times must "
+            f"be finite), got {slowest:g}")
     if f_min == 0:
         # H(0) = 1 for every shaper with amplitudes summing to one: no duration helps
         t_max = min(t_max, 0.5 / f_max)

@@ -193,6 +193,11 @@ class Pool:
             self._context.set_forkserver_preload(["inputshaping.web.app"])
         return _Process(self._context, self.memory, self.cpu)
 
+    @property
+    def idle(self) -> int:
+        """Workers started and waiting for a job."""
+        return len(self._idle)
+
     def retry_after(self) -> int:
         """Seconds until a place in the queue is likely to be free."""
         return max(1, math.ceil(self._mean * (len(self._waiters) + 1) / self.workers))
