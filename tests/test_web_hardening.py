@@ -5,6 +5,7 @@ tries the same fault with other values.
 """
 
 import asyncio
+import contextlib
 import json
 import socket
 import statistics
@@ -37,10 +38,8 @@ def peak_bytes(fn):
     """The largest memory `fn` held at once (numpy reports its arrays to tracemalloc)."""
     tracemalloc.start()
     try:
-        try:
+        with contextlib.suppress(check.DesignError):
             fn()
-        except check.DesignError:
-            pass
         return tracemalloc.get_traced_memory()[1]
     finally:
         tracemalloc.stop()
