@@ -27,6 +27,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from inputshaping import _validation as check
+from inputshaping._threads import small_blas
 
 __all__ = [
     "Band",
@@ -86,8 +87,9 @@ def _impulse_sum(amplitudes: NDArray[np.float64], tau: NDArray[np.float64],
     """``sum_i A_i exp(p tau_i)`` for a flat array of poles, in bounded-memory chunks."""
     out = np.empty(p.size, dtype=complex)
     step = max(1, _CHUNK // tau.size)
-    for lo in range(0, p.size, step):
-        out[lo:lo + step] = np.exp(np.multiply.outer(p[lo:lo + step], tau)) @ amplitudes
+    with small_blas(min(step, p.size) * tau.size):
+        for lo in range(0, p.size, step):
+            out[lo:lo + step] = np.exp(np.multiply.outer(p[lo:lo + step], tau)) @ amplitudes
     return out
 
 

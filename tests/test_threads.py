@@ -1,0 +1,28 @@
+"""Small linear algebra runs on one BLAS thread (issue 14, item 16)."""
+
+import numpy as np
+from threadpoolctl import threadpool_info
+
+import inputshaping as ish
+from inputshaping import _threads
+
+
+def blas_threads():
+    return {lib["num_threads"] for lib in threadpool_info() if lib["user_api"] == "blas"}
+
+
+def test_small_products_hold_blas_to_one_thread():
+    before = blas_threads()
+    with _threads.small_blas(1000):
+        assert blas_threads() <= {1}
+    assert blas_threads() == before
+    with _threads.small_blas(_threads.SMALL + 1):
+        assert blas_threads() == before
+
+
+def test_residual_vibration_is_the_same_on_one_thread():
+    s = ish.cv(3.0, 0.02, humps=4)
+    f = np.linspace(0.0, 9.0, 3001)
+    with _threads.small_blas(1):
+        one = ish.residual_vibration(s, f, 0.02)
+    np.testing.assert_allclose(ish.residual_vibration(s, f, 0.02), one, rtol=0, atol=1e-15)
