@@ -60,6 +60,7 @@ def _listen(host: str, port: int) -> socket.socket:
     try:
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         sock.bind(address)
+        sock.listen(2048)  # connectable from the moment its address is printed
     except OSError as exc:
         sock.close()
         raise check.ParameterError(

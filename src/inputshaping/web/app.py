@@ -294,6 +294,10 @@ class _Cheap:
             self.running -= 1
 
 
+# seconds between two checks whether a waiting request's client is still there
+DISCONNECT_POLL = 0.5
+
+
 class _GoneError(Exception):
     """The client closed its connection before its answer was ready."""
 
@@ -303,7 +307,7 @@ async def _unless_gone(request: Request, job: Awaitable[Any]) -> Any:
     task = asyncio.ensure_future(job)
     try:
         while True:
-            done, _ = await asyncio.wait({task}, timeout=0.2)
+            done, _ = await asyncio.wait({task}, timeout=DISCONNECT_POLL)
             if done:
                 return task.result()
             if await request.is_disconnected():
@@ -440,9 +444,11 @@ def create_app(hosts: Iterable[str] | None = None, pool: compute.Pool | None = N
         return JSONResponse({"detail": [{"field": "", "message": "internal error"}]},
                             status_code=500)
 
+    index = (STATIC / "index.html").read_bytes()  # served from memory: no file read per hit
+
     @app.get("/", include_in_schema=False)
-    async def page() -> FileResponse:
-        return FileResponse(STATIC / "index.html")
+    async def page() -> HTMLResponse:
+        return HTMLResponse(index)
 
     @app.get("/static/plotly.min.js", include_in_schema=False)
     async def plotly_js() -> FileResponse:

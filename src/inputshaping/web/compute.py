@@ -10,8 +10,11 @@ address space is capped (``RLIMIT_AS``: an allocation past :data:`MEMORY_BUDGET`
 wait for a worker; one more is told to come back later (:class:`BusyError`, HTTP 503 with
 ``Retry-After``).
 
-Workers hold BLAS to one thread (threadpoolctl): the designs' linear algebra is small, and
-threads fanning out over the two cores a worker shares with the others only fight for them.
+Workers run at a lower priority (nice 10) than the server's event loop, so the page and cheap
+designs come first on a machine whose cores they fill; and they hold BLAS to one thread
+(threadpoolctl): the designs' linear algebra is small, and threads fanning out over the cores a
+worker shares with the others only fight for them. Code that starts the server must guard its
+entry point with ``if __name__ == "__main__":`` (the workers come from a fork server).
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ import asyncio
 import contextlib
 import math
 import multiprocessing
+import os
 import resource
 import signal
 import threading
@@ -32,8 +36,8 @@ from typing import Any
 
 # worker processes (each computes one request at a time)
 WORKERS = 2
-# requests waiting for a worker; one more is answered 503 at once
-QUEUE = 16
+# requests waiting for a worker (each costs the server a few kB); one more is answered 503
+QUEUE = 256
 # memory one job may add to its worker's size at start (1 GiB)
 MEMORY_BUDGET = 1 << 30
 # CPU seconds one job may use
@@ -111,6 +115,7 @@ def _worker(conn: Connection, memory: int, cpu: float) -> None:
     from threadpoolctl import threadpool_limits
 
     threadpool_limits(1)
+    os.nice(10)  # the event loop that serves the page and cheap designs comes first
     _, hard = resource.getrlimit(resource.RLIMIT_AS)
     cap = _address_space() + memory
     resource.setrlimit(resource.RLIMIT_AS, (cap if hard < 0 else min(cap, hard), hard))
