@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test test-python lint bench clean browser screenshot
+.PHONY: demo test test-python test-schema lint bench clean browser screenshot
 .PHONY: test-c test-c-release test-c-sanitize fuzz vectors-check vectors c-tools
 
 # the C library and its cffi binding are built by pip (scikit-build-core): rebuild on a change
@@ -28,7 +28,11 @@ lint: $(STAMP)
 test-python: $(STAMP)
 	$(PY) -m pytest -q
 
-test: lint browser test-python test-c
+test: lint browser test-python test-schema test-c
+
+# schemathesis, every check, over the schema a live designer serves (bounded: about 2 minutes)
+test-schema: $(STAMP)
+	$(PY) tests/run_schemathesis.py
 
 # The C library on its own: gcc release build + CTest, clang ASan+UBSan build + CTest, a bounded
 # libFuzzer run, and the shared test vectors regenerated and compared with the checked-in ones.

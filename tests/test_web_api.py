@@ -235,7 +235,7 @@ BAD = [
     ({"shapers": [{"kind": "ei", "params": {"humps": 4}}]}, "shapers[0].params.humps"),
     ({"shapers": [{"kind": "ei", "params": {"humps": 1.5}}]}, "shapers[0].params.humps"),
     ({"shapers": [{"kind": "ei", "params": {"vtol": ""}}]}, "shapers[0].params.vtol"),
-    ({"shapers": [{"kind": "zv", "params": {"vtol": 0.1}}]}, "shapers[0]"),
+    ({"shapers": [{"kind": "zv", "params": {"vtol": 0.1}}]}, "shapers[0].params.vtol"),
     ({"grid": {"curve": 10**6}}, "grid.curve"),
     ({"grid": {"curve": 3}}, "grid.curve"),
     ({"grid": {"surface_frequencies": 5000}}, "grid.surface_frequencies"),

@@ -373,8 +373,16 @@ def schema_of(client, name):
 
 
 def test_schema_has_enums_and_ranges(client):
-    shaper = schema_of(client, "ShaperIn")["properties"]["kind"]
-    assert shaper["enum"] == list(catalog.KINDS)
+    schemas = client.get("/openapi.json").json()["components"]["schemas"]
+    kinds = [schemas[f"{''.join(w.capitalize() for w in k.split('_'))}Shaper"]["properties"]
+             ["kind"] for k in catalog.KINDS]
+    assert [k.get("const", k.get("enum", [None])[0]) for k in kinds] == list(catalog.KINDS)
+    cv = schemas["CvParams"]
+    assert cv["additionalProperties"] is False
+    assert (cv["properties"]["humps"]["minimum"], cv["properties"]["humps"]["maximum"]) == (1, 4)
+    assert set(cv["properties"]["along"]["enum"]) == {"diagonal", "frequency"}
+    assert cv["properties"]["vtol"]["exclusiveMinimum"] == 0
+    assert schemas["IirParams"]["properties"]["attenuation_db"]["minimum"] == 1e-3
     export = schema_of(client, "ExportIn")["properties"]
     assert set(export["format"]["enum"]) == {"json", "c-header", "rrf"}
     assert set(schema_of(client, "AnalyzeIn")["properties"]["definition"]["enum"]) == {
@@ -417,3 +425,25 @@ def test_export_answers_have_their_documented_media_types(client):
         assert r.headers["content-type"].split(";")[0] == media
         assert media in documented
     assert json.loads(client.post("/api/export", json={"shaper": {"kind": "zv"}}).text)
+
+
+def test_errors_keep_their_shape_for_unparsable_bodies_and_unknown_paths(client):
+    r = client.post("/api/design", content=b"\xff", headers={"Content-Type": "application/json"})
+    assert r.status_code in {400, 422}
+    assert isinstance(r.json()["detail"], list)
+    r = client.get("/api/nothing")
+    assert r.status_code == 404
+    assert r.json()["detail"][0]["message"]
+
+
+@pytest.mark.parametrize("db", [5e-324, 1e-300, 1e-4])
+def test_a_vanishing_attenuation_is_refused_not_divided_by(client, db):
+    # schemathesis found it: 10^(A/10) - 1 == 0 divided by (a 500 before)
+    with pytest.raises(check.ParameterError, match="attenuation_db"):
+        ish.cheby2_bandstop(4, db, (0.8, 1.25), 100.0)
+    with pytest.raises(check.ParameterError, match="ripple_db"):
+        ish.iir_bandstop(4, (0.8, 1.25), 100.0, family="cheby1", ripple_db=db)
+    r = client.post("/api/export", json={"shaper": {"kind": "cheby2",
+                                                    "params": {"attenuation_db": db}}})
+    assert r.status_code == 422
+    assert r.json()["detail"][0]["field"] == "shaper.params.attenuation_db"

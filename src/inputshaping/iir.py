@@ -52,6 +52,8 @@ _MAX_ORDER = 200
 _MAX_SEARCH_ORDER = 60
 # Largest attenuation or ripple in dB (10^(-A/20) far below float64 precision past it).
 _MAX_DB = 300.0
+# Smallest: below it 10^(A/10) - 1 loses its digits (and underflows to 0 near 1e-16 dB).
+_MIN_DB = 1e-3
 # Lowest band edge as a fraction of fs: below it the bilinear poles crowd z = 1 and the
 # sections lose their precision (DC gain off by 1e-5 at 3e-7, by 20 % at 3e-9).
 _MIN_EDGE_RATIO = 1e-6
@@ -556,6 +558,8 @@ def _attenuation(value: Any, name: str = "attenuation_db") -> float:
     a = check.finite(name, value)
     if not a > 0:
         raise check.ParameterError(f"{name} must be > 0 dB, got {a:g}")
+    if a < _MIN_DB:
+        raise check.ParameterError(f"{name} must be >= {_MIN_DB:g} dB, got {a:g}")
     if a > _MAX_DB:
         raise check.ParameterError(f"{name} must be in (0, {_MAX_DB:g}] dB, got {a:g}")
     return a

@@ -41,20 +41,21 @@ from collections.abc import AsyncIterator, Awaitable, Callable, Iterable
 from contextlib import asynccontextmanager
 from importlib import resources
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal, Union
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import FileResponse, HTMLResponse, JSONResponse, Response
 from fastapi.staticfiles import StaticFiles
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, create_model
+from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from inputshaping import _validation as check
 from inputshaping import schema
 from inputshaping.systems import _MAX_FREQUENCY as MAX_FREQUENCY
 from inputshaping.systems import SecondOrder
 from inputshaping.web import analysis, compute, guard
-from inputshaping.web.catalog import KINDS
+from inputshaping.web.catalog import KINDS, Kind, Param
 
 STATIC = Path(__file__).parent / "static"
 log = logging.getLogger("inputshaping.web")
@@ -108,14 +109,31 @@ class MoveIn(_Body):
     fs: float = Field(100.0, gt=0, description="command rate [Hz] for impulse shapers, > 0")
 
 
-class ShaperIn(_Body):
-    """One shaper: a kind of ``/api/catalog`` and its parameters (defaults from the catalog)."""
+_KEYWORDS = {"exclusiveMinimum": "gt", "exclusiveMaximum": "lt", "minimum": "ge", "maximum": "le"}
 
-    kind: Literal[tuple(KINDS)] = Field(  # type: ignore[valid-type]
-        description="a name from /api/catalog, e.g. 'zvd'")
-    params: dict[str, float | int | str] = Field(
-        default_factory=dict, description="the kind's parameters (names, types and ranges in "
-                                          "/api/catalog); others are refused")
+
+def _param_field(p: Param) -> tuple[Any, Any]:
+    if p.type == "int":  # orders and hump counts: the slider's range is the enforced one
+        return int, Field(p.default, ge=int(p.low), le=int(p.high), description=p.label)
+    if p.type == "choice":
+        return Literal[p.options], Field(p.default, description=p.label)
+    return float, Field(p.default, description=p.label,
+                        **{_KEYWORDS[k]: v for k, v in p.bounds})
+
+
+def _shaper_model(kind: Kind) -> type[_Body]:
+    """``{"kind": <name>, "params": {...}}`` with the kind's own parameters, typed and ranged."""
+    stem = "".join(w.capitalize() for w in kind.name.split("_"))
+    params = create_model(f"{stem}Params", __base__=_Body, __doc__=f"Parameters of {kind.label}.",
+                          **{p.name: _param_field(p) for p in kind.params})
+    return create_model(f"{stem}Shaper", __base__=_Body, __doc__=f"{kind.label}.",
+                        kind=(Literal[kind.name], Field(description=kind.label)),
+                        params=(params, Field(default_factory=params)))
+
+
+# one shaper: a kind of /api/catalog and its parameters (defaults from the catalog)
+ShaperIn = Annotated[Union[tuple(_shaper_model(k) for k in KINDS.values())],  # noqa: UP007
+                     Field(discriminator="kind")]
 
 
 class GridIn(_Body):
@@ -161,7 +179,8 @@ class ExportIn(_Body):
     fs: float | None = Field(
         None, gt=0, description="sampling rate [Hz]: discretizes an impulse shaper (required "
                                 "for 'c-header'); an IIR shaper keeps its own")
-    name: str | None = Field(None, max_length=64, description="C macro prefix for 'c-header'")
+    name: str | None = Field(None, max_length=64,
+                             description="C macro prefix for 'c-header' (a C identifier)")
 
 
 # export format -> (file suffix, media type)
@@ -219,7 +238,7 @@ def _system(body: DesignIn | ExportIn, move: MoveIn | None = None) -> tuple[Any,
                           fs=m.fs)
 
 
-def _specs(shapers: list[ShaperIn]) -> list[dict[str, Any]]:
+def _specs(shapers: list[Any]) -> list[dict[str, Any]]:
     return [s.model_dump() for s in shapers]
 
 
@@ -231,8 +250,9 @@ CHEAP_SLOTS = 8
 MAX_SETTLE = 2_000_000
 
 
-def design_job(body: DesignIn) -> dict[str, Any]:
+def design_job(data: dict[str, Any]) -> dict[str, Any]:
     """``POST /api/design``'s computation (run in a worker or beside the event loop)."""
+    body = DesignIn.model_validate(data)
     shapers = analysis.design(_system(body)[0], _specs(body.shapers))
     return {"shapers": [schema.to_dict(s) for s in shapers]}
 
@@ -249,8 +269,9 @@ def _affordable(shapers: list[Any]) -> None:
                                      f"{MAX_SETTLE:.0e}): widen the band or lower the order")
 
 
-def analyze_job(body: AnalyzeIn) -> dict[str, Any]:
+def analyze_job(data: dict[str, Any]) -> dict[str, Any]:
     """``POST /api/analyze``'s computation (run in a worker)."""
+    body = AnalyzeIn.model_validate(data)
     ctx, move = _system(body, body.move)
     g = body.grid
     grids = analysis.Grids.checked(g.curve, g.surface_frequencies, g.surface_dampings,
@@ -262,9 +283,11 @@ def analyze_job(body: AnalyzeIn) -> dict[str, Any]:
                             definition=body.definition)
 
 
-def export_job(body: ExportIn) -> tuple[str, str]:
+def export_job(data: dict[str, Any]) -> tuple[str, str]:
     """``POST /api/export``'s computation: the text and the file's stem."""
     from inputshaping import export as exporter
+
+    body = ExportIn.model_validate(data)
 
     shaper = analysis.design_one(_system(body)[0], body.shaper.model_dump(), "shaper")
     # an IIR shaper runs at its own rate: a rate sent along for impulse shapers is dropped
@@ -322,11 +345,17 @@ def _unprocessable(errors: list[dict[str, str]]) -> JSONResponse:
     return JSONResponse({"detail": errors}, status_code=422)
 
 
-def _loc(loc: tuple[Any, ...]) -> str:
-    out = ""
+def _loc(loc: tuple[Any, ...], kind_missing: bool = False) -> str:
+    out, previous = "", None
     for part in loc[1:] if loc and loc[0] == "body" else loc:
+        # pydantic names the shaper kind chosen by the discriminator: not a request field
+        if part in KINDS and (isinstance(previous, int) or previous == "shaper"):
+            previous = part
+            continue
         out += f"[{part}]" if isinstance(part, int) else f".{part}" if out else str(part)
-    return out or "body"
+        previous = part
+    out = out or "body"
+    return f"{out}.kind" if kind_missing else out
 
 
 def _type(prop: dict[str, Any]) -> str:
@@ -409,8 +438,16 @@ def create_app(hosts: Iterable[str] | None = None, pool: compute.Pool | None = N
 
     @app.exception_handler(RequestValidationError)
     async def _invalid(_: Request, exc: RequestValidationError) -> JSONResponse:
-        return _unprocessable([{"field": _loc(tuple(e.get("loc", ()))), "message": e["msg"]}
-                               for e in exc.errors()])
+        return _unprocessable([
+            {"field": _loc(tuple(e.get("loc", ())), e.get("type", "").startswith("union_tag")),
+             "message": e["msg"]} for e in exc.errors()])
+
+    @app.exception_handler(StarletteHTTPException)
+    async def _http(_: Request, exc: StarletteHTTPException) -> JSONResponse:
+        # a body that is not JSON (400), an unknown path (404): errors keep their one shape
+        return JSONResponse({"detail": [{"field": "body" if exc.status_code == 400 else "",
+                                         "message": str(exc.detail)}]},
+                            status_code=exc.status_code, headers=exc.headers)
 
     @app.exception_handler(analysis.FieldError)
     async def _bad_field(_: Request, exc: analysis.FieldError) -> JSONResponse:
@@ -475,17 +512,20 @@ def create_app(hosts: Iterable[str] | None = None, pool: compute.Pool | None = N
     async def design(body: DesignIn, request: Request) -> dict[str, Any]:
         """Design the shapers; each as the library's shaper JSON."""
         run = runner([s.kind for s in body.shapers])
-        return await _unless_gone(request, run(design_job, body))  # type: ignore[no-any-return]
+        job = run(design_job, body.model_dump())
+        return await _unless_gone(request, job)  # type: ignore[no-any-return]
 
     @app.post("/api/analyze", responses=_ERRORS)
     async def analyze(body: AnalyzeIn, request: Request) -> dict[str, Any]:
         """Design and compare the shapers: curves, surface, responses and metrics."""
-        return await _unless_gone(request, workers.run(analyze_job, body))  # type: ignore[no-any-return]
+        job = workers.run(analyze_job, body.model_dump())
+        return await _unless_gone(request, job)  # type: ignore[no-any-return]
 
     @app.post("/api/export", responses={**_ERRORS, **_EXPORTED}, response_class=Response)
     async def export(body: ExportIn, request: Request) -> Response:
         """One shaper as a file to download: shaper JSON, C header or RepRapFirmware command."""
-        text, stem = await _unless_gone(request, runner([body.shaper.kind])(export_job, body))
+        text, stem = await _unless_gone(request, runner([body.shaper.kind])(export_job,
+                                                                           body.model_dump()))
         suffix, media = _FILES[body.format]
         return Response(text, media_type=media,
                         headers={"Content-Disposition": f'attachment; filename="{stem}{suffix}"'})

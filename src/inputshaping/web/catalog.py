@@ -37,6 +37,9 @@ class Param:
     high: float = 0.0
     step: float = 0.0
     options: tuple[str, ...] = ()
+    # the range the design function enforces (the slider's is narrower), as JSON-schema
+    # keywords for the API's schema: (("exclusiveMinimum", 0), ("exclusiveMaximum", 1))
+    bounds: tuple[tuple[str, float], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -60,12 +63,17 @@ ROBUST_MAX_RATIO = 4.0
 ROBUST_MAX_DAMPING = 0.3
 ROBUST_MIN_VTOL = 0.02
 
-_VTOL = Param("vtol", "hump height V_tol", "float", 0.05, 0.01, 0.2, 0.005)
-_FS = Param("fs", "sampling rate [Hz]", "float", 100.0, 10.0, 2000.0, 10.0)
+_OPEN_UNIT = (("exclusiveMinimum", 0.0), ("exclusiveMaximum", 1.0))
+_POSITIVE = (("exclusiveMinimum", 0.0),)
+_DB = (("minimum", 1e-3), ("maximum", 300.0))  # iir's range for attenuation and ripple
+_VTOL = Param("vtol", "hump height V_tol", "float", 0.05, 0.01, 0.2, 0.005, bounds=_OPEN_UNIT)
+_FS = Param("fs", "sampling rate [Hz]", "float", 100.0, 10.0, 2000.0, 10.0, bounds=_POSITIVE)
 _ORDER = Param("order", "band-stop order", "int", 4, 2, 20, 2)
-_ATTENUATION = Param("attenuation_db", "attenuation [dB]", "float", 20.0, 3.0, 60.0, 1.0)
-_BAND = (Param("band_low", "band low [x f_n]", "float", 0.8, 0.2, 1.0, 0.01),
-         Param("band_high", "band high [x f_n]", "float", 1.25, 1.0, 3.0, 0.01))
+_ATTENUATION = Param("attenuation_db", "attenuation [dB]", "float", 20.0, 3.0, 60.0, 1.0,
+                     bounds=_DB)
+_BAND = (Param("band_low", "band low [x f_n]", "float", 0.8, 0.2, 1.0, 0.01, bounds=_POSITIVE),
+         Param("band_high", "band high [x f_n]", "float", 1.25, 1.0, 3.0, 0.01,
+               bounds=_POSITIVE))
 
 
 def _zv_family(n: int) -> Callable[[Context, Mapping[str, Any]], Any]:
@@ -150,7 +158,8 @@ KINDS: dict[str, Kind] = {k.name: k for k in (
          (Param("family", "family", "choice", "butter",
                 options=("butter", "cheby1", "cheby2", "ellip", "notch")),
           _ORDER, *_BAND, _ATTENUATION,
-          Param("ripple_db", "ripple [dB]", "float", 1.0, 0.1, 6.0, 0.1), _FS), _iir),
+          Param("ripple_db", "ripple [dB]", "float", 1.0, 0.1, 6.0, 0.1, bounds=_DB), _FS),
+         _iir),
     Kind("iir_box", "IIR band-stop for the box", "iir",
          (Param("family", "family", "choice", "cheby2", options=("cheby2", "butter")), _FS),
          _iir_box),
