@@ -345,6 +345,19 @@ def _unprocessable(errors: list[dict[str, str]]) -> JSONResponse:
     return JSONResponse({"detail": errors}, status_code=422)
 
 
+# pydantic's range errors, worded as the library words them: the bound and the value sent
+_BOUNDS = {"greater_than": ("gt", ">"), "greater_than_equal": ("ge", ">="),
+           "less_than": ("lt", "<"), "less_than_equal": ("le", "<=")}
+
+
+def _message(error: Any) -> str:
+    bound = _BOUNDS.get(error.get("type", ""))
+    if bound is None:
+        return str(error["msg"])
+    key, sign = bound
+    return f"must be {sign} {error.get('ctx', {}).get(key)}, got {error.get('input')!r}"
+
+
 def _loc(loc: tuple[Any, ...], kind_missing: bool = False) -> str:
     out, previous = "", None
     for part in loc[1:] if loc and loc[0] == "body" else loc:
@@ -440,7 +453,7 @@ def create_app(hosts: Iterable[str] | None = None, pool: compute.Pool | None = N
     async def _invalid(_: Request, exc: RequestValidationError) -> JSONResponse:
         return _unprocessable([
             {"field": _loc(tuple(e.get("loc", ())), e.get("type", "").startswith("union_tag")),
-             "message": e["msg"]} for e in exc.errors()])
+             "message": _message(e)} for e in exc.errors()])
 
     @app.exception_handler(StarletteHTTPException)
     async def _http(_: Request, exc: StarletteHTTPException) -> JSONResponse:
