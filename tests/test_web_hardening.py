@@ -447,3 +447,34 @@ def test_a_vanishing_attenuation_is_refused_not_divided_by(client, db):
                                                     "params": {"attenuation_db": db}}})
     assert r.status_code == 422
     assert r.json()["detail"][0]["field"] == "shaper.params.attenuation_db"
+
+
+def test_a_client_that_closes_its_connection_stops_its_computation():
+    import os
+    import time
+
+    import uvicorn
+
+    pool = compute.Pool(workers=1)
+    server = uvicorn.Server(uvicorn.Config(web_app.create_app(pool=pool), host="127.0.0.1",
+                                           port=0, log_level="warning"))
+    thread = threading.Thread(target=server.run, daemon=True)
+    thread.start()
+    try:
+        _wait_until(lambda: server.started)
+        port = server.servers[0].sockets[0].getsockname()[1]
+        first = run(pool.run(os.getpid))
+        body = json.dumps({"system": {"frequency": 2.0}, "box": {"frequency": [1.0, 4.0],
+                           "damping": [0.0, 0.3]}, "vtol": 0.02,  # a robust design of seconds
+                           "shapers": [{"kind": "robust"}]}).encode()
+        with socket.create_connection(("127.0.0.1", port), timeout=20) as sock:
+            sock.sendall(b"POST /api/analyze HTTP/1.1\r\nHost: localhost\r\nContent-Type: "
+                         b"application/json\r\nContent-Length: %d\r\n\r\n%s" % (len(body), body))
+            time.sleep(1.0)
+            assert pool.idle == 0  # computing
+        _wait_until(lambda: pool.idle == 1)  # well before the design's seconds have passed
+        assert run(pool.run(os.getpid)) != first  # its worker was killed and replaced
+    finally:
+        server.should_exit = True
+        thread.join(10)
+        pool.close()
