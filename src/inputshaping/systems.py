@@ -19,7 +19,7 @@ from inputshaping import _validation as check
 __all__ = ["MultiMode", "SecondOrder", "residual_amplitude"]
 
 # largest natural frequency (omega**2 must stay a finite float)
-_MAX_FREQUENCY = 1e100
+MAX_FREQUENCY = 1e100
 # most periods of the mode per sample the ZOH discretization accepts (expm stays finite)
 _MAX_PERIODS_PER_SAMPLE = 1e6
 
@@ -41,9 +41,9 @@ class SecondOrder:
 
     def __post_init__(self) -> None:
         f = check.frequency(self.frequency)
-        if f > _MAX_FREQUENCY:
+        if f > MAX_FREQUENCY:
             raise check.ParameterError(
-                f"frequency must be in (0, {_MAX_FREQUENCY:g}] Hz, got {f:g}")
+                f"frequency must be in (0, {MAX_FREQUENCY:g}] Hz, got {f:g}")
         object.__setattr__(self, "frequency", f)
         object.__setattr__(self, "damping", check.damping(self.damping))
 
