@@ -169,7 +169,7 @@ def test_robust_meets_box_on_independent_dense_grid(box_result):
 def test_robust_shorter_than_every_named_shaper_that_meets(box_result):
     r = box_result
     names = {c.name for c in r.candidates}
-    assert names == {"ZVD", "ZVDD", "EI", "EI2", "EI3", "CV", "CV2", "CV3", "CV4"}
+    assert names == {"MZV", "ZVD", "ZVDD", "EI", "EI2", "EI3", "CV", "CV2", "CV3", "CV4"}
     meeting = [c for c in r.candidates if c.meets]
     assert meeting, "CV4 placed at its best spans 3-7 Hz"
     for c in meeting:

@@ -36,7 +36,17 @@ from inputshaping.iir import (
     iir_for_range,
     quantize,
 )
-from inputshaping.impulse import ei, zv, zv_n, zvd, zvdd
+from inputshaping.impulse import ei, mzv, zv, zv_n, zvd, zvdd
+from inputshaping.measurements import (
+    AccelerometerData,
+    ResonanceData,
+    TimeSeries,
+    WelchPSD,
+    klipper_normalize,
+    read_accelerometer,
+    read_resonances,
+    read_timeseries,
+)
 from inputshaping.response import StepCosts, settling_time, step_costs
 from inputshaping.robust import Box, Candidate, RobustDesign, cv, robust
 from inputshaping.schema import load, save
@@ -56,6 +66,7 @@ from inputshaping.stream import StreamShaper
 from inputshaping.systems import MultiMode, SecondOrder, residual_amplitude
 
 __all__ = [
+    "AccelerometerData",
     "Band",
     "Box",
     "Candidate",
@@ -69,6 +80,7 @@ __all__ = [
     "MultiMode",
     "ParameterError",
     "Quantization",
+    "ResonanceData",
     "RobustDesign",
     "SampledRope",
     "SecondOrder",
@@ -79,8 +91,10 @@ __all__ = [
     "SosShaper",
     "StepCosts",
     "StreamShaper",
+    "TimeSeries",
     "UnstableFilterError",
     "UnstableFilterWarning",
+    "WelchPSD",
     "cheby2_bandstop",
     "convolve",
     "cv",
@@ -89,9 +103,14 @@ __all__ = [
     "ei",
     "iir_bandstop",
     "iir_for_range",
+    "klipper_normalize",
     "load",
     "move_distance",
+    "mzv",
     "quantize",
+    "read_accelerometer",
+    "read_resonances",
+    "read_timeseries",
     "residual_amplitude",
     "residual_vibration",
     "robust",

@@ -1,6 +1,6 @@
 """The ``inputshaping`` command.
 
-Verbs: ``design`` (zv, zvd, zvdd, ei, cv, robust, cheby2), ``sensitivity``, ``crane``,
+Verbs: ``design`` (zv, zvd, zvdd, mzv, ei, cv, robust, cheby2), ``sensitivity``, ``crane``,
 ``export``, ``serve``, ``reproduce``. Exit status 0 on success, 2 for a user error (one line on
 stderr, no traceback, no partial file), 1 for an internal failure.
 """
@@ -91,6 +91,12 @@ def _zv_family(n: int) -> DesignVerb:
     return _mode_arguments, build
 
 
+def _build_mzv(a: argparse.Namespace) -> Any:
+    from inputshaping.impulse import mzv
+
+    return mzv(a.frequency, a.damping)
+
+
 def _build_ei(a: argparse.Namespace) -> Any:
     from inputshaping.impulse import ei
 
@@ -168,6 +174,7 @@ DESIGN_VERBS: dict[str, DesignVerb] = {
     "zv": _zv_family(1),
     "zvd": _zv_family(2),
     "zvdd": _zv_family(3),
+    "mzv": (_mode_arguments, _build_mzv),
     "ei": (_ei_arguments, _build_ei),
     "cv": (_cv_arguments, _build_cv),
     "robust": (_robust_arguments, _build_robust),

@@ -1,4 +1,4 @@
-"""The classic impulse shapers: ZV, ZVD, ZVDD, n-fold ZV, and Singhose's (multi-hump) EI.
+"""The classic impulse shapers: ZV, ZVD, ZVDD, n-fold ZV, MZV, and Singhose's (multi-hump) EI.
 
 All designs are exact for damped modes. ZV-type shapers have closed forms; the extra-insensitive
 shapers are solved from their defining constraints (Singhose, Seering and Singer 1994/1996;
@@ -23,7 +23,7 @@ from scipy import optimize
 from inputshaping import _validation as check
 from inputshaping.shaper import Shaper
 
-__all__ = ["ei", "zv", "zv_n", "zvd", "zvdd"]
+__all__ = ["ei", "mzv", "zv", "zv_n", "zvd", "zvdd"]
 
 _NAMES = {1: "ZV", 2: "ZVD", 3: "ZVDD"}
 
@@ -128,6 +128,50 @@ def zvdd(frequency: float, damping: float = 0.0) -> Shaper:
         Four impulses over one and a half damped periods.
     """
     return zv_n(frequency, damping, 3)
+
+
+def mzv(frequency: float, damping: float = 0.0) -> Shaper:
+    """Design the modified ZV (MZV) shaper: three impulses 3/8 of a damped period apart.
+
+    Parameters
+    ----------
+    frequency : float
+        Natural frequency in Hz, > 0.
+    damping : float, optional
+        Damping ratio, 0 <= damping < 1.
+
+    Returns
+    -------
+    Shaper
+        Amplitudes ``[a, (sqrt(2) - 1) K, a K^2]`` (normalized), ``a = 1 - 1 / sqrt(2)``, at
+        ``[0, 3/8, 3/4]`` damped periods, with ``K = exp(-z w_n t_1)`` the decay over one
+        interval.
+
+    Notes
+    -----
+    The shaper Klipper recommends most often (its ``mzv``, with damping 0.1 there). Spacing the
+    impulses 3/8 of a period apart (phase 135 degrees) makes the three undamped weights
+    ``1 - 1/sqrt(2)``, ``sqrt(2) - 1``, ``1 - 1/sqrt(2)`` add to a zero vector at the design
+    frequency; scaling impulse ``i`` by ``K^i`` cancels the decay between impulses, so the
+    residual vibration of eq. (1) is exactly zero at the design frequency and damping. It is
+    shorter than ZVD (3/4 against 1 period) and less robust, with a dip rather than a flat
+    zero at the design point.
+
+    Examples
+    --------
+    >>> import inputshaping as ish
+    >>> [round(float(a), 4) for a in ish.mzv(50.0).amplitudes]
+    [0.2929, 0.4142, 0.2929]
+    """
+    f = check.frequency(frequency)
+    z = check.damping(damping)
+    root = math.sqrt(1.0 - z**2)
+    step = 0.375 / (f * root)
+    k = math.exp(-z * 2.0 * math.pi * f * step)
+    a = 1.0 - 1.0 / math.sqrt(2.0)
+    return Shaper(np.array([a, (math.sqrt(2.0) - 1.0) * k, a * k * k]),
+                  np.array([0.0, step, 2.0 * step]), name="MZV",
+                  design={"type": "MZV", "frequency": f, "damping": z})
 
 
 def _ei_undamped(vtol: float, humps: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

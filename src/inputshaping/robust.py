@@ -366,7 +366,7 @@ class Candidate:
     Attributes
     ----------
     name : str
-        ``"ZVD"``, ``"ZVDD"``, ``"EI"``, ``"EI2"``, ``"EI3"``, ``"CV"``, ..., ``"CV4"``.
+        ``"MZV"``, ``"ZVD"``, ``"ZVDD"``, ``"EI"``, ``"EI2"``, ``"EI3"``, ``"CV"``, ..., ``"CV4"``.
     meets : bool
         Whether V <= vtol on the whole check grid of every box.
     duration : float
@@ -679,6 +679,7 @@ def _named_families(vtol: float) -> list[tuple[str, Any]]:
     from inputshaping import impulse
 
     families: list[tuple[str, Any]] = [
+        ("MZV", lambda z: impulse.mzv(1.0, z)),
         ("ZVD", lambda z: impulse.zvd(1.0, z)), ("ZVDD", lambda z: impulse.zvdd(1.0, z))]
     families += [("EI" if h == 1 else f"EI{h}", lambda z, h=h: impulse.ei(1.0, z, vtol, h))
                  for h in (1, 2, 3)]
@@ -797,7 +798,7 @@ def robust(frequency_range: Any, damping_range: Any = (0.0, 0.0), vtol: float = 
     max_duration : float, optional
         Longest duration searched (s); default 12 periods of the lowest nonzero frequency.
     candidates : bool, optional
-        Also place and report the named shapers (ZVD, ZVDD, EI 1-3, CV 1-4).
+        Also place and report the named shapers (MZV, ZVD, ZVDD, EI 1-3, CV 1-4).
 
     Returns
     -------

@@ -77,6 +77,12 @@ def _zv_family(n: int) -> Callable[[Context, Mapping[str, Any]], Any]:
     return build
 
 
+def _mzv(c: Context, _: Mapping[str, Any]) -> Any:
+    from inputshaping.impulse import mzv
+
+    return mzv(c.frequency, c.damping)
+
+
 def _ei(c: Context, p: Mapping[str, Any]) -> Any:
     from inputshaping.impulse import ei
 
@@ -137,6 +143,7 @@ KINDS: dict[str, Kind] = {k.name: k for k in (
     Kind("zv", "ZV", "impulse", (), _zv_family(1)),
     Kind("zvd", "ZVD", "impulse", (), _zv_family(2)),
     Kind("zvdd", "ZVDD", "impulse", (), _zv_family(3)),
+    Kind("mzv", "MZV", "impulse", (), _mzv),
     Kind("ei", "EI (1-3 humps)", "impulse",
          (_VTOL, Param("humps", "humps", "int", 1, 1, 3, 1)), _ei),
     Kind("cv", "CV (1-4 humps)", "impulse",
