@@ -47,16 +47,6 @@ from inputshaping.measurements import (
     read_resonances,
     read_timeseries,
 )
-from inputshaping.measurements import (
-    AccelerometerData,
-    ResonanceData,
-    TimeSeries,
-    WelchPSD,
-    klipper_normalize,
-    read_accelerometer,
-    read_resonances,
-    read_timeseries,
-)
 from inputshaping.response import StepCosts, settling_time, step_costs
 from inputshaping.robust import Box, Candidate, RobustDesign, cv, robust
 from inputshaping.schema import load, save
@@ -77,7 +67,6 @@ from inputshaping.systems import MultiMode, SecondOrder, residual_amplitude
 
 __all__ = [
     "AccelerometerData",
-    "AccelerometerData",
     "Band",
     "Box",
     "Candidate",
@@ -92,7 +81,6 @@ __all__ = [
     "ParameterError",
     "Quantization",
     "ResonanceData",
-    "ResonanceData",
     "RobustDesign",
     "SampledRope",
     "SecondOrder",
@@ -104,10 +92,8 @@ __all__ = [
     "StepCosts",
     "StreamShaper",
     "TimeSeries",
-    "TimeSeries",
     "UnstableFilterError",
     "UnstableFilterWarning",
-    "WelchPSD",
     "WelchPSD",
     "cheby2_bandstop",
     "convolve",
@@ -118,16 +104,12 @@ __all__ = [
     "iir_bandstop",
     "iir_for_range",
     "klipper_normalize",
-    "klipper_normalize",
     "load",
     "move_distance",
     "mzv",
     "quantize",
     "read_accelerometer",
-    "read_accelerometer",
     "read_resonances",
-    "read_resonances",
-    "read_timeseries",
     "read_timeseries",
     "residual_amplitude",
     "residual_vibration",
