@@ -7,6 +7,7 @@ True
 """
 
 from inputshaping._validation import DesignError, ParameterError
+from inputshaping.calibrate import Calibration, Rated, calibrate
 from inputshaping.commands import (
     ShapedMove,
     move_distance,
@@ -69,6 +70,7 @@ __all__ = [
     "AccelerometerData",
     "Band",
     "Box",
+    "Calibration",
     "Candidate",
     "Crane2D",
     "CraneBatchResponse",
@@ -80,6 +82,7 @@ __all__ = [
     "MultiMode",
     "ParameterError",
     "Quantization",
+    "Rated",
     "ResonanceData",
     "RobustDesign",
     "SampledRope",
@@ -95,6 +98,7 @@ __all__ = [
     "UnstableFilterError",
     "UnstableFilterWarning",
     "WelchPSD",
+    "calibrate",
     "cheby2_bandstop",
     "convolve",
     "cv",

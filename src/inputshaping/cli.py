@@ -1,8 +1,8 @@
 """The ``inputshaping`` command.
 
 Verbs: ``design`` (zv, zvd, zvdd, mzv, ei, cv, robust, cheby2), ``sensitivity``, ``crane``,
-``export``, ``serve``, ``reproduce``. Exit status 0 on success, 2 for a user error (one line on
-stderr, no traceback, no partial file), 1 for an internal failure.
+``export``, ``serve``, ``reproduce``, ``identify``, ``calibrate``. Exit status 0 on success, 2
+for a user error (one line on stderr, no traceback, no partial file), 1 for an internal failure.
 """
 
 from __future__ import annotations
@@ -385,6 +385,93 @@ def _cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
+def add_measurement_verbs(verbs: Any) -> None:
+    """Register ``identify`` and ``calibrate``: measurement files in, modes or shapers out."""
+
+    def out_folder(path: str | None) -> Path | None:
+        if path is None:
+            return None
+        out = Path(path)
+        if out.exists() and not out.is_dir():
+            raise check.ParameterError(f"output is not a folder: {out}")
+        if not out.parent.is_dir():
+            raise check.ParameterError(f"output folder's parent does not exist: {out.parent}")
+        return out
+
+    def identify_cmd(args: argparse.Namespace) -> int:
+        from inputshaping.identify import identify
+
+        out = out_folder(args.out)
+        modes = identify(args.files if len(args.files) > 1 else args.files[0],
+                         modes=args.modes, axis=args.axis)
+        data = modes.to_dict()
+        if out is not None:
+            from inputshaping import plot
+            from inputshaping._files import write_text
+
+            out.mkdir(exist_ok=True)
+            write_text(out / "identify.json", json.dumps(schema._jsonable(data), indent=2))
+            plot.save_figure(lambda ax: modes.plot(ax=ax), out / "modes.png")
+        if args.json:
+            print(json.dumps(schema._jsonable(data), indent=2))
+        else:
+            for m in modes.modes:
+                print(f"{m.frequency:8.3f} Hz [{m.frequency_interval[0]:.3f}, "
+                      f"{m.frequency_interval[1]:.3f}]  damping {m.damping:.4f} "
+                      f"[{m.damping_interval[0]:.4f}, {m.damping_interval[1]:.4f}]  "
+                      f"{m.quality}")
+            print(f"uncertainty: {modes.uncertainty}")
+            if out is not None:
+                print(f"wrote {out}")
+        return 0
+
+    def calibrate_cmd(args: argparse.Namespace) -> int:
+        from inputshaping.calibrate import calibrate
+
+        out = out_folder(args.out)
+        cal = calibrate(args.files if len(args.files) > 1 else args.files[0],
+                        firmware=args.firmware)
+        data = cal.to_dict()
+        if out is not None:
+            from inputshaping._files import write_text
+
+            out.mkdir(exist_ok=True)
+            cal.save(out)
+            write_text(out / "calibration.json", json.dumps(schema._jsonable(data), indent=2))
+        if args.json:
+            print(json.dumps(schema._jsonable(data), indent=2))
+        else:
+            print(f"{'candidate':<20} {'vibration %':>11} {'max_accel':>9} {'smoothing':>9} "
+                  f"{'duration ms':>11}")
+            for c in cal.candidates:
+                print(f"{c.name:<20} {100 * c.vibration:>11.2f} {c.max_accel:>9.0f} "
+                      f"{c.smoothing:>9.4f} {1000 * c.duration:>11.2f}")
+            print(f"recommended for {cal.firmware}: {cal.note}")
+            if out is not None:
+                print(f"wrote {out}")
+        return 0
+
+    ident = verbs.add_parser("identify", help="modes with intervals from measurements")
+    ident.add_argument("files", nargs="+", metavar="FILE",
+                       help="Klipper resonance or raw CSV, or a time series (repeats pooled)")
+    ident.add_argument("--axis", choices=("x", "y", "z", "all"), default="all",
+                       help="which PSD of a Klipper file (default all: their sum)")
+    ident.add_argument("--modes", type=int, help="number of modes (default: by BIC, 1-3)")
+    ident.add_argument("--json", action="store_true", help="print the modes and box as JSON")
+    ident.add_argument("-o", "--out", help="write identify.json and modes.png into this folder")
+    ident.set_defaults(func=identify_cmd)
+
+    cal = verbs.add_parser("calibrate", help="rank shapers for a measured spectrum")
+    cal.add_argument("files", nargs="+", metavar="FILE",
+                     help="Klipper resonance CSV(s) of one axis (several are averaged)")
+    cal.add_argument("--firmware", choices=("any", "c", "klipper", "rrf", "marlin"),
+                     default="any", help="what the shaper must run on (default any)")
+    cal.add_argument("--json", action="store_true", help="print the ranking as JSON")
+    cal.add_argument("-o", "--out", help="write figures, report.md, shaper JSON and firmware "
+                     "snippets into this folder")
+    cal.set_defaults(func=calibrate_cmd)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``inputshaping`` command."""
     parser = _Parser(prog="inputshaping", description="Design, check and deploy input shapers.")
@@ -420,6 +507,8 @@ def build_parser() -> argparse.ArgumentParser:
     _export_arguments(verbs.add_parser("export", help="export a shaper for firmware"))
 
     _crane_arguments(verbs.add_parser("crane", help="simulate one crane move"))
+
+    add_measurement_verbs(verbs)
 
     from inputshaping import reproduce
 

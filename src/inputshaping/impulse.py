@@ -131,7 +131,7 @@ def zvdd(frequency: float, damping: float = 0.0) -> Shaper:
 
 
 def mzv(frequency: float, damping: float = 0.0) -> Shaper:
-    """Design the modified ZV (MZV) shaper: three impulses 3/8 of a damped period apart.
+    """Design the modified ZV (MZV) shaper: three impulses in 3/4 period.
 
     Parameters
     ----------
