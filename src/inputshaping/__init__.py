@@ -26,6 +26,7 @@ from inputshaping.crane import (
     simulate_crane,
     simulate_crane_batch,
 )
+from inputshaping.identify import Mode, Modes, identify
 from inputshaping.iir import (
     FrequencyResponse,
     Quantization,
@@ -79,6 +80,8 @@ __all__ = [
     "DigitalShaper",
     "FrequencyResponse",
     "Hoist",
+    "Mode",
+    "Modes",
     "MultiMode",
     "ParameterError",
     "Quantization",
@@ -105,6 +108,7 @@ __all__ = [
     "diagonal_curve",
     "discretize",
     "ei",
+    "identify",
     "iir_bandstop",
     "iir_for_range",
     "klipper_normalize",

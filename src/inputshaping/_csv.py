@@ -10,7 +10,7 @@ significant digits come out correctly rounded, equal to loadtxt's.
 
 from __future__ import annotations
 
-import io
+from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
@@ -32,18 +32,21 @@ _MAX_DIGITS = 18  # an int64 holds 18 decimal digits exactly
 _POW10_INT = 10 ** np.arange(_MAX_DIGITS + 1, dtype=np.int64)
 
 
-def parse_rows(body: bytes, ncols: int, where: str, first_line: int) -> NDArray[np.float64]:
-    """Parse comma-separated rows of ``ncols`` finite numbers into an ``(n, ncols)`` array.
+def parse_rows(path: Path, data: bytes, ncols: int, first_line: int) -> NDArray[np.float64]:
+    """Parse the comma-separated rows of `path` after its header into ``(n, ncols)`` floats.
 
-    `where` names the file in error messages; `first_line` is the file's line number of the
-    first byte of `body` (so errors name the line a user sees in an editor).
+    `data` is the file's content (already read to check the header: here only to count lines
+    and, on an error, to locate it); `first_line` is the line number of the first data row.
+    numpy parses the file from its path, which is faster than from a bytes buffer.
     """
-    body = body.rstrip(b" \t\r\n")
+    where = str(path)
+    body = data.split(b"\n", first_line - 1)[-1].rstrip(b" \t\r\n")
     if not body:
         raise ParameterError(f"{where}: no data rows")
     try:
-        rows = np.loadtxt(io.BytesIO(body), delimiter=",", dtype=float, ndmin=2, comments=None)
-    except ValueError as exc:
+        rows = np.loadtxt(path, delimiter=",", dtype=float, ndmin=2, comments=None,
+                          skiprows=first_line - 1, encoding="utf-8")
+    except (ValueError, UnicodeDecodeError) as exc:
         strict_rows(body, ncols, where, first_line)
         raise ParameterError(f"{where}: {exc}") from None
     if rows.shape[0] != body.count(b"\n") + 1:  # loadtxt skips blank lines: name the first
@@ -51,9 +54,10 @@ def parse_rows(body: bytes, ncols: int, where: str, first_line: int) -> NDArray[
     if rows.shape[1] != ncols:
         raise ParameterError(f"{where}, line {first_line}: expected {ncols} comma-separated "
                              f"values, got {rows.shape[1]}")
-    bad = np.flatnonzero(~np.isfinite(rows).all(axis=1))
-    if bad.size:
-        raise ParameterError(f"{where}, line {first_line + int(bad[0])}: NaN or infinite value")
+    finite = np.isfinite(rows).all(axis=1)
+    if not finite.all():
+        bad = int(np.argmin(finite))
+        raise ParameterError(f"{where}, line {first_line + bad}: NaN or infinite value")
     return rows
 
 

@@ -222,14 +222,14 @@ def _read_bytes(path: str | os.PathLike[str]) -> tuple[Path, bytes]:
     return p, p.read_bytes()
 
 
-def _split_header(p: Path, data: bytes) -> tuple[list[str], bytes]:
+def _split_header(p: Path, data: bytes) -> list[str]:
     end = data.find(b"\n")
-    head, body = (data, b"") if end < 0 else (data[:end], data[end + 1:])
+    head = data if end < 0 else data[:end]
     try:
         text = head.decode("utf-8").strip()
     except UnicodeDecodeError:
         raise ParameterError(f"{p}, line 1: not a text header") from None
-    return [c.strip() for c in text.lstrip("#").split(",")], body
+    return [c.strip() for c in text.lstrip("#").split(",")]
 
 
 def _check_time(p: Path, time: NDArray[np.float64], first_line: int, unit: str = "line"
@@ -270,12 +270,12 @@ def read_resonances(path: str | os.PathLike[str]) -> ResonanceData:
         increasing, a negative density.
     """
     p, data = _read_bytes(path)
-    names, body = _split_header(p, data)
+    names = _split_header(p, data)
     if tuple(names[:5]) != RESONANCE_HEADER:
         raise ParameterError(f"{p}, line 1: header must start with "
                              f"{','.join(RESONANCE_HEADER)}, got {','.join(names[:5])!r}")
     with_shapers = any("mzv" in n for n in names[5:])
-    rows = parse_rows(body, len(names), str(p), 2)
+    rows = parse_rows(p, data, len(names), 2)
     f = rows[:, 0]
     bad = np.flatnonzero(np.diff(f) <= 0)
     if bad.size:
@@ -313,11 +313,11 @@ def read_accelerometer(path: str | os.PathLike[str]) -> AccelerometerData:
         median by more than :data:`SAMPLING_TOLERANCE`).
     """
     p, data = _read_bytes(path)
-    names, body = _split_header(p, data)
+    names = _split_header(p, data)
     if tuple(names) != RAW_HEADER:
         raise ParameterError(f"{p}, line 1: header must be #{','.join(RAW_HEADER)}, got "
                              f"{','.join(names)!r}")
-    rows = parse_rows(body, 4, str(p), 2)
+    rows = parse_rows(p, data, 4, 2)
     time = rows[:, 0].copy()
     _check_time(p, time, 2)
     fs = time.size / (time[-1] - time[0])
@@ -361,11 +361,11 @@ def read_timeseries(path: str | os.PathLike[str]) -> TimeSeries:
         names = tuple(f"signal{i}" for i in range(rows.shape[1] - 1))
         first_line, unit = 0, "row"
     else:
-        header, body = _split_header(p, data)
+        header = _split_header(p, data)
         if len(header) < 2 or header[0].lower() not in ("t", "time", "time_s", "t_s"):
             raise ParameterError(f"{p}, line 1: header must name time then at least one "
                                  f"signal (e.g. time,angle), got {','.join(header)!r}")
-        rows = parse_rows(body, len(header), str(p), 2)
+        rows = parse_rows(p, data, len(header), 2)
         names = tuple(header[1:])
         first_line, unit = 2, "line"
     time = rows[:, 0].copy()

@@ -1,0 +1,77 @@
+"""Read + Welch + identify of a 20 MB Klipper raw accelerometer CSV, against numpy + scipy.
+
+A synthetic Klipper pulse test (5 -> 135 Hz at 1 Hz/s, 3 axes, 3200 Hz, 6 decimals: about 20 MB)
+through two damped modes is written once; then, in the same run and best of a few repeats:
+
+- baseline: ``numpy.loadtxt`` of the file, ``scipy.signal.welch`` of the three axes;
+- ours: ``read_accelerometer`` (strict: header, finite values, uniform time checked),
+  Klipper's Welch keeping every segment, and ``identify`` with its 200-resample bootstrap.
+
+Targets (issue 11): reading no slower than loadtxt (ratio <= 1), the whole path under 1 s.
+"""
+
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import scipy.signal
+
+import inputshaping as ish
+from inputshaping import _pulse_test as pt
+
+FS = 3200.0
+REPEATS = 3
+
+
+def best(fn):
+    times = []
+    for _ in range(REPEATS):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+    return min(times), out
+
+
+def main():
+    rng = np.random.default_rng(0)
+    a = pt.base_excited(pt.pulse_command(FS), FS, [(48.0, 0.05, 1.0), (72.0, 0.04, 0.3)])
+    accel = np.column_stack([a, 0.2 * a, 0.1 * a]) + rng.normal(0, 0.05 * a.std(), (a.size, 3))
+    t = 1000.0 + np.arange(a.size) / FS
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "raw_data_x.csv"
+        with path.open("w") as fh:
+            fh.write("#time,accel_x,accel_y,accel_z\n")
+            np.savetxt(fh, np.column_stack([t, accel]), fmt="%.6f", delimiter=",")
+        size = path.stat().st_size / 1e6
+
+        def baseline_read():
+            return np.loadtxt(path, delimiter=",", comments="#")
+
+        def baseline_welch(rows):
+            return scipy.signal.welch(rows[:, 1:].T, FS, window=np.kaiser(2048, 6.0),
+                                      nperseg=2048, noverlap=1024)
+
+        t_lt, rows = best(baseline_read)
+        t_sw, _ = best(lambda: baseline_welch(rows))
+        t_read, data = best(lambda: ish.read_accelerometer(path))
+        t_welch, psd = best(data.welch)
+        t_id, modes = best(lambda: ish.identify(psd, band=(10.0, 130.0)))
+        t_all, _ = best(lambda: ish.identify(path, band=(10.0, 130.0)))
+    print(f"file: {size:.1f} MB, {a.size} rows x 4 columns")
+    print(f"numpy.loadtxt           {t_lt:7.3f} s")
+    print(f"scipy.signal.welch      {t_sw:7.3f} s")
+    print(f"read_accelerometer      {t_read:7.3f} s   ratio to loadtxt {t_read / t_lt:5.2f}"
+          "  (target <= 1)")
+    print(f"Klipper Welch (segments){t_welch:7.3f} s   ratio to scipy   {t_welch / t_sw:5.2f}")
+    print(f"identify (bootstrap)    {t_id:7.3f} s")
+    print(f"whole path from file    {t_all:7.3f} s   (target < 1 s)   ratio to loadtxt+welch "
+          f"{t_all / (t_lt + t_sw):5.2f}")
+    for m in modes.modes:
+        print(f"  mode {m.frequency:7.3f} Hz [{m.frequency_interval[0]:.3f}, "
+              f"{m.frequency_interval[1]:.3f}]  damping {m.damping:.4f} "
+              f"[{m.damping_interval[0]:.4f}, {m.damping_interval[1]:.4f}]  {m.quality}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,99 @@
+"""Damped sinusoids fitted to a free decay (the time-series method).
+
+Model: ``y(t) = c + sum_k exp(-zeta_k w_k t) (A_k cos(w_dk t) + B_k sin(w_dk t))`` with
+``w_k = 2 pi f_k`` and ``w_dk = w_k sqrt(1 - zeta_k²)``, white measurement noise. The matrix pencil
+method gives the starting poles; a least-squares fit of all parameters follows, and its covariance
+``s² (J^T J)^-1`` (``s²`` the residual variance) gives the standard errors. The log decrement of
+successive peaks is the cross-check for the dominant mode.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import least_squares
+
+MAX_PENCIL = 400
+
+
+def pencil_basis(y: NDArray[np.float64]) -> tuple[NDArray[np.float64], int]:
+    """Right singular vectors of the Hankel matrix of `y` (decimated) and the decimation step.
+
+    Computed once per record: every model order reads its leading vectors.
+    """
+    step = max(1, y.size // MAX_PENCIL)
+    x = y[::step][:MAX_PENCIL]
+    H = np.lib.stride_tricks.sliding_window_view(x, x.size // 3 + 1)
+    return np.linalg.svd(H, full_matrices=False)[2], step
+
+
+def pencil_poles(basis: tuple[NDArray[np.float64], int], fs: float, n_modes: int
+                 ) -> NDArray[np.complex128]:
+    """Continuous poles (1/s) of `n_modes` damped modes plus a constant, by the matrix pencil."""
+    vh, step = basis
+    v = vh[: 2 * n_modes + 1].T
+    z = np.linalg.eigvals(np.linalg.pinv(v[:-1]) @ v[1:])
+    s = np.log(z.astype(complex)) * fs / step
+    s = s[(s.imag > 0) & (s.real < 0)]
+    return s[np.argsort(-s.imag)][:n_modes] if s.size >= n_modes else s
+
+
+def model(theta: NDArray[np.float64], t: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``theta = [c, (f, zeta, A, B) per mode]`` evaluated at times `t`."""
+    y = np.full(t.shape, theta[0])
+    for k in range((theta.size - 1) // 4):
+        f, z, a, b = theta[1 + 4 * k: 5 + 4 * k]
+        w = 2 * np.pi * f
+        wd = w * np.sqrt(max(1 - z * z, 1e-12))
+        env = np.exp(-z * w * t)
+        y += env * (a * np.cos(wd * t) + b * np.sin(wd * t))
+    return y
+
+
+def fit(t: NDArray[np.float64], y: NDArray[np.float64], fs: float, n_modes: int,
+        basis: tuple[NDArray[np.float64], int]
+        ) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+    """Fit `n_modes` damped sinusoids; returns (theta, covariance, residual rms).
+
+    `basis` is :func:`pencil_basis` of ``y - mean(y)``.
+    """
+    poles = pencil_poles(basis, fs, n_modes)
+    if poles.size < n_modes:
+        raise ValueError("matrix pencil found too few oscillating poles")
+    wn = np.abs(poles)
+    f0, z0 = wn / (2 * np.pi), -poles.real / wn
+    # amplitudes by linear least squares on the starting poles
+    cols = [np.ones_like(t)]
+    for f, z in zip(f0, z0, strict=True):
+        w = 2 * np.pi * f
+        env = np.exp(-z * w * t)
+        wd = w * np.sqrt(1 - z * z)
+        cols += [env * np.cos(wd * t), env * np.sin(wd * t)]
+    lin = np.linalg.lstsq(np.column_stack(cols), y, rcond=None)[0]
+    theta0 = [lin[0]]
+    for k in range(n_modes):
+        theta0 += [f0[k], min(max(z0[k], 1e-5), 0.9), lin[1 + 2 * k], lin[2 + 2 * k]]
+    # MINPACK's Levenberg-Marquardt: unbounded (the pencil start is close), and free of the
+    # dense SVD per step that makes the bounded solver slow on long records
+    res = least_squares(lambda th: model(th, t) - y, theta0, method="lm", x_scale="jac")
+    r = res.fun
+    dof = max(y.size - res.x.size, 1)
+    s2 = float(r @ r) / dof
+    cov = s2 * np.linalg.pinv(res.jac.T @ res.jac)
+    return res.x, cov, float(np.sqrt(s2))
+
+
+def log_decrement(t: NDArray[np.float64], y: NDArray[np.float64], frequency: float,
+                  noise: float) -> float:
+    """Damping of the dominant mode from the decay of its peaks (nan if too few peaks).
+
+    Local maxima of ``y - mean`` higher than 5 noise rms; the slope of log(peak) over time is
+    ``-zeta w``, so zeta = -slope / (2 pi f) (exact for one mode, a check for several).
+    """
+    x = y - np.median(y[-max(y.size // 10, 1):])
+    mid = x[1:-1]
+    peaks = np.flatnonzero((mid > x[:-2]) & (mid >= x[2:]) & (mid > 5 * noise)) + 1
+    if peaks.size < 3:
+        return float("nan")
+    slope = np.polyfit(t[peaks], np.log(x[peaks]), 1)[0]
+    return float(-slope / (2 * np.pi * frequency))

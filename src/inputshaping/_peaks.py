@@ -1,0 +1,200 @@
+"""Damped second-order peaks fitted to a measured acceleration PSD (the spectrum method).
+
+Model (the acceleration response of a base-excited structure to a swept excitation): the
+accelerometer sees the commanded acceleration filtered by the modes,
+
+    a(F) = a_cmd(F) * (1 + sum_k b_k r_k² / (1 - r_k² + 2j zeta_k r_k)),   r_k = F / f_k,
+
+(one mode with b = 1 is the textbook base-excited oscillator (1 + 2j zeta r) / (1 - r² + 2j
+zeta r)), the excitation's density is a power law c (F / 50 Hz)^p (Klipper's pulse test, whose
+amplitude grows as accel_per_hz * F at 1 Hz/s, gives p = 2), and the sensor adds a white floor N:
+
+    PSD(F) = c (F / 50)^p |1 + sum_k ...|² + N.
+
+Welch's estimate is this density seen through the window: its expectation is the density convolved
+with the window's spectral kernel |W|² (for a sweep too: each segment sees one excitation frequency,
+smeared by the kernel). Bins about 1.5 Hz wide smear a 5 Hz wide peak enough to bias the damping
+by 5 %, so the model is convolved with the Kaiser kernel before it is compared with the data.
+
+The fit minimizes the squared difference of log PSD and log model over the band (the log makes
+Welch's chi-squared scatter roughly the same on every bin). Parameters: log c, p, log N, then
+(log f_k, log zeta_k, b_k) per mode.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import least_squares
+
+F_REF = 50.0
+N_GLOBAL = 3
+PER_MODE = 3
+DAMPING_LIMITS = (1e-4, 0.7)
+# Modal gains b_k are >= 0 (modes in phase with the command, as in a base-excited chain, whose gains
+# sum to 1) and bounded: a large b with a tilted baseline is another way to draw the same curve.
+GAIN_MAX = 3.0
+
+
+def kernel(bin_width: float, nperseg: int = 1024, beta: float = 6.0, per_bin: int = 4,
+           half_bins: int = 3) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Offsets (Hz) and weights (summing to 1) of a Kaiser window's spectral kernel |W|²."""
+    w = np.kaiser(nperseg, beta)
+    x = np.arange(-half_bins * per_bin, half_bins * per_bin + 1) / per_bin  # in bins
+    resp = np.exp(-2j * np.pi * np.outer(x, np.arange(nperseg)) / nperseg) @ w
+    weight = np.abs(resp) ** 2
+    return x * bin_width, weight / weight.sum()
+
+
+def log_model(theta: NDArray[np.float64], f: NDArray[np.float64],
+              smear: tuple[NDArray, NDArray] | None = None) -> NDArray[np.float64]:
+    """Log model PSD for parameter rows ``theta`` (..., P) on frequencies `f`, shape (..., n).
+
+    With `smear` = :func:`kernel` output, the density is convolved with the window kernel.
+    """
+    theta = np.asarray(theta, dtype=float)
+    if smear is not None:
+        offsets, weights = smear
+        fine = np.exp(log_model(theta, (f[:, None] + offsets).ravel()))
+        floor = np.exp(theta[..., 2])[..., None]
+        dens = (fine - floor).reshape((*fine.shape[:-1], f.size, offsets.size)) @ weights
+        return np.log(np.maximum(dens, 0.0) + floor)
+    lead = theta[..., None, :]
+    resp = np.ones(theta.shape[:-1] + f.shape, dtype=complex)
+    for k in range((theta.shape[-1] - N_GLOBAL) // PER_MODE):
+        j = N_GLOBAL + PER_MODE * k
+        fk, zk, bk = np.exp(lead[..., j]), np.exp(lead[..., j + 1]), lead[..., j + 2]
+        r = f / fk
+        resp = resp + bk * r**2 / (1.0 - r**2 + 2j * zk * r)
+    shaped = np.exp(lead[..., 0]) * (f / F_REF) ** lead[..., 1] * np.abs(resp) ** 2
+    with np.errstate(over="ignore"):
+        return np.log(shaped + np.exp(lead[..., 2]))
+
+
+def _bounds(n_modes: int, band: tuple[float, float]) -> tuple[NDArray, NDArray]:
+    lo = [-200.0, -4.0, -200.0] + [np.log(band[0]), np.log(DAMPING_LIMITS[0]), 0.0] * n_modes
+    hi = [200.0, 8.0, 200.0] + [np.log(band[1]), np.log(DAMPING_LIMITS[1]), GAIN_MAX] * n_modes
+    return np.array(lo), np.array(hi)
+
+
+def half_power_damping(f: NDArray[np.float64], psd: NDArray[np.float64], f0: float) -> float:
+    """Damping from the half-power width at max/2 of a power spectrum around `f0` (nan if none).
+
+    The peak is the local maximum nearest `f0`; the crossings of half its height on each side
+    are interpolated linearly; zeta = (f2 - f1) / (2 f_peak). Exact for a lightly damped mode's
+    |H|² (a power, hence max/2 -- not max/sqrt(2), which gives about 0.65 of the damping).
+    """
+    i = int(np.argmin(np.abs(f - f0)))
+    while 0 < i < f.size - 1 and (psd[i - 1] > psd[i] or psd[i + 1] > psd[i]):
+        i += 1 if psd[i + 1] > psd[i] else -1
+    half = psd[i] / 2.0
+    left = np.flatnonzero(psd[:i] < half)
+    right = np.flatnonzero(psd[i:] < half)
+    if not left.size or not right.size:
+        return float("nan")
+    a, b = left[-1], i + right[0]
+    f1 = np.interp(half, [psd[a], psd[a + 1]], [f[a], f[a + 1]])
+    f2 = np.interp(half, [psd[b], psd[b - 1]], [f[b], f[b - 1]])
+    return float((f2 - f1) / (2.0 * f[i]))
+
+
+def _start(f: NDArray, logp: NDArray, theta: NDArray | None, smear) -> NDArray:
+    """Start for one more mode than `theta` has: at the largest positive residual."""
+    if theta is None:
+        floor = np.log(np.percentile(np.exp(logp), 5)) - 1.0
+        base = np.median(logp - 2.0 * np.log(f / F_REF)) - 1.0
+        resid = logp - base - 2.0 * np.log(f / F_REF)
+        head = np.array([base, 2.0, floor])
+        b0 = 1.0
+    else:
+        resid = logp - log_model(theta, f, smear)
+        head = theta
+        b0 = 0.3
+    i = int(np.argmax(resid))
+    psd = np.exp(resid)
+    z0 = half_power_damping(f, psd, f[i])
+    z0 = float(np.clip(z0 if np.isfinite(z0) else 0.05, 0.01, 0.3))
+    return np.concatenate([head, [np.log(f[i]), np.log(z0), b0]])
+
+
+def fit(f: NDArray[np.float64], logp: NDArray[np.float64], n_modes: int,
+        band: tuple[float, float], theta0: NDArray, *, smear=None) -> NDArray[np.float64]:
+    """Least-squares fit of `n_modes` peaks to the log PSD; returns the parameter vector."""
+    lo, hi = _bounds(n_modes, band)
+    x0 = np.clip(theta0, lo + 1e-9, hi - 1e-9)
+    res = least_squares(lambda th: log_model(th, f, smear) - logp, x0, bounds=(lo, hi),
+                        jac=lambda th: jacobian(th, f, smear), x_scale="jac", max_nfev=200)
+    return res.x
+
+
+def mode_effect(theta: NDArray[np.float64], f: NDArray[np.float64], smear=None
+                ) -> NDArray[np.float64]:
+    """Largest change of the log model over `f` when each mode is removed (b_k = 0)."""
+    full = log_model(theta, f, smear)
+    out = []
+    for k in range((theta.size - N_GLOBAL) // PER_MODE):
+        th = theta.copy()
+        th[N_GLOBAL + PER_MODE * k + 2] = 0.0
+        out.append(np.max(np.abs(full - log_model(th, f, smear))))
+    return np.array(out)
+
+
+def fit_orders(f: NDArray[np.float64], logp: NDArray[np.float64], max_modes: int,
+               band: tuple[float, float], *, smear=None, prune: bool = True
+               ) -> list[tuple[NDArray, float]]:
+    """Fits with 1..max_modes peaks, each started from the previous; (theta, BIC) each.
+
+    With `prune`, an order stops the search when one of its modes changes the model by less than
+    a factor 2
+    anywhere or sits at a damping limit: such a "mode" fits a ripple of the excitation, not a
+    resonance (the BIC alone keeps adding them when the misfit is systematic).
+    """
+    out = []
+    theta = None
+    n = f.size
+    for m in range(1, max_modes + 1):
+        if N_GLOBAL + PER_MODE * m >= n - 2:
+            break
+        start = _start(f, logp, theta, smear)
+        theta = fit(f, logp, m, band, start, smear=smear)
+        # sort by frequency so mode k means the same thing in every refit
+        order = np.argsort(theta[N_GLOBAL::PER_MODE])
+        modes = theta[N_GLOBAL:].reshape(m, PER_MODE)[order]
+        theta = np.concatenate([theta[:N_GLOBAL], modes.ravel()])
+        z = np.exp(modes[:, 1])
+        at_limit = np.any(z < 1.01 * DAMPING_LIMITS[0]) or np.any(z > 0.99 * DAMPING_LIMITS[1])
+        if prune and m > 1 and (np.any(mode_effect(theta, f, smear) < np.log(2.0)) or at_limit):
+            break
+        rss = float(np.sum((log_model(theta, f, smear) - logp) ** 2))
+        out.append((theta, n * np.log(rss / n) + theta.size * np.log(n)))
+    return out
+
+
+def jacobian(theta: NDArray[np.float64], f: NDArray[np.float64], smear=None, h: float = 1e-6
+             ) -> NDArray[np.float64]:
+    """Forward-difference Jacobian of :func:`log_model`: rows (..., P) -> (..., n, P)."""
+    theta = np.asarray(theta, dtype=float)
+    base = log_model(theta, f, smear)
+    steps = np.eye(theta.shape[-1]) * h
+    shifted = log_model(theta[..., None, :] + steps, f, smear)  # (..., P, n)
+    return np.swapaxes(shifted - base[..., None, :], -1, -2) / h
+
+
+def refit_batch(theta: NDArray[np.float64], f: NDArray[np.float64], logp: NDArray[np.float64],
+                band: tuple[float, float], *, smear=None, iterations: int = 4
+                ) -> NDArray[np.float64]:
+    """Refit `theta` to every row of `logp` (B, n) at once by chord Gauss-Newton -> (B, P).
+
+    Resampled spectra lie close to the measured one, so Newton steps with the Jacobian of the
+    full fit (the chord method) converge to the refits: only residuals are evaluated per step,
+    all resamples together in numpy.
+    """
+    n_modes = (theta.size - N_GLOBAL) // PER_MODE
+    lo, hi = _bounds(n_modes, band)
+    J = jacobian(theta, f, smear)
+    solve = np.linalg.pinv(J)  # (P, n): least-squares step for any residual
+    th = np.repeat(theta[None, :], logp.shape[0], axis=0)
+    for _ in range(iterations):
+        r = log_model(th, f, smear) - logp
+        th = np.clip(th - r @ solve.T, lo, hi)
+    return th

@@ -1,0 +1,197 @@
+"""Identification of modes: synthetic truth (coverage over seeds), real Klipper data, options."""
+
+import csv
+import json
+import re
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import inputshaping as ish
+from inputshaping import _pulse_test as pt
+from inputshaping.measurements import TimeSeries, welch
+
+DATA = Path(__file__).parent / "data" / "klipper-voron"
+SEEDS = 200
+FS = 1600.0  # an ADXL345 rate Klipper offers; the bins stay 1.56 Hz wide (0.64 s segments)
+
+
+def pulse_record(truth, seed, f_start, f_end, fs=FS):
+    """Klipper's pulse sweep (1 Hz/s) through base-excited modes, 5 % sensor noise."""
+    rng = np.random.default_rng(seed)
+    a = pt.base_excited(pt.pulse_command(fs, f_start, f_end), fs, truth)
+    noise = 0.05 * a.std()
+    return np.column_stack([a, np.zeros_like(a), np.zeros_like(a)]) + rng.normal(
+        0, noise, (a.size, 3))
+
+
+def covered(lo, hi, x):
+    return lo <= x <= hi
+
+
+# The sweep covers the modes with 15 Hz to spare at Klipper's rate (1 Hz/s): Klipper's full
+# 5-135 Hz sweep only adds bins the fit band does not use, and 200 seeds stay fast.
+PULSE_CASES = {
+    "one mode": ([(50.0, 0.06, 1.0)], 30.0, 70.0, (35.0, 65.0)),
+    "two modes": ([(45.0, 0.05, 1.0), (75.0, 0.04, 0.3)], 25.0, 95.0, (30.0, 90.0)),
+}
+
+
+@pytest.mark.parametrize("case", PULSE_CASES)
+def test_pulse_test_recovers_modes_with_honest_intervals(case):
+    truth, f0, f1, band = PULSE_CASES[case]
+    hits = np.zeros((len(truth), 2))
+    for seed in range(SEEDS):
+        accel = pulse_record(truth, seed, f0, f1)
+        got = ish.identify(welch(accel.T, FS), band=band, max_modes=2, bootstrap=100,
+                           seed=seed)
+        assert len(got.modes) == len(truth), (seed, got.criterion)
+        for k, (f, z, _) in enumerate(truth):
+            m = got.modes[k]
+            assert abs(m.frequency / f - 1) < 0.005
+            assert abs(m.damping / z - 1) < 0.15
+            assert m.quality == "clean peak"
+            hits[k] += [covered(*m.frequency_interval, f), covered(*m.damping_interval, z)]
+    coverage = hits / SEEDS
+    assert np.all(coverage >= 0.90), coverage
+
+
+def test_pulse_test_through_a_raw_csv_file(tmp_path):
+    truth, f0, f1, band = PULSE_CASES["two modes"]
+    accel = pulse_record(truth, 7, f0, f1, fs=3200.0)
+    t = 12.5 + np.arange(accel.shape[0]) / 3200.0
+    p = tmp_path / "raw.csv"
+    with p.open("w") as fh:
+        fh.write("#time,accel_x,accel_y,accel_z\n")
+        np.savetxt(fh, np.column_stack([t, accel]), fmt="%.6f", delimiter=",")
+    got = ish.identify(str(p), band=band)
+    assert "bootstrap over" in got.uncertainty
+    assert got.sources == (str(p),) or got.sources == ("<array>",)
+    for m, (f, z, _) in zip(got.modes, truth, strict=True):
+        assert abs(m.frequency / f - 1) < 0.005
+        assert abs(m.damping / z - 1) < 0.15
+        assert covered(*m.frequency_interval, f)
+        assert covered(*m.damping_interval, z)
+    d = got.to_dict()
+    json.dumps(d)
+    assert set(d["modes"][0]) >= {"frequency", "damping", "frequency_interval",
+                                  "damping_interval", "quality"}
+    assert d["box"]["frequency"][0] <= 45.0
+    assert d["box"]["frequency"][1] >= 75.0
+
+
+DECAY_CASES = {
+    "one mode": [(3.0, 0.02, 1.0)],
+    "two modes": [(3.0, 0.02, 1.0), (7.5, 0.03, 0.6)],
+}
+
+
+@pytest.mark.parametrize("case", DECAY_CASES)
+def test_free_decay_recovers_modes_with_honest_intervals(case):
+    truth = DECAY_CASES[case]
+    hits = np.zeros((len(truth), 2))
+    fs, n = 100.0, 1500
+    for seed in range(SEEDS):
+        rng = np.random.default_rng(seed)
+        modes = [(f, z, a, rng.uniform(0, 2 * np.pi)) for f, z, a in truth]
+        t, y = pt.free_decay(fs, n, modes, offset=0.1)
+        y = y + rng.normal(0, 0.02, n)
+        got = ish.identify(TimeSeries(None, t, y[:, None], ("angle",), fs), max_modes=2)
+        assert len(got.modes) == len(truth), (seed, got.criterion)
+        for k, (f, z, _) in enumerate(truth):
+            m = got.modes[k]
+            assert abs(m.frequency / f - 1) < 0.005
+            assert abs(m.damping / z - 1) < 0.15
+            hits[k] += [covered(*m.frequency_interval, f), covered(*m.damping_interval, z)]
+        if len(truth) == 1:
+            assert abs(got.modes[0].cross_check / truth[0][1] - 1) < 0.15  # log decrement
+    coverage = hits / SEEDS
+    assert np.all(coverage >= 0.90), coverage
+
+
+def test_unresolved_damping_is_a_bound():
+    # 0.2 % damping at 50 Hz: a 0.2 Hz half-power band inside 1.56 Hz bins
+    accel = pulse_record([(50.0, 0.002, 1.0)], 0, 30.0, 70.0)
+    m = ish.identify(welch(accel.T, FS), band=(35.0, 65.0), modes=1).modes[0]
+    assert m.quality == "damping not resolved"
+    assert np.isnan(m.damping)
+    assert m.damping_interval[0] == 0.0
+    assert m.damping_interval[1] >= 0.002
+    assert abs(m.frequency / 50.0 - 1) < 0.005
+    assert m.to_dict()["damping"] is None
+
+
+def klipper_table():
+    with (DATA / "klipper_calibrate_shaper.tsv").open() as fh:
+        return list(csv.DictReader(fh, delimiter="\t"))
+
+
+def test_clean_real_files_match_klippers_zv_frequency():
+    rows = [r for r in klipper_table() if float(r["zv_vib%"]) < 2.0]
+    assert len(rows) >= 12
+    errors = []
+    for r in rows:
+        got = ish.identify(DATA / r["file"])
+        errors.append(got.main.frequency / float(r["zv_hz"]) - 1)
+        assert "fit covariance" in got.uncertainty
+    assert np.max(np.abs(errors)) < 0.03, np.round(errors, 3)
+
+
+def test_same_day_repeats_agree_or_are_widened():
+    groups = defaultdict(list)
+    for p in sorted(DATA.glob("resonances_*.csv")):
+        axis, day = re.match(r"resonances_(\w)_(\d{8})_", p.name).groups()
+        groups[axis, day].append(p)
+    agreed = widened = 0
+    for files in (g for g in groups.values() if len(g) > 1):
+        pooled = ish.identify(files, max_modes=2)
+        mains = [r.main for r in pooled.repeats]
+        overlap = all(max(a.frequency_interval[0], b.frequency_interval[0])
+                      <= min(a.frequency_interval[1], b.frequency_interval[1])
+                      for i, a in enumerate(mains) for b in mains[i + 1:])
+        if overlap:
+            agreed += 1
+        else:
+            assert pooled.widened, files
+            assert "widened" in pooled.note
+            widened += 1
+        m = min(pooled.modes, key=lambda x: abs(x.frequency - mains[0].frequency))
+        lo, hi = m.frequency_interval
+        assert lo < m.frequency < hi
+        assert "run-to-run sd" in pooled.note
+    assert agreed + widened >= 10
+
+
+def test_box_feeds_robust_and_options_are_checked():
+    accel = pulse_record([(50.0, 0.06, 1.0)], 1, 30.0, 70.0)
+    got = ish.identify(welch(accel.T, FS), band=(35.0, 65.0))
+    (box,) = got.box()
+    assert box.frequency_range[0] < 50.0 < box.frequency_range[1]
+    wide = got.box(0.99)[0]
+    assert wide.frequency_range[0] <= box.frequency_range[0]
+    assert wide.frequency_range[1] >= box.frequency_range[1]
+    with pytest.raises(ish.ParameterError, match="confidence"):
+        got.box(1.5)
+    for kwargs, name in (({"modes": 0}, "modes"), ({"axis": "w"}, "axis"),
+                         ({"band": (50, 10)}, "band"), ({"bootstrap": 5}, "bootstrap"),
+                         ({"confidence": 0.0}, "confidence")):
+        with pytest.raises(ish.ParameterError, match=name):
+            ish.identify(DATA / "resonances_x_20220919_172212.csv", **kwargs)
+    with pytest.raises(ish.ParameterError, match="data must"):
+        ish.identify(3.0)
+    with pytest.raises(TypeError):
+        ish.identify(DATA / "resonances_x_20220919_172212.csv", nonsense=1)
+
+
+def test_plot_draws_fit_and_intervals():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    got = ish.identify(DATA / "resonances_x_20220919_172212.csv")
+    ax = got.plot()
+    assert len(ax.lines) >= 3
+    pooled = ish.identify([DATA / "resonances_x_20220922_202203.csv",
+                           DATA / "resonances_x_20220922_203046.csv"])
+    assert len(pooled.plot().lines) >= 4
