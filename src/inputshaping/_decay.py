@@ -34,8 +34,9 @@ def pencil_poles(basis: tuple[NDArray[np.float64], int], fs: float, n_modes: int
     v = vh[: 2 * n_modes + 1].T
     z = np.linalg.eigvals(np.linalg.pinv(v[:-1]) @ v[1:])
     s = np.log(z.astype(complex)) * fs / step
-    s = s[(s.imag > 0) & (s.real < 0)]
-    return s[np.argsort(-s.imag)][:n_modes] if s.size >= n_modes else s
+    # noise can push a lightly damped pole just outside the unit circle: keep it, as damped
+    s = s[s.imag > 0]
+    return np.where(s.real < 0, s, -1e-6 * s.imag + 1j * s.imag)
 
 
 def model(theta: NDArray[np.float64], t: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -43,9 +44,11 @@ def model(theta: NDArray[np.float64], t: NDArray[np.float64]) -> NDArray[np.floa
     y = np.full(t.shape, theta[0])
     for k in range((theta.size - 1) // 4):
         f, z, a, b = theta[1 + 4 * k: 5 + 4 * k]
+        f, z = abs(f), min(abs(z), 0.99)  # the unbounded solver may step through zero
         w = 2 * np.pi * f
         wd = w * np.sqrt(max(1 - z * z, 1e-12))
-        env = np.exp(-z * w * t)
+        with np.errstate(over="ignore"):
+            env = np.exp(-z * w * t)
         y += env * (a * np.cos(wd * t) + b * np.sin(wd * t))
     return y
 
@@ -61,21 +64,29 @@ def fit(t: NDArray[np.float64], y: NDArray[np.float64], fs: float, n_modes: int,
     if poles.size < n_modes:
         raise ValueError("matrix pencil found too few oscillating poles")
     wn = np.abs(poles)
-    f0, z0 = wn / (2 * np.pi), -poles.real / wn
-    # amplitudes by linear least squares on the starting poles
-    cols = [np.ones_like(t)]
-    for f, z in zip(f0, z0, strict=True):
-        w = 2 * np.pi * f
-        env = np.exp(-z * w * t)
-        wd = w * np.sqrt(1 - z * z)
-        cols += [env * np.cos(wd * t), env * np.sin(wd * t)]
-    lin = np.linalg.lstsq(np.column_stack(cols), y, rcond=None)[0]
+    f0, z0 = wn / (2 * np.pi), np.clip(-poles.real / wn, 1e-5, 0.9)
+
+    def amplitudes(fz: NDArray, zz: NDArray) -> NDArray:
+        cols = [np.ones_like(t)]
+        for f, z in zip(fz, zz, strict=True):
+            w = 2 * np.pi * f
+            env = np.exp(-z * w * t)
+            cols += [env * np.cos(w * np.sqrt(1 - z * z) * t),
+                     env * np.sin(w * np.sqrt(1 - z * z) * t)]
+        return np.linalg.lstsq(np.column_stack(cols), y, rcond=None)[0]
+
+    # the n strongest of the pencil's oscillating poles (by their least-squares amplitude)
+    lin = amplitudes(f0, z0)
+    keep = np.sort(np.argsort(-np.hypot(lin[1::2], lin[2::2]))[:n_modes])
+    f0, z0 = f0[keep], z0[keep]
+    lin = amplitudes(f0, z0)
     theta0 = [lin[0]]
     for k in range(n_modes):
-        theta0 += [f0[k], min(max(z0[k], 1e-5), 0.9), lin[1 + 2 * k], lin[2 + 2 * k]]
+        theta0 += [f0[k], z0[k], lin[1 + 2 * k], lin[2 + 2 * k]]
     # MINPACK's Levenberg-Marquardt: unbounded (the pencil start is close), and free of the
     # dense SVD per step that makes the bounded solver slow on long records
     res = least_squares(lambda th: model(th, t) - y, theta0, method="lm", x_scale="jac")
+    res.x[1::4], res.x[2::4] = np.abs(res.x[1::4]), np.abs(res.x[2::4])
     r = res.fun
     dof = max(y.size - res.x.size, 1)
     s2 = float(r @ r) / dof
@@ -84,15 +95,16 @@ def fit(t: NDArray[np.float64], y: NDArray[np.float64], fs: float, n_modes: int,
 
 
 def log_decrement(t: NDArray[np.float64], y: NDArray[np.float64], frequency: float,
-                  noise: float) -> float:
+                  noise: float, offset: float) -> float:
     """Damping of the dominant mode from the decay of its peaks (nan if too few peaks).
 
-    Local maxima of ``y - mean`` higher than 5 noise rms; the slope of log(peak) over time is
-    ``-zeta w``, so zeta = -slope / (2 pi f) (exact for one mode, a check for several).
+    Local maxima of ``y - offset`` higher than 10 noise rms (lower ones are bent by the noise);
+    the slope of log(peak) over time is ``-zeta w``, so zeta = -slope / (2 pi f) (exact for one
+    mode, a check for several).
     """
-    x = y - np.median(y[-max(y.size // 10, 1):])
+    x = y - offset
     mid = x[1:-1]
-    peaks = np.flatnonzero((mid > x[:-2]) & (mid >= x[2:]) & (mid > 5 * noise)) + 1
+    peaks = np.flatnonzero((mid > x[:-2]) & (mid >= x[2:]) & (mid > 10 * noise)) + 1
     if peaks.size < 3:
         return float("nan")
     slope = np.polyfit(t[peaks], np.log(x[peaks]), 1)[0]

@@ -79,6 +79,9 @@ class Mode:
     cross_check : float
         Damping by an independent method: the half-power width at max/2 (spectrum) or the log
         decrement (time series); nan where it cannot be taken (overlapping peaks).
+    samples : ndarray or None
+        Bootstrap draws of (frequency, damping), shape ``(B, 2)``, when the intervals come from
+        a bootstrap (used to give boxes at other confidences); None otherwise.
     """
 
     frequency: float
@@ -265,7 +268,7 @@ def _load(item: Any) -> Any:
 def identify(data: Any, *, modes: int | None = None, max_modes: int = 3, axis: str = "all",
              band: tuple[float, float] = (10.0, 130.0), confidence: float = 0.95,
              bootstrap: int = 200, seed: int = 0, signal: int = 0) -> Modes:
-    """Identify vibration modes, with standard errors and intervals, from measurements.
+    """Identify vibration modes with standard errors and intervals.
 
     Parameters
     ----------
@@ -464,7 +467,8 @@ def _identify_decay(ts: TimeSeries, orders: list[int], confidence: float, signal
         damping = float(zk[k])
         if not resolved[k]:
             z_int, damping = (0.0, max(z_int[1], 0.2 / (2 * np.pi * fk[k] * t[-1]))), np.nan
-        ld = _decay.log_decrement(t, y, fk[k], rms) if k == dominant and n == 1 else np.nan
+        single = k == dominant and n == 1
+        ld = _decay.log_decrement(t, y, fk[k], rms, theta[0]) if single else np.nan
         out.append(Mode(frequency=float(fk[k]), damping=damping, frequency_se=float(se[k, 0]),
                         damping_se=float(se[k, 1]),
                         frequency_interval=(float(fk[k] - zq * se[k, 0]),
