@@ -40,17 +40,22 @@ def parse_rows(path: Path, data: bytes, ncols: int, first_line: int) -> NDArray[
     numpy parses the file from its path, which is faster than from a bytes buffer.
     """
     where = str(path)
-    body = data.split(b"\n", first_line - 1)[-1].rstrip(b" \t\r\n")
-    if not body:
+    text = data.rstrip(b" \t\r\n")
+    lines = text.count(b"\n") + 1 - (first_line - 1)
+    if lines < 1:
         raise ParameterError(f"{where}: no data rows")
+
+    def body() -> bytes:
+        return text.split(b"\n", first_line - 1)[-1]
+
     try:
         rows = np.loadtxt(path, delimiter=",", dtype=float, ndmin=2, comments=None,
                           skiprows=first_line - 1, encoding="utf-8")
     except (ValueError, UnicodeDecodeError) as exc:
-        strict_rows(body, ncols, where, first_line)
+        strict_rows(body(), ncols, where, first_line)
         raise ParameterError(f"{where}: {exc}") from None
-    if rows.shape[0] != body.count(b"\n") + 1:  # loadtxt skips blank lines: name the first
-        strict_rows(body, ncols, where, first_line)
+    if rows.shape[0] != lines:  # loadtxt skips blank lines: name the first
+        strict_rows(body(), ncols, where, first_line)
     if rows.shape[1] != ncols:
         raise ParameterError(f"{where}, line {first_line}: expected {ncols} comma-separated "
                              f"values, got {rows.shape[1]}")

@@ -318,10 +318,10 @@ def read_accelerometer(path: str | os.PathLike[str]) -> AccelerometerData:
         raise ParameterError(f"{p}, line 1: header must be #{','.join(RAW_HEADER)}, got "
                              f"{','.join(names)!r}")
     rows = parse_rows(p, data, 4, 2)
-    time = rows[:, 0].copy()
+    time = rows[:, 0]
     _check_time(p, time, 2)
     fs = time.size / (time[-1] - time[0])
-    return AccelerometerData(path=p, time=time, accel=rows[:, 1:].copy(), fs=float(fs))
+    return AccelerometerData(path=p, time=time, accel=rows[:, 1:], fs=float(fs))
 
 
 def read_timeseries(path: str | os.PathLike[str]) -> TimeSeries:
