@@ -7,6 +7,7 @@ True
 """
 
 from inputshaping._validation import DesignError, ParameterError
+from inputshaping.calibrate import Calibration, Rated, calibrate
 from inputshaping.clib import c_include, c_sources
 from inputshaping.commands import (
     ShapedMove,
@@ -27,6 +28,7 @@ from inputshaping.crane import (
     simulate_crane_batch,
 )
 from inputshaping.cv import cv
+from inputshaping.identify import Mode, Modes, identify
 from inputshaping.iir import (
     FrequencyResponse,
     Quantization,
@@ -38,7 +40,17 @@ from inputshaping.iir import (
     iir_for_range,
     quantize,
 )
-from inputshaping.impulse import ei, zv, zv_n, zvd, zvdd
+from inputshaping.impulse import ei, mzv, zv, zv_n, zvd, zvdd
+from inputshaping.measurements import (
+    AccelerometerData,
+    ResonanceData,
+    TimeSeries,
+    WelchPSD,
+    klipper_normalize,
+    read_accelerometer,
+    read_resonances,
+    read_timeseries,
+)
 from inputshaping.protocol import AnyShaper, FilterLike, ImpulseLike
 from inputshaping.response import StepCosts, settling_time, step_costs
 from inputshaping.robust import Box, Candidate, RobustDesign, robust
@@ -70,9 +82,11 @@ from inputshaping.tvshaping import (
 )
 
 __all__ = [
+    "AccelerometerData",
     "AnyShaper",
     "Band",
     "Box",
+    "Calibration",
     "Candidate",
     "Cell",
     "Crane2D",
@@ -84,10 +98,14 @@ __all__ = [
     "FrequencyResponse",
     "Hoist",
     "ImpulseLike",
+    "Mode",
+    "Modes",
     "MonteCarlo",
     "MultiMode",
     "ParameterError",
     "Quantization",
+    "Rated",
+    "ResonanceData",
     "RobustDesign",
     "SampledRope",
     "Schedule",
@@ -100,13 +118,16 @@ __all__ = [
     "StepCosts",
     "StreamShaper",
     "StreamStatus",
+    "TimeSeries",
     "TimeVaryingIIR",
     "TimeVaryingShaper",
     "Transient",
     "UnstableFilterError",
     "UnstableFilterWarning",
+    "WelchPSD",
     "c_include",
     "c_sources",
+    "calibrate",
     "cheby2_bandstop",
     "convolve",
     "cv",
@@ -114,13 +135,19 @@ __all__ = [
     "discretize",
     "ei",
     "handover_transient",
+    "identify",
     "iir_bandstop",
     "iir_for_range",
+    "klipper_normalize",
     "load",
     "map_chunks",
     "monte_carlo",
     "move_distance",
+    "mzv",
     "quantize",
+    "read_accelerometer",
+    "read_resonances",
+    "read_timeseries",
     "residual_amplitude",
     "residual_vibration",
     "robust",

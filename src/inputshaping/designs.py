@@ -117,6 +117,18 @@ def _zv_family(n: int) -> Builder:
     return build
 
 
+def _mzv(c: Context, _: Mapping[str, Any]) -> AnyShaper:
+    from inputshaping.impulse import mzv
+
+    return mzv(c.frequency, c.damping)
+
+
+def _mzv_candidate(z: float, _: float) -> Shaper:
+    from inputshaping.impulse import mzv
+
+    return mzv(1.0, z)
+
+
 def _ei(c: Context, p: Mapping[str, Any]) -> AnyShaper:
     from inputshaping.impulse import ei
 
@@ -208,7 +220,8 @@ _BOX = ("frequency_range", "damping_range", "vtol")
 #: every named design, in the order the page lists them and robust() compares candidates
 DESIGNS: dict[str, Design] = {d.name: d for d in (
     Design("zv", "ZV", "impulse", (), _zv_family(1)),
-    # modified ZV shapers (impulse.mzv) get their row here, next to the ZV family
+    Design("mzv", "MZV (Klipper's modified ZV)", "impulse", (), _mzv,
+           candidates=(("MZV", _mzv_candidate),)),
     Design("zvd", "ZVD", "impulse", (), _zv_family(2),
            candidates=(("ZVD", _zvd_candidate(2)),)),
     Design("zvdd", "ZVDD", "impulse", (), _zv_family(3),

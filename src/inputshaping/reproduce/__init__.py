@@ -16,6 +16,7 @@ PAPERS: dict[str, str] = {
     "park2002": ".park2002",
     "noh1999": ".noh1999",
     "hoisting": ".hoisting",
+    "calibrate": ".calibrate",
 }
 
 
