@@ -3,6 +3,8 @@
 One file per idea:
 
 - :mod:`.model`: :class:`Crane2D` and its equations of motion (:class:`CraneDynamics`);
+- :mod:`.double`: the hook-and-payload double pendulum, :class:`DoublePendulumCrane` (with
+  :class:`DoublePendulumDynamics`), its two mode frequencies in closed form;
 - :mod:`.ropes`: rope-length profiles, :class:`Hoist` and :class:`SampledRope`;
 - :mod:`.inputs`: what a run is given (checked options, sampled commands, servo gains, its
   length: :func:`swing_tail`);
@@ -15,13 +17,14 @@ One file per idea:
 
 A model is what the simulations ask of :class:`Crane2D`: ``dynamics()`` (swing accelerations
 under a trolley acceleration, trolley accelerations under forces), ``drive_masses``,
-``payload_position``, ``rope_length`` and ``gravity``; another model (a hook-and-payload double
-pendulum) is one more file providing the same.
+``payload_position``, ``rope_length``, ``gravity``, ``n_angles`` (angles in the state),
+``swing_period`` and ``fastest_swing``; the double pendulum is one more file providing the same.
 
 Angles are in radians everywhere (degrees only in plots).
 """
 
 from inputshaping.crane.batch import simulate_crane_batch
+from inputshaping.crane.double import DoublePendulumCrane, DoublePendulumDynamics
 from inputshaping.crane.inputs import swing_tail
 from inputshaping.crane.model import Crane2D, CraneDynamics
 from inputshaping.crane.results import CraneBatchResponse, CraneResponse
@@ -33,6 +36,8 @@ __all__ = [
     "CraneBatchResponse",
     "CraneDynamics",
     "CraneResponse",
+    "DoublePendulumCrane",
+    "DoublePendulumDynamics",
     "Hoist",
     "SampledRope",
     "simulate_crane",

@@ -19,8 +19,10 @@ from numpy.typing import ArrayLike, NDArray
 
 from inputshaping import _validation as check
 from inputshaping.commands import move_position
+from inputshaping.crane.double import DoublePendulumCrane, DoublePendulumDynamics
 from inputshaping.crane.inputs import (
     check_options,
+    initial_angles,
     servo_gains,
     simulation_samples,
     velocity_array,
@@ -217,7 +219,7 @@ def kinematic_compiled(ext: Any, out: NDArray[np.float64], vrows: NDArray[np.flo
                                 int(hoisting), buf(arrays[2]), buf(arrays[3]))
 
 
-def simulate_crane_batch(cranes: Crane2D | Sequence[Crane2D], velocity_x: Any,
+def simulate_crane_batch(cranes: Any, velocity_x: Any,
                          velocity_y: Any = None, fs: float = 100.0, *,
                          model: str = "nonlinear", drive: str = "kinematic",
                          rope: Sequence[Hoist | None] | Hoist | None = None,
@@ -236,12 +238,13 @@ def simulate_crane_batch(cranes: Crane2D | Sequence[Crane2D], velocity_x: Any,
     (measured 2.5e-7 to 6e-7 rad for ropes of 0.3-1.2 m at 100 Hz: one step per sample);
     ``substeps=2`` takes twice as long and gives about 2e-8 rad. The kinematic drive runs in a
     compiled kernel of the C extension when it is built (the same arithmetic as the numpy
-    loop, which is the fallback without it).
+    loop, which is the fallback without it). The double pendulum
+    (:class:`DoublePendulumCrane`) runs the full equations in numpy for both drives.
 
     Parameters
     ----------
-    cranes : Crane2D or sequence of Crane2D
-        One crane for every scenario, or one per scenario.
+    cranes : Crane2D, DoublePendulumCrane or a sequence of one of them
+        One crane for every scenario, or one per scenario (all of one model).
     velocity_x : array_like
         ``(B, n)`` or ``(n,)`` (shared) X velocity commands sampled at `fs`, or a list of 1-D
         arrays (zero-padded to the longest).
@@ -263,7 +266,8 @@ def simulate_crane_batch(cranes: Crane2D | Sequence[Crane2D], velocity_x: Any,
     substeps : int, optional
         RK4 steps per sample interval, >= 1.
     initial_swing : array_like, optional
-        ``(thx, thy)`` at t = 0 in rad, or ``(B, 2)``.
+        ``(thx, thy)`` at t = 0 in rad, or ``(B, 2)``; the double pendulum also takes
+        ``(a1, b1, a2, b2)`` or ``(B, 4)`` (a pair swings both links alike).
     kp, kd : float or pair of float, optional
         Servo gains (see :func:`simulate_crane`).
     servo_frequency : float, optional
@@ -287,12 +291,17 @@ def simulate_crane_batch(cranes: Crane2D | Sequence[Crane2D], velocity_x: Any,
         raise check.ParameterError(f"velocity_x and velocity_y must hold the same number of "
                                    f"scenarios, got {rows_x} and {rows_y}")
     b_cmd = max(rows_x, rows_y)
-    if isinstance(cranes, Crane2D):
+    if isinstance(cranes, Crane2D | DoublePendulumCrane):
         crane_list = (cranes,)
     else:
-        crane_list = tuple(cranes)
-        if not crane_list or not all(isinstance(c, Crane2D) for c in crane_list):
-            raise check.ParameterError("cranes must be a Crane2D or a non-empty sequence of them")
+        crane_list = tuple(cranes) if isinstance(cranes, Sequence) else ()
+        if not crane_list or not (all(isinstance(c, Crane2D) for c in crane_list) or all(
+                isinstance(c, DoublePendulumCrane) for c in crane_list)):
+            raise check.ParameterError("cranes must be a Crane2D, a DoublePendulumCrane or a "
+                                       "non-empty sequence of one of them")
+    # the single pendulum has its lean swing integrator (and C kernel); the double the full one
+    lean = isinstance(crane_list[0], Crane2D)
+    na = crane_list[0].n_angles
     hoist_list: tuple[Hoist | None, ...]
     if rope is None or isinstance(rope, Hoist):
         hoist_list = (rope,)
@@ -309,8 +318,8 @@ def simulate_crane_batch(cranes: Crane2D | Sequence[Crane2D], velocity_x: Any,
     crane_list = crane_list * bsz if len(crane_list) == 1 else crane_list
     hoist_list = hoist_list * bsz if len(hoist_list) == 1 else hoist_list
 
-    dyn = CraneDynamics.stack(crane_list)
-    gravity = dyn.gravity
+    dyn = (CraneDynamics if lean else DoublePendulumDynamics).stack(crane_list)
+    gravity = np.array([c.gravity for c in crane_list])
     l0 = np.array([c.rope_length if h is None else h.start_length
                    for c, h in zip(crane_list, hoist_list, strict=True)])
     l1 = np.array([c.rope_length if h is None else h.end_length
@@ -320,8 +329,9 @@ def simulate_crane_batch(cranes: Crane2D | Sequence[Crane2D], velocity_x: Any,
     hoisting = bool(np.any(l0 != l1))
 
     n_cmd = max(vx.shape[-1], 0 if vy is None else vy.shape[-1]) + 1
-    longest = float(np.maximum(l0, l1).max())
-    n = simulation_samples(duration, n_cmd, fs, longest, float(gravity.max()))
+    periods = np.array([c.swing_period(max(a, b))
+                        for c, a, b in zip(crane_list, l0, l1, strict=True)])
+    n = simulation_samples(duration, n_cmd, fs, float(periods.max()))
     # commands in rows (axis, scenario, time): the sums over time run on contiguous memory
     vrows = np.zeros((2, bsz, n))
     for axis, cmd_rows in enumerate((vx, vy)):
@@ -332,12 +342,12 @@ def simulate_crane_batch(cranes: Crane2D | Sequence[Crane2D], velocity_x: Any,
     last = last_moving(np.maximum(np.abs(moving[0]), np.abs(moving[1])))
     masses = np.stack([c.drive_masses for c in crane_list], axis=-1)
     kpa, kda = servo_gains(masses, kp, kd, servo_frequency, servo_damping)
-    th0 = check.finite_array("initial_swing", initial_swing)
-    if th0.shape not in ((2,), (bsz, 2)):
-        raise check.ParameterError(f"initial_swing must be (thx, thy) or ({bsz}, 2)")
+    th0 = initial_angles(initial_swing, na)
+    if th0.ndim == 2 and th0.shape[0] != bsz:
+        raise check.ParameterError(f"initial_swing must hold one row per scenario ({bsz}), "
+                                   f"got {th0.shape[0]}")
 
-    shortest = float(np.minimum(l0, l1).min())
-    w_fast = math.sqrt(float(gravity.max()) / shortest)
+    w_fast = max(c.fastest_swing(min(a, b)) for c, a, b in zip(crane_list, l0, l1, strict=True))
     if drive == "force":
         # fastest root of the servo loop s^2 + (kd / M) s + kp / M on the trolley alone
         b, c = kda / masses, kpa / masses
@@ -356,22 +366,25 @@ def simulate_crane_batch(cranes: Crane2D | Sequence[Crane2D], velocity_x: Any,
     def deriv(tt: float, s: NDArray[np.float64], k: int) -> NDArray[np.float64]:
         """Right-hand side under the servo forces (``drive="force"``)."""
         r = rope_at(tt)
-        swing = (s[2], s[3], s[6], s[7])
-        tau = tt - k / fs
-        xc = pos[k] + v[k] * tau + 0.5 * acc[k] * tau * tau
-        vc = v[k] + acc[k] * tau
-        fx = kpa[0] * (xc[0] - s[0]) + kda[0] * (vc[0] - s[4])
-        fy = kpa[1] * (xc[1] - s[1]) + kda[1] * (vc[1] - s[5])
-        ax, ay = dyn.trolley_acceleration(model, swing, (fx, fy), r)
-        tx, ty = dyn.swing_acceleration(model, swing, (ax, ay), r)
-        return np.stack([s[4], s[5], s[6], s[7], ax, ay, tx, ty])
+        swing = (*s[2:2 + na], *s[4 + na:])
+        if drive == "force":
+            tau = tt - k / fs
+            xc = pos[k] + v[k] * tau + 0.5 * acc[k] * tau * tau
+            vc = v[k] + acc[k] * tau
+            fx = kpa[0] * (xc[0] - s[0]) + kda[0] * (vc[0] - s[2 + na])
+            fy = kpa[1] * (xc[1] - s[1]) + kda[1] * (vc[1] - s[3 + na])
+            ax, ay = dyn.trolley_acceleration(model, swing, (fx, fy), r)
+        else:
+            ax, ay = acc[k]
+        return np.stack([*s[2 + na:], ax, ay, *dyn.swing_acceleration(model, swing, (ax, ay),
+                                                                       r)])
 
     command = vrows.transpose(1, 0, 2)
-    th0_rows = np.broadcast_to(th0.T if th0.ndim == 2 else th0[:, None], (2, bsz))
+    th0_rows = np.broadcast_to(th0.T if th0.ndim == 2 else th0[:, None], (na, bsz))
     g = gravity if np.ptp(gravity) > 0 else float(gravity[0])
     # the states are time-major (n, 8, B): each RK4 step reads and writes contiguous rows
-    out = np.empty((n, 8, bsz))
-    ext = compiled_kernel() if drive == "kinematic" else None
+    out = np.empty((n, 4 + 2 * na, bsz))
+    ext = compiled_kernel() if drive == "kinematic" and lean else None
     if ext is not None:
         # the same computation as the numpy path below, in C
         kinematic_compiled(ext, out, vrows, th0_rows, fs, substeps=substeps, g=g,
@@ -381,18 +394,19 @@ def simulate_crane_batch(cranes: Crane2D | Sequence[Crane2D], velocity_x: Any,
         prows = move_position(vrows, fs)
         target = prows[:, :, -1].T.copy()
         out[:, 0:2] = prows.transpose(2, 0, 1)
-        out[:, 4:6] = vrows.transpose(2, 0, 1)
-        pos, v = out[:, 0:2], out[:, 4:6]
+        out[:, 2 + na:4 + na] = vrows.transpose(2, 0, 1)
+        pos, v = out[:, 0:2], out[:, 2 + na:4 + na]
         acc = np.ascontiguousarray((np.diff(vrows, axis=-1) * fs).transpose(2, 0, 1))
-        out[0, 2:4] = th0_rows
-        out[0, 6:8] = 0.0
-    if drive == "kinematic" and ext is None:
+        out[0, 2:2 + na] = th0_rows
+        out[0, 4 + na:] = 0.0
+    if drive == "kinematic" and ext is None and lean:
         # the trolley is known exactly; only the swing is integrated (a lean loop: speed)
         kinematic_rk4(out, acc, fs, substeps=substeps, g=g, length=l0,
                       hoist=(l0, l1, h0, hd) if hoisting else None, model=model)
-    elif drive == "force":
-        pos, v = pos.copy(), v.copy()  # the commands; out[:, 0:2] and [:, 4:6] get the states
-        out[0, 0:2], out[0, 4:6] = 0.0, 0.0
+    elif ext is None:
+        pos, v = pos.copy(), v.copy()  # the commands; out gets the states
+        if drive == "force":
+            out[0, 0:2], out[0, 2 + na:4 + na] = 0.0, 0.0
         s = out[0].copy()
         for k in range(n - 1):
             t0 = k / fs
@@ -403,6 +417,8 @@ def simulate_crane_batch(cranes: Crane2D | Sequence[Crane2D], velocity_x: Any,
                 k3 = deriv(tt + 0.5 * h, s + 0.5 * h * k2, k)
                 k4 = deriv(tt + h, s + h * k3, k)
                 s = s + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+            if drive == "kinematic":  # the trolley follows its command exactly
+                s[0:2], s[2 + na:4 + na] = pos[k + 1], v[k + 1]
             out[k + 1] = s
     t = np.arange(n) / fs
     if hoisting:
@@ -411,11 +427,13 @@ def simulate_crane_batch(cranes: Crane2D | Sequence[Crane2D], velocity_x: Any,
         rl, rd = np.broadcast_to(l0, (n, bsz)), np.broadcast_to(0.0, (n, bsz))
     force = None
     if drive == "force":
-        force = (kpa[None] * (pos - out[:, 0:2]) + kda[None] * (v - out[:, 4:6])).transpose(2, 1,
-                                                                                            0)
+        force = (kpa[None] * (pos - out[:, 0:2])
+                 + kda[None] * (v - out[:, 2 + na:4 + na])).transpose(2, 1, 0)
+    payload = crane_list[0].payload_horizontal
+    if not lean:
+        payload = functools.partial(payload, rigging=dyn.rigging_length)
     m = swing_metrics(t, last, out, rope=rl, target=target, tol=tol,
-                      hold=period_samples(np.maximum(l0, l1), gravity, fs),
-                      payload=crane_list[0].payload_horizontal)
+                      hold=period_samples(periods, fs), payload=payload, n_angles=na)
     return CraneBatchResponse(t, out.transpose(2, 1, 0), command, rl.T, rd.T,
                               force, crane_list, model, drive, substeps, target, tol, m)
 

@@ -26,8 +26,18 @@ from inputshaping import _validation as check
 from inputshaping.commands import move_position
 from inputshaping.crane.model import MODELS
 
-__all__ = ["DRIVES", "SampledCommand", "check_options", "sample_command", "servo_gains",
-           "simulation_samples", "swing_tail", "velocity_array"]
+__all__ = [
+    "DRIVES",
+    "SampledCommand",
+    "check_options",
+    "initial_angles",
+    "sample_command",
+    "servo_gains",
+    "simulation_samples",
+    "swing_tail",
+    "tail_for",
+    "velocity_array",
+]
 
 # how the trolley moves: it follows the command exactly, or a PD servo pushes it with forces
 DRIVES = ("kinematic", "force")
@@ -63,12 +73,31 @@ def swing_tail(rope_length: float, gravity: float = 9.81) -> float:
     """
     length = check.positive("rope_length", rope_length)
     g = check.positive("gravity", gravity)
-    return max(TAIL_PERIODS * (2 * math.pi * math.sqrt(length / g)), TAIL_MIN)
+    return tail_for(2 * math.pi * math.sqrt(length / g))
 
 
-def simulation_samples(duration: float | None, n_command: int, fs: float, longest_rope: float,
-                       gravity: float) -> int:
-    """Samples of a run: `duration` given, or the command plus :func:`swing_tail`.
+def tail_for(period: float) -> float:
+    """How long to simulate after a command whose slowest swing has `period` s (>= 5 s).
+
+    :func:`swing_tail` for any model: three periods of its slowest mode
+    (``crane.swing_period(longest)``), at least 5 s.
+
+    Parameters
+    ----------
+    period : float
+        The slowest swing period of the run in s, > 0.
+
+    Returns
+    -------
+    float
+        Seconds.
+    """
+    return max(TAIL_PERIODS * check.positive("period", period), TAIL_MIN)
+
+
+def simulation_samples(duration: float | None, n_command: int, fs: float,
+                       period: float) -> int:
+    """Samples of a run: `duration` given, or the command plus :func:`tail_for`.
 
     Parameters
     ----------
@@ -78,10 +107,8 @@ def simulation_samples(duration: float | None, n_command: int, fs: float, longes
         Samples of the longest command (with the zero that stops the trolley).
     fs : float
         Sampling rate in Hz.
-    longest_rope : float
-        Longest rope length of the run in m.
-    gravity : float
-        Gravitational acceleration in m/s^2.
+    period : float
+        The slowest swing period of the run in s (``crane.swing_period(longest)``).
 
     Returns
     -------
@@ -89,10 +116,10 @@ def simulation_samples(duration: float | None, n_command: int, fs: float, longes
         At least 2; refused (ParameterError) past the sample cap, before anything is allocated.
     """
     if duration is None:
-        samples = n_command + math.ceil(swing_tail(longest_rope, gravity) * fs)
+        samples = n_command + math.ceil(tail_for(period) * fs)
     else:
         samples = max(math.floor(check.positive("duration", duration) * fs + 1e-9) + 1, 2)
-    # refuse before allocating: each sample holds 8 states per scenario
+    # refuse before allocating: each sample holds 8 or 12 states per scenario
     check.sample_count(samples, "the simulation")
     return samples
 
@@ -206,6 +233,31 @@ def velocity_array(name: str, value: Any, batch: bool) -> NDArray[np.float64]:
     if v.shape[-1] < 2:
         raise check.ParameterError(f"{name} must hold at least 2 samples")
     return v
+
+
+def initial_angles(value: ArrayLike, n_angles: int) -> NDArray[np.float64]:
+    """The checked initial swing of a run: ``(n_angles,)`` or ``(B, n_angles)`` in rad.
+
+    Parameters
+    ----------
+    value : array_like
+        ``(thx, thy)``, or with 4 angles (the double pendulum) also ``(a1, b1, a2, b2)``; a
+        pair swings every link alike. A leading axis holds one row per scenario.
+    n_angles : int
+        Angles of the model (2 or 4).
+
+    Returns
+    -------
+    numpy.ndarray
+        The angles, the pair repeated to `n_angles`.
+    """
+    th0 = check.finite_array("initial_swing", value)
+    if th0.ndim not in (1, 2) or th0.shape[-1] not in {2, n_angles}:
+        allowed = "(thx, thy)" + ("" if n_angles == 2 else " or (a1, b1, a2, b2)")
+        raise check.ParameterError(f"initial_swing must be {allowed} (or one row of them per "
+                                   f"scenario), got shape {th0.shape}")
+    reps = n_angles // th0.shape[-1]
+    return np.tile(th0, reps) if th0.ndim == 1 else np.tile(th0, (1, reps))
 
 
 def servo_gains(masses: NDArray[np.float64], kp: Any, kd: Any, frequency: float,

@@ -39,15 +39,13 @@ def last_moving(speed: NDArray[np.float64]) -> NDArray[np.int64]:
     return np.maximum((np.arange(1, speed.shape[-1] + 1) * moving).max(axis=-1) - 1, 0)
 
 
-def period_samples(length: Any, gravity: Any, fs: float) -> Any:
-    """Samples in one small-swing period of a rope of `length` (rounded up).
+def period_samples(period: Any, fs: float) -> Any:
+    """Samples in one swing `period` (s; ``crane.swing_period(length)``), rounded up.
 
     Parameters
     ----------
-    length : float or numpy.ndarray
-        Rope length in m.
-    gravity : float or numpy.ndarray
-        Gravitational acceleration in m/s^2.
+    period : float or numpy.ndarray
+        Swing periods in s.
     fs : float
         Sampling rate in Hz.
 
@@ -56,15 +54,15 @@ def period_samples(length: Any, gravity: Any, fs: float) -> Any:
     numpy.ndarray
         Integer sample counts.
     """
-    return np.ceil(2 * np.pi * np.sqrt(np.asarray(length) / gravity) * fs).astype(np.int64)
+    return np.ceil(np.asarray(period) * fs).astype(np.int64)
 
 
 def swing_metrics(t: NDArray[np.float64], last: NDArray[np.int64],
                   states: NDArray[np.float64], *, rope: NDArray[np.float64],
                   target: NDArray[np.float64], tol: float, hold: NDArray[np.int64],
-                  payload: Callable[..., NDArray[np.float64]]
+                  payload: Callable[..., NDArray[np.float64]], n_angles: int = 2
                   ) -> dict[str, NDArray[np.float64]]:
-    """Swing and settling metrics of time-major states ``(n, 8, B)`` and rope ``(n, B)``.
+    """Swing and settling metrics of time-major states ``(n, S, B)`` and rope ``(n, B)``.
 
     Parameters
     ----------
@@ -73,7 +71,7 @@ def swing_metrics(t: NDArray[np.float64], last: NDArray[np.int64],
     last : numpy.ndarray
         ``(B,)`` last sample of each move (see :func:`last_moving`).
     states : numpy.ndarray
-        ``(n, 8, B)``: ``x, y, thx, thy, x', y', thx', thy'``.
+        ``(n, 4 + 2 n_angles, B)``: ``x, y``, the angles, ``x', y'``, their rates.
     rope : numpy.ndarray
         ``(n, B)`` rope lengths in m.
     target : numpy.ndarray
@@ -86,16 +84,22 @@ def swing_metrics(t: NDArray[np.float64], last: NDArray[np.int64],
     payload : callable
         ``payload(trolley, angles, rope) -> (px, py)``: the model's payload seen from above
         (:meth:`Crane2D.payload_horizontal`).
+    n_angles : int, optional
+        Angles in the state: 2 (:class:`Crane2D`) or 4 (the double pendulum: cable, then
+        rigging).
 
     Returns
     -------
     dict of numpy.ndarray
         ``(B,)`` arrays: ``command_end``, ``max_swing_x``, ``max_swing_y``,
-        ``residual_swing_x``, ``residual_swing_y``, ``payload_overshoot``, ``finish_time``,
-        ``settle_time``.
+        ``residual_swing_x``, ``residual_swing_y`` (the first pair of angles: the rope, or the
+        cable of the double pendulum), ``payload_overshoot``, ``finish_time``,
+        ``settle_time``; with 4 angles also ``max_payload_swing_x``, ``max_payload_swing_y``,
+        ``residual_payload_swing_x``, ``residual_payload_swing_y`` (the rigging's).
     """
     n, _, bsz = states.shape
-    max_during, residual = np.zeros((2, bsz)), np.zeros((2, bsz))
+    k = n_angles
+    max_during, residual = np.zeros((k, bsz)), np.zeros((k, bsz))
     overshoot = np.zeros(bsz)
     # index after the last sample outside the radius (0: never outside), found block by block
     out_trolley, out_payload = np.zeros(bsz, dtype=np.int64), np.zeros(bsz, dtype=np.int64)
@@ -107,18 +111,22 @@ def swing_metrics(t: NDArray[np.float64], last: NDArray[np.int64],
         blk = states[c0:c0 + _CHUNK]
         index = np.arange(c0 + 1, c0 + blk.shape[0] + 1)[:, None]
         during = (index <= last + 1)[:, None, :]
-        abs_th = np.abs(blk[:, 2:4])
+        abs_th = np.abs(blk[:, 2:2 + k])
         # |angle| >= 0, so masking by multiplication leaves the maxima unchanged (and is fast)
         np.maximum(max_during, (abs_th * during).max(axis=0), out=max_during)
         np.maximum(residual, (abs_th * ~during).max(axis=0), out=residual)
-        px, py = payload(blk[:, 0:2], blk[:, 2:4], rope[c0:c0 + _CHUNK])
+        px, py = payload(blk[:, 0:2], blk[:, 2:2 + k], rope[c0:c0 + _CHUNK])
         dx, dy = px - target[:, 0], py - target[:, 1]
         np.maximum(overshoot, (dx * ux + dy * uy).max(axis=0), out=overshoot)
         np.maximum(out_payload, (index * (dx * dx + dy * dy > tol2)).max(axis=0), out=out_payload)
         ex, ey = blk[:, 0] - target[:, 0], blk[:, 1] - target[:, 1]
         np.maximum(out_trolley, (index * (ex * ex + ey * ey > tol2)).max(axis=0), out=out_trolley)
-    return {"command_end": t[last], "max_swing_x": max_during[0], "max_swing_y": max_during[1],
-            "residual_swing_x": residual[0], "residual_swing_y": residual[1],
-            "payload_overshoot": overshoot,
-            "finish_time": settled_from(t, out_trolley, hold=hold),
-            "settle_time": settled_from(t, out_payload, hold=hold)}
+    out = {"command_end": t[last], "max_swing_x": max_during[0], "max_swing_y": max_during[1],
+           "residual_swing_x": residual[0], "residual_swing_y": residual[1],
+           "payload_overshoot": overshoot,
+           "finish_time": settled_from(t, out_trolley, hold=hold),
+           "settle_time": settled_from(t, out_payload, hold=hold)}
+    if k == 4:
+        out.update(max_payload_swing_x=max_during[2], max_payload_swing_y=max_during[3],
+                   residual_payload_swing_x=residual[2], residual_payload_swing_y=residual[3])
+    return out

@@ -53,7 +53,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from inputshaping import _validation as check
 
-__all__ = ["MODELS", "Crane2D", "CraneDynamics"]
+__all__ = ["MODELS", "Crane2D", "CraneDynamics", "generalized_accelerations"]
 
 # the equations a simulation can use: eq. (1)-(4) or the linearized eq. (5)-(8)
 MODELS = ("nonlinear", "linear")
@@ -88,6 +88,9 @@ class Crane2D:
     rope_length: float = 0.8
     gravity: float = 9.81
 
+    # pairs of swing angles after the trolley's (x, y) in a simulation's state
+    n_angles = 2
+
     def __post_init__(self) -> None:
         for name in ("trolley_mass_x", "trolley_mass_y", "payload_mass", "rope_length",
                      "gravity"):
@@ -97,6 +100,15 @@ class Crane2D:
     def natural_frequency(self) -> float:
         """Small-swing pendulum frequency ``sqrt(g / l) / (2 pi)`` in Hz."""
         return math.sqrt(self.gravity / self.rope_length) / (2 * math.pi)
+
+    def swing_period(self, rope_length: ArrayLike | None = None) -> Any:
+        """Small-swing period in s with a rope of `rope_length` m (default the crane's)."""
+        length = self.rope_length if rope_length is None else rope_length
+        return 2 * np.pi * np.sqrt(np.asarray(length) / self.gravity)
+
+    def fastest_swing(self, rope_length: float) -> float:
+        """Small-swing angular frequency in rad/s with a rope of `rope_length` m."""
+        return math.sqrt(self.gravity / rope_length)
 
     @property
     def drive_masses(self) -> NDArray[np.float64]:
@@ -176,15 +188,7 @@ class Crane2D:
         numpy.ndarray
             Shape ``(4, ...)``.
         """
-        model = check.choice("model", model, MODELS)
-        s = np.asarray(state, dtype=float)
-        fx, fy = np.asarray(force, dtype=float)
-        r = (self.rope_length, 0.0, 0.0) if rope is None else tuple(rope)
-        dyn = self.dynamics()
-        swing = (s[2], s[3], s[6], s[7])
-        ax, ay = dyn.trolley_acceleration(model, swing, (fx, fy), r)
-        tx, ty = dyn.swing_acceleration(model, swing, (ax, ay), r)
-        return np.array([ax, ay, tx, ty])
+        return generalized_accelerations(self, state, force, model, rope)
 
     def energy(self, state: ArrayLike, rope: ArrayLike | None = None) -> NDArray[np.float64]:
         """Mechanical energy ``T + V`` in J (``V = 0`` with the payload at the trolley's height).
@@ -318,6 +322,39 @@ class CraneDynamics:
         a11, a22, a12 = mx + m * ex * ex, my + m * ey * ey, m * ex * ey
         det = a11 * a22 - a12 * a12
         return (a22 * bx - a12 * by) / det, (a11 * by - a12 * bx) / det
+
+
+def generalized_accelerations(crane: Any, state: ArrayLike, force: ArrayLike, model: str,
+                              rope: ArrayLike | None) -> NDArray[np.float64]:
+    """Trolley then swing accelerations of any crane model (its ``accelerations``).
+
+    Parameters
+    ----------
+    crane : Crane2D or DoublePendulumCrane
+        The model (its ``dynamics()``, ``n_angles`` and ``rope_length``).
+    state : array_like
+        ``(x, y, angles..., x', y', rates...)``, shape ``(4 + 2 n_angles, ...)``.
+    force : array_like
+        ``(fx, fy)`` in N.
+    model : {"nonlinear", "linear"}
+        The equations.
+    rope : array_like or None
+        ``(l, l', l'')`` of the hoisted rope, or None for the constant ``rope_length``.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(2 + n_angles, ...)``.
+    """
+    model = check.choice("model", model, MODELS)
+    s = np.asarray(state, dtype=float)
+    fx, fy = np.asarray(force, dtype=float)
+    r = (crane.rope_length, 0.0, 0.0) if rope is None else tuple(rope)
+    dyn = crane.dynamics()
+    k = crane.n_angles
+    swing = (*s[2:2 + k], *s[4 + k:])
+    ax, ay = dyn.trolley_acceleration(model, swing, (fx, fy), r)
+    return np.array([ax, ay, *dyn.swing_acceleration(model, swing, (ax, ay), r)])
 
 
 def _trig(thx: Any, thy: Any) -> tuple[Any, Any, Any, Any]:

@@ -12,6 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from inputshaping import _validation as check
+from inputshaping.crane.double import DoublePendulumCrane
 from inputshaping.crane.model import Crane2D
 
 __all__ = ["CraneBatchResponse", "CraneResponse"]
@@ -32,16 +33,18 @@ class CraneResponse:
     trolley_velocity : numpy.ndarray
         ``(x', y')`` in m/s, ``(2, n)``.
     angles : numpy.ndarray
-        Swing ``(thx, thy)`` in rad, ``(2, n)``.
+        Swing ``(thx, thy)`` in rad, ``(2, n)``; for a :class:`DoublePendulumCrane`
+        ``(a1, b1, a2, b2)``, ``(4, n)``: the cable's, then the rigging's (see
+        :attr:`hook_swing`, :attr:`payload_swing`).
     angle_rates : numpy.ndarray
-        ``(thx', thy')`` in rad/s, ``(2, n)``.
+        Their rates in rad/s, the shape of `angles`.
     rope_length : numpy.ndarray
         ``l(t)`` in m, ``(n,)``.
     rope_rate : numpy.ndarray
         ``l'(t)`` in m/s, ``(n,)``.
     force : numpy.ndarray or None
         Servo forces ``(fx, fy)`` in N for ``drive="force"``, else None.
-    crane : Crane2D
+    crane : Crane2D or DoublePendulumCrane
         The crane simulated.
     model, drive : str
         As passed to :func:`simulate_crane`.
@@ -52,9 +55,10 @@ class CraneResponse:
     command_end : float
         Time in s after which the command speed stays below 0.1 % of its peak.
     max_swing_x, max_swing_y : float
-        Largest ``|thx|``, ``|thy|`` (rad) up to `command_end`.
+        Largest ``|thx|``, ``|thy|`` (rad) up to `command_end` (the double pendulum: of the
+        cable, the hook's swing).
     residual_swing_x, residual_swing_y : float
-        Largest ``|thx|``, ``|thy|`` (rad) after `command_end`.
+        Largest ``|thx|``, ``|thy|`` (rad) after `command_end` (the cable's).
     payload_overshoot : float
         How far (m) the payload passes the target along the move direction (0 if never).
     finish_time : float
@@ -63,6 +67,11 @@ class CraneResponse:
         Time (s) from which the payload (horizontally) stays within `settle_tolerance` of the
         target; ``inf`` if it does not, for at least one swing period, within the simulated
         time.
+    max_payload_swing_x, max_payload_swing_y : float or None
+        The double pendulum: largest rigging angles (rad, the payload's swing below the hook)
+        up to `command_end`; None for :class:`Crane2D`.
+    residual_payload_swing_x, residual_payload_swing_y : float or None
+        The same after `command_end`.
     """
 
     time: NDArray[np.float64]
@@ -74,7 +83,7 @@ class CraneResponse:
     rope_length: NDArray[np.float64]
     rope_rate: NDArray[np.float64]
     force: NDArray[np.float64] | None
-    crane: Crane2D
+    crane: Crane2D | DoublePendulumCrane
     model: str
     drive: str
     target: tuple[float, float]
@@ -87,6 +96,10 @@ class CraneResponse:
     payload_overshoot: float
     finish_time: float
     settle_time: float
+    max_payload_swing_x: float | None = None
+    max_payload_swing_y: float | None = None
+    residual_payload_swing_x: float | None = None
+    residual_payload_swing_y: float | None = None
 
     def __repr__(self) -> str:
         return (f"CraneResponse(model={self.model!r}, drive={self.drive!r}, "
@@ -98,6 +111,22 @@ class CraneResponse:
     def fs(self) -> float:
         """Sampling rate of the time series in Hz."""
         return float(1.0 / (self.time[1] - self.time[0]))
+
+    @property
+    def hook_swing(self) -> NDArray[np.float64]:
+        """Swing of the hoisted rope ``(thx, thy)`` in rad, ``(2, n)``.
+
+        The hook's swing below the trolley (for :class:`Crane2D` the payload is the hook).
+        """
+        return self.angles[0:2]
+
+    @property
+    def payload_swing(self) -> NDArray[np.float64]:
+        """Swing of the payload's own link ``(thx, thy)`` in rad, ``(2, n)``.
+
+        The rigging below the hook for the double pendulum, the rope for :class:`Crane2D`.
+        """
+        return self.angles[-2:]
 
     @property
     def payload(self) -> NDArray[np.float64]:
@@ -117,6 +146,10 @@ class CraneResponse:
                  "residual_swing_y", "payload_overshoot", "finish_time", "settle_time",
                  "settle_tolerance")
         out: dict[str, Any] = {k: float(getattr(self, k)) for k in names}
+        for k in ("max_payload_swing_x", "max_payload_swing_y", "residual_payload_swing_x",
+                  "residual_payload_swing_y"):
+            if getattr(self, k) is not None:
+                out[k] = float(getattr(self, k))
         out.update(model=self.model, drive=self.drive, target=list(self.target))
         return out
 
@@ -153,14 +186,15 @@ class CraneBatchResponse:
     time : numpy.ndarray
         ``(n,)`` sample times in s.
     states : numpy.ndarray
-        ``(B, 8, n)``: ``x, y, thx, thy, x', y', thx', thy'``.
+        ``(B, 8, n)``: ``x, y, thx, thy, x', y', thx', thy'`` (the double pendulum:
+        ``(B, 12, n)``, the four angles and their rates).
     command : numpy.ndarray
         ``(B, 2, n)`` commanded velocities in m/s.
     rope_length, rope_rate : numpy.ndarray
         ``(B, n)``.
     force : numpy.ndarray or None
         ``(B, 2, n)`` servo forces for ``drive="force"``.
-    cranes : tuple of Crane2D
+    cranes : tuple of Crane2D or tuple of DoublePendulumCrane
         One per scenario.
     model, drive : str
         As passed.
@@ -180,7 +214,7 @@ class CraneBatchResponse:
     rope_length: NDArray[np.float64]
     rope_rate: NDArray[np.float64]
     force: NDArray[np.float64] | None
-    cranes: tuple[Crane2D, ...]
+    cranes: tuple[Crane2D, ...] | tuple[DoublePendulumCrane, ...]
     model: str
     drive: str
     substeps: int
@@ -196,24 +230,34 @@ class CraneBatchResponse:
                 f"model={self.model!r}, drive={self.drive!r}, substeps={self.substeps})")
 
     @property
+    def _n_angles(self) -> int:
+        return self.states.shape[1] // 2 - 2
+
+    @property
     def angles(self) -> NDArray[np.float64]:
-        """``(B, 2, n)`` swing angles in rad."""
-        return self.states[:, 2:4]
+        """``(B, 2, n)`` swing angles in rad (the double pendulum: ``(B, 4, n)``)."""
+        return self.states[:, 2:2 + self._n_angles]
 
     @property
     def payload(self) -> NDArray[np.float64]:
         """``(B, 3, n)`` payload positions in m."""
-        return self.cranes[0].payload_position(self.states[:, 0:2], self.states[:, 2:4],
-                                               self.rope_length)
+        first = self.cranes[0]
+        args = (self.states[:, 0:2], self.angles, self.rope_length)
+        if isinstance(first, DoublePendulumCrane):
+            rigging = np.array([c.rigging_length for c in self.cranes])[:, None]
+            return first.payload_position(*args, rigging)
+        return first.payload_position(*args)
 
     def response(self, index: int) -> CraneResponse:
         """The move `index` as a :class:`CraneResponse`."""
         i = check.integer("index", index, -len(self), len(self) - 1)
-        s = self.states[i]
+        s, k = self.states[i], self._n_angles
         return CraneResponse(
-            self.time, self.command[i], s[0:2], s[4:6], s[2:4], s[6:8], self.rope_length[i],
+            self.time, self.command[i], s[0:2], s[2 + k:4 + k], s[2:2 + k], s[4 + k:],
+            self.rope_length[i],
             self.rope_rate[i], None if self.force is None else self.force[i], self.cranes[i],
             self.model, self.drive, (float(self.target[i, 0]), float(self.target[i, 1])),
-            self.settle_tolerance, **{k: float(v[i]) for k, v in self.metrics.items()})
+            self.settle_tolerance,
+            **{name: float(v[i]) for name, v in self.metrics.items()})
 
 

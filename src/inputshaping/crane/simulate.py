@@ -14,8 +14,10 @@ from numpy.typing import ArrayLike, NDArray
 from scipy import integrate
 
 from inputshaping import _validation as check
+from inputshaping.crane.double import DoublePendulumCrane
 from inputshaping.crane.inputs import (
     check_options,
+    initial_angles,
     sample_command,
     servo_gains,
     simulation_samples,
@@ -28,10 +30,11 @@ from inputshaping.crane.ropes import Hoist, rope_profile
 __all__ = ["simulate_crane"]
 
 
-def simulate_crane(crane: Crane2D, velocity_x: ArrayLike, velocity_y: ArrayLike | None = None,
-                   fs: float = 100.0, *, model: str = "nonlinear", drive: str = "kinematic",
+def simulate_crane(crane: Crane2D | DoublePendulumCrane, velocity_x: ArrayLike,
+                   velocity_y: ArrayLike | None = None, fs: float = 100.0, *,
+                   model: str = "nonlinear", drive: str = "kinematic",
                    rope: Any = None, duration: float | None = None,
-                   initial_swing: tuple[float, float] = (0.0, 0.0),
+                   initial_swing: ArrayLike = (0.0, 0.0),
                    kp: Any = None, kd: Any = None, servo_frequency: float = 5.0,
                    servo_damping: float = 1.0, settle_tolerance: float = 0.01,
                    rtol: float = 1e-10, atol: float = 1e-12) -> CraneResponse:
@@ -43,8 +46,9 @@ def simulate_crane(crane: Crane2D, velocity_x: ArrayLike, velocity_y: ArrayLike 
 
     Parameters
     ----------
-    crane : Crane2D
-        The crane.
+    crane : Crane2D or DoublePendulumCrane
+        The crane: one pendulum, or the hook-and-payload double pendulum (its cable is the
+        rope a hoisting profile moves).
     velocity_x : array_like
         Commanded X trolley velocity in m/s, sampled at `fs`, linear between samples; the
         trolley stops after the last sample.
@@ -53,7 +57,8 @@ def simulate_crane(crane: Crane2D, velocity_x: ArrayLike, velocity_y: ArrayLike 
     fs : float, optional
         Sampling rate of the commands and of the result in Hz, > 0.
     model : {"nonlinear", "linear"}
-        Eq. (1)-(4) or the linearized eq. (5)-(8) (see :mod:`inputshaping.crane.model`).
+        Eq. (1)-(4) or the linearized eq. (5)-(8) (see :mod:`inputshaping.crane.model`;
+        :mod:`inputshaping.crane.double` for the double pendulum).
     drive : {"kinematic", "force"}
         The trolley follows the command exactly, or a PD servo drives it with forces.
     rope : Hoist, SampledRope or array_like, optional
@@ -62,7 +67,8 @@ def simulate_crane(crane: Crane2D, velocity_x: ArrayLike, velocity_y: ArrayLike 
         Simulated time in s; default the command plus :func:`swing_tail` (3 swing periods,
         at least 5 s).
     initial_swing : tuple of float, optional
-        ``(thx, thy)`` at t = 0 in rad (at rest).
+        ``(thx, thy)`` at t = 0 in rad (at rest); the double pendulum also takes
+        ``(a1, b1, a2, b2)`` (a pair swings both links alike).
     kp, kd : float or pair of float, optional
         Servo gains in N/m and N s/m (per axis); default from `servo_frequency`, `servo_damping`
         on the mass ``M + m`` of each axis.
@@ -92,11 +98,13 @@ def simulate_crane(crane: Crane2D, velocity_x: ArrayLike, velocity_y: ArrayLike 
     profile = rope_profile(rope, fs)
     longest = crane.rope_length if profile is None else profile.longest
     n_cmd = max(np.size(velocity_x), 0 if velocity_y is None else np.size(velocity_y)) + 1
-    n = simulation_samples(duration, n_cmd, fs, longest, crane.gravity)
+    period = crane.swing_period(longest)
+    n = simulation_samples(duration, n_cmd, fs, period)
     cmd = sample_command(velocity_x, velocity_y, fs, n)
-    th0 = check.finite_array("initial_swing", initial_swing, ndim=1)
-    if th0.size != 2:
-        raise check.ParameterError("initial_swing must be a pair (thx, thy)")
+    k = crane.n_angles
+    th0 = initial_angles(initial_swing, k)
+    if th0.ndim != 1:
+        raise check.ParameterError("initial_swing must be one set of angles for one run")
     kpa, kda = servo_gains(crane.drive_masses, kp, kd, servo_frequency, servo_damping)
     rtol, atol = check.positive("rtol", rtol), check.positive("atol", atol)
     dyn = crane.dynamics()
@@ -114,9 +122,10 @@ def simulate_crane(crane: Crane2D, velocity_x: ArrayLike, velocity_y: ArrayLike 
         kpx, kpy, kdx, kdy = float(kpa[0]), float(kpa[1]), float(kda[0]), float(kda[1])
 
         def rhs(tt: float, s: NDArray[np.float64]) -> list[float]:
-            x, y, thx, thy, vx, vy, wx, wy = s.tolist()
+            q = s.tolist()
+            x, y, vx, vy = q[0], q[1], q[2 + k], q[3 + k]
             r = rope_fn(tt)
-            swing = (thx, thy, wx, wy)
+            swing = (*q[2:2 + k], *q[4 + k:])
             if force_drive:
                 tau = tt - t0
                 fx = kpx * (x0 + v0x * tau + 0.5 * ax_c * tau * tau - x) + kdx * (
@@ -126,8 +135,7 @@ def simulate_crane(crane: Crane2D, velocity_x: ArrayLike, velocity_y: ArrayLike 
                 ax, ay = trolley_acc(model, swing, (fx, fy), r)
             else:
                 ax, ay = ax_c, ay_c
-            tx, ty = swing_acc(model, swing, (ax, ay), r)
-            return [vx, vy, wx, wy, ax, ay, tx, ty]
+            return [vx, vy, *q[4 + k:], ax, ay, *swing_acc(model, swing, (ax, ay), r)]
 
         return rhs
 
@@ -138,8 +146,8 @@ def simulate_crane(crane: Crane2D, velocity_x: ArrayLike, velocity_y: ArrayLike 
     if isinstance(profile, Hoist):
         cuts |= {min(round(b * fs), n - 1) for b in profile.breakpoints}
     edges = sorted(cuts)
-    y = np.zeros((8, n))
-    state = np.array([0.0, 0.0, th0[0], th0[1], 0, 0, 0, 0])
+    y = np.zeros((4 + 2 * k, n))
+    state = np.concatenate([[0.0, 0.0], th0, np.zeros(2 + k)])
     y[:, 0] = state
     for a, b in itertools.pairwise(edges):
         sol = integrate.solve_ivp(rhs_piece(a), (t[a], t[b]), state, method="DOP853",
@@ -153,13 +161,15 @@ def simulate_crane(crane: Crane2D, velocity_x: ArrayLike, velocity_y: ArrayLike 
     rl, rd = np.broadcast_to(rl, (n,)).astype(float), np.broadcast_to(rd, (n,)).astype(float)
     force = None
     if force_drive:
-        force = (kpa[:, None] * (cmd.position - y[0:2]) + kda[:, None] * (cmd.velocity - y[4:6]))
+        force = (kpa[:, None] * (cmd.position - y[0:2])
+                 + kda[:, None] * (cmd.velocity - y[2 + k:4 + k]))
     target = cmd.position[:, -1]
     m = swing_metrics(t, last_moving(np.abs(cmd.velocity).max(axis=0)[None]), y.T[:, :, None],
                       rope=rl[:, None], target=target[None], tol=tol,
-                      hold=np.array([period_samples(longest, crane.gravity, fs)]),
-                      payload=crane.payload_horizontal)
-    return CraneResponse(t, cmd.velocity, y[0:2], y[4:6], y[2:4], y[6:8], rl, rd, force, crane,
+                      hold=np.array([period_samples(period, fs)]),
+                      payload=crane.payload_horizontal, n_angles=k)
+    return CraneResponse(t, cmd.velocity, y[0:2], y[2 + k:4 + k], y[2:2 + k], y[4 + k:], rl,
+                         rd, force, crane,
                          model, drive, (float(target[0]), float(target[1])), tol,
                          **{k: float(v[0]) for k, v in m.items()})
 
