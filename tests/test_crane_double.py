@@ -1,11 +1,13 @@
 """The hook-and-payload crane: sympy derivation, closed-form modes, energy, simulators, CLI."""
 
+import json
 import math
 
 import numpy as np
 import pytest
 
 import inputshaping as ish
+from inputshaping import cli
 from inputshaping.commands import trapezoidal_velocity
 from inputshaping.crane import (
     Crane2D,
@@ -271,3 +273,38 @@ def test_default_run_length_follows_the_slow_mode():
 def test_bad_inputs_name_the_parameter(call, word):
     with pytest.raises(ish.ParameterError, match=word):
         call()
+
+
+def test_cli_crane_double_pendulum(tmp_path, capsys):
+    out = tmp_path / "run"
+    c = DoublePendulumCrane(hook_mass=0.4, payload_mass=1.2, cable_length=0.8,
+                            rigging_length=0.3)
+    shaper = tmp_path / "two.json"
+    ish.save(ish.convolve(*(ish.zvd(f) for f in c.natural_frequencies)), shaper)
+    code = cli.main(["crane", "--rope-length", "0.8", "--rigging-length", "0.3",
+                     "--hook-mass", "0.4", "--payload-mass", "1.2", "--distance", "1.0",
+                     "--shaper", str(shaper), "-o", str(out)])
+    assert code == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    for key in ("residual_swing_x", "residual_payload_swing_x"):
+        assert metrics["shaped"][key] < 0.05 * metrics["unshaped"][key]
+    assert (out / "swing.png").stat().st_size > 1000
+    text = capsys.readouterr().out
+    assert "payload below the hook" in text
+    assert "0.4 kg" in text
+
+
+@pytest.mark.parametrize("argv", [
+    ["--hook-mass", "0.5"],                                  # hook without rigging
+    ["--rigging-length", "0"],
+    ["--rigging-length", "0.3", "--hook-mass", "-1"],
+    ["--rigging-length", "0.3", "--payload-mass", "nan"],
+])
+def test_cli_crane_double_bad_input(argv, capsys, tmp_path):
+    out = tmp_path / "never"
+    assert cli.main(["crane", "--rope-length", "0.8", "--distance", "1", *argv, "-o",
+                     str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err
+    assert "\n" not in err
+    assert not out.exists()

@@ -252,7 +252,13 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def _crane_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--rope-length", type=float, required=True, help="rope length [m]")
+    p.add_argument("--rope-length", type=float, required=True,
+                   help="rope length [m] (with --rigging-length: the cable to the hook)")
+    p.add_argument("--rigging-length", type=float,
+                   help="hook-to-payload rigging [m]: the hook-and-payload double pendulum")
+    p.add_argument("--hook-mass", type=float,
+                   help="hook mass [kg] (double pendulum only; default 0.5)")
+    p.add_argument("--payload-mass", type=float, help="payload mass [kg] (default 1.5)")
     p.add_argument("--distance", type=float, required=True, help="move length [m]")
     p.add_argument("--axis", choices=("x", "y", "xy"), default="x",
                    help="move along X, Y or both at once (default x)")
@@ -276,7 +282,8 @@ def _cmd_crane(args: argparse.Namespace) -> int:
     import numpy as np
 
     from inputshaping import commands, plot
-    from inputshaping.crane import Crane2D, Hoist, simulate_crane, swing_tail
+    from inputshaping.crane import Crane2D, DoublePendulumCrane, Hoist, simulate_crane
+    from inputshaping.crane.inputs import tail_for
 
     out = Path(args.out) if args.out else None
     if out is not None and not out.is_dir():
@@ -284,7 +291,18 @@ def _cmd_crane(args: argparse.Namespace) -> int:
             raise check.ParameterError(f"output folder is a file: {out}")
         if not out.parent.is_dir():
             raise check.ParameterError(f"output folder does not exist: {out.parent}")
-    crane = Crane2D(rope_length=args.rope_length)
+    masses = {} if args.payload_mass is None else {"payload_mass": args.payload_mass}
+    double = args.rigging_length is not None
+    if double:
+        if args.hook_mass is not None:
+            masses["hook_mass"] = args.hook_mass
+        crane: Any = DoublePendulumCrane(cable_length=args.rope_length,
+                                         rigging_length=args.rigging_length, **masses)
+    elif args.hook_mass is not None:
+        raise check.ParameterError("--hook-mass needs --rigging-length (the hook-and-payload "
+                                   "double pendulum)")
+    else:
+        crane = Crane2D(rope_length=args.rope_length, **masses)
     shaper = schema.load(args.shaper) if args.shaper else None
     fs = check.positive("fs", args.fs or getattr(shaper, "fs", None) or 100.0)
     v = commands.trapezoidal_velocity(args.distance, args.max_velocity,
@@ -296,7 +314,7 @@ def _cmd_crane(args: argparse.Namespace) -> int:
         move = commands.shape_velocity(v, shaper, fs)
         by_run["shaped"] = move.velocity
     longest = max(args.hoist) if args.hoist else crane.rope_length
-    duration = max(c.size for c in by_run.values()) / fs + swing_tail(longest, crane.gravity)
+    duration = max(c.size for c in by_run.values()) / fs + tail_for(crane.swing_period(longest))
     runs: dict[str, Any] = {
         name: simulate_crane(crane, cmd if "x" in args.axis else np.zeros_like(cmd),
                              cmd if "y" in args.axis else None, fs, model=args.model,
@@ -324,7 +342,11 @@ def _cmd_crane(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(schema._jsonable(report), indent=2))
         return 0
-    print(f"crane: rope {args.rope_length:g} m (f = {crane.natural_frequency:.4g} Hz), "
+    model = (f"cable {args.rope_length:g} m + rigging {args.rigging_length:g} m, hook "
+             f"{crane.hook_mass:g} kg, payload {crane.payload_mass:g} kg (f = "
+             + ", ".join(f"{f:.4g}" for f in crane.natural_frequencies) + " Hz)") if double \
+        else f"rope {args.rope_length:g} m (f = {crane.natural_frequency:.4g} Hz)"
+    print(f"crane: {model}, "
           f"{args.distance:g} m along {args.axis}, {args.model} model, {args.drive} drive, "
           f"v_max {args.max_velocity:g} m/s, a_max {args.max_acceleration:g} m/s^2")
     if move is not None:
@@ -337,6 +359,12 @@ def _cmd_crane(args: argparse.Namespace) -> int:
               f"{math.degrees(r.residual_swing_x):.3f} / {math.degrees(r.residual_swing_y):.3f} "
               f"deg (x / y), command ends {r.command_end:.2f} s, payload settles "
               f"{r.settle_time:.2f} s")
+        if double:
+            print(f"  {'':>8}  payload below the hook: max swing "
+                  f"{math.degrees(r.max_payload_swing_x):.3f} / "
+                  f"{math.degrees(r.max_payload_swing_y):.3f} deg, residual swing "
+                  f"{math.degrees(r.residual_payload_swing_x):.3f} / "
+                  f"{math.degrees(r.residual_payload_swing_y):.3f} deg (x / y)")
     if out is not None:
         print(f"wrote {out}")
     return 0

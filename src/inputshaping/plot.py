@@ -131,7 +131,8 @@ def crane_response(response: Any, ax: Any = None, *, kind: str = "swing",
     ax : matplotlib.axes.Axes, optional
         Where to draw.
     kind : {"swing", "position", "path"}
-        Swing angles against time; trolley and payload position against time; the payload's
+        Swing angles against time (the double pendulum: the cable's, then dashed the
+        payload's below the hook); trolley and payload position against time; the payload's
         path seen from above.
     **kwargs
         Passed to ``ax.plot`` (``label`` prefixes each line's name).
@@ -148,6 +149,11 @@ def crane_response(response: Any, ax: Any = None, *, kind: str = "swing",
     if kind == "swing":
         lines = [*ax.plot(r.time, np.degrees(r.angles[0]), label=f"{prefix}θx", **kwargs),
                  *ax.plot(r.time, np.degrees(r.angles[1]), label=f"{prefix}θy", **kwargs)]
+        if r.angles.shape[0] == 4:  # the double pendulum: the payload's swing below the hook
+            lines += [*ax.plot(r.time, np.degrees(r.angles[2]), ls="--",
+                               label=f"{prefix}payload θx", **kwargs),
+                      *ax.plot(r.time, np.degrees(r.angles[3]), ls="--",
+                               label=f"{prefix}payload θy", **kwargs)]
         ax.set_ylabel("swing angle [deg]")
     elif kind == "position":
         p = r.payload
