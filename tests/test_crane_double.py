@@ -308,3 +308,30 @@ def test_cli_crane_double_bad_input(argv, capsys, tmp_path):
     assert err
     assert "\n" not in err
     assert not out.exists()
+
+
+def test_reproduction_double_pendulum(tmp_path):
+    from inputshaping.reproduce import PAPERS, double_pendulum, selected
+
+    assert "double_pendulum" in selected("all")
+    assert PAPERS["double_pendulum"] == ".double_pendulum"
+    claims = {c.claim: c for c in double_pendulum.run(tmp_path)}
+    rows = json.loads((tmp_path / "table.json").read_text())["rows"]
+    single = [r for r in rows if not r["two_mode"]]
+    double = [r for r in rows if r["two_mode"]]
+    assert len(single) == 3
+    assert len(double) == 5
+    # what a single-mode shaper leaves of mode 2, against what the two-mode ones leave
+    assert min(r["mode2_left"] for r in single) > 0.5
+    assert max(r["mode2_left"] for r in double) < 0.06
+    assert max(r["mode1_left"] for r in rows) < 0.06
+    assert claims["two-mode shapers remove both modes"].holds
+    assert claims["a single-mode shaper leaves most of the second mode"].holds
+    # the measured residuals follow the linear prediction where it is small
+    for r in double:
+        for k in (1, 2):
+            assert abs(r[f"mode{k}_left"] - r[f"mode{k}_linear"]) < 0.01
+    for r in rows:
+        assert r["distance_error"] < 1e-6
+    for name in ("claims.json", "report.md", "swing.png", "modes.png"):
+        assert (tmp_path / name).stat().st_size > 500

@@ -14,6 +14,7 @@ PAPERS: dict[str, str] = {
     "overview": ".overview",
     "park2002": ".park2002",
     "noh1999": ".noh1999",
+    "double_pendulum": ".double_pendulum",
 }
 
 
