@@ -364,7 +364,7 @@ def simulate_crane_batch(cranes: Any, velocity_x: Any,
         return quintic(tt, l0, l1, h0, hd)
 
     def deriv(tt: float, s: NDArray[np.float64], k: int) -> NDArray[np.float64]:
-        """Right-hand side under the servo forces (``drive="force"``)."""
+        """Right-hand side of the model's full equations (the servo, or the double pendulum)."""
         r = rope_at(tt)
         swing = (*s[2:2 + na], *s[4 + na:])
         if drive == "force":
@@ -382,7 +382,7 @@ def simulate_crane_batch(cranes: Any, velocity_x: Any,
     command = vrows.transpose(1, 0, 2)
     th0_rows = np.broadcast_to(th0.T if th0.ndim == 2 else th0[:, None], (na, bsz))
     g = gravity if np.ptp(gravity) > 0 else float(gravity[0])
-    # the states are time-major (n, 8, B): each RK4 step reads and writes contiguous rows
+    # the states are time-major (n, 8 or 12, B): each RK4 step reads and writes contiguous rows
     out = np.empty((n, 4 + 2 * na, bsz))
     ext = compiled_kernel() if drive == "kinematic" and lean else None
     if ext is not None:
