@@ -18,7 +18,7 @@ One file per idea:
 A model is what the simulations ask of :class:`Crane2D`: ``dynamics()`` (swing accelerations
 under a trolley acceleration, trolley accelerations under forces), ``drive_masses``,
 ``payload_position``, ``rope_length``, ``gravity``, ``n_angles`` (angles in the state),
-``swing_period`` and ``fastest_swing``; the double pendulum is one more file providing the same.
+``swing_period``; the double pendulum is one more file providing the same.
 
 Angles are in radians everywhere (degrees only in plots).
 """

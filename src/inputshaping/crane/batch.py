@@ -319,7 +319,7 @@ def simulate_crane_batch(cranes: Any, velocity_x: Any,
     hoist_list = hoist_list * bsz if len(hoist_list) == 1 else hoist_list
 
     dyn = (CraneDynamics if lean else DoublePendulumDynamics).stack(crane_list)
-    gravity = np.array([c.gravity for c in crane_list])
+    gravity = np.broadcast_to(dyn.gravity, (bsz,))
     l0 = np.array([c.rope_length if h is None else h.start_length
                    for c, h in zip(crane_list, hoist_list, strict=True)])
     l1 = np.array([c.rope_length if h is None else h.end_length
@@ -329,8 +329,7 @@ def simulate_crane_batch(cranes: Any, velocity_x: Any,
     hoisting = bool(np.any(l0 != l1))
 
     n_cmd = max(vx.shape[-1], 0 if vy is None else vy.shape[-1]) + 1
-    periods = np.array([c.swing_period(max(a, b))
-                        for c, a, b in zip(crane_list, l0, l1, strict=True)])
+    periods = np.broadcast_to(dyn.swing_period(np.maximum(l0, l1)), (bsz,))
     n = simulation_samples(duration, n_cmd, fs, float(periods.max()))
     # commands in rows (axis, scenario, time): the sums over time run on contiguous memory
     vrows = np.zeros((2, bsz, n))
@@ -347,7 +346,7 @@ def simulate_crane_batch(cranes: Any, velocity_x: Any,
         raise check.ParameterError(f"initial_swing must hold one row per scenario ({bsz}), "
                                    f"got {th0.shape[0]}")
 
-    w_fast = max(c.fastest_swing(min(a, b)) for c, a, b in zip(crane_list, l0, l1, strict=True))
+    w_fast = float(np.max(dyn.fastest_swing(np.minimum(l0, l1))))
     if drive == "force":
         # fastest root of the servo loop s^2 + (kd / M) s + kp / M on the trolley alone
         b, c = kda / masses, kpa / masses

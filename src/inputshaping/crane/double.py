@@ -164,12 +164,8 @@ class DoublePendulumCrane:
 
     def swing_period(self, cable_length: ArrayLike | None = None) -> Any:
         """Period in s of the slow mode (the longest swing), at `cable_length` (m)."""
-        length = self.cable_length if cable_length is None else cable_length
-        return 1.0 / self.frequencies_at(length)[0]
-
-    def fastest_swing(self, cable_length: float) -> float:
-        """Angular frequency in rad/s of the fast mode with the cable at `cable_length` m."""
-        return float(2 * math.pi * self.frequencies_at(cable_length)[1])
+        return self.dynamics().swing_period(self.cable_length if cable_length is None
+                                            else cable_length)
 
     @property
     def drive_masses(self) -> NDArray[np.float64]:
@@ -345,6 +341,19 @@ class DoublePendulumDynamics:
         if col.shape[1] == 1:  # one crane: floats (the single run's right-hand side)
             return cls(*(float(v[0]) for v in col))
         return cls(*col)
+
+    def swing_period(self, length: Any) -> Any:
+        """Period in s of the slow mode with cables of `length` m (one per scenario)."""
+        return 1.0 / self._frequencies(length)[0]
+
+    def fastest_swing(self, length: Any) -> Any:
+        """Angular frequency in rad/s of the fast mode with cables of `length` m."""
+        return 2 * np.pi * self._frequencies(length)[1]
+
+    def _frequencies(self, length: Any) -> NDArray[np.float64]:
+        return double_pendulum_frequencies(length, self.rigging_length,
+                                           np.divide(self.payload_mass, self.hook_mass),
+                                           self.gravity)
 
     def _system(self, swing: tuple[Any, ...], rope: tuple[Any, ...]) -> tuple[Any, Any]:
         """Mass matrix ``(..., 6, 6)`` and right-hand side ``(..., 6)`` without forces.

@@ -103,12 +103,8 @@ class Crane2D:
 
     def swing_period(self, rope_length: ArrayLike | None = None) -> Any:
         """Small-swing period in s with a rope of `rope_length` m (default the crane's)."""
-        length = self.rope_length if rope_length is None else rope_length
-        return 2 * np.pi * np.sqrt(np.asarray(length) / self.gravity)
-
-    def fastest_swing(self, rope_length: float) -> float:
-        """Small-swing angular frequency in rad/s with a rope of `rope_length` m."""
-        return math.sqrt(self.gravity / rope_length)
+        return self.dynamics().swing_period(self.rope_length if rope_length is None
+                                            else rope_length)
 
     @property
     def drive_masses(self) -> NDArray[np.float64]:
@@ -256,6 +252,14 @@ class CraneDynamics:
         col = np.array([[c.trolley_mass_x, c.trolley_mass_y, c.payload_mass, c.gravity]
                         for c in cranes]).T
         return cls(col[0], col[1], col[2], col[3])
+
+    def swing_period(self, length: Any) -> Any:
+        """Small-swing period in s with ropes of `length` m (one per scenario)."""
+        return 2 * np.pi * np.sqrt(np.asarray(length) / self.gravity)
+
+    def fastest_swing(self, length: Any) -> Any:
+        """Small-swing angular frequency in rad/s with ropes of `length` m."""
+        return np.sqrt(self.gravity / np.asarray(length))
 
     def swing_acceleration(self, model: str, swing: tuple[Any, ...],
                            trolley_acc: tuple[Any, Any], rope: tuple[Any, ...]
