@@ -17,6 +17,7 @@ PAPERS: dict[str, str] = {
     "noh1999": ".noh1999",
     "hoisting": ".hoisting",
     "calibrate": ".calibrate",
+    "double_pendulum": ".double_pendulum",
 }
 
 
