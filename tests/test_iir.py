@@ -94,7 +94,9 @@ def test_from_ba_round_trip_and_structure():
                                atol=1e-9)
     assert s.dc_gain == pytest.approx(np.sum(b) / np.sum(a), rel=1e-10)
     assert s.is_stable
-    assert s.sos.flags.writeable is False
+    # a writable copy per read (scipy's compiled loops need one); the stored one is frozen
+    assert s.sos.flags.writeable is True
+    assert s.__dict__["_sos"].flags.writeable is False
 
 
 def test_sections_are_normalized():

@@ -249,3 +249,47 @@ def test_cv_vtol_below_the_smallest_hump_is_a_design_error():
 def test_robust_refuses_problems_that_would_take_minutes(args, match):
     with pytest.raises(ish.ParameterError, match=match):
         ish.robust(*args, candidates=False)
+
+
+@pytest.fixture(scope="module")
+def ratio_result():
+    return ish.robust((3.0, 7.0), (0.01, 0.06), 0.05, definition="ratio")
+
+
+def test_robust_ratio_definition_holds_on_an_independent_grid(ratio_result, box_result):
+    r = ratio_result
+    assert r.meets
+    assert r.definition == "ratio"
+    assert r.shaper.design["definition"] == "ratio"
+    assert "(ratio)" in r.message
+    f, z = np.meshgrid(np.linspace(3, 7, 1201), np.linspace(0.01, 0.06, 41), indexing="ij")
+    v = ish.residual_vibration(r.shaper, f, z, definition="ratio")
+    assert v.max() <= 0.05 * (1 + 1e-6)
+    assert r.max_residual == pytest.approx(v.max(), rel=1e-3)
+    # |H(p)| = exp(z w t_n) V_eq1 > V_eq1 on a damped box: holding it needs a longer shaper,
+    # and the eq. (1) design does not keep the ratio inside the tolerance
+    assert r.duration > box_result.duration
+    assert ish.residual_vibration(box_result.shaper, f, z, definition="ratio").max() > 0.05
+
+
+def test_robust_candidates_say_their_definition(ratio_result):
+    assert {c.definition for c in ratio_result.candidates} == {"ratio"}
+    f, z = np.meshgrid(np.linspace(3, 7, 401), np.linspace(0.01, 0.06, 11), indexing="ij")
+    for c in ratio_result.candidates:
+        assert c.to_dict()["definition"] == "ratio"
+        if c.shaper is not None:
+            v = ish.residual_vibration(c.shaper, f, z, definition="ratio").max()
+            # the candidate's worst V is the ratio's (the dense check can only find more)
+            assert v <= c.max_residual * (1 + 1e-6)
+            assert c.meets == (c.max_residual <= 0.05)
+
+
+def test_robust_definitions_agree_undamped():
+    a = ish.robust((3.0, 7.0), (0.0, 0.0), 0.05, candidates=False)
+    b = ish.robust((3.0, 7.0), (0.0, 0.0), 0.05, candidates=False, definition="ratio")
+    assert b.duration == pytest.approx(a.duration, rel=1e-6)
+
+
+def test_robust_bad_definition():
+    with pytest.raises(ish.ParameterError, match="definition"):
+        ish.robust((3.0, 7.0), definition="auto")

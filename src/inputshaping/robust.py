@@ -5,9 +5,11 @@ Given the box (or boxes, one per mode) of frequencies and dampings a machine may
 <= vtol over the whole box, by linear programming on a time grid, and compares it with every
 named shaper placed as well as it can be.
 
-It holds shapers to eq. (1) of the CV paper (``definition="eq1"`` of
-:func:`~inputshaping.residual_vibration`): the residual over that of an unshaped impulse at the
-shaper's last impulse time. The CV shaper itself is in :mod:`inputshaping.cv`.
+It holds shapers to either residual definition of :func:`~inputshaping.residual_vibration`:
+eq. (1) of the CV paper (``definition="eq1"``, the default: the residual over that of an
+unshaped impulse at the shaper's last impulse time) or the same-instant ratio ``|H(p)|``
+(``"ratio"``, larger by ``exp(z w t_n)`` for a damped mode). The result and every candidate say
+which one they were held to. The CV shaper itself is in :mod:`inputshaping.cv`.
 """
 
 from __future__ import annotations
@@ -30,7 +32,8 @@ from inputshaping.shaper import Shaper, convolve, merge_impulses
 
 __all__ = ["Box", "Candidate", "RobustDesign", "cv", "robust"]
 
-_DEFINITION = "eq1"
+# robust() designs impulse shapers, for which "auto" of residual_vibration means "eq1"
+_DEFINITIONS = ("eq1", "ratio")
 # a shaper, or the factors of a convolution evaluated without forming it
 _Factors = AnyShaper | tuple[AnyShaper, ...]
 
@@ -96,6 +99,9 @@ class Candidate:
         The placed shaper (the convolution of one per box), None if it could not be designed.
     note : str
         Why it could not be designed, if so.
+    definition : str
+        The residual definition `meets` and `max_residual` refer to (``"eq1"`` or
+        ``"ratio"``, as passed to :func:`robust`).
     """
 
     name: str
@@ -106,12 +112,13 @@ class Candidate:
     damping: tuple[float, ...]
     shaper: Shaper | None
     note: str = ""
+    definition: str = "eq1"
 
     def to_dict(self) -> dict[str, Any]:
         """The candidate as plain values (the shaper by its impulses)."""
         return {"name": self.name, "meets": self.meets, "duration": self.duration,
                 "max_residual": self.max_residual, "frequencies": self.frequencies,
-                "damping": self.damping, "note": self.note}
+                "damping": self.damping, "note": self.note, "definition": self.definition}
 
 
 @dataclass(frozen=True, eq=False)
@@ -134,7 +141,8 @@ class RobustDesign:
     vtol : float
         The tolerance.
     definition : str
-        The residual definition the box is held to: ``"eq1"`` (eq. 1 of the CV paper).
+        The residual definition the box is held to: ``"eq1"`` (eq. 1 of the CV paper) or
+        ``"ratio"`` (``|H(p)|``), as passed to :func:`robust`.
     lp_duration : float
         The shortest duration the linear programs found feasible (s), nan if none.
     candidates : tuple of Candidate
@@ -205,16 +213,16 @@ def _poles(f: NDArray[np.float64], z: NDArray[np.float64]) -> NDArray[np.complex
     return poles(2 * math.pi * f, z)
 
 
-def _lp(poles: NDArray[np.complex128], duration: float, n_times: int
+def _lp(poles: NDArray[np.complex128], duration: float, n_times: int, definition: str
         ) -> tuple[float, NDArray[np.float64], NDArray[np.float64]]:
-    """Smallest polygon bound gamma >= |H| (eq. 1) over the poles, impulses on a time grid.
+    """Smallest polygon bound gamma >= V (`definition`) over the poles, impulses on a time grid.
 
     Variables: the grid amplitudes and gamma; minimize gamma subject to
     ``Re(exp(-j theta_m) H(p_k)) <= gamma cos(pi / M)`` for M directions (a regular M-gon
     inside the circle |H| = gamma), the amplitudes summing to one.
     """
     t = np.linspace(0.0, duration, n_times + 1)
-    e = np.exp(np.multiply.outer(poles, duration - t))                       # (K, N + 1)
+    e = _terms(poles, t, duration, definition)                                # (K, N + 1)
     theta = 2 * math.pi * np.arange(_POLYGON) / _POLYGON
     rows = (np.cos(theta)[:, None, None] * e.real + np.sin(theta)[:, None, None] * e.imag)
     rows = rows.reshape(-1, t.size)
@@ -230,6 +238,18 @@ def _lp(poles: NDArray[np.complex128], duration: float, n_times: int
     return float(res.x[-1]), t, np.clip(res.x[:-1], 0.0, None)
 
 
+def _terms(poles: NDArray[np.complex128], t: NDArray[np.float64], last: float,
+           definition: str) -> NDArray[np.complex128]:
+    """``(K, n)`` factors whose amplitude-weighted sum is V's complex residual at each pole.
+
+    eq. (1): ``exp(p (t_n - t_i))``, the residual seen from the last impulse time; ratio:
+    ``exp(-p t_i)``, the terms of ``H(p)``. Both are linear in the amplitudes.
+    """
+    if definition == "eq1":
+        return np.exp(np.multiply.outer(poles, last - t))
+    return np.exp(np.multiply.outer(-poles, t))
+
+
 def _merge(t: NDArray[np.float64], a: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
     """Merge runs of neighbouring nonzero grid impulses into one (sum, mean time)."""
     nz = np.flatnonzero(a > 1e-9)
@@ -239,8 +259,9 @@ def _merge(t: NDArray[np.float64], a: NDArray[np.float64]) -> tuple[NDArray[np.f
 
 
 def _polish(amp: NDArray[np.float64], time: NDArray[np.float64],
-            poles: NDArray[np.complex128], vtol: float) -> tuple[NDArray[np.float64], ...]:
-    """Shorten the shaper by SLSQP on amplitudes and times with |H|^2 <= vtol^2 at the poles.
+            poles: NDArray[np.complex128], vtol: float,
+            definition: str) -> tuple[NDArray[np.float64], ...]:
+    """Shorten the shaper by SLSQP on amplitudes and times with V^2 <= vtol^2 at the poles.
 
     Times are scaled by the starting duration and the constraints by vtol^2, so every
     quantity the solver sees is of order one.
@@ -256,7 +277,7 @@ def _polish(amp: NDArray[np.float64], time: NDArray[np.float64],
 
     def response(x):
         a, t = split(x)
-        e = np.exp(np.multiply.outer(p, t[-1] - t))                      # (K, n)
+        e = _terms(p, t, t[-1], definition)                              # (K, n)
         return a, e, e @ a
 
     def g(x):
@@ -265,7 +286,9 @@ def _polish(amp: NDArray[np.float64], time: NDArray[np.float64],
     def g_jac(x):
         a, e, h = response(x)
         dh_dt = -p[:, None] * a[None, 1:] * e[:, 1:]
-        dh_dt[:, -1] = p * (h - a[-1])
+        if definition == "eq1":
+            # t_n also sets the instant every term is seen from
+            dh_dt[:, -1] = p * (h - a[-1])
         return -2 * inv * (np.conj(h)[:, None] * np.hstack([e, dh_dt])).real
 
     order = np.zeros((max(n - 2, 0), 2 * n - 1))
@@ -289,16 +312,17 @@ def _polish(amp: NDArray[np.float64], time: NDArray[np.float64],
     return a, t * scale
 
 
-def _vibration(shaper: _Factors, f: ArrayLike, z: ArrayLike) -> NDArray[np.float64]:
-    """V (eq. 1) of a shaper, or of the convolution of a tuple of shapers.
+def _vibration(shaper: _Factors, f: ArrayLike, z: ArrayLike,
+               definition: str) -> NDArray[np.float64]:
+    """V (`definition`) of a shaper, or of the convolution of a tuple of shapers.
 
     For a convolution V is the product of the factors' V (eq. 4 of the CV paper), far cheaper
     than V of the convolved impulses (their count is the product of the factors').
     """
     factors = shaper if isinstance(shaper, tuple) else (shaper,)
-    v = residual_vibration(factors[0], f, z, definition=_DEFINITION)
+    v = residual_vibration(factors[0], f, z, definition=definition)
     for s in factors[1:]:
-        v = v * residual_vibration(s, f, z, definition=_DEFINITION)
+        v = v * residual_vibration(s, f, z, definition=definition)
     return v
 
 
@@ -318,6 +342,7 @@ class _Verifier:
 
     boxes: tuple[Box, ...]
     sizes: tuple[tuple[int, int], ...]
+    definition: str
 
     def grids(self) -> list[tuple[NDArray[np.float64], ...]]:
         return [b.grid(*size) for b, size in zip(self.boxes, self.sizes, strict=True)]
@@ -326,7 +351,7 @@ class _Verifier:
         """Worst V, where it is, and every refined local maximum (rows of f, z, V)."""
         found = []
         for box, size, (f, z) in zip(self.boxes, self.sizes, self.grids(), strict=True):
-            v = _vibration(shaper, f, z)
+            v = _vibration(shaper, f, z, self.definition)
             (f_lo, f_hi), (z_lo, z_hi) = box.frequency_range, box.damping_range
             grid = v.reshape(size[0] if f_hi > f_lo else 1, size[1] if z_hi > z_lo else 1)
             padded = np.pad(grid, 1, constant_values=-np.inf)
@@ -345,9 +370,8 @@ class _Verifier:
         i = int(np.argmax(pts[:, 2]))
         return float(pts[i, 2]), (float(pts[i, 0]), float(pts[i, 1])), pts
 
-    @staticmethod
-    def _refine(shaper: AnyShaper, box: Box, size: tuple[int, int], f0: NDArray[np.float64],
-                z0: NDArray[np.float64]) -> NDArray[np.float64]:
+    def _refine(self, shaper: AnyShaper, box: Box, size: tuple[int, int],
+                f0: NDArray[np.float64], z0: NDArray[np.float64]) -> NDArray[np.float64]:
         """Maximize V near each grid point, all at once: a bounded pattern search.
 
         A 7 x 7 stencil spanning one grid cell each way is evaluated around every point in one
@@ -361,11 +385,11 @@ class _Verifier:
         u = np.linspace(-1.0, 1.0, 7)
         stencil = np.stack(np.meshgrid(u, u, indexing="ij"), axis=-1).reshape(-1, 2)
         centre = np.column_stack([f0, z0])
-        best = _vibration(shaper, centre[:, 0], centre[:, 1])
+        best = _vibration(shaper, centre[:, 0], centre[:, 1], self.definition)
         rows = np.arange(centre.shape[0])
         for _ in range(14):
             pts = np.clip(centre[:, None, :] + stencil[None, :, :] * step, lo, hi)
-            v = _vibration(shaper, pts[..., 0], pts[..., 1])
+            v = _vibration(shaper, pts[..., 0], pts[..., 1], self.definition)
             j = np.argmax(v, axis=1)
             better = v[rows, j] > best
             centre[better] = pts[rows[better], j[better]]
@@ -395,7 +419,7 @@ def _place(base: Shaper, verifier: _Verifier, scan_grid: tuple[NDArray[np.float6
         fd = np.atleast_1d(fd)
         v = residual_vibration(base, grid[0][None, :] / fd[:, None],
                                np.broadcast_to(grid[1], (fd.size, grid[1].size)),
-                               definition=_DEFINITION)
+                               definition=verifier.definition)
         return v.max(axis=1)
 
     def coarse(x: float) -> float:
@@ -440,7 +464,7 @@ def _candidates(verifiers: Sequence[_Verifier], joint: _Verifier,
             bases = {z: family(z, vtol) for z in set(z_design)}
         except check.DesignError as exc:
             out.append(Candidate(name, False, math.nan, math.nan, (), tuple(z_design), None,
-                                 note=str(exc)))
+                                 note=str(exc), definition=joint.definition))
             continue
         placed = [_place(bases[z], ver, scan, vtol)
                   for z, ver, scan in zip(z_design, verifiers, scans, strict=True)]
@@ -451,14 +475,15 @@ def _candidates(verifiers: Sequence[_Verifier], joint: _Verifier,
             "dampings": tuple(z_design)})
         v = joint.worst(tuple(parts))[0]
         out.append(Candidate(name, v <= vtol, shaper.duration, v,
-                             tuple(p[0] for p in placed), tuple(z_design), shaper))
+                             tuple(p[0] for p in placed), tuple(z_design), shaper,
+                             definition=joint.definition))
     return out
 
 
 def robust(frequency_range: Any, damping_range: Any = (0.0, 0.0), vtol: float = 0.05, *,
            n_frequency: int = 25, n_damping: int = 3, n_times: int = 120,
            check_factor: int = 8, max_duration: float | None = None,
-           candidates: bool = True) -> RobustDesign:
+           candidates: bool = True, definition: str = "eq1") -> RobustDesign:
     """Design the shortest shaper keeping V <= vtol over a box of modes.
 
     Parameters
@@ -471,8 +496,8 @@ def robust(frequency_range: Any, damping_range: Any = (0.0, 0.0), vtol: float = 
     damping_range : (float, float) or sequence of (float, float), optional
         Its damping ratios, ``0 <= low <= high < 1``; one pair for all boxes or one per box.
     vtol : float, optional
-        The tolerated residual vibration, 1e-6 <= vtol < 1, held to eq. (1) of the CV paper
-        (``definition="eq1"`` of :func:`~inputshaping.residual_vibration`).
+        The tolerated residual vibration, 1e-6 <= vtol < 1, in the residual definition
+        `definition`.
     n_frequency, n_damping : int, optional
         Grid points per box side the linear programs are written on (>= 2); along frequency
         at least 4 per 1/T for a duration T (V varies on that scale), up to 400.
@@ -485,6 +510,12 @@ def robust(frequency_range: Any, damping_range: Any = (0.0, 0.0), vtol: float = 
         Longest duration searched (s); default 12 periods of the lowest nonzero frequency.
     candidates : bool, optional
         Also place and report the named shapers (ZVD, ZVDD, EI 1-3, CV 1-4).
+    definition : {"eq1", "ratio"}, optional
+        The residual vibration V the box is held to, as in
+        :func:`~inputshaping.residual_vibration`: ``"eq1"`` (eq. 1 of the CV paper, the
+        default) or ``"ratio"`` (``|H(p)|``, larger by ``exp(z w t_n)`` for a damped mode, so
+        a damped box needs a longer shaper). The result records it (``definition``, also on
+        every candidate and in ``shaper.design``).
 
     Returns
     -------
@@ -512,6 +543,7 @@ def robust(frequency_range: Any, damping_range: Any = (0.0, 0.0), vtol: float = 
     (True, True)
     """
     boxes = _boxes(frequency_range, damping_range)
+    definition = check.choice("definition", definition, _DEFINITIONS)
     v = check.fraction("vtol", vtol)
     if v < _MIN_ROBUST_VTOL:
         raise check.ParameterError(
@@ -548,7 +580,7 @@ def robust(frequency_range: Any, damping_range: Any = (0.0, 0.0), vtol: float = 
 
     def lp(duration: float) -> tuple[float, NDArray[np.float64], NDArray[np.float64]]:
         n = int(min(2000, max(nt, math.ceil(12 * duration * f_max))))
-        return _lp(poles_for(duration), duration, n)
+        return _lp(poles_for(duration), duration, n, definition)
 
     # double the duration until feasible, then bisect
     t_lo, t_hi = 0.0, min(0.5 / f_max, t_max)
@@ -574,14 +606,14 @@ def robust(frequency_range: Any, damping_range: Any = (0.0, 0.0), vtol: float = 
     poles = poles_for(lp_t)
     dense = tuple((cf * (n_f - 1) + 1, max(2, cf // 2) * (n_z - 1) + 1)
                   for n_f, n_z in opt_sizes)
-    verifier = _Verifier(boxes, dense)
+    verifier = _Verifier(boxes, dense, definition)
     lp_shaper = Shaper(amp, grid_t, name="ROBUST-LP")
     found = [lp_shaper]
     if feasible:
         a, t = _merge(grid_t, amp)
         extra = np.zeros(0, dtype=complex)
         for _ in range(8):
-            a, t = _polish(a, t, np.concatenate([poles, extra]), v)
+            a, t = _polish(a, t, np.concatenate([poles, extra]), v, definition)
             try:
                 polished = Shaper(a, t, name="ROBUST")
             except check.ParameterError:
@@ -598,12 +630,13 @@ def robust(frequency_range: Any, damping_range: Any = (0.0, 0.0), vtol: float = 
                                  else min(scored, key=lambda x: x[1]))
     meets = worst_v <= v
     grids = [b.grid(*size) for b, size in zip(boxes, opt_sizes, strict=True)]
-    named = (_candidates([_Verifier((b,), (d,)) for b, d in zip(boxes, dense, strict=True)],
+    named = (_candidates([_Verifier((b,), (d,), definition)
+                          for b, d in zip(boxes, dense, strict=True)],
                          verifier, grids, v) if candidates else [])
     named.sort(key=lambda c: (not c.meets, c.duration if c.meets else c.max_residual))
     if meets:
         message = (f"shortest shaper found: {shaper.duration:.6g} s, {shaper.n_impulses} "
-                   f"impulses, worst V {worst_v:.4g} <= {v:g} over the box")
+                   f"impulses, worst V ({definition}) {worst_v:.4g} <= {v:g} over the box")
         ok = [c for c in named if c.meets]
         if ok:
             message += f"; shortest named shaper meeting the box: {ok[0].name} " \
@@ -611,14 +644,14 @@ def robust(frequency_range: Any, damping_range: Any = (0.0, 0.0), vtol: float = 
         elif candidates:
             message += "; no named shaper meets the box"
     else:
-        where = (f"V = {worst_v:.4g} > vtol = {v:g} at {worst_at[0]:.4g} Hz, damping "
-                 f"{worst_at[1]:.4g}")
+        where = (f"V ({definition}) = {worst_v:.4g} > vtol = {v:g} at {worst_at[0]:.4g} Hz, "
+                 f"damping {worst_at[1]:.4g}")
         message = ("NO shaper meets the box: it reaches 0 Hz, where every shaper (amplitudes "
                    f"summing to one) has V = 1; the best found reaches {where}" if f_min == 0
                    else f"NO shaper meets the box: within {t_max:.4g} s the best found reaches "
                    f"{where}")
     design = {
-        "type": "robust", "definition": _DEFINITION, "vtol": v, "meets": meets,
+        "type": "robust", "definition": definition, "vtol": v, "meets": meets,
         "max_residual": worst_v, "worst_point": worst_at,
         "boxes": [{"frequency_range": b.frequency_range, "damping_range": b.damping_range}
                   for b in boxes],
@@ -626,5 +659,5 @@ def robust(frequency_range: Any, damping_range: Any = (0.0, 0.0), vtol: float = 
         "candidates": [c.to_dict() for c in named], "message": message,
     }
     final = Shaper(shaper.amplitudes, shaper.times, name="ROBUST", design=design)
-    return RobustDesign(final, meets, worst_v, worst_at, boxes, v, _DEFINITION,
+    return RobustDesign(final, meets, worst_v, worst_at, boxes, v, definition,
                         lp_t if feasible else math.nan, tuple(named), message)

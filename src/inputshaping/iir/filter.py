@@ -34,6 +34,26 @@ class UnstableFilterWarning(RuntimeWarning):
     """A result computed for an unstable filter describes no steady state."""
 
 
+class _CopyOnRead:
+    """A field stored read-only and handed out as a writable copy on every read.
+
+    The shaper stays immutable, and the array users pass straight to scipy
+    (``signal.sosfilt(f.sos, x)``, whose compiled loops refuse read-only buffers) works.
+    """
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.slot = f"_{name}"
+
+    def __get__(self, obj: Any, owner: type | None = None) -> Any:
+        if obj is None:
+            # a class access: the dataclass field has no default
+            raise AttributeError(self.slot[1:])
+        return np.array(obj.__dict__[self.slot])
+
+    def __set__(self, obj: Any, value: Any) -> None:
+        obj.__dict__[self.slot] = value
+
+
 def _section_roots(coefs: NDArray[np.float64]) -> NDArray[np.complex128]:
     """Roots in z of each row ``c0 + c1 z^-1 + c2 z^-2`` (fewer when c0 = 0)."""
     return np.concatenate([np.roots(row).astype(complex) for row in coefs])
@@ -128,9 +148,10 @@ class SosShaper:
 
     Notes
     -----
-    ``sos`` is a read-only array, as the shaper is immutable. ``scipy.signal.sosfilt`` refuses
-    read-only coefficients, so hand it a copy: ``sosfilt(np.array(f.sos), x)``; or use
-    :meth:`shape` or :class:`~inputshaping.StreamShaper`.
+    The shaper is immutable: ``f.sos`` returns a fresh writable copy of the stored (read-only)
+    sections on every read, so scipy takes it as is (``signal.sosfilt(f.sos, x)``,
+    ``signal.sosfreqz(f.sos, fs=f.fs)``, ``signal.lfilter(*f.ba(), x)``) and writing into the
+    copy leaves the shaper unchanged.
 
     Examples
     --------
@@ -142,7 +163,7 @@ class SosShaper:
     True
     """
 
-    sos: NDArray[np.float64]
+    sos: NDArray[np.float64] = _CopyOnRead()  # type: ignore[assignment]
     fs: float
     name: str = ""
     design: Mapping[str, Any] = field(default_factory=dict)
@@ -417,11 +438,11 @@ class SosShaper:
             warnings.warn(why, UnstableFilterWarning, stacklevel=2)
         if tail is not None:
             with np.errstate(over="ignore", invalid="ignore"):
-                return signal.sosfilt(np.array(self.sos), np.concatenate([x, np.full(tail, x[-1])]))
+                return signal.sosfilt(self.sos, np.concatenate([x, np.full(tail, x[-1])]))
         return self._shape_settled(x, tol)
 
     def _shape_settled(self, x: NDArray[np.float64], tol: float) -> NDArray[np.float64]:
-        y, zi = signal.sosfilt(np.array(self.sos), x, zi=np.zeros((self.n_sections, 2)))
+        y, zi = signal.sosfilt(self.sos, x, zi=np.zeros((self.n_sections, 2)))
         final = self.dc_gain * x[-1]
         scale = float(np.max(np.abs(x)))
         if scale == 0.0:
@@ -432,7 +453,7 @@ class SosShaper:
         held = np.full(window, x[-1])
         total = 0
         while True:
-            block, zi = signal.sosfilt(np.array(self.sos), held, zi=zi)
+            block, zi = signal.sosfilt(self.sos, held, zi=zi)
             blocks.append(block)
             total += window
             if np.all(np.abs(block - final) <= limit):
