@@ -239,6 +239,35 @@ def test_metrics_and_plot(tmp_path):
         assert (tmp_path / f"{kind}.png").stat().st_size > 1000
 
 
+def test_free_swing_is_the_swing_once_the_trolley_has_stopped():
+    """After an IIR-shaped command "ends" the trolley still creeps; the free swing does not."""
+    v = trapezoidal_velocity(1.2, 0.4, 0.5, FS)
+    crane = Crane2D(rope_length=1.0)
+    cheb = ish.cheby2_bandstop(4, 20.0, (0.38, 4.2), FS)
+    iir = shape_velocity(v, cheb, FS).velocity
+    zv = shape_velocity(v, ish.zv(Crane2D().natural_frequency), FS).velocity
+    runs = simulate_crane_batch(crane, [iir, zv], [iir, zv], FS, duration=20.0)
+    long = simulate_crane_batch(crane, [iir], [iir], FS, duration=60.0)
+    m = runs.metrics
+    # the free pendulum, independently: amplitude sqrt(th^2 + (th'/w)^2) at the last sample
+    w = math.sqrt(crane.gravity / crane.rope_length)
+    th, rate = long.states[0, 2, -1], long.states[0, 6, -1]
+    amplitude = math.hypot(th, rate / w)
+    assert long.metrics["free_swing_x"][0] == pytest.approx(amplitude, rel=2e-3)
+    # 20 s already reach the asymptote (the tail has died out) ...
+    assert m["free_swing_x"][0] == pytest.approx(amplitude, rel=0.02)
+    # ... while the swing after the command's "end" still holds the tail's (twice as large)
+    assert m["residual_swing_x"][0] > 2 * m["free_swing_x"][0]
+    # an impulse-shaped command stops the trolley exactly: the two agree
+    assert m["free_swing_x"][1] == pytest.approx(m["residual_swing_x"][1], rel=0.01)
+    r = runs.response(0)
+    assert r.free_swing_y == pytest.approx(float(m["free_swing_y"][0]))
+    assert r.metrics()["free_swing_x"] == pytest.approx(float(m["free_swing_x"][0]))
+    single = simulate_crane(crane, iir, iir, FS, duration=20.0)
+    # solve_ivp against the batch RK4: the same metric from another integrator
+    assert single.free_swing_x == pytest.approx(float(m["free_swing_x"][0]), rel=1e-3)
+
+
 @pytest.mark.parametrize(("call", "match"), [
     (lambda: Crane2D(rope_length=0.0), "rope_length"),
     (lambda: Crane2D(payload_mass=-1), "payload_mass"),

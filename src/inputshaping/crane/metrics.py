@@ -1,8 +1,18 @@
 """Swing and settling metrics of simulated crane moves (one run or a batch, one pass).
 
-Per move: when the command ends, the largest swing during and after it, how far the payload
-passes the target, and when the trolley and the payload settle within a radius of the target
-(the rule of :func:`inputshaping.response.time_to_settle`, held for a swing period).
+Per move: when the command ends, the largest swing during and after it, the free swing left
+once the trolley has stopped, how far the payload passes the target, and when the trolley and the
+payload settle within a radius of the target (the rule of
+:func:`inputshaping.response.time_to_settle`, held for a swing period).
+
+Two residual swings, because "after the command" is not "after the trolley stops" for a filter
+with a long tail. ``residual_swing_*`` is the largest swing after `command_end` (the command's
+speed below 0.1 % of its peak): an IIR-shaped command still moves the trolley then, so it
+includes the swing that tail excites (Noh & Park's Chebyshev II, 1.2 m move at 0.4 m/s and
+0.5 m/s^2, 1.0 m rope: 1.0e-4 rad after the command's end, 4.3e-5 rad of free swing). ``free_swing_*`` is the largest swing over the last swing period simulated: the
+free pendulum swing once the trolley is at rest, provided the run goes on long enough after the
+command for its tail to die out (the default duration adds a swing tail; pass a longer
+``duration=`` for slow filters and compare).
 """
 
 from __future__ import annotations
@@ -91,11 +101,11 @@ def swing_metrics(t: NDArray[np.float64], last: NDArray[np.int64],
     -------
     dict of numpy.ndarray
         ``(B,)`` arrays: ``command_end``, ``max_swing_x``, ``max_swing_y``,
-        ``residual_swing_x``, ``residual_swing_y``, ``payload_overshoot``, ``finish_time``,
-        ``settle_time``.
+        ``residual_swing_x``, ``residual_swing_y``, ``free_swing_x``, ``free_swing_y``,
+        ``payload_overshoot``, ``finish_time``, ``settle_time``.
     """
     n, _, bsz = states.shape
-    max_during, residual = np.zeros((2, bsz)), np.zeros((2, bsz))
+    max_during, residual, free = np.zeros((2, bsz)), np.zeros((2, bsz)), np.zeros((2, bsz))
     overshoot = np.zeros(bsz)
     # index after the last sample outside the radius (0: never outside), found block by block
     out_trolley, out_payload = np.zeros(bsz, dtype=np.int64), np.zeros(bsz, dtype=np.int64)
@@ -111,6 +121,7 @@ def swing_metrics(t: NDArray[np.float64], last: NDArray[np.int64],
         # |angle| >= 0, so masking by multiplication leaves the maxima unchanged (and is fast)
         np.maximum(max_during, (abs_th * during).max(axis=0), out=max_during)
         np.maximum(residual, (abs_th * ~during).max(axis=0), out=residual)
+        np.maximum(free, (abs_th * (index > n - hold)[:, None, :]).max(axis=0), out=free)
         px, py = payload(blk[:, 0:2], blk[:, 2:4], rope[c0:c0 + _CHUNK])
         dx, dy = px - target[:, 0], py - target[:, 1]
         np.maximum(overshoot, (dx * ux + dy * uy).max(axis=0), out=overshoot)
@@ -119,6 +130,7 @@ def swing_metrics(t: NDArray[np.float64], last: NDArray[np.int64],
         np.maximum(out_trolley, (index * (ex * ex + ey * ey > tol2)).max(axis=0), out=out_trolley)
     return {"command_end": t[last], "max_swing_x": max_during[0], "max_swing_y": max_during[1],
             "residual_swing_x": residual[0], "residual_swing_y": residual[1],
+            "free_swing_x": free[0], "free_swing_y": free[1],
             "payload_overshoot": overshoot,
             "finish_time": settled_from(t, out_trolley, hold=hold),
             "settle_time": settled_from(t, out_payload, hold=hold)}

@@ -5,6 +5,7 @@ Frozen data objects; their pictures are drawn by :mod:`inputshaping.plot`.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -54,7 +55,8 @@ class CraneResponse:
     max_swing_x, max_swing_y : float
         Largest ``|thx|``, ``|thy|`` (rad) up to `command_end`.
     residual_swing_x, residual_swing_y : float
-        Largest ``|thx|``, ``|thy|`` (rad) after `command_end`.
+        Largest ``|thx|``, ``|thy|`` (rad) after `command_end`; includes the swing a filter's
+        tail still excites while the trolley creeps (see :mod:`inputshaping.crane.metrics`).
     payload_overshoot : float
         How far (m) the payload passes the target along the move direction (0 if never).
     finish_time : float
@@ -63,6 +65,10 @@ class CraneResponse:
         Time (s) from which the payload (horizontally) stays within `settle_tolerance` of the
         target; ``inf`` if it does not, for at least one swing period, within the simulated
         time.
+    free_swing_x, free_swing_y : float
+        Largest ``|thx|``, ``|thy|`` (rad) over the last swing period simulated: the free swing
+        once the trolley has stopped, if the run lasts past the command's tail (nan when the
+        model that built the response does not compute it).
     """
 
     time: NDArray[np.float64]
@@ -87,6 +93,8 @@ class CraneResponse:
     payload_overshoot: float
     finish_time: float
     settle_time: float
+    free_swing_x: float = math.nan
+    free_swing_y: float = math.nan
 
     def __repr__(self) -> str:
         return (f"CraneResponse(model={self.model!r}, drive={self.drive!r}, "
@@ -114,8 +122,8 @@ class CraneResponse:
     def metrics(self) -> dict[str, Any]:
         """The scalar metrics as a dict (JSON-ready)."""
         names = ("command_end", "max_swing_x", "max_swing_y", "residual_swing_x",
-                 "residual_swing_y", "payload_overshoot", "finish_time", "settle_time",
-                 "settle_tolerance")
+                 "residual_swing_y", "free_swing_x", "free_swing_y", "payload_overshoot",
+                 "finish_time", "settle_time", "settle_tolerance")
         out: dict[str, Any] = {k: float(getattr(self, k)) for k in names}
         out.update(model=self.model, drive=self.drive, target=list(self.target))
         return out
