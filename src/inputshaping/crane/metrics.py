@@ -9,8 +9,9 @@ Two residual swings, because "after the command" is not "after the trolley stops
 with a long tail. ``residual_swing_*`` is the largest swing after `command_end` (the command's
 speed below 0.1 % of its peak): an IIR-shaped command still moves the trolley then, so it
 includes the swing that tail excites (Noh & Park's Chebyshev II, 1.2 m move at 0.4 m/s and
-0.5 m/s^2, 1.0 m rope: 1.0e-4 rad after the command's end, 4.3e-5 rad of free swing). ``free_swing_*`` is the largest swing over the last swing period simulated: the
-free pendulum swing once the trolley is at rest, provided the run goes on long enough after the
+0.5 m/s^2, 1.0 m rope: 1.0e-4 rad after the command's end, 4.3e-5 rad of free swing).
+``free_swing_*`` is the largest swing over the last swing period simulated: the free pendulum
+swing once the trolley is at rest, provided the run goes on long enough after the
 command for its tail to die out (the default duration adds a swing tail; pass a longer
 ``duration=`` for slow filters and compare).
 """
