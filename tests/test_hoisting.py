@@ -32,7 +32,10 @@ def test_files_and_claims(report):
         assert (out / name).stat().st_size > 0, name
     stored = json.loads((out / "claims.json").read_text())
     assert [c["holds"] for c in stored] == [c.holds for c in claims]
-    assert "**no**" in (out / "report.md").read_text() or all(c.holds for c in claims)
+    report_md = (out / "report.md").read_text()
+    # every row says its kind and its status; a row that does not hold is shown in bold
+    assert all(f"**{c.status}**" in report_md for c in claims if not c.holds)
+    assert [c["status"] for c in stored] == [c.status for c in claims]
 
 
 def test_rows_are_consistent(report):

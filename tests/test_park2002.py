@@ -39,10 +39,14 @@ def test_figures_written(folder):
 def test_claims_table_complete(folder, claims):
     assert len(claims) >= 10
     for c in claims:
-        assert set(c) == {"claim", "paper", "ours", "tolerance", "holds", "note"}
+        assert set(c) == {"claim", "paper", "ours", "tolerance", "holds", "note", "kind",
+                          "unit", "status"}
         assert isinstance(c["holds"], bool)
+        assert c["kind"] in ("paper", "finding", "target")
     report = (folder / "report.md").read_text()
-    assert "| claim | paper | ours | tolerance | holds |" in report
+    assert "| kind | claim | paper | ours | tolerance | status |" in report
+    assert "| claim of the paper | 1-hump CV (5 % hump): low ZV design point" in report
+    assert "| 3.4 Hz, 0.025 |" in report  # a unit per element of a (Hz, damping) pair
     for shaper in ("CV", "EI", "CV2", "EI2", "CV3", "EI3"):
         assert f"| {shaper} |" in report
     rows = json.loads((folder / "comparison.json").read_text())
@@ -78,3 +82,64 @@ def test_simulation_matches_residual_vibration(frequency, damping):
     assert r["simulated_ratio"] == pytest.approx(r["residual_vibration_ratio"], abs=2e-4)
     assert np.all(np.isfinite(r["y"]))
     assert r["y"][-2000:].mean() == pytest.approx(1.0, abs=0.01)  # settles around the step
+
+
+def test_every_row_has_a_kind_and_a_status_from_its_verdict():
+    from inputshaping.reproduce._claims import Claim
+
+    status = {(kind, holds): Claim("c", 1.0, 1.0, "<= 1", holds, kind=kind).status
+              for kind in ("paper", "finding", "target") for holds in (True, False)}
+    assert status == {("paper", True): "confirmed", ("paper", False): "NOT confirmed",
+                      ("finding", True): "holds", ("finding", False): "does NOT hold",
+                      ("target", True): "met", ("target", False): "MISSED"}
+    assert Claim("c", "-", 2.0, "reported", True, kind="finding").status == "reported"
+    with pytest.raises(TypeError):
+        Claim("c", 1.0, 1.0, "<= 1", True)  # no kind: every row must say which it is
+    with pytest.raises(ValueError, match="kind"):
+        Claim("c", 1.0, 1.0, "<= 1", True, kind="claim")
+
+
+def test_report_writes_units_and_kinds(tmp_path):
+    from inputshaping.reproduce import _claims
+    from inputshaping.reproduce._claims import Claim
+
+    rows = [Claim("attenuation", "Fig. 3", [0.04247, 0.02834], ">= 20 dB", False,
+                  kind="paper", unit="dB"),
+            Claim("threshold", "almost none", 0.7715, "<= 0.5 deg", False, kind="target",
+                  unit="deg"),
+            Claim("pair", (3.4, 0.025), (3.403, 0.02553), "+-0.05 Hz", True, kind="paper",
+                  unit=("Hz", ""))]
+    _claims.write(tmp_path, "t", rows, ["## more"])
+    report = (tmp_path / "report.md").read_text()
+    assert ("| claim of the paper | attenuation | Fig. 3 | 0.04247 dB, 0.02834 dB | >= 20 dB | "
+            "**NOT confirmed** |") in report
+    assert "| our target | threshold | almost none | 0.7715 deg | <= 0.5 deg | **MISSED** |" \
+        in report
+    assert "| 3.4 Hz, 0.025 | 3.403 Hz, 0.02553 |" in report
+    assert "Status: 2 NOT confirmed" not in report  # counted per status, in order of rows
+    assert "Status: 1 NOT confirmed, 1 MISSED, 1 confirmed." in report
+    saved = json.loads((tmp_path / "claims.json").read_text())
+    assert [c["status"] for c in saved] == ["NOT confirmed", "MISSED", "confirmed"]
+    assert saved[0]["unit"] == "dB"
+    assert saved[0]["ours"] == [0.04247, 0.02834]  # values stay plain numbers in JSON
+
+
+def test_surfaces_have_a_colorbar_and_the_vtol_contour():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    surf = ish.sensitivity_surface(ish.cv(4.0, 0.03, 3, 0.05), np.linspace(0, 8, 81),
+                                   np.linspace(0, 0.06, 21))
+    for kind in ("surface", "heatmap"):
+        fig = plt.figure()
+        ax = fig.add_subplot(projection="3d" if kind == "surface" else None)
+        surf.plot(ax=ax, kind=kind, vtol=0.05)
+        assert len(fig.axes) == 2  # the colorbar's axes
+        assert fig.axes[1].get_ylabel() == "V [%]"
+        levels = [c.levels for c in ax.collections if hasattr(c, "levels")]
+        assert levels
+        assert all(list(lv) == [5.0] for lv in levels)
+        assert "V = Vtol = 5 %" in ax.get_legend_handles_labels()[1][0]
+        plt.close(fig)

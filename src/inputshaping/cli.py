@@ -231,9 +231,10 @@ def _cmd_sensitivity(args: argparse.Namespace) -> int:
             result = sens.diagonal_curve(shaper, fn, zn, np.linspace(0, 2, 801))
         else:
             result = sens.sensitivity_curve(shaper, np.linspace(0, 2 * fn, 801), zn)
-        plot.save_figure(lambda ax: result.plot(ax=ax, **({} if kind == "surface"
-                                                          else {"vtol": vtol})),
-                         args.out, projection="3d" if kind == "surface" else None)
+        plot.save_figure(lambda ax: plot.sensitivity_report(result, shaper, metrics, ax,
+                                                            vtol=vtol),
+                         args.out, projection="3d" if kind == "surface" else None,
+                         legend=True, figsize=(7.6, 4.6))
     if args.json:
         print(json.dumps(schema.jsonable(metrics), indent=2))
     else:

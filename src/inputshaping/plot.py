@@ -1,6 +1,9 @@
 """Matplotlib figures; imported only when something is drawn.
 
-Every function takes ``ax=`` (a new figure when None) and returns what it drew.
+Every function takes ``ax=`` (a new figure when None) and returns what it drew. One rule for
+every figure: each line, shaded band, dashed tolerance and marker drawn has a legend entry (a
+reference line once per axes, however many curves share it), and :func:`save_figure` puts the
+legend beside the axes, where it hides no data.
 """
 
 from __future__ import annotations
@@ -15,8 +18,15 @@ from inputshaping import _validation as check
 from inputshaping._files import output_path, write_with
 from inputshaping.protocol import ImpulseLike
 
-__all__ = ["axes", "crane_response", "frequency_response", "impulses", "robust_design",
-           "save_figure", "sensitivity_curve", "sensitivity_surface", "shaped_move", "step_costs"]
+__all__ = ["axes", "crane_response", "describe", "frequency_response", "impulses",
+           "robust_design", "save_figure", "sensitivity_curve", "sensitivity_report",
+           "sensitivity_surface", "shaped_move", "step_costs"]
+
+_VTOL_STYLE = {"color": "0.4", "lw": 0.8, "ls": "--"}
+_ZV_NAMES = {"ZV": "zero vibration", "ZVD": "zero vibration and derivative",
+             "ZVDD": "zero vibration, derivative and second derivative"}
+_IIR_FAMILIES = {"cheby2": "Chebyshev II", "cheby1": "Chebyshev I", "butter": "Butterworth",
+                 "ellip": "elliptic", "notch": "notch"}
 
 
 def _pyplot() -> Any:
@@ -38,6 +48,60 @@ def axes(ax: Any, projection: str | None = None) -> Any:
     return fig.add_subplot(projection=projection)
 
 
+def describe(shaper: Any) -> str:
+    """The shaper's full name for a title: its kind spelled out, with its design point.
+
+    Parameters
+    ----------
+    shaper : Shaper, DigitalShaper or SosShaper
+        Any shaper; its ``design`` mapping supplies the details it has.
+
+    Returns
+    -------
+    str
+        E.g. ``"ZVD (zero vibration and derivative) at 4 Hz, damping 0.03"``.
+
+    Examples
+    --------
+    >>> import inputshaping as ish
+    >>> from inputshaping.plot import describe
+    >>> describe(ish.ei(4.0, 0.03, 0.05, 2))
+    'EI2 (2-hump extra-insensitive, Vtol 5 %) at 4 Hz, damping 0.03'
+    """
+    d = dict(getattr(shaper, "design", {}) or {})
+    name = str(getattr(shaper, "name", "") or d.get("type", "shaper"))
+    kind = d.get("type")
+    if kind in _ZV_NAMES:
+        what = _ZV_NAMES[kind]
+    elif kind in ("EI", "CV"):
+        family = "extra-insensitive" if kind == "EI" else "robust convolution"
+        what = f"{d.get('humps', 1)}-hump {family}, Vtol {100 * d.get('vtol', 0.05):g} %"
+    elif kind == "robust":
+        what = "the shortest shaper for the box"
+    elif d.get("family") in _IIR_FAMILIES:
+        what = f"{_IIR_FAMILIES[d['family']]} band-stop"
+        if "order" in d:
+            what += f", order {d['order']}"
+        if "attenuation_db" in d:
+            what += f", {d['attenuation_db']:g} dB"
+        return f"{name} ({what}), fs = {shaper.fs:g} Hz"
+    else:
+        return name
+    return f"{name} ({what}) at {d['frequency']:.4g} Hz, damping {d.get('damping', 0.0):g}"
+
+
+def _once(ax: Any, label: str) -> str:
+    """`label`, or matplotlib's "no legend" label if the axes already shows it."""
+    shown = {a.get_label() for a in [*ax.get_lines(), *ax.collections, *ax.patches]}
+    return "_nolegend_" if label in shown else label
+
+
+def _vtol_line(ax: Any, vtol: float) -> None:
+    label = f"Vtol = {100 * vtol:g} %"
+    if _once(ax, label) == label:  # several curves share one tolerance line
+        ax.axhline(100 * vtol, **_VTOL_STYLE, label=label)
+
+
 def sensitivity_curve(curve: Any, ax: Any = None, *, vtol: float | None = None,
                       **kwargs: Any) -> Any:
     """Plot V in % against frequency (or the scale factor along the diagonal).
@@ -49,7 +113,7 @@ def sensitivity_curve(curve: Any, ax: Any = None, *, vtol: float | None = None,
     ax : matplotlib.axes.Axes, optional
         Where to draw.
     vtol : float, optional
-        Draws the tolerance line.
+        Draws the tolerance line (with a legend entry, once per axes).
     **kwargs
         Passed to ``ax.plot``.
 
@@ -67,15 +131,15 @@ def sensitivity_curve(curve: Any, ax: Any = None, *, vtol: float | None = None,
     kwargs.setdefault("label", curve.label or None)
     (line,) = ax.plot(x, 100 * curve.vibration, **kwargs)
     if vtol is not None:
-        ax.axhline(100 * vtol, color="0.4", lw=0.8, ls="--")
+        _vtol_line(ax, vtol)
     ax.set_ylabel("residual vibration [%]")
     ax.grid(True, alpha=0.3)
     return line
 
 
 def sensitivity_surface(surface: Any, ax: Any = None, *, kind: str = "surface",
-                        **kwargs: Any) -> Any:
-    """Plot V in % over frequency x damping, as a 3-D surface or a heat map.
+                        vtol: float | None = None, **kwargs: Any) -> Any:
+    """Plot V in % over frequency x damping, as a 3-D surface or a heat map, with a colorbar.
 
     Parameters
     ----------
@@ -85,6 +149,9 @@ def sensitivity_surface(surface: Any, ax: Any = None, *, kind: str = "surface",
         Where to draw (a 3-D axes for ``kind="surface"``).
     kind : {"surface", "heatmap"}
         The picture.
+    vtol : float, optional
+        Draws the contour V = vtol, the edge of the robust valley (on a 3-D surface at its
+        height and projected onto the floor), with a legend entry.
     **kwargs
         Passed to ``plot_surface`` or ``pcolormesh``.
 
@@ -92,25 +159,94 @@ def sensitivity_surface(surface: Any, ax: Any = None, *, kind: str = "surface",
     -------
     The artist drawn.
     """
+    kind = check.choice("kind", kind, ("surface", "heatmap"))
     ax = axes(ax, "3d" if kind == "surface" else None)
     f, z = np.meshgrid(surface.frequencies, surface.dampings, indexing="ij")
     v = 100 * surface.vibration
+    kwargs.setdefault("cmap", "viridis")
     if kind == "surface":
-        kwargs.setdefault("cmap", "viridis")
+        kwargs.setdefault("alpha", 0.85)  # the contour at vtol shows through the surface
         artist = ax.plot_surface(f, z, v, rstride=max(1, f.shape[0] // 60),
                                  cstride=max(1, f.shape[1] // 60), linewidth=0, **kwargs)
         ax.set_zlabel("V [%]")
-    elif kind == "heatmap":
-        kwargs.setdefault("cmap", "viridis")
+        ax.figure.colorbar(artist, ax=ax, label="V [%]", shrink=0.6, pad=0.12)
+    else:
         artist = ax.pcolormesh(f, z, v, shading="auto", **kwargs)
         ax.figure.colorbar(artist, ax=ax, label="V [%]")
-    else:
-        raise ValueError(f"kind must be 'surface' or 'heatmap', got {kind!r}")
+    if vtol is not None and v.min() <= 100 * vtol <= v.max():
+        level = [100 * vtol]
+        label = f"V = Vtol = {100 * vtol:g} %"
+        if kind == "surface":
+            ax.contour(f, z, v, levels=level, colors="tab:red", linewidths=1.5)
+            ax.contour(f, z, v, levels=level, colors="tab:red", linewidths=0.8,
+                       linestyles="--", zdir="z", offset=0.0)
+            ax.set_zlim(0.0, None)
+            label += " (solid; dashed: on the floor)"
+        else:
+            ax.contour(f, z, v, levels=level, colors="tab:red", linewidths=1.2)
+        # a contour set has no legend entry of its own: a proxy line stands for it
+        ax.plot([], [], color="tab:red", lw=1.2, label=label)
     ax.set_xlabel("frequency [Hz]")
     ax.set_ylabel("damping ratio")
     if surface.label:
         ax.set_title(surface.label)
     return artist
+
+
+def sensitivity_report(result: Any, shaper: Any, metrics: Mapping[str, Any], ax: Any = None,
+                       *, vtol: float) -> Any:
+    """A sensitivity curve or surface titled with the shaper, its metrics written on it.
+
+    What ``inputshaping sensitivity -o file.png`` draws: the curve (or surface) with the
+    tolerance, a title naming the shaper in full, a legend, and a box with the duration, the
+    robust bands and the robust area.
+
+    Parameters
+    ----------
+    result : SensitivityCurve or SensitivitySurface
+        The curve along frequency or the diagonal, or the surface.
+    shaper : Shaper, DigitalShaper or SosShaper
+        The shaper it belongs to (named in the title).
+    metrics : mapping
+        ``duration`` (s or None), ``band_frequency`` and ``band_diagonal`` (mappings with
+        ``low``, ``high``, ``relative_width``), ``robust_area`` (fraction), ``frequency`` (Hz),
+        ``damping``: the CLI's metrics.
+    ax : matplotlib.axes.Axes, optional
+        Where to draw (a 3-D axes for a surface).
+    vtol : float
+        The tolerance drawn and that the metrics refer to.
+
+    Returns
+    -------
+    The line or surface drawn.
+    """
+    surface = np.ndim(result.vibration) == 2
+    ax = axes(ax, "3d" if surface else None)
+    drawn = (sensitivity_surface(result, ax, vtol=vtol) if surface
+             else sensitivity_curve(result, ax, vtol=vtol, label=result.label or shaper.name))
+    if not surface:
+        ax.axvline(metrics["frequency"] if result.along != "diagonal" else 1.0,
+                   color="0.6", lw=0.8, ls=":", label="nominal mode")
+    ax.set_title(describe(shaper), fontsize=10)
+
+    def band(b: Mapping[str, Any]) -> str:
+        if not np.isfinite(b["low"]):
+            return "none"
+        return f"{b['low']:.4g}-{b['high']:.4g} Hz ({100 * b['relative_width']:.3g} % of f_n)"
+
+    duration = metrics.get("duration")
+    lines = [f"mode {metrics['frequency']:.4g} Hz, damping {metrics['damping']:g}",
+             f"duration {duration:.4g} s" if duration is not None else "IIR filter",
+             f"V <= {100 * vtol:g} % along f: {band(metrics['band_frequency'])}",
+             f"along the diagonal: {band(metrics['band_diagonal'])}",
+             f"robust area {100 * metrics['robust_area']:.3g} % of [0, 2 f_n] x [0, 2 z_n]"]
+    text = "\n".join(lines)
+    box = {"boxstyle": "round", "fc": "w", "ec": "0.7", "alpha": 0.9}
+    if surface:
+        ax.text2D(0.0, -0.1, text, transform=ax.transAxes, fontsize=7, va="top", bbox=box)
+    else:
+        ax.text(1.02, 0.0, text, transform=ax.transAxes, fontsize=7, va="bottom", bbox=box)
+    return drawn
 
 
 def impulses(shaper: ImpulseLike, ax: Any = None, **kwargs: Any) -> Any:
@@ -149,29 +285,42 @@ def crane_response(response: Any, ax: Any = None, *, kind: str = "swing",
     label = kwargs.pop("label", "")
     prefix = f"{label} " if label else ""
     if kind == "swing":
-        lines = [*ax.plot(r.time, np.degrees(r.angles[0]), label=f"{prefix}θx", **kwargs),
-                 *ax.plot(r.time, np.degrees(r.angles[1]), label=f"{prefix}θy", **kwargs)]
+        lines = _xy_pair(ax, r.time, np.degrees(r.angles), prefix, "θ{}", kwargs=kwargs)
         ax.set_ylabel("swing angle [deg]")
     elif kind == "position":
-        p = r.payload
-        lines = []
-        for k, axis in enumerate("xy"):
-            lines += ax.plot(r.time, r.trolley[k], label=f"{prefix}trolley {axis}", **kwargs)
-            lines += ax.plot(r.time, p[k], ls="--", label=f"{prefix}payload {axis}", **kwargs)
+        lines = [*_xy_pair(ax, r.time, r.trolley, prefix, "trolley {}", kwargs=kwargs),
+                 *_xy_pair(ax, r.time, r.payload[:2], prefix, "payload {}",
+                           kwargs={**kwargs, "ls": ":"})]
         ax.set_ylabel("position [m]")
     else:
         p = r.payload
         lines = ax.plot(p[0], p[1], label=f"{prefix}payload" if label else "payload", **kwargs)
-        ax.plot(*r.target, "k+", ms=12)
+        ax.plot(*r.target, "k+", ms=12, label=_once(ax, "target"))
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
         ax.set_aspect("equal", adjustable="datalim")
         ax.grid(True, alpha=0.3)
         return lines
-    ax.axvline(r.command_end, color="0.5", lw=0.8, ls=":")
+    ax.axvline(r.command_end, color=lines[0].get_color(), lw=0.8, ls=":",
+               label=f"{prefix}command end")
     ax.set_xlabel("time [s]")
     ax.grid(True, alpha=0.3)
     return lines
+
+
+def _xy_pair(ax: Any, t: Any, xy: Any, prefix: str, what: str, *,
+             kwargs: dict[str, Any]) -> list[Any]:
+    """Draw an x and a y series; one line named for both when they coincide.
+
+    A y line drawn exactly over its x line would hide it silently, so coinciding series
+    (within 0.1 % of their peak) are drawn once, labelled "x = y (coincide)".
+    """
+    if np.max(np.abs(xy[0] - xy[1])) <= 1e-3 * max(float(np.max(np.abs(xy))), 1e-12):
+        return ax.plot(t, xy[0], label=f"{prefix}{what.format('x')} = {what.format('y')} "
+                       "(coincide)", **kwargs)
+    y_style = {**kwargs, "ls": "--" if kwargs.get("ls", "-") != "--" else "-."}
+    return [*ax.plot(t, xy[0], label=prefix + what.format("x"), **kwargs),
+            *ax.plot(t, xy[1], label=prefix + what.format("y"), **y_style)]
 
 
 def shaped_move(move: Any, ax: Any = None, **kwargs: Any) -> Any:
@@ -225,7 +374,8 @@ def step_costs(costs: Any, ax: Any = None, **kwargs: Any) -> Any:
     kwargs.setdefault("label", costs.label or None)
     (line,) = ax.step(t, v, where="post", **kwargs)
     for s in (-1, 1):
-        ax.axhline(costs.final * (1 + s * 0.01), color="0.5", lw=0.6, ls="--")
+        ax.axhline(costs.final * (1 + s * 0.01), color="0.5", lw=0.6, ls="--",
+                   label=_once(ax, "±1 % of the final value"))
     ax.set_xlabel("time [s]")
     ax.set_ylabel("shaped unit step")
     ax.grid(True, alpha=0.3)
@@ -235,7 +385,7 @@ def step_costs(costs: Any, ax: Any = None, **kwargs: Any) -> Any:
 def frequency_response(response: Any, ax: Any = None, *,
                        band: tuple[float, float] | None = None,
                        marks: Mapping[str, float] | None = None, floor_db: float = -80.0,
-                       **kwargs: Any) -> Any:
+                       marks_label: str = "marked frequencies", **kwargs: Any) -> Any:
     """Draw a filter's magnitude in dB against frequency in Hz; returns the line.
 
     Parameters
@@ -247,9 +397,13 @@ def frequency_response(response: Any, ax: Any = None, *,
     band : (float, float), optional
         A stop band to shade (Hz).
     marks : mapping of str to float, optional
-        Labelled vertical lines (e.g. pendulum frequencies).
+        Labelled vertical lines (e.g. pendulum frequencies); the labels are written at
+        staggered heights so that close lines stay legible, and the lines share one legend
+        entry, ``marks_label``.
     floor_db : float, optional
         The lowest dB drawn (exact zeros are -inf).
+    marks_label : str, optional
+        The legend entry of the `marks`.
     **kwargs
         Passed to ``ax.plot``.
 
@@ -261,11 +415,17 @@ def frequency_response(response: Any, ax: Any = None, *,
     kwargs.setdefault("label", response.label or None)
     (line,) = ax.plot(response.frequencies, np.maximum(response.db, floor_db), **kwargs)
     if band is not None:
-        ax.axvspan(*band, color="0.85", alpha=0.5, lw=0)
-    for text, f in (marks or {}).items():
-        ax.axvline(f, color="tab:red", lw=0.8, ls=":")
-        ax.annotate(text, (f, 0.97), xycoords=("data", "axes fraction"), rotation=90,
-                    fontsize=7, va="top", ha="right", color="tab:red")
+        ax.axvspan(*band, color="0.85", alpha=0.5, lw=0,
+                   label=_once(ax, f"stop band {band[0]:g}-{band[1]:g} Hz"))
+    ordered = sorted((marks or {}).items(), key=lambda m: m[1])
+    for k, (text, f) in enumerate(ordered):
+        ax.axvline(f, color="tab:red", lw=0.8, ls=":", label=marks_label if k == 0 else None)
+        # labels fanned out 30 pt apart above the lines, each tied to its line by a leader:
+        # lines closer than a label's width stay legible on any scale
+        ax.annotate(text, (f, 0.88), xycoords=("data", "axes fraction"),
+                    xytext=(30 * (k - (len(ordered) - 1) / 2), 10), textcoords="offset points",
+                    fontsize=7, va="bottom", ha="center", color="tab:red",
+                    arrowprops={"arrowstyle": "-", "color": "tab:red", "lw": 0.6})
     ax.set_xlabel("frequency [Hz]")
     ax.set_ylabel("|H| [dB]")
     ax.grid(True, alpha=0.3, which="both")
@@ -295,29 +455,61 @@ def robust_design(design: Any, ax: Any = None, **kwargs: Any) -> Any:
     surf = surface_of(design.shaper, np.linspace(0, 1.3 * f_hi, 261),
                       np.linspace(0, min(0.99, 1.3 * z_hi + 0.01), 61))
     kwargs.setdefault("vmax", 100 * min(1.0, 4 * design.vtol))
+    kwargs.setdefault("vtol", design.vtol)
     mesh = sensitivity_surface(surf, ax=ax, kind="heatmap", **kwargs)
     drawn = mesh.axes
     for b in design.boxes:
         (f0, f1), (z0, z1) = b.frequency_range, b.damping_range
-        drawn.plot([f0, f1, f1, f0, f0], [z0, z0, z1, z1, z0], color="w", lw=1.2)
+        drawn.plot([f0, f1, f1, f0, f0], [z0, z0, z1, z1, z0], color="tab:orange", lw=1.5,
+                   label=_once(drawn, "uncertainty box"))
     drawn.set_title(f"{design.shaper.name}: V <= {100 * design.vtol:g} % "
                     f"{'met' if design.meets else 'NOT met'}, {design.duration:.4g} s")
     return mesh
 
 
+def _outside_legend(ax: Any, *, colorbar: bool) -> None:
+    """The legend of `ax` where it hides no data: right of it, or below when a colorbar is there.
+
+    A 3-D axes leaves its upper-left corner empty (the view is inside the box), so its legend
+    goes there.
+    """
+    n = len(ax.get_legend_handles_labels()[1])
+    if n == 0:
+        return
+    if hasattr(ax, "get_zlim"):
+        ax.legend(loc="upper left", fontsize=8, framealpha=0.9)
+    elif colorbar:
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=min(n, 3), fontsize=8)
+    else:
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, borderaxespad=0.0)
+
+
 def save_figure(draw: Callable[[Any], Any], path: str | os.PathLike[str], *,
                 projection: str | None = None, figsize: tuple[float, float] = (6.4, 4.2),
-                legend: bool = False) -> None:
-    """Create a figure, call ``draw(ax)``, and save it atomically to `path`."""
+                legend: bool = False, nrows: int = 1) -> None:
+    """Create a figure, call ``draw(ax)``, and save it atomically to `path`.
+
+    With ``legend=True`` every axes with labelled artists gets its legend beside it, outside
+    the data (the figure grows to hold it), so no legend hides a curve. ``nrows > 1`` stacks
+    that many axes sharing x and passes ``draw`` the list.
+    """
     output_path(path)
     plt = _pyplot()
     fig = plt.figure(figsize=figsize)
     try:
-        ax = fig.add_subplot(projection=projection)
-        draw(ax)
+        if nrows > 1:
+            first = fig.add_subplot(nrows, 1, 1)
+            all_axes = [first, *(fig.add_subplot(nrows, 1, k + 1, sharex=first)
+                                 for k in range(1, nrows))]
+            draw(all_axes)
+        else:
+            all_axes = [fig.add_subplot(projection=projection)]
+            draw(all_axes[0])
         if legend:
-            ax.legend()
+            for ax in all_axes:
+                _outside_legend(ax, colorbar=len(fig.axes) > len(all_axes))
         fig.tight_layout()
-        write_with(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
+        write_with(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png",
+                                                 bbox_inches="tight"))
     finally:
         plt.close(fig)

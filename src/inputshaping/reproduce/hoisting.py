@@ -239,16 +239,17 @@ def _claims_of(rows: list[dict[str, Any]]) -> list[Claim]:
                 f"{name} ({family}) leaves less residual swing than every fixed {family} "
                 f"shaper at every hoist speed and direction: smallest margin [deg]",
                 "expected > 0", min(margins), "> 0 in all 6 runs", min(margins) > 0,
-                note="fails at " + ", ".join(fails) if fails else ""))
+                note="fails at " + ", ".join(fails) if fails else "", kind="target",
+                unit="deg"))
             delays = [by[(*s, robust_name)]["delay_s"] - by[(*s, name)]["delay_s"]
                       for s in scen]
             claims.append(Claim(
                 f"{name} ({family}) stops sooner than the robust {family} shaper: smallest "
                 f"time saved [s]", "expected > 0", min(delays), "> 0 in all 6 runs",
-                min(delays) > 0))
+                min(delays) > 0, kind="target", unit="s"))
     dist = max(abs(r["distance_m"] - DISTANCE) for r in rows)
     claims.append(Claim("every shaped move stops at the commanded distance: largest error [m]",
-                        "0", dist, "< 5 mm", dist < 5e-3))
+                        0.0, dist, "< 5 mm", dist < 5e-3, kind="target", unit="m"))
     return claims
 
 
@@ -318,7 +319,7 @@ def _figures(out: Path, rows: list[dict[str, Any]], designs: dict[str, Any], bat
             k = k_of[("up", max(SPEEDS), name)]
             ax.plot(batch.time, np.degrees(batch.states[k, 2]), label=name, lw=1)
         ax.set_xlabel("time [s]")
-        ax.set_ylabel("thx [deg]")
+        ax.set_ylabel("swing θx [deg] (the move is along X)")
         ax.set_title(f"hoisting up at {max(SPEEDS):g} m/s")
     plot.save_figure(swing, out / "swing_fastest_up.png", figsize=(8, 4.5), legend=True)
     plot.save_figure(lambda ax: plot_schedule(designs["table"], ax=ax),

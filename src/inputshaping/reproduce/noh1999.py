@@ -10,6 +10,11 @@ for the nominal 0.8 m rope, a sweep of residual swing over rope length, a move w
 The paper does not print the velocity and acceleration limits: the defaults here are 0.4 m/s
 and 0.5 m/s^2 (a lab crane; the unshaped move then swings about 10 degrees), options of
 :func:`run`. The move is 1.2 m along X and 1.2 m along Y at the same time.
+
+Residual swing in the claims is the free swing once the trolley has stopped (``free_swing_*``
+of :mod:`inputshaping.crane.metrics`: the largest swing over the last swing period of the
+20 s run); the swing after the command's "end" (speed below 0.1 % of its peak, when the
+filter's tail still moves the trolley) is in the tables beside it.
 """
 
 from __future__ import annotations
@@ -118,20 +123,24 @@ def run(out: Path, *, max_velocity: float = 0.4, max_acceleration: float = 0.5,
     hoisted = simulate_crane_batch(nominal, [velocities[n] for n in names],
                                    [velocities[n] for n in names], fs, rope=hoist,
                                    duration=DURATION, settle_tolerance=0.01)
-    hoist_res = {n: math.degrees(max(hoisted.metrics["residual_swing_x"][j],
-                                     hoisted.metrics["residual_swing_y"][j]))
-                 for j, n in enumerate(names)}
+    hoist_res = {n: math.degrees(_swing(hoisted.metrics, "free", j)) for j, n in enumerate(names)}
+    hoist_after_end = {n: math.degrees(_swing(hoisted.metrics, "residual", j))
+                       for j, n in enumerate(names)}
 
-    def draw_hoist(ax: Any) -> None:
-        for j, name in enumerate(names):
-            if name in ("unshaped", "Cheby2", "ZV", "CV"):
-                ax.plot(hoisted.time, np.degrees(hoisted.angles[j, 0]), label=name)
-        ax.set_xlabel("time [s]")
-        ax.set_ylabel("swing θx [deg]")
-        ax.grid(True, alpha=0.3)
-        ax.set_title(f"Hoisting {nominal.rope_length:g} -> {HOIST_TO:g} m during the move")
+    def draw_hoist(axes: list[Any]) -> None:
+        for k, axis in enumerate("xy"):
+            for j, name in enumerate(names):
+                # EI and CV swing almost as ZVD does: their own line styles keep them visible
+                axes[k].plot(hoisted.time, np.degrees(hoisted.angles[j, k]), color=f"C{j}",
+                             lw=1, ls=("-", "-", "-", "-", "--", ":")[j], label=name)
+            axes[k].set_ylabel(f"swing θ{axis} [deg]")
+            axes[k].grid(True, alpha=0.3)
+        axes[1].set_xlabel("time [s]")
+        axes[0].set_title(f"Hoisting {nominal.rope_length:g} -> {HOIST_TO:g} m during the move "
+                          "(X and Y moved together)")
 
-    plot.save_figure(draw_hoist, out / "hoist_swing.png", legend=True)
+    plot.save_figure(draw_hoist, out / "hoist_swing.png", legend=True, nrows=2,
+                     figsize=(7.2, 6.0))
 
     # residual swing over rope length (beyond the paper): a plot sweep and the paper's range
     sweep_lengths = np.geomspace(0.3, 2.0, 21)
@@ -141,8 +150,8 @@ def run(out: Path, *, max_velocity: float = 0.4, max_acceleration: float = 0.5,
     sweep = simulate_crane_batch(
         [nominal.with_rope_length(float(length)) for length in all_lengths for _ in names],
         sweep_vel, sweep_vel, fs, duration=DURATION)
-    res = np.maximum(sweep.metrics["residual_swing_x"],
-                     sweep.metrics["residual_swing_y"]).reshape(len(all_lengths), -1)
+    res = np.maximum(sweep.metrics["free_swing_x"],
+                     sweep.metrics["free_swing_y"]).reshape(len(all_lengths), -1)
     sweep_res, worst = res[:sweep_lengths.size], res[sweep_lengths.size:].max(axis=0)
 
     _figures(out, moves, batch, index=index, names=names, sweep_lengths=sweep_lengths,
@@ -154,10 +163,12 @@ def run(out: Path, *, max_velocity: float = 0.4, max_acceleration: float = 0.5,
 
     claims = _crane_claims(rows, designed["Cheby2"], nominal,
                            worst=dict(zip(names, worst, strict=True)), check_err=check_err,
-                           moves=moves, hoist_res=hoist_res)
+                           moves=moves, hoist_res=hoist_res, hoist_after_end=hoist_after_end)
     filter_claims = _filter_claims(out)
+    ends = {r["shaper"]: r["command_end"] for r in rows if r["rope_length"] == ROPE_LENGTHS[0]}
     distances = "\n".join(
-        f"| {n} | {m.shaped_distance:.9f} | {m.relative_error:.2e} | {m.added_time:.2f} |"
+        f"| {n} | {m.shaped_distance:.9f} | {m.relative_error:.2e} | {ends[n]:.2f} | "
+        f"{ends[n] - ends['unshaped']:.2f} | {m.velocity.size / fs:.2f} | {m.added_time:.2f} |"
         for n, m in moves.items() if m is not None)
     sections = [
         "## Setup", "",
@@ -172,13 +183,26 @@ def run(out: Path, *, max_velocity: float = 0.4, max_acceleration: float = 0.5,
         f"see the filter rows). ZV, ZVD, EI ({VTOL:g}) and one-hump CV ({VTOL:g}) designed for "
         f"{nominal.rope_length:g} m. Batch RK4 ({batch.substeps} step(s) per sample) checked "
         f"against solve_ivp: max angle difference {check_err:.2e} rad.", "",
-        "## Distance moved by each shaped command", "",
-        "| shaper | distance [m] | relative error | added time [s] |", "|---|---|---|---|",
+        "## Distance moved by each shaped command, and when it ends", "",
+        "Two ends of a command, both measured from t = 0. *Command end*: the last sample whose "
+        "speed exceeds 0.1 % of the command's peak (the instant the swing tables call the end "
+        f"of the move; the unshaped trapezoid ends at {ends['unshaped']:.2f} s). *Profile "
+        "length*: the shaped velocity profile as computed, up to the last sample above 1e-9 "
+        "of its peak (where `shape_velocity` drops the rest of an IIR tail, moving less than "
+        "1e-9 of the distance); *added time* is the profile's length less the trapezoid's. "
+        "An impulse shaper's profile ends exactly, so both agree with its duration; the "
+        "Chebyshev II filter's tail decays for many seconds after its speed is below 0.1 %: "
+        f"its command ends at {ends['Cheby2']:.2f} s while its profile is "
+        f"{moves['Cheby2'].added_time:.2f} s longer than the trapezoid.", "",
+        "| shaper | distance [m] | relative error | command end [s] | command end added [s] | "
+        "profile length [s] | added time [s] |", "|---|---|---|---|---|---|---|",
         distances, "",
         "## Swing per rope length (degrees; times in s)", "",
-        "Max swing: during the command; residual: largest after the command ended (speed "
-        "below 0.1 % of its peak). Finish: trolley within 1 cm of the target for good; settle: "
-        "payload within 1 cm of it for good.", "", table_md,
+        "Max swing: during the command; after end: largest after the command end (speed "
+        "below 0.1 % of its peak: an IIR tail still moves the trolley then); free: largest over "
+        "the last swing period of the 20 s run, the free swing once the trolley has stopped "
+        "(the residual swing of the claims). Finish: trolley within 1 cm of the target for "
+        "good; settle: payload within 1 cm of it for good.", "", table_md,
         "Filter figures and tables (eq. 14, Fig. 3): see `filter/`; their claims are the "
         "rows after ours above.", "",
     ]
@@ -206,8 +230,8 @@ def _table_markdown(rows: list[dict[str, Any]]) -> str:
     for length in ROPE_LENGTHS:
         f = math.sqrt(9.81 / length) / (2 * math.pi)
         lines += [f"### l = {length:g} m (f = {f:.4f} Hz)", "",
-                  "| shaper | max X | max Y | residual X | residual Y | command end | finish | "
-                  "settle |", "|---|---|---|---|---|---|---|---|"]
+                  "| shaper | max X | max Y | after end X | after end Y | free X | free Y | "
+                  "command end | finish | settle |", "|---|---|---|---|---|---|---|---|---|---|"]
         for r in rows:
             if r["rope_length"] != length:
                 continue
@@ -215,20 +239,29 @@ def _table_markdown(rows: list[dict[str, Any]]) -> str:
                 f"| {r['shaper']} | {math.degrees(r['max_swing_x']):.3f} | "
                 f"{math.degrees(r['max_swing_y']):.3f} | "
                 f"{math.degrees(r['residual_swing_x']):.3f} | "
-                f"{math.degrees(r['residual_swing_y']):.3f} | {r['command_end']:.2f} | "
+                f"{math.degrees(r['residual_swing_y']):.3f} | "
+                f"{math.degrees(r['free_swing_x']):.3f} | "
+                f"{math.degrees(r['free_swing_y']):.3f} | {r['command_end']:.2f} | "
                 f"{r['finish_time']:.2f} | {r['settle_time']:.2f} |")
         lines.append("")
     return "\n".join(lines) + "\n"
 
 
+def _swing(metrics: dict[str, Any], which: str, i: int) -> float:
+    """The larger of the X and Y swings (rad) of run `i`: "free" or "residual" (after end)."""
+    return float(max(metrics[f"{which}_swing_x"][i], metrics[f"{which}_swing_y"][i]))
+
+
 def _crane_claims(rows: list[dict[str, Any]], cheby: Any, nominal: Crane2D, *,
-                  worst: dict[str, float], check_err: float,
-                  moves: dict[str, Any], hoist_res: dict[str, float]) -> list[Claim]:
-    def residual(name: str) -> list[float]:
-        return [math.degrees(max(r["residual_swing_x"], r["residual_swing_y"]))
+                  worst: dict[str, float], check_err: float, moves: dict[str, Any],
+                  hoist_res: dict[str, float], hoist_after_end: dict[str, float]
+                  ) -> list[Claim]:
+    def residual(name: str, which: str = "free") -> list[float]:
+        return [math.degrees(max(r[f"{which}_swing_x"], r[f"{which}_swing_y"]))
                 for r in rows if r["shaper"] == name]
 
     unshaped, shaped = residual("unshaped"), residual("Cheby2")
+    after_end = residual("Cheby2", "residual")
     ratios = [s / u for s, u in zip(shaped, unshaped, strict=True)]
     ratio = max(ratios)
     h_pend = sens.residual_vibration(cheby, np.array([
@@ -243,45 +276,56 @@ def _crane_claims(rows: list[dict[str, Any]], cheby: Any, nominal: Crane2D, *,
     cheby_move = moves["Cheby2"]
     ends = {r["shaper"]: r["command_end"] for r in rows}
     cheby_end, zvd_end = ends["Cheby2"], ends["ZVD"]
+    free = "free swing once the trolley has stopped"
     return [
         Claim(f"Shaped with the Chebyshev II filter, little residual swing for every rope "
-              f"length ({lengths_txt} m): largest residual [deg]", "almost none (Figs. 5-8)",
-              max(shaped), f"<= {SMALL_DEG:g} deg", max(shaped) <= SMALL_DEG,
-              "per length: " + ", ".join(f"{s:.3f}" for s in shaped)),
+              f"length ({lengths_txt} m): largest {free}", "almost none (Figs. 5-8)",
+              max(shaped), f"<= {SMALL_DEG:g} deg (our reading of 'almost none')",
+              max(shaped) <= SMALL_DEG,
+              "per length: " + ", ".join(f"{s:.3f}" for s in shaped) + " deg; after the "
+              "command end instead: " + ", ".join(f"{s:.3f}" for s in after_end) + " deg",
+              kind="target", unit="deg"),
         Claim("... and at most 10 % (the 20 dB stop band) of the unshaped residual swing: "
-              "largest ratio", "-", ratio, "<= 0.1", ratio <= 0.1),
-        Claim("Unshaped, the swing is large for every rope length: smallest residual [deg]",
-              "large (Figs. 5-8)", min(unshaped), f">= {LARGE_DEG:g} deg",
-              min(unshaped) >= LARGE_DEG,
-              "per length: " + ", ".join(f"{u:.3f}" for u in unshaped)),
+              "largest ratio of the free swings", "-", ratio, "<= 0.1", ratio <= 0.1,
+              kind="target"),
+        Claim(f"Unshaped, the swing is large for every rope length: smallest {free}",
+              "large (Figs. 5-8)", min(unshaped), f">= {LARGE_DEG:g} deg (our reading of "
+              "'large')", min(unshaped) >= LARGE_DEG,
+              "per length: " + ", ".join(f"{u:.3f}" for u in unshaped) + " deg",
+              kind="target", unit="deg"),
         Claim("Asymmetric stop band: more margin above the nominal frequency (shorter rope, "
               "hoisting) than below: f_high / f_n vs f_n / f_low", "0.38-4.2 Hz around 0.557 Hz",
               [up, down], "first > second", up > down,
               f"stop band covers rope lengths {lengths[0]:.3f}-{lengths[1]:.2f} m; "
-              f"filter gain at the edges {v_edges[0]:.3f}, {v_edges[1]:.3f}"),
-        Claim(f"Robust to rope length: worst residual swing over {ROPE_LENGTHS[-1]:g}-"
-              f"{ROPE_LENGTHS[1]:g} m [deg], Cheby2 smaller than every impulse shaper "
+              f"filter gain at the edges {v_edges[0]:.3f}, {v_edges[1]:.3f}", kind="paper"),
+        Claim(f"Robust to rope length: worst {free} over {ROPE_LENGTHS[-1]:g}-"
+              f"{ROPE_LENGTHS[1]:g} m, Cheby2 smaller than every impulse shaper "
               f"designed for {nominal.rope_length:g} m", "robust (Figs. 6-8)", cheby_worst,
               "< each of the others", cheby_worst < min(others.values()),
-              ", ".join(f"{n} {w:.3f}" for n, w in others.items())),
-        Claim("Price of the wide stop band: time for the Cheby2 command to end vs ZVD [s]",
-              "-", [cheby_end, zvd_end], "reported", True,
-              "the filter's tail is long; the impulse shapers end after their duration"),
-        Claim("Residual swing ratio Cheby2 / unshaped in the nonlinear crane equals the "
+              ", ".join(f"{n} {w:.3f}" for n, w in others.items()) + " deg", kind="paper",
+              unit="deg"),
+        Claim("Price of the wide stop band: command end (speed below 0.1 % of its peak) of "
+              "Cheby2 vs ZVD", "-", [cheby_end, zvd_end], _claims.REPORTED, True,
+              "the filter's tail is long; the impulse shapers end after their duration",
+              kind="finding", unit="s"),
+        Claim("Free swing ratio Cheby2 / unshaped in the nonlinear crane equals the "
               "filter gain abs(H) at each pendulum frequency (linear theory)", "-",
               [round(r, 5) for r in ratios], "within 0.01 of abs(H)",
               bool(np.all(np.abs(np.array(ratios) - h_pend) <= 0.01)),
-              "abs(H) = " + ", ".join(f"{x:.5f}" for x in h_pend)),
+              "abs(H) = " + ", ".join(f"{x:.5f}" for x in h_pend), kind="finding"),
         Claim("The shaped command still moves the stated distance: Cheby2 relative error",
-              "-", cheby_move.relative_error, "<= 1e-6", cheby_move.distance_ok),
+              "-", cheby_move.relative_error, "<= 1e-6", cheby_move.distance_ok,
+              kind="target"),
         Claim(f"Hoisting {nominal.rope_length:g} -> {HOIST_TO:g} m during the move (beyond "
-              f"the paper): residual swing [deg], Cheby2 smaller than every impulse shaper",
+              f"the paper): {free}, Cheby2 smaller than every impulse shaper",
               "hoisting motivates the band", hoist_res["Cheby2"], "< each of the others",
               hoist_res["Cheby2"] < min(v for n, v in hoist_res.items()
                                         if n not in ("Cheby2", "unshaped")),
-              ", ".join(f"{n} {v:.3f}" for n, v in hoist_res.items() if n != "Cheby2")),
-        Claim("Batch RK4 integrator agrees with solve_ivp (max angle difference, rad)", "-",
-              check_err, "<= 1e-6", check_err <= 1e-6),
+              ", ".join(f"{n} {v:.3f}" for n, v in hoist_res.items() if n != "Cheby2")
+              + f" deg; after the command end: Cheby2 {hoist_after_end['Cheby2']:.3f} deg",
+              kind="finding", unit="deg"),
+        Claim("Batch RK4 integrator agrees with solve_ivp (max angle difference)", "-",
+              check_err, "<= 1e-6 rad", check_err <= 1e-6, kind="target", unit="rad"),
     ]
 
 
@@ -311,10 +355,11 @@ def _figures(out: Path, moves: dict[str, Any], batch: Any, *,
         for j, name in enumerate(names):
             ax.semilogy(sweep_lengths, np.degrees(sweep_res[:, j]) + 1e-6, marker="o", ms=3,
                         label=name)
-        ax.axhline(SMALL_DEG, color="0.4", lw=0.8, ls="--")
-        ax.axvline(0.8, color="0.6", lw=0.8, ls=":")
+        ax.axhline(SMALL_DEG, color="0.4", lw=0.8, ls="--",
+                   label=f"{SMALL_DEG:g} deg (our target)")
+        ax.axvline(0.8, color="0.6", lw=0.8, ls=":", label="design rope 0.8 m")
         ax.set_xlabel("rope length [m]")
-        ax.set_ylabel("residual swing [deg]")
+        ax.set_ylabel("free swing after the move [deg]")
         ax.grid(True, which="both", alpha=0.3)
         ax.set_title("Residual swing vs rope length (shapers designed for 0.8 m)")
 

@@ -29,7 +29,7 @@ from scipy import optimize
 from inputshaping import plot
 from inputshaping._files import write_text
 from inputshaping.iir import SosShaper, cheby2_bandstop, quantize
-from inputshaping.reproduce._claims import Claim
+from inputshaping.reproduce._claims import REPORTED, Claim
 from inputshaping.response import step_costs
 from inputshaping.schema import jsonable
 from inputshaping.sensitivity import residual_vibration
@@ -199,15 +199,17 @@ def _fig3(out: Path, exact: SosShaper, printed: SosShaper) -> None:
 
     def draw(ax: Any) -> None:
         exact.frequency_response(f).plot(ax=ax, band=BAND, marks=marks,
+                                         marks_label="pendulum frequency (rope length)",
                                          label=f"designed, fs = {exact.fs:g} Hz")
         printed.frequency_response(f).plot(ax=ax, ls="--", color="0.3",
                                            label="eq. (14) as printed (unstable: formal)")
-        ax.axhline(-ATTENUATION_DB, color="0.5", lw=0.6, ls=":")
+        ax.axhline(-ATTENUATION_DB, color="0.5", lw=0.6, ls=":",
+                   label=f"-{ATTENUATION_DB:g} dB")
         ax.set_xscale("log")
         ax.set_ylim(-80, 10)
         ax.set_title("Fig. 3: FRF of the Chebyshev II band-stop (stop band shaded)")
 
-    plot.save_figure(draw, out / "fig3_frf.png", legend=True, figsize=(7.2, 4.4))
+    plot.save_figure(draw, out / "fig3_frf.png", legend=True, figsize=(8.0, 4.4))
 
 
 def _fig_step(out: Path, exact: SosShaper, printed_step: NDArray[np.float64]) -> None:
@@ -231,7 +233,7 @@ def _fig_poles(out: Path, exact: SosShaper, printed: dict[str, Any]) -> None:
 
     def draw(ax: Any) -> None:
         t = np.linspace(0, 2 * math.pi, 400)
-        ax.plot(np.cos(t), np.sin(t), color="0.6", lw=0.8)
+        ax.plot(np.cos(t), np.sin(t), color="0.6", lw=0.8, label="|z| = 1")
         ax.plot(p.real, p.imag, "x", color="tab:blue", label="designed poles")
         ax.plot(z.real, z.imag, "o", mfc="none", color="tab:blue", label="designed zeros")
         ax.plot(printed["poles"].real, printed["poles"].imag, "x", color="tab:red",
@@ -246,20 +248,28 @@ def _fig_poles(out: Path, exact: SosShaper, printed: dict[str, Any]) -> None:
     plot.save_figure(draw, out / "poles_zeros.png", legend=True)
 
 
-def _fig_digits(out: Path, digits: dict[str, Any]) -> None:
+def _fig_digits(out: Path, digits: dict[str, Any], printed_radius: float) -> None:
     def draw(ax: Any) -> None:
         d = np.arange(1, 16)
-        for form, label in (("ba", "transfer function (as printed)"),
-                            ("sos", "second-order sections")):
-            ax.plot(d, np.array(digits[form]["radius"]) - 1, "o-", label=label)
-        ax.axhline(0.0, color="tab:red", lw=0.8)
+        curves = [np.array(digits[form]["radius"]) - 1 for form in ("ba", "sos")]
+        for y, label in zip(curves, ("our design's b, a (transfer function) rounded",
+                                     "our design's second-order sections rounded"),
+                            strict=True):
+            ax.plot(d, y, "o-", label=label)
+        # the printed coefficients are not our design rounded to 1 decimal (2 digits differ)
+        ax.plot([1], [printed_radius - 1], "s", color="tab:red", ms=7,
+                label="eq. (14) as printed (1 decimal)")
+        ax.axhline(0.0, color="tab:red", lw=0.8, label="|z| = 1: stability limit")
         ax.set_yscale("symlog", linthresh=1e-4)
+        low = min(float(np.min(c)) for c in curves)
+        high = max(printed_radius - 1, *(float(np.max(c)) for c in curves))
+        ax.set_ylim(3 * low, 3 * high)  # margins beyond the extreme points, never on the edge
         ax.set_xlabel("decimals kept")
         ax.set_ylabel("largest pole radius - 1  (> 0: unstable)")
         ax.grid(True, which="both", alpha=0.3)
         ax.set_title("Rounding the coefficients: the slowest pole against |z| = 1")
 
-    plot.save_figure(draw, out / "quantization.png", legend=True)
+    plot.save_figure(draw, out / "quantization.png", legend=True, figsize=(7.6, 4.2))
 
 
 def _fmt(values: Any) -> str:
@@ -288,7 +298,7 @@ def run(out: Path) -> list[Claim]:
     _fig3(out, exact, printed_filter)
     _fig_step(out, exact, printed["step"])
     _fig_poles(out, exact, printed)
-    _fig_digits(out, digits)
+    _fig_digits(out, digits, float(np.max(printed["pole_radii"])))
 
     intervals = cheby["cheby2, prewarp=True"]["intervals_hz"]
     intervals_nw = cheby["cheby2, prewarp=False"]["intervals_hz"]
@@ -302,21 +312,22 @@ def run(out: Path) -> list[Claim]:
               "1 decimal", f"b = [{_fmt(PRINTED_B)}], a = [{_fmt(PRINTED_A)}]",
               "all 9 coefficients match for fs in " + "; ".join(
                   f"{lo:.3f}-{hi:.3f} Hz" for lo, hi in intervals) + " (prewarped)",
-              "every coefficient rounds to the printed digit", bool(intervals), PAPER),
+              "every coefficient rounds to the printed digit", bool(intervals), PAPER,
+              kind="paper"),
         Claim("sampling period (not printed), from the coefficients", "-",
               f"T = {1e3 / fs_fit:.3f} ms (least-squares fit, prewarped); T = 10 ms gives "
               f"{len(off)} of 9 off by one in the last digit: " + "; ".join(off),
-              "consistent interval above", bool(intervals), PAPER),
+              "consistent interval above", bool(intervals), PAPER, kind="finding"),
         Claim("prewarping choice, from the coefficients", "-",
               "not identifiable: unprewarped designs match too, for fs in " + "; ".join(
                   f"{lo:.3f}-{hi:.3f} Hz" for lo, hi in intervals_nw),
-              "reported", True, PAPER),
+              REPORTED, True, PAPER, kind="finding"),
         Claim("eq. (13): k = 1 or 2/T", "either",
               f"same filter when prewarped (max sos difference "
               f"{float(np.max(np.abs(k_one.sos - exact.sos))):.1e}); without prewarping k = 1 "
               f"gives a T-independent filter with {found['k=1 without prewarp']['mismatches']} "
-              "of 9 coefficients off", "1e-12", bool(np.allclose(k_one.sos, exact.sos,
-                                                                    atol=1e-12)), PAPER),
+              "of 9 coefficients off", "sections within 1e-12",
+              bool(np.allclose(k_one.sos, exact.sos, atol=1e-12)), PAPER, kind="paper"),
         Claim("eq. (11) read literally (all poles, no zeros) gives eq. (14)", "eq. (11)",
               "matches for fs in " + ("; ".join(f"{lo:.3f}-{hi:.3f} Hz" for r in allpole
                                                 for lo, hi in r["intervals_hz"]) or "none"),
@@ -324,39 +335,45 @@ def run(out: Path) -> list[Claim]:
               any(r["intervals_hz"] for r in allpole),
               "a Chebyshev II also has zeros at +-j/cos((2k-1)pi/2N); rounding to one "
               "decimal hides the difference" if any(r["intervals_hz"] for r in allpole)
-              else "the zeros of the Chebyshev II are needed"),
+              else "the zeros of the Chebyshev II are needed", kind="finding"),
         Claim("eq. (14) as printed is a usable (stable) filter", "used in Figs. 4-8",
               f"UNSTABLE: real pole at z = {float(np.max(printed['pole_radii'])):.4f}; "
               f"unit step reaches {printed['step_after_1s']:.3g} after 1 s",
-              "all |poles| < 1", printed["stable"], PAPER),
+              "all |poles| < 1", printed["stable"], PAPER, kind="finding"),
         Claim("DC gain of eq. (14) as printed (a shaper must keep the distance: 1)", "-",
               printed["dc_gain"],
-              "1e-9", abs(printed["dc_gain"] - 1) < 1e-9,
+              "within 1e-9 of 1", abs(printed["dc_gain"] - 1) < 1e-9,
               f"by accident: sum b = {printed['sum_b']:.1f}, sum a = {printed['sum_a']:.1f}; "
-              f"the exact sums are {float(np.sum(exact.ba()[1])):.1e}"),
+              f"the exact sums are {float(np.sum(exact.ba()[1])):.1e}", kind="finding"),
         Claim("eq. (14) as printed attenuates the pendulum frequencies", "Fig. 3",
               [float(x) for x in printed["attenuation_db_at_pendulum"]],
               ">= 20 dB", bool(np.all(printed["attenuation_db_at_pendulum"] >= 20 - 1e-6)),
-              "formal |H| on the unit circle, dB at 0.4, 0.6, 0.8, 1.0 m"),
+              "attenuation -20 log10 |H| of the formal |H| on the unit circle, at the pendulum "
+              "frequencies of 0.4, 0.6, 0.8, 1.0 m", kind="paper", unit="dB"),
         Claim("designed filter: >= 20 dB over 0.38-4.2 Hz", "20 dB",
               -20 * math.log10(worst_band), ">= 20 dB - 1e-9",
-              worst_band <= 0.1 * (1 + 1e-9), f"fs = {NOMINAL_FS:g} Hz"),
+              worst_band <= 0.1 * (1 + 1e-9), f"fs = {NOMINAL_FS:g} Hz; smallest attenuation "
+              "in the band", kind="target", unit="dB"),
         Claim("pendulum frequencies for 0.4-1.0 m lie in the stop band", "Fig. 3",
               [round(f, 4) for f in freqs], "0.38 <= f <= 4.2 Hz",
-              all(BAND[0] <= f <= BAND[1] for f in freqs), f"g = {G} m/s^2"),
+              all(BAND[0] <= f <= BAND[1] for f in freqs), f"g = {G} m/s^2", kind="paper",
+              unit="Hz"),
         Claim("residual vibration at those frequencies (designed filter)", "little swing",
               [float(v) for v in v_pend], "<= 0.1 (20 dB)", bool(np.all(v_pend <= 0.1)),
-              "ratio definition, undamped pendulum"),
+              "ratio definition |H(p)| (a fraction of the unshaped swing), undamped pendulum, "
+              "0.4, 0.6, 0.8, 1.0 m", kind="target"),
         Claim("decimals needed for a stable filter: transfer function vs sections", "1 (ba)",
               [digits["ba"]["stable_from"], digits["sos"]["stable_from"]],
               "stable for every finer rounding", digits["ba"]["stable_from"] == 1,
               f"within 1 dB and 1e-3 DC from {digits['ba']['faithful_from']} (ba) / "
-              f"{digits['sos']['faithful_from']} (sos) decimals"),
+              f"{digits['sos']['faithful_from']} (sos) decimals", kind="finding",
+              unit="decimals"),
         Claim("shaped unit step of the designed filter", "not discussed",
               f"undershoot {100 * costs.undershoot:.1f} %, overshoot "
               f"{100 * costs.overshoot:.1f} %, within 1 % after {costs.settling_1pct:.2f} s, "
               f"0.1 % after {costs.settling_01pct:.2f} s, mean delay {costs.mean_delay:.2f} s",
-              "reported", True, "on a velocity command the shaped velocity briefly reverses"),
+              REPORTED, True, "on a velocity command the shaped velocity briefly reverses",
+              kind="finding"),
     ]
 
     def fmt(c: Any) -> str:

@@ -48,8 +48,7 @@ def run(out: Path) -> None:
         for sh in designed:
             c = (sens.sensitivity_curve(sh, f, DAMPING) if along == "frequency"
                  else sens.diagonal_curve(sh, FREQUENCY, DAMPING, s))
-            c.plot(ax=ax)
-        ax.axhline(100 * VTOL, color="0.4", lw=0.8, ls="--")
+            c.plot(ax=ax, vtol=VTOL)
         ax.set_ylim(0, 100)
         ax.set_title(f"sensitivity along {along}, f_n = {FREQUENCY:g} Hz, z_n = {DAMPING:g}")
 
@@ -60,8 +59,14 @@ def run(out: Path) -> None:
     for sh in designed:
         surf = sens.sensitivity_surface(sh, np.linspace(0, 2 * FREQUENCY, 161),
                                         np.linspace(0, 2 * DAMPING, 81))
-        plot.save_figure(lambda ax, surf=surf: surf.plot(ax=ax), out / f"surface_{sh.name}.png",
-                         projection="3d")
+
+        def draw(ax, surf=surf, sh=sh):
+            surf.plot(ax=ax, vtol=VTOL)
+            ax.set_title(plot.describe(sh), fontsize=9)
+            ax.set_zlim(0, 100)
+
+        plot.save_figure(draw, out / f"surface_{sh.name}.png", projection="3d", legend=True,
+                         figsize=(7.0, 4.8))
     rows = [metrics(sh) for sh in designed]
     write_text(out / "metrics.json", json.dumps(jsonable(rows), indent=2) + "\n")
     lines = ["| shaper | impulses | duration [s] | band along f | band along diagonal | "

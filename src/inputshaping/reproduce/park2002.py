@@ -52,11 +52,11 @@ def _save_surface(shaper: AnyShaper, path: Path, title: str) -> None:
     surf = _surface(shaper)
 
     def draw(ax: Any) -> None:
-        surf.plot(ax=ax)
-        ax.set_title(title)
+        surf.plot(ax=ax, vtol=VTOL)
+        ax.set_title(f"{title}\n{plot.describe(shaper)}", fontsize=9)
         ax.set_zlim(0, 100)
 
-    plot.save_figure(draw, path, projection="3d")
+    plot.save_figure(draw, path, projection="3d", legend=True, figsize=(7.0, 4.8))
 
 
 def _diagonal(shaper: AnyShaper) -> sens.SensitivityCurve:
@@ -148,8 +148,7 @@ def run(out: Path) -> None:
 
         def draw(ax: Any) -> None:
             for s in existing:
-                sens.sensitivity_curve(s, f, DAMPING).plot(ax=ax)
-            ax.axhline(100 * VTOL, color="0.4", lw=0.8, ls="--")
+                sens.sensitivity_curve(s, f, DAMPING).plot(ax=ax, vtol=VTOL)
             ax.set_ylim(0, 100)
             ax.set_title(f"Fig. 1: sensitivity at damping {DAMPING:g}, f_n = {FREQUENCY:g} Hz")
 
@@ -163,8 +162,7 @@ def run(out: Path) -> None:
         def draw(ax: Any) -> None:
             for s, label in ((lo, "H' (ZV at low point)"), (hi, "H'' (ZV at high point)"),
                              (c1, "H' H'' (1-hump CV)")):
-                _diagonal(s).plot(ax=ax, label=label)
-            ax.axhline(100 * VTOL, color="0.4", lw=0.8, ls="--")
+                _diagonal(s).plot(ax=ax, label=label, vtol=VTOL)
             ax.set_ylim(0, 100)
             ax.set_title("Fig. 4: the product of two ZV sensitivities (diagonal)")
 
@@ -203,17 +201,17 @@ def run(out: Path) -> None:
 
         def draw9(ax: Any) -> None:
             sens.sensitivity_curve(zv, f, DAMPING).plot(ax=ax)
-            for x, v in state["zv_minima"]:
-                ax.plot(x * FREQUENCY, 100 * v, "v", color="C3")
+            minima = np.array(state["zv_minima"])
+            ax.plot(minima[:, 0] * FREQUENCY, 100 * minima[:, 1], "v", color="C3",
+                    label="local minima")
             ax.set_title(f"Fig. 9: ZV ({FREQUENCY:g} Hz, {DAMPING:g}) and its local minima")
 
-        plot.save_figure(draw9, out / "fig09_zv_minima.png")
+        plot.save_figure(draw9, out / "fig09_zv_minima.png", legend=True)
 
         def draw10(ax: Any) -> None:
             for s in (state["cv"][3], state["ei"][3]):
-                _diagonal(s).plot(ax=ax)
-            ax.axhline(100 * VTOL, color="0.4", lw=0.8, ls="--")
-            ax.axvline(RISE, color="0.6", lw=0.8, ls=":")
+                _diagonal(s).plot(ax=ax, vtol=VTOL)
+            ax.axvline(RISE, color="0.6", lw=0.8, ls=":", label="+75 % (Fig. 12)")
             ax.set_ylim(0, 60)
             ax.set_title("Fig. 10: 3-hump CV vs 3-hump EI along the diagonal")
 
@@ -250,7 +248,8 @@ def run(out: Path) -> None:
         # the paper's scenario as a box: the mode anywhere from nominal to +75 % together
         state["box"] = robust_design((FREQUENCY, RISE * FREQUENCY), (DAMPING, RISE * DAMPING),
                                      VTOL)
-        plot.save_figure(lambda ax: state["box"].plot(ax=ax), out / "box_robust.png")
+        plot.save_figure(lambda ax: state["box"].plot(ax=ax), out / "box_robust.png",
+                         legend=True)
 
     steps = [("designs", design), ("Figs. 1-2", figs_1_2), ("Fig. 4", fig_4),
              ("Figs. 5-6", figs_5_6), ("Fig. 7", fig_7), ("Figs. 8-10", figs_8_9_10),
@@ -278,60 +277,64 @@ def _claims_table(state: dict[str, Any]) -> list[Claim]:
             f"1-hump CV (5 % hump): {side} ZV design point (Hz, damping)", (f_p, z_p), ours,
             "paper rounds: +-0.05 Hz, +-0.0025",
             abs(ours[0] - f_p) <= 0.05 and abs(ours[1] - z_p) <= 0.0025,
-            f"k = {c1.design['k'][0]:.5f}"))
+            f"k = {c1.design['k'][0]:.5f}", kind="paper", unit=("Hz", "")))
     paper_pair = impulse.zv(3.4, 0.025) @ impulse.zv(4.6, 0.035)
     s = np.linspace(0.85, 1.15, 30001)
     hump = float(sens.residual_vibration(paper_pair, s * FREQUENCY, s * DAMPING).max())
     claims.append(Claim(
         "the paper's rounded ZV pair (3.4 Hz/0.025, 4.6 Hz/0.035) has a 5 % hump (diagonal)",
         0.05, round(hump, 5), "+-0.005", abs(hump - 0.05) <= 0.005,
-        f"our solved design has {c1.design['hump_heights'][0]:.6f}"))
+        f"V as a fraction; our solved design has {c1.design['hump_heights'][0]:.6f}",
+        kind="paper"))
     sim = state["sim"]
     for name, paper in (("CV3", 0.05), ("EI3", 0.05)):
         r = sim["nominal"][name]
         claims.append(Claim(
             f"{name} leaves 5 % residual at the nominal system (simulated, eq. 1)", paper,
             round(r["simulated_eq1"], 5), "+-0.005", abs(r["simulated_eq1"] - paper) <= 0.005,
-            f"residual_vibration {r['residual_vibration_eq1']:.5f}"))
+            f"V as a fraction; residual_vibration {r['residual_vibration_eq1']:.5f}",
+            kind="paper"))
     for name, paper, tol in (("EI3", 0.34, 0.02), ("CV3", 0.05, 0.005)):
         r = sim["plus75"][name]
         claims.append(Claim(
             f"{name} residual when frequency and damping rise 75 % (7 Hz, 0.0525; simulated, "
             "eq. 1)", paper, round(r["simulated_eq1"], 5), f"+-{tol:g}",
             abs(r["simulated_eq1"] - paper) <= tol,
-            f"residual_vibration {r['residual_vibration_eq1']:.5f}; same-instant ratio "
-            f"{r['simulated_ratio']:.4f}"))
+            f"V as a fraction; residual_vibration {r['residual_vibration_eq1']:.5f}; "
+            f"same-instant ratio {r['simulated_ratio']:.4f}", kind="paper"))
     heights = c3.design["hump_heights"]
     claims.append(Claim(
         "3-hump CV: the high-frequency outer hump is smaller than the low-frequency one",
         "smaller", f"{heights[2]:.5f} vs {heights[0]:.5f}", "high < low",
-        heights[2] < heights[0]))
+        heights[2] < heights[0], "hump heights V as fractions", kind="paper"))
     band = sens.robust_band(c3, FREQUENCY, DAMPING, VTOL, along="diagonal")
     low_width, high_width = 1 - band.low_scale, band.high_scale - 1
     claims.append(Claim(
         "3-hump CV: the stop band (V <= 5 %, diagonal) is wider on the high-frequency side",
         "wider", f"{high_width:.4f} vs {low_width:.4f} of f_n", "high > low",
-        high_width > low_width))
+        high_width > low_width, kind="paper"))
     minima = [x for x, _ in state["zv_minima"]]
     odd = [m for m in minima if m > 1.5][:2]
     claims.append(Claim(
         "ZV sensitivity has local minima at odd multiples (3, 5) of its design frequency",
         (3.0, 5.0), tuple(round(m, 4) for m in odd), "+-2 %",
         len(odd) == 2 and abs(odd[0] / 3 - 1) <= 0.02 and abs(odd[1] / 5 - 1) <= 0.02,
-        "along frequency at the design damping; minima, not zeros, when damped"))
+        "along frequency at the design damping; minima, not zeros, when damped",
+        kind="paper", unit="x f_n"))
     rows = {r["shaper"]: r for r in state["rows"]}
     claims.append(Claim(
         "3-hump EI has a narrower stop band than 3-hump CV along the diagonal (Fig. 10)",
         "narrower", f"{rows['EI3']['band_diagonal']:.4f} vs {rows['CV3']['band_diagonal']:.4f}",
-        "EI < CV", rows["EI3"]["band_diagonal"] < rows["CV3"]["band_diagonal"]))
+        "EI < CV", rows["EI3"]["band_diagonal"] < rows["CV3"]["band_diagonal"],
+        "band widths as fractions of f_n", kind="paper"))
     zvd, ei1 = state["zvd"], state["ei"][1]
     band_zvd = sens.robust_band(zvd, FREQUENCY, DAMPING, VTOL).relative_width
     band_ei = sens.robust_band(ei1, FREQUENCY, DAMPING, VTOL).relative_width
     claims.append(Claim(
         "ZVD and 1-hump EI have the same length; EI's stop band (along frequency) is wider",
         "same, wider", f"{zvd.duration:.5f} vs {ei1.duration:.5f} s; {band_ei:.4f} vs "
-        f"{band_zvd:.4f}", "durations within 1 %, EI band wider",
-        abs(zvd.duration / ei1.duration - 1) <= 0.01 and band_ei > band_zvd))
+        f"{band_zvd:.4f} of f_n", "durations within 1 %, EI band wider",
+        abs(zvd.duration / ei1.duration - 1) <= 0.01 and band_ei > band_zvd, kind="paper"))
     for tag in ("nominal", "plus75"):
         for name in ("CV3", "EI3"):
             r = sim[tag][name]
@@ -339,7 +342,8 @@ def _claims_table(state: dict[str, Any]) -> list[Claim]:
             claims.append(Claim(
                 f"simulation agrees with residual_vibration ({name}, {tag})", "(consistency)",
                 f"{r['simulated_eq1']:.6f} vs {r['residual_vibration_eq1']:.6f}", "+-1e-3",
-                gap <= 1e-3, f"digital shaper at {FS:g} Hz: {r['digital_eq1']:.6f}"))
+                gap <= 1e-3, f"V as fractions; digital shaper at {FS:g} Hz: "
+                f"{r['digital_eq1']:.6f}", kind="target"))
     return claims
 
 
