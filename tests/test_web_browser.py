@@ -72,9 +72,12 @@ def changed(page, action):
     assert page.evaluate("document.body.dataset.error") == ""
 
 
-def traces(page, plot):
-    return page.evaluate(f"""() => document.getElementById({plot!r}).data.map(
-        t => ({{name: t.name, type: t.type || "scatter", x: t.x, y: t.y}}))""")
+def traces(page, plot, references=False):
+    """The plot's traces: the shapers' (or, with `references`, the tolerance/box/nominal)."""
+    return page.evaluate(f"""() => document.getElementById({plot!r}).data
+        .filter(t => (t.meta === "reference") === {str(references).lower()})
+        .map(t => ({{name: t.name, type: t.type || "scatter", x: t.x, y: t.y,
+                    customdata: t.customdata}}))""")
 
 
 def zero_of(trace):
@@ -189,3 +192,50 @@ def test_iir_and_robust_shapers(page):
     assert page.inner_text("#metrics tbody tr:nth-child(3) td:nth-child(3)") == "IIR"
     changed(page, lambda: page.select_option(".shaper-row:nth-child(1) select.kind", "robust"))
     assert "shortest shaper found" in page.inner_text("#notes")
+
+
+def test_table_and_exports_are_in_view_and_nothing_covers_the_plots(page):
+    """At 1400 x 1000 the metrics table and the export buttons need no scrolling."""
+    for sel in ("#metrics", "#download-json", "#download-c", "#download-rrf", "#export-fs"):
+        box = page.locator(sel).bounding_box()
+        assert box["y"] + box["height"] <= 1000, sel
+    page.hover("#plot-surface")  # plotly shows its toolbar on hover, if it has one
+    assert page.locator(".modebar").count() == 0
+
+
+def test_reference_lines_have_legend_entries(page):
+    for plot in ("plot-frequency", "plot-diagonal"):
+        names = [t["name"] for t in traces(page, plot, references=True)]
+        assert names == ["V_tol 5.0 %", "box", "nominal"]
+    tol = traces(page, "plot-frequency", references=True)[0]
+    assert tol["y"] == [5.0, 5.0]
+    assert [t["name"] for t in traces(page, "plot-surface", references=True)] == [
+        "V = V_tol", "box"]
+
+
+def test_coinciding_impulses_are_drawn_side_by_side(page):
+    # ZV, ZVD and EI all have an impulse at t = 0 (and ZVD and EI at one half period)
+    markers = [t for t in traces(page, "plot-shape") if t["customdata"] is not None]
+    assert [t["name"] for t in markers] == ["ZV", "ZVD", "EI"]
+    drawn = [x for t in markers for x in t["x"]]
+    assert len(set(np.round(drawn, 9))) == len(drawn)  # no stem on top of another
+    for t in markers:  # each shifted by less than 2 % of the span; hover has the true time
+        assert np.max(np.abs(np.array(t["x"]) - np.array(t["customdata"]))) <= 0.02 * 0.5
+    zero = [t["customdata"][0] for t in markers]
+    assert zero == [0.0, 0.0, 0.0]
+
+
+def test_table_numbers_have_one_format(page):
+    import re
+
+    heads = [h.strip() for h in page.locator("#metrics thead th").all_inner_texts()]
+    rows = [r.locator("td").all_inner_texts() for r in page.locator("#metrics tbody tr").all()]
+    decimals = {"[s]": 3, "[%]": 1}
+    for j, head in enumerate(heads):
+        unit = next((u for u in decimals if head.endswith(u)), None)
+        if unit is None:
+            continue
+        for row in rows:
+            cell = row[j].removeprefix("> ")
+            # fixed point with the unit's decimals: no exponent, no varying precision
+            assert re.fullmatch(rf"-?\d+\.\d{{{decimals[unit]}}}|—", cell), (head, cell)

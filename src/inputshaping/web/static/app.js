@@ -14,8 +14,11 @@ function linkSlider(id, onChange) {
   box.addEventListener("input", () => { slider.value = box.value; onChange(); });
 }
 
+// the catalog's key of a design ("kind", as requests spell it; "name" in older servers)
+const keyOf = (k) => k.kind ?? k.name;
+
 function kindOf(name) {
-  return state.catalog.shapers.find((k) => k.name === name);
+  return state.catalog.shapers.find((k) => keyOf(k) === name);
 }
 
 function paramControl(p, value) {
@@ -51,7 +54,7 @@ function addShaperRow(kindName) {
   head.className = "head";
   const select = document.createElement("select");
   select.className = "kind";
-  for (const k of state.catalog.shapers) select.add(new Option(k.label, k.name));
+  for (const k of state.catalog.shapers) select.add(new Option(k.label, keyOf(k)));
   select.value = kindName;
   const remove = Object.assign(document.createElement("button"),
     { type: "button", textContent: "remove", className: "remove" });
@@ -189,39 +192,47 @@ async function download(format) {
 
 // ---------- drawing ----------
 
-const LAYOUT = { margin: { l: 55, r: 15, t: 10, b: 40 }, legend: { orientation: "h", y: 1.12 },
+// The legend sits above the plot, three entries a row. plotly's toolbar is not shown: it would
+// cover legends, colorbars and the heat map's corner (dragging still zooms, a double click
+// resets the view, and the page has its own downloads).
+const LAYOUT = { margin: { l: 55, r: 15, t: 10, b: 40 },
+                 legend: { orientation: "h", x: 0, xanchor: "left", y: 1.02, yanchor: "bottom",
+                           font: { size: 9 }, entrywidthmode: "fraction", entrywidth: 0.33 },
                  hovermode: "closest" };
-const CONFIG = { responsive: true, displaylogo: false };
+const CONFIG = { responsive: true, displaylogo: false, displayModeBar: false };
+const COLORBAR = { title: { text: "V [%]" }, thickness: 12 };
 const pct = (a) => a.map((v) => (v === null ? null : 100 * v));
 
-function band(x0, x1) {
-  return { type: "rect", xref: "x", yref: "paper", x0, x1, y0: 0, y1: 1,
-           fillcolor: "rgba(255,190,0,0.15)", line: { width: 0 }, layer: "below" };
-}
-function hline(y) {
-  return { type: "line", xref: "paper", x0: 0, x1: 1, y0: y, y1: y,
-           line: { color: "#555", dash: "dash", width: 1 } };
-}
-function vline(x) {
-  return { type: "line", yref: "paper", y0: 0, y1: 1, x0: x, x1: x,
-           line: { color: "#999", dash: "dot", width: 1 } };
+// Impulses of different shapers at (nearly) the same time would hide each other's stems: each
+// such impulse is drawn shifted by its shaper's slot, a small fixed step; hover gives the time.
+function dodged(data) {
+  const sets = data.shapers.map((s) => (s.impulses ? s.impulses.times : []));
+  const span = Math.max(1e-9, ...sets.flat());
+  const near = 0.01 * span, step = 0.012 * span;
+  const slots = sets.map((_, i) => i).filter((i) => sets[i].length);
+  return sets.map((times, i) => times.map((t) => {
+    const sharing = slots.filter((j) => sets[j].some((u) => Math.abs(u - t) <= near));
+    return sharing.length > 1 ? t + step * (sharing.indexOf(i) - (sharing.length - 1) / 2) : t;
+  }));
 }
 
 function drawShapes(data) {
   const impulses = [], frf = [];
+  const shifted = dodged(data);
   data.shapers.forEach((s, i) => {
     const color = COLORS[i % COLORS.length];
     if (s.impulses) {
       const x = [], y = [];
-      s.impulses.times.forEach((t, k) => {  // a stem per impulse
+      shifted[i].forEach((t, k) => {  // a stem per impulse
         x.push(t, t, null);
         y.push(0, s.impulses.amplitudes[k], null);
       });
       impulses.push({ x, y, mode: "lines", name: s.shaper.name, line: { color, width: 2 },
                       legendgroup: i, hoverinfo: "skip" });
-      impulses.push({ x: s.impulses.times, y: s.impulses.amplitudes, mode: "markers",
+      impulses.push({ x: shifted[i], y: s.impulses.amplitudes, mode: "markers",
                       marker: { color }, showlegend: false, legendgroup: i,
-                      name: s.shaper.name });
+                      name: s.shaper.name, customdata: s.impulses.times,
+                      hovertemplate: "t = %{customdata:.4f} s<br>A = %{y:.4f}" });
     } else {
       frf.push({ x: s.frequency_response.frequency, y: s.frequency_response.magnitude,
                  mode: "lines", name: s.shaper.name, line: { color } });
@@ -244,12 +255,26 @@ function drawCurves(data) {
     x, y: pct(s[key]), mode: "lines", name: s.shaper.name,
     line: { color: COLORS[i % COLORS.length] } }));
   const yaxis = { title: { text: "residual vibration V [%]" }, range: [0, 100] };
-  Plotly.react("plot-frequency", traces("frequency_curve", data.frequency), {
-    ...LAYOUT, xaxis: { title: { text: "frequency [Hz]" } }, yaxis,
-    shapes: [band(flo, fhi), hline(tol), vline(fn)] }, CONFIG);
-  Plotly.react("plot-diagonal", traces("diagonal_curve", data.scale), {
-    ...LAYOUT, xaxis: { title: { text: "scale s" } }, yaxis,
-    shapes: [band(flo / fn, fhi / fn), hline(tol), vline(1)] }, CONFIG);
+  Plotly.react("plot-frequency", [...traces("frequency_curve", data.frequency),
+    ...references(data.frequency, tol, [flo, fhi], fn)], {
+    ...LAYOUT, xaxis: { title: { text: "frequency [Hz]" } }, yaxis }, CONFIG);
+  Plotly.react("plot-diagonal", [...traces("diagonal_curve", data.scale),
+    ...references(data.scale, tol, [flo / fn, fhi / fn], 1)], {
+    ...LAYOUT, xaxis: { title: { text: "scale s" } }, yaxis }, CONFIG);
+}
+
+// the tolerance, the box and the nominal mode as traces (plotly's shapes have no legend
+// entry), marked meta "reference" so the shapers' curves can be told from them
+function references(x, tol, [lo, hi], nominal) {
+  const ref = { mode: "lines", hoverinfo: "skip", meta: "reference" };
+  return [
+    { ...ref, x: [x[0], x[x.length - 1]], y: [tol, tol], name: `V_tol ${tol.toFixed(1)} %`,
+      line: { color: "#555", dash: "dash", width: 1 } },
+    { ...ref, x: [lo, hi, hi, lo, lo], y: [0, 0, 100, 100, 0], name: "box", fill: "toself",
+      fillcolor: "rgba(255,190,0,0.15)", line: { width: 0 } },
+    { ...ref, x: [nominal, nominal], y: [0, 100], name: "nominal",
+      line: { color: "#999", dash: "dot", width: 1 } },
+  ];
 }
 
 function drawSurface(data) {
@@ -260,12 +285,12 @@ function drawSurface(data) {
   if ($("surface-kind").value === "surface") {
     const tol = 100 * data.vtol;  // the box outlined at the height of the tolerance
     Plotly.react("plot-surface", [{ type: "surface", x: s.frequency, y: s.damping, z,
-      cmin: 0, cmax: 100, colorscale: "Viridis",
-      colorbar: { title: { text: "V [%]" } } },
+      cmin: 0, cmax: 100, colorscale: "Viridis", colorbar: COLORBAR },
     { type: "scatter3d", mode: "lines", name: "box at V_tol", hoverinfo: "skip",
       x: [flo, fhi, fhi, flo, flo], y: [zlo, zlo, zhi, zhi, zlo], z: Array(5).fill(tol),
       line: { color: "#ff0", width: 5 } }], {
       margin: { l: 0, r: 0, t: 0, b: 0 },
+      legend: { x: 0, y: 1, xanchor: "left", yanchor: "top" },
       scene: { xaxis: { title: { text: "frequency [Hz]" } },
                yaxis: { title: { text: "damping" } },
                zaxis: { title: { text: "V [%]" }, range: [0, 100] } } }, CONFIG);
@@ -274,14 +299,15 @@ function drawSurface(data) {
   const tol = 100 * data.vtol;
   Plotly.react("plot-surface", [
     { type: "heatmap", x: s.frequency, y: s.damping, z, zmin: 0, zmax: 100,
-      colorscale: "Viridis", colorbar: { title: { text: "V [%]" } } },
+      colorscale: "Viridis", colorbar: COLORBAR, showlegend: false, name: s.name },
     { type: "contour", x: s.frequency, y: s.damping, z, showscale: false, hoverinfo: "skip",
-      contours: { coloring: "lines", start: tol, end: tol, size: 1 },
-      line: { color: "#fff", width: 1.5 }, name: "V = V_tol" },
-  ], { ...LAYOUT, xaxis: { title: { text: "frequency [Hz]" } },
-       yaxis: { title: { text: "damping" } },
-       shapes: [{ type: "rect", x0: flo, x1: fhi, y0: zlo, y1: zhi,
-                  line: { color: "#ff0", width: 2 } }] }, CONFIG);
+      contours: { coloring: "lines", start: tol, end: tol, size: 1 }, showlegend: true,
+      line: { color: "#ff4d4d", width: 1.5 }, name: "V = V_tol", meta: "reference" },
+    { type: "scatter", mode: "lines", x: [flo, fhi, fhi, flo, flo], y: [zlo, zlo, zhi, zhi, zlo],
+      line: { color: "#ff0", width: 2 }, name: "box", hoverinfo: "skip", meta: "reference" },
+  ], { ...LAYOUT, legend: { ...LAYOUT.legend, entrywidth: 0.5 },
+       xaxis: { title: { text: "frequency [Hz]" } },
+       yaxis: { title: { text: "damping" } } }, CONFIG);
 }
 
 function drawResponse(data) {
@@ -296,31 +322,37 @@ function drawResponse(data) {
     yaxis: { title: { text: crane ? "swing θx [deg]" : "output" } } }, CONFIG);
 }
 
-const fmt = (v, digits = 3) => (v === null || v === undefined ? "—"
-  : Number(v).toPrecision(digits));
+// one number format in the table: fixed point, a number of decimals set by the unit
+// (seconds 3, percent 1, degrees 2, millimetres 2), so a column's digits line up
+const DECIMALS = { s: 3, pct: 1, deg: 2, mm: 2 };
+const fixed = (unit) => (v) => (v === null || v === undefined || !Number.isFinite(Number(v))
+  ? "—" : Number(v).toFixed(DECIMALS[unit]));
+const sec = fixed("s"), pctf = fixed("pct"), degf = fixed("deg"), mm = fixed("mm");
+const times100 = (v) => (v === null || v === undefined ? v : 100 * v);
 
 // not settled within the simulated window: say how long was looked at
-const settled = (t, window) => (t === null ? `> ${fmt(window)}` : fmt(t));
+const settled = (t, window) => (t === null ? `> ${sec(window)}` : sec(t));
 const deg = (v) => (v === null ? null : v * 180 / Math.PI);
 const COLUMNS = [
   ["shaper", (m) => m.name],
   ["impulses", (m) => m.n_impulses ?? "IIR"],
-  ["duration [s]", (m) => fmt(m.duration)],
-  ["V nominal [%]", (m) => fmt(100 * m.residual_nominal, 2)],
-  ["band along f [% f<sub>n</sub>]", (m) => fmt(100 * m.band_frequency.relative_width)],
-  ["band diagonal [% f<sub>n</sub>]", (m) => fmt(100 * m.band_diagonal.relative_width)],
-  ["robust area of box [%]", (m) => fmt(100 * m.robust_area_box)],
-  ["worst V in box [%]", (m) => fmt(100 * m.worst_in_box)],
-  ["shaped step settles 1 % [s]", (m) => fmt(m.shaped_step.settling_1pct)],
-  ["shaped step overshoot [%]", (m) => fmt(100 * m.shaped_step.overshoot, 2)],
+  ["duration [s]", (m) => sec(m.duration)],
+  ["V nominal [%]", (m) => pctf(times100(m.residual_nominal))],
+  ["band along f [% f<sub>n</sub>]", (m) => pctf(times100(m.band_frequency.relative_width))],
+  ["band diagonal [% f<sub>n</sub>]", (m) => pctf(times100(m.band_diagonal.relative_width))],
+  ["robust area of box [%]", (m) => pctf(times100(m.robust_area_box))],
+  ["worst V in box [%]", (m) => pctf(times100(m.worst_in_box))],
+  ["shaped step settles 1 % [s]", (m) => sec(m.shaped_step.settling_1pct)],
+  ["shaped step overshoot [%]", (m) => pctf(times100(m.shaped_step.overshoot))],
 ];
 const RESPONSE_COLUMNS = {
   step: [["response settles 1 % [s]", (r, w) => settled(r.settling_time, w)],
-         ["response overshoot [%]", (r) => fmt(100 * r.overshoot, 2)]],
+         ["response overshoot [%]", (r) => pctf(times100(r.overshoot))]],
   crane: [["payload settles [s]", (r, w) => settled(r.settling_time, w)],
-          ["max swing [deg]", (r) => fmt(deg(r.max_swing))],
-          ["residual swing [deg]", (r) => fmt(deg(r.residual_swing), 2)],
-          ["distance error [mm]", (r) => fmt(1000 * r.distance_error, 2)]],
+          ["max swing [deg]", (r) => degf(deg(r.max_swing))],
+          ["residual swing [deg]", (r) => degf(deg(r.residual_swing))],
+          ["distance error [mm]", (r) => mm(r.distance_error === null ? null
+            : 1000 * r.distance_error)]],
 };
 
 function drawTable(data) {
