@@ -5,6 +5,7 @@ Frozen data objects; their pictures are drawn by :mod:`inputshaping.plot`.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -58,7 +59,8 @@ class CraneResponse:
         Largest ``|thx|``, ``|thy|`` (rad) up to `command_end` (the double pendulum: of the
         cable, the hook's swing).
     residual_swing_x, residual_swing_y : float
-        Largest ``|thx|``, ``|thy|`` (rad) after `command_end` (the cable's).
+        Largest ``|thx|``, ``|thy|`` (rad) after `command_end` (the cable's); includes the swing a filter's
+        tail still excites while the trolley creeps (see :mod:`inputshaping.crane.metrics`).
     payload_overshoot : float
         How far (m) the payload passes the target along the move direction (0 if never).
     finish_time : float
@@ -72,6 +74,10 @@ class CraneResponse:
         up to `command_end`; None for :class:`Crane2D`.
     residual_payload_swing_x, residual_payload_swing_y : float or None
         The same after `command_end`.
+    free_swing_x, free_swing_y : float
+        Largest ``|thx|``, ``|thy|`` (rad) over the last swing period simulated: the free swing
+        once the trolley has stopped, if the run lasts past the command's tail (nan when the
+        model that built the response does not compute it).
     """
 
     time: NDArray[np.float64]
@@ -100,6 +106,8 @@ class CraneResponse:
     max_payload_swing_y: float | None = None
     residual_payload_swing_x: float | None = None
     residual_payload_swing_y: float | None = None
+    free_swing_x: float = math.nan
+    free_swing_y: float = math.nan
 
     def __repr__(self) -> str:
         return (f"CraneResponse(model={self.model!r}, drive={self.drive!r}, "
@@ -143,8 +151,8 @@ class CraneResponse:
     def metrics(self) -> dict[str, Any]:
         """The scalar metrics as a dict (JSON-ready)."""
         names = ("command_end", "max_swing_x", "max_swing_y", "residual_swing_x",
-                 "residual_swing_y", "payload_overshoot", "finish_time", "settle_time",
-                 "settle_tolerance")
+                 "residual_swing_y", "free_swing_x", "free_swing_y", "payload_overshoot",
+                 "finish_time", "settle_time", "settle_tolerance")
         out: dict[str, Any] = {k: float(getattr(self, k)) for k in names}
         for k in ("max_payload_swing_x", "max_payload_swing_y", "residual_payload_swing_x",
                   "residual_payload_swing_y"):
