@@ -104,8 +104,9 @@ def swing_metrics(t: NDArray[np.float64], last: NDArray[np.int64],
     dict of numpy.ndarray
         ``(B,)`` arrays: ``command_end``, ``max_swing_x``, ``max_swing_y``,
         ``residual_swing_x``, ``residual_swing_y``, ``free_swing_x``, ``free_swing_y`` (the
-        first pair of angles: the rope, or the cable of the double pendulum), ``payload_overshoot``, ``finish_time``,
-        ``settle_time``; with 4 angles also ``max_payload_swing_x``, ``max_payload_swing_y``,
+        first pair of angles: the rope, or the cable of the double pendulum),
+        ``payload_overshoot``, ``finish_time``, ``settle_time``; with 4 angles also
+        ``max_payload_swing_x``, ``max_payload_swing_y``,
         ``residual_payload_swing_x``, ``residual_payload_swing_y`` (the rigging's).
     """
     n, _, bsz = states.shape

@@ -59,8 +59,9 @@ class CraneResponse:
         Largest ``|thx|``, ``|thy|`` (rad) up to `command_end` (the double pendulum: of the
         cable, the hook's swing).
     residual_swing_x, residual_swing_y : float
-        Largest ``|thx|``, ``|thy|`` (rad) after `command_end` (the cable's); includes the swing a filter's
-        tail still excites while the trolley creeps (see :mod:`inputshaping.crane.metrics`).
+        Largest ``|thx|``, ``|thy|`` (rad) after `command_end` (the cable's); includes the
+        swing a filter's tail still excites while the trolley creeps (see
+        :mod:`inputshaping.crane.metrics`).
     payload_overshoot : float
         How far (m) the payload passes the target along the move direction (0 if never).
     finish_time : float

@@ -50,7 +50,8 @@ def run(out: Path) -> None:
     if folder is None:
         write(out, "Calibration of real measurements against Klipper", [
             Claim("measurements found", "44 files", "none", "-", False,
-                  "no klipper-voron folder next to the repository or in tests/data")], [])
+                  "no klipper-voron folder next to the repository or in tests/data",
+                  kind="target")], [])
         return
     with (folder / "klipper_calibrate_shaper.tsv").open() as fh:
         picks = list(csv.DictReader(fh, delimiter="\t"))
@@ -77,13 +78,14 @@ def run(out: Path) -> None:
     claims = [
         Claim("any: vibration <= Klipper's + 0.1 pp and max_accel >= 1.1 x", ">= 80 % of files",
               f"{met}/{n} = {100 * met / n:.0f} %", ">= 80 %", met >= 0.8 * n,
-              "worst: " + ", ".join(f"{r['file']} {r['ratio']:.2f} x" for r in worst)),
+              "worst: " + ", ".join(f"{r['file']} {r['ratio']:.2f} x" for r in worst),
+              kind="target"),
         Claim("any: never worse than Klipper's pick on both", "0 files",
               sum(r["worse_on_both"] for r in rows), "0",
-              not any(r["worse_on_both"] for r in rows)),
+              not any(r["worse_on_both"] for r in rows), kind="target"),
         Claim("klipper: Klipper score <= Klipper's pick", "every file",
               f"max ratio {max(r['klipper_fw_score_ratio'] for r in rows):.3f}", "<= 1",
-              all(r["klipper_fw_score_ratio"] <= 1 + 1e-12 for r in rows)),
+              all(r["klipper_fw_score_ratio"] <= 1 + 1e-12 for r in rows), kind="target"),
     ]
     write(out, "Calibration of real measurements against Klipper", claims,
           ["Metrics are Klipper's formulas (remaining vibration over the normalized PSD above "

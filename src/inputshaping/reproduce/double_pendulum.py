@@ -25,7 +25,7 @@ from inputshaping import plot
 from inputshaping._files import write_text
 from inputshaping.commands import trapezoidal_velocity
 from inputshaping.reproduce._claims import Claim, write
-from inputshaping.schema import _jsonable
+from inputshaping.schema import jsonable
 
 CRANE = ish.DoublePendulumCrane(hook_mass=0.5, payload_mass=1.5, cable_length=0.8,
                                 rigging_length=0.3)
@@ -107,7 +107,7 @@ def run(out: Path) -> list[Claim]:
             "distance_error": float(moves[name].relative_error)})
     unshaped = {"hook": float(np.degrees(batch.metrics["residual_swing_x"][0])),
                 "payload": float(np.degrees(batch.metrics["residual_payload_swing_x"][0]))}
-    write_text(out / "table.json", json.dumps(_jsonable(
+    write_text(out / "table.json", json.dumps(jsonable(
         {"frequencies_hz": f, "unshaped_residual_deg": unshaped, "rows": rows}), indent=2)
         + "\n")
     _figures(out, batch, designed, rows)
@@ -155,23 +155,29 @@ def _claims(rows: list[dict[str, Any]], f: NDArray[np.float64]) -> list[Claim]:
     shortest_other = min(r["delay_s"] for r in impulse_two if r is not robust_row)
     return [
         Claim("modes of the linearized double pendulum (closed form) [Hz]", "two modes",
-              [float(x) for x in f], "f2 / f1 > 2", bool(f[1] > 2 * f[0])),
+              [float(x) for x in f], "f2 / f1 > 2", bool(f[1] > 2 * f[0]),
+              kind="finding", unit="Hz"),
         Claim("a single-mode shaper leaves most of the second mode", "> 50 %",
               least_single, "every single-mode shaper", least_single > 0.5,
-              "smallest mode-2 residual among " + ", ".join(r["shaper"] for r in single)),
+              "smallest mode-2 residual among " + ", ".join(r["shaper"] for r in single),
+              kind="finding"),
         Claim("a single-mode shaper removes the first mode", f"<= {VTOL:g}",
               max(r["mode1_left"] for r in single), f"+{NONLINEAR_SLACK:g} nonlinear",
-              max(r["mode1_left"] for r in single) <= VTOL + NONLINEAR_SLACK),
+              max(r["mode1_left"] for r in single) <= VTOL + NONLINEAR_SLACK,
+              kind="target"),
         Claim("two-mode shapers remove both modes", f"<= {VTOL:g}", worst_two,
               f"+{NONLINEAR_SLACK:g} nonlinear", worst_two <= VTOL + NONLINEAR_SLACK,
-              "worst mode of " + ", ".join(r["shaper"] for r in double)),
+              "worst mode of " + ", ".join(r["shaper"] for r in double),
+              kind="target"),
         Claim("nonlinear modal residuals match the linear prediction", "linear V", gap,
               "<= 0.02 absolute", gap <= 0.02,
-              f"largest gap: {worst_name}, mode {worst_mode}"),
+              f"largest gap: {worst_name}, mode {worst_mode}",
+              kind="target"),
         Claim("robust() with a box per mode is the shortest two-mode impulse shaper",
               "shortest", [robust_row["delay_s"], shortest_other], "robust <= others",
               robust_row["delay_s"] <= shortest_other + 1.0 / FS,
-              "delays in s: robust, then the shortest of ZVD*ZVD, EI*EI, CV*CV"),
+              "delays in s: robust, then the shortest of ZVD*ZVD, EI*EI, CV*CV",
+              kind="target", unit="s"),
     ]
 
 
