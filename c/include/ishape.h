@@ -55,6 +55,10 @@
  * evaluates float and double in their own precision (FLT_EVAL_METHOD == 0), and the _f64 results
  * equal the reference bit for bit.
  *
+ * Beyond these two, at the end of this header: several channels in one call (_process_multi),
+ * tables of digital shapers and of SOS cascades switched by a scheduling input (ishape_sched_*),
+ * and an impulse shaper with time-varying fractional delays (ishape_tv_*).
+ *
  * Sizes and ranges are given in each comment as [size: n] and as inequalities.
  */
 #ifndef ISHAPE_H
@@ -102,7 +106,10 @@ typedef enum ishape_status {
     ISHAPE_ERR_A0 = -6,        /* a section's a0 is not exactly 1 */
     ISHAPE_ERR_STEADY = -7,    /* reset(x0 != 0) with a section that has a pole at z = 1 */
     ISHAPE_ERR_UNSTABLE = -8,  /* a section has a pole on or outside the unit circle */
-    ISHAPE_ERR_OVERFLOW = -9   /* process_checked: an output or the state is not finite */
+    ISHAPE_ERR_OVERFLOW = -9,  /* process_checked: an output or the state is not finite */
+    ISHAPE_ERR_BOUNDS = -10,   /* table edges not finite and strictly increasing, or tol < 0 */
+    ISHAPE_ERR_RANGE = -11     /* done, but a scheduling input or a delay was outside its range
+                                  or NaN: clamped (see the scheduled and time-varying shapers) */
 } ishape_status;
 
 /* ---------------------------------------------------------------- digital impulse shaper */
@@ -245,6 +252,229 @@ ishape_status ishape_sos_process_checked_f64(ishape_sos_f64 *s, const double *x,
                                              size_t n);
 ishape_status ishape_sos_process_checked_f32(ishape_sos_f32 *s, const float *x, float *y,
                                              size_t n);
+
+/* ---------------------------------------------------------------- several channels at once */
+
+/*
+ * Shape `channels` interleaved channels (X, Y, Z, ...) in one call: x[j * channels + c] is sample
+ * j of channel c, run by the instance s[c] (each initialized on its own; they may share their
+ * coefficients). x, y [size: n * channels]; y == x allowed. Every channel's output equals, bit
+ * for bit, that of ishape_*_process on the channel alone. SOS instances are run four channels
+ * at a time in lockstep (independent recurrences fill the pipeline and the SIMD lanes) when the
+ * four have the same section count; other groups run channel by channel. Does nothing when s,
+ * x or y is NULL or channels is 0.
+ */
+void ishape_sos_process_multi_f64(ishape_sos_f64 *s, uint32_t channels, const double *x,
+                                  double *y, size_t n);
+void ishape_sos_process_multi_f32(ishape_sos_f32 *s, uint32_t channels, const float *x,
+                                  float *y, size_t n);
+void ishape_digital_process_multi_f64(ishape_digital_f64 *s, uint32_t channels,
+                                      const double *x, double *y, size_t n);
+void ishape_digital_process_multi_f32(ishape_digital_f32 *s, uint32_t channels,
+                                      const float *x, float *y, size_t n);
+
+/* ---------------------------------------------------------------- scheduled tables */
+
+/*
+ * Cell lookup, shared by both tables. A table of n_cells cells has edges
+ * bounds[0] < bounds[1] < ... < bounds[n_cells] (finite); a scheduling input v selects the cell k
+ * with bounds[k] <= v < bounds[k + 1], the last cell also taking v == bounds[n_cells]
+ * (inputshaping.Schedule.cell_index). A v below bounds[0] or above bounds[n_cells] takes the
+ * first or the last cell (clamped) and a NaN v keeps the current cell; process then returns
+ * ISHAPE_ERR_RANGE. There is no hysteresis (as in the Python reference): widen the cells'
+ * design boxes instead. Lookup is a binary search, O(log n_cells).
+ */
+#define ISHAPE_MAX_CELLS 65535u
+
+/* Switching policy of a digital table (inputshaping.Schedule.shape, policy=...). */
+typedef enum ishape_sched_policy {
+    ISHAPE_SCHED_STEADY = 0,   /* change cell only where the input has been constant */
+    ISHAPE_SCHED_IMMEDIATE = 1 /* change cell at the sample the scheduling input enters it */
+} ishape_sched_policy;
+
+/*
+ * Table of digital shapers sharing one history buffer, sized for the longest delay of all
+ * cells. Cell k has the taps offsets[k] .. offsets[k + 1] - 1 of delays and gains. At each step
+ * the output is the current cell's taps on the shared history, summed in tap order from zero
+ * (bit for bit ishape_digital_step of that cell's shaper on the same inputs), O(taps of the cell).
+ * Policy STEADY: with window the longest delay of all cells, the cell is looked up only at
+ * a sample where the input has changed by at most tol from one sample to the next over the last
+ * window samples (the input counts as 0 before init), so all cells give the same output there
+ * and the switch makes no jump; otherwise the cell is held. IMMEDIATE: looked up every sample.
+ * The first step after init or reset always looks the cell up.
+ */
+typedef struct ishape_sched_f64 {
+    const uint32_t *offsets; /* [size: n_cells + 1] offsets[0] == 0, strictly increasing */
+    const uint32_t *delays;  /* [size: offsets[n_cells]] strictly increasing within a cell */
+    const double *gains;     /* [size: offsets[n_cells]] finite */
+    const double *bounds;    /* [size: n_cells + 1] finite, strictly increasing */
+    double *buffer;          /* [size: buffer_len] past inputs, owned by the caller */
+    double tol;              /* tol >= 0: largest sample-to-sample change counted as constant */
+    double last;             /* the previous input */
+    uint32_t n_cells;        /* 0 < n_cells <= ISHAPE_MAX_CELLS; 0 after a failed init */
+    uint32_t buffer_len;     /* buffer_len > every delay */
+    uint32_t pos;            /* where the next input is written */
+    uint32_t cell;           /* the current cell */
+    uint32_t window;         /* STEADY: the longest delay; IMMEDIATE: 0 */
+    uint32_t run;            /* samples the input has been constant, at most window */
+    uint32_t started;        /* 0 until the first step after init or reset */
+} ishape_sched_f64;
+
+typedef struct ishape_sched_f32 {
+    const uint32_t *offsets; /* [size: n_cells + 1] offsets[0] == 0, strictly increasing */
+    const uint32_t *delays;  /* [size: offsets[n_cells]] strictly increasing within a cell */
+    const float *gains;      /* [size: offsets[n_cells]] finite */
+    const float *bounds;     /* [size: n_cells + 1] finite, strictly increasing */
+    float *buffer;           /* [size: buffer_len] past inputs, owned by the caller */
+    float tol;               /* tol >= 0: largest sample-to-sample change counted as constant */
+    float last;              /* the previous input */
+    uint32_t n_cells;        /* 0 < n_cells <= ISHAPE_MAX_CELLS; 0 after a failed init */
+    uint32_t buffer_len;     /* buffer_len > every delay */
+    uint32_t pos;            /* where the next input is written */
+    uint32_t cell;           /* the current cell */
+    uint32_t window;         /* STEADY: the longest delay; IMMEDIATE: 0 */
+    uint32_t run;            /* samples the input has been constant, at most window */
+    uint32_t started;        /* 0 until the first step after init or reset */
+} ishape_sched_f32;
+
+/*
+ * Check the table, store it and clear the history. Every cell has at least one and at most
+ * ISHAPE_MAX_TAPS taps. Returns ISHAPE_OK, or ISHAPE_ERR_NULL, _COUNT (n_cells, or a cell's tap
+ * count), _DELAYS, _NONFINITE, _BUFFER, _BOUNDS (bounds or tol; a policy out of the enum too).
+ */
+ishape_status ishape_sched_init_f64(ishape_sched_f64 *s, const uint32_t *offsets,
+                                    const uint32_t *delays, const double *gains,
+                                    const double *bounds, uint32_t n_cells,
+                                    ishape_sched_policy policy, double tol, double *buffer,
+                                    uint32_t buffer_len);
+ishape_status ishape_sched_init_f32(ishape_sched_f32 *s, const uint32_t *offsets,
+                                    const uint32_t *delays, const float *gains,
+                                    const float *bounds, uint32_t n_cells,
+                                    ishape_sched_policy policy, float tol, float *buffer,
+                                    uint32_t buffer_len);
+/* Fill the history with x0 (finite); the next step looks its cell up. */
+ishape_status ishape_sched_reset_f64(ishape_sched_f64 *s, double x0);
+ishape_status ishape_sched_reset_f32(ishape_sched_f32 *s, float x0);
+/* One sample x with the scheduling input v (x itself when s is NULL or init failed). */
+double ishape_sched_step_f64(ishape_sched_f64 *s, double x, double v);
+float ishape_sched_step_f32(ishape_sched_f32 *s, float x, float v);
+/*
+ * n samples x [size: n] with scheduling inputs v [size: n] into y [size: n] (y == x allowed):
+ * n calls of step. Returns ISHAPE_ERR_NULL, ISHAPE_ERR_COUNT (failed init: x copied to y),
+ * ISHAPE_ERR_RANGE (done; a v was clamped or NaN) or ISHAPE_OK.
+ */
+ishape_status ishape_sched_process_f64(ishape_sched_f64 *s, const double *x, const double *v,
+                                       double *y, size_t n);
+ishape_status ishape_sched_process_f32(ishape_sched_f32 *s, const float *x, const float *v,
+                                       float *y, size_t n);
+
+/*
+ * Table of SOS cascades, every cell with n_sections sections (pad a shorter cascade with
+ * identity rows 1 0 0 1 0 0), cell k's rows at sos[6 * n_sections * k]. The cell is looked up
+ * every sample. State hand-over at a switch ("history", the default of
+ * inputshaping.tvshaping.switch_sos): each section keeps its last two inputs u1, u2 and outputs
+ * y1, y2 (direct form I memory, which does not depend on the coefficients), and at a switch its
+ * DF2T state is rebuilt under the new coefficients as
+ *     z0 = b1 u1 - a1 y1 + b2 u2 - a2 y2,   z1 = b2 u1 - a2 y1,
+ * which makes the next output exactly that of the new filter's direct form I on the same
+ * history. With every section scaled to unit DC gain (the first carrying the product, as
+ * switch_sos and `inputshaping export` do), a command at rest or cruising switches without
+ * any transient. Between switches a cell runs as ishape_sos_step (same arithmetic and subnormal
+ * flush). state [size: ISHAPE_SCHED_SOS_STATE_LEN(n_sections)]: z0 z1 u1 u2 y1 y2 per section.
+ */
+#define ISHAPE_SCHED_SOS_STATE_LEN(n_sections) (6u * (uint64_t)(n_sections))
+
+typedef struct ishape_sched_sos_f64 {
+    const double *sos;    /* [size: 6 * n_sections * n_cells] finite, a0 == 1, stable */
+    const double *bounds; /* [size: n_cells + 1] finite, strictly increasing */
+    double *state;        /* [size: 6 * n_sections] */
+    uint32_t n_cells;     /* 0 < n_cells <= ISHAPE_MAX_CELLS; 0 after a failed init */
+    uint32_t n_sections;  /* 0 < n_sections, n_sections * n_cells <= ISHAPE_MAX_SECTIONS */
+    uint32_t cell;        /* the current cell */
+    uint32_t started;     /* 0 until the first step after init; reset sets it */
+} ishape_sched_sos_f64;
+
+typedef struct ishape_sched_sos_f32 {
+    const float *sos;     /* [size: 6 * n_sections * n_cells] finite, a0 == 1, stable */
+    const float *bounds;  /* [size: n_cells + 1] finite, strictly increasing */
+    float *state;         /* [size: 6 * n_sections] */
+    uint32_t n_cells;     /* 0 < n_cells <= ISHAPE_MAX_CELLS; 0 after a failed init */
+    uint32_t n_sections;  /* 0 < n_sections, n_sections * n_cells <= ISHAPE_MAX_SECTIONS */
+    uint32_t cell;        /* the current cell */
+    uint32_t started;     /* 0 until the first step after init; reset sets it */
+} ishape_sched_sos_f32;
+
+/* Returns ISHAPE_OK, or ISHAPE_ERR_NULL, _COUNT, _NONFINITE, _A0, _UNSTABLE, _BOUNDS. */
+ishape_status ishape_sched_sos_init_f64(ishape_sched_sos_f64 *s, const double *sos,
+                                        uint32_t n_sections, const double *bounds,
+                                        uint32_t n_cells, double *state);
+ishape_status ishape_sched_sos_init_f32(ishape_sched_sos_f32 *s, const float *sos,
+                                        uint32_t n_sections, const float *bounds,
+                                        uint32_t n_cells, float *state);
+/*
+ * Start at rest at the command x0 in the cell of v0 (v0 clamped; NaN: cell 0): the steady
+ * state of ishape_sos_reset, and u1 = u2 = each section's input, y1 = y2 = its output.
+ * Returns ISHAPE_OK, ISHAPE_ERR_NULL, _NONFINITE or _STEADY (then the state is zeroed).
+ */
+ishape_status ishape_sched_sos_reset_f64(ishape_sched_sos_f64 *s, double x0, double v0);
+ishape_status ishape_sched_sos_reset_f32(ishape_sched_sos_f32 *s, float x0, float v0);
+double ishape_sched_sos_step_f64(ishape_sched_sos_f64 *s, double x, double v);
+float ishape_sched_sos_step_f32(ishape_sched_sos_f32 *s, float x, float v);
+/* As ishape_sched_process_*. */
+ishape_status ishape_sched_sos_process_f64(ishape_sched_sos_f64 *s, const double *x,
+                                           const double *v, double *y, size_t n);
+ishape_status ishape_sched_sos_process_f32(ishape_sched_sos_f32 *s, const float *x,
+                                           const float *v, float *y, size_t n);
+
+/* ---------------------------------------------------------------- time-varying delays */
+
+/*
+ * Impulse shaper with fixed amplitudes and delays that change every sample (hoisting: the
+ * delays follow the swing's accumulated phase, inputshaping.TimeVaryingShaper). With D_k >= 0
+ * tap k's delay in samples (fractional), m = floor(D_k) and f = D_k - m, the output is
+ *     y[n] = sum_k amplitudes[k] * (x[n - m] + f * (x[n - m - 1] - x[n - m]))
+ * summed in tap order from zero: linear interpolation between samples, as the Python
+ * reference's np.interp of the command. A delay below 0 or above buffer_len - 2 is clamped to
+ * that range, a NaN delay is taken as 0 (process then returns ISHAPE_ERR_RANGE). The inputs
+ * before init count as 0. The distance-keeping scale of TimeVaryingShaper.shape
+ * (weighting="scaled") needs the whole move and is left to the caller.
+ */
+typedef struct ishape_tv_f64 {
+    const double *amplitudes; /* [size: n_taps] finite */
+    double *buffer;           /* [size: buffer_len] past inputs, owned by the caller */
+    uint32_t n_taps;          /* 0 < n_taps <= ISHAPE_MAX_TAPS; 0 after a failed init */
+    uint32_t buffer_len;      /* 2 <= buffer_len <= ISHAPE_MAX_DELAY */
+    uint32_t pos;             /* where the next input is written */
+} ishape_tv_f64;
+
+typedef struct ishape_tv_f32 {
+    const float *amplitudes;  /* [size: n_taps] finite */
+    float *buffer;            /* [size: buffer_len] past inputs, owned by the caller */
+    uint32_t n_taps;          /* 0 < n_taps <= ISHAPE_MAX_TAPS; 0 after a failed init */
+    uint32_t buffer_len;      /* 2 <= buffer_len <= ISHAPE_MAX_DELAY */
+    uint32_t pos;             /* where the next input is written */
+} ishape_tv_f32;
+
+/* Returns ISHAPE_OK, or ISHAPE_ERR_NULL, _COUNT, _NONFINITE, _BUFFER (buffer_len out of range). */
+ishape_status ishape_tv_init_f64(ishape_tv_f64 *s, const double *amplitudes, uint32_t n_taps,
+                                 double *buffer, uint32_t buffer_len);
+ishape_status ishape_tv_init_f32(ishape_tv_f32 *s, const float *amplitudes, uint32_t n_taps,
+                                 float *buffer, uint32_t buffer_len);
+/* Fill the history with x0 (finite). */
+ishape_status ishape_tv_reset_f64(ishape_tv_f64 *s, double x0);
+ishape_status ishape_tv_reset_f32(ishape_tv_f32 *s, float x0);
+/* One sample with the taps' delays [size: n_taps] in samples (x itself when s is NULL). */
+double ishape_tv_step_f64(ishape_tv_f64 *s, double x, const double *delays);
+float ishape_tv_step_f32(ishape_tv_f32 *s, float x, const float *delays);
+/*
+ * n samples: delays [size: n * n_taps], sample j's at delays[j * n_taps]. Returns
+ * ISHAPE_ERR_NULL, ISHAPE_ERR_COUNT (failed init: x copied to y), ISHAPE_ERR_RANGE (done, a
+ * delay was clamped) or ISHAPE_OK. y == x allowed.
+ */
+ishape_status ishape_tv_process_f64(ishape_tv_f64 *s, const double *x, const double *delays,
+                                    double *y, size_t n);
+ishape_status ishape_tv_process_f32(ishape_tv_f32 *s, const float *x, const float *delays,
+                                    float *y, size_t n);
 
 #ifdef __cplusplus
 }

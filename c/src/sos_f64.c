@@ -16,11 +16,13 @@ static int stable(const double *c)
 
 /* A section state (z0, z1) that is not zero but has both entries below DBL_MIN in magnitude
  * becomes (+0, +0) (see "Subnormal flush" in ishape.h). Both at once: zeroing one entry alone
- * injects an error of the threshold's size, which sustains a limit cycle just above it. */
+ * injects an error of the threshold's size, which sustains a limit cycle just above it. The
+ * magnitude tests come first: for a normal state their branch is predicted, while one on
+ * `z0 != 0` first would branch on the sign of z0 (a misprediction on every other sample). */
 #define FLUSH(z0, z1) \
     do { \
-        if (((z0) != 0.0 || (z1) != 0.0) && (z0) < DBL_MIN && (z0) > -DBL_MIN && \
-            (z1) < DBL_MIN && (z1) > -DBL_MIN) { \
+        if ((z0) < DBL_MIN && (z0) > -DBL_MIN && (z1) < DBL_MIN && (z1) > -DBL_MIN && \
+            ((z0) != 0.0 || (z1) != 0.0)) { \
             (z0) = 0.0; \
             (z1) = 0.0; \
         } \

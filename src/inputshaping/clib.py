@@ -1,7 +1,8 @@
 """Where the ishape C library's files are, for a firmware or application build.
 
 The installed package carries the C99 library that :class:`StreamShaper`'s C backend runs: the
-header ``ishape.h`` and the four sources (digital shaper and SOS cascade, float64 and float32).
+header ``ishape.h`` and its sources (digital shaper, SOS cascade, multi-channel calls,
+scheduled tables, time-varying shaper; float64 and float32).
 A wheel holds them in ``inputshaping/c/include`` and ``inputshaping/c/src``; an editable install
 or a source checkout uses the repository's ``c/`` folder. Build without CMake in one line::
 
@@ -62,8 +63,9 @@ def c_sources() -> list[str]:
     Returns
     -------
     list of str
-        Absolute paths of ``digital_f32.c``, ``digital_f64.c``, ``sos_f32.c``, ``sos_f64.c``
-        (compile only the ``_f32`` pair for a float32-only target).
+        Absolute paths of the ``_f32`` and ``_f64`` files of the digital shaper, the SOS
+        cascade, the multi-channel calls, the scheduled tables and the time-varying shaper
+        (compile only the ``_f32`` files for a float32-only target).
 
     Raises
     ------
@@ -74,7 +76,7 @@ def c_sources() -> list[str]:
     --------
     >>> import os
     >>> import inputshaping as ish
-    >>> sorted(os.path.basename(p) for p in ish.c_sources())
-    ['digital_f32.c', 'digital_f64.c', 'sos_f32.c', 'sos_f64.c']
+    >>> [os.path.basename(p) for p in ish.c_sources()][:4]
+    ['digital_f32.c', 'digital_f64.c', 'multi_f32.c', 'multi_f64.c']
     """
     return sorted(str(p) for p in (_c_root() / "src").glob("*.c"))

@@ -27,6 +27,9 @@ Both backends share three rules of the C library (``c/include/ishape.h``):
 * **Stability.** A section with a pole on or outside the unit circle (``|a2| >= 1`` or
   ``|a1| >= 1 + a2``, on the coefficients in the dtype) is refused unless
   ``allow_unstable=True``.
+* **Channels.** ``channels=N`` shapes N axes at once: arrays of shape ``(samples, N)``, one
+  state per channel, every channel equal bit for bit to a one-channel stream of its column
+  (the C backend runs them in one call, ``ishape_*_process_multi``, four channels in lockstep).
 * **Non-finite values.** :meth:`StreamShaper.process` refuses non-finite input with a
   :class:`ParameterError` before touching the state. Once the state has overflowed (finite input
   into an unstable filter), every later output is non-finite until :meth:`StreamShaper.reset`.
@@ -117,16 +120,23 @@ def c_backend_available() -> bool:
     return _c_module()[0] is not None
 
 
-def _samples(x: ArrayLike, dtype: np.dtype[Any]) -> NDArray[Any]:
-    """A contiguous 1-D array of finite samples in `dtype` (no copy when it already is one)."""
+def _check_shape(a: NDArray[Any], channels: int | None) -> None:
+    """1-D samples, or ``(samples, channels)`` for a multi-channel stream."""
+    if channels is None and a.ndim != 1:
+        raise check.ParameterError(f"x must be 1-dimensional, got shape {a.shape}")
+    if channels is not None and (a.ndim != 2 or a.shape[1] != channels):
+        raise check.ParameterError(f"x must have shape (samples, {channels}), got {a.shape}")
+
+
+def _samples(x: ArrayLike, dtype: np.dtype[Any], channels: int | None = None) -> NDArray[Any]:
+    """A contiguous array of finite samples in `dtype` (no copy when it already is one)."""
     a = np.asarray(x)
+    _check_shape(a, channels)
     if a.dtype != dtype:
-        a = check.finite_array("x", a, ndim=1)
+        a = check.finite_array("x", a)
         if dtype == np.float32 and a.size and np.max(np.abs(a)) > _F32_MAX:
             raise check.ParameterError(f"x must be within +-{_F32_MAX:.6g} in float32")
         return np.ascontiguousarray(a, dtype=dtype)
-    if a.ndim != 1:
-        raise check.ParameterError(f"x must be 1-dimensional, got shape {a.shape}")
     # a finite sum proves every sample finite (NaN and inf propagate); only an overflowing
     # sum needs the element-wise check
     with np.errstate(over="ignore", invalid="ignore"):
@@ -260,33 +270,59 @@ class _PythonSos:
         return bool(np.all(np.isfinite(self._zi)))
 
 
+class _PythonChannels:
+    """One reference filter per channel, each shaping its column of ``(samples, channels)``."""
+
+    def __init__(self, filters: list[Any]) -> None:
+        self._filters = filters
+
+    def reset(self, x0: Any) -> None:
+        for f in self._filters:
+            f.reset(x0)
+
+    def process(self, x: NDArray[Any]) -> NDArray[Any]:
+        return np.stack([f.process(np.ascontiguousarray(x[:, c]))
+                         for c, f in enumerate(self._filters)], axis=1)
+
+    def state_finite(self) -> bool:
+        return all(f.state_finite() for f in self._filters)
+
+
+def _python_impl(channels: int | None, make: Any) -> Any:
+    """One reference filter, or one per channel."""
+    return make() if channels is None else _PythonChannels([make() for _ in range(channels)])
+
+
 class _CFilter:
-    """One instance of the C library; owns the coefficient and state memory it points to."""
+    """Instances of the C library, one per channel sharing the coefficients; owns the memory."""
 
     def __init__(self, kind: str, dtype: str, coefficients: tuple[NDArray[Any], ...],
-                 state_len: int, *, allow_unstable: bool = False) -> None:
+                 state_len: int, *, allow_unstable: bool = False, channels: int = 1) -> None:
         module = _c_module()[0]
         self._ffi, lib = module.ffi, module.lib
         suffix = _SUFFIX[dtype]
         self._ctype = _CTYPE[dtype]
         self._keep = coefficients
-        self._state = np.zeros(state_len, dtype=dtype)
-        self._s = self._ffi.new(f"ishape_{kind}_{suffix} *")
+        self._channels = channels
+        self._state = np.zeros((channels, state_len), dtype=dtype)
+        self._s = self._ffi.new(f"ishape_{kind}_{suffix}[]", channels)
         self._step = getattr(lib, f"ishape_{kind}_step_{suffix}")
         self._process = getattr(lib, f"ishape_{kind}_process_{suffix}")
+        self._multi = getattr(lib, f"ishape_{kind}_process_multi_{suffix}")
         self._reset = getattr(lib, f"ishape_{kind}_reset_{suffix}")
         self._checked = getattr(lib, f"ishape_{kind}_process_checked_{suffix}")
         unstable = "_unstable" if allow_unstable else ""
         init = getattr(lib, f"ishape_{kind}_init{unstable}_{suffix}")
         buffers = [self._ffi.from_buffer("uint32_t[]" if c.dtype == np.uint32
                                          else f"{self._ctype}[]", c) for c in coefficients]
-        state = self._ffi.from_buffer(f"{self._ctype}[]", self._state)
-        if kind == "digital":
-            status = init(self._s, buffers[0], buffers[1], coefficients[0].size, state,
-                          state_len)
-        else:
-            status = init(self._s, buffers[0], coefficients[0].shape[0], state)
-        self._raise_for(status, "the C library rejected the shaper")
+        for c in range(channels):
+            state = self._ffi.from_buffer(f"{self._ctype}[]", self._state[c])
+            if kind == "digital":
+                status = init(self._s + c, buffers[0], buffers[1], coefficients[0].size, state,
+                              state_len)
+            else:
+                status = init(self._s + c, buffers[0], coefficients[0].shape[0], state)
+            self._raise_for(status, "the C library rejected the shaper")
 
     @staticmethod
     def _raise_for(status: int, what: str) -> None:
@@ -294,16 +330,24 @@ class _CFilter:
             raise check.ParameterError(f"{what}: {_STATUS.get(status, status)}")
 
     def reset(self, x0: Any) -> None:
-        self._raise_for(self._reset(self._s, x0), f"cannot reset to x0 = {float(x0):g}")
+        for c in range(self._channels):
+            self._raise_for(self._reset(self._s + c, x0), f"cannot reset to x0 = {float(x0):g}")
 
     def step(self, x: float) -> float:
         return float(self._step(self._s, x))
 
     def process(self, x: NDArray[Any], out: NDArray[Any] | None) -> NDArray[Any]:
         y = np.empty_like(x) if out is None else out
-        self._process(self._s, self._ffi.from_buffer(f"{self._ctype}[]", x),
-                      self._ffi.from_buffer(f"{self._ctype}[]", y), x.size)
+        xs = self._ffi.from_buffer(f"{self._ctype}[]", x)
+        ys = self._ffi.from_buffer(f"{self._ctype}[]", y)
+        if x.ndim == 2:
+            self._multi(self._s, self._channels, xs, ys, x.shape[0])
+        else:
+            self._process(self._s, xs, ys, x.size)
         return y
+
+    def state_finite(self) -> bool:
+        return bool(np.all(np.isfinite(self._state)))
 
     def process_checked(self, x: NDArray[Any], out: NDArray[Any]) -> int:
         return int(self._checked(self._s, self._ffi.from_buffer(f"{self._ctype}[]", x),
@@ -345,6 +389,11 @@ class StreamShaper:
     allow_unstable : bool, optional
         Run an SOS cascade with a section whose poles are on or outside the unit circle
         (refused by default, as by the C library's init; see the module notes).
+    channels : int, optional
+        Shape this many channels (axes) at once, 1 <= channels <= 1024: :meth:`process`
+        then takes and returns arrays of shape ``(samples, channels)`` and :meth:`step` a
+        vector of `channels` samples; each channel has its own state and equals, bit for bit,
+        a one-channel stream of its column. Default: one channel, 1-D arrays.
 
     Examples
     --------
@@ -358,8 +407,11 @@ class StreamShaper:
 
     def __init__(self, shaper: AnyShaper, fs: float | None = None, backend: str = "auto", *,
                  dtype: str = "float64", method: str = "split", block: int = 256,
-                 allow_unstable: bool = False) -> None:
+                 allow_unstable: bool = False, channels: int | None = None) -> None:
         backend = check.choice("backend", backend, BACKENDS)
+        self._channels = None if channels is None else check.integer("channels", channels, 1,
+                                                                     1024)
+        count = self._channels or 1
         self._dtype = np.dtype(check.choice("dtype", str(np.dtype(dtype)), DTYPES))
         block = check.integer("block", block, 1, 65536)
         self._filter = _as_filter(shaper, fs, method)
@@ -380,9 +432,10 @@ class StreamShaper:
             if backend == "c":
                 delays = np.asarray(self._filter.delays, dtype=np.uint32)
                 self._impl: Any = _CFilter("digital", name, (delays, gains),
-                                           self._filter.max_delay + block)
+                                           self._filter.max_delay + block, channels=count)
             else:
-                self._impl = _PythonDigital(np.asarray(self._filter.delays), gains)
+                self._impl = _python_impl(self._channels, lambda: _PythonDigital(
+                    np.asarray(self._filter.delays), gains))
         else:
             sos = np.array(self._filter.sos, dtype=self._dtype, order="C")
             if not np.all(np.isfinite(sos)):
@@ -395,9 +448,9 @@ class StreamShaper:
                     "it anyway")
             if backend == "c":
                 self._impl = _CFilter("sos", name, (sos,), 2 * sos.shape[0],
-                                      allow_unstable=bool(allow_unstable))
+                                      allow_unstable=bool(allow_unstable), channels=count)
             else:
-                self._impl = _PythonSos(sos)
+                self._impl = _python_impl(self._channels, lambda: _PythonSos(sos))
 
     @property
     def backend(self) -> str:
@@ -408,6 +461,11 @@ class StreamShaper:
     def dtype(self) -> np.dtype[Any]:
         """The precision of the samples and the arithmetic."""
         return self._dtype
+
+    @property
+    def channels(self) -> int | None:
+        """The channel count, or None for a one-channel stream of 1-D arrays."""
+        return self._channels
 
     @property
     def kind(self) -> str:
@@ -430,8 +488,10 @@ class StreamShaper:
             raise check.ParameterError(f"x0 must be within +-{_F32_MAX:.6g} in float32")
         self._impl.reset(self._dtype.type(value))
 
-    def step(self, x: float) -> float:
-        """Shape one sample; returns the output sample."""
+    def step(self, x: Any) -> Any:
+        """Shape one sample; returns the output sample (a vector of them with `channels`)."""
+        if self._channels is not None:
+            return self.process(np.asarray(x, dtype=float)[None, :])[0]
         value = check.finite("x", x)
         if self._dtype == np.float32 and abs(value) > _F32_MAX:
             raise check.ParameterError(f"x must be within +-{_F32_MAX:.6g} in float32")
@@ -459,10 +519,10 @@ class StreamShaper:
         Parameters
         ----------
         x : array_like
-            1-D block of finite samples.
+            1-D block of finite samples; ``(samples, channels)`` with `channels`.
         out : numpy.ndarray, optional
-            Where to write the result: a writable C-contiguous 1-D array of :attr:`dtype` and
-            the length of `x`; it may be `x` itself (in place), not a shifted view of it.
+            Where to write the result: a writable C-contiguous array of :attr:`dtype` and
+            the shape of `x`; it may be `x` itself (in place), not a shifted view of it.
             Saves allocating the output when streaming block after block.
 
         Returns
@@ -470,7 +530,7 @@ class StreamShaper:
         numpy.ndarray
             The shaped block (`out` when given).
         """
-        samples = _samples(x, self._dtype)
+        samples = _samples(x, self._dtype, self._channels)
         if out is not None:
             self._check_out(out, samples)
         if samples.size == 0:
@@ -493,9 +553,9 @@ class StreamShaper:
         Parameters
         ----------
         x : array_like
-            1-D block of samples.
+            1-D block of samples; ``(samples, channels)`` with `channels`.
         out : numpy.ndarray
-            A writable C-contiguous 1-D array of :attr:`dtype` and the length of `x`; it may be
+            A writable C-contiguous array of :attr:`dtype` and the shape of `x`; it may be
             `x` itself (in place).
 
         Returns
@@ -514,16 +574,17 @@ class StreamShaper:
         'NONFINITE'
         """
         a = np.asarray(x)
-        if a.ndim != 1:
-            raise check.ParameterError(f"x must be 1-dimensional, got shape {a.shape}")
+        _check_shape(a, self._channels)
         with np.errstate(over="ignore", invalid="ignore"):   # out of float32 range: inf
             samples = np.ascontiguousarray(a, dtype=self._dtype)
         self._check_out(out, samples)
-        if self._backend == "c":
+        if self._backend == "c" and self._channels is None:
             return StreamStatus(self._impl.process_checked(samples, out))
         if not np.all(np.isfinite(samples)):
             return StreamStatus.NONFINITE
-        if samples.size:
+        if samples.size and self._backend == "c":
+            self._impl.process(samples, out)
+        elif samples.size:
             out[...] = self._impl.process(samples)
         if not (np.all(np.isfinite(out)) and self._impl.state_finite()):
             return StreamStatus.OVERFLOW

@@ -1,0 +1,125 @@
+/* Several interleaved channels in one call, single precision. multi_f64.c is the same in double. */
+#include <float.h>
+#include <stddef.h>
+
+#include "ishape.h"
+
+/* Channels run in lockstep: four independent recurrences per section fill the pipeline and,
+ * with -O3, the SIMD lanes. */
+#define LANES 4u
+/* Samples per pass, so a lane block stays small on a microcontroller's stack (2 KiB). */
+#define MBLOCK 64u
+
+static float mag(float v)
+{
+    return v < 0.0f ? -v : v;
+}
+
+/* Section i of the lanes s[0..m) over a lane block buf[j * LANES + l], j < c, as
+ * ishape_sos_step does it, with the subnormal flush of sos_f32.c; lanes at or above m are
+ * padding (zero input and state). The flush test starts with |z0| < FLT_MIN, false for almost
+ * every sample, so its branch is predicted and stays off the recurrences' critical path. */
+static void lane_section(const ishape_sos_f32 *s, uint32_t m, uint32_t i, float *buf, size_t c)
+{
+    float b0[LANES], b1[LANES], b2[LANES], a1[LANES], a2[LANES], z0[LANES], z1[LANES];
+    uint32_t l;
+    size_t j;
+    for (l = 0u; l < LANES; ++l) {
+        const float *k = s[l < m ? l : 0u].sos + 6u * i;
+        b0[l] = k[0];
+        b1[l] = k[1];
+        b2[l] = k[2];
+        a1[l] = k[4];
+        a2[l] = k[5];
+        z0[l] = l < m ? s[l].state[2u * i] : 0.0f;
+        z1[l] = l < m ? s[l].state[2u * i + 1u] : 0.0f;
+    }
+    for (j = 0u; j < c; ++j) {
+        float *u = buf + j * LANES;
+        for (l = 0u; l < LANES; ++l) {
+            const float x = u[l];
+            const float t = b0[l] * x + z0[l];
+            z0[l] = b1[l] * x - a1[l] * t + z1[l];
+            z1[l] = b2[l] * x - a2[l] * t;
+            if (mag(z0[l]) < FLT_MIN && mag(z1[l]) < FLT_MIN && (z0[l] != 0.0f || z1[l] != 0.0f)) {
+                z0[l] = 0.0f;
+                z1[l] = 0.0f;
+            }
+            u[l] = t;
+        }
+    }
+    for (l = 0u; l < m; ++l) {
+        s[l].state[2u * i] = z0[l];
+        s[l].state[2u * i + 1u] = z1[l];
+    }
+}
+
+static void lanes(ishape_sos_f32 *s, uint32_t m, uint32_t stride, const float *x, float *y,
+                  size_t n)
+{
+    float buf[MBLOCK * LANES];
+    const uint32_t n_sections = s[0].n_sections;
+    while (n > 0u) {
+        const size_t c = n < MBLOCK ? n : MBLOCK;
+        size_t j;
+        uint32_t i, l;
+        for (j = 0u; j < c; ++j) {
+            for (l = 0u; l < LANES; ++l) {
+                buf[j * LANES + l] = l < m ? x[j * stride + l] : 0.0f;
+            }
+        }
+        for (i = 0u; i < n_sections; ++i) {
+            lane_section(s, m, i, buf, c);
+        }
+        for (j = 0u; j < c; ++j) {
+            for (l = 0u; l < m; ++l) {
+                y[j * stride + l] = buf[j * LANES + l];
+            }
+        }
+        x += c * stride;
+        y += c * stride;
+        n -= c;
+    }
+}
+
+void ishape_sos_process_multi_f32(ishape_sos_f32 *s, uint32_t channels, const float *x,
+                                  float *y, size_t n)
+{
+    uint32_t first;
+    if (s == NULL || x == NULL || y == NULL || channels == 0u) {
+        return;
+    }
+    for (first = 0u; first < channels; first += LANES) {
+        const uint32_t m = channels - first < LANES ? channels - first : LANES;
+        uint32_t l, same = s[first].n_sections > 0u;
+        for (l = 1u; l < m; ++l) {
+            same = same && s[first + l].n_sections == s[first].n_sections;
+        }
+        if (same) {
+            lanes(s + first, m, channels, x + first, y + first, n);
+            continue;
+        }
+        for (l = 0u; l < m; ++l) {
+            size_t j;
+            for (j = 0u; j < n; ++j) {
+                const size_t at = j * channels + first + l;
+                y[at] = ishape_sos_step_f32(s + first + l, x[at]);
+            }
+        }
+    }
+}
+
+void ishape_digital_process_multi_f32(ishape_digital_f32 *s, uint32_t channels,
+                                      const float *x, float *y, size_t n)
+{
+    uint32_t c;
+    if (s == NULL || x == NULL || y == NULL) {
+        return;
+    }
+    for (c = 0u; c < channels; ++c) {
+        size_t j;
+        for (j = 0u; j < n; ++j) {
+            y[j * channels + c] = ishape_digital_step_f32(s + c, x[j * channels + c]);
+        }
+    }
+}

@@ -1,0 +1,114 @@
+/* Impulse shaper with time-varying fractional delays, single precision (tv_f64.c: double). */
+#include <math.h>
+#include <string.h>
+
+#include "ishape.h"
+
+ishape_status ishape_tv_init_f32(ishape_tv_f32 *s, const float *amplitudes, uint32_t n_taps,
+                                 float *buffer, uint32_t buffer_len)
+{
+    uint32_t k;
+    if (s == NULL) {
+        return ISHAPE_ERR_NULL;
+    }
+    s->amplitudes = NULL;
+    s->buffer = NULL;
+    s->n_taps = 0u;
+    s->buffer_len = 0u;
+    s->pos = 0u;
+    if (amplitudes == NULL || buffer == NULL) {
+        return ISHAPE_ERR_NULL;
+    }
+    if (n_taps == 0u || n_taps > ISHAPE_MAX_TAPS) {
+        return ISHAPE_ERR_COUNT;
+    }
+    for (k = 0u; k < n_taps; ++k) {
+        if (!isfinite(amplitudes[k])) {
+            return ISHAPE_ERR_NONFINITE;
+        }
+    }
+    if (buffer_len < 2u || buffer_len > ISHAPE_MAX_DELAY) {
+        return ISHAPE_ERR_BUFFER;
+    }
+    s->amplitudes = amplitudes;
+    s->buffer = buffer;
+    s->n_taps = n_taps;
+    s->buffer_len = buffer_len;
+    return ishape_tv_reset_f32(s, 0.0f);
+}
+
+ishape_status ishape_tv_reset_f32(ishape_tv_f32 *s, float x0)
+{
+    uint32_t i;
+    if (s == NULL) {
+        return ISHAPE_ERR_NULL;
+    }
+    if (!isfinite(x0)) {
+        return ISHAPE_ERR_NONFINITE;
+    }
+    for (i = 0u; i < s->buffer_len; ++i) {
+        s->buffer[i] = x0;
+    }
+    s->pos = 0u;
+    return ISHAPE_OK;
+}
+
+/* The step; *clamped becomes 1 when a delay was out of range or NaN. */
+static float tv_step(ishape_tv_f32 *s, float x, const float *delays, int *clamped)
+{
+    const uint32_t len = s->buffer_len, pos = s->pos;
+    const float top = (float)(len - 2u);
+    float acc = 0.0f;
+    uint32_t k;
+    s->buffer[pos] = x;
+    for (k = 0u; k < s->n_taps; ++k) {
+        float d = delays[k];
+        uint32_t m, i, i1;
+        float f, a;
+        if (!(d >= 0.0f)) {
+            *clamped |= 1;
+            d = 0.0f;
+        } else if (d > top) {
+            *clamped |= 1;
+            d = top;
+        }
+        /* d >= 0, so the conversion truncates to floor(d), exactly */
+        m = (uint32_t)d;
+        f = d - (float)m;
+        i = pos >= m ? pos - m : pos + (len - m);
+        i1 = i == 0u ? len - 1u : i - 1u;
+        a = s->buffer[i];
+        acc += s->amplitudes[k] * (a + f * (s->buffer[i1] - a));
+    }
+    s->pos = pos + 1u == len ? 0u : pos + 1u;
+    return acc;
+}
+
+float ishape_tv_step_f32(ishape_tv_f32 *s, float x, const float *delays)
+{
+    int clamped = 0;
+    if (s == NULL || s->n_taps == 0u || delays == NULL) {
+        return x;
+    }
+    return tv_step(s, x, delays, &clamped);
+}
+
+ishape_status ishape_tv_process_f32(ishape_tv_f32 *s, const float *x, const float *delays,
+                                    float *y, size_t n)
+{
+    int clamped = 0;
+    size_t j;
+    if (s == NULL || (n > 0u && (x == NULL || y == NULL || delays == NULL))) {
+        return ISHAPE_ERR_NULL;
+    }
+    if (s->n_taps == 0u) {
+        if (x != y && n > 0u) {
+            memmove(y, x, n * sizeof *y);
+        }
+        return ISHAPE_ERR_COUNT;
+    }
+    for (j = 0u; j < n; ++j) {
+        y[j] = tv_step(s, x[j], delays + j * s->n_taps, &clamped);
+    }
+    return clamped ? ISHAPE_ERR_RANGE : ISHAPE_OK;
+}
