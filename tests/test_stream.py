@@ -317,3 +317,81 @@ def test_python_and_c_refuse_the_same_delays():
     assert ish.DigitalShaper([0, limit], [0.5, 0.5], FS).max_delay == limit
     with pytest.raises(ish.ParameterError, match=f"0..{limit} samples"):
         ish.DigitalShaper([0, limit + 1], [0.5, 0.5], FS)
+
+
+# ---------------------------------------------------------------- several channels
+
+
+@pytest.mark.parametrize("name", sorted(shapers()))
+@pytest.mark.parametrize("backend", ["python", "c"])
+@pytest.mark.parametrize("channels", [1, 3, 4, 6])
+def test_each_channel_equals_its_own_stream_bit_for_bit(name, backend, channels):
+    shaper = shapers()[name]
+    x = np.stack([COMMAND * (c + 1) - 0.1 * c for c in range(channels)], axis=1)
+    s = StreamShaper(shaper, FS, backend=backend, channels=channels)
+    s.reset(0.25)
+    y = np.concatenate([s.process(x[:1000]), s.process(x[1000:])])
+    assert y.shape == x.shape
+    for c in range(channels):
+        one = StreamShaper(shaper, FS, backend=backend)
+        one.reset(0.25)
+        np.testing.assert_array_equal(y[:, c], one.process(np.ascontiguousarray(x[:, c])))
+
+
+@pytest.mark.parametrize("dtype", ["float64", "float32"])
+def test_channels_c_equals_python_and_sosfilt(dtype):
+    shaper = shapers()["cheby2"]
+    x = np.stack([COMMAND, -COMMAND, 2 * COMMAND, COMMAND[::-1], COMMAND + 1], axis=1)
+    py = StreamShaper(shaper, backend="python", dtype=dtype, channels=5).process(x)
+    c = StreamShaper(shaper, backend="c", dtype=dtype, channels=5).process(x)
+    np.testing.assert_array_equal(py, c)
+    if dtype == "float64":
+        np.testing.assert_array_equal(c, signal.sosfilt(np.array(shaper.sos), x, axis=0))
+
+
+def test_channels_flush_per_channel_like_one_channel():
+    # one channel goes silent (its state decays into the subnormal range and is flushed), the
+    # others keep moving: the flush of one lane must not touch the others
+    shaper = shapers()["random_sos"]
+    x = np.zeros((40000, 4))
+    x[:50] = 1.0
+    x[:, 1:] += np.sin(np.arange(40000) / 50.0)[:, None]
+    out = {b: StreamShaper(shaper, backend=b, channels=4).process(x) for b in ("python", "c")}
+    np.testing.assert_array_equal(out["python"], out["c"])
+    assert np.all(out["c"][-100:, 0] == 0.0)
+    for c in range(4):
+        one = StreamShaper(shaper, backend="c").process(np.ascontiguousarray(x[:, c]))
+        np.testing.assert_array_equal(out["c"][:, c], one)
+
+
+@pytest.mark.parametrize("backend", ["python", "c"])
+def test_channels_step_in_place_and_checked(backend):
+    shaper = shapers()["zv"]
+    s = StreamShaper(shaper, FS, backend=backend, channels=2)
+    ref = StreamShaper(shaper, FS, backend=backend, channels=2)
+    x = np.stack([COMMAND[:300], -COMMAND[:300]], axis=1)
+    expected = ref.process(x)
+    np.testing.assert_array_equal(np.array([s.step(row) for row in x]), expected)
+    t = StreamShaper(shaper, FS, backend=backend, channels=2)
+    buf = x.copy()
+    assert t.process(buf, out=buf) is buf
+    np.testing.assert_array_equal(buf, expected)
+    u = StreamShaper(shaper, FS, backend=backend, channels=2)
+    out = np.zeros_like(x)
+    bad = x.copy()
+    bad[10, 1] = np.nan
+    assert u.process_checked(bad, out) is stream.StreamStatus.NONFINITE
+    assert not out.any()
+    assert u.process_checked(x, out) is stream.StreamStatus.OK
+    np.testing.assert_array_equal(out, expected)
+
+
+@pytest.mark.parametrize(("kwargs", "x", "match"), [
+    ({"channels": 0}, np.zeros((3, 1)), "channels"),
+    ({"channels": 2}, np.zeros(3), r"shape \(samples, 2\)"),
+    ({"channels": 2}, np.zeros((3, 3)), r"shape \(samples, 2\)"),
+    ({}, np.zeros((3, 2)), "1-dimensional"),
+])
+def test_channel_shapes_are_checked(kwargs, x, match):
+    with pytest.raises(ish.ParameterError, match=match):
+        StreamShaper(ish.zv(4.0), FS, backend="python", **kwargs).process(x)
