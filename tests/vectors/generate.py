@@ -15,6 +15,14 @@ significant digits (:func:`fixed`).
 Format: whitespace-separated tokens; ``#`` starts a comment line; keys ``kind`` (digital or sos),
 ``name``, ``x0`` (the reset value), ``taps`` + ``delays`` + ``gains`` or ``sections`` + ``sos``
 (rows b0 b1 b2 a0 a1 a2), ``n`` + ``input`` + ``output64`` + ``output32``, ``tol32``.
+
+The subfolder ``sched/`` holds the scheduled tables and the time-varying shaper (read by
+``c/tests/test_sched.c``): ``name``, ``kind`` (sched, sched_sos or tv), the scalars ``policy``
+(0 steady, 1 immediate), ``sections`` and ``buffer``, and arrays written as ``KEY COUNT
+VALUES...``: ``bounds``, ``offsets`` + ``delays`` + ``gains`` (one run of taps per cell),
+``sos`` (cells after one another), ``amplitudes``, ``tol``, ``input``, ``variable`` (the
+scheduling input, with NaN and out-of-range values), ``tv_delays`` (per sample, per tap),
+``output64``, ``output32`` (the Python reference, :mod:`inputshaping.schedstream`).
 """
 
 from __future__ import annotations
@@ -189,12 +197,104 @@ def render(name: str, shaper: object, x0: float, about: str, seed: int) -> str:
     return "\n".join(lines) + "\n"
 
 
+SCHED_FS = 200.0
+SCHED_N = 1500
+
+
+def _array(key: str, values: object, *, ints: bool = False) -> list[str]:
+    flat = np.ravel(values)
+    text = [str(int(v)) for v in flat] if ints else [float(v).hex() for v in flat]
+    return [f"{key} {flat.size}"] + [" ".join(text[i:i + 6]) for i in range(0, len(text), 6)]
+
+
+def sched_inputs(lo: float, hi: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """A command with held steps, a ramp and noise, and a scheduling input that sweeps the
+    table, sits exactly on its edges, and leaves it (below, above, NaN, infinities)."""
+    k = np.arange(SCHED_N)
+    rng = _Lcg(99)
+    x = np.where(k < 80, 0.0, 1.0) + np.clip((k - 400) / 300.0, 0.0, 1.0)
+    x[900:1100] += np.array([rng.uniform(-0.1, 0.1) for _ in range(200)])
+    x[1100:] = -0.5
+    v = lo + (hi - lo) * (0.5 - 0.5 * np.cos(2 * np.pi * k / 700.0))
+    v[[50, 51, 300, 301, 302]] = [lo, hi, lo - 1.0, hi + 1.0, np.nan]
+    v[1200:1210] = np.inf
+    v[1210:1220] = -np.inf
+    return x, v
+
+
+def sched_cases() -> Iterator[tuple[str, list[str]]]:
+    """(file name, lines) of every scheduled-table and time-varying vector."""
+    from inputshaping import schedstream
+    from inputshaping.tvshaping.handover import _padded
+
+    bounds = np.array([2.0, 2.5, 3.0, 3.5, 4.0])
+    digital = [ish.discretize(fixed(ish.zvd(f, DAMPING)), SCHED_FS)
+               for f in (2.25, 2.75, 3.25, 3.75)]
+    x, v = sched_inputs(2.0, 4.0)
+    longest = max(d.max_delay for d in digital)
+    for policy, name in ((0, "steady"), (1, "immediate")):
+        out = []
+        for dtype in ("float64", "float32"):
+            dt = np.dtype(dtype)
+            impl = schedstream._PythonTable(
+                digital, bounds.astype(dt), longest if policy == 0 else 0, dt.type(1e-9),
+                dtype=dt, buffer_len=longest + 1)
+            out.append(impl.process(x.astype(dt), v.astype(dt))[0].astype(np.float64))
+        yield f"zvd_table_{name}", [
+            "# four ZVD cells (2.25 ... 3.75 Hz, 0.03) split at 200 Hz on edges 2 2.5 3 3.5 4",
+            f"name zvd_table_{name}", "kind sched", f"policy {policy}",
+            f"buffer {longest + 1}", *_array("bounds", bounds),
+            *_array("offsets", np.cumsum([0] + [d.n_impulses for d in digital]), ints=True),
+            *_array("delays", np.concatenate([d.delays for d in digital]), ints=True),
+            *_array("gains", np.concatenate([d.gains for d in digital])),
+            *_array("tol", [1e-9]), *_array("input", x), *_array("variable", v),
+            *_array("output64", out[0]), *_array("output32", out[1])]
+    from inputshaping.iir import cheby2_bandstop
+
+    filters = [fixed(cheby2_bandstop(4, 20.0, (f * 0.8, f * 1.25), fs=CRANE_FS))
+               for f in (0.5, 0.6, 0.7)]
+    sos = _padded(filters)
+    xs, vs = sched_inputs(0.0, 3.0)
+    out = []
+    for dtype in ("float64", "float32"):
+        dt = np.dtype(dtype)
+        impl = schedstream._PythonSosTable(sos.astype(dt), np.arange(4.0).astype(dt))
+        out.append(impl.process(xs.astype(dt), vs.astype(dt))[0].astype(np.float64))
+    yield "cheby2_table", [
+        "# three Chebyshev II band-stops (0.5, 0.6, 0.7 Hz centres) at 100 Hz, unit DC gain",
+        "# per section; cells on edges 0 1 2 3; history hand-over",
+        "name cheby2_table", "kind sched_sos", f"sections {sos.shape[1]}",
+        *_array("bounds", np.arange(4.0)), *_array("sos", sos), *_array("input", xs),
+        *_array("variable", vs), *_array("output64", out[0]), *_array("output32", out[1])]
+    amps = np.asarray(fixed(ish.zvd(1.0, DAMPING)).amplitudes)
+    k = np.arange(SCHED_N)
+    base = 40.0 + 25.0 * np.tanh((k - 700) / 200.0)
+    delays = np.stack([np.zeros(SCHED_N), base, 2 * base], axis=1)
+    delays[[10, 11, 12], [1, 2, 1]] = [np.nan, 500.0, -2.0]
+    out = []
+    for dtype in ("float64", "float32"):
+        dt = np.dtype(dtype)
+        s = schedstream.TimeVaryingStream(amps, 160, backend="python", dtype=dtype)
+        out.append(s.process(x, delays).astype(np.float64))
+    yield "tv_zvd", [
+        "# ZVD amplitudes with delays 0, D, 2 D samples, D from 65 to 15 (a hoist), some",
+        "# delays out of range or NaN (clamped)", "name tv_zvd", "kind tv", "buffer 160",
+        *_array("amplitudes", amps), *_array("input", x), *_array("tv_delays", delays),
+        *_array("output64", out[0]), *_array("output32", out[1])]
+
+
 def write_all(folder: Path) -> list[Path]:
-    """Write every vector file into `folder`; returns their paths."""
+    """Write every vector file into `folder` (and its ``sched/``); returns their paths."""
     paths = []
     for seed, (name, shaper, x0, about) in enumerate(cases(), start=1):
         path = folder / f"{name}.txt"
         path.write_text(render(name, shaper, x0, about, seed), encoding="utf-8")
+        paths.append(path)
+    (folder / "sched").mkdir(exist_ok=True)
+    head = "# inputshaping shared test vector, written by tests/vectors/generate.py: do not edit"
+    for name, lines in sched_cases():
+        path = folder / "sched" / f"{name}.txt"
+        path.write_text("\n".join([head, *lines]) + "\n", encoding="utf-8")
         paths.append(path)
     return paths
 
@@ -210,8 +310,10 @@ def main(argv: list[str] | None = None) -> int:
             print(f"wrote {p}")
         return 0
     with tempfile.TemporaryDirectory() as tmp:
-        fresh = {p.name: p.read_text(encoding="utf-8") for p in write_all(Path(tmp))}
-    kept = {p.name: p.read_text(encoding="utf-8") for p in HERE.glob("*.txt")}
+        fresh = {p.relative_to(tmp).as_posix(): p.read_text(encoding="utf-8")
+                 for p in write_all(Path(tmp))}
+    kept = {p.relative_to(HERE).as_posix(): p.read_text(encoding="utf-8")
+            for p in [*HERE.glob("*.txt"), *HERE.glob("sched/*.txt")]}
     differ = sorted(n for n in fresh.keys() | kept.keys() if fresh.get(n) != kept.get(n))
     if differ:
         print("test vectors differ from a fresh run: " + ", ".join(differ)

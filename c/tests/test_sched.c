@@ -1,0 +1,435 @@
+/*
+ * Tests of the scheduled tables, the time-varying shaper and the multi-channel calls: parameter
+ * checks, and the shared vectors of tests/vectors/sched/ (written by tests/vectors/generate.py;
+ * pass their paths as arguments), run sample by sample, in blocks and in place, in float64 and
+ * float32, each compared with the Python reference bit for bit.
+ *
+ * Vector format: whitespace-separated tokens, '#' starts a comment line; "name NAME",
+ * "kind sched|sched_sos|tv", scalars "KEY VALUE" (policy, sections, buffer), and arrays
+ * "KEY COUNT VALUES..." (bounds, offsets, delays, gains, sos, amplitudes, tol, input, variable,
+ * tv_delays, output64, output32), every number a C99 hex float or a decimal integer.
+ */
+#include <float.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "ishape.h"
+
+static int n_passed;
+static int n_failed;
+
+static void check(int ok, const char *what, const char *where)
+{
+    if (ok) {
+        ++n_passed;
+    } else {
+        ++n_failed;
+        printf("FAIL %s: %s\n", where, what);
+    }
+}
+
+/* ------------------------------------------------------------------ parameter checks */
+
+static void test_sched_checks(void)
+{
+    const uint32_t off[3] = {0u, 2u, 3u}, del[3] = {0u, 4u, 2u};
+    const double gains[3] = {0.5, 0.5, 1.0}, bounds[3] = {0.0, 1.0, 2.0};
+    const double bad_bounds[3] = {0.0, 1.0, 1.0};
+    const uint32_t bad_off[3] = {0u, 2u, 2u}, bad_del[3] = {4u, 0u, 2u};
+    double buf[8], x[6] = {1, 2, 3, 4, 5, 6}, v[6] = {0.5, 0.5, 1.5, 1.5, 3.0, 0.5}, y[6];
+    ishape_sched_f64 s;
+    check(ishape_sched_init_f64(&s, off, del, gains, bounds, 2u, ISHAPE_SCHED_IMMEDIATE, 0.0,
+                                buf, 5u) == ISHAPE_OK, "a valid table", "sched init");
+    check(ishape_sched_init_f64(&s, off, del, gains, bad_bounds, 2u, ISHAPE_SCHED_STEADY, 0.0,
+                                buf, 5u) == ISHAPE_ERR_BOUNDS, "equal edges", "sched init");
+    check(ishape_sched_init_f64(&s, off, del, gains, bounds, 2u, ISHAPE_SCHED_STEADY, -1.0,
+                                buf, 5u) == ISHAPE_ERR_BOUNDS, "tol < 0", "sched init");
+    check(ishape_sched_init_f64(&s, bad_off, del, gains, bounds, 2u, ISHAPE_SCHED_STEADY, 0.0,
+                                buf, 5u) == ISHAPE_ERR_COUNT, "an empty cell", "sched init");
+    check(ishape_sched_init_f64(&s, off, bad_del, gains, bounds, 2u, ISHAPE_SCHED_STEADY, 0.0,
+                                buf, 5u) == ISHAPE_ERR_DELAYS, "decreasing delays", "sched init");
+    check(ishape_sched_init_f64(&s, off, del, gains, bounds, 2u, ISHAPE_SCHED_STEADY, 0.0,
+                                buf, 4u) == ISHAPE_ERR_BUFFER, "buffer <= delay", "sched init");
+    check(ishape_sched_init_f64(&s, off, del, gains, bounds, 0u, ISHAPE_SCHED_STEADY, 0.0,
+                                buf, 5u) == ISHAPE_ERR_COUNT, "no cells", "sched init");
+    check(ishape_sched_init_f64(&s, NULL, del, gains, bounds, 2u, ISHAPE_SCHED_STEADY, 0.0,
+                                buf, 5u) == ISHAPE_ERR_NULL, "NULL offsets", "sched init");
+    /* after a failed init the table passes its input through */
+    check(ishape_sched_process_f64(&s, x, v, y, 6u) == ISHAPE_ERR_COUNT && y[5] == 6.0,
+          "a failed init copies x to y", "sched process");
+    check(ishape_sched_step_f64(&s, 2.5, 0.5) == 2.5, "step returns x", "sched step");
+    ishape_sched_init_f64(&s, off, del, gains, bounds, 2u, ISHAPE_SCHED_IMMEDIATE, 0.0, buf,
+                          5u);
+    check(ishape_sched_process_f64(&s, x, v, y, 6u) == ISHAPE_ERR_RANGE,
+          "v = 3 above the last edge is flagged", "sched process");
+    /* cell 0 (taps 0, 4: 0.5 x[n] + 0.5 x[n - 4]) then cell 1 (x[n - 2]), then clamped */
+    check(y[0] == 0.5 && y[1] == 1.0 && y[2] == 1.0 && y[3] == 2.0 && y[4] == 3.0 &&
+          y[5] == 0.5 * 6.0 + 0.5 * 2.0, "the cells' taps on one history", "sched process");
+}
+
+static void test_sched_sos_checks(void)
+{
+    const double sos[12] = {1, 0, 0, 1, 0, 0, 0.5, 0.5, 0, 1, 0, 0};
+    const double unstable[12] = {1, 0, 0, 1, 0, 0, 1, 0, 0, 1, -2.0, 1.0};
+    const double bounds[3] = {0.0, 1.0, 2.0};
+    double st[6], x[4] = {1, 1, 2, 2}, v[4] = {0.5, 1.5, NAN, 1.5}, y[4];
+    ishape_sched_sos_f64 s;
+    check(ishape_sched_sos_init_f64(&s, unstable, 1u, bounds, 2u, st) == ISHAPE_ERR_UNSTABLE,
+          "an unstable cell", "sched_sos init");
+    check(ishape_sched_sos_init_f64(&s, sos, 0u, bounds, 2u, st) == ISHAPE_ERR_COUNT,
+          "no sections", "sched_sos init");
+    check(ishape_sched_sos_init_f64(&s, sos, 1u, bounds, 2u, st) == ISHAPE_OK, "valid",
+          "sched_sos init");
+    check(ishape_sched_sos_process_f64(&s, x, v, y, 4u) == ISHAPE_ERR_RANGE, "NaN flagged",
+          "sched_sos process");
+    /* identity, then (x[n] + x[n-1]) / 2 with the history of inputs: 1, 1, then NaN keeps */
+    check(y[0] == 1.0 && y[1] == 1.0 && y[2] == 1.5 && y[3] == 2.0,
+          "history hand-over and NaN keeps the cell", "sched_sos process");
+}
+
+static void test_tv_checks(void)
+{
+    const double amps[2] = {0.5, 0.5};
+    double buf[4], x[3] = {1, 1, 1}, d[6] = {0, 1.5, 0, 1.5, 0, 1.5}, y[3];
+    ishape_tv_f64 s;
+    check(ishape_tv_init_f64(&s, amps, 2u, buf, 1u) == ISHAPE_ERR_BUFFER, "buffer 1",
+          "tv init");
+    check(ishape_tv_init_f64(&s, amps, 0u, buf, 4u) == ISHAPE_ERR_COUNT, "no taps", "tv init");
+    check(ishape_tv_init_f64(&s, amps, 2u, buf, 4u) == ISHAPE_OK, "valid", "tv init");
+    check(ishape_tv_process_f64(&s, x, d, y, 3u) == ISHAPE_OK, "in range", "tv process");
+    check(y[0] == 0.5 && y[1] == 0.75 && y[2] == 1.0, "linear interpolation", "tv process");
+    d[1] = 9.0;
+    check(ishape_tv_process_f64(&s, x, d, y, 1u) == ISHAPE_ERR_RANGE && y[0] == 1.0,
+          "a delay above buffer - 2 is clamped and flagged", "tv process");
+}
+
+static void test_multi(void)
+{
+    const double sos[6] = {0.2, 0.3, 0.1, 1.0, -0.6, 0.2};
+    const uint32_t delays[2] = {0u, 3u};
+    const double gains[2] = {0.5, 0.5};
+    enum { N = 300, C = 5 };
+    static double x[N * C], y[N * C], one[N], st[C + 1][2], buf[C + 1][8];
+    ishape_sos_f64 s[C], r;
+    ishape_digital_f64 d[C], e;
+    int c, j, same = 1, same_d = 1;
+    for (j = 0; j < N * C; ++j) {
+        x[j] = sin(0.01 * j) + (j % 7) * 0.1;
+    }
+    for (c = 0; c < C; ++c) {
+        ishape_sos_init_f64(&s[c], sos, 1u, st[c]);
+        ishape_digital_init_f64(&d[c], delays, gains, 2u, buf[c], 8u);
+    }
+    ishape_sos_process_multi_f64(s, C, x, y, N);
+    for (c = 0; c < C; ++c) {
+        ishape_sos_init_f64(&r, sos, 1u, st[C]);
+        for (j = 0; j < N; ++j) {
+            one[j] = ishape_sos_step_f64(&r, x[j * C + c]);
+            same = same && one[j] == y[j * C + c];
+        }
+    }
+    check(same, "every SOS channel equals its own stream", "multi");
+    ishape_digital_process_multi_f64(d, C, x, x, N);  /* in place */
+    for (c = 0; c < C; ++c) {
+        ishape_digital_init_f64(&e, delays, gains, 2u, buf[C], 8u);
+        for (j = 0; j < N; ++j) {
+            const double xj = sin(0.01 * (j * C + c)) + ((j * C + c) % 7) * 0.1;
+            same_d = same_d && ishape_digital_step_f64(&e, xj) == x[j * C + c];
+        }
+    }
+    check(same_d, "every digital channel equals its own stream, in place", "multi");
+}
+
+/* ------------------------------------------------------------------ shared vectors */
+
+#define MAX_KEYS 16
+
+typedef struct {
+    char kind[16];
+    char name[64];
+    unsigned long policy, sections, buffer;
+    int n_keys;
+    char keys[MAX_KEYS][16];
+    double *values[MAX_KEYS];
+    unsigned long counts[MAX_KEYS];
+} vector;
+
+static const double *get(const vector *v, const char *key, unsigned long *count)
+{
+    int i;
+    for (i = 0; i < v->n_keys; ++i) {
+        if (strcmp(v->keys[i], key) == 0) {
+            *count = v->counts[i];
+            return v->values[i];
+        }
+    }
+    *count = 0u;
+    return NULL;
+}
+
+static void free_vector(vector *v)
+{
+    int i;
+    for (i = 0; i < v->n_keys; ++i) {
+        free(v->values[i]);
+    }
+    v->n_keys = 0;
+}
+
+static int load_vector(const char *path, vector *v)
+{
+    FILE *f = fopen(path, "r");
+    char key[64], tok[64];
+    int ok = 1;
+    memset(v, 0, sizeof *v);
+    if (f == NULL) {
+        return 0;
+    }
+    while (ok && fscanf(f, "%63s", key) == 1) {
+        if (key[0] == '#') {
+            int ch;
+            while ((ch = fgetc(f)) != EOF && ch != '\n') {
+            }
+        } else if (strcmp(key, "kind") == 0) {
+            ok = fscanf(f, "%15s", v->kind) == 1;
+        } else if (strcmp(key, "name") == 0) {
+            ok = fscanf(f, "%63s", v->name) == 1;
+        } else if (strcmp(key, "policy") == 0) {
+            ok = fscanf(f, "%lu", &v->policy) == 1;
+        } else if (strcmp(key, "sections") == 0) {
+            ok = fscanf(f, "%lu", &v->sections) == 1;
+        } else if (strcmp(key, "buffer") == 0) {
+            ok = fscanf(f, "%lu", &v->buffer) == 1;
+        } else if (v->n_keys < MAX_KEYS && strlen(key) < 16u) {
+            unsigned long n, i;
+            double *a;
+            ok = fscanf(f, "%lu", &n) == 1 && n < 100000000u;
+            a = ok ? malloc((n ? n : 1u) * sizeof *a) : NULL;
+            ok = a != NULL;
+            for (i = 0u; ok && i < n; ++i) {
+                char *end;
+                ok = fscanf(f, "%63s", tok) == 1;
+                a[i] = ok ? strtod(tok, &end) : 0.0;
+                ok = ok && *end == '\0';
+            }
+            if (a != NULL) {
+                strcpy(v->keys[v->n_keys], key);
+                v->values[v->n_keys] = a;
+                v->counts[v->n_keys++] = n;
+            }
+        } else {
+            ok = 0;
+        }
+    }
+    fclose(f);
+    return ok;
+}
+
+static uint32_t *as_u32(const double *a, unsigned long n)
+{
+    uint32_t *u = malloc((n ? n : 1u) * sizeof *u);
+    unsigned long i;
+    for (i = 0u; u != NULL && i < n; ++i) {
+        u[i] = (uint32_t)a[i];
+    }
+    return u;
+}
+
+static float *as_f32(const double *a, unsigned long n)
+{
+    float *u = malloc((n ? n : 1u) * sizeof *u);
+    unsigned long i;
+    for (i = 0u; u != NULL && i < n; ++i) {
+        u[i] = (float)a[i];
+    }
+    return u;
+}
+
+/* how: 0 step by step, 1 process in blocks of 97, 2 process in place in one call */
+#define N_RUNS 3
+static const char *const run_names[N_RUNS] = {"step", "blocks of 97", "in place"};
+
+#define RUN_ONE(T, S, STEP, PROCESS, ...) \
+    do { \
+        unsigned long j_; \
+        if (how == 0) { \
+            for (j_ = 0u; j_ < n; ++j_) { \
+                y[j_] = STEP(S, x[j_], __VA_ARGS__); \
+            } \
+        } else if (how == 1) { \
+            for (j_ = 0u; j_ < n; j_ += 97u) { \
+                const unsigned long m_ = n - j_ < 97u ? n - j_ : 97u; \
+                PROCESS(S, x + j_, v_at(j_), y + j_, m_); \
+            } \
+        } else { \
+            memcpy(y, x, n * sizeof(T)); \
+            PROCESS(S, y, v_at(0u), y, n); \
+        } \
+    } while (0)
+
+static void compare(const vector *v, const double *y64, const float *y32, const char *where)
+{
+    unsigned long n64, n32, j, bad64 = 0u, bad32 = 0u;
+    const double *o64 = get(v, "output64", &n64), *o32 = get(v, "output32", &n32);
+    for (j = 0u; j < n64; ++j) {
+        bad64 += memcmp(&y64[j], &o64[j], sizeof(double)) != 0;
+    }
+    for (j = 0u; j < n32; ++j) {
+        const float r = (float)o32[j];
+        bad32 += memcmp(&y32[j], &r, sizeof(float)) != 0;
+    }
+    check(o64 != NULL && bad64 == 0u, "float64 output equals the reference bit for bit", where);
+#if FLT_EVAL_METHOD == 0
+    check(o32 != NULL && bad32 == 0u, "float32 output equals the float32 reference", where);
+#endif
+}
+
+static void test_vector(const char *path)
+{
+    vector v;
+    unsigned long n, nb, no, nd, ng, ns, na, nt, nv, k;
+    const double *x64, *v64, *bounds, *offs, *dels, *gains, *sos, *amps, *tol, *tvd;
+    double *y64, *xx, *work;
+    float *y32, *x32, *v32, *b32, *g32, *s32, *a32, *d32, *w32, *t32;
+    uint32_t *o_u, *d_u;
+    int how;
+    char where[160];
+    if (!load_vector(path, &v)) {
+        check(0, "cannot read the vector file", path);
+        free_vector(&v);
+        return;
+    }
+    x64 = get(&v, "input", &n);
+    v64 = get(&v, "variable", &nv);
+    tvd = get(&v, "tv_delays", &nt);
+    bounds = get(&v, "bounds", &nb);
+    offs = get(&v, "offsets", &no);
+    dels = get(&v, "delays", &nd);
+    gains = get(&v, "gains", &ng);
+    sos = get(&v, "sos", &ns);
+    amps = get(&v, "amplitudes", &na);
+    tol = get(&v, "tol", &k);
+    y64 = malloc((n ? n : 1u) * sizeof *y64);
+    y32 = malloc((n ? n : 1u) * sizeof *y32);
+    work = malloc((v.buffer + ns + 8u) * sizeof *work);
+    w32 = malloc((v.buffer + ns + 8u) * sizeof *w32);
+    xx = malloc((n ? n : 1u) * sizeof *xx);
+    x32 = as_f32(x64, n);
+    v32 = as_f32(v64, nv);
+    b32 = as_f32(bounds, nb);
+    g32 = as_f32(gains, ng);
+    s32 = as_f32(sos, ns);
+    a32 = as_f32(amps, na);
+    d32 = as_f32(tvd, nt);
+    t32 = as_f32(tol, k);
+    o_u = as_u32(offs, no);
+    d_u = as_u32(dels, nd);
+    for (how = 0; how < N_RUNS && x64 != NULL && y64 && y32 && work && w32 && xx; ++how) {
+        snprintf(where, sizeof where, "%s %s", v.name, run_names[how]);
+        memcpy(xx, x64, n * sizeof *xx);
+        if (strcmp(v.kind, "sched") == 0 && offs && dels && gains && bounds && tol && v64) {
+            ishape_sched_f64 s;
+            ishape_sched_f32 s2;
+            const ishape_sched_policy p = v.policy ? ISHAPE_SCHED_IMMEDIATE : ISHAPE_SCHED_STEADY;
+            const uint32_t cells = (uint32_t)(nb - 1u), len = (uint32_t)v.buffer;
+            check(ishape_sched_init_f64(&s, o_u, d_u, gains, bounds, cells, p, tol[0], work,
+                                        len) == ISHAPE_OK &&
+                  ishape_sched_init_f32(&s2, o_u, d_u, g32, b32, cells, p, t32[0], w32,
+                                        len) == ISHAPE_OK, "init", where);
+            {
+                const double *x = xx;
+                double *y = y64;
+#define v_at(j) (v64 + (j))
+                RUN_ONE(double, &s, ishape_sched_step_f64, ishape_sched_process_f64, v64[j_]);
+#undef v_at
+            }
+            {
+                const float *x = x32;
+                float *y = y32;
+#define v_at(j) (v32 + (j))
+                RUN_ONE(float, &s2, ishape_sched_step_f32, ishape_sched_process_f32, v32[j_]);
+#undef v_at
+            }
+        } else if (strcmp(v.kind, "sched_sos") == 0 && sos && bounds && v64) {
+            ishape_sched_sos_f64 s;
+            ishape_sched_sos_f32 s2;
+            const uint32_t cells = (uint32_t)(nb - 1u), sec = (uint32_t)v.sections;
+            check(ishape_sched_sos_init_f64(&s, sos, sec, bounds, cells, work) == ISHAPE_OK &&
+                  ishape_sched_sos_init_f32(&s2, s32, sec, b32, cells, w32) == ISHAPE_OK,
+                  "init", where);
+            {
+                const double *x = xx;
+                double *y = y64;
+#define v_at(j) (v64 + (j))
+                RUN_ONE(double, &s, ishape_sched_sos_step_f64, ishape_sched_sos_process_f64,
+                        v64[j_]);
+#undef v_at
+            }
+            {
+                const float *x = x32;
+                float *y = y32;
+#define v_at(j) (v32 + (j))
+                RUN_ONE(float, &s2, ishape_sched_sos_step_f32, ishape_sched_sos_process_f32,
+                        v32[j_]);
+#undef v_at
+            }
+        } else if (strcmp(v.kind, "tv") == 0 && amps && tvd && nt == n * na) {
+            ishape_tv_f64 s;
+            ishape_tv_f32 s2;
+            check(ishape_tv_init_f64(&s, amps, (uint32_t)na, work, (uint32_t)v.buffer) ==
+                  ISHAPE_OK && ishape_tv_init_f32(&s2, a32, (uint32_t)na, w32,
+                                                  (uint32_t)v.buffer) == ISHAPE_OK,
+                  "init", where);
+            {
+                const double *x = xx;
+                double *y = y64;
+#define v_at(j) (tvd + (j) * na)
+                RUN_ONE(double, &s, ishape_tv_step_f64, ishape_tv_process_f64, v_at(j_));
+#undef v_at
+            }
+            {
+                const float *x = x32;
+                float *y = y32;
+#define v_at(j) (d32 + (j) * na)
+                RUN_ONE(float, &s2, ishape_tv_step_f32, ishape_tv_process_f32, v_at(j_));
+#undef v_at
+            }
+        } else {
+            check(0, "an unknown kind or a missing array", where);
+            break;
+        }
+        compare(&v, y64, y32, where);
+    }
+    free(y64);
+    free(y32);
+    free(work);
+    free(w32);
+    free(xx);
+    free(x32);
+    free(v32);
+    free(b32);
+    free(g32);
+    free(s32);
+    free(a32);
+    free(d32);
+    free(t32);
+    free(o_u);
+    free(d_u);
+    free_vector(&v);
+}
+
+int main(int argc, char **argv)
+{
+    int i;
+    test_sched_checks();
+    test_sched_sos_checks();
+    test_tv_checks();
+    test_multi();
+    for (i = 1; i < argc; ++i) {
+        test_vector(argv[i]);
+    }
+    printf("%d passed, %d failed\n", n_passed, n_failed);
+    return n_failed == 0 ? 0 : 1;
+}
