@@ -3,7 +3,11 @@
  * x0) and arbitrary inputs for init (with and without the stability check), reset, step,
  * process and process_checked of all four filters. Invalid parameters must give a status code;
  * a valid instance must give the same bits from process (in place, in blocks) as from step, and
- * process_checked a documented status. Anything else aborts.
+ * process_checked a documented status. The scheduled tables (digital and SOS) and the
+ * time-varying shaper get arbitrary tables, edges and tolerances, arbitrary scheduling inputs
+ * and delays (NaN, infinities, out of range): a status for bad parameters, process in place in
+ * blocks equal to step, a documented status from process. The multi-channel SOS call must give
+ * every channel the bits of its own stream. Anything else aborts.
  */
 #include <stdint.h>
 #include <stdlib.h>
@@ -208,6 +212,178 @@ static void fuzz_sos(bytes *b, int single)
     }
 }
 
+#define MAX_CELLS 6u
+
+static void fuzz_sched(bytes *b)
+{
+    uint32_t offsets[MAX_CELLS + 1u], delays[MAX_CELLS * 8u];
+    double gains[MAX_CELLS * 8u], bounds[MAX_CELLS + 1u];
+    static double buf[2][MAX_LEN];
+    double x[MAX_N], v[MAX_N], y[MAX_N];
+    ishape_sched_f64 a, c;
+    const uint32_t n_cells = take_u32(b, 1u) % (MAX_CELLS + 1u);
+    const ishape_sched_policy policy = (ishape_sched_policy)(take_u32(b, 1u) % 3u);
+    const double tol = take_value(b);
+    uint32_t k, t, n, block, len;
+    ishape_status st;
+    offsets[0] = 0u;
+    for (k = 0u; k < n_cells; ++k) {
+        const uint32_t taps = take_u32(b, 1u) % 9u;  /* 0 taps: an invalid cell */
+        offsets[k + 1u] = offsets[k] + taps;
+        for (t = offsets[k]; t < offsets[k + 1u]; ++t) {
+            delays[t] = (t > offsets[k] ? delays[t - 1u] : 0u) + take_u32(b, 1u) % 40u;
+            gains[t] = take_value(b);
+        }
+    }
+    for (k = 0u; k <= n_cells; ++k) {
+        bounds[k] = (k ? bounds[k - 1u] : 0.0) + take_value(b);
+    }
+    len = take_u32(b, 2u) % (MAX_LEN + 1u);
+    n = take_u32(b, 2u) % (MAX_N + 1u);
+    block = 1u + take_u32(b, 1u) % 64u;
+    for (k = 0u; k < n; ++k) {
+        x[k] = take_value(b);
+        v[k] = take_value(b);
+    }
+    st = ishape_sched_init_f64(&a, offsets, delays, gains, bounds, n_cells, policy, tol, buf[0],
+                               len);
+    if (st != ishape_sched_init_f64(&c, offsets, delays, gains, bounds, n_cells, policy, tol,
+                                    buf[1], len) || st > 0 || st < ISHAPE_ERR_BOUNDS) {
+        abort();
+    }
+    memcpy(y, x, sizeof y);
+    for (k = 0u; k < n; k += block) {
+        st = ishape_sched_process_f64(&c, y + k, v + k, y + k, n - k < block ? n - k : block);
+        if (st != ISHAPE_OK && st != ISHAPE_ERR_RANGE && st != ISHAPE_ERR_COUNT) {
+            abort();
+        }
+    }
+    for (k = 0u; k < n; ++k) {
+        if (!same64(ishape_sched_step_f64(&a, x[k], v[k]), y[k]) ||
+            (a.n_cells > 0u && a.cell >= a.n_cells)) {
+            abort();
+        }
+    }
+}
+
+static void fuzz_sched_sos(bytes *b)
+{
+    double sos[6u * MAX_SECTIONS * MAX_CELLS], bounds[MAX_CELLS + 1u];
+    double z[2][6u * MAX_SECTIONS];
+    double x[MAX_N], v[MAX_N], y[MAX_N];
+    ishape_sched_sos_f64 a, c;
+    const uint32_t n_cells = take_u32(b, 1u) % (MAX_CELLS + 1u);
+    const uint32_t n_sections = take_u32(b, 1u) % (MAX_SECTIONS + 1u);
+    const uint32_t force_a0 = take_u32(b, 1u) & 1u;
+    uint32_t k, n, block;
+    double x0, v0;
+    ishape_status st;
+    for (k = 0u; k < 6u * n_sections * n_cells; ++k) {
+        sos[k] = (force_a0 && k % 6u == 3u) ? 1.0 : take_value(b);
+    }
+    for (k = 0u; k <= n_cells; ++k) {
+        bounds[k] = (k ? bounds[k - 1u] : 0.0) + take_value(b);
+    }
+    x0 = take_value(b);
+    v0 = take_value(b);
+    n = take_u32(b, 2u) % (MAX_N + 1u);
+    block = 1u + take_u32(b, 1u) % 64u;
+    for (k = 0u; k < n; ++k) {
+        x[k] = take_value(b);
+        v[k] = take_value(b);
+    }
+    st = ishape_sched_sos_init_f64(&a, sos, n_sections, bounds, n_cells, z[0]);
+    if (st != ishape_sched_sos_init_f64(&c, sos, n_sections, bounds, n_cells, z[1]) || st > 0 ||
+        st < ISHAPE_ERR_BOUNDS) {
+        abort();
+    }
+    if (ishape_sched_sos_reset_f64(&a, x0, v0) != ishape_sched_sos_reset_f64(&c, x0, v0)) {
+        abort();
+    }
+    memcpy(y, x, sizeof y);
+    for (k = 0u; k < n; k += block) {
+        st = ishape_sched_sos_process_f64(&c, y + k, v + k, y + k,
+                                          n - k < block ? n - k : block);
+        if (st != ISHAPE_OK && st != ISHAPE_ERR_RANGE && st != ISHAPE_ERR_COUNT) {
+            abort();
+        }
+    }
+    for (k = 0u; k < n; ++k) {
+        if (!same64(ishape_sched_sos_step_f64(&a, x[k], v[k]), y[k])) {
+            abort();
+        }
+    }
+}
+
+static void fuzz_tv_multi(bytes *b)
+{
+    double amps[MAX_TAPS], d[MAX_N * 4u];
+    static double buf[2][MAX_LEN];
+    double x[MAX_N], y[MAX_N], sos[6u * MAX_SECTIONS], z[5][2u * MAX_SECTIONS];
+    ishape_tv_f64 a, c;
+    ishape_sos_f64 m[4], one;
+    const uint32_t n_taps = take_u32(b, 1u) % 5u;
+    const uint32_t n_sections = 1u + take_u32(b, 1u) % MAX_SECTIONS;
+    uint32_t k, n, len, block, ch, j;
+    ishape_status st;
+    for (k = 0u; k < n_taps; ++k) {
+        amps[k] = take_value(b);
+    }
+    len = take_u32(b, 2u) % (MAX_LEN + 1u);
+    n = take_u32(b, 2u) % (MAX_N + 1u);
+    block = 1u + take_u32(b, 1u) % 64u;
+    for (k = 0u; k < n; ++k) {
+        x[k] = take_value(b);
+    }
+    for (k = 0u; k < n * n_taps; ++k) {
+        d[k] = take_value(b) * 8.0;
+    }
+    st = ishape_tv_init_f64(&a, amps, n_taps, buf[0], len);
+    if (st != ishape_tv_init_f64(&c, amps, n_taps, buf[1], len) || st > 0 ||
+        st < ISHAPE_ERR_BUFFER) {
+        abort();
+    }
+    memcpy(y, x, sizeof y);
+    for (k = 0u; k < n; k += block) {
+        st = ishape_tv_process_f64(&c, y + k, d + k * n_taps, y + k,
+                                   n - k < block ? n - k : block);
+        if (st != ISHAPE_OK && st != ISHAPE_ERR_RANGE && st != ISHAPE_ERR_COUNT) {
+            abort();
+        }
+    }
+    for (k = 0u; k < n; ++k) {
+        if (!same64(ishape_tv_step_f64(&a, x[k], d + k * n_taps), y[k])) {
+            abort();
+        }
+    }
+    /* four channels of a stable cascade (a0 = 1, |a2| < 1, |a1| < 1 + a2 by construction) */
+    for (k = 0u; k < n_sections; ++k) {
+        double *row = sos + 6u * k;
+        row[0] = take_value(b);
+        row[1] = take_value(b);
+        row[2] = take_value(b);
+        row[3] = 1.0;
+        row[5] = (double)((int8_t)take_u32(b, 1u)) / 130.0;
+        row[4] = (1.0 + row[5]) * (double)((int8_t)take_u32(b, 1u)) / 130.0;
+    }
+    ch = 4u;
+    for (k = 0u; k < ch; ++k) {
+        if (ishape_sos_init_f64(&m[k], sos, n_sections, z[k]) != ISHAPE_OK) {
+            return;  /* a non-finite coefficient */
+        }
+    }
+    memcpy(y, x, sizeof y);
+    ishape_sos_process_multi_f64(m, ch, y, y, n / ch);
+    for (k = 0u; k < ch; ++k) {
+        ishape_sos_init_f64(&one, sos, n_sections, z[4]);
+        for (j = 0u; j < n / ch; ++j) {
+            if (!same64(ishape_sos_step_f64(&one, x[j * ch + k]), y[j * ch + k])) {
+                abort();
+            }
+        }
+    }
+}
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
@@ -216,11 +392,17 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     uint32_t which;
     b.p = data;
     b.left = size;
-    which = take_u32(&b, 1u) % 4u;
+    which = take_u32(&b, 1u) % 7u;
     if (which < 2u) {
         fuzz_digital(&b, (int)which);
-    } else {
+    } else if (which < 4u) {
         fuzz_sos(&b, (int)(which - 2u));
+    } else if (which == 4u) {
+        fuzz_sched(&b);
+    } else if (which == 5u) {
+        fuzz_sched_sos(&b);
+    } else {
+        fuzz_tv_multi(&b);
     }
     return 0;
 }
