@@ -224,3 +224,85 @@ def test_bad_time_varying_arguments():
         TimeVaryingStream([1.0, np.inf], 8)
     with pytest.raises(ish.ParameterError, match="shape"):
         TimeVaryingStream([0.5, 0.5], 8).process(np.ones(3), np.zeros((3, 3)))
+
+
+# ---------------------------------------------------------------- the exported header
+
+PROGRAM = r"""
+#include <stdio.h>
+#include "ishape.h"
+#include "table.h"
+int main(void)
+{
+    static double buf[STATE];
+    static const double bounds[T_N_CELLS + 1] = T_BOUNDS_F64;
+    unsigned i;
+    SETUP
+    for (i = 0u; i < 1200u; ++i) {
+        const double x = (i >= 50u ? 1.0 : 0.0) + (i >= 600u ? 0.5 : 0.0);
+        const double v = LO + SPAN * (double)i / 1200.0;
+        printf("%a\n", STEP);
+    }
+    return 0;
+}
+"""
+
+
+@pytest.mark.parametrize("table_name", ["zvd_table", "iir_table"])
+def test_exported_header_runs_the_table_as_the_reference(request, tmp_path, table_name):
+    import shutil
+    import subprocess
+
+    from inputshaping import export
+
+    table = request.getfixturevalue(table_name)
+    fs = 100.0 if table.design == "cheby2" else FS
+    path = tmp_path / "table.json"
+    path.write_text(export.export(table, "json"), encoding="utf-8")
+    loaded = export.load(path)
+    (tmp_path / "table.h").write_text(export.export(loaded, "c-header", fs, "t"))
+    if table.design == "cheby2":
+        setup = ("static const double sos[6 * T_N_SECTIONS * T_N_CELLS] = T_SOS_F64;"
+                 "ishape_sched_sos_f64 s;"
+                 "if (ishape_sched_sos_init_f64(&s, sos, T_N_SECTIONS, bounds, T_N_CELLS, buf))"
+                 " return 1;")
+        step, state = "ishape_sched_sos_step_f64(&s, x, v)", "T_STATE_LEN"
+    else:
+        setup = ("static const uint32_t off[T_N_CELLS + 1] = T_OFFSETS;"
+                 "static const uint32_t del[T_N_TAPS] = T_DELAYS;"
+                 "static const double g[T_N_TAPS] = T_GAINS_F64; ishape_sched_f64 s;"
+                 "if (ishape_sched_init_f64(&s, off, del, g, bounds, T_N_CELLS, "
+                 "ISHAPE_SCHED_STEADY, 1e-9, buf, T_BUFFER_LEN)) return 1;")
+        step, state = "ishape_sched_step_f64(&s, x, v)", "T_BUFFER_LEN"
+    lo, hi = table.variable_range
+    lo_v, span = lo - 0.1 * (hi - lo), 1.2 * (hi - lo)
+    src = (PROGRAM.replace("SETUP", setup).replace("STEP", step).replace("STATE", state)
+           .replace("LO", float(lo_v).hex()).replace("SPAN", float(span).hex()))
+    (tmp_path / "main.c").write_text(src)
+    cc = shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
+    assert cc, "a C compiler is needed for this test"
+    exe = tmp_path / "main"
+    subprocess.run([cc, "-std=c99", "-ffp-contract=off", f"-I{ish.c_include()}",
+                    f"-I{tmp_path}", str(tmp_path / "main.c"), *ish.c_sources(), "-lm",
+                    "-o", str(exe)], check=True)
+    out = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout
+    y = np.array([float.fromhex(t) for t in out.split()])
+    i = np.arange(1200)
+    x = (i >= 50) * 1.0 + (i >= 600) * 0.5
+    v = lo_v + span * i.astype(float) / 1200.0
+    ref = ScheduleStream(loaded, fs, backend="python", tol=1e-9).process(x, v)
+    np.testing.assert_array_equal(y, ref)
+
+
+def test_a_schedule_exports_to_header_or_json_only(zvd_table):
+    from inputshaping import export
+
+    with pytest.raises(ish.ParameterError, match="rrf"):
+        export.export(zvd_table, "rrf")
+    with pytest.raises(ish.ParameterError, match="fs is required"):
+        export.export(zvd_table, "c-header")
+    with pytest.raises(ish.ParameterError, match="max_delay"):
+        export.export(zvd_table, "c-header", 1000.0, max_delay=10)
+    text = export.export(zvd_table, "c-header", FS, "zz")
+    assert "#define ZZ_N_CELLS 4u" in text
+    assert "#define ZZ_OFFSETS" in text

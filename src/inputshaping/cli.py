@@ -377,7 +377,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
 
     if args.out:
         output_path(args.out)
-    text = export.export(schema.load(args.shaper), args.fmt, args.fs, args.name,
+    text = export.export(export.load(args.shaper), args.fmt, args.fs, args.name,
                          max_delay=args.max_delay)
     if args.out:
         write_text(args.out, text)

@@ -11,11 +11,21 @@
   intervals between successive impulses in seconds.
 * ``"json"``: the shaper file of :mod:`inputshaping.schema`; with `fs`, an impulse shaper is
   written as the digital shaper that runs at that rate.
+
+A :class:`~inputshaping.Schedule` (the table JSON of ``inputshaping schedule -o``, read by
+:func:`load`) exports as ``"c-header"`` for the C runtime's ``ishape_sched_*`` (impulse cells,
+discretized at `fs`, every cell's taps after one another with their offsets) or
+``ishape_sched_sos_*`` (IIR cells, scaled to unit DC gain per section and padded with identity
+sections to one count, as :func:`inputshaping.tvshaping.switch_sos` runs them), with the cell
+edges in both precisions; see :func:`schedule_header`.
 """
 
 from __future__ import annotations
 
+import json
+import os
 import re
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -25,8 +35,8 @@ from inputshaping import schema
 from inputshaping.protocol import AnyShaper, check_rate, is_filter, require_shaper
 from inputshaping.shaper import DigitalShaper, Shaper, discretize
 
-__all__ = ["DEFAULT_MAX_DELAY", "FORMATS", "RRF_MAX_IMPULSES", "c_header", "export",
-           "rrf_command"]
+__all__ = ["DEFAULT_MAX_DELAY", "FORMATS", "RRF_MAX_IMPULSES", "c_header", "export", "load",
+           "rrf_command", "schedule_header"]
 
 FORMATS = ("c-header", "rrf", "json")
 # Longest delay (samples) exported by default: a 64k-entry history buffer per axis.
@@ -165,6 +175,141 @@ def c_header(shaper: AnyShaper, fs: float | None = None, name: str | None = None
                       f"#endif /* {guard} */", ""])
 
 
+def _edges(table: Any) -> tuple[list[str], list[str]]:
+    """The cell edges as float64 and float32 literals, strictly increasing in both."""
+    edges = np.asarray(table.boundaries, dtype=np.float64)
+    if np.any(np.diff(edges.astype(np.float32)) <= 0):
+        raise check.ParameterError("the table's cell edges must stay strictly increasing in "
+                                   "float32 (cells too narrow for the C runtime's _f32 table)")
+    return _literals64(edges), _literals32(edges)
+
+
+def schedule_header(table: Any, fs: float | None = None, name: str | None = None, *,
+                    max_delay: int = DEFAULT_MAX_DELAY) -> str:
+    """A C header with a schedule table as static data for the C runtime.
+
+    Parameters
+    ----------
+    table : Schedule
+        The table (:func:`inputshaping.schedule`).
+    fs : float, optional
+        Sampling rate in Hz, > 0: required for impulse cells, must match IIR cells.
+    name : str, optional
+        Prefix of the macros, a C identifier (upper-cased); default ``SCHEDULE``.
+    max_delay : int, optional
+        Longest delay accepted in samples over all cells, >= 0.
+
+    Returns
+    -------
+    str
+        The header: ``NAME_N_CELLS``, ``NAME_BOUNDS_F64``/``_F32`` (``n_cells + 1`` edges),
+        and for impulse cells ``NAME_OFFSETS``, ``NAME_DELAYS``, ``NAME_GAINS_F64``/``_F32``,
+        ``NAME_BUFFER_LEN``; for IIR cells ``NAME_N_SECTIONS``, ``NAME_SOS_F64``/``_F32``,
+        ``NAME_STATE_LEN``; and a usage example.
+    """
+    from inputshaping.schedule import Schedule
+    from inputshaping.tvshaping.handover import _padded
+
+    if not isinstance(table, Schedule):
+        raise TypeError(f"table must be a Schedule, got {type(table).__name__}")
+    max_delay = check.integer("max_delay", max_delay, 0)
+    if fs is not None:
+        fs = check.positive("fs", fs)
+    macro = _macro_name(name, Shaper([1.0], [0.0], name="schedule"))
+    guard = f"{macro}_ISHAPE_H"
+    e64, e32 = _edges(table)
+    n = len(table.cells)
+    lo, hi = table.variable_range
+    common = [f"#define {macro}_N_CELLS {n}u",
+              f"#define {macro}_BOUNDS_F64 {_initializer(e64)}",
+              f"#define {macro}_BOUNDS_F32 {_initializer(e32)}"]
+    if table.design == "cheby2":
+        for c in table.cells:
+            check_rate(c.shaper.fs, fs)
+        sos = _padded([c.shaper for c in table.cells])
+        k = sos.shape[1]
+        about = (f" * {n} Chebyshev II cells of {k} sections at fs = {table.cells[0].shaper.fs:g}"
+                 " Hz, each section scaled to\n * unit DC gain (the first carries the rest), "
+                 "padded with identity sections; cell c's\n * rows start at "
+                 f"{macro}_SOS_F64[6 * {macro}_N_SECTIONS * c].")
+        usage = (f" *   static const double sos[6 * {macro}_N_SECTIONS * {macro}_N_CELLS] = "
+                 f"{macro}_SOS_F64;\n"
+                 f" *   static const double bounds[{macro}_N_CELLS + 1] = {macro}_BOUNDS_F64;\n"
+                 f" *   static double state[{macro}_STATE_LEN];\n"
+                 f" *   ishape_sched_sos_f64 axis;\n"
+                 f" *   ishape_sched_sos_init_f64(&axis, sos, {macro}_N_SECTIONS, bounds, "
+                 f"{macro}_N_CELLS, state);\n"
+                 f" *   y = ishape_sched_sos_step_f64(&axis, x, variable);")
+        body = [f"#define {macro}_FS_HZ {float(table.cells[0].shaper.fs)!r}", *common,
+                f"#define {macro}_N_SECTIONS {k}u",
+                f"#define {macro}_STATE_LEN {6 * k}u",
+                f"#define {macro}_SOS_F64 {_initializer(_literals64(sos.ravel()), 6)}",
+                f"#define {macro}_SOS_F32 {_initializer(_literals32(sos.ravel()), 6)}"]
+    else:
+        cells = [_digital(c.shaper, fs, max_delay) for c in table.cells]
+        offsets = np.cumsum([0] + [d.n_impulses for d in cells])
+        longest = max(d.max_delay for d in cells)
+        about = (f" * {n} digital cells ({table.design}) at fs = {cells[0].fs:g} Hz, "
+                 f"{int(offsets[-1])} taps in all, longest delay {longest} samples;\n"
+                 f" * cell c's taps are {macro}_OFFSETS[c] .. {macro}_OFFSETS[c + 1] - 1.")
+        usage = (f" *   static const uint32_t offsets[{macro}_N_CELLS + 1] = {macro}_OFFSETS;\n"
+                 f" *   static const uint32_t delays[{macro}_N_TAPS] = {macro}_DELAYS;\n"
+                 f" *   static const double gains[{macro}_N_TAPS] = {macro}_GAINS_F64;\n"
+                 f" *   static const double bounds[{macro}_N_CELLS + 1] = {macro}_BOUNDS_F64;\n"
+                 f" *   static double buffer[{macro}_BUFFER_LEN];\n"
+                 f" *   ishape_sched_f64 axis;\n"
+                 f" *   ishape_sched_init_f64(&axis, offsets, delays, gains, bounds, "
+                 f"{macro}_N_CELLS,\n"
+                 f" *                         ISHAPE_SCHED_STEADY, 1e-9, buffer, "
+                 f"{macro}_BUFFER_LEN);\n"
+                 f" *   y = ishape_sched_step_f64(&axis, x, variable);")
+        body = [f"#define {macro}_FS_HZ {float(cells[0].fs)!r}", *common,
+                f"#define {macro}_N_TAPS {int(offsets[-1])}u",
+                f"#define {macro}_MAX_DELAY {longest}u",
+                f"#define {macro}_BUFFER_LEN ({macro}_MAX_DELAY + 1u)",
+                f"#define {macro}_OFFSETS {_initializer([f'{int(v)}u' for v in offsets], 8)}",
+                f"#define {macro}_DELAYS "
+                f"{_initializer([f'{int(v)}u' for d in cells for v in d.delays], 8)}",
+                f"#define {macro}_GAINS_F64 "
+                f"{_initializer(_literals64(np.concatenate([d.gains for d in cells])))}",
+                f"#define {macro}_GAINS_F32 "
+                f"{_initializer(_literals32(np.concatenate([d.gains for d in cells])))}"]
+    head = (f"/*\n * Schedule table for the ishape C runtime, written by `inputshaping export`:"
+            f"\n * variable range [{lo:.17g}, {hi:.17g}], meets vtol "
+            f"{table.vtol:g}: {'yes' if table.meets else 'no'}.\n{about}\n"
+            " * A variable below the first edge or above the last takes the first or last "
+            "cell (clamped).\n *\n"
+            f" * Usage (float32: the _F32 macros and the _f32 functions):\n"
+            f" *   #include \"ishape.h\"\n{usage}\n */")
+    return "\n".join([head, f"#ifndef {guard}", f"#define {guard}", "", *body, "",
+                      f"#endif /* {guard} */", ""])
+
+
+def load(path: str | os.PathLike[str]) -> Any:
+    """Read what ``inputshaping export`` takes: a shaper file or a schedule table file.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A JSON file of :mod:`inputshaping.schema`, or of :meth:`Schedule.to_dict`.
+
+    Returns
+    -------
+    Shaper, DigitalShaper, SosShaper or Schedule
+        What the file holds.
+    """
+    from inputshaping.schedule import Schedule
+    from inputshaping.schedule.table import SCHEMA
+
+    try:
+        data = json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError):
+        data = None                              # schema.load names the problem
+    if isinstance(data, dict) and data.get("schema") == SCHEMA:
+        return Schedule.from_dict(data)
+    return schema.load(path)
+
+
 def rrf_command(shaper: AnyShaper) -> str:
     """The RepRapFirmware ``M593 P"custom"`` command of an impulse shaper (2 to 5 impulses).
 
@@ -206,8 +351,8 @@ def export(shaper: AnyShaper, fmt: str, fs: float | None = None, name: str | Non
 
     Parameters
     ----------
-    shaper : Shaper, DigitalShaper or SosShaper
-        The shaper.
+    shaper : Shaper, DigitalShaper, SosShaper or Schedule
+        The shaper, or a schedule table (``"c-header"`` or ``"json"``).
     fmt : {"c-header", "rrf", "json"}
         The format (module docstring).
     fs : float, optional
@@ -223,9 +368,18 @@ def export(shaper: AnyShaper, fmt: str, fs: float | None = None, name: str | Non
     str
         The exported text, ending with a newline.
     """
+    from inputshaping.schedule import Schedule
+
     fmt = check.choice("format", fmt, FORMATS)
     if fs is not None:
         fs = check.positive("fs", fs)
+    if isinstance(shaper, Schedule):
+        if fmt == "rrf":
+            raise check.ParameterError("the rrf format takes one shaper, not a schedule table "
+                                       "(use --format c-header or json)")
+        if fmt == "json":
+            return json.dumps(shaper.to_dict(), indent=2) + "\n"
+        return schedule_header(shaper, fs, name, max_delay=max_delay)
     if fmt == "c-header":
         return c_header(shaper, fs, name, max_delay=max_delay)
     if fmt == "rrf":
