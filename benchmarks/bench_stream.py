@@ -13,6 +13,11 @@ Silence (issue 14): the same band-stop on zeros after an impulse has decayed. Wi
 the state cycles among subnormals forever (sosfilt, and both backends before the flush); with
 it (both backends now) the state is exactly zero and silence runs at the normal rate or faster.
 The baseline is sosfilt from the same subnormal state; "normal input" is the C backend on x.
+
+Channels (issue 12): the same band-stop on 4 interleaved channels of N / 4 samples each
+(StreamShaper(channels=4), one call of ishape_sos_process_multi_f64), against sosfilt on the
+same (N / 4, 4) array (axis 0) and the one-channel C backend on the N samples in one row.
+Target: aggregate throughput at least 4x sosfilt, every channel bit for bit its own stream.
 """
 
 from __future__ import annotations
@@ -131,6 +136,32 @@ def silence() -> None:
           f"({'no subnormal slowdown' if ratio >= 0.9 else 'SLOWER'})")
 
 
+def channels() -> None:
+    iir = ish.cheby2_bandstop(4, 20.0, (0.38, 4.2), fs=100.0)
+    sos = np.array(iir.sos)
+    x = np.cumsum(np.random.default_rng(1).standard_normal(N)) * 1e-3
+    x4 = x.reshape(-1, 4)
+    multi = StreamShaper(iir, backend="c", channels=4)
+    check = StreamShaper(iir, backend="c", channels=4).process(x4[:100_000])
+    for c in range(4):
+        one = StreamShaper(iir, backend="c").process(np.ascontiguousarray(x4[:100_000, c]))
+        assert np.array_equal(check[:, c], one)
+    print(f"\n4 channels of the band-stop, {x4.shape[0] / 1e6:g} M samples each "
+          f"({N / 1e6:g} M in all)")
+    y4 = np.empty_like(x4)
+    y = np.empty_like(x)
+    single = StreamShaper(iir, backend="c")
+    rows = [("C backend, 4 channels, out=", best(lambda: multi.process(x4, out=y4))),
+            ("C backend, 1 channel x N, out=", best(lambda: single.process(x, out=y))),
+            ("scipy.signal.sosfilt (N/4, 4) ax 0", best(lambda: signal.sosfilt(sos, x4,
+                                                                                axis=0)))]
+    times = report(rows, "scipy.signal.sosfilt (N/4, 4) ax 0")
+    ratio = times["scipy.signal.sosfilt (N/4, 4) ax 0"] / times["C backend, 4 channels, out="]
+    print(f"  target >= 4x sosfilt with 4 channels: {ratio:.2f}x, "
+          f"{'met' if ratio >= 4 else 'MISSED'}")
+
+
 if __name__ == "__main__":
     main()
     silence()
+    channels()

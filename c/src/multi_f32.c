@@ -9,17 +9,20 @@
 #define LANES 4u
 /* Samples per pass, so a lane block stays small on a microcontroller's stack (2 KiB). */
 #define MBLOCK 64u
+#define DBLOCK 1024u
 
 static float mag(float v)
 {
     return v < 0.0f ? -v : v;
 }
 
-/* Section i of the lanes s[0..m) over a lane block buf[j * LANES + l], j < c, as
+/* Section i of the lanes s[0..m) over a lane block in[j * LANES + l], j < c, into out (which
+ * may be in), as
  * ishape_sos_step does it, with the subnormal flush of sos_f32.c; lanes at or above m are
  * padding (zero input and state). The flush test starts with |z0| < FLT_MIN, false for almost
  * every sample, so its branch is predicted and stays off the recurrences' critical path. */
-static void lane_section(const ishape_sos_f32 *s, uint32_t m, uint32_t i, float *buf, size_t c)
+static void lane_section(const ishape_sos_f32 *s, uint32_t m, uint32_t i, const float *in,
+                         float *out, size_t c)
 {
     float b0[LANES], b1[LANES], b2[LANES], a1[LANES], a2[LANES], z0[LANES], z1[LANES];
     uint32_t l;
@@ -35,7 +38,8 @@ static void lane_section(const ishape_sos_f32 *s, uint32_t m, uint32_t i, float 
         z1[l] = l < m ? s[l].state[2u * i + 1u] : 0.0f;
     }
     for (j = 0u; j < c; ++j) {
-        float *u = buf + j * LANES;
+        const float *u = in + j * LANES;
+        float *w = out + j * LANES;
         for (l = 0u; l < LANES; ++l) {
             const float x = u[l];
             const float t = b0[l] * x + z0[l];
@@ -45,7 +49,7 @@ static void lane_section(const ishape_sos_f32 *s, uint32_t m, uint32_t i, float 
                 z0[l] = 0.0f;
                 z1[l] = 0.0f;
             }
-            u[l] = t;
+            w[l] = t;
         }
     }
     for (l = 0u; l < m; ++l) {
@@ -59,17 +63,33 @@ static void lanes(ishape_sos_f32 *s, uint32_t m, uint32_t stride, const float *x
 {
     float buf[MBLOCK * LANES];
     const uint32_t n_sections = s[0].n_sections;
+    uint32_t i;
+    if (m == LANES && stride == LANES) {
+        /* exactly four channels: the interleaved arrays are lane blocks already, run in
+         * passes of DBLOCK samples (32 KiB in float64) that stay in the cache from section to section */
+        while (n > 0u) {
+            const size_t c = n < DBLOCK ? n : DBLOCK;
+            lane_section(s, m, 0u, x, y, c);
+            for (i = 1u; i < n_sections; ++i) {
+                lane_section(s, m, i, y, y, c);
+            }
+            x += c * LANES;
+            y += c * LANES;
+            n -= c;
+        }
+        return;
+    }
     while (n > 0u) {
         const size_t c = n < MBLOCK ? n : MBLOCK;
         size_t j;
-        uint32_t i, l;
+        uint32_t l;
         for (j = 0u; j < c; ++j) {
             for (l = 0u; l < LANES; ++l) {
                 buf[j * LANES + l] = l < m ? x[j * stride + l] : 0.0f;
             }
         }
         for (i = 0u; i < n_sections; ++i) {
-            lane_section(s, m, i, buf, c);
+            lane_section(s, m, i, buf, buf, c);
         }
         for (j = 0u; j < c; ++j) {
             for (l = 0u; l < m; ++l) {

@@ -119,10 +119,12 @@ static float sched_step(ishape_sched_f32 *s, float x, float v, int *range)
 {
     const uint32_t pos = s->pos, len = s->buffer_len;
     const float *b = s->buffer;
+    const float dx = x - s->last;
     float acc = 0.0f;
     uint32_t k;
-    /* the STEADY rule of inputshaping.Schedule.shape: a change above tol restarts the count */
-    if (fabs(x - s->last) > s->tol) {
+    /* the STEADY rule of inputshaping.Schedule.shape: a change above tol restarts the count
+     * (|dx| without fabs: in single precision, fabs would compute in the wider type) */
+    if ((dx < 0.0f ? -dx : dx) > s->tol) {
         s->run = 0u;
     } else if (s->run < s->window) {
         s->run += 1u;

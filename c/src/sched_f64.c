@@ -119,10 +119,12 @@ static double sched_step(ishape_sched_f64 *s, double x, double v, int *range)
 {
     const uint32_t pos = s->pos, len = s->buffer_len;
     const double *b = s->buffer;
+    const double dx = x - s->last;
     double acc = 0.0;
     uint32_t k;
-    /* the STEADY rule of inputshaping.Schedule.shape: a change above tol restarts the count */
-    if (fabs(x - s->last) > s->tol) {
+    /* the STEADY rule of inputshaping.Schedule.shape: a change above tol restarts the count
+     * (|dx| without fabs: in single precision, fabs would compute in the wider type) */
+    if ((dx < 0.0 ? -dx : dx) > s->tol) {
         s->run = 0u;
     } else if (s->run < s->window) {
         s->run += 1u;
