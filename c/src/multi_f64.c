@@ -3,6 +3,7 @@
 #include <stddef.h>
 
 #include "ishape.h"
+#include "multi_simd.h"
 
 /* Channels run in lockstep: four independent recurrences per section fill the pipeline and,
  * with -O3, the SIMD lanes. */
@@ -21,12 +22,18 @@ static double mag(double v)
  * ishape_sos_step does it, with the subnormal flush of sos_f64.c; lanes at or above m are
  * padding (zero input and state). The flush test starts with |z0| < DBL_MIN, false for almost
  * every sample, so its branch is predicted and stays off the recurrences' critical path. */
-static void lane_section(const ishape_sos_f64 *s, uint32_t m, uint32_t i, const double *in,
+static void lane_section(ishape_sos_f64 *s, uint32_t m, uint32_t i, const double *in,
                          double *out, size_t c)
 {
     double b0[LANES], b1[LANES], b2[LANES], a1[LANES], a2[LANES], z0[LANES], z1[LANES];
     uint32_t l;
     size_t j;
+#if ISHAPE_HAVE_SSE2
+    if (m == LANES) {
+        ishape_internal_sse2_section_f64(s, i, in, out, c);
+        return;
+    }
+#endif
     for (l = 0u; l < LANES; ++l) {
         const double *k = s[l < m ? l : 0u].sos + 6u * i;
         b0[l] = k[0];
