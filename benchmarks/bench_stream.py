@@ -151,11 +151,14 @@ def channels() -> None:
     y4 = np.empty_like(x4)
     y = np.empty_like(x)
     single = StreamShaper(iir, backend="c")
-    rows = [("C backend, 4 channels, out=", best(lambda: multi.process(x4, out=y4))),
-            ("C backend, 1 channel x N, out=", best(lambda: single.process(x, out=y))),
-            ("scipy.signal.sosfilt (N/4, 4) ax 0", best(lambda: signal.sosfilt(sos, x4,
-                                                                                axis=0)))]
-    times = report(rows, "scipy.signal.sosfilt (N/4, 4) ax 0")
+    runs = {"C backend, 4 channels, out=": lambda: multi.process(x4, out=y4),
+            "C backend, 1 channel x N, out=": lambda: single.process(x, out=y),
+            "scipy.signal.sosfilt (N/4, 4) ax 0": lambda: signal.sosfilt(sos, x4, axis=0)}
+    # the rows take turns, seven rounds, best of each: a change of the machine's load during
+    # the run then hits every row alike
+    rounds = [{name: best(fn, repeat=1) for name, fn in runs.items()} for _ in range(7)]
+    times = report([(name, min(r[name] for r in rounds)) for name in runs],
+                   "scipy.signal.sosfilt (N/4, 4) ax 0")
     ratio = times["scipy.signal.sosfilt (N/4, 4) ax 0"] / times["C backend, 4 channels, out="]
     print(f"  target >= 4x sosfilt with 4 channels: {ratio:.2f}x, "
           f"{'met' if ratio >= 4 else 'MISSED'}")
