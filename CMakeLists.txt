@@ -33,6 +33,7 @@ if(SKBUILD)
   # the C library's header and sources ship inside the package, for firmware builds:
   # inputshaping.c_include() and inputshaping.c_sources() find them there
   install(FILES c/include/ishape.h DESTINATION inputshaping/c/include)
-  file(GLOB _ishape_sources "${CMAKE_CURRENT_SOURCE_DIR}/c/src/*.c")
+  file(GLOB _ishape_sources "${CMAKE_CURRENT_SOURCE_DIR}/c/src/*.c"
+       "${CMAKE_CURRENT_SOURCE_DIR}/c/src/*.h")
   install(FILES ${_ishape_sources} DESTINATION inputshaping/c/src)
 endif()

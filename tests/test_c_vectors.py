@@ -149,9 +149,9 @@ def test_sos_vectors_agree_with_sosfilt_started_from_sosfilt_zi(name):
 def test_c_files_are_found_and_build_with_the_documented_one_liner(tmp_path):
     include, sources = Path(ish.c_include()), [Path(p) for p in ish.c_sources()]
     assert (include / "ishape.h").is_file()
-    assert [p.name for p in sources] == [f"{b}_{t}.c" for b in ("digital", "multi", "sched",
-                                                                "sos", "tv")
-                                         for t in ("f32", "f64")]
+    assert [p.name for p in sources] == sorted(
+        [f"{b}_{t}.c" for b in ("digital", "multi", "sched", "sos", "tv") for t in ("f32", "f64")]
+        + ["multi_sse2.c"])
     assert (include / "ishape.h").read_bytes() == (ROOT / "c/include/ishape.h").read_bytes()
     cc = shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
     assert cc, "a C compiler is needed to build the package and for this test"

@@ -106,6 +106,7 @@ def test_out_of_range_and_nan_inputs_clamp_and_agree(request, table_name):
     for backend in ("python", "c"):
         s = ScheduleStream(table, 100.0 if table.design == "cheby2" else FS, backend=backend,
                            policy="immediate")
+        assert not s.out_of_range
         out[backend] = s.process(x, v)
         assert s.out_of_range
         s.process(x[:10], np.full(10, lo))

@@ -235,6 +235,11 @@ class ScheduleStream:
         Impulse tables, policy ``"steady"``: the largest change per sample counted as a
         constant command, >= 0.
 
+    Attributes
+    ----------
+    out_of_range : bool
+        Whether the last block's scheduling input left the table or was NaN (clamped).
+
     Examples
     --------
     >>> import numpy as np
@@ -268,6 +273,7 @@ class ScheduleStream:
             raise check.ParameterError(f"the table's edges must be strictly increasing in "
                                        f"{self._dtype}")
         self._iir = table.design == "cheby2"
+        self.out_of_range = False
         if self._iir:
             for c in table.cells:
                 check_rate(c.shaper.fs, fs)
@@ -299,7 +305,6 @@ class ScheduleStream:
         else:
             self._impl = _PythonTable(cells, bounds, window, typed_tol, dtype=self._dtype,
                                       buffer_len=buffer_len)
-        self.out_of_range = False
 
     @property
     def backend(self) -> str:
@@ -367,6 +372,11 @@ class TimeVaryingStream:
         The numpy reference or the C library (``ishape_tv_*``).
     dtype : {"float64", "float32"}
         Precision.
+
+    Attributes
+    ----------
+    out_of_range : bool
+        Whether a delay of the last block was clamped (outside ``[0, buffer - 2]`` or NaN).
 
     Examples
     --------
