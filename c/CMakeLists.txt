@@ -24,7 +24,8 @@ set(ISHAPE_VECTORS_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../tests/vectors"
 
 include(GNUInstallDirs)
 add_library(ishape STATIC
-  src/digital_f64.c src/digital_f32.c src/sos_f64.c src/sos_f32.c)
+  src/digital_f64.c src/digital_f32.c src/sos_f64.c src/sos_f32.c src/multi_f64.c
+  src/multi_f32.c src/sched_f64.c src/sched_f32.c src/tv_f64.c src/tv_f32.c src/multi_sse2.c)
 add_library(ishape::ishape ALIAS ishape)
 target_include_directories(ishape PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
@@ -60,6 +61,16 @@ if(ISHAPE_TESTS)
   file(GLOB _ishape_vectors "${ISHAPE_VECTORS_DIR}/*.txt")
   list(SORT _ishape_vectors)
   add_test(NAME ishape_c COMMAND test_ishape ${_ishape_vectors})
+  # the scheduled tables, time-varying delays and multi-channel calls, on tests/vectors/sched/
+  add_executable(test_sched tests/test_sched.c)
+  target_link_libraries(test_sched PRIVATE ishape)
+  set_target_properties(test_sched PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF)
+  if(ISHAPE_LIBM)
+    target_link_libraries(test_sched PRIVATE ${ISHAPE_LIBM})
+  endif()
+  file(GLOB _ishape_sched_vectors "${ISHAPE_VECTORS_DIR}/sched/*.txt")
+  list(SORT _ishape_sched_vectors)
+  add_test(NAME ishape_sched COMMAND test_sched ${_ishape_sched_vectors})
 endif()
 
 if(ISHAPE_FUZZ)
