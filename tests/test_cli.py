@@ -59,8 +59,8 @@ def test_sensitivity_plot_and_metrics(run, tmp_path, flag):
     (["design", "ei", "--frequency", "4", "--damping", "1"], "damping must be in"),
     (["design", "ei", "--frequency", "4", "--humps", "7"], "humps must be in 1..3"),
     (["design", "zv"], "required"),
-    (["design", "zv", "--frequency", "4", "-o", "/nonexistent/dir/s.json"],
-     "output folder does not exist"),
+    (["design", "zv", "--frequency", "4", "-o", "/dev/null/dir/s.json"],
+     "output folder is a file: /dev/null"),
     (["sensitivity", "/nonexistent.json"], "cannot read"),
     (["frobnicate"], "invalid choice"),
 ])

@@ -1,141 +1,93 @@
 """inputshaping: design, check, simulate and deploy input shapers.
 
+The public names are imported on first use (PEP 562), so ``import inputshaping`` and the
+command line start fast; ``ish.zvd`` loads only what ZVD needs.
+
 >>> import inputshaping as ish
 >>> s = ish.zvd(4.0, 0.03)
 >>> float(ish.residual_vibration(s, 4.0, 0.03)) < 1e-12
 True
 """
 
-from inputshaping._validation import DesignError, ParameterError
-from inputshaping.commands import (
-    ShapedMove,
-    move_distance,
-    s_curve_velocity,
-    shape_velocity,
-    step,
-    trapezoidal_velocity,
-    triangular_velocity,
-)
-from inputshaping.crane import (
-    Crane2D,
-    CraneBatchResponse,
-    CraneResponse,
-    Hoist,
-    SampledRope,
-    simulate_crane,
-    simulate_crane_batch,
-)
-from inputshaping.cv import cv
-from inputshaping.iir import (
-    FrequencyResponse,
-    Quantization,
-    SosShaper,
-    UnstableFilterError,
-    UnstableFilterWarning,
-    cheby2_bandstop,
-    iir_bandstop,
-    iir_for_range,
-    quantize,
-)
-from inputshaping.impulse import ei, zv, zv_n, zvd, zvdd
-from inputshaping.protocol import AnyShaper, FilterLike, ImpulseLike
-from inputshaping.response import StepCosts, settling_time, step_costs
-from inputshaping.robust import Box, Candidate, RobustDesign, robust
-from inputshaping.schedule import Cell, Schedule, schedule
-from inputshaping.schema import load, save
-from inputshaping.sensitivity import (
-    Band,
-    SensitivityCurve,
-    SensitivitySurface,
-    diagonal_curve,
-    residual_vibration,
-    robust_area,
-    robust_band,
-    sensitivity_curve,
-    sensitivity_surface,
-)
-from inputshaping.shaper import DigitalShaper, Shaper, convolve, discretize
-from inputshaping.stream import StreamShaper
-from inputshaping.systems import MultiMode, SecondOrder, residual_amplitude
-from inputshaping.tvshaping import (
-    TimeVaryingIIR,
-    TimeVaryingShaper,
-    Transient,
-    handover_transient,
-    switch_sos,
-    time_varying,
-    time_varying_iir,
-)
+from __future__ import annotations
 
-__all__ = [
-    "AnyShaper",
-    "Band",
-    "Box",
-    "Candidate",
-    "Cell",
-    "Crane2D",
-    "CraneBatchResponse",
-    "CraneResponse",
-    "DesignError",
-    "DigitalShaper",
-    "FilterLike",
-    "FrequencyResponse",
-    "Hoist",
-    "ImpulseLike",
-    "MultiMode",
-    "ParameterError",
-    "Quantization",
-    "RobustDesign",
-    "SampledRope",
-    "Schedule",
-    "SecondOrder",
-    "SensitivityCurve",
-    "SensitivitySurface",
-    "ShapedMove",
-    "Shaper",
-    "SosShaper",
-    "StepCosts",
-    "StreamShaper",
-    "TimeVaryingIIR",
-    "TimeVaryingShaper",
-    "Transient",
-    "UnstableFilterError",
-    "UnstableFilterWarning",
-    "cheby2_bandstop",
-    "convolve",
-    "cv",
-    "diagonal_curve",
-    "discretize",
-    "ei",
-    "handover_transient",
-    "iir_bandstop",
-    "iir_for_range",
-    "load",
-    "move_distance",
-    "quantize",
-    "residual_amplitude",
-    "residual_vibration",
-    "robust",
-    "robust_area",
-    "robust_band",
-    "s_curve_velocity",
-    "save",
-    "schedule",
-    "sensitivity_curve",
-    "sensitivity_surface",
-    "settling_time",
-    "shape_velocity",
-    "simulate_crane",
-    "simulate_crane_batch",
-    "step",
-    "step_costs",
-    "switch_sos",
-    "time_varying",
-    "time_varying_iir",
-    "trapezoidal_velocity",
-    "triangular_velocity",
-    "zv",
-    "zv_n",
-    "zvd",
-    "zvdd",
-]
+import importlib
+import sys
+import types
+from typing import Any
+
+# module (under inputshaping.) -> the public names it defines, separated by spaces
+_MODULES: dict[str, str] = {
+    "_validation": "DesignError ParameterError",
+    "commands": (
+        "ShapedMove move_distance s_curve_velocity shape_velocity step trapezoidal_velocity "
+        "triangular_velocity"
+    ),
+    "crane": (
+        "Crane2D CraneBatchResponse CraneResponse Hoist SampledRope simulate_crane "
+        "simulate_crane_batch"
+    ),
+    "cv": "cv",
+    "iir": (
+        "FrequencyResponse Quantization SosShaper UnstableFilterError UnstableFilterWarning "
+        "cheby2_bandstop iir_bandstop iir_for_range quantize"
+    ),
+    "impulse": "ei zv zv_n zvd zvdd",
+    "protocol": "AnyShaper FilterLike ImpulseLike",
+    "response": "StepCosts settling_time step_costs",
+    "robust": "Box Candidate RobustDesign robust",
+    "schedule": "Cell Schedule schedule",
+    "schema": "load save",
+    "sensitivity": (
+        "Band SensitivityCurve SensitivitySurface diagonal_curve residual_vibration robust_area "
+        "robust_band sensitivity_curve sensitivity_surface"
+    ),
+    "shaper": "DigitalShaper Shaper convolve discretize",
+    "stream": "StreamShaper",
+    "systems": "MultiMode SecondOrder residual_amplitude",
+    "tvshaping": (
+        "TimeVaryingIIR TimeVaryingShaper Transient handover_transient switch_sos time_varying "
+        "time_varying_iir"
+    ),
+}
+_WHERE = {name: module for module, names in _MODULES.items() for name in names.split()}
+
+__all__ = sorted(_WHERE)  # noqa: PLE0605 (built from _MODULES, the one list of names)
+
+
+class _Package(types.ModuleType):
+    def __setattr__(self, name: str, value: Any) -> None:
+        # importing a submodule binds it on its package: inputshaping.cv (the module) would hide
+        # ish.cv (the function), so the public name wins, as an eager import made it
+        if name in _WHERE and isinstance(value, types.ModuleType):
+            value = getattr(value, name)
+        super().__setattr__(name, value)
+
+
+def _version() -> str:
+    """The installed distribution's version, from its package metadata."""
+    from importlib import metadata
+
+    try:
+        return metadata.version("inputshaping")
+    except metadata.PackageNotFoundError:  # a source tree that was never installed
+        return "0+unknown"
+
+
+def __getattr__(name: str) -> Any:
+    if name == "__version__":  # read when asked: importlib.metadata costs 0.1-0.3 s to import
+        globals()[name] = _version()
+        return globals()[name]
+    module = _WHERE.get(name)
+    if module is None:
+        raise AttributeError(f"module 'inputshaping' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"inputshaping.{module}"), name)
+    globals()[name] = value  # later look-ups skip this function
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *__all__])
+
+
+sys.modules[__name__].__class__ = _Package

@@ -7,10 +7,12 @@ prints the message as it is) sees at once what to change.
 from __future__ import annotations
 
 import math
-from typing import Any
+import numbers
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
-from numpy.typing import ArrayLike, NDArray
+if TYPE_CHECKING:  # numpy is imported where an array is checked: the command line starts without
+    import numpy as np
+    from numpy.typing import ArrayLike, NDArray
 
 
 class ParameterError(ValueError):
@@ -33,16 +35,27 @@ def finite(name: str, value: Any) -> float:
     """Return ``value`` as a finite float."""
     try:
         x = float(value)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ParameterError(f"{name} must be a finite number, got {value!r}") from None
     if not math.isfinite(x):
         raise ParameterError(f"{name} must be a finite number, got {x!r}")
     return x
 
 
+# Natural frequencies a design or an analysis accepts, in Hz. Below, 1 / w overflows the times
+# of a shaper (5e-324 Hz gives infinite times); above, a ZV shaper's half period falls under the
+# 1e-15 s at which impulses are merged, so it collapses to one impulse (1e300 Hz did).
+MIN_FREQUENCY = 1e-6
+MAX_FREQUENCY = 1e9
+
+
 def frequency(value: Any, name: str = "frequency") -> float:
-    """Check a natural frequency in Hz: finite and > 0."""
-    return positive(name, value)
+    """Check a natural frequency in Hz: finite and in [MIN_FREQUENCY, MAX_FREQUENCY]."""
+    f = positive(name, value)
+    if not MIN_FREQUENCY <= f <= MAX_FREQUENCY:
+        raise ParameterError(
+            f"{name} must be in [{MIN_FREQUENCY:g}, {MAX_FREQUENCY:g}] Hz, got {f:g}")
+    return f
 
 
 def damping(value: Any, name: str = "damping") -> float:
@@ -63,7 +76,7 @@ def fraction(name: str, value: Any) -> float:
 
 def integer(name: str, value: Any, low: int, high: int | None = None) -> int:
     """Check an integer in ``[low, high]`` (``high=None``: no upper bound)."""
-    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
         raise ParameterError(f"{name} must be an integer, got {value!r}")
     n = int(value)
     if n < low or (high is not None and n > high):
@@ -82,9 +95,11 @@ def choice(name: str, value: Any, allowed: tuple[str, ...]) -> str:
 
 def finite_array(name: str, value: ArrayLike, *, ndim: int | None = None) -> NDArray[np.float64]:
     """Return ``value`` as a float array after checking every entry is finite."""
+    import numpy as np
+
     try:
         a = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ParameterError(f"{name} must be an array of finite numbers") from None
     if ndim is not None and a.ndim != ndim:
         raise ParameterError(f"{name} must be {ndim}-dimensional, got shape {a.shape}")

@@ -1,33 +1,149 @@
 """The ``inputshaping`` command.
 
 Verbs: ``design`` (one per design of :mod:`inputshaping.designs`: zv, zvd, zvdd, ei, cv,
-robust, cheby2, iir, iir_box), ``sensitivity``, ``crane``,
-``export``, ``serve``, ``reproduce``. Exit status 0 on success, 2 for a user error (one line on
-stderr, no traceback, no partial file), 1 for an internal failure.
+robust, cheby2, iir, iir_box), ``sensitivity``, ``crane``, ``export``, ``schedule``, ``serve``,
+``reproduce``. Every verb takes ``--json`` (machine-readable output on stdout; notes such as
+"wrote FILE" then go to stderr). One rule for outputs (:mod:`inputshaping._files`): a verb
+writes only where ``-o/--out`` says, creates missing folders, replaces an existing file
+atomically (and says "replaced"), refuses a read-only file, an input as output and a suffix
+that does not name the format it writes; a folder of outputs appears only when complete.
+
+One error path: exit status 0 on success; 2 for a user error -- a bad argument, a malformed
+input file, any ``OSError`` on input or output (read-only folder, full disk) -- printed as one
+line on stderr with nothing written; 1 for an internal failure (a bug: a traceback).
 """
 
 from __future__ import annotations
 
 import argparse
+import difflib
 import json
+import re
 import sys
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import TYPE_CHECKING, Any, NoReturn
 
 from inputshaping import _validation as check
-from inputshaping import schema
 from inputshaping.designs import CONTEXT_FIELDS, DESIGNS, Context, Design, params
-from inputshaping.protocol import AnyShaper, FilterLike, ImpulseLike, is_filter, is_impulse
+
+if TYPE_CHECKING:  # the modules behind a verb are imported when it runs: --help starts fast
+    from inputshaping.protocol import AnyShaper, FilterLike, ImpulseLike
 
 
 class UsageError(Exception):
     """A bad command line; printed as one line, exit status 2."""
 
 
+_INVALID_CHOICE = re.compile(r"invalid choice: '([^']*)' \(choose from (.*)\)")
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:
+        match = _INVALID_CHOICE.search(message)
+        if match:
+            choices = [c.strip(" '") for c in match.group(2).split(",")]
+            close = difflib.get_close_matches(match.group(1), choices, n=1, cutoff=0.5)
+            if close:
+                message += f"; did you mean {close[0]!r}?"
         raise UsageError(f"{self.prog}: {message}")
+
+
+class _Version(argparse.Action):
+    """``--version``: read from the package metadata only when asked."""
+
+    def __init__(self, option_strings: Sequence[str], dest: str = argparse.SUPPRESS,
+                 help: str | None = None) -> None:
+        super().__init__(option_strings, dest, nargs=0, help=help)
+
+    def __call__(self, parser: argparse.ArgumentParser, *_: Any) -> NoReturn:
+        from inputshaping import __version__
+
+        print(f"inputshaping {__version__}")
+        parser.exit()
+
+
+@dataclass(frozen=True)
+class Output:
+    """What a verb's ``-o/--out`` names: a file of the given suffixes, or a folder.
+
+    ``suffixes`` maps the value of the argument ``by`` (``export --format``) to the suffixes of
+    that format, or holds one tuple under ``None`` for every run of the verb. ``inputs`` names
+    the arguments holding files the verb reads (an output may not replace them).
+    """
+
+    kind: str
+    suffixes: dict[str | None, tuple[str, ...]]
+    by: str | None = None
+    inputs: tuple[str, ...] = ()
+
+    def allowed(self, args: argparse.Namespace) -> tuple[str, ...]:
+        """The suffixes -o may have in this run."""
+        return self.suffixes.get(getattr(args, self.by) if self.by else None, ())
+
+    def check(self, args: argparse.Namespace) -> None:
+        """Refuse a bad -o before any work is done (the rule of ``inputshaping._files``)."""
+        from inputshaping import _files
+
+        if self.kind == "folder":
+            _files.output_folder_path(args.out)
+            return
+        sources = [getattr(args, a) for a in self.inputs if getattr(args, a, None)]
+        _files.output_path(args.out, suffixes=self.allowed(args), inputs=sources)
+
+
+def _add_output(p: argparse.ArgumentParser, output: Output, what: str) -> None:
+    if output.kind == "folder":
+        rule = ("missing folders are created; files of the same names in an existing folder are "
+                "replaced; the folder's content appears only when complete")
+    else:
+        formats = sorted({x for v in output.suffixes.values() for x in v})
+        rule = (f"suffix {', '.join(formats)}; missing folders are created, an existing file is "
+                "replaced, never an input")
+    p.add_argument("-o", "--out", help=f"{what} ({rule})")
+    p.set_defaults(output=output)
+
+
+def _add_json(p: argparse.ArgumentParser, what: str) -> None:
+    p.add_argument("--json", action="store_true", help=f"print {what} as JSON on stdout")
+
+
+def _note(args: argparse.Namespace, text: str) -> None:
+    """A note for a person ("wrote x"): stdout, or stderr when stdout carries JSON."""
+    print(text, file=sys.stderr if getattr(args, "json", False) else sys.stdout)
+
+
+def _written(args: argparse.Namespace, write: Callable[[], Any]) -> None:
+    """Call ``write()`` (which writes -o's file or folder) and say what was done."""
+    existed = Path(args.out).exists()
+    write()
+    _note(args, f"{'replaced' if existed else 'wrote'} {args.out}")
+
+
+def _write(args: argparse.Namespace, writer: Callable[[Path], None]) -> None:
+    """Write -o's file by the output rule (``writer(tmp)`` writes it all), and say so."""
+    from inputshaping._files import write_with
+
+    _written(args, lambda: write_with(
+        args.out, writer, suffixes=args.output.allowed(args),
+        inputs=[getattr(args, a) for a in args.output.inputs if getattr(args, a, None)]))
+
+
+def _write_text(args: argparse.Namespace, text: str) -> None:
+    _write(args, lambda tmp: tmp.write_text(text, encoding="utf-8"))
+
+
+def _load(path: str) -> Any:
+    from inputshaping import schema
+
+    return schema.load(path)
+
+
+def _dumps(value: Any) -> str:
+    from inputshaping import schema
+
+    return json.dumps(schema.jsonable(value), indent=2, allow_nan=False)
 
 
 def _print_impulses(shaper: ImpulseLike) -> None:
@@ -59,14 +175,16 @@ def _print_sos(shaper: FilterLike) -> None:
 def emit_shaper(shaper: AnyShaper, args: argparse.Namespace,
                 show: Callable[[Any], None] | None = None) -> None:
     """Print a designed shaper (table, or JSON with --json) and write it with -o."""
-    if args.out:
-        schema.save(shaper, args.out)
+    from inputshaping import schema
+    from inputshaping.protocol import is_filter
+
+    text = schema.to_json(shaper)
     if args.json:
-        print(schema.to_json(shaper))
+        print(text)
     else:
         (show or (_print_sos if is_filter(shaper) else _print_impulses))(shaper)
-        if args.out:
-            print(f"wrote {args.out}")
+    if args.out:
+        _write_text(args, text + "\n")
 
 
 # design verbs: name -> (add_arguments, build_shaper)
@@ -192,16 +310,36 @@ def _cmd_design(args: argparse.Namespace) -> int:
     return 0
 
 
+def _band_text(band: dict[str, Any], along: str, vtol: float) -> str:
+    if band["empty"]:
+        return (f"  along {along + ':':<10} no band: V at the nominal point is "
+                f"{band['floor']:.4g} > vtol {vtol:g} (the shaper's floor there); a vtol of "
+                f"{band['vtol_for_band']:.4g} or more gives one")
+    return (f"  along {along + ':':<10} {band['low']:.4g} .. {band['high']:.4g} Hz "
+            f"(width {band['relative_width']:.4g} of f_n)")
+
+
+def _band(shaper: AnyShaper, fn: float, zn: float, vtol: float, along: str) -> dict[str, Any]:
+    """robust_band as JSON, with why there is none and what vtol would give one."""
+    import math
+
+    from inputshaping import sensitivity as sens
+
+    band = dict(sens.robust_band(shaper, fn, zn, vtol, along=along).__dict__)
+    band["empty"] = math.isnan(band["low"])
+    if band["empty"]:
+        floor = float(sens.residual_vibration(shaper, fn, zn))
+        band.update(floor=floor, vtol_for_band=floor * (1 + 1e-6))
+    return band
+
+
 def _cmd_sensitivity(args: argparse.Namespace) -> int:
     import numpy as np
 
     from inputshaping import sensitivity as sens
+    from inputshaping.protocol import is_impulse
 
-    if args.out:
-        from inputshaping._files import output_path
-
-        output_path(args.out)
-    shaper = schema.load(args.shaper)
+    shaper = _load(args.shaper)
     if not getattr(shaper, "is_stable", True):
         raise check.DesignError(
             f"{args.shaper}: the filter is unstable (largest pole radius "
@@ -217,10 +355,17 @@ def _cmd_sensitivity(args: argparse.Namespace) -> int:
     metrics = {
         "shaper": shaper.name, "frequency": fn, "damping": zn, "vtol": vtol,
         "duration": shaper.duration if is_impulse(shaper) else None,
-        "band_frequency": sens.robust_band(shaper, fn, zn, vtol).__dict__,
-        "band_diagonal": sens.robust_band(shaper, fn, zn, vtol, along="diagonal").__dict__,
+        "band_frequency": _band(shaper, fn, zn, vtol, "frequency"),
+        "band_diagonal": _band(shaper, fn, zn, vtol, "diagonal"),
         "robust_area": sens.robust_area(shaper, (0.0, 2 * fn), (0.0, min(2 * zn, 0.99)), vtol),
     }
+    if args.json:
+        print(_dumps(metrics))
+    else:
+        print(f"{shaper.name}: V <= {vtol:g}")
+        print(_band_text(metrics["band_frequency"], "frequency", vtol))
+        print(_band_text(metrics["band_diagonal"], "diagonal", vtol))
+        print(f"  robust area over [0, 2 f_n] x [0, 2 z_n]: {metrics['robust_area']:.4f}")
     if args.out:
         from inputshaping import plot
 
@@ -231,33 +376,29 @@ def _cmd_sensitivity(args: argparse.Namespace) -> int:
             result = sens.diagonal_curve(shaper, fn, zn, np.linspace(0, 2, 801))
         else:
             result = sens.sensitivity_curve(shaper, np.linspace(0, 2 * fn, 801), zn)
-        plot.save_figure(lambda ax: result.plot(ax=ax, **({} if kind == "surface"
-                                                          else {"vtol": vtol})),
-                         args.out, projection="3d" if kind == "surface" else None)
-    if args.json:
-        print(json.dumps(schema.jsonable(metrics), indent=2))
-    else:
-        bf, bd = metrics["band_frequency"], metrics["band_diagonal"]
-        print(f"{shaper.name}: V <= {vtol:g}")
-        print(f"  along frequency: {bf['low']:.4g} .. {bf['high']:.4g} Hz "
-              f"(width {bf['relative_width']:.4g} of f_n)")
-        print(f"  along diagonal:  {bd['low']:.4g} .. {bd['high']:.4g} Hz "
-              f"(width {bd['relative_width']:.4g} of f_n)")
-        print(f"  robust area over [0, 2 f_n] x [0, 2 z_n]: {metrics['robust_area']:.4f}")
-        if args.out:
-            print(f"wrote {args.out}")
+        _written(args, lambda: plot.save_figure(
+            lambda ax: result.plot(ax=ax, **({} if kind == "surface" else {"vtol": vtol})),
+            args.out, projection="3d" if kind == "surface" else None))
     return 0
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from inputshaping import reproduce
+    from inputshaping._files import output_folder
 
     out = Path(args.out)
-    if not out.parent.is_dir():
-        raise check.ParameterError(f"output folder does not exist: {out.parent}")
-    out.mkdir(exist_ok=True)
+    done = []
     for name in reproduce.selected(args.paper):
-        reproduce.run(name, out)
+        # each reproduction is built aside and appears in out/<name> only when complete
+        with output_folder(out) as staging:
+            reproduce.run(name, staging)
+            files = sorted(str(f.relative_to(staging)) for f in staging.rglob("*")
+                           if f.is_file())
+        done.append({"name": name, "folder": str(out / name), "files": files})
+        if not args.json:
+            print(f"wrote {out / name}: {len(files)} files")
+    if args.json:
+        print(json.dumps(done, indent=2))
     return 0
 
 
@@ -273,29 +414,60 @@ def _crane_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--max-acceleration", type=float, default=0.5,
                    help="[m/s^2] (default 0.5)")
     p.add_argument("--fs", type=float, help="sampling rate [Hz] (default: the shaper's, or 100)")
-    p.add_argument("--model", choices=("nonlinear", "linear"), default="nonlinear")
-    p.add_argument("--drive", choices=("kinematic", "force"), default="kinematic")
-    p.add_argument("--json", action="store_true", help="print the metrics as JSON")
-    p.add_argument("-o", "--out", help="output folder for plots and metrics.json")
+    p.add_argument("--model", choices=("nonlinear", "linear"), default="nonlinear",
+                   help="the pendulum's equations: nonlinear (large swings) or linearized "
+                   "(default nonlinear)")
+    p.add_argument("--drive", choices=("kinematic", "force"), default="kinematic",
+                   help="kinematic: the trolley follows the commanded velocity exactly; force: "
+                   "a motor force drives the trolley, which the payload pulls back "
+                   "(default kinematic)")
+    _add_json(p, "the metrics (the keys name their units)")
+    _add_output(p, Output("folder", {}), "output folder for the plots and metrics.json")
     p.set_defaults(func=_cmd_crane)
 
 
-def _cmd_crane(args: argparse.Namespace) -> int:
+# the crane's metrics as the command line reports them: (key with its unit, attribute, scale);
+# swings in degrees in the text and the JSON alike
+_CRANE_METRICS = (
+    ("max_swing_x_deg", "max_swing_x", "deg"), ("max_swing_y_deg", "max_swing_y", "deg"),
+    ("residual_swing_x_deg", "residual_swing_x", "deg"),
+    ("residual_swing_y_deg", "residual_swing_y", "deg"),
+    ("payload_overshoot_m", "payload_overshoot", ""), ("command_end_s", "command_end", ""),
+    ("finish_time_s", "finish_time", ""), ("settle_time_s", "settle_time", ""),
+    ("settle_tolerance_m", "settle_tolerance", ""),
+)
+
+
+def _crane_metrics(r: Any) -> dict[str, Any]:
+    """A crane run's metrics with units in the keys (``settle_time_s`` None: never settled)."""
     import math
 
+    out: dict[str, Any] = {}
+    for key, attr, scale in _CRANE_METRICS:
+        x = float(getattr(r, attr))
+        x = math.degrees(x) if scale == "deg" else x
+        out[key] = x if math.isfinite(x) else None
+    out.update(model=r.model, drive=r.drive, target_m=list(r.target))
+    return out
+
+
+def _crane_line(name: str, m: dict[str, Any]) -> str:
+    settles = ("never settles within the simulated time" if m["settle_time_s"] is None
+               else f"payload settles {m['settle_time_s']:.2f} s")
+    return (f"  {name:>8}: max swing {m['max_swing_x_deg']:.3f} / {m['max_swing_y_deg']:.3f} "
+            f"deg, residual swing {m['residual_swing_x_deg']:.3f} / "
+            f"{m['residual_swing_y_deg']:.3f} deg (x / y), command ends "
+            f"{m['command_end_s']:.2f} s, {settles}")
+
+
+def _cmd_crane(args: argparse.Namespace) -> int:
     import numpy as np
 
     from inputshaping import commands, plot
     from inputshaping.crane import Crane2D, Hoist, simulate_crane, swing_tail
 
-    out = Path(args.out) if args.out else None
-    if out is not None and not out.is_dir():
-        if out.exists():
-            raise check.ParameterError(f"output folder is a file: {out}")
-        if not out.parent.is_dir():
-            raise check.ParameterError(f"output folder does not exist: {out.parent}")
     crane = Crane2D(rope_length=args.rope_length)
-    shaper = schema.load(args.shaper) if args.shaper else None
+    shaper = _load(args.shaper) if args.shaper else None
     fs = check.positive("fs", args.fs or getattr(shaper, "fs", None) or 100.0)
     v = commands.trapezoidal_velocity(args.distance, args.max_velocity,
                                       args.max_acceleration, fs)
@@ -312,78 +484,101 @@ def _cmd_crane(args: argparse.Namespace) -> int:
                              cmd if "y" in args.axis else None, fs, model=args.model,
                              drive=args.drive, rope=rope, duration=duration)
         for name, cmd in by_run.items()}
-    report = {name: r.metrics() for name, r in runs.items()}
+    report: dict[str, Any] = {name: _crane_metrics(r) for name, r in runs.items()}
     if move is not None:
-        report["move"] = {"shaper": move.shaper_name, "distance": move.distance,
-                          "shaped_distance": move.shaped_distance, "dc_gain": move.dc_gain,
+        report["move"] = {"shaper": move.shaper_name, "distance_m": move.distance,
+                          "shaped_distance_m": move.shaped_distance, "dc_gain": move.dc_gain,
                           "relative_error": move.relative_error,
-                          "distance_ok": move.distance_ok, "added_time": move.added_time}
-    if out is not None:
-        from inputshaping._files import write_text
-
-        out.mkdir(exist_ok=True)  # only now: a refused command leaves no folder behind
-        write_text(out / "metrics.json", json.dumps(schema.jsonable(report), indent=2) + "\n")
-        for kind in ("swing", "position", "path"):
-            def draw(ax: Any, kind: str = kind) -> None:
-                for name, r in runs.items():
-                    r.plot(ax=ax, kind=kind, label=name)
-
-            plot.save_figure(draw, out / f"{kind}.png", legend=True)
-        plot.save_figure(lambda ax: move.plot(ax=ax) if move else ax.plot(
-            np.arange(v.size) / fs, v, label="command"), out / "command.png", legend=True)
+                          "distance_ok": move.distance_ok, "added_time_s": move.added_time}
+    text = _dumps(report)
     if args.json:
-        print(json.dumps(schema.jsonable(report), indent=2))
+        print(text)
+    else:
+        print(f"crane: rope {args.rope_length:g} m (f = {crane.natural_frequency:.4g} Hz), "
+              f"{args.distance:g} m along {args.axis}, {args.model} model, {args.drive} drive, "
+              f"v_max {args.max_velocity:g} m/s, a_max {args.max_acceleration:g} m/s^2")
+        if move is not None:
+            print(f"  shaped with {move.shaper_name or args.shaper}: moves "
+                  f"{move.shaped_distance:.9g} m (relative error {move.relative_error:.2e}"
+                  f"{'' if move.distance_ok else ', DISTANCE NOT KEPT'})")
+        for name in runs:
+            print(_crane_line(name, report[name]))
+    if args.out is None:
         return 0
-    print(f"crane: rope {args.rope_length:g} m (f = {crane.natural_frequency:.4g} Hz), "
-          f"{args.distance:g} m along {args.axis}, {args.model} model, {args.drive} drive, "
-          f"v_max {args.max_velocity:g} m/s, a_max {args.max_acceleration:g} m/s^2")
-    if move is not None:
-        print(f"  shaped with {move.shaper_name or args.shaper}: moves {move.shaped_distance:.9g}"
-              f" m (relative error {move.relative_error:.2e}"
-              f"{'' if move.distance_ok else ', DISTANCE NOT KEPT'})")
-    for name, r in runs.items():
-        print(f"  {name:>8}: max swing {math.degrees(r.max_swing_x):.3f} / "
-              f"{math.degrees(r.max_swing_y):.3f} deg, residual swing "
-              f"{math.degrees(r.residual_swing_x):.3f} / {math.degrees(r.residual_swing_y):.3f} "
-              f"deg (x / y), command ends {r.command_end:.2f} s, payload settles "
-              f"{r.settle_time:.2f} s")
-    if out is not None:
-        print(f"wrote {out}")
+
+    def write_folder() -> None:
+        from inputshaping._files import output_folder, write_text
+
+        with output_folder(args.out) as folder:
+            write_text(folder / "metrics.json", text + "\n")
+            for kind in ("swing", "position", "path"):
+                def draw(ax: Any, kind: str = kind) -> None:
+                    for name, r in runs.items():
+                        r.plot(ax=ax, kind=kind, label=name)
+
+                plot.save_figure(draw, folder / f"{kind}.png", legend=True)
+            plot.save_figure(lambda ax: move.plot(ax=ax) if move else ax.plot(
+                np.arange(v.size) / fs, v, label="command"), folder / "command.png",
+                legend=True)
+
+    _written(args, write_folder)
     return 0
 
 
 def _cmd_serve(args: argparse.Namespace) -> int:
+    import contextlib
+
     from inputshaping import web
 
-    web.serve(args.host, args.port)
+    if not args.json:
+        web.serve(args.host, args.port)
+        return 0
+    print(json.dumps({"url": f"http://{args.host}:{args.port}/", "host": args.host,
+                      "port": args.port}), flush=True)
+    with contextlib.redirect_stdout(sys.stderr):  # stdout carries the JSON line only
+        web.serve(args.host, args.port)
     return 0
+
+
+# export: the suffixes -o may have for each --format
+_EXPORT_SUFFIXES: dict[str | None, tuple[str, ...]] = {
+    "c-header": (".h",), "rrf": (".g", ".gcode", ".txt"), "json": (".json",)}
 
 
 def _export_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("shaper", help="shaper JSON file")
-    p.add_argument("--format", dest="fmt", required=True, metavar="FORMAT",
-                   help="c-header, rrf (RepRapFirmware M593) or json")
+    p.add_argument("--format", dest="fmt", required=True, choices=tuple(_EXPORT_SUFFIXES),
+                   help="c-header (for the C library in c/; needs --fs for an impulse shaper), "
+                   "rrf (RepRapFirmware M593 P\"custom\": its H values are the CUMULATIVE "
+                   "amplitudes a1, a1+a2, ..., and T the intervals between impulses [s]) or json "
+                   "(the digital shaper at --fs)")
     p.add_argument("--fs", type=float, help="sampling rate [Hz], to sample an impulse shaper")
     p.add_argument("--name", help="C macro prefix (c-header; default: the shaper's name)")
     p.add_argument("--max-delay", type=int, default=65536,
                    help="longest delay accepted, in samples (default 65536)")
-    p.add_argument("-o", "--out", help="write here (default: standard output)")
+    _add_json(p, '{"format", "text"} (the exported text in a JSON string)')
+    _add_output(p, Output("file", _EXPORT_SUFFIXES, by="fmt", inputs=("shaper",)),
+                "write the export here (default: standard output)")
     p.set_defaults(func=_cmd_export)
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
     from inputshaping import export
-    from inputshaping._files import output_path, write_text
+    from inputshaping.protocol import is_impulse
 
-    if args.out:
-        output_path(args.out)
-    text = export.export(schema.load(args.shaper), args.fmt, args.fs, args.name,
-                         max_delay=args.max_delay)
-    if args.out:
-        write_text(args.out, text)
-        print(f"wrote {args.out}")
-    else:
+    shaper = _load(args.shaper)
+    if args.fmt == "c-header" and args.fs is None and is_impulse(shaper) \
+            and shaper.kind == "impulse":
+        raise check.ParameterError(
+            "--fs is required to export an impulse shaper as a C header (its times are in "
+            "seconds; the header holds sample delays): give --fs RATE in Hz")
+    text = export.export(shaper, args.fmt, args.fs, args.name, max_delay=args.max_delay)
+    if args.json:
+        print(json.dumps({"format": args.fmt, "text": text}, indent=2))
+    elif not args.out:
         sys.stdout.write(text)
+    if args.out:
+        _write_text(args, text)
     return 0
 
 
@@ -405,8 +600,8 @@ def _schedule_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--frequency-tolerance", type=float, default=0.0,
                    help="relative widening of each cell's frequency box (default 0)")
     p.add_argument("--fs", type=float, help="sampling rate [Hz] (needed for cheby2)")
-    p.add_argument("--json", action="store_true", help="print the table JSON")
-    p.add_argument("-o", "--out", help="write the table JSON to this file")
+    _add_json(p, "the table")
+    _add_output(p, Output("file", {None: (".json",)}), "write the table JSON to this file")
     p.set_defaults(func=_cmd_schedule)
 
 
@@ -415,11 +610,8 @@ def _cmd_schedule(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from inputshaping._files import output_path, write_text
     from inputshaping.schedule import schedule
 
-    if args.out:
-        output_path(args.out)
     if args.pendulum:
         g = check.positive("gravity", args.gravity)
         lo = check.positive("variable-range[0] (a rope length)", args.variable_range[0])
@@ -441,81 +633,134 @@ def _cmd_schedule(args: argparse.Namespace) -> int:
     table = schedule(args.variable_range, curve, args.damping_range, args.vtol,
                      design=args.design, cells=args.cells, max_duration=args.max_duration,
                      frequency_tolerance=args.frequency_tolerance, fs=args.fs)
-    text = json.dumps(schema.jsonable(table.to_dict()), indent=2) + "\n"
-    if args.out:
-        write_text(args.out, text)
+    text = _dumps(table.to_dict()) + "\n"
     if args.json:
         sys.stdout.write(text)
-        return 0
-    print(table.guarantee)
-    print(f"{'cell':>4}  {'low':>10}  {'high':>10}  {'f_lo [Hz]':>10}  {'f_hi [Hz]':>10}  "
-          f"{'cost [s]':>9}  {'worst V':>8}")
-    for i, c in enumerate(table.cells):
-        print(f"{i:>4}  {c.low:>10.5g}  {c.high:>10.5g}  {c.frequency_range[0]:>10.5g}  "
-              f"{c.frequency_range[1]:>10.5g}  {c.cost:>9.4g}  {c.max_residual:>8.4g}")
+    else:
+        print(table.guarantee)
+        print(f"{'cell':>4}  {'low':>10}  {'high':>10}  {'f_lo [Hz]':>10}  {'f_hi [Hz]':>10}  "
+              f"{'cost [s]':>9}  {'worst V':>8}")
+        for i, c in enumerate(table.cells):
+            print(f"{i:>4}  {c.low:>10.5g}  {c.high:>10.5g}  {c.frequency_range[0]:>10.5g}  "
+                  f"{c.frequency_range[1]:>10.5g}  {c.cost:>9.4g}  {c.max_residual:>8.4g}")
     if args.out:
-        print(f"wrote {args.out}")
+        _write_text(args, text)
     return 0
+
+
+# an example command line per verb, shown in its help; tests/test_cli.py runs each (with the
+# shaper files zvd.json and cheb.json at hand) to check the -o rule and --json on every verb
+_EXAMPLE_VALUES = {"frequency": "--frequency 4", "damping": "--damping 0.03",
+                   "frequency_range": "--frequency-range 3 5",
+                   "damping_range": "--damping-range 0 0.05", "vtol": "--vtol 0.1"}
+EXAMPLES = {
+    "sensitivity": "inputshaping sensitivity zvd.json --diagonal -o zvd.png",
+    "export": "inputshaping export zvd.json --format c-header --fs 1000 --name zvd -o zvd.h",
+    "crane": "inputshaping crane --rope-length 0.8 --distance 1.2 --shaper zvd.json -o crane",
+    "schedule": ("inputshaping schedule --variable-range 0.5 1.5 --pendulum --design zvd "
+                 "--cells 2 -o table.json"),
+    "serve": "inputshaping serve --port 8765",
+    "reproduce": "inputshaping reproduce overview --out out",
+}
+
+
+def design_example(name: str) -> str:
+    """The example command line of ``design <name>``."""
+    if name == "cheby2":
+        args = "--band 0.38 4.2 --attenuation 20 --order 4 --fs 100"
+    elif name == "robust":
+        args = "--frequency-range 3 5"
+    else:
+        args = " ".join(v for k, v in _EXAMPLE_VALUES.items() if k in DESIGNS[name].uses)
+    return f"inputshaping design {name} {args} -o {name}.json"
+
+
+def _verb(verbs: Any, name: str, text: str, example: str) -> argparse.ArgumentParser:
+    return verbs.add_parser(name, help=text, description=text[0].upper() + text[1:] + ".",
+                            epilog=f"example: {example}")
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``inputshaping`` command."""
-    parser = _Parser(prog="inputshaping", description="Design, check and deploy input shapers.")
-    verbs = parser.add_subparsers(dest="verb", required=True, parser_class=_Parser)
+    parser = _Parser(prog="inputshaping", description="Design, check and deploy input shapers.",
+                     epilog="Exit status: 0 ok, 2 user error (one line on stderr, nothing "
+                     "written), 1 internal failure.")
+    parser.add_argument("--version", action=_Version, help="print the version and exit")
+    verbs = parser.add_subparsers(dest="verb", required=True, parser_class=_Parser,
+                                  metavar="VERB")
 
-    design = verbs.add_parser("design", help="design a shaper")
-    kinds = design.add_subparsers(dest="shaper", required=True, parser_class=_Parser)
+    design = verbs.add_parser("design", help="design a shaper",
+                              epilog=f"example: {design_example('ei')}")
+    kinds = design.add_subparsers(dest="shaper", required=True, parser_class=_Parser,
+                                  metavar="DESIGN")
     for name, (add_arguments, _) in design_verbs().items():
-        p = kinds.add_parser(name, help=f"design: {DESIGNS[name].label}")
+        p = _verb(kinds, name, f"design the {DESIGNS[name].label} shaper",
+                  design_example(name))
         add_arguments(p)
-        p.add_argument("--json", action="store_true", help="print the shaper JSON")
-        p.add_argument("-o", "--out", help="write the shaper JSON to this file")
+        _add_json(p, "the shaper (the shaper file's schema)")
+        _add_output(p, Output("file", {None: (".json",)}), "write the shaper JSON to this file")
     design.set_defaults(func=_cmd_design)
 
-    sens = verbs.add_parser("sensitivity", help="sensitivity plot and robustness metrics")
+    sens = _verb(verbs, "sensitivity", "sensitivity plot and robustness metrics of a shaper",
+                 EXAMPLES["sensitivity"])
     sens.add_argument("shaper", help="shaper JSON file")
     sens.add_argument("--frequency", type=float, help="nominal frequency [Hz] (default: design)")
     sens.add_argument("--damping", type=float, help="nominal damping (default: design)")
-    sens.add_argument("--vtol", type=float, default=0.05, help="tolerance (default 0.05)")
+    sens.add_argument("--vtol", type=float, default=0.05,
+                      help="tolerance (default 0.05); when V exceeds it at the nominal point "
+                      "there is no band: the output says so and which vtol gives one (exit 0)")
     group = sens.add_mutually_exclusive_group()
     group.add_argument("--diagonal", action="store_true", help="frequency and damping together")
     group.add_argument("--surface", action="store_true", help="frequency x damping surface")
-    sens.add_argument("--json", action="store_true", help="print the metrics as JSON")
-    sens.add_argument("-o", "--out", help="write the plot (PNG) here")
+    _add_json(p=sens, what="the metrics")
+    _add_output(sens, Output("file", {None: (".png",)}, inputs=("shaper",)),
+                "write the plot here")
     sens.set_defaults(func=_cmd_sensitivity)
 
-    srv = verbs.add_parser("serve", help="start the shaper designer in the browser")
+    srv = _verb(verbs, "serve", "start the shaper designer in the browser", EXAMPLES["serve"])
     srv.add_argument("--port", type=int, default=8765, help="TCP port (default 8765)")
     srv.add_argument("--host", default="127.0.0.1",
                      help="interface to bind (default 127.0.0.1: this machine only)")
+    _add_json(srv, "the address (one line; the server's log goes to stderr)")
     srv.set_defaults(func=_cmd_serve)
 
-    _export_arguments(verbs.add_parser("export", help="export a shaper for firmware"))
-
-    _crane_arguments(verbs.add_parser("crane", help="simulate one crane move"))
-
-    _schedule_arguments(verbs.add_parser("schedule", help="a table of shapers over a variable"))
+    _export_arguments(_verb(verbs, "export", "export a shaper for firmware", EXAMPLES["export"]))
+    _crane_arguments(_verb(verbs, "crane", "simulate one crane move", EXAMPLES["crane"]))
+    _schedule_arguments(_verb(verbs, "schedule", "a table of shapers over a variable",
+                              EXAMPLES["schedule"]))
 
     from inputshaping import reproduce
 
-    rep = verbs.add_parser("reproduce", help="reproduce a paper's figures and claims")
-    rep.add_argument("paper", choices=[*reproduce.PAPERS, "all"])
-    rep.add_argument("--out", default="out", help="output folder (default out)")
-    rep.set_defaults(func=_cmd_reproduce)
+    rep = _verb(verbs, "reproduce", "reproduce a paper's figures and claims",
+                EXAMPLES["reproduce"])
+    rep.add_argument("paper", choices=[*reproduce.PAPERS, "all"], metavar="PAPER",
+                     help=f"which reproduction: {', '.join(reproduce.PAPERS)}, or all")
+    _add_json(rep, "the folders and files written")
+    rep.add_argument("-o", "--out", default="out",
+                     help="output folder (default out); each reproduction appears in "
+                     "OUT/<name> only when complete, replacing files of the same names")
+    rep.set_defaults(func=_cmd_reproduce, output=Output("folder", {}))
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line; returns the exit status."""
+    """Run the command line; returns the exit status (0 ok, 2 user error, 1 internal)."""
     try:
         args = build_parser().parse_args(argv)
+        if getattr(args, "out", None) and getattr(args, "output", None):
+            args.output.check(args)
         return int(args.func(args))
     except (UsageError, check.ParameterError, check.DesignError) as exc:
         print(f"inputshaping: error: {exc}" if not isinstance(exc, UsageError) else str(exc),
               file=sys.stderr)
-        return 2
+    except OSError as exc:  # reading or writing: a missing file, a full or read-only disk
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"inputshaping: error: {where}{exc.strerror or exc}", file=sys.stderr)
+    except SystemExit as exc:  # --help and --version
+        return exc.code if isinstance(exc.code, int) else 0
     except KeyboardInterrupt:
         return 130
+    return 2
 
 
 if __name__ == "__main__":

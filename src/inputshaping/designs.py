@@ -20,11 +20,13 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from inputshaping import _validation as check
-from inputshaping.protocol import AnyShaper
-from inputshaping.shaper import Shaper
+
+if TYPE_CHECKING:  # the command line builds its parser from this registry without numpy
+    from inputshaping.protocol import AnyShaper
+    from inputshaping.shaper import Shaper
 
 __all__ = ["CONTEXT_FIELDS", "DESIGNS", "ROBUST_MAX_DAMPING", "ROBUST_MAX_RATIO", "ROBUST_MIN_VTOL",
            "Context", "Design", "Param", "params", "robust_candidates"]
@@ -64,9 +66,9 @@ class Param:
     options: tuple[str, ...] = ()
 
 
-Builder = Callable[[Context, Mapping[str, Any]], AnyShaper]
+Builder = Callable[[Context, Mapping[str, Any]], "AnyShaper"]
 # a 1 Hz design for robust() from the box's mid damping and vtol
-Candidate = tuple[str, Callable[[float, float], Shaper]]
+Candidate = tuple[str, Callable[[float, float], "Shaper"]]
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,6 @@ import math
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import optimize
 
 from inputshaping import _validation as check
 from inputshaping.shaper import Shaper
@@ -225,6 +224,8 @@ def _solve_ei(humps: int, vtol: float, damping: float):
     The damping is raised from 0 in steps of at most 0.05, each solve seeded by the last; a step
     that fails is halved, so the solution stays on the branch of the closed form.
     """
+    from scipy.optimize import root  # here, not at the top: ZV and ZVD start without scipy
+
     a, t = _ei_undamped(vtol, humps)
     t = t * math.pi  # half periods -> units of 1/w_n (undamped)
     zeros, hump_r = _features(a, t, complex(0, 1), humps)
@@ -241,7 +242,7 @@ def _solve_ei(humps: int, vtol: float, damping: float):
         for method in ("hybr", "lm"):
             # trial points far off (negative frequencies) overflow; they just fail
             with np.errstate(over="ignore", invalid="ignore"):
-                sol = optimize.root(residual, x, method=method, options={"xtol": 1e-14})
+                sol = root(residual, x, method=method, options={"xtol": 1e-14})
                 res = float(np.max(np.abs(residual(sol.x))))
             if res < 1e-10:
                 break
@@ -257,7 +258,7 @@ def _solve_ei(humps: int, vtol: float, damping: float):
     residual, split, _ = _ei_equations(humps, vtol, complex(-z, math.sqrt(1 - z**2)),
                                        1.0 / vtol**2)
     with np.errstate(over="ignore", invalid="ignore"):
-        sol = optimize.root(residual, x, method="hybr", options={"xtol": 1e-14})
+        sol = root(residual, x, method="hybr", options={"xtol": 1e-14})
         polished = float(np.max(np.abs(residual(sol.x))))
     return split(sol.x), polished
 

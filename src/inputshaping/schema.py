@@ -9,7 +9,10 @@ A shaper file is one JSON object::
      "sos": [[b0, b1, b2, 1, a1, a2], ...], "fs": 100,  # type "iir" (scipy's layout)
      "design": {...}}                              # design details, informational
 
-Only the fields of the given type are read back; ``design`` is kept as it is.
+Only the fields of the given type are read back; ``design`` is kept as it is. A file holds at
+most :data:`MAX_ENTRIES` impulses, taps or sections and :data:`MAX_FILE_BYTES` bytes; a larger
+one, a non-finite or non-summable value, deep nesting or a huge integer is refused with a
+``ParameterError`` naming the file.
 """
 
 from __future__ import annotations
@@ -25,7 +28,7 @@ import numpy as np
 
 from inputshaping import _validation as check
 from inputshaping.protocol import AnyShaper, FilterLike, ImpulseLike
-from inputshaping.shaper import DigitalShaper, Shaper
+from inputshaping.shaper import MAX_IMPULSES, DigitalShaper, Shaper
 
 __all__ = ["from_dict", "jsonable", "load", "save", "to_dict", "to_json"]
 
@@ -34,6 +37,10 @@ VERSION = 1
 # the coefficient fields of each kind of shaper, in the order they are written
 _FIELDS = {"impulse": ("amplitudes", "times"), "digital": ("delays", "gains", "fs"),
            "iir": ("sos", "fs")}
+#: most impulses, taps or sections a shaper file may hold
+MAX_ENTRIES = MAX_IMPULSES
+#: largest shaper file read (100,000 impulses at 17 digits take about 4 MB)
+MAX_FILE_BYTES = 32 * 2**20
 
 
 def jsonable(value: Any) -> Any:
@@ -85,7 +92,11 @@ def to_json(shaper: AnyShaper) -> str:
 def _field(data: Mapping[str, Any], key: str) -> Any:
     if key not in data:
         raise check.ParameterError(f"shaper JSON: missing field {key!r}")
-    return data[key]
+    value = data[key]
+    if isinstance(value, list) and len(value) > MAX_ENTRIES:
+        raise check.ParameterError(
+            f"shaper JSON: {key!r} holds {len(value)} entries; at most {MAX_ENTRIES} are allowed")
+    return value
 
 
 def from_dict(data: Any) -> Any:
@@ -145,6 +156,10 @@ def load(path: str | os.PathLike[str]) -> Any:
     """
     p = Path(path)
     try:
+        size = p.stat().st_size
+        if size > MAX_FILE_BYTES:
+            raise check.ParameterError(
+                f"{p} has {size} bytes; a shaper file may have at most {MAX_FILE_BYTES}")
         text = p.read_text(encoding="utf-8")
     except OSError as exc:
         raise check.ParameterError(f"cannot read {p}: {exc.strerror or exc}") from None
@@ -155,6 +170,11 @@ def load(path: str | os.PathLike[str]) -> Any:
     except json.JSONDecodeError as exc:
         raise check.ParameterError(f"{p} is not valid JSON: {exc.msg} at line {exc.lineno}"
                                    ) from None
+    except RecursionError:
+        raise check.ParameterError(f"{p} is nested too deeply to be a shaper file") from None
+    except ValueError:  # an integer of more digits than Python converts (4300)
+        raise check.ParameterError(f"{p} holds a number of too many digits to be a shaper "
+                                   "file") from None
     try:
         return from_dict(data)
     except (check.ParameterError, TypeError) as exc:
@@ -169,7 +189,8 @@ def save(shaper: AnyShaper, path: str | os.PathLike[str]) -> None:
     shaper : Shaper, DigitalShaper or SosShaper
         The shaper.
     path : str or os.PathLike
-        The JSON file; its folder must exist.
+        The JSON file (``.json``); missing folders are created, an existing file is replaced
+        (the rule of ``inputshaping._files``).
     """
     from inputshaping._files import write_text
 

@@ -25,8 +25,9 @@ _MERGE_RTOL = 1e-12
 # Longest delay a digital shaper may have, in samples (the C library's ring buffer is indexed
 # with 32-bit integers).
 _MAX_DELAY = 2**31 - 1
-# Most impulses a convolution may produce (after merging coincident times).
-_MAX_IMPULSES = 100_000
+# Most impulses a convolution may produce (after merging coincident times), and a shaper file
+# may hold (schema.py).
+MAX_IMPULSES = 100_000
 
 
 def frozen(a: NDArray[Any]) -> NDArray[Any]:
@@ -58,7 +59,8 @@ class Shaper:
     Parameters
     ----------
     amplitudes : array_like
-        Impulse amplitudes, each >= 0, not all zero. They are scaled to sum to one.
+        Impulse amplitudes: finite, each >= 0, not all zero, with a finite sum. They are
+        scaled to sum to one.
     times : array_like
         Impulse times in seconds, each >= 0, same length as `amplitudes`. They are sorted and
         shifted so the first is 0; coincident times are merged.
@@ -98,6 +100,10 @@ class Shaper:
         total = a.sum()
         if not total > 0:
             raise check.ParameterError("amplitudes must not all be zero")
+        if not np.isfinite(total):
+            raise check.ParameterError(
+                f"amplitudes must have a finite sum, got {total:g} (scale them down: they are "
+                "normalized to sum to 1)")
         keep = a > 0
         a, t = a[keep] / total, t[keep]
         order = np.argsort(t, kind="stable")
@@ -298,10 +304,10 @@ def convolve(*shapers: Shaper) -> Shaper:
             raise TypeError(f"convolve takes Shaper objects, got {type(s).__name__}")
     a, t = shapers[0].amplitudes, shapers[0].times
     for s in shapers[1:]:
-        if a.size * s.n_impulses > _MAX_IMPULSES:
+        if a.size * s.n_impulses > MAX_IMPULSES:
             raise check.ParameterError(
                 f"convolve would make {a.size * s.n_impulses} impulses; at most "
-                f"{_MAX_IMPULSES} are allowed")
+                f"{MAX_IMPULSES} are allowed")
         # merge coincident impulses at each step, so n copies of a shaper stay small
         step = Shaper(np.multiply.outer(a, s.amplitudes).ravel(), np.add.outer(t, s.times).ravel())
         a, t = step.amplitudes, step.times
