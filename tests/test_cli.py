@@ -1,12 +1,18 @@
+import argparse
+import errno
 import json
+import os
+import shlex
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 import inputshaping as ish
-from inputshaping.cli import main
+from inputshaping import _files
+from inputshaping.cli import build_parser, main
 
 
 def test_design_table_and_json(run, tmp_path):
@@ -300,3 +306,324 @@ def test_cli_new_verbs_refuse_bad_input_in_one_line(capsys, argv, match):
     err = capsys.readouterr().err
     assert match in err
     assert err.count("\n") == 1
+
+
+# --- one rule for every verb: -o/--out, --json, help, errors -----------------------------
+
+
+# verbs that write no file: a new verb that writes one must take -o/--out and follow the rule
+WRITES_NOTHING = {"serve", "c-path"}
+# verbs whose example is not run here (it blocks, serving until interrupted)
+NOT_RUN = {"serve"}
+
+
+def _subparsers(parser):
+    return next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+
+
+def all_verbs():
+    """Every verb of the parser, ``design`` expanded into its designs: (name, parser)."""
+    for name, p in _subparsers(build_parser()).choices.items():
+        if name == "design":
+            for kind, q in _subparsers(p).choices.items():
+                yield f"design {kind}", q
+        else:
+            yield name, p
+
+
+VERBS = dict(all_verbs())
+
+
+def example(verb):
+    parser = VERBS[verb]
+    assert (parser.epilog or "").startswith("example: inputshaping "), (
+        f"{verb}: its help needs an 'example: inputshaping ...' epilog (the tests run it)")
+    return shlex.split(parser.epilog.removeprefix("example: "))[1:]
+
+
+def out_index(argv):
+    return next(i + 1 for i, a in enumerate(argv) if a in {"-o", "--out"})
+
+
+@pytest.fixture
+def folder(tmp_path, monkeypatch):
+    """A fresh working folder holding the shaper files the examples read."""
+    monkeypatch.chdir(tmp_path)
+    ish.save(ish.zvd(4.0, 0.03), tmp_path / "zvd.json")
+    ish.save(ish.cheby2_bandstop(4, 20.0, (0.38, 4.2), 100.0), tmp_path / "cheb.json")
+    return tmp_path
+
+
+@pytest.fixture
+def quick_reproduce(monkeypatch):
+    """reproduce.run replaced by a quick one writing two files (the papers are tested apart)."""
+    from inputshaping import reproduce
+
+    def run(name, out):
+        target = Path(out) / name
+        _files.write_text(target / "claims.json", "{}\n")
+        _files.write_text(target / "report.md", f"# {name}\n")
+
+    monkeypatch.setattr(reproduce, "run", run)
+
+
+def snapshot(root):
+    return {str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*"))
+            if p.is_file()}
+
+
+def test_every_verb_is_listed_and_documented():
+    assert {"design zv", "design cheby2", "sensitivity", "export", "crane", "schedule",
+            "reproduce", "serve"} <= set(VERBS)
+    for verb, parser in VERBS.items():
+        example(verb)
+        options = {s for a in parser._actions for s in a.option_strings}
+        assert "--json" in options, f"{verb} has no --json"
+        if verb.split()[0] not in WRITES_NOTHING:
+            assert {"-o", "--out"} <= options, f"{verb} writes files but has no -o/--out"
+            assert parser.get_default("output") is not None, f"{verb}: -o without its Output"
+        for action in parser._actions:
+            assert action.help, f"{verb}: {action.option_strings or action.dest} has no help"
+    assert "a EI" not in build_parser().format_help()
+
+
+@pytest.mark.parametrize("verb", sorted(v for v in VERBS if v not in NOT_RUN))
+def test_json_on_every_verb(run, folder, quick_reproduce, verb):
+    argv = example(verb)
+    if "-o" in argv or "--out" in argv:
+        i = out_index(argv)
+        del argv[i - 1:i + 1]
+    code, out, err = run(*argv, "--json")
+    assert code == 0, err
+    json.loads(out)
+
+
+@pytest.mark.parametrize("verb", sorted(v for v in VERBS if v.split()[0] not in WRITES_NOTHING))
+def test_output_rule_on_every_verb(run, folder, quick_reproduce, monkeypatch, verb):
+    argv = example(verb)
+    i = out_index(argv)
+    kind = VERBS[verb].get_default("output").kind
+    name = Path(argv[i])
+    # missing parent folders are created
+    argv[i] = str(Path("new", "deeper", name))
+    code, out, err = run(*argv)
+    assert code == 0, err
+    target = folder / argv[i]
+    assert target.is_dir() if kind == "folder" else target.is_file()
+    assert f"wrote {argv[i]}" in out
+    # an existing output is replaced, and the command says so
+    code, out, err = run(*argv)
+    assert code == 0, err
+    assert f"replaced {argv[i]}" in out
+    before = snapshot(folder)
+    # a full disk or a read-only folder: one line, exit 2, nothing written, no temporary left
+    for err_no in (errno.ENOSPC, errno.EROFS):
+        def fail(*_, err_no=err_no):
+            raise OSError(err_no, os.strerror(err_no))
+
+        with monkeypatch.context() as m:
+            m.setattr(_files.os, "replace", fail)
+            m.setattr(_files.os, "rename", fail)
+            code, out, err = run(*argv[:i], str(Path("other", name)), *argv[i + 1:])
+        assert code == 2, (err_no, err)
+        assert err.count("\n") == 1
+        assert os.strerror(err_no) in err
+        assert snapshot(folder) == before
+        assert not (folder / "other").exists()
+    if kind == "folder":
+        argv[i] = "zvd.json"  # an existing file as the output folder
+        code, _, err = run(*argv)
+        assert code == 2
+        assert "output folder is a file" in err
+        assert snapshot(folder) == before
+        return
+    # a suffix that does not name the format written is refused
+    argv[i] = str(name.with_suffix(".pdf"))
+    code, _, err = run(*argv)
+    assert code == 2
+    assert "the suffix names the format" in err
+    assert not Path(argv[i]).exists()
+    # a read-only file is not replaced
+    argv[i] = str(Path("new", "deeper", name))
+    os.chmod(argv[i], 0o444)
+    code, _, err = run(*argv)
+    assert code == 2
+    assert "read-only" in err
+    assert snapshot(folder) == before
+    # an input is never an output
+    inputs = VERBS[verb].get_default("output").inputs
+    for arg in inputs:
+        source = next(a for a in argv if a.endswith(".json") and a != argv[i])
+        code, _, err = run(*argv[:i], source, *argv[i + 1:])
+        assert code == 2, arg
+        assert "refusing to overwrite the input" in err
+        assert snapshot(folder) == before
+
+
+def test_version_is_the_package_metadata(run):
+    from importlib.metadata import version
+
+    code, out, _ = run("--version")
+    assert code == 0
+    assert out.strip() == f"inputshaping {version('inputshaping')}"
+    assert ish.__version__ == version("inputshaping")
+
+
+@pytest.mark.parametrize(("typo", "suggestion"), [(["desgin"], "design"),
+                                                  (["design", "ie"], "ei"),
+                                                  (["sensitivty"], "sensitivity")])
+def test_mistyped_verb_suggests_the_nearest(run, typo, suggestion):
+    code, _, err = run(*typo)
+    assert code == 2
+    assert f"did you mean '{suggestion}'?" in err
+    assert err.count("\n") == 1
+
+
+def test_c_header_without_fs_names_the_option(run, folder):
+    code, _, err = run("export", "zvd.json", "--format", "c-header")
+    assert code == 2
+    assert "--fs" in err
+
+
+def test_export_help_explains_the_cumulative_rrf_values():
+    text = VERBS["export"].format_help()
+    assert "CUMULATIVE" in text
+
+
+def _nested(depth):
+    return "[" * depth + "]" * depth
+
+
+@pytest.mark.parametrize(("content", "match"), [
+    ('{"type": "impulse", "amplitudes": [' + "9" * 5000 + '], "times": [0]}', "too many digits"),
+    (_nested(100_000), "nested too deeply"),
+    ('{"type": "impulse", "design": ' + _nested(100_000) + "}", "nested too deeply"),
+    ('{"type": "impulse", "amplitudes": [' + "9" * 400 + ', 1], "times": [0, 1]}',
+     "finite numbers"),
+    ('{"type": "impulse", "amplitudes": [1e400, 1], "times": [0, 1]}', "finite numbers"),
+    ('{"type": "impulse", "amplitudes": [1e308, 1e308], "times": [0, 1]}', "finite sum"),
+    ('{"type": "impulse", "amplitudes": [NaN, 1], "times": [0, 1]}', "finite numbers"),
+    ('{"type": "digital", "delays": [' + "9" * 400 + '], "gains": [1], "fs": 1}',
+     "finite numbers"),
+    ('{"type": "iir", "sos": [[1, 0, 0, 1, 0, 0]], "fs": ' + "9" * 400 + "}", "fs must be"),
+])
+def test_malformed_shaper_files_are_user_errors(run, tmp_path, content, match):
+    path = tmp_path / "bad.json"
+    path.write_text(content)
+    for argv in (["sensitivity", str(path), "-o", str(tmp_path / "p.png")],
+                 ["export", str(path), "--format", "rrf", "-o", str(tmp_path / "x.g")],
+                 ["crane", "--rope-length", "1", "--distance", "1", "--shaper", str(path),
+                  "-o", str(tmp_path / "c")]):
+        code, _, err = run(*argv)
+        assert code == 2, err
+        assert match in err
+        assert err.count("\n") == 1
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.json"]
+
+
+def test_non_utf8_and_huge_files_are_refused(run, tmp_path):
+    bad = tmp_path / "latin1.json"
+    bad.write_bytes('{"name": "caf\xe9"}'.encode("latin-1"))
+    code, _, err = run("sensitivity", str(bad))
+    assert code == 2
+    assert "not UTF-8" in err
+    n = 2_000_000
+    big = tmp_path / "big.json"
+    big.write_text(json.dumps({"type": "impulse", "amplitudes": [1] * n, "times": list(range(n))}))
+    code, _, err = run("sensitivity", str(big))
+    assert code == 2
+    assert "at most" in err
+    assert err.count("\n") == 1
+    compact = tmp_path / "compact.json"  # under the byte cap, over the impulse cap
+    compact.write_text('{"type": "impulse", "amplitudes": [' + ",".join(["1"] * 200_001)
+                       + '], "times": [0]}')
+    code, _, err = run("sensitivity", str(compact))
+    assert code == 2
+    assert "holds 200001 entries; at most 100000" in err
+
+
+@pytest.mark.parametrize("design", ["zv", "zvd", "zvdd", "ei", "cv"])
+@pytest.mark.parametrize("frequency", ["1e-310", "5e-324", "2.2e-308", "1e-7", "1e300",
+                                       "1.0000000000000002e100", "1e10"])
+def test_design_at_absurd_frequencies_is_a_user_error(run, tmp_path, design, frequency):
+    code, out, err = run("design", design, "--frequency", frequency, "-o",
+                         str(tmp_path / "s.json"))
+    assert code == 2, out
+    assert "frequency must be in [1e-06, 1e+09] Hz" in err
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("design", ["zv", "zvd", "zvdd", "ei", "cv"])
+@pytest.mark.parametrize("frequency", [1e-6, 1e9])
+def test_designs_at_the_frequency_limits_keep_their_impulses(design, frequency):
+    nominal = getattr(ish, design)(1.0)
+    s = getattr(ish, design)(frequency)
+    assert s.n_impulses == nominal.n_impulses
+    np.testing.assert_allclose(s.times * frequency, nominal.times, rtol=1e-9, atol=1e-12)
+    assert float(ish.residual_vibration(s, frequency)) == pytest.approx(
+        float(ish.residual_vibration(nominal, 1.0)), abs=1e-6)
+
+
+def test_reproduce_writes_each_folder_only_when_complete(run, tmp_path, monkeypatch):
+    from inputshaping import reproduce
+
+    def interrupted(name, out):
+        _files.write_text(Path(out) / name / "fig.png", "partial")
+        if name == "park2002":
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(reproduce, "run", interrupted)
+    out = tmp_path / "out"
+    code, _, _ = run("reproduce", "all", "--out", str(out))
+    assert code == 130
+    done = list(reproduce.PAPERS)[:list(reproduce.PAPERS).index("park2002")]
+    assert sorted(p.name for p in out.iterdir()) == sorted(done)  # no park2002, no staging
+    file = tmp_path / "file"
+    file.write_text("x")
+    code, _, err = run("reproduce", "all", "--out", str(file))
+    assert code == 2
+    assert err == f"inputshaping: error: output folder is a file: {file}\n"
+
+
+def test_an_internal_failure_exits_1_with_a_traceback():
+    proc = subprocess.run([sys.executable, "-c", "import inputshaping.cli as c; "
+                           "c._cmd_design = lambda args: 1 / 0; "
+                           "raise SystemExit(c.main(['design', 'zv', '--frequency', '4']))"],
+                          capture_output=True, text=True, check=False)
+    assert proc.returncode == 1
+    assert "ZeroDivisionError" in proc.stderr
+
+
+def test_sensitivity_without_a_band_says_why_and_which_vtol_gives_one(run, folder):
+    code, out, _ = run("sensitivity", "cheb.json")
+    assert code == 0
+    assert "nan" not in out
+    assert "no band: V at the nominal point is" in out
+    code, out, _ = run("sensitivity", "cheb.json", "--json")
+    band = json.loads(out)["band_frequency"]
+    assert band["empty"] is True
+    assert band["floor"] > 0.05
+    cheb = ish.load(folder / "cheb.json")
+    fn = cheb.design["frequency"]
+    assert ish.robust_band(cheb, fn, 0.0, band["vtol_for_band"]).width > 0
+    assert np.isnan(ish.robust_band(cheb, fn, 0.0, 0.999 * band["floor"]).low)
+    code, out, _ = run("sensitivity", "zvd.json", "--json")
+    assert json.loads(out)["band_frequency"]["empty"] is False
+
+
+def test_crane_text_and_json_agree_in_units(run, folder):
+    argv = ["crane", "--rope-length", "0.8", "--distance", "1.2", "--shaper", "zvd.json"]
+    code, text, _ = run(*argv)
+    assert code == 0
+    code, out, _ = run(*argv, "--json")
+    report = json.loads(out)
+    for name in ("unshaped", "shaped"):
+        m = report[name]
+        assert set(m) >= {"max_swing_x_deg", "residual_swing_x_deg", "settle_time_s",
+                          "command_end_s", "target_m"}
+        line = next(ln for ln in text.splitlines() if ln.strip().startswith(f"{name}:"))
+        assert f"max swing {m['max_swing_x_deg']:.3f} / {m['max_swing_y_deg']:.3f} deg" in line
+        settles = m["settle_time_s"]
+        assert ("never settles" in line) if settles is None else (f"{settles:.2f} s" in line)
+    assert "inf" not in text
+    assert report["move"]["distance_m"] == pytest.approx(1.2)

@@ -139,3 +139,20 @@ def test_discretize_refuses_too_long_a_delay(fs):
 def test_digital_shaper_refuses_huge_delays(delay):
     with pytest.raises(ish.ParameterError, match=r"delays must be in 0\.\.2147483647"):
         ish.DigitalShaper([0, delay], [0.5, 0.5], 100.0)
+
+
+@pytest.mark.parametrize(("amplitudes", "times", "match"), [
+    ([1e308, 1e308], [0, 1], "finite sum"),
+    ([1.7e308] * 3, [0, 1, 2], "finite sum"),
+    ([np.inf, 1], [0, 1], "finite numbers"),
+    ([1, 1], [0, np.nan], "finite numbers"),
+    ([0, 0], [0, 1], "not all be zero"),
+])
+def test_non_finite_or_non_summable_shapers_are_refused(amplitudes, times, match):
+    with pytest.raises(ish.ParameterError, match=match):
+        ish.Shaper(amplitudes, times)
+
+
+def test_tiny_but_summable_amplitudes_are_normalized():
+    s = ish.Shaper([5e-324, 5e-324], [0, 1])
+    assert s.amplitudes.tolist() == [0.5, 0.5]

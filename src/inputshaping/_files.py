@@ -83,13 +83,13 @@ def output_path(path: str | os.PathLike[str], *, suffixes: Collection[str] | Non
     if p.is_dir():
         raise OutputError(f"output file is a folder: {p}")
     _check_ancestors(p)
+    _check_not_input(p, inputs)
     if suffixes is not None and p.suffix.lower() not in suffixes:
         allowed = ", ".join(sorted(suffixes))
         raise OutputError(f"{p}: this output is written as {allowed} (the suffix names the "
                           f"format), got {p.suffix or 'no suffix'!r}")
     if p.exists() and not p.stat().st_mode & (stat.S_IWUSR | stat.S_IWGRP | stat.S_IWOTH):
         raise OutputError(f"output file is read-only: {p}")
-    _check_not_input(p, inputs)
     return p
 
 

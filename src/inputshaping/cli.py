@@ -389,6 +389,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     out = Path(args.out)
     done = []
     for name in reproduce.selected(args.paper):
+        existed = (out / name).exists()
         # each reproduction is built aside and appears in out/<name> only when complete
         with output_folder(out) as staging:
             reproduce.run(name, staging)
@@ -396,7 +397,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
                            if f.is_file())
         done.append({"name": name, "folder": str(out / name), "files": files})
         if not args.json:
-            print(f"wrote {out / name}: {len(files)} files")
+            print(f"{'replaced' if existed else 'wrote'} {out / name}: {len(files)} files")
     if args.json:
         print(json.dumps(done, indent=2))
     return 0

@@ -97,7 +97,8 @@ class Shaper:
             raise check.ParameterError("amplitudes must be >= 0")
         if np.any(t < 0):
             raise check.ParameterError("times must be >= 0")
-        total = a.sum()
+        with np.errstate(over="ignore"):  # an overflowing sum is refused just below
+            total = a.sum()
         if not total > 0:
             raise check.ParameterError("amplitudes must not all be zero")
         if not np.isfinite(total):
