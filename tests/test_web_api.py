@@ -60,10 +60,11 @@ def test_openapi_documents_every_endpoint(client):
 
 def test_catalog_lists_kinds_and_caps(client):
     data = client.get("/api/catalog").json()
-    names = [k["name"] for k in data["shapers"]]
+    names = [k["kind"] for k in data["shapers"]]
+    assert all("name" not in k for k in data["shapers"])  # one word: requests say "kind"
     assert names == list(catalog.KINDS)
     assert {"zv", "zvd", "zvdd", "ei"} <= set(names)
-    ei = next(k for k in data["shapers"] if k["name"] == "ei")
+    ei = next(k for k in data["shapers"] if k["kind"] == "ei")
     assert [p["name"] for p in ei["params"]] == ["vtol", "humps"]
     assert data["limits"]["shapers"] == list(analysis.LIMITS["shapers"])
 

@@ -84,8 +84,11 @@ class Design:
     candidates: tuple[Candidate, ...] = ()
 
     def describe(self) -> dict[str, Any]:
-        """The design as JSON for the page (without the builder)."""
-        return {"name": self.name, "label": self.label, "family": self.family,
+        """The design as JSON for the page (without the builder).
+
+        Its name is under ``"kind"``, the word a design request uses for it.
+        """
+        return {"kind": self.name, "label": self.label, "family": self.family,
                 "params": [asdict(p) for p in self.params]}
 
 

@@ -15,7 +15,7 @@ function linkSlider(id, onChange) {
 }
 
 function kindOf(name) {
-  return state.catalog.shapers.find((k) => k.name === name);
+  return state.catalog.shapers.find((k) => k.kind === name);
 }
 
 function paramControl(p, value) {
@@ -51,7 +51,7 @@ function addShaperRow(kindName) {
   head.className = "head";
   const select = document.createElement("select");
   select.className = "kind";
-  for (const k of state.catalog.shapers) select.add(new Option(k.label, k.name));
+  for (const k of state.catalog.shapers) select.add(new Option(k.label, k.kind));
   select.value = kindName;
   const remove = Object.assign(document.createElement("button"),
     { type: "button", textContent: "remove", className: "remove" });
