@@ -337,6 +337,14 @@ def sensitivity_surface(shaper: AnyShaper, frequencies: ArrayLike, dampings: Arr
     -------
     SensitivitySurface
         ``.vibration`` has shape ``(len(frequencies), len(dampings))``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import inputshaping as ish
+    >>> s = ish.sensitivity_surface(ish.zvd(4.0), np.linspace(0, 8, 81), np.linspace(0, 0.1, 11))
+    >>> s.vibration.shape
+    (81, 11)
     """
     f = check.finite_array("frequencies", frequencies, ndim=1)
     z = check.finite_array("dampings", dampings, ndim=1)
@@ -418,6 +426,13 @@ def robust_band(shaper: AnyShaper, frequency: float, damping: float = 0.0, vtol:
     Returns
     -------
     Band
+
+    Examples
+    --------
+    >>> import inputshaping as ish
+    >>> b = ish.robust_band(ish.zvd(4.0), 4.0, vtol=0.05)
+    >>> round(b.low, 3), round(b.high, 3)
+    (3.426, 4.574)
     """
     from scipy.optimize import brentq
 

@@ -277,6 +277,16 @@ def simulate_crane_batch(cranes: Crane2D | Sequence[Crane2D], velocity_x: Any,
     -------
     CraneBatchResponse
         States of every scenario and their metrics.
+
+    Examples
+    --------
+    >>> import inputshaping as ish
+    >>> crane = ish.Crane2D()
+    >>> v = ish.trapezoidal_velocity(1.0, 0.4, 0.5, 100.0)
+    >>> r = ish.simulate_crane_batch([crane.with_rope_length(l) for l in (0.5, 1.0)], v, None,
+    ...                              100.0)
+    >>> r.rope_length.shape[0]
+    2
     """
     model, drive, fs, tol = check_options(model, drive, fs, settle_tolerance)
     vx = velocity_array("velocity_x", velocity_x, batch=True)

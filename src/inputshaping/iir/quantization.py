@@ -107,6 +107,14 @@ def quantize(shaper: SosShaper, *, decimals: int | None = None, bits: int | None
     Returns
     -------
     Quantization
+
+    Examples
+    --------
+    >>> import inputshaping as ish
+    >>> cheb = ish.cheby2_bandstop(4, 20.0, (0.38, 4.2), fs=100.0)
+    >>> q = ish.quantize(cheb, decimals=4)  # the crane paper prints 4 decimals
+    >>> q.stable, round(q.max_pole_radius, 4)
+    (False, 1.0154)
     """
     if not isinstance(shaper, SosShaper):
         raise TypeError(f"quantize takes a SosShaper, got {type(shaper).__name__}")
