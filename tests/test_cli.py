@@ -627,3 +627,36 @@ def test_crane_text_and_json_agree_in_units(run, folder):
         assert ("never settles" in line) if settles is None else (f"{settles:.2f} s" in line)
     assert "inf" not in text
     assert report["move"]["distance_m"] == pytest.approx(1.2)
+
+
+@pytest.mark.parametrize("disk", ["full", "read-only"])
+@pytest.mark.parametrize("argv", [["sensitivity", "{shaper}", "-o", "{disk}/deep/p.png"],
+                                  ["crane", "--rope-length", "0.8", "--distance", "1",
+                                   "-o", "{disk}/deep/crane"],
+                                  ["design", "zvd", "--frequency", "4", "-o", "{disk}/z.json"]])
+def test_a_real_full_or_read_only_disk_is_one_line_exit_2(tmp_path, disk, argv):
+    """A 16 KiB tmpfs (full after the first PNG) or a read-only one, in a private mount."""
+    import shutil
+
+    if shutil.which("unshare") is None:
+        pytest.skip("needs unshare(1) to mount a private tmpfs")
+    mount = tmp_path / "disk"
+    mount.mkdir()
+    shaper = tmp_path / "zvd.json"
+    ish.save(ish.zvd(4.0), shaper)
+    ro = f"mount -o remount,ro {mount} || exit 77; " if disk == "read-only" else ""
+    if disk == "full" and argv[0] == "design":
+        ro = f"head -c 16384 /dev/zero > {mount}/filler 2>/dev/null; "  # no room at all
+    cli = shlex.join([sys.executable, "-m", "inputshaping.cli",
+                      *[a.format(shaper=shaper, disk=mount) for a in argv]])
+    script = (f"mount -t tmpfs -o size=16k tmpfs {mount} || exit 77; {ro}{cli}; rc=$?; "
+              f"ls -A {mount} | grep -v '^filler$' >&2; exit $rc")
+    proc = subprocess.run(["unshare", "-m", "sh", "-c", script], capture_output=True,
+                          text=True, check=False, timeout=120)
+    if proc.returncode == 77:
+        pytest.skip("cannot mount a tmpfs here (not root, or no mount namespace)")
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr  # the error line, and nothing left on the disk
+    reason = "No space left on device" if disk == "full" else "Read-only file system"
+    assert reason in lines[0]
