@@ -2,6 +2,7 @@ import argparse
 import errno
 import json
 import os
+import re
 import shlex
 import subprocess
 import sys
@@ -660,3 +661,23 @@ def test_a_real_full_or_read_only_disk_is_one_line_exit_2(tmp_path, disk, argv):
     assert len(lines) == 1, proc.stderr  # the error line, and nothing left on the disk
     reason = "No space left on device" if disk == "full" else "Read-only file system"
     assert reason in lines[0]
+
+
+HOSTILE_NUMBERS = ["1e-310", "5e-324", "1e300", "nan", "inf", "-1", "0", "1e10"]
+
+
+@pytest.mark.parametrize("verb", sorted(set(VERBS) - NOT_RUN - {"reproduce"}))
+def test_hostile_numbers_in_every_verb_are_answered_never_a_traceback(run, folder, verb):
+    """Each number of a verb's example, replaced by a hostile one: exit 0 or 2, one line."""
+    argv = example(verb)
+    if "-o" in argv or "--out" in argv:
+        i = out_index(argv)
+        del argv[i - 1:i + 1]
+    numbers = [i for i, a in enumerate(argv) if re.fullmatch(r"[-+.\deE]+", a)]
+    assert numbers, f"{verb}: its example has no number to try"
+    for i in numbers:
+        for value in HOSTILE_NUMBERS:
+            code, _, err = run(*argv[:i], value, *argv[i + 1:])
+            assert code in {0, 2}, (argv[i - 1], value)
+            if code == 2:
+                assert err.count("\n") == 1, (argv[i - 1], value, err)

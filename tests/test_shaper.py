@@ -1,6 +1,6 @@
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import inputshaping as ish
@@ -43,6 +43,7 @@ def test_sum_is_one_and_times_from_zero(a, data):
     assert np.all(np.diff(s.times) > 0)
 
 
+@settings(deadline=None)  # a property, not a timing: 8 developers share the 2 cores
 @given(st.floats(0.5, 20), st.floats(0, 0.5), st.floats(0.5, 20), st.floats(0, 0.5))
 def test_convolution_is_product_of_sensitivities(f1, z1, f2, z2):
     a, b = ish.zv(f1, z1), ish.zvd(f2, z2)

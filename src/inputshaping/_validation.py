@@ -66,11 +66,18 @@ def damping(value: Any, name: str = "damping") -> float:
     return z
 
 
+# Smallest tolerance accepted: residual vibrations are computed to ~1e-16, so a tolerance
+# below this is rounding noise (1e-310 made a band edge search see no sign change).
+MIN_FRACTION = 1e-12
+
+
 def fraction(name: str, value: Any) -> float:
-    """Check a tolerance such as ``vtol``: finite and strictly between 0 and 1."""
+    """Check a tolerance such as ``vtol``: finite and in [MIN_FRACTION, 1)."""
     v = finite(name, value)
     if not 0.0 < v < 1.0:
         raise ParameterError(f"{name} must be in (0, 1), got {v:g}")
+    if v < MIN_FRACTION:
+        raise ParameterError(f"{name} must be in [{MIN_FRACTION:g}, 1), got {v:g}")
     return v
 
 

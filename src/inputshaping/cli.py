@@ -614,8 +614,12 @@ def _cmd_schedule(args: argparse.Namespace) -> int:
     from inputshaping.schedule import schedule
 
     if args.pendulum:
+        from inputshaping.crane import Crane2D
+
         g = check.positive("gravity", args.gravity)
         lo = check.positive("variable-range[0] (a rope length)", args.variable_range[0])
+        for length in args.variable_range:  # the pendulum's frequency range, as the crane's
+            Crane2D(rope_length=length, gravity=g)
 
         def curve(v: Any) -> Any:
             return np.sqrt(g / np.maximum(v, lo)) / (2 * math.pi)
@@ -655,7 +659,7 @@ _EXAMPLE_VALUES = {"frequency": "--frequency 4", "damping": "--damping 0.03",
                    "frequency_range": "--frequency-range 3 5",
                    "damping_range": "--damping-range 0 0.05", "vtol": "--vtol 0.1"}
 EXAMPLES = {
-    "sensitivity": "inputshaping sensitivity zvd.json --diagonal -o zvd.png",
+    "sensitivity": "inputshaping sensitivity zvd.json --diagonal --vtol 0.05 -o zvd.png",
     "export": "inputshaping export zvd.json --format c-header --fs 1000 --name zvd -o zvd.h",
     "crane": "inputshaping crane --rope-length 0.8 --distance 1.2 --shaper zvd.json -o crane",
     "schedule": ("inputshaping schedule --variable-range 0.5 1.5 --pendulum --design zvd "

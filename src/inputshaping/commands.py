@@ -414,6 +414,10 @@ def shape_velocity(velocity: ArrayLike, shaper: AnyShaper, fs: float, *, rtol: f
         raise TypeError(f"shaper must be a Shaper, a DigitalShaper or have .shape(command), "
                         f"got {type(shaper).__name__}")
     distance = move_distance(v, fs)
+    if distance == 0:  # the DC gain is measured against the distance; 5e-324 m rounds to 0
+        raise check.ParameterError(
+            "the velocity command moves no distance (0 m), so the distance kept by shaping "
+            "cannot be checked")
     shaped_distance = move_distance(shaped, fs)
     move = ShapedMove(v, shaped, fs, str(getattr(shaper, "name", "") or ""), distance,
                       shaped_distance, shaped_distance / distance, truncated, rtol)

@@ -92,6 +92,16 @@ class Crane2D:
         for name in ("trolley_mass_x", "trolley_mass_y", "payload_mass", "rope_length",
                      "gravity"):
             object.__setattr__(self, name, check.positive(name, getattr(self, name)))
+        # a pendulum outside the frequencies the designs accept cannot be shaped or simulated
+        # (a 1e-310 m rope swings at 1e154 Hz: the integrator's angles overflow)
+        f = self.natural_frequency
+        if not check.MIN_FREQUENCY <= f <= check.MAX_FREQUENCY:
+            shortest, longest = (self.gravity / (2 * math.pi * x) ** 2
+                                 for x in (check.MAX_FREQUENCY, check.MIN_FREQUENCY))
+            raise check.ParameterError(
+                f"rope_length must be in [{shortest:.3g}, {longest:.3g}] m (a pendulum of "
+                f"{check.MIN_FREQUENCY:g} to {check.MAX_FREQUENCY:g} Hz), got "
+                f"{self.rope_length:g} m ({f:.3g} Hz)")
 
     @property
     def natural_frequency(self) -> float:

@@ -30,8 +30,11 @@ __all__ = [
 FAMILIES = ("cheby2", "butter", "cheby1", "ellip", "notch")
 # Highest band-stop order (degree of H(z)).
 _MAX_ORDER = 200
-# Largest attenuation or ripple in dB (10^(-A/20) far below float64 precision past it).
+# Largest attenuation or ripple in dB (10^(-A/20) far below float64 precision past it), and
+# the smallest (below it 10^(A/10) - 1 loses its digits; at 1e-310 dB it is 0 and the
+# prototype divides by it).
 MAX_DB = 300.0
+MIN_DB = 1e-3
 # Lowest band edge as a fraction of fs: below it the bilinear poles crowd z = 1 and the
 # sections lose their precision (DC gain off by 1e-5 at 3e-7, by 20 % at 3e-9).
 _MIN_EDGE_RATIO = 1e-6
@@ -73,12 +76,12 @@ def check_band(band: Any, fs: float, name: str = "band") -> tuple[float, float]:
 
 
 def check_attenuation(value: Any, name: str = "attenuation_db") -> float:
-    """Validate an attenuation or ripple in dB, in (0, MAX_DB]."""
+    """Validate an attenuation or ripple in dB, in [MIN_DB, MAX_DB]."""
     a = check.finite(name, value)
     if not a > 0:
         raise check.ParameterError(f"{name} must be > 0 dB, got {a:g}")
-    if a > MAX_DB:
-        raise check.ParameterError(f"{name} must be in (0, {MAX_DB:g}] dB, got {a:g}")
+    if not MIN_DB <= a <= MAX_DB:
+        raise check.ParameterError(f"{name} must be in [{MIN_DB:g}, {MAX_DB:g}] dB, got {a:g}")
     return a
 
 
