@@ -383,6 +383,9 @@ def _cmd_sensitivity(args: argparse.Namespace) -> int:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
+    import contextlib
+    import io
+
     from inputshaping import reproduce
     from inputshaping._files import output_folder
 
@@ -392,9 +395,13 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         existed = (out / name).exists()
         # each reproduction is built aside and appears in out/<name> only when complete
         with output_folder(out) as staging:
-            reproduce.run(name, staging)
+            log = io.StringIO()
+            with contextlib.redirect_stdout(log):
+                reproduce.run(name, staging)
             files = sorted(str(f.relative_to(staging)) for f in staging.rglob("*")
                            if f.is_file())
+        # what the reproduction said, about the folder where its files now are
+        _note(args, log.getvalue().replace(str(staging), str(out)).rstrip("\n") or name)
         done.append({"name": name, "folder": str(out / name), "files": files})
         if not args.json:
             print(f"{'replaced' if existed else 'wrote'} {out / name}: {len(files)} files")
