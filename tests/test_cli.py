@@ -171,7 +171,13 @@ def test_sensitivity_frequency_zero_is_refused_not_replaced(run, tmp_path):
     assert "frequency must be > 0, got 0" in err
 
 
-@pytest.mark.parametrize("extra", [["--rope-length", "1e300"], ["--hoist", "0.8", "1e300"]])
+def test_crane_rope_whose_pendulum_is_outside_the_frequency_range_is_refused(run):
+    code, _, err = run("crane", "--rope-length", "1e300", "--distance", "1")
+    assert code == 2
+    assert "rope_length must be in [2.48e-19, 2.48e+11] m" in err
+
+
+@pytest.mark.parametrize("extra", [["--rope-length", "1e11"], ["--hoist", "0.8", "1e300"]])
 def test_crane_run_too_long_is_one_line_exit_2(run, extra):
     code, _, err = run("crane", "--rope-length", "0.8", "--distance", "1", *extra)
     assert code == 2

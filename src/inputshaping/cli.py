@@ -21,11 +21,13 @@ import json
 import re
 import sys
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn
 
 from inputshaping import _validation as check
+from inputshaping._cli import output as cli_out
+from inputshaping._cli.crane import crane_arguments
+from inputshaping._cli.sensitivity import cmd_sensitivity
 from inputshaping.designs import CONTEXT_FIELDS, DESIGNS, Context, Design, params
 
 if TYPE_CHECKING:  # the modules behind a verb are imported when it runs: --help starts fast
@@ -62,88 +64,6 @@ class _Version(argparse.Action):
 
         print(f"inputshaping {__version__}")
         parser.exit()
-
-
-@dataclass(frozen=True)
-class Output:
-    """What a verb's ``-o/--out`` names: a file of the given suffixes, or a folder.
-
-    ``suffixes`` maps the value of the argument ``by`` (``export --format``) to the suffixes of
-    that format, or holds one tuple under ``None`` for every run of the verb. ``inputs`` names
-    the arguments holding files the verb reads (an output may not replace them).
-    """
-
-    kind: str
-    suffixes: dict[str | None, tuple[str, ...]]
-    by: str | None = None
-    inputs: tuple[str, ...] = ()
-
-    def allowed(self, args: argparse.Namespace) -> tuple[str, ...]:
-        """The suffixes -o may have in this run."""
-        return self.suffixes.get(getattr(args, self.by) if self.by else None, ())
-
-    def check(self, args: argparse.Namespace) -> None:
-        """Refuse a bad -o before any work is done (the rule of ``inputshaping._files``)."""
-        from inputshaping import _files
-
-        if self.kind == "folder":
-            _files.output_folder_path(args.out)
-            return
-        sources = [getattr(args, a) for a in self.inputs if getattr(args, a, None)]
-        _files.output_path(args.out, suffixes=self.allowed(args), inputs=sources)
-
-
-def _add_output(p: argparse.ArgumentParser, output: Output, what: str) -> None:
-    if output.kind == "folder":
-        rule = ("missing folders are created; files of the same names in an existing folder are "
-                "replaced; the folder's content appears only when complete")
-    else:
-        formats = sorted({x for v in output.suffixes.values() for x in v})
-        rule = (f"suffix {', '.join(formats)}; missing folders are created, an existing file is "
-                "replaced, never an input")
-    p.add_argument("-o", "--out", help=f"{what} ({rule})")
-    p.set_defaults(output=output)
-
-
-def _add_json(p: argparse.ArgumentParser, what: str) -> None:
-    p.add_argument("--json", action="store_true", help=f"print {what} as JSON on stdout")
-
-
-def _note(args: argparse.Namespace, text: str) -> None:
-    """A note for a person ("wrote x"): stdout, or stderr when stdout carries JSON."""
-    print(text, file=sys.stderr if getattr(args, "json", False) else sys.stdout)
-
-
-def _written(args: argparse.Namespace, write: Callable[[], Any]) -> None:
-    """Call ``write()`` (which writes -o's file or folder) and say what was done."""
-    existed = Path(args.out).exists()
-    write()
-    _note(args, f"{'replaced' if existed else 'wrote'} {args.out}")
-
-
-def _write(args: argparse.Namespace, writer: Callable[[Path], None]) -> None:
-    """Write -o's file by the output rule (``writer(tmp)`` writes it all), and say so."""
-    from inputshaping._files import write_with
-
-    _written(args, lambda: write_with(
-        args.out, writer, suffixes=args.output.allowed(args),
-        inputs=[getattr(args, a) for a in args.output.inputs if getattr(args, a, None)]))
-
-
-def _write_text(args: argparse.Namespace, text: str) -> None:
-    _write(args, lambda tmp: tmp.write_text(text, encoding="utf-8"))
-
-
-def _load(path: str) -> Any:
-    from inputshaping import schema
-
-    return schema.load(path)
-
-
-def _dumps(value: Any) -> str:
-    from inputshaping import schema
-
-    return json.dumps(schema.jsonable(value), indent=2, allow_nan=False)
 
 
 def _print_impulses(shaper: ImpulseLike) -> None:
@@ -184,7 +104,7 @@ def emit_shaper(shaper: AnyShaper, args: argparse.Namespace,
     else:
         (show or (_print_sos if is_filter(shaper) else _print_impulses))(shaper)
     if args.out:
-        _write_text(args, text + "\n")
+        cli_out.write_text(args, text + "\n")
 
 
 # design verbs: name -> (add_arguments, build_shaper)
@@ -310,78 +230,6 @@ def _cmd_design(args: argparse.Namespace) -> int:
     return 0
 
 
-def _band_text(band: dict[str, Any], along: str, vtol: float) -> str:
-    if band["empty"]:
-        return (f"  along {along + ':':<10} no band: V at the nominal point is "
-                f"{band['floor']:.4g} > vtol {vtol:g} (the shaper's floor there); a vtol of "
-                f"{band['vtol_for_band']:.4g} or more gives one")
-    return (f"  along {along + ':':<10} {band['low']:.4g} .. {band['high']:.4g} Hz "
-            f"(width {band['relative_width']:.4g} of f_n)")
-
-
-def _band(shaper: AnyShaper, fn: float, zn: float, vtol: float, along: str) -> dict[str, Any]:
-    """robust_band as JSON, with why there is none and what vtol would give one."""
-    import math
-
-    from inputshaping import sensitivity as sens
-
-    band = dict(sens.robust_band(shaper, fn, zn, vtol, along=along).__dict__)
-    band["empty"] = math.isnan(band["low"])
-    if band["empty"]:
-        floor = float(sens.residual_vibration(shaper, fn, zn))
-        band.update(floor=floor, vtol_for_band=floor * (1 + 1e-6))
-    return band
-
-
-def _cmd_sensitivity(args: argparse.Namespace) -> int:
-    import numpy as np
-
-    from inputshaping import sensitivity as sens
-    from inputshaping.protocol import is_impulse
-
-    shaper = _load(args.shaper)
-    if not getattr(shaper, "is_stable", True):
-        raise check.DesignError(
-            f"{args.shaper}: the filter is unstable (largest pole radius "
-            f"{shaper.max_pole_radius:.6g}), so it has no residual vibration to plot")
-    design = dict(shaper.design)
-    fn = design.get("frequency") if args.frequency is None else args.frequency
-    if fn is None:
-        raise check.ParameterError("the shaper file has no design frequency: give --frequency")
-    fn = check.frequency(fn)
-    zn = check.damping(design.get("damping", 0.0) if args.damping is None else args.damping)
-    vtol = check.fraction("vtol", args.vtol)
-    kind = "surface" if args.surface else "diagonal" if args.diagonal else "frequency"
-    metrics = {
-        "shaper": shaper.name, "frequency": fn, "damping": zn, "vtol": vtol,
-        "duration": shaper.duration if is_impulse(shaper) else None,
-        "band_frequency": _band(shaper, fn, zn, vtol, "frequency"),
-        "band_diagonal": _band(shaper, fn, zn, vtol, "diagonal"),
-        "robust_area": sens.robust_area(shaper, (0.0, 2 * fn), (0.0, min(2 * zn, 0.99)), vtol),
-    }
-    if args.json:
-        print(_dumps(metrics))
-    else:
-        print(f"{shaper.name}: V <= {vtol:g}")
-        print(_band_text(metrics["band_frequency"], "frequency", vtol))
-        print(_band_text(metrics["band_diagonal"], "diagonal", vtol))
-        print(f"  robust area over [0, 2 f_n] x [0, 2 z_n]: {metrics['robust_area']:.4f}")
-    if args.out:
-        from inputshaping import plot
-
-        if kind == "surface":
-            result = sens.sensitivity_surface(shaper, np.linspace(0, 2 * fn, 201),
-                                              np.linspace(0, max(2 * zn, 0.1), 101))
-        elif kind == "diagonal":
-            result = sens.diagonal_curve(shaper, fn, zn, np.linspace(0, 2, 801))
-        else:
-            result = sens.sensitivity_curve(shaper, np.linspace(0, 2 * fn, 801), zn)
-        _written(args, lambda: plot.save_figure(
-            lambda ax: result.plot(ax=ax, **({} if kind == "surface" else {"vtol": vtol})),
-            args.out, projection="3d" if kind == "surface" else None))
-    return 0
-
-
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     import contextlib
     import io
@@ -401,135 +249,12 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
             files = sorted(str(f.relative_to(staging)) for f in staging.rglob("*")
                            if f.is_file())
         # what the reproduction said, about the folder where its files now are
-        _note(args, log.getvalue().replace(str(staging), str(out)).rstrip("\n") or name)
+        cli_out.note(args, log.getvalue().replace(str(staging), str(out)).rstrip("\n") or name)
         done.append({"name": name, "folder": str(out / name), "files": files})
         if not args.json:
             print(f"{'replaced' if existed else 'wrote'} {out / name}: {len(files)} files")
     if args.json:
         print(json.dumps(done, indent=2))
-    return 0
-
-
-def _crane_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--rope-length", type=float, required=True, help="rope length [m]")
-    p.add_argument("--distance", type=float, required=True, help="move length [m]")
-    p.add_argument("--axis", choices=("x", "y", "xy"), default="x",
-                   help="move along X, Y or both at once (default x)")
-    p.add_argument("--shaper", help="shaper JSON file to shape the command with")
-    p.add_argument("--hoist", type=float, nargs=2, metavar=("L0", "L1"),
-                   help="the rope goes from L0 to L1 [m] during the move")
-    p.add_argument("--max-velocity", type=float, default=0.4, help="[m/s] (default 0.4)")
-    p.add_argument("--max-acceleration", type=float, default=0.5,
-                   help="[m/s^2] (default 0.5)")
-    p.add_argument("--fs", type=float, help="sampling rate [Hz] (default: the shaper's, or 100)")
-    p.add_argument("--model", choices=("nonlinear", "linear"), default="nonlinear",
-                   help="the pendulum's equations: nonlinear (large swings) or linearized "
-                   "(default nonlinear)")
-    p.add_argument("--drive", choices=("kinematic", "force"), default="kinematic",
-                   help="kinematic: the trolley follows the commanded velocity exactly; force: "
-                   "a motor force drives the trolley, which the payload pulls back "
-                   "(default kinematic)")
-    _add_json(p, "the metrics (the keys name their units)")
-    _add_output(p, Output("folder", {}), "output folder for the plots and metrics.json")
-    p.set_defaults(func=_cmd_crane)
-
-
-# the crane's metrics as the command line reports them: (key with its unit, attribute, scale);
-# swings in degrees in the text and the JSON alike
-_CRANE_METRICS = (
-    ("max_swing_x_deg", "max_swing_x", "deg"), ("max_swing_y_deg", "max_swing_y", "deg"),
-    ("residual_swing_x_deg", "residual_swing_x", "deg"),
-    ("residual_swing_y_deg", "residual_swing_y", "deg"),
-    ("payload_overshoot_m", "payload_overshoot", ""), ("command_end_s", "command_end", ""),
-    ("finish_time_s", "finish_time", ""), ("settle_time_s", "settle_time", ""),
-    ("settle_tolerance_m", "settle_tolerance", ""),
-)
-
-
-def _crane_metrics(r: Any) -> dict[str, Any]:
-    """A crane run's metrics with units in the keys (``settle_time_s`` None: never settled)."""
-    import math
-
-    out: dict[str, Any] = {}
-    for key, attr, scale in _CRANE_METRICS:
-        x = float(getattr(r, attr))
-        x = math.degrees(x) if scale == "deg" else x
-        out[key] = x if math.isfinite(x) else None
-    out.update(model=r.model, drive=r.drive, target_m=list(r.target))
-    return out
-
-
-def _crane_line(name: str, m: dict[str, Any]) -> str:
-    settles = ("never settles within the simulated time" if m["settle_time_s"] is None
-               else f"payload settles {m['settle_time_s']:.2f} s")
-    return (f"  {name:>8}: max swing {m['max_swing_x_deg']:.3f} / {m['max_swing_y_deg']:.3f} "
-            f"deg, residual swing {m['residual_swing_x_deg']:.3f} / "
-            f"{m['residual_swing_y_deg']:.3f} deg (x / y), command ends "
-            f"{m['command_end_s']:.2f} s, {settles}")
-
-
-def _cmd_crane(args: argparse.Namespace) -> int:
-    import numpy as np
-
-    from inputshaping import commands, plot
-    from inputshaping.crane import Crane2D, Hoist, simulate_crane, swing_tail
-
-    crane = Crane2D(rope_length=args.rope_length)
-    shaper = _load(args.shaper) if args.shaper else None
-    fs = check.positive("fs", args.fs or getattr(shaper, "fs", None) or 100.0)
-    v = commands.trapezoidal_velocity(args.distance, args.max_velocity,
-                                      args.max_acceleration, fs)
-    rope = Hoist(*args.hoist, 0.0, (v.size - 1) / fs) if args.hoist else None
-    move = None
-    by_run = {"unshaped": v}
-    if shaper is not None:
-        move = commands.shape_velocity(v, shaper, fs)
-        by_run["shaped"] = move.velocity
-    longest = max(args.hoist) if args.hoist else crane.rope_length
-    duration = max(c.size for c in by_run.values()) / fs + swing_tail(longest, crane.gravity)
-    runs: dict[str, Any] = {
-        name: simulate_crane(crane, cmd if "x" in args.axis else np.zeros_like(cmd),
-                             cmd if "y" in args.axis else None, fs, model=args.model,
-                             drive=args.drive, rope=rope, duration=duration)
-        for name, cmd in by_run.items()}
-    report: dict[str, Any] = {name: _crane_metrics(r) for name, r in runs.items()}
-    if move is not None:
-        report["move"] = {"shaper": move.shaper_name, "distance_m": move.distance,
-                          "shaped_distance_m": move.shaped_distance, "dc_gain": move.dc_gain,
-                          "relative_error": move.relative_error,
-                          "distance_ok": move.distance_ok, "added_time_s": move.added_time}
-    text = _dumps(report)
-    if args.json:
-        print(text)
-    else:
-        print(f"crane: rope {args.rope_length:g} m (f = {crane.natural_frequency:.4g} Hz), "
-              f"{args.distance:g} m along {args.axis}, {args.model} model, {args.drive} drive, "
-              f"v_max {args.max_velocity:g} m/s, a_max {args.max_acceleration:g} m/s^2")
-        if move is not None:
-            print(f"  shaped with {move.shaper_name or args.shaper}: moves "
-                  f"{move.shaped_distance:.9g} m (relative error {move.relative_error:.2e}"
-                  f"{'' if move.distance_ok else ', DISTANCE NOT KEPT'})")
-        for name in runs:
-            print(_crane_line(name, report[name]))
-    if args.out is None:
-        return 0
-
-    def write_folder() -> None:
-        from inputshaping._files import output_folder, write_text
-
-        with output_folder(args.out) as folder:
-            write_text(folder / "metrics.json", text + "\n")
-            for kind in ("swing", "position", "path"):
-                def draw(ax: Any, kind: str = kind) -> None:
-                    for name, r in runs.items():
-                        r.plot(ax=ax, kind=kind, label=name)
-
-                plot.save_figure(draw, folder / f"{kind}.png", legend=True)
-            plot.save_figure(lambda ax: move.plot(ax=ax) if move else ax.plot(
-                np.arange(v.size) / fs, v, label="command"), folder / "command.png",
-                legend=True)
-
-    _written(args, write_folder)
     return 0
 
 
@@ -564,8 +289,8 @@ def _export_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--name", help="C macro prefix (c-header; default: the shaper's name)")
     p.add_argument("--max-delay", type=int, default=65536,
                    help="longest delay accepted, in samples (default 65536)")
-    _add_json(p, '{"format", "text"} (the exported text in a JSON string)')
-    _add_output(p, Output("file", _EXPORT_SUFFIXES, by="fmt", inputs=("shaper",)),
+    cli_out.add_json(p, '{"format", "text"} (the exported text in a JSON string)')
+    cli_out.add_output(p, cli_out.Output("file", _EXPORT_SUFFIXES, by="fmt", inputs=("shaper",)),
                 "write the export here (default: standard output)")
     p.set_defaults(func=_cmd_export)
 
@@ -574,7 +299,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
     from inputshaping import export
     from inputshaping.protocol import is_impulse
 
-    shaper = _load(args.shaper)
+    shaper = cli_out.load(args.shaper)
     if args.fmt == "c-header" and args.fs is None and is_impulse(shaper) \
             and shaper.kind == "impulse":
         raise check.ParameterError(
@@ -586,7 +311,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
     elif not args.out:
         sys.stdout.write(text)
     if args.out:
-        _write_text(args, text)
+        cli_out.write_text(args, text)
     return 0
 
 
@@ -608,8 +333,9 @@ def _schedule_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--frequency-tolerance", type=float, default=0.0,
                    help="relative widening of each cell's frequency box (default 0)")
     p.add_argument("--fs", type=float, help="sampling rate [Hz] (needed for cheby2)")
-    _add_json(p, "the table")
-    _add_output(p, Output("file", {None: (".json",)}), "write the table JSON to this file")
+    cli_out.add_json(p, "the table")
+    cli_out.add_output(p, cli_out.Output("file", {None: (".json",)}),
+                       "write the table JSON to this file")
     p.set_defaults(func=_cmd_schedule)
 
 
@@ -645,7 +371,7 @@ def _cmd_schedule(args: argparse.Namespace) -> int:
     table = schedule(args.variable_range, curve, args.damping_range, args.vtol,
                      design=args.design, cells=args.cells, max_duration=args.max_duration,
                      frequency_tolerance=args.frequency_tolerance, fs=args.fs)
-    text = _dumps(table.to_dict()) + "\n"
+    text = cli_out.dumps(table.to_dict()) + "\n"
     if args.json:
         sys.stdout.write(text)
     else:
@@ -656,7 +382,7 @@ def _cmd_schedule(args: argparse.Namespace) -> int:
             print(f"{i:>4}  {c.low:>10.5g}  {c.high:>10.5g}  {c.frequency_range[0]:>10.5g}  "
                   f"{c.frequency_range[1]:>10.5g}  {c.cost:>9.4g}  {c.max_residual:>8.4g}")
     if args.out:
-        _write_text(args, text)
+        cli_out.write_text(args, text)
     return 0
 
 
@@ -709,8 +435,9 @@ def build_parser() -> argparse.ArgumentParser:
         p = _verb(kinds, name, f"design the {DESIGNS[name].label} shaper",
                   design_example(name))
         add_arguments(p)
-        _add_json(p, "the shaper (the shaper file's schema)")
-        _add_output(p, Output("file", {None: (".json",)}), "write the shaper JSON to this file")
+        cli_out.add_json(p, "the shaper (the shaper file's schema)")
+        cli_out.add_output(p, cli_out.Output("file", {None: (".json",)}),
+                           "write the shaper JSON to this file")
     design.set_defaults(func=_cmd_design)
 
     sens = _verb(verbs, "sensitivity", "sensitivity plot and robustness metrics of a shaper",
@@ -724,20 +451,20 @@ def build_parser() -> argparse.ArgumentParser:
     group = sens.add_mutually_exclusive_group()
     group.add_argument("--diagonal", action="store_true", help="frequency and damping together")
     group.add_argument("--surface", action="store_true", help="frequency x damping surface")
-    _add_json(p=sens, what="the metrics")
-    _add_output(sens, Output("file", {None: (".png",)}, inputs=("shaper",)),
+    cli_out.add_json(p=sens, what="the metrics")
+    cli_out.add_output(sens, cli_out.Output("file", {None: (".png",)}, inputs=("shaper",)),
                 "write the plot here")
-    sens.set_defaults(func=_cmd_sensitivity)
+    sens.set_defaults(func=cmd_sensitivity)
 
     srv = _verb(verbs, "serve", "start the shaper designer in the browser", EXAMPLES["serve"])
     srv.add_argument("--port", type=int, default=8765, help="TCP port (default 8765)")
     srv.add_argument("--host", default="127.0.0.1",
                      help="interface to bind (default 127.0.0.1: this machine only)")
-    _add_json(srv, "the address (one line; the server's log goes to stderr)")
+    cli_out.add_json(srv, "the address (one line; the server's log goes to stderr)")
     srv.set_defaults(func=_cmd_serve)
 
     _export_arguments(_verb(verbs, "export", "export a shaper for firmware", EXAMPLES["export"]))
-    _crane_arguments(_verb(verbs, "crane", "simulate one crane move", EXAMPLES["crane"]))
+    crane_arguments(_verb(verbs, "crane", "simulate one crane move", EXAMPLES["crane"]))
     _schedule_arguments(_verb(verbs, "schedule", "a table of shapers over a variable",
                               EXAMPLES["schedule"]))
 
@@ -747,11 +474,11 @@ def build_parser() -> argparse.ArgumentParser:
                 EXAMPLES["reproduce"])
     rep.add_argument("paper", choices=[*reproduce.PAPERS, "all"], metavar="PAPER",
                      help=f"which reproduction: {', '.join(reproduce.PAPERS)}, or all")
-    _add_json(rep, "the folders and files written")
+    cli_out.add_json(rep, "the folders and files written")
     rep.add_argument("-o", "--out", default="out",
                      help="output folder (default out); each reproduction appears in "
                      "OUT/<name> only when complete, replacing files of the same names")
-    rep.set_defaults(func=_cmd_reproduce, output=Output("folder", {}))
+    rep.set_defaults(func=_cmd_reproduce, output=cli_out.Output("folder", {}))
     return parser
 
 

@@ -1,0 +1,1 @@
+"""Verbs of the command line that fill a module each; ``inputshaping.cli`` is the entry."""

@@ -1,0 +1,132 @@
+"""The ``crane`` verb: one simulated crane move, unshaped and shaped, its metrics and plots."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from inputshaping import _validation as check
+from inputshaping._cli.output import Output, add_json, add_output, dumps, load, written
+
+
+def crane_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--rope-length", type=float, required=True, help="rope length [m]")
+    p.add_argument("--distance", type=float, required=True, help="move length [m]")
+    p.add_argument("--axis", choices=("x", "y", "xy"), default="x",
+                   help="move along X, Y or both at once (default x)")
+    p.add_argument("--shaper", help="shaper JSON file to shape the command with")
+    p.add_argument("--hoist", type=float, nargs=2, metavar=("L0", "L1"),
+                   help="the rope goes from L0 to L1 [m] during the move")
+    p.add_argument("--max-velocity", type=float, default=0.4, help="[m/s] (default 0.4)")
+    p.add_argument("--max-acceleration", type=float, default=0.5,
+                   help="[m/s^2] (default 0.5)")
+    p.add_argument("--fs", type=float, help="sampling rate [Hz] (default: the shaper's, or 100)")
+    p.add_argument("--model", choices=("nonlinear", "linear"), default="nonlinear",
+                   help="the pendulum's equations: nonlinear (large swings) or linearized "
+                   "(default nonlinear)")
+    p.add_argument("--drive", choices=("kinematic", "force"), default="kinematic",
+                   help="kinematic: the trolley follows the commanded velocity exactly; force: "
+                   "a motor force drives the trolley, which the payload pulls back "
+                   "(default kinematic)")
+    add_json(p, "the metrics (the keys name their units)")
+    add_output(p, Output("folder", {}), "output folder for the plots and metrics.json")
+    p.set_defaults(func=_cmd_crane)
+
+
+# the crane's metrics as the command line reports them: (key with its unit, attribute, scale);
+# swings in degrees in the text and the JSON alike
+_CRANE_METRICS = (
+    ("max_swing_x_deg", "max_swing_x", "deg"), ("max_swing_y_deg", "max_swing_y", "deg"),
+    ("residual_swing_x_deg", "residual_swing_x", "deg"),
+    ("residual_swing_y_deg", "residual_swing_y", "deg"),
+    ("payload_overshoot_m", "payload_overshoot", ""), ("command_end_s", "command_end", ""),
+    ("finish_time_s", "finish_time", ""), ("settle_time_s", "settle_time", ""),
+    ("settle_tolerance_m", "settle_tolerance", ""),
+)
+
+
+def _crane_metrics(r: Any) -> dict[str, Any]:
+    """A crane run's metrics with units in the keys (``settle_time_s`` None: never settled)."""
+    import math
+
+    out: dict[str, Any] = {}
+    for key, attr, scale in _CRANE_METRICS:
+        x = float(getattr(r, attr))
+        x = math.degrees(x) if scale == "deg" else x
+        out[key] = x if math.isfinite(x) else None
+    out.update(model=r.model, drive=r.drive, target_m=list(r.target))
+    return out
+
+
+def _crane_line(name: str, m: dict[str, Any]) -> str:
+    settles = ("never settles within the simulated time" if m["settle_time_s"] is None
+               else f"payload settles {m['settle_time_s']:.2f} s")
+    return (f"  {name:>8}: max swing {m['max_swing_x_deg']:.3f} / {m['max_swing_y_deg']:.3f} "
+            f"deg, residual swing {m['residual_swing_x_deg']:.3f} / "
+            f"{m['residual_swing_y_deg']:.3f} deg (x / y), command ends "
+            f"{m['command_end_s']:.2f} s, {settles}")
+
+
+def _cmd_crane(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from inputshaping import commands, plot
+    from inputshaping.crane import Crane2D, Hoist, simulate_crane, swing_tail
+
+    crane = Crane2D(rope_length=args.rope_length)
+    shaper = load(args.shaper) if args.shaper else None
+    fs = check.positive("fs", args.fs or getattr(shaper, "fs", None) or 100.0)
+    v = commands.trapezoidal_velocity(args.distance, args.max_velocity,
+                                      args.max_acceleration, fs)
+    rope = Hoist(*args.hoist, 0.0, (v.size - 1) / fs) if args.hoist else None
+    move = None
+    by_run = {"unshaped": v}
+    if shaper is not None:
+        move = commands.shape_velocity(v, shaper, fs)
+        by_run["shaped"] = move.velocity
+    longest = max(args.hoist) if args.hoist else crane.rope_length
+    duration = max(c.size for c in by_run.values()) / fs + swing_tail(longest, crane.gravity)
+    runs: dict[str, Any] = {
+        name: simulate_crane(crane, cmd if "x" in args.axis else np.zeros_like(cmd),
+                             cmd if "y" in args.axis else None, fs, model=args.model,
+                             drive=args.drive, rope=rope, duration=duration)
+        for name, cmd in by_run.items()}
+    report: dict[str, Any] = {name: _crane_metrics(r) for name, r in runs.items()}
+    if move is not None:
+        report["move"] = {"shaper": move.shaper_name, "distance_m": move.distance,
+                          "shaped_distance_m": move.shaped_distance, "dc_gain": move.dc_gain,
+                          "relative_error": move.relative_error,
+                          "distance_ok": move.distance_ok, "added_time_s": move.added_time}
+    text = dumps(report)
+    if args.json:
+        print(text)
+    else:
+        print(f"crane: rope {args.rope_length:g} m (f = {crane.natural_frequency:.4g} Hz), "
+              f"{args.distance:g} m along {args.axis}, {args.model} model, {args.drive} drive, "
+              f"v_max {args.max_velocity:g} m/s, a_max {args.max_acceleration:g} m/s^2")
+        if move is not None:
+            print(f"  shaped with {move.shaper_name or args.shaper}: moves "
+                  f"{move.shaped_distance:.9g} m (relative error {move.relative_error:.2e}"
+                  f"{'' if move.distance_ok else ', DISTANCE NOT KEPT'})")
+        for name in runs:
+            print(_crane_line(name, report[name]))
+    if args.out is None:
+        return 0
+
+    def write_folder() -> None:
+        from inputshaping._files import output_folder, write_text
+
+        with output_folder(args.out) as folder:
+            write_text(folder / "metrics.json", text + "\n")
+            for kind in ("swing", "position", "path"):
+                def draw(ax: Any, kind: str = kind) -> None:
+                    for name, r in runs.items():
+                        r.plot(ax=ax, kind=kind, label=name)
+
+                plot.save_figure(draw, folder / f"{kind}.png", legend=True)
+            plot.save_figure(lambda ax: move.plot(ax=ax) if move else ax.plot(
+                np.arange(v.size) / fs, v, label="command"), folder / "command.png",
+                legend=True)
+
+    written(args, write_folder)
+    return 0
