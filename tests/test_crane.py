@@ -282,7 +282,7 @@ def test_cli_crane(tmp_path, capsys):
                      "--shaper", str(shaper), "--hoist", "0.8", "0.6", "-o", str(out)])
     assert code == 0
     metrics = json.loads((out / "metrics.json").read_text())
-    assert metrics["shaped"]["residual_swing_x"] < metrics["unshaped"]["residual_swing_x"]
+    assert metrics["shaped"]["residual_swing_x_deg"] < metrics["unshaped"]["residual_swing_x_deg"]
     assert metrics["move"]["relative_error"] == pytest.approx(0.0, abs=1e-9)
     for name in ("swing.png", "position.png", "path.png", "command.png"):
         assert (out / name).stat().st_size > 1000
@@ -294,7 +294,7 @@ def test_cli_crane(tmp_path, capsys):
     ["crane", "--rope-length", "0.8", "--distance", "0"],
     ["crane", "--rope-length", "0.8", "--distance", "1", "--axis", "z"],
     ["crane", "--rope-length", "0.8", "--distance", "1", "--shaper", "/nonexistent.json"],
-    ["crane", "--rope-length", "0.8", "--distance", "1", "-o", "/nonexistent/dir"],
+    ["crane", "--rope-length", "0.8", "--distance", "1", "-o", "/dev/null/dir"],
 ])
 def test_cli_crane_bad_input(argv, capsys):
     assert cli.main(argv) == 2
@@ -402,7 +402,7 @@ def test_numpy_fallback_agrees_with_solve_ivp(monkeypatch):
 def test_simulation_length_is_capped_before_allocating():
     v = ish.trapezoidal_velocity(1.0, 0.4, 0.5, 100.0)
     with pytest.raises(ish.ParameterError, match="the simulation would have"):
-        ish.simulate_crane(ish.Crane2D(rope_length=1e300), v, fs=100.0)
+        ish.simulate_crane(ish.Crane2D(rope_length=1e11), v, fs=100.0)
     with pytest.raises(ish.ParameterError, match="the simulation would have"):
         ish.simulate_crane_batch([ish.Crane2D()], [v], fs=100.0, duration=1e9)
 

@@ -168,7 +168,7 @@ def test_cli_export_writes_the_file(tmp_path, capsys):
 @pytest.mark.parametrize(("extra", "match"), [
     (["--format", "c-header", "--fs", "0"], "fs must be > 0"),
     (["--format", "c-header", "--fs", "1e7", "--max-delay", "100"], "above the buffer limit"),
-    (["--format", "pdf"], "format must be one of"),
+    (["--format", "pdf"], "argument --format: invalid choice: 'pdf'"),
 ])
 def test_cli_export_bad_input_is_one_line_exit_2(tmp_path, capsys, extra, match):
     src = tmp_path / "zv.json"

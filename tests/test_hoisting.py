@@ -50,6 +50,7 @@ def test_rows_are_consistent(report):
         assert by[(d, "unshaped")]["delay_s"] == 0.0
 
 
-def test_cli_refuses_a_missing_folder(tmp_path, capsys):
+def test_cli_refuses_an_output_folder_under_a_file(tmp_path, capsys):
+    (tmp_path / "no").write_text("a file")  # a missing folder is created (the -o rule)
     assert main(["reproduce", "hoisting", "--out", str(tmp_path / "no" / "such")]) == 2
     assert capsys.readouterr().err.count("\n") == 1

@@ -96,7 +96,9 @@ def test_plot(tmp_path):
 def test_settling_tolerance_finer_than_the_iir_step_is_refused():
     iir = ish.cheby2_bandstop(4, 20.0, (3.0, 5.0), 100.0)
     assert ish.settling_time(iir, 1e-8) > 0
-    with pytest.raises(ish.ParameterError, match="tolerance=1e-300 is finer"):
+    with pytest.raises(ish.ParameterError, match="tolerance=1e-10 is finer"):
+        ish.settling_time(iir, 1e-10)
+    with pytest.raises(ish.ParameterError, match=r"tolerance must be in \[1e-12, 1\)"):
         ish.settling_time(iir, 1e-300)
 
 

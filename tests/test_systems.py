@@ -92,7 +92,7 @@ def test_sampling_rate_far_below_the_mode_is_refused():
 
 
 def test_huge_natural_frequency_is_refused():
-    with pytest.raises(ish.ParameterError, match=r"frequency must be in \(0, 1e\+100\]"):
+    with pytest.raises(ish.ParameterError, match=r"frequency must be in \[1e-06, 1e\+09\] Hz"):
         ish.SecondOrder(1e300, 0.5)
 
 

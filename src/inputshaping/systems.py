@@ -18,8 +18,6 @@ from inputshaping import _validation as check
 
 __all__ = ["MultiMode", "SecondOrder", "residual_amplitude"]
 
-# largest natural frequency (omega**2 must stay a finite float)
-_MAX_FREQUENCY = 1e100
 # most periods of the mode per sample the ZOH discretization accepts (expm stays finite)
 _MAX_PERIODS_PER_SAMPLE = 1e6
 
@@ -31,7 +29,8 @@ class SecondOrder:
     Parameters
     ----------
     frequency : float
-        Natural frequency in Hz, in (0, 1e100].
+        Natural frequency in Hz, in [1e-6, 1e9] (``_validation.MIN_FREQUENCY``,
+        ``MAX_FREQUENCY``).
     damping : float
         Damping ratio, 0 <= damping < 1.
     """
@@ -41,9 +40,6 @@ class SecondOrder:
 
     def __post_init__(self) -> None:
         f = check.frequency(self.frequency)
-        if f > _MAX_FREQUENCY:
-            raise check.ParameterError(
-                f"frequency must be in (0, {_MAX_FREQUENCY:g}] Hz, got {f:g}")
         object.__setattr__(self, "frequency", f)
         object.__setattr__(self, "damping", check.damping(self.damping))
 
