@@ -1,6 +1,6 @@
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import inputshaping as ish
@@ -43,6 +43,7 @@ def test_sum_is_one_and_times_from_zero(a, data):
     assert np.all(np.diff(s.times) > 0)
 
 
+@settings(deadline=None)  # a property, not a timing: 8 developers share the 2 cores
 @given(st.floats(0.5, 20), st.floats(0, 0.5), st.floats(0.5, 20), st.floats(0, 0.5))
 def test_convolution_is_product_of_sensitivities(f1, z1, f2, z2):
     a, b = ish.zv(f1, z1), ish.zvd(f2, z2)
@@ -139,3 +140,20 @@ def test_discretize_refuses_too_long_a_delay(fs):
 def test_digital_shaper_refuses_huge_delays(delay):
     with pytest.raises(ish.ParameterError, match=r"delays must be in 0\.\.2147483646"):
         ish.DigitalShaper([0, delay], [0.5, 0.5], 100.0)
+
+
+@pytest.mark.parametrize(("amplitudes", "times", "match"), [
+    ([1e308, 1e308], [0, 1], "finite sum"),
+    ([1.7e308] * 3, [0, 1, 2], "finite sum"),
+    ([np.inf, 1], [0, 1], "finite numbers"),
+    ([1, 1], [0, np.nan], "finite numbers"),
+    ([0, 0], [0, 1], "not all be zero"),
+])
+def test_non_finite_or_non_summable_shapers_are_refused(amplitudes, times, match):
+    with pytest.raises(ish.ParameterError, match=match):
+        ish.Shaper(amplitudes, times)
+
+
+def test_tiny_but_summable_amplitudes_are_normalized():
+    s = ish.Shaper([5e-324, 5e-324], [0, 1])
+    assert s.amplitudes.tolist() == [0.5, 0.5]

@@ -1,34 +1,78 @@
 """The ``inputshaping`` command.
 
-Verbs: ``design`` (one per design of :mod:`inputshaping.designs`: zv, zvd, zvdd, mzv, ei,
-cv, robust, cheby2, iir, iir_box), ``sensitivity``, ``crane``, ``schedule``, ``study``,
-``identify``, ``calibrate``, ``export``, ``c-path``, ``serve``, ``reproduce``. Exit status 0
-on success, 2 for a user error (one line on stderr, no traceback, no partial file), 1 for
-an internal failure.
+Verbs: ``design`` (one per design of :mod:`inputshaping.designs`: zv, zvd, zvdd, mzv, ei, cv,
+robust, cheby2, iir, iir_box), ``sensitivity``, ``crane``, ``export``, ``schedule``, ``study``,
+``identify``, ``calibrate``, ``c-path``, ``serve``, ``reproduce``. Every verb takes ``--json``
+(machine-readable output on stdout; notes such as "wrote FILE" then go to stderr). One rule
+for outputs (:mod:`inputshaping._files`): a verb writes only where ``-o/--out`` says, creates
+missing folders, replaces an existing file atomically (and says "replaced"), refuses a
+read-only file, an input as output and a suffix that does not name the format it writes; a
+folder of outputs appears only when complete.
+
+One error path: exit status 0 on success; 2 for a user error -- a bad argument, a malformed
+input file, any ``OSError`` on input or output (read-only folder, full disk) -- printed as one
+line on stderr with nothing written; 1 for an internal failure (a bug: a traceback).
 """
 
 from __future__ import annotations
 
 import argparse
+import difflib
 import json
+import re
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import TYPE_CHECKING, Any, NoReturn
 
 from inputshaping import _validation as check
-from inputshaping import schema
+from inputshaping._cli import output as cli_out
+from inputshaping._cli.crane import crane_arguments
+from inputshaping._cli.measure import (
+    CALIBRATE_EXAMPLE,
+    IDENTIFY_EXAMPLE,
+    calibrate_arguments,
+    identify_arguments,
+)
+from inputshaping._cli.sensitivity import cmd_sensitivity
+from inputshaping._cli.study import EXAMPLE as STUDY_EXAMPLE
+from inputshaping._cli.study import study_arguments
 from inputshaping.designs import CONTEXT_FIELDS, DESIGNS, Context, Design, params
-from inputshaping.protocol import AnyShaper, FilterLike, ImpulseLike, is_filter, is_impulse
+
+if TYPE_CHECKING:  # the modules behind a verb are imported when it runs: --help starts fast
+    from inputshaping.protocol import AnyShaper, FilterLike, ImpulseLike
 
 
 class UsageError(Exception):
     """A bad command line; printed as one line, exit status 2."""
 
 
+_INVALID_CHOICE = re.compile(r"invalid choice: '([^']*)' \(choose from (.*)\)")
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:
+        match = _INVALID_CHOICE.search(message)
+        if match:
+            choices = [c.strip(" '") for c in match.group(2).split(",")]
+            close = difflib.get_close_matches(match.group(1), choices, n=1, cutoff=0.5)
+            if close:
+                message += f"; did you mean {close[0]!r}?"
         raise UsageError(f"{self.prog}: {message}")
+
+
+class _Version(argparse.Action):
+    """``--version``: read from the package metadata only when asked."""
+
+    def __init__(self, option_strings: Sequence[str], dest: str = argparse.SUPPRESS,
+                 help: str | None = None) -> None:
+        super().__init__(option_strings, dest, nargs=0, help=help)
+
+    def __call__(self, parser: argparse.ArgumentParser, *_: Any) -> NoReturn:
+        from inputshaping import __version__
+
+        print(f"inputshaping {__version__}")
+        parser.exit()
 
 
 def _print_impulses(shaper: ImpulseLike) -> None:
@@ -60,14 +104,16 @@ def _print_sos(shaper: FilterLike) -> None:
 def emit_shaper(shaper: AnyShaper, args: argparse.Namespace,
                 show: Callable[[Any], None] | None = None) -> None:
     """Print a designed shaper (table, or JSON with --json) and write it with -o."""
-    if args.out:
-        schema.save(shaper, args.out)
+    from inputshaping import schema
+    from inputshaping.protocol import is_filter
+
+    text = schema.to_json(shaper)
     if args.json:
-        print(schema.to_json(shaper))
+        print(text)
     else:
         (show or (_print_sos if is_filter(shaper) else _print_impulses))(shaper)
-        if args.out:
-            print(f"wrote {args.out}")
+    if args.out:
+        cli_out.write_text(args, text + "\n")
 
 
 # design verbs: name -> (add_arguments, build_shaper)
@@ -193,280 +239,88 @@ def _cmd_design(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_sensitivity(args: argparse.Namespace) -> int:
-    import numpy as np
-
-    from inputshaping import sensitivity as sens
-
-    if args.out:
-        from inputshaping._files import output_path
-
-        output_path(args.out)
-    shaper = schema.load(args.shaper)
-    if not getattr(shaper, "is_stable", True):
-        raise check.DesignError(
-            f"{args.shaper}: the filter is unstable (largest pole radius "
-            f"{shaper.max_pole_radius:.6g}), so it has no residual vibration to plot")
-    design = dict(shaper.design)
-    fn = design.get("frequency") if args.frequency is None else args.frequency
-    if fn is None:
-        raise check.ParameterError("the shaper file has no design frequency: give --frequency")
-    fn = check.frequency(fn)
-    zn = check.damping(design.get("damping", 0.0) if args.damping is None else args.damping)
-    vtol = check.fraction("vtol", args.vtol)
-    kind = "surface" if args.surface else "diagonal" if args.diagonal else "frequency"
-    metrics = {
-        "shaper": shaper.name, "frequency": fn, "damping": zn, "vtol": vtol,
-        "duration": shaper.duration if is_impulse(shaper) else None,
-        "band_frequency": sens.robust_band(shaper, fn, zn, vtol).__dict__,
-        "band_diagonal": sens.robust_band(shaper, fn, zn, vtol, along="diagonal").__dict__,
-        "robust_area": sens.robust_area(shaper, (0.0, 2 * fn), (0.0, min(2 * zn, 0.99)), vtol),
-    }
-    if args.out:
-        from inputshaping import plot
-
-        if kind == "surface":
-            result = sens.sensitivity_surface(shaper, np.linspace(0, 2 * fn, 201),
-                                              np.linspace(0, max(2 * zn, 0.1), 101))
-        elif kind == "diagonal":
-            result = sens.diagonal_curve(shaper, fn, zn, np.linspace(0, 2, 801))
-        else:
-            result = sens.sensitivity_curve(shaper, np.linspace(0, 2 * fn, 801), zn)
-        plot.save_figure(lambda ax: plot.sensitivity_report(result, shaper, metrics, ax,
-                                                            vtol=vtol),
-                         args.out, projection="3d" if kind == "surface" else None,
-                         legend=True, figsize=(7.6, 4.6))
-    if args.json:
-        print(json.dumps(schema.jsonable(metrics), indent=2))
-    else:
-        bf, bd = metrics["band_frequency"], metrics["band_diagonal"]
-        print(f"{shaper.name}: V <= {vtol:g}")
-        print(f"  along frequency: {bf['low']:.4g} .. {bf['high']:.4g} Hz "
-              f"(width {bf['relative_width']:.4g} of f_n)")
-        print(f"  along diagonal:  {bd['low']:.4g} .. {bd['high']:.4g} Hz "
-              f"(width {bd['relative_width']:.4g} of f_n)")
-        print(f"  robust area over [0, 2 f_n] x [0, 2 z_n]: {metrics['robust_area']:.4f}")
-        if args.out:
-            print(f"wrote {args.out}")
-    return 0
-
-
 def _cmd_reproduce(args: argparse.Namespace) -> int:
+    import contextlib
+    import io
+
     from inputshaping import reproduce
+    from inputshaping._files import output_folder
 
     out = Path(args.out)
-    if not out.parent.is_dir():
-        raise check.ParameterError(f"output folder does not exist: {out.parent}")
-    out.mkdir(exist_ok=True)
+    done = []
     for name in reproduce.selected(args.paper):
-        reproduce.run(name, out)
-    return 0
-
-
-def _crane_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--rope-length", type=float, required=True,
-                   help="rope length [m] (with --rigging-length: the cable to the hook)")
-    p.add_argument("--rigging-length", type=float,
-                   help="hook-to-payload rigging [m]: the hook-and-payload double pendulum")
-    p.add_argument("--hook-mass", type=float,
-                   help="hook mass [kg] (double pendulum only; default 0.5)")
-    p.add_argument("--payload-mass", type=float, help="payload mass [kg] (default 1.5)")
-    p.add_argument("--distance", type=float, required=True, help="move length [m]")
-    p.add_argument("--axis", choices=("x", "y", "xy"), default="x",
-                   help="move along X, Y or both at once (default x)")
-    p.add_argument("--shaper", help="shaper JSON file to shape the command with")
-    p.add_argument("--hoist", type=float, nargs=2, metavar=("L0", "L1"),
-                   help="the rope goes from L0 to L1 [m] during the move")
-    p.add_argument("--max-velocity", type=float, default=0.4, help="[m/s] (default 0.4)")
-    p.add_argument("--max-acceleration", type=float, default=0.5,
-                   help="[m/s^2] (default 0.5)")
-    p.add_argument("--fs", type=float, help="sampling rate [Hz] (default: the shaper's, or 100)")
-    p.add_argument("--model", choices=("nonlinear", "linear"), default="nonlinear")
-    p.add_argument("--drive", choices=("kinematic", "force"), default="kinematic")
-    p.add_argument("--json", action="store_true", help="print the metrics as JSON")
-    p.add_argument("-o", "--out", help="output folder for plots and metrics.json")
-    p.set_defaults(func=_cmd_crane)
-
-
-def _cmd_crane(args: argparse.Namespace) -> int:
-    import math
-
-    import numpy as np
-
-    from inputshaping import commands, plot
-    from inputshaping.crane import Crane2D, DoublePendulumCrane, Hoist, simulate_crane
-    from inputshaping.crane.inputs import tail_for
-
-    out = Path(args.out) if args.out else None
-    if out is not None and not out.is_dir():
-        if out.exists():
-            raise check.ParameterError(f"output folder is a file: {out}")
-        if not out.parent.is_dir():
-            raise check.ParameterError(f"output folder does not exist: {out.parent}")
-    masses = {} if args.payload_mass is None else {"payload_mass": args.payload_mass}
-    double = args.rigging_length is not None
-    if double:
-        if args.hook_mass is not None:
-            masses["hook_mass"] = args.hook_mass
-        crane: Any = DoublePendulumCrane(cable_length=args.rope_length,
-                                         rigging_length=args.rigging_length, **masses)
-    elif args.hook_mass is not None:
-        raise check.ParameterError("--hook-mass needs --rigging-length (the hook-and-payload "
-                                   "double pendulum)")
-    else:
-        crane = Crane2D(rope_length=args.rope_length, **masses)
-    shaper = schema.load(args.shaper) if args.shaper else None
-    fs = check.positive("fs", args.fs or getattr(shaper, "fs", None) or 100.0)
-    v = commands.trapezoidal_velocity(args.distance, args.max_velocity,
-                                      args.max_acceleration, fs)
-    rope = Hoist(*args.hoist, 0.0, (v.size - 1) / fs) if args.hoist else None
-    move = None
-    by_run = {"unshaped": v}
-    if shaper is not None:
-        move = commands.shape_velocity(v, shaper, fs)
-        by_run["shaped"] = move.velocity
-    longest = max(args.hoist) if args.hoist else crane.rope_length
-    duration = max(c.size for c in by_run.values()) / fs + tail_for(crane.swing_period(longest))
-    runs: dict[str, Any] = {
-        name: simulate_crane(crane, cmd if "x" in args.axis else np.zeros_like(cmd),
-                             cmd if "y" in args.axis else None, fs, model=args.model,
-                             drive=args.drive, rope=rope, duration=duration)
-        for name, cmd in by_run.items()}
-    report = {name: r.metrics() for name, r in runs.items()}
-    if move is not None:
-        report["move"] = {"shaper": move.shaper_name, "distance": move.distance,
-                          "shaped_distance": move.shaped_distance, "dc_gain": move.dc_gain,
-                          "relative_error": move.relative_error,
-                          "distance_ok": move.distance_ok, "added_time": move.added_time}
-    if out is not None:
-        from inputshaping._files import write_text
-
-        out.mkdir(exist_ok=True)  # only now: a refused command leaves no folder behind
-        write_text(out / "metrics.json", json.dumps(schema.jsonable(report), indent=2) + "\n")
-        for kind in ("swing", "position", "path"):
-            def draw(ax: Any, kind: str = kind) -> None:
-                for name, r in runs.items():
-                    r.plot(ax=ax, kind=kind, label=name)
-
-            plot.save_figure(draw, out / f"{kind}.png", legend=True)
-        plot.save_figure(lambda ax: move.plot(ax=ax) if move else ax.plot(
-            np.arange(v.size) / fs, v, label="command"), out / "command.png", legend=True)
+        existed = (out / name).exists()
+        # each reproduction is built aside and appears in out/<name> only when complete
+        with output_folder(out) as staging:
+            log = io.StringIO()
+            with contextlib.redirect_stdout(log):
+                reproduce.run(name, staging)
+            files = sorted(str(f.relative_to(staging)) for f in staging.rglob("*")
+                           if f.is_file())
+        # what the reproduction said, about the folder where its files now are
+        cli_out.note(args, log.getvalue().replace(str(staging), str(out)).rstrip("\n") or name)
+        done.append({"name": name, "folder": str(out / name), "files": files})
+        if not args.json:
+            print(f"{'replaced' if existed else 'wrote'} {out / name}: {len(files)} files")
     if args.json:
-        print(json.dumps(schema.jsonable(report), indent=2))
-        return 0
-    model = (f"cable {args.rope_length:g} m + rigging {args.rigging_length:g} m, hook "
-             f"{crane.hook_mass:g} kg, payload {crane.payload_mass:g} kg (f = "
-             + ", ".join(f"{f:.4g}" for f in crane.natural_frequencies) + " Hz)") if double \
-        else f"rope {args.rope_length:g} m (f = {crane.natural_frequency:.4g} Hz)"
-    print(f"crane: {model}, "
-          f"{args.distance:g} m along {args.axis}, {args.model} model, {args.drive} drive, "
-          f"v_max {args.max_velocity:g} m/s, a_max {args.max_acceleration:g} m/s^2")
-    if move is not None:
-        print(f"  shaped with {move.shaper_name or args.shaper}: moves {move.shaped_distance:.9g}"
-              f" m (relative error {move.relative_error:.2e}"
-              f"{'' if move.distance_ok else ', DISTANCE NOT KEPT'})")
-    for name, r in runs.items():
-        print(f"  {name:>8}: max swing {math.degrees(r.max_swing_x):.3f} / "
-              f"{math.degrees(r.max_swing_y):.3f} deg, residual swing "
-              f"{math.degrees(r.residual_swing_x):.3f} / {math.degrees(r.residual_swing_y):.3f} "
-              f"deg (x / y), command ends {r.command_end:.2f} s, payload settles "
-              f"{r.settle_time:.2f} s")
-        if double:
-            print(f"  {'':>8}  payload below the hook: max swing "
-                  f"{math.degrees(r.max_payload_swing_x):.3f} / "
-                  f"{math.degrees(r.max_payload_swing_y):.3f} deg, residual swing "
-                  f"{math.degrees(r.residual_payload_swing_x):.3f} / "
-                  f"{math.degrees(r.residual_payload_swing_y):.3f} deg (x / y)")
-    if out is not None:
-        print(f"wrote {out}")
-    return 0
-
-
-def _study_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("spec", help="study file (JSON: plant ranges, shapers, moves, n)")
-    where = p.add_mutually_exclusive_group()
-    where.add_argument("--scheduler", metavar="ADDRESS",
-                       help="run on this Dask scheduler (tcp://host:8786)")
-    where.add_argument("--workers", type=int, metavar="N",
-                       help="run on a local pool of N processes (default: this process)")
-    p.add_argument("-o", "--out", required=True, help="output folder")
-    p.set_defaults(func=_cmd_study)
-
-
-def _cmd_study(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
-    from inputshaping.study import spec
-
-    study = spec.read(args.spec)
-    client = None
-    if args.scheduler:
-        try:
-            from distributed import Client
-        except ImportError:
-            raise check.ParameterError(
-                "--scheduler needs Dask: pip install 'inputshaping[dask]'") from None
-        try:
-            client = Client(args.scheduler, timeout="10s")
-        except (OSError, TimeoutError, ValueError) as exc:
-            raise check.ParameterError(
-                f"--scheduler {args.scheduler}: cannot connect ({exc})") from None
-    bars: list[Any] = []  # made at the first completed chunk: a refused study prints no bar
-
-    def progress(done: int, total: int) -> None:
-        if not bars:
-            bars.append(tqdm(total=total, unit="chunk", desc="study", file=sys.stderr,
-                             mininterval=0.5))
-        bars[0].update(done - bars[0].n)
-
-    try:
-        summary = spec.run(study, args.out, executor=client, workers=args.workers,
-                           progress=progress)
-    finally:
-        for bar in bars:
-            bar.close()
-        if client is not None:
-            client.close()
-    q = study.main_quantity
-    for case, table in summary.items():
-        p = table[q]
-        print(f"{case}: {q} median {p['50.0']:.4g}, 95 % {p['95.0']:.4g}, max {p['100.0']:.4g}")
-    print(f"wrote {args.out}")
+        print(json.dumps(done, indent=2))
     return 0
 
 
 def _cmd_serve(args: argparse.Namespace) -> int:
+    import contextlib
+
     from inputshaping import web
 
-    web.serve(args.host, args.port)
+    if not args.json:
+        web.serve(args.host, args.port)
+        return 0
+    print(json.dumps({"url": f"http://{args.host}:{args.port}/", "host": args.host,
+                      "port": args.port}), flush=True)
+    with contextlib.redirect_stdout(sys.stderr):  # stdout carries the JSON line only
+        web.serve(args.host, args.port)
     return 0
+
+
+# export: the suffixes -o may have for each --format
+_EXPORT_SUFFIXES: dict[str | None, tuple[str, ...]] = {
+    "c-header": (".h",), "rrf": (".g", ".gcode", ".txt"), "json": (".json",)}
 
 
 def _export_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("shaper", help="shaper JSON file")
-    p.add_argument("--format", dest="fmt", required=True, metavar="FORMAT",
-                   help="c-header, rrf (RepRapFirmware M593) or json")
+    p.add_argument("--format", dest="fmt", required=True, choices=tuple(_EXPORT_SUFFIXES),
+                   help="c-header (for the C library in c/; needs --fs for an impulse shaper), "
+                   "rrf (RepRapFirmware M593 P\"custom\": its H values are the CUMULATIVE "
+                   "amplitudes a1, a1+a2, ..., and T the intervals between impulses [s]) or json "
+                   "(the digital shaper at --fs)")
     p.add_argument("--fs", type=float, help="sampling rate [Hz], to sample an impulse shaper")
     p.add_argument("--name", help="C macro prefix (c-header; default: the shaper's name)")
     p.add_argument("--max-delay", type=int, default=65536,
                    help="longest delay accepted, in samples (default 65536)")
-    p.add_argument("-o", "--out", help="write here (default: standard output)")
+    cli_out.add_json(p, '{"format", "text"} (the exported text in a JSON string)')
+    cli_out.add_output(p, cli_out.Output("file", _EXPORT_SUFFIXES, by="fmt", inputs=("shaper",)),
+                "write the export here (default: standard output)")
     p.set_defaults(func=_cmd_export)
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
     from inputshaping import export
-    from inputshaping._files import output_path, write_text
+    from inputshaping.protocol import is_impulse
 
-    if args.out:
-        output_path(args.out)
-    text = export.export(export.load(args.shaper), args.fmt, args.fs, args.name,
-                         max_delay=args.max_delay)
-    if args.out:
-        write_text(args.out, text)
-        print(f"wrote {args.out}")
-    else:
+    shaper = export.load(args.shaper)  # a shaper file, or a schedule table for c-header
+    if args.fmt == "c-header" and args.fs is None and is_impulse(shaper) \
+            and shaper.kind == "impulse":
+        raise check.ParameterError(
+            "--fs is required to export an impulse shaper as a C header (its times are in "
+            "seconds; the header holds sample delays): give --fs RATE in Hz")
+    text = export.export(shaper, args.fmt, args.fs, args.name, max_delay=args.max_delay)
+    if args.json:
+        print(json.dumps({"format": args.fmt, "text": text}, indent=2))
+    elif not args.out:
         sys.stdout.write(text)
+    if args.out:
+        cli_out.write_text(args, text)
     return 0
 
 
@@ -488,8 +342,9 @@ def _schedule_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--frequency-tolerance", type=float, default=0.0,
                    help="relative widening of each cell's frequency box (default 0)")
     p.add_argument("--fs", type=float, help="sampling rate [Hz] (needed for cheby2)")
-    p.add_argument("--json", action="store_true", help="print the table JSON")
-    p.add_argument("-o", "--out", help="write the table JSON to this file")
+    cli_out.add_json(p, "the table")
+    cli_out.add_output(p, cli_out.Output("file", {None: (".json",)}),
+                       "write the table JSON to this file")
     p.set_defaults(func=_cmd_schedule)
 
 
@@ -498,14 +353,15 @@ def _cmd_schedule(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from inputshaping._files import output_path, write_text
     from inputshaping.schedule import schedule
 
-    if args.out:
-        output_path(args.out)
     if args.pendulum:
+        from inputshaping.crane import Crane2D
+
         g = check.positive("gravity", args.gravity)
         lo = check.positive("variable-range[0] (a rope length)", args.variable_range[0])
+        for length in args.variable_range:  # the pendulum's frequency range, as the crane's
+            Crane2D(rope_length=length, gravity=g)
 
         def curve(v: Any) -> Any:
             return np.sqrt(g / np.maximum(v, lo)) / (2 * math.pi)
@@ -524,20 +380,18 @@ def _cmd_schedule(args: argparse.Namespace) -> int:
     table = schedule(args.variable_range, curve, args.damping_range, args.vtol,
                      design=args.design, cells=args.cells, max_duration=args.max_duration,
                      frequency_tolerance=args.frequency_tolerance, fs=args.fs)
-    text = json.dumps(schema.jsonable(table.to_dict()), indent=2) + "\n"
-    if args.out:
-        write_text(args.out, text)
+    text = cli_out.dumps(table.to_dict()) + "\n"
     if args.json:
         sys.stdout.write(text)
-        return 0
-    print(table.guarantee)
-    print(f"{'cell':>4}  {'low':>10}  {'high':>10}  {'f_lo [Hz]':>10}  {'f_hi [Hz]':>10}  "
-          f"{'cost [s]':>9}  {'worst V':>8}")
-    for i, c in enumerate(table.cells):
-        print(f"{i:>4}  {c.low:>10.5g}  {c.high:>10.5g}  {c.frequency_range[0]:>10.5g}  "
-              f"{c.frequency_range[1]:>10.5g}  {c.cost:>9.4g}  {c.max_residual:>8.4g}")
+    else:
+        print(table.guarantee)
+        print(f"{'cell':>4}  {'low':>10}  {'high':>10}  {'f_lo [Hz]':>10}  {'f_hi [Hz]':>10}  "
+              f"{'cost [s]':>9}  {'worst V':>8}")
+        for i, c in enumerate(table.cells):
+            print(f"{i:>4}  {c.low:>10.5g}  {c.high:>10.5g}  {c.frequency_range[0]:>10.5g}  "
+                  f"{c.frequency_range[1]:>10.5g}  {c.cost:>9.4g}  {c.max_residual:>8.4g}")
     if args.out:
-        print(f"wrote {args.out}")
+        cli_out.write_text(args, text)
     return 0
 
 
@@ -547,7 +401,7 @@ def _c_path_arguments(p: argparse.ArgumentParser) -> None:
                       help="the folder of ishape.h, for -I (the default)")
     what.add_argument("--sources", action="store_true",
                       help="the C sources, space-separated, to compile with a program")
-    what.add_argument("--json", action="store_true", help="both, as JSON")
+    p.add_argument("--json", action="store_true", help="print both as JSON")
     p.set_defaults(func=_cmd_c_path)
 
 
@@ -563,156 +417,132 @@ def _cmd_c_path(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_measurement_verbs(verbs: Any) -> None:
-    """Register ``identify`` and ``calibrate``: measurement files in, modes or shapers out."""
+# an example command line per verb, shown in its help; tests/test_cli.py runs each (with the
+# shaper files zvd.json and cheb.json at hand) to check the -o rule and --json on every verb
+_EXAMPLE_VALUES = {"frequency": "--frequency 4", "damping": "--damping 0.03",
+                   "frequency_range": "--frequency-range 3 5",
+                   "damping_range": "--damping-range 0 0.05", "vtol": "--vtol 0.1"}
+EXAMPLES = {
+    "sensitivity": "inputshaping sensitivity zvd.json --diagonal --vtol 0.05 -o zvd.png",
+    "export": "inputshaping export zvd.json --format c-header --fs 1000 --name zvd -o zvd.h",
+    "crane": "inputshaping crane --rope-length 0.8 --distance 1.2 --shaper zvd.json -o crane",
+    "schedule": ("inputshaping schedule --variable-range 0.5 1.5 --pendulum --design zvd "
+                 "--cells 2 -o table.json"),
+    "serve": "inputshaping serve --port 8765",
+    "reproduce": "inputshaping reproduce overview --out out",
+    "c-path": "inputshaping c-path --sources",
+    "study": STUDY_EXAMPLE,
+    "identify": IDENTIFY_EXAMPLE,
+    "calibrate": CALIBRATE_EXAMPLE,
+}
 
-    def out_folder(path: str | None) -> Path | None:
-        if path is None:
-            return None
-        out = Path(path)
-        if out.exists() and not out.is_dir():
-            raise check.ParameterError(f"output is not a folder: {out}")
-        if not out.parent.is_dir():
-            raise check.ParameterError(f"output folder's parent does not exist: {out.parent}")
-        return out
 
-    def identify_cmd(args: argparse.Namespace) -> int:
-        from inputshaping.identify import identify
+def design_example(name: str) -> str:
+    """The example command line of ``design <name>``."""
+    if name == "cheby2":
+        args = "--band 0.38 4.2 --attenuation 20 --order 4 --fs 100"
+    elif name == "robust":
+        args = "--frequency-range 3 5"
+    else:
+        args = " ".join(v for k, v in _EXAMPLE_VALUES.items() if k in DESIGNS[name].uses)
+    return f"inputshaping design {name} {args} -o {name}.json"
 
-        out = out_folder(args.out)
-        modes = identify(args.files if len(args.files) > 1 else args.files[0],
-                         modes=args.modes, axis=args.axis)
-        data = modes.to_dict()
-        if out is not None:
-            from inputshaping import plot
-            from inputshaping._files import write_text
 
-            out.mkdir(exist_ok=True)
-            write_text(out / "identify.json", json.dumps(schema.jsonable(data), indent=2))
-            plot.save_figure(lambda ax: modes.plot(ax=ax), out / "modes.png")
-        if args.json:
-            print(json.dumps(schema.jsonable(data), indent=2))
-        else:
-            for m in modes.modes:
-                print(f"{m.frequency:8.3f} Hz [{m.frequency_interval[0]:.3f}, "
-                      f"{m.frequency_interval[1]:.3f}]  damping {m.damping:.4f} "
-                      f"[{m.damping_interval[0]:.4f}, {m.damping_interval[1]:.4f}]  "
-                      f"{m.quality}")
-            print(f"uncertainty: {modes.uncertainty}")
-            if out is not None:
-                print(f"wrote {out}")
-        return 0
-
-    def calibrate_cmd(args: argparse.Namespace) -> int:
-        from inputshaping.calibrate import calibrate
-
-        out = out_folder(args.out)
-        cal = calibrate(args.files if len(args.files) > 1 else args.files[0],
-                        firmware=args.firmware)
-        data = cal.to_dict()
-        if out is not None:
-            from inputshaping._files import write_text
-
-            out.mkdir(exist_ok=True)
-            cal.save(out)
-            write_text(out / "calibration.json", json.dumps(schema.jsonable(data), indent=2))
-        if args.json:
-            print(json.dumps(schema.jsonable(data), indent=2))
-        else:
-            print(f"{'candidate':<20} {'vibration %':>11} {'max_accel':>9} {'smoothing':>9} "
-                  f"{'duration ms':>11}")
-            for c in cal.candidates:
-                print(f"{c.name:<20} {100 * c.vibration:>11.2f} {c.max_accel:>9.0f} "
-                      f"{c.smoothing:>9.4f} {1000 * c.duration:>11.2f}")
-            print(f"recommended for {cal.firmware}: {cal.note}")
-            if out is not None:
-                print(f"wrote {out}")
-        return 0
-
-    ident = verbs.add_parser("identify", help="modes with intervals from measurements")
-    ident.add_argument("files", nargs="+", metavar="FILE",
-                       help="Klipper resonance or raw CSV, or a time series (repeats pooled)")
-    ident.add_argument("--axis", choices=("x", "y", "z", "all"), default="all",
-                       help="which PSD of a Klipper file (default all: their sum)")
-    ident.add_argument("--modes", type=int, help="number of modes (default: by BIC, 1-3)")
-    ident.add_argument("--json", action="store_true", help="print the modes and box as JSON")
-    ident.add_argument("-o", "--out", help="write identify.json and modes.png into this folder")
-    ident.set_defaults(func=identify_cmd)
-
-    cal = verbs.add_parser("calibrate", help="rank shapers for a measured spectrum")
-    cal.add_argument("files", nargs="+", metavar="FILE",
-                     help="Klipper resonance CSV(s) of one axis (several are averaged)")
-    cal.add_argument("--firmware", choices=("any", "c", "klipper", "rrf", "marlin"),
-                     default="any", help="what the shaper must run on (default any)")
-    cal.add_argument("--json", action="store_true", help="print the ranking as JSON")
-    cal.add_argument("-o", "--out", help="write figures, report.md, shaper JSON and firmware "
-                     "snippets into this folder")
-    cal.set_defaults(func=calibrate_cmd)
+def _verb(verbs: Any, name: str, text: str, example: str) -> argparse.ArgumentParser:
+    return verbs.add_parser(name, help=text, description=text[0].upper() + text[1:] + ".",
+                            epilog=f"example: {example}")
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``inputshaping`` command."""
-    parser = _Parser(prog="inputshaping", description="Design, check and deploy input shapers.")
-    verbs = parser.add_subparsers(dest="verb", required=True, parser_class=_Parser)
+    parser = _Parser(prog="inputshaping", description="Design, check and deploy input shapers.",
+                     epilog="Exit status: 0 ok, 2 user error (one line on stderr, nothing "
+                     "written), 1 internal failure.")
+    parser.add_argument("--version", action=_Version, help="print the version and exit")
+    verbs = parser.add_subparsers(dest="verb", required=True, parser_class=_Parser,
+                                  metavar="VERB")
 
-    design = verbs.add_parser("design", help="design a shaper")
-    kinds = design.add_subparsers(dest="shaper", required=True, parser_class=_Parser)
+    design = verbs.add_parser("design", help="design a shaper",
+                              epilog=f"example: {design_example('ei')}")
+    kinds = design.add_subparsers(dest="shaper", required=True, parser_class=_Parser,
+                                  metavar="DESIGN")
     for name, (add_arguments, _) in design_verbs().items():
-        p = kinds.add_parser(name, help=f"design: {DESIGNS[name].label}")
+        p = _verb(kinds, name, f"design the {DESIGNS[name].label} shaper",
+                  design_example(name))
         add_arguments(p)
-        p.add_argument("--json", action="store_true", help="print the shaper JSON")
-        p.add_argument("-o", "--out", help="write the shaper JSON to this file")
+        cli_out.add_json(p, "the shaper (the shaper file's schema)")
+        cli_out.add_output(p, cli_out.Output("file", {None: (".json",)}),
+                           "write the shaper JSON to this file")
     design.set_defaults(func=_cmd_design)
 
-    sens = verbs.add_parser("sensitivity", help="sensitivity plot and robustness metrics")
+    sens = _verb(verbs, "sensitivity", "sensitivity plot and robustness metrics of a shaper",
+                 EXAMPLES["sensitivity"])
     sens.add_argument("shaper", help="shaper JSON file")
     sens.add_argument("--frequency", type=float, help="nominal frequency [Hz] (default: design)")
     sens.add_argument("--damping", type=float, help="nominal damping (default: design)")
-    sens.add_argument("--vtol", type=float, default=0.05, help="tolerance (default 0.05)")
+    sens.add_argument("--vtol", type=float, default=0.05,
+                      help="tolerance (default 0.05); when V exceeds it at the nominal point "
+                      "there is no band: the output says so and which vtol gives one (exit 0)")
     group = sens.add_mutually_exclusive_group()
     group.add_argument("--diagonal", action="store_true", help="frequency and damping together")
     group.add_argument("--surface", action="store_true", help="frequency x damping surface")
-    sens.add_argument("--json", action="store_true", help="print the metrics as JSON")
-    sens.add_argument("-o", "--out", help="write the plot (PNG) here")
-    sens.set_defaults(func=_cmd_sensitivity)
+    cli_out.add_json(p=sens, what="the metrics")
+    cli_out.add_output(sens, cli_out.Output("file", {None: (".png",)}, inputs=("shaper",)),
+                "write the plot here")
+    sens.set_defaults(func=cmd_sensitivity)
 
-    srv = verbs.add_parser("serve", help="start the shaper designer in the browser")
+    srv = _verb(verbs, "serve", "start the shaper designer in the browser", EXAMPLES["serve"])
     srv.add_argument("--port", type=int, default=8765, help="TCP port (default 8765)")
     srv.add_argument("--host", default="127.0.0.1",
-                     help="interface to bind (default 127.0.0.1: this machine only); the "
-                          "server answers only to this name and the loopback names")
+                     help="interface to bind (default 127.0.0.1: this machine only)")
+    cli_out.add_json(srv, "the address (one line; the server's log goes to stderr)")
     srv.set_defaults(func=_cmd_serve)
 
-    _export_arguments(verbs.add_parser("export", help="export a shaper for firmware"))
-
-    _crane_arguments(verbs.add_parser("crane", help="simulate one crane move"))
-
-    _schedule_arguments(verbs.add_parser("schedule", help="a table of shapers over a variable"))
-    _c_path_arguments(verbs.add_parser(
-        "c-path", help="where the ishape C library's header and sources are installed"))
-    _study_arguments(verbs.add_parser("study", help="Monte Carlo study from a JSON file"))
-    add_measurement_verbs(verbs)
+    _export_arguments(_verb(verbs, "export", "export a shaper for firmware", EXAMPLES["export"]))
+    crane_arguments(_verb(verbs, "crane", "simulate one crane move", EXAMPLES["crane"]))
+    _schedule_arguments(_verb(verbs, "schedule", "a table of shapers over a variable",
+                              EXAMPLES["schedule"]))
+    study_arguments(_verb(verbs, "study", "a Monte Carlo study from a JSON file",
+                          EXAMPLES["study"]))
+    identify_arguments(_verb(verbs, "identify", "modes with intervals from measurements",
+                             EXAMPLES["identify"]))
+    calibrate_arguments(_verb(verbs, "calibrate", "rank shapers for a measured spectrum",
+                              EXAMPLES["calibrate"]))
+    _c_path_arguments(_verb(verbs, "c-path", "where the ishape C library's header and sources "
+                            "are installed", EXAMPLES["c-path"]))
 
     from inputshaping import reproduce
 
-    rep = verbs.add_parser("reproduce", help="reproduce a paper's figures and claims")
-    rep.add_argument("paper", choices=[*reproduce.PAPERS, "all"])
-    rep.add_argument("--out", default="out", help="output folder (default out)")
-    rep.set_defaults(func=_cmd_reproduce)
+    rep = _verb(verbs, "reproduce", "reproduce a paper's figures and claims",
+                EXAMPLES["reproduce"])
+    rep.add_argument("paper", choices=[*reproduce.PAPERS, "all"], metavar="PAPER",
+                     help=f"which reproduction: {', '.join(reproduce.PAPERS)}, or all")
+    cli_out.add_json(rep, "the folders and files written")
+    rep.add_argument("-o", "--out", default="out",
+                     help="output folder (default out); each reproduction appears in "
+                     "OUT/<name> only when complete, replacing files of the same names")
+    rep.set_defaults(func=_cmd_reproduce, output=cli_out.Output("folder", {}))
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line; returns the exit status."""
+    """Run the command line; returns the exit status (0 ok, 2 user error, 1 internal)."""
     try:
         args = build_parser().parse_args(argv)
+        if getattr(args, "out", None) and getattr(args, "output", None):
+            args.output.check(args)
         return int(args.func(args))
     except (UsageError, check.ParameterError, check.DesignError) as exc:
         print(f"inputshaping: error: {exc}" if not isinstance(exc, UsageError) else str(exc),
               file=sys.stderr)
-        return 2
+    except OSError as exc:  # reading or writing: a missing file, a full or read-only disk
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"inputshaping: error: {where}{exc.strerror or exc}", file=sys.stderr)
+    except SystemExit as exc:  # --help and --version
+        return exc.code if isinstance(exc.code, int) else 0
     except KeyboardInterrupt:
         return 130
+    return 2
 
 
 if __name__ == "__main__":

@@ -301,13 +301,16 @@ def load(path: str | os.PathLike[str]) -> Any:
     from inputshaping.schedule import Schedule
     from inputshaping.schedule.table import SCHEMA
 
-    try:
-        data = json.loads(Path(path).read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, ValueError):
-        data = None                              # schema.load names the problem
+    data = schema.read_json(path)  # bounded and checked, one-line errors naming the file
     if isinstance(data, dict) and data.get("schema") == SCHEMA:
-        return Schedule.from_dict(data)
-    return schema.load(path)
+        try:
+            return Schedule.from_dict(data)
+        except (check.ParameterError, TypeError, KeyError, ValueError) as exc:
+            raise check.ParameterError(f"{Path(path)}: {exc}") from None
+    try:
+        return schema.from_dict(data)
+    except (check.ParameterError, TypeError) as exc:
+        raise check.ParameterError(f"{Path(path)}: {exc}") from None
 
 
 def rrf_command(shaper: AnyShaper) -> str:

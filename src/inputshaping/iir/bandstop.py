@@ -30,7 +30,9 @@ __all__ = [
 FAMILIES = ("cheby2", "butter", "cheby1", "ellip", "notch")
 # Highest band-stop order (degree of H(z)).
 _MAX_ORDER = 200
-# Largest attenuation or ripple in dB (10^(-A/20) far below float64 precision past it).
+# Largest attenuation or ripple in dB (10^(-A/20) far below float64 precision past it), and
+# the smallest (below it 10^(A/10) - 1 loses its digits; at 1e-310 dB it is 0 and the
+# prototype divides by it).
 MAX_DB = 300.0
 # Smallest: below it 10^(A/10) - 1 loses its digits (and underflows to 0 near 1e-16 dB).
 MIN_DB = 1e-3
@@ -79,10 +81,8 @@ def check_attenuation(value: Any, name: str = "attenuation_db") -> float:
     a = check.finite(name, value)
     if not a > 0:
         raise check.ParameterError(f"{name} must be > 0 dB, got {a:g}")
-    if a < MIN_DB:
-        raise check.ParameterError(f"{name} must be >= {MIN_DB:g} dB, got {a:g}")
-    if a > MAX_DB:
-        raise check.ParameterError(f"{name} must be in (0, {MAX_DB:g}] dB, got {a:g}")
+    if not MIN_DB <= a <= MAX_DB:
+        raise check.ParameterError(f"{name} must be in [{MIN_DB:g}, {MAX_DB:g}] dB, got {a:g}")
     return a
 
 

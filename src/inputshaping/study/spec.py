@@ -27,8 +27,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import shutil
-import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -70,13 +68,10 @@ class Study:
 
 def read(path: str | os.PathLike[str]) -> Study:
     """Read and check a study file; every problem is a ParameterError naming the key."""
+    from inputshaping.schema import read_json
+
     p = Path(path)
-    try:
-        spec = json.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise check.ParameterError(f"study file not found: {p}") from None
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise check.ParameterError(f"{p}: not a JSON study file ({exc})") from None
+    spec = read_json(p)  # bounded, one-line errors naming the file
     if not isinstance(spec, dict):
         raise check.ParameterError(f"{p}: a study file holds a JSON object")
     unknown = sorted(set(spec) - _KEYS)
@@ -167,28 +162,25 @@ def _shaped(velocity: Any, shaper: Any, fs: float) -> Any:
     return velocity if shaper is None else shape_velocity(velocity, shaper, fs).velocity
 
 
-def run(study: Study, out: str | os.PathLike[str], *, executor: Any = None,
+def run(study: Study, out: str | os.PathLike[str] | None, *, executor: Any = None,
         workers: int | None = None, progress: Callable[[int, int], None] | None = None
         ) -> dict[str, Any]:
     """Run every case and write the output folder; nothing is left behind on any error.
 
     The files are written into a temporary folder beside `out` and moved into `out` (made if
     needed) only when all are complete: an interrupted study leaves neither `out` nor any
-    partial file.
+    partial file. With `out` None nothing is written (the summary only).
     """
     from inputshaping import plot
+    from inputshaping._files import output_folder, output_folder_path
     from inputshaping.study.montecarlo import DEFAULT_CHUNK, monte_carlo
 
-    target = Path(out)
-    if target.exists() and not target.is_dir():
-        raise check.ParameterError(f"output folder is a file: {target}")
-    parent = target.parent if str(target.parent) else Path(".")
-    if not parent.is_dir():
-        raise check.ParameterError(f"output folder does not exist: {parent}")
-    try:
-        import pyarrow  # noqa: F401
-    except ImportError:
-        raise check.ParameterError(PARQUET_HINT) from None
+    target = None if out is None else output_folder_path(out)
+    if target is not None:
+        try:
+            import pyarrow  # noqa: F401
+        except ImportError:
+            raise check.ParameterError(PARQUET_HINT) from None
     results = []
     # the chunks of all cases in one count, for one progress bar
     n = check.integer("n", study.kwargs["n"], 1)
@@ -206,8 +198,9 @@ def run(study: Study, out: str | os.PathLike[str], *, executor: Any = None,
     summary = {f"{c.shaper}|{c.move}" if c.move else c.shaper: {
         q: dict(zip(map(str, PERCENTILES), r.percentile(q, PERCENTILES).tolist(), strict=True))
         for q in r.quantities} for c, r in zip(study.cases, results, strict=True)}
-    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=parent))
-    try:
+    if target is None:
+        return summary
+    with output_folder(target) as tmp:  # the files appear in `out` only when all are complete
         _write_parquet(tmp / "results.parquet", study, results)
         (tmp / "summary.json").write_text(json.dumps(summary, indent=2) + "\n",
                                           encoding="utf-8")
@@ -218,11 +211,6 @@ def run(study: Study, out: str | os.PathLike[str], *, executor: Any = None,
                 r.plot(ax=ax, name=q, label=f"{c.shaper} {c.move}".strip())
 
         plot.save_figure(draw, tmp / f"{q}_cdf.png", legend=True)
-        target.mkdir(exist_ok=True)
-        for f in sorted(tmp.iterdir()):
-            os.replace(f, target / f.name)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
     return summary
 
 

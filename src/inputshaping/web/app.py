@@ -53,7 +53,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from inputshaping import _validation as check
 from inputshaping import schema
 from inputshaping.protocol import is_filter
-from inputshaping.systems import MAX_FREQUENCY, SecondOrder
+from inputshaping.systems import SecondOrder
 from inputshaping.web import analysis, compute, guard
 from inputshaping.web.catalog import KINDS, Kind, Param
 
@@ -79,8 +79,9 @@ class SystemIn(_Body):
     """The machine: one vibration mode, or an overhead crane (its pendulum mode)."""
 
     kind: Literal["mode", "crane"] = Field("mode", description="'mode' or 'crane'")
-    frequency: float = Field(1.0, gt=0, le=MAX_FREQUENCY,
-                             description="natural frequency [Hz], in (0, 1e100] (mode)")
+    frequency: float = Field(1.0, ge=check.MIN_FREQUENCY, le=check.MAX_FREQUENCY,
+                             description=f"natural frequency [Hz], in [{check.MIN_FREQUENCY:g}, "
+                                         f"{check.MAX_FREQUENCY:g}] (mode)")
     damping: float = Field(0.0, ge=0, lt=1, description="damping ratio, in [0, 1) (mode)")
     rope_length: float = Field(0.8, gt=0, description="rope length [m], > 0 (crane)")
 

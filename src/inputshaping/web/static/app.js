@@ -15,10 +15,9 @@ function linkSlider(id, onChange) {
 }
 
 // the catalog's key of a design ("kind", as requests spell it; "name" in older servers)
-const keyOf = (k) => k.kind ?? k.name;
 
 function kindOf(name) {
-  return state.catalog.shapers.find((k) => keyOf(k) === name);
+  return state.catalog.shapers.find((k) => k.kind === name);
 }
 
 function paramControl(p, value) {
@@ -54,7 +53,7 @@ function addShaperRow(kindName) {
   head.className = "head";
   const select = document.createElement("select");
   select.className = "kind";
-  for (const k of state.catalog.shapers) select.add(new Option(k.label, keyOf(k)));
+  for (const k of state.catalog.shapers) select.add(new Option(k.label, k.kind));
   select.value = kindName;
   const remove = Object.assign(document.createElement("button"),
     { type: "button", textContent: "remove", className: "remove" });
