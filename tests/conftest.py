@@ -15,3 +15,14 @@ def run(capsys):
         return code, out, err
 
     return run_cli
+
+
+@pytest.fixture(scope="session")
+def cluster():
+    """A 2-worker Dask LocalCluster and its client, shared by the tests of every module."""
+    from distributed import Client, LocalCluster
+
+    # two single-thread worker processes: processes, so that a worker can be killed
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=":0") as lc, Client(lc) as client:
+        yield lc, client

@@ -128,6 +128,41 @@ def test_robust_area():
     assert ish.robust_area(s, (3.99, 4.01), (0.03, 0.03), 0.05, n=5) == 1.0
 
 
+SURFACE_CASES = {
+    # uniform grid (the blocked path) with several blocks of damping columns
+    "uniform": (ish.ei(4, 0.03, humps=3), np.linspace(0.0, 9.0, 3000), np.linspace(0, 0.4, 70)),
+    "nonuniform": (ish.convolve(ish.zv(3, 0.03), ish.zvd(4.5, 0.03)),
+                   np.geomspace(0.5, 9.0, 1500), np.linspace(0, 0.3, 90)),
+    "iir": (ish.cheby2_bandstop(4, 40.0, (3.0, 5.0), 100.0), np.linspace(0.1, 9.0, 2500),
+            np.linspace(0, 0.2, 61)),
+}
+
+
+@pytest.mark.parametrize("case", SURFACE_CASES)
+def test_surface_is_bit_identical_whatever_the_executor(case, cluster):
+    shaper, f, z = SURFACE_CASES[case]
+    ref = ish.sensitivity_surface(shaper, f, z).vibration
+    assert -(-z.size // max(1, sens._BLOCK_POINTS // f.size)) >= 3  # several blocks
+    np.testing.assert_allclose(ref, ish.residual_vibration(shaper, f[:, None], z[None, :]),
+                               rtol=1e-10, atol=1e-13)
+    for kw in ({"chunk": 1}, {"chunk": 50}, {"chunk": 10**6}, {"workers": 2, "chunk": 7},
+               {"executor": cluster[1]}, {"executor": cluster[1].get_executor(), "chunk": 30}):
+        got = ish.sensitivity_surface(shaper, f, z, **kw).vibration
+        assert np.array_equal(got, ref), kw
+
+
+def test_surface_executor_inputs_are_checked():
+    s, f, z = ish.zv(4.0), np.linspace(0, 8, 100), np.linspace(0, 0.1, 5)
+    with pytest.raises(ish.ParameterError, match="chunk"):
+        ish.sensitivity_surface(s, f, z, chunk=0)
+    with pytest.raises(ish.ParameterError, match="workers"):
+        ish.sensitivity_surface(s, f, z, workers=0)
+    with pytest.raises(ish.ParameterError, match="executor"):
+        ish.sensitivity_surface(s, f, z, executor="local")
+    with pytest.raises(ish.ParameterError, match="dampings"):
+        ish.sensitivity_surface(s, f, [])
+
+
 @settings(max_examples=25, deadline=None)
 @given(st.lists(st.floats(0.1, 1), min_size=2, max_size=6), st.floats(0.5, 10),
        st.floats(0, 0.3))

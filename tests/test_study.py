@@ -16,7 +16,6 @@ from pathlib import Path
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
-from distributed import Client, LocalCluster
 from scipy import stats
 
 import inputshaping as ish
@@ -39,14 +38,6 @@ def same(a, b):
     assert a.table.keys() == b.table.keys()
     for k in a.table:
         assert np.array_equal(a.table[k], b.table[k]), k
-
-
-@pytest.fixture(scope="module")
-def cluster():
-    # two single-thread worker processes: processes, so that a worker can be killed
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=":0") as lc, Client(lc) as client:
-        yield lc, client
 
 
 # -- draws --------------------------------------------------------------------------------

@@ -28,6 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from inputshaping import _validation as check
 from inputshaping.protocol import AnyShaper, is_filter, is_impulse
+from inputshaping.study.executor import map_chunks, portable, unwrap
 
 __all__ = [
     "Band",
@@ -43,6 +44,13 @@ __all__ = [
 
 # complex elements evaluated at once: bounds memory to ~64 MB whatever the grid size
 _CHUNK = 1 << 22
+# grid points of a surface computed as one block of damping columns. Every call, serial or
+# chunked over an executor, computes the same blocks: BLAS rounds a row of a product
+# differently with the size of the array around it, so a column must always be computed as
+# part of the same block for the surface not to depend on the chunking
+_BLOCK_POINTS = 1 << 16
+# blocks of damping columns an executor gets by default (a few per worker on a small cluster)
+_DEFAULT_TASKS = 16
 _DEFINITIONS = ("auto", "eq1", "ratio")
 # largest frequency x damping grid of a surface (its result alone is 8 bytes a point)
 _MAX_GRID_POINTS = 50_000_000
@@ -319,7 +327,8 @@ def diagonal_curve(shaper: AnyShaper, frequency: float, damping: float, scales: 
 
 
 def sensitivity_surface(shaper: AnyShaper, frequencies: ArrayLike, dampings: ArrayLike, *,
-                        definition: str = "auto") -> SensitivitySurface:
+                        definition: str = "auto", executor: Any = None, chunk: int | None = None,
+                        workers: int | None = None) -> SensitivitySurface:
     """Residual vibration over a frequency x damping grid.
 
     Parameters
@@ -332,11 +341,24 @@ def sensitivity_surface(shaper: AnyShaper, frequencies: ArrayLike, dampings: Arr
         1-D damping ratios in [0, 1).
     definition : {"auto", "eq1", "ratio"}
         See :func:`residual_vibration`.
+    executor : Executor or distributed.Client, optional
+        Where the blocks of damping columns run (see :func:`~inputshaping.study.map_chunks`);
+        default in this process.
+    chunk : int, optional
+        Damping columns per task, >= 1, rounded up to whole blocks of
+        ``max(1, 65536 // len(frequencies))`` columns; default about 1/16 of the columns.
+    workers : int, optional
+        Run on a local process pool of this many processes (not with `executor`).
 
     Returns
     -------
     SensitivitySurface
         ``.vibration`` has shape ``(len(frequencies), len(dampings))``.
+
+    Notes
+    -----
+    The surface is computed by fixed blocks of damping columns, whatever `executor` and
+    `chunk`: the result is bit-identical between a serial call and any chunking or executor.
     """
     f = check.finite_array("frequencies", frequencies, ndim=1)
     z = check.finite_array("dampings", dampings, ndim=1)
@@ -346,12 +368,40 @@ def sensitivity_surface(shaper: AnyShaper, frequencies: ArrayLike, dampings: Arr
             "(frequencies x dampings) are allowed")
     kind = _definition(shaper, definition)
     _grid_inputs(f, z)
-    step = _uniform_step(f)
-    if is_impulse(shaper) and step is not None:
-        v = _surface_uniform(shaper, f, step, z, kind)
+    if z.size == 0:
+        raise check.ParameterError("dampings must hold at least one damping")
+    block = max(1, _BLOCK_POINTS // max(f.size, 1))
+    n_blocks = -(-z.size // block)
+    if chunk is None:
+        tasks = n_blocks if executor is None and workers is None else _DEFAULT_TASKS
+        per_task = -(-n_blocks // tasks)
     else:
-        v = residual_vibration(shaper, f[:, None], z[None, :], definition=kind)
+        per_task = -(-check.integer("chunk", chunk, 1) // block)
+    step = _uniform_step(f) if is_impulse(shaper) else None
+    parts = map_chunks(_surface_columns, z.size, chunk=per_task * block,
+                       args=lambda a, b: (portable(shaper), (f, step, kind, block), z[a:b]),
+                       executor=executor, workers=workers)
+    v = parts[0] if len(parts) == 1 else np.concatenate(parts, axis=1)
     return SensitivitySurface(f, z, v, getattr(shaper, "name", ""))
+
+
+def _surface_columns(start: int, stop: int, shaper: AnyShaper, grid: tuple[Any, ...],
+                     z: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Damping columns ``start .. stop - 1`` of a surface (`z` holds just them), by blocks.
+
+    `grid` is ``(frequencies, uniform step or None, definition, block)``; `start` is a multiple
+    of the block, so these blocks are those of the serial call.
+    """
+    shaper = unwrap(shaper)
+    f, step, kind, block = grid
+    parts = []
+    for lo in range(0, z.size, block):
+        zb = z[lo:lo + block]
+        if step is not None:
+            parts.append(_surface_uniform(shaper, f, step, zb, kind))
+        else:
+            parts.append(residual_vibration(shaper, f[:, None], zb[None, :], definition=kind))
+    return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=1)
 
 
 def _nominal_frequency(shaper: AnyShaper, f: NDArray[np.float64]) -> float:

@@ -19,8 +19,12 @@ Where the chunks run:
 from __future__ import annotations
 
 import concurrent.futures as cf
+import copyreg
+import io
 import math
+import pickle
 from collections.abc import Callable, Iterator
+from types import MappingProxyType
 from typing import Any
 
 from inputshaping import _validation as check
@@ -142,6 +146,10 @@ def map_chunks(fn: Callable[..., Any], n: int, *, chunk: int, args: ChunkArgs = 
     if pool is None and workers is None:
         return list(_serial(fn, [call(a, b) for a, b in ranges], progress))
     owned = pool is None
+    if owned or isinstance(pool, cf.ProcessPoolExecutor):
+        # a pool whose feeder thread fails to pickle a task can hang instead of raising:
+        # pickle one chunk's call here first so that the error surfaces
+        pickle.dumps((fn, call(*ranges[0])))
     if owned:
         pool = cf.ProcessPoolExecutor(max_workers=workers)
     futures: list[cf.Future[Any]] = []
@@ -167,3 +175,66 @@ def _serial(fn: Callable[..., Any], calls: list[tuple[Any, ...]],
         yield fn(*call)
         if progress is not None:
             progress(done, len(calls))
+
+
+class _Portable:
+    """An object carried to other processes with its read-only mappings (see portable)."""
+
+    __slots__ = ("obj",)
+
+    def __init__(self, obj: Any) -> None:
+        self.obj = obj
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        buf = io.BytesIO()
+        pickler = pickle.Pickler(buf, protocol=pickle.HIGHEST_PROTOCOL)
+        pickler.dispatch_table = {**copyreg.dispatch_table, MappingProxyType: _proxy}
+        pickler.dump(self.obj)
+        return (pickle.loads, (buf.getvalue(),))
+
+
+def _proxy(m: MappingProxyType[Any, Any]) -> tuple[Any, ...]:
+    return (_mapping, (dict(m),))
+
+
+def _mapping(d: dict[Any, Any]) -> MappingProxyType[Any, Any]:
+    return MappingProxyType(d)
+
+
+def portable(obj: Any) -> Any:
+    """`obj` wrapped so that it pickles although it holds a ``MappingProxyType`` field.
+
+    The shapers keep their design details in read-only mappings, which pickle refuses. The
+    wrapper pickles the object as pickle does, each such mapping as a dict rebuilt into a
+    mapping, and unpickles to the object itself (its constructor is not run again, so no value
+    is re-rounded).
+    A chunk function receives either the object (in another process) or the wrapper (in this
+    one): :func:`unwrap` gives the object in both cases.
+
+    Parameters
+    ----------
+    obj : object
+        Anything pickle takes but for its ``MappingProxyType`` values (a shaper).
+
+    Returns
+    -------
+    object
+        The wrapper.
+    """
+    return _Portable(obj)
+
+
+def unwrap(obj: Any) -> Any:
+    """The object behind :func:`portable`'s wrapper (or `obj` itself).
+
+    Parameters
+    ----------
+    obj : object
+        What a chunk function received.
+
+    Returns
+    -------
+    object
+        The wrapped object.
+    """
+    return obj.obj if isinstance(obj, _Portable) else obj
