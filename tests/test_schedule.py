@@ -196,6 +196,20 @@ def test_json_round_trip():
         ish.Schedule.from_dict(data)
 
 
+def test_table_is_identical_whatever_the_executor(cluster):
+    # the per-cell robust() solves (LPs) and a cheby2 table, serial vs process pool vs Dask
+    for kw in ({"design": "robust", "damping_range": (0.0, 0.02), "cells": 3},
+               {"design": "cheby2", "cells": 2, "fs": 100.0}):
+        ref = ish.schedule((0.4, 1.0), pendulum, **kw)
+        for where in ({"workers": 2}, {"executor": cluster[1]}):
+            got = ish.schedule((0.4, 1.0), pendulum, **kw, **where)
+            assert got.to_dict() == ref.to_dict(), (kw["design"], where)
+            for a, b in zip(got.cells, ref.cells, strict=True):
+                assert type(a.shaper) is type(b.shaper)
+                assert a.max_residual == b.max_residual
+        assert ref.meets
+
+
 def test_plot_draws_v_over_variable_and_frequency():
     import matplotlib
 

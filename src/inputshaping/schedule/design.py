@@ -16,6 +16,7 @@ from scipy import interpolate, optimize
 
 from inputshaping import _validation as check
 from inputshaping.schedule.table import DESIGNS, Cell, Schedule
+from inputshaping.study.executor import map_chunks, portable, unwrap
 
 __all__ = ["schedule"]
 
@@ -150,6 +151,16 @@ class _Designer:
         return float(res.x)
 
 
+def _design_cells(start: int, stop: int, designer: _Designer,
+                  boxes: list[tuple[float, float]]) -> list[Any]:
+    """The designs of the cells ``start .. stop - 1`` (`boxes` holds just theirs): one task."""
+    out = []
+    for box in boxes:
+        made = designer.design(box)
+        out.append(None if made is None else (portable(made[0]), made[1]))
+    return out
+
+
 def _scaled(base: Any, frequency: float) -> Any:
     from inputshaping.shaper import Shaper
 
@@ -200,7 +211,8 @@ def _log_span(v: NDArray[np.float64], f: NDArray[np.float64], a: float, b: float
 def schedule(variable_range: Any, frequency_of: Any, damping_range: Any = (0.0, 0.0),
              vtol: float = 0.05, *, design: str = "robust", cells: int | None = None,
              max_duration: float | None = None, frequency_tolerance: float = 0.0,
-             fs: float | None = None) -> Schedule:
+             fs: float | None = None, executor: Any = None,
+             workers: int | None = None) -> Schedule:
     """Build a table of shapers over a scheduling variable, each cell guaranteed.
 
     Parameters
@@ -234,6 +246,13 @@ def schedule(variable_range: Any, frequency_of: Any, damping_range: Any = (0.0, 
         ``frequency_of`` and the true frequency (measurement, interpolation, hysteresis).
     fs : float, optional
         Sampling rate in Hz, needed for ``"cheby2"``.
+    executor : Executor or distributed.Client, optional
+        Where the cells' designs run, one cell per task (see
+        :func:`~inputshaping.study.map_chunks`); default in this process. The table is the
+        same wherever it runs. Only a table without `max_duration` is spread: the greedy
+        search for the fewest cells is sequential.
+    workers : int, optional
+        Run on a local process pool of this many processes (not with `executor`).
 
     Returns
     -------
@@ -308,10 +327,17 @@ def schedule(variable_range: Any, frequency_of: Any, damping_range: Any = (0.0, 
         if n_cells is not None and len(cuts) - 1 > n_cells:
             raise check.DesignError(f"max_duration = {t_max:g} s needs {len(cuts) - 1} cells, "
                                     f"more than cells = {n_cells}")
+    pairs = list(itertools.pairwise(cuts))
+    boxes = [_box(v, f, a, b, tol) for a, b in pairs]
+    if t_max is None:
+        parts = map_chunks(_design_cells, len(boxes), chunk=1,
+                           args=lambda i, j: (designer, boxes[i:j]), executor=executor,
+                           workers=workers)
+        made_all = [None if m is None else (unwrap(m[0]), m[1]) for p in parts for m in p]
+    else:
+        made_all = [fits(a, b) for a, b in pairs]
     out = []
-    for a, b in itertools.pairwise(cuts):
-        box = _box(v, f, a, b, tol)
-        made = fits(a, b) if t_max is not None else designer.design(box)
+    for (a, b), box, made in zip(pairs, boxes, made_all, strict=True):
         if made is None:  # equal spans too wide for the method: report the best try
             shaper, cost = designer._build(box)
         else:

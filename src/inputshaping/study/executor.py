@@ -14,15 +14,21 @@ Where the chunks run:
 - any :class:`concurrent.futures.Executor` the caller owns, including a Dask
   ``distributed.Client`` (its ``get_executor()`` is used) or that executor itself. The library
   never starts a cluster: a user starts one and hands it in.
+
+Every chunk runs with one BLAS thread, wherever it runs: a BLAS product rounds differently with
+the number of threads it splits over, and a Dask worker runs one thread where this process may
+run several, so without the limit a result would depend on where its chunk ran.
 """
 
 from __future__ import annotations
 
 import concurrent.futures as cf
 import copyreg
+import functools
 import io
 import math
 import pickle
+import threading
 from collections.abc import Callable, Iterator
 from types import MappingProxyType
 from typing import Any
@@ -143,6 +149,7 @@ def map_chunks(fn: Callable[..., Any], n: int, *, chunk: int, args: ChunkArgs = 
     def call(a: int, b: int) -> tuple[Any, ...]:
         return (a, b, *(args(a, b) if callable(args) else args))
 
+    fn = _OneBlasThread(fn)
     if pool is None and workers is None:
         return list(_serial(fn, [call(a, b) for a, b in ranges], progress))
     owned = pool is None
@@ -167,6 +174,40 @@ def map_chunks(fn: Callable[..., Any], n: int, *, chunk: int, args: ChunkArgs = 
     finally:
         if owned:
             pool.shutdown(wait=True, cancel_futures=True)
+
+
+@functools.cache
+def _controller() -> Any:
+    from threadpoolctl import ThreadpoolController
+
+    return ThreadpoolController()
+
+
+class _OneBlasThread:
+    """`fn` run with one BLAS thread (module docstring); picklable when `fn` is."""
+
+    # chunks running at once in this process (threads of one executor) share the setting:
+    # the first one in limits it, the last one out restores it
+    _lock = threading.Lock()
+    _running = 0
+    _restore: Any = None
+
+    def __init__(self, fn: Callable[..., Any]) -> None:
+        self.fn = fn
+
+    def __call__(self, *args: Any) -> Any:
+        cls = type(self)
+        with cls._lock:
+            if cls._running == 0:
+                cls._restore = _controller().limit(limits=1, user_api="blas")
+            cls._running += 1
+        try:
+            return self.fn(*args)
+        finally:
+            with cls._lock:
+                cls._running -= 1
+                if cls._running == 0:
+                    cls._restore.restore_original_limits()
 
 
 def _serial(fn: Callable[..., Any], calls: list[tuple[Any, ...]],
