@@ -181,6 +181,68 @@ def test_crane_on_a_dask_cluster_is_bit_identical(cluster):
     same(ref, crane_study(executor=client.get_executor(), chunk=37))
 
 
+def batch_equal(a, b):
+    assert len(a) == len(b)
+    for name in ("time", "states", "command", "rope_length", "rope_rate", "target"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+    assert (a.force is None) == (b.force is None)
+    if a.force is not None:
+        assert np.array_equal(a.force, b.force)
+    assert a.metrics.keys() == b.metrics.keys()
+    for k in a.metrics:
+        assert np.array_equal(a.metrics[k], b.metrics[k]), k
+    assert a.substeps == b.substeps
+    assert a.cranes == b.cranes
+
+
+@pytest.mark.parametrize("drive", ["kinematic", "force"])
+def test_crane_batch_by_chunks_is_bit_identical(drive, cluster):
+    rng = np.random.default_rng(3)
+    b = 30 if drive == "kinematic" else 6
+    # sorted ropes: every chunk has its own longest and shortest rope, so a chunk left to
+    # choose its own length and substeps would step differently from the whole batch
+    cranes = [ish.Crane2D(rope_length=r) for r in np.sort(rng.uniform(0.3, 1.2, b))]
+    vx = np.outer(rng.uniform(0.5, 1.5, b), MOVE.velocity)
+    swing = rng.normal(0.0, 0.01, (b, 2))
+    kw = {"fs": FS, "drive": drive, "initial_swing": swing}
+    ref = ish.simulate_crane_batch(cranes, vx, **kw)
+    alone = ish.simulate_crane_batch(cranes[:3], vx[:3], **{**kw, "initial_swing": swing[:3]})
+    assert alone.time.size < ref.time.size  # the chunks' own defaults would differ
+    for where in ({"chunk": 2 if drive == "kinematic" else 3}, {"chunk": 7, "workers": 2},
+                  {"executor": cluster[1], "chunk": 4}):
+        batch_equal(ish.simulate_crane_batch(cranes, vx, **kw, **where), ref)
+
+
+def test_crane_batch_chunks_share_hoists_and_commands():
+    hoist = ish.Hoist(0.5, 1.0, 0.2, 2.0)
+    vx = [MOVE.velocity, 0.5 * MOVE.velocity[:-30]]  # rows of two lengths, zero-padded
+    ref = ish.simulate_crane_batch(ish.Crane2D(), vx, MOVE.velocity, FS,
+                                   rope=[hoist, None], initial_swing=(0.01, 0.0))
+    batch_equal(ish.simulate_crane_batch(ish.Crane2D(), vx, MOVE.velocity, FS,
+                                         rope=[hoist, None], initial_swing=(0.01, 0.0),
+                                         chunk=1), ref)
+
+
+def test_crane_batch_concatenate_and_its_checks():
+    a = ish.simulate_crane_batch(ish.Crane2D(), MOVE.velocity, fs=FS)
+    b = ish.simulate_crane_batch(ish.Crane2D(rope_length=0.6), MOVE.velocity, fs=FS,
+                                 duration=a.time[-1])
+    both = ish.CraneBatchResponse.concatenate([a, b])
+    assert len(both) == 2
+    assert np.array_equal(both.states[1], b.states[0])
+    assert both.response(1).residual_swing_x == b.response(0).residual_swing_x
+    with pytest.raises(ish.ParameterError, match="one run"):
+        ish.CraneBatchResponse.concatenate(
+            [a, ish.simulate_crane_batch(ish.Crane2D(), MOVE.velocity, fs=FS, substeps=2)])
+    with pytest.raises(ish.ParameterError, match="non-empty"):
+        ish.CraneBatchResponse.concatenate([])
+    with pytest.raises(ish.ParameterError, match="disagree"):
+        ish.simulate_crane_batch([ish.Crane2D()] * 3, np.tile(MOVE.velocity, (4, 1)), fs=FS,
+                                 chunk=2)
+    with pytest.raises(ish.ParameterError, match="chunk"):
+        ish.simulate_crane_batch(ish.Crane2D(), MOVE.velocity, fs=FS, chunk=0)
+
+
 def test_a_killed_worker_does_not_change_the_numbers(cluster):
     _, client = cluster
     ref = crane_study(n=2400, chunk=100)

@@ -252,7 +252,9 @@ def simulate_crane_batch(cranes: Crane2D | Sequence[Crane2D], velocity_x: Any,
                          initial_swing: ArrayLike = (0.0, 0.0), kp: Any = None,
                          kd: Any = None, servo_frequency: float = 5.0,
                          servo_damping: float = 1.0,
-                         settle_tolerance: float = 0.01) -> CraneBatchResponse:
+                         settle_tolerance: float = 0.01, executor: Any = None,
+                         chunk: int | None = None,
+                         workers: int | None = None) -> CraneBatchResponse:
     """Simulate many crane moves at once with a vectorized fixed-step RK4 integrator.
 
     All scenarios share one time grid; RK4 takes `substeps` steps per sample interval, aligned
@@ -299,12 +301,28 @@ def simulate_crane_batch(cranes: Crane2D | Sequence[Crane2D], velocity_x: Any,
         Default servo damping ratio.
     settle_tolerance : float, optional
         Radius in m for the settling times.
+    executor : Executor or distributed.Client, optional
+        Run the batch by chunks of scenarios there (see :func:`~inputshaping.study.map_chunks`
+        and :mod:`inputshaping.crane.chunked`): bit-identical to the serial call.
+    chunk : int, optional
+        Scenarios per chunk, >= 1 (with `executor`, `workers` or alone: chunks in process).
+    workers : int, optional
+        Run the chunks on a local process pool of this many processes (not with `executor`).
 
     Returns
     -------
     CraneBatchResponse
         States of every scenario and their metrics.
     """
+    if executor is not None or chunk is not None or workers is not None:
+        from inputshaping.crane.chunked import simulate_chunked
+
+        options = {"model": model, "drive": drive, "rope": rope, "duration": duration,
+                   "substeps": substeps, "initial_swing": initial_swing, "kp": kp, "kd": kd,
+                   "servo_frequency": servo_frequency, "servo_damping": servo_damping,
+                   "settle_tolerance": settle_tolerance}
+        return simulate_chunked(cranes, velocity_x, velocity_y, fs, options,
+                                executor=executor, chunk=chunk, workers=workers)
     model, drive, fs, tol = check_options(model, drive, fs, settle_tolerance)
     vx = velocity_array("velocity_x", velocity_x, batch=True)
     vy = None if velocity_y is None else velocity_array("velocity_y", velocity_y, batch=True)

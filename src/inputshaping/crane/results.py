@@ -5,6 +5,7 @@ Frozen data objects; their pictures are drawn by :mod:`inputshaping.plot`.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -190,6 +191,50 @@ class CraneBatchResponse:
 
     def __len__(self) -> int:
         return int(self.states.shape[0])
+
+    @classmethod
+    def concatenate(cls, parts: Sequence[CraneBatchResponse]) -> CraneBatchResponse:
+        """One batch from batches of the same run (chunks of one batch), in order.
+
+        Parameters
+        ----------
+        parts : sequence of CraneBatchResponse
+            At least one, all on the same time grid with the same model, drive, substeps
+            and settling tolerance.
+
+        Returns
+        -------
+        CraneBatchResponse
+            The scenarios of every part, in order.
+
+        Raises
+        ------
+        ParameterError
+            For no parts, or parts of different runs.
+        """
+        parts = tuple(parts)
+        if not parts or not all(isinstance(p, CraneBatchResponse) for p in parts):
+            raise check.ParameterError("parts must be a non-empty sequence of "
+                                       "CraneBatchResponse")
+        first = parts[0]
+        for p in parts[1:]:
+            if not (np.array_equal(p.time, first.time) and p.model == first.model
+                    and p.drive == first.drive and p.substeps == first.substeps
+                    and p.settle_tolerance == first.settle_tolerance
+                    and (p.force is None) == (first.force is None)
+                    and p.metrics.keys() == first.metrics.keys()):
+                raise check.ParameterError(
+                    "parts must come from one run: the same time grid, model, drive, "
+                    "substeps, settle_tolerance and metrics")
+
+        def joined(name: str) -> Any:
+            return np.concatenate([getattr(p, name) for p in parts])
+
+        return cls(first.time, joined("states"), joined("command"), joined("rope_length"),
+                   joined("rope_rate"), None if first.force is None else joined("force"),
+                   tuple(c for p in parts for c in p.cranes), first.model, first.drive,
+                   first.substeps, joined("target"), first.settle_tolerance,
+                   {k: np.concatenate([p.metrics[k] for p in parts]) for k in first.metrics})
 
     def __repr__(self) -> str:
         return (f"CraneBatchResponse({len(self)} moves, {self.time.size} samples, "
