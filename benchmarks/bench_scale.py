@@ -13,12 +13,17 @@ Printed, all timed in this run:
 - the scheduling overhead per chunk on one worker: the run's wall time minus the compute time
   the worker reports for its tasks (Dask's task stream, the same run, so the same load), per
   chunk and as a fraction of a chunk's compute (target < 5 %), for several chunk sizes;
-- the peak memory of a worker process and of one chunk's states.
+- the peak memory of a worker process and of one chunk's states;
+- ``sensitivity_surface`` on a frequency x damping grid (uniform: the blocked fast path, and
+  geometric: the direct path) in process and on a process pool of 1 and of 2 workers handed in
+  as ``executor=`` (started and warmed up before the timing), and the 1 -> 2 scaling.
 
-Every run is checked to give the in-process numbers bit for bit.
+Every run is checked to give the in-process numbers bit for bit. ``--part surface`` runs the
+surface rows alone.
 """
 
 import argparse
+import concurrent.futures as cf
 import os
 import resource
 import time
@@ -71,6 +76,36 @@ def on_cluster(workers, n, chunk, ref, runs):
     return dt, compute, rss
 
 
+def timed_surface(runs, shaper, f, z, executor=None):
+    """Best wall time of `runs` surfaces, and the surface."""
+    times = []
+    for _ in range(runs):
+        t0 = time.perf_counter()
+        v = ish.sensitivity_surface(shaper, f, z, executor=executor).vibration
+        times.append(time.perf_counter() - t0)
+    return min(times), v
+
+
+def surface_rows(nf, nz, runs):
+    """sensitivity_surface in process and on 1 and 2 pool workers, per grid kind."""
+    shaper = ish.ei(4.0, 0.03, humps=3)
+    z = np.linspace(0.0, 0.3, nz)
+    print(f"sensitivity_surface of a 3-hump EI, {nf} x {nz} points, best of {runs}:")
+    for kind, f in (("uniform", np.linspace(0.0, 12.0, nf)),
+                    ("geometric", np.geomspace(0.1, 12.0, nf))):
+        t_here, ref = timed_surface(runs, shaper, f, z)
+        row = [f"{kind:>9}: in process {t_here:6.2f} s"]
+        per = {}
+        for k in (1, 2):
+            with cf.ProcessPoolExecutor(max_workers=k) as pool:
+                timed_surface(1, shaper, f[:64], z, pool)  # warm-up: imports in the workers
+                per[k], v = timed_surface(runs, shaper, f, z, pool)
+            assert np.array_equal(v, ref)
+            row.append(f"{k} worker{'s' if k > 1 else ''} {per[k]:6.2f} s")
+        print(", ".join(row) + f"; 1 -> 2 workers: {per[1] / per[2]:.2f}x, "
+              f"in process -> 2 workers: {t_here / per[2]:.2f}x")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=20_000, help="scenarios (default 20000)")
@@ -78,7 +113,16 @@ def main():
     ap.add_argument("--sweep", type=int, nargs="*", default=[64, 256, 1024],
                     help="chunk sizes for the overhead table (on n / 4 scenarios)")
     ap.add_argument("--runs", type=int, default=1, help="best of this many runs (default 1)")
+    ap.add_argument("--part", choices=("all", "crane", "surface"), default="all",
+                    help="which rows to run (default all)")
+    ap.add_argument("--grid", type=int, nargs=2, default=[2000, 2000], metavar=("NF", "NZ"),
+                    help="the surface's grid (default 2000 x 2000)")
     a = ap.parse_args()
+    if a.part != "crane":
+        print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+        surface_rows(*a.grid, a.runs)
+        if a.part == "surface":
+            return
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores; n = {a.n}, "
           f"chunk = {a.chunk} ({-(-a.n // a.chunk)} chunks)")
     study(4 * a.chunk, a.chunk)  # warm-up
