@@ -5,6 +5,7 @@ import concurrent.futures as cf
 import json
 import math
 import os
+import pickle
 import signal
 import subprocess
 import sys
@@ -20,7 +21,8 @@ from scipy import stats
 
 import inputshaping as ish
 from inputshaping.cli import main
-from inputshaping.study import chunk_ranges, draws
+from inputshaping.study import chunk_ranges, draws, map_chunks
+from inputshaping.study.executor import portable, unwrap
 
 FS = 100.0
 MOVE = ish.shape_velocity(ish.trapezoidal_velocity(1.0, 0.4, 0.5, FS), ish.zv(0.56), FS)
@@ -292,6 +294,27 @@ def test_a_failed_chunk_stops_the_map():
 
     with pytest.raises(ZeroDivisionError):
         ish.map_chunks(fn, 10, chunk=2, executor=cf.ThreadPoolExecutor(1))
+
+
+def test_an_unpicklable_chunk_raises_instead_of_hanging_the_pool():
+    # a process pool whose feeder thread cannot pickle a task may wait forever
+    with pytest.raises((pickle.PicklingError, AttributeError, TypeError)):
+        map_chunks(divmod, 4, chunk=2, args=(lambda: 0,), workers=1)
+
+
+def test_portable_carries_a_shaper_bit_for_bit():
+    s = ish.convolve(ish.ei(3.0, 0.03), ish.zvd(4.5, 0.05))  # nested read-only mappings
+    with pytest.raises(TypeError, match="mappingproxy"):
+        pickle.dumps(s)
+    back = pickle.loads(pickle.dumps(portable(s)))
+    assert type(back) is type(s)
+    assert np.array_equal(back.amplitudes, s.amplitudes)
+    assert np.array_equal(back.times, s.times)
+    assert back.design.keys() == s.design.keys()
+    with pytest.raises(TypeError):
+        back.design["frequency"] = 1.0  # still read-only
+    assert unwrap(portable(s)) is s
+    assert unwrap(s) is s
 
 
 def test_map_chunks_slices_large_inputs_per_chunk():
