@@ -1,3 +1,4 @@
+import concurrent.futures as cf
 import math
 
 import numpy as np
@@ -145,10 +146,12 @@ def test_surface_is_bit_identical_whatever_the_executor(case, cluster):
     assert -(-z.size // max(1, sens._BLOCK_POINTS // f.size)) >= 3  # several blocks
     np.testing.assert_allclose(ref, ish.residual_vibration(shaper, f[:, None], z[None, :]),
                                rtol=1e-10, atol=1e-13)
-    for kw in ({"chunk": 1}, {"chunk": 50}, {"chunk": 10**6}, {"workers": 2, "chunk": 7},
-               {"executor": cluster[1]}, {"executor": cluster[1].get_executor(), "chunk": 30}):
-        got = ish.sensitivity_surface(shaper, f, z, **kw).vibration
-        assert np.array_equal(got, ref), kw
+    with cf.ThreadPoolExecutor(3) as threads:  # chunks at once in one process
+        for kw in ({"chunk": 1}, {"chunk": 50}, {"chunk": 10**6}, {"workers": 2, "chunk": 7},
+                   {"executor": cluster[1]}, {"executor": cluster[1].get_executor(), "chunk": 30},
+                   {"executor": threads, "chunk": 1}):
+            got = ish.sensitivity_surface(shaper, f, z, **kw).vibration
+            assert np.array_equal(got, ref), kw
 
 
 def test_surface_executor_inputs_are_checked():
