@@ -243,6 +243,10 @@ def test_crane_batch_concatenate_and_its_checks():
                                  chunk=2)
     with pytest.raises(ish.ParameterError, match="chunk"):
         ish.simulate_crane_batch(ish.Crane2D(), MOVE.velocity, fs=FS, chunk=0)
+    for bad, match in (({"rope": [ish.SampledRope(np.full(10, 0.8), FS)]}, "Hoist"),
+                       ({"duration": -1.0}, "duration"), ({"substeps": 0}, "substeps")):
+        with pytest.raises(ish.ParameterError, match=match):
+            ish.simulate_crane_batch(ish.Crane2D(), MOVE.velocity, fs=FS, chunk=2, **bad)
 
 
 def test_a_killed_worker_does_not_change_the_numbers(cluster):

@@ -48,7 +48,9 @@ def _fixed_length_and_substeps(cranes: tuple[Crane2D, ...], hoists: tuple[Hoist 
     l0, l1 = np.where(np.isnan(start), ropes, start), np.where(np.isnan(end), ropes, end)
     g_max = max(c.gravity for c in cranes)
     duration = options["duration"]
-    if duration is None:
+    if duration is not None:
+        duration = check.positive("duration", duration)
+    else:
         n = simulation_samples(None, n_cmd, fs, float(np.maximum(l0, l1).max()), g_max)
         duration = (n - 1) / fs  # simulation_samples gives n back for this duration
     substeps = options["substeps"]
@@ -100,6 +102,9 @@ def simulate_chunked(cranes: Crane2D | Sequence[Crane2D], velocity_x: Any, veloc
     rope = options["rope"]
     single_rope = rope is None or isinstance(rope, Hoist) or not isinstance(rope, Sequence)
     hoists = (rope,) if single_rope else tuple(rope)
+    if not all(h is None or isinstance(h, Hoist) for h in hoists):
+        raise check.ParameterError("rope must be a Hoist or a sequence of Hoist objects or "
+                                   "None (the batch integrates hoists only)")
     th0 = check.finite_array("initial_swing", options["initial_swing"])
     sizes = {len(crane_list), len(hoists), _rows(vx), _rows(vy),
              th0.shape[0] if th0.ndim == 2 else 1}
