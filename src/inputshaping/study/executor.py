@@ -14,13 +14,23 @@ Where the chunks run:
 - any :class:`concurrent.futures.Executor` the caller owns, including a Dask
   ``distributed.Client`` (its ``get_executor()`` is used) or that executor itself. The library
   never starts a cluster: a user starts one and hands it in.
+
+Every chunk runs with one BLAS thread, wherever it runs: a BLAS product rounds differently with
+the number of threads it splits over, and a Dask worker runs one thread where this process may
+run several, so without the limit a result would depend on where its chunk ran.
 """
 
 from __future__ import annotations
 
 import concurrent.futures as cf
+import copyreg
+import functools
+import io
 import math
+import pickle
+import threading
 from collections.abc import Callable, Iterator
+from types import MappingProxyType
 from typing import Any
 
 from inputshaping import _validation as check
@@ -139,9 +149,14 @@ def map_chunks(fn: Callable[..., Any], n: int, *, chunk: int, args: ChunkArgs = 
     def call(a: int, b: int) -> tuple[Any, ...]:
         return (a, b, *(args(a, b) if callable(args) else args))
 
+    fn = _OneBlasThread(fn)
     if pool is None and workers is None:
         return list(_serial(fn, [call(a, b) for a, b in ranges], progress))
     owned = pool is None
+    if owned or isinstance(pool, cf.ProcessPoolExecutor):
+        # a pool whose feeder thread fails to pickle a task can hang instead of raising:
+        # pickle one chunk's call here first so that the error surfaces
+        pickle.dumps((fn, call(*ranges[0])))
     if owned:
         pool = cf.ProcessPoolExecutor(max_workers=workers)
     futures: list[cf.Future[Any]] = []
@@ -161,9 +176,106 @@ def map_chunks(fn: Callable[..., Any], n: int, *, chunk: int, args: ChunkArgs = 
             pool.shutdown(wait=True, cancel_futures=True)
 
 
+@functools.cache
+def _controller() -> Any:
+    from threadpoolctl import ThreadpoolController
+
+    return ThreadpoolController()
+
+
+class _OneBlasThread:
+    """`fn` run with one BLAS thread (module docstring); picklable when `fn` is."""
+
+    # chunks running at once in this process (threads of one executor) share the setting:
+    # the first one in limits it, the last one out restores it
+    _lock = threading.Lock()
+    _running = 0
+    _restore: Any = None
+
+    def __init__(self, fn: Callable[..., Any]) -> None:
+        self.fn = fn
+
+    def __call__(self, *args: Any) -> Any:
+        cls = type(self)
+        with cls._lock:
+            if cls._running == 0:
+                cls._restore = _controller().limit(limits=1, user_api="blas")
+            cls._running += 1
+        try:
+            return self.fn(*args)
+        finally:
+            with cls._lock:
+                cls._running -= 1
+                if cls._running == 0:
+                    cls._restore.restore_original_limits()
+
+
 def _serial(fn: Callable[..., Any], calls: list[tuple[Any, ...]],
             progress: Callable[[int, int], None] | None) -> Iterator[Any]:
     for done, call in enumerate(calls, 1):
         yield fn(*call)
         if progress is not None:
             progress(done, len(calls))
+
+
+class _Portable:
+    """An object carried to other processes with its read-only mappings (see portable)."""
+
+    __slots__ = ("obj",)
+
+    def __init__(self, obj: Any) -> None:
+        self.obj = obj
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        buf = io.BytesIO()
+        pickler = pickle.Pickler(buf, protocol=pickle.HIGHEST_PROTOCOL)
+        pickler.dispatch_table = {**copyreg.dispatch_table, MappingProxyType: _proxy}
+        pickler.dump(self.obj)
+        return (pickle.loads, (buf.getvalue(),))
+
+
+def _proxy(m: MappingProxyType[Any, Any]) -> tuple[Any, ...]:
+    return (_mapping, (dict(m),))
+
+
+def _mapping(d: dict[Any, Any]) -> MappingProxyType[Any, Any]:
+    return MappingProxyType(d)
+
+
+def portable(obj: Any) -> Any:
+    """`obj` wrapped so that it pickles although it holds a ``MappingProxyType`` field.
+
+    The shapers keep their design details in read-only mappings, which pickle refuses. The
+    wrapper pickles the object as pickle does, each such mapping as a dict rebuilt into a
+    mapping, and unpickles to the object itself (its constructor is not run again, so no value
+    is re-rounded).
+    A chunk function receives either the object (in another process) or the wrapper (in this
+    one): :func:`unwrap` gives the object in both cases.
+
+    Parameters
+    ----------
+    obj : object
+        Anything pickle takes but for its ``MappingProxyType`` values (a shaper).
+
+    Returns
+    -------
+    object
+        The wrapper.
+    """
+    return _Portable(obj)
+
+
+def unwrap(obj: Any) -> Any:
+    """The object behind :func:`portable`'s wrapper (or `obj` itself).
+
+    Parameters
+    ----------
+    obj : object
+        What a chunk function received.
+
+    Returns
+    -------
+    object
+        The wrapped object.
+    """
+    return obj.obj if isinstance(obj, _Portable) else obj
