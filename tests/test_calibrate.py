@@ -205,11 +205,11 @@ def test_identify_cli_json_keys(capsys):
     ["calibrate", "missing.csv"],
     ["calibrate", "{bad}"],
     ["calibrate", "{good}", "--firmware", "prusa"],
-    ["calibrate", "{good}", "-o", "{tmp}/no/such/dir"],
+    ["calibrate", "{good}", "-o", "{bad}"],  # a file where the output folder goes
     ["identify", "{bad}"],
     ["identify", "{good}", "--axis", "w"],
     ["identify", "{good}", "--modes", "x"],
-    ["identify", "{good}", "-o", "{tmp}/no/such/dir"],
+    ["identify", "{good}", "-o", "{bad}"],
 ])
 def test_cli_errors_one_line_exit_2_nothing_written(capsys, tmp_path, argv):
     bad = tmp_path / "bad.csv"

@@ -286,7 +286,7 @@ def test_cli_crane_double_pendulum(tmp_path, capsys):
                      "--shaper", str(shaper), "-o", str(out)])
     assert code == 0
     metrics = json.loads((out / "metrics.json").read_text())
-    for key in ("residual_swing_x", "residual_payload_swing_x"):
+    for key in ("residual_swing_x_deg", "residual_payload_swing_x_deg"):
         assert metrics["shaped"][key] < 0.05 * metrics["unshaped"][key]
     assert (out / "swing.png").stat().st_size > 1000
     text = capsys.readouterr().out

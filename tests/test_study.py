@@ -470,7 +470,7 @@ def test_ctrl_c_cancels_and_leaves_nothing(tmp_path):
     path, _ = write_spec(tmp_path, n=200_000, chunk=50)
     seen = threading.Event()
     with subprocess.Popen([sys.executable, "-m", "inputshaping.cli", "study", str(path),
-                           "--workers", "2", "-o", str(tmp_path / "out")],
+                           "--workers", "2", "--progress", "-o", str(tmp_path / "out")],
                           stderr=subprocess.PIPE, stdout=subprocess.DEVNULL,
                           cwd=tmp_path) as proc:
 

@@ -105,7 +105,7 @@ def test_frequency_change_moves_the_zero(page):
     page.wait_for_function("document.body.dataset.error", timeout=TIMEOUT)
     status = page.inner_text("#status")
     assert "system.frequency" in status
-    assert "> 0" in status
+    assert "must be >= 1e-06" in status  # the range check.frequency enforces
     assert updates(page) == before
     f2, step = zero_of(traces(page, "plot-frequency")[0])
     assert abs(f2 - 3.3) <= step

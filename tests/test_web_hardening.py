@@ -86,7 +86,7 @@ def test_cv_at_a_frequency_whose_times_overflow_is_a_parameter_error(f, humps):
         ish.cv(f, 0.0, humps=humps)
 
 
-@pytest.mark.parametrize("f", [2.2e-308, 1e-300, 1e-3, 1e3, 1e12])
+@pytest.mark.parametrize("f", [1e-6, 1e-3, 1e3, 1e9])  # the range check.frequency allows
 @pytest.mark.parametrize(("damping", "along"), [(0.0, "diagonal"), (0.05, "frequency")])
 def test_cv_scales_with_frequency(f, damping, along):
     unit = ish.cv(1.0, damping, humps=2, along=along)
@@ -391,7 +391,8 @@ def test_schema_has_enums_and_ranges(client):
     assert grid["curve"]["type"] == "integer"
     assert (grid["curve"]["minimum"], grid["curve"]["maximum"]) == (16, 2001)
     system = schema_of(client, "SystemIn")["properties"]
-    assert system["frequency"]["exclusiveMinimum"] == 0
+    assert system["frequency"]["minimum"] == check.MIN_FREQUENCY
+    assert system["frequency"]["maximum"] == check.MAX_FREQUENCY
     assert system["damping"]["minimum"] == 0
     assert system["damping"]["exclusiveMaximum"] == 1
     assert schema_of(client, "DesignIn")["properties"]["shapers"]["maxItems"] == 6

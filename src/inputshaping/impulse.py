@@ -121,6 +121,12 @@ def zvd(frequency: float, damping: float = 0.0) -> Shaper:
     -------
     Shaper
         Three impulses over one damped period.
+
+    Examples
+    --------
+    >>> s = zvd(4.0)
+    >>> [round(float(a), 4) for a in s.amplitudes], [round(float(t), 4) for t in s.times]
+    ([0.25, 0.5, 0.25], [0.0, 0.125, 0.25])
     """
     return zv_n(frequency, damping, 2)
 

@@ -87,6 +87,15 @@ class StreamStatus(enum.IntEnum):
         A status code, as the C library returns it: ``StreamStatus(-4)`` is ``NONFINITE``.
     names, module, qualname, type, start, boundary
         :class:`enum.Enum`'s functional API, not used here.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import inputshaping as ish
+    >>> s = ish.StreamShaper(ish.zv(4.0), fs=1000.0, backend="python")
+    >>> out = np.empty(3)
+    >>> s.process_checked(np.array([1.0, np.nan, 1.0]), out) is ish.StreamStatus.NONFINITE
+    True
     """
 
     OK = 0

@@ -19,6 +19,8 @@ def study_arguments(p: argparse.ArgumentParser) -> None:
                        help="run on this Dask scheduler (tcp://host:8786)")
     where.add_argument("--workers", type=int, metavar="N",
                        help="run on a local pool of N processes (default: this process)")
+    p.add_argument("--progress", action="store_true",
+                   help="show the progress bar on stderr even when it is not a terminal")
     add_json(p, "the percentiles of each case")
     add_output(p, Output("folder", {}), "output folder for results.parquet, summary.json and "
                "the figure (without it only the percentiles are printed)")
@@ -47,9 +49,9 @@ def _cmd_study(args: argparse.Namespace) -> int:
 
     def progress(done: int, total: int) -> None:
         if not bars:
-            # on a terminal only (disable=None): a log or a pipe gets the result lines alone
+            # on a terminal only unless asked (disable=None): a log gets the result lines alone
             bars.append(tqdm(total=total, unit="chunk", desc="study", file=sys.stderr,
-                             mininterval=0.5, disable=None))
+                             mininterval=0.5, disable=False if args.progress else None))
         bars[0].update(done - bars[0].n)
 
     summary: dict[str, Any] = {}

@@ -46,16 +46,18 @@ def _fixed_length_and_substeps(cranes: tuple[Crane2D, ...], hoists: tuple[Hoist 
     start = np.array([math.nan if h is None else h.start_length for h in hoists])
     end = np.array([math.nan if h is None else h.end_length for h in hoists])
     l0, l1 = np.where(np.isnan(start), ropes, start), np.where(np.isnan(end), ropes, end)
-    g_max = max(c.gravity for c in cranes)
+    # the model's own periods and fastest swing, as simulate_crane_batch takes them
+    dyn = type(cranes[0].dynamics()).stack(list(cranes))
     duration = options["duration"]
     if duration is not None:
         duration = check.positive("duration", duration)
     else:
-        n = simulation_samples(None, n_cmd, fs, float(np.maximum(l0, l1).max()), g_max)
+        period = float(np.max(dyn.swing_period(np.maximum(l0, l1))))
+        n = simulation_samples(None, n_cmd, fs, period)
         duration = (n - 1) / fs  # simulation_samples gives n back for this duration
     substeps = options["substeps"]
     if substeps is None:
-        w_fast = math.sqrt(g_max / float(np.minimum(l0, l1).min()))
+        w_fast = float(np.max(dyn.fastest_swing(np.minimum(l0, l1))))
         if options["drive"] == "force":
             masses = np.stack([c.drive_masses for c in cranes], axis=-1)
             kpa, kda = servo_gains(masses, options["kp"], options["kd"],
