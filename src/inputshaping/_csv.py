@@ -10,6 +10,7 @@ significant digits come out correctly rounded, equal to loadtxt's.
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import numpy as np
@@ -32,12 +33,14 @@ _MAX_DIGITS = 18  # an int64 holds 18 decimal digits exactly
 _POW10_INT = 10 ** np.arange(_MAX_DIGITS + 1, dtype=np.int64)
 
 
-def parse_rows(path: Path, data: bytes, ncols: int, first_line: int) -> NDArray[np.float64]:
+def parse_rows(path: Path, data: bytes, ncols: int, first_line: int, *,
+               in_memory: bool = False) -> NDArray[np.float64]:
     """Parse the comma-separated rows of `path` after its header into ``(n, ncols)`` floats.
 
     `data` is the file's content (already read to check the header: here only to count lines
     and, on an error, to locate it); `first_line` is the line number of the first data row.
-    numpy parses the file from its path, which is faster than from a bytes buffer.
+    numpy parses the file from its path, which is faster than from a bytes buffer; with
+    `in_memory` (an upload, which has no file) from `data`, and `path` only names it.
     """
     where = str(path)
     text = data.rstrip(b" \t\r\n")
@@ -49,8 +52,8 @@ def parse_rows(path: Path, data: bytes, ncols: int, first_line: int) -> NDArray[
         return text.split(b"\n", first_line - 1)[-1]
 
     try:
-        rows = np.loadtxt(path, delimiter=",", dtype=float, ndmin=2, comments=None,
-                          skiprows=first_line - 1, encoding="utf-8")
+        rows = np.loadtxt(io.BytesIO(data) if in_memory else path, delimiter=",", dtype=float,
+                          ndmin=2, comments=None, skiprows=first_line - 1, encoding="utf-8")
     except (ValueError, UnicodeDecodeError) as exc:
         strict_rows(body(), ncols, where, first_line)
         raise ParameterError(f"{where}: {exc}") from None

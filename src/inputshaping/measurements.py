@@ -270,12 +270,16 @@ def read_resonances(path: str | os.PathLike[str]) -> ResonanceData:
         increasing, a negative density.
     """
     p, data = _read_bytes(path)
+    return _resonances(p, data)
+
+
+def _resonances(p: Path, data: bytes, in_memory: bool = False) -> ResonanceData:
     names = _split_header(p, data)
     if tuple(names[:5]) != RESONANCE_HEADER:
         raise ParameterError(f"{p}, line 1: header must start with "
                              f"{','.join(RESONANCE_HEADER)}, got {','.join(names[:5])!r}")
     with_shapers = any("mzv" in n for n in names[5:])
-    rows = parse_rows(p, data, len(names), 2)
+    rows = parse_rows(p, data, len(names), 2, in_memory=in_memory)
     f = rows[:, 0]
     bad = np.flatnonzero(np.diff(f) <= 0)
     if bad.size:
@@ -313,15 +317,69 @@ def read_accelerometer(path: str | os.PathLike[str]) -> AccelerometerData:
         median by more than :data:`SAMPLING_TOLERANCE`).
     """
     p, data = _read_bytes(path)
+    return _accelerometer(p, data)
+
+
+def _accelerometer(p: Path, data: bytes, in_memory: bool = False) -> AccelerometerData:
     names = _split_header(p, data)
     if tuple(names) != RAW_HEADER:
         raise ParameterError(f"{p}, line 1: header must be #{','.join(RAW_HEADER)}, got "
                              f"{','.join(names)!r}")
-    rows = parse_rows(p, data, 4, 2)
+    rows = parse_rows(p, data, 4, 2, in_memory=in_memory)
     time = rows[:, 0]
     _check_time(p, time, 2)
     fs = time.size / (time[-1] - time[0])
     return AccelerometerData(path=p, time=time, accel=rows[:, 1:], fs=float(fs))
+
+
+def parse_klipper(data: bytes, name: str = "upload.csv"
+                  ) -> ResonanceData | AccelerometerData:
+    r"""Read a Klipper resonance or raw accelerometer CSV held in memory (an upload).
+
+    The same checks as :func:`read_resonances` and :func:`read_accelerometer`, chosen by the
+    header; errors name `name` (the file's name as the user gave it) and the line.
+
+    Parameters
+    ----------
+    data : bytes
+        The file's content, at most :data:`MAX_FILE_BYTES`.
+    name : str, optional
+        The file's name, for messages and ``path``.
+
+    Returns
+    -------
+    ResonanceData or AccelerometerData
+        As the file readers return them (``path`` is `name`; nothing is opened).
+
+    Raises
+    ------
+    ParameterError
+        One line naming `name` and the line: empty or oversized, neither header, and every
+        error of the two readers.
+
+    Examples
+    --------
+    >>> r = parse_klipper(b"freq,psd_x,psd_y,psd_z,psd_xyz\n0,1,1,1,3\n1.5,2,1,1,4\n")
+    >>> r.frequency.tolist(), r.psd_xyz.tolist()
+    ([0.0, 1.5], [3.0, 4.0])
+    """
+    if not isinstance(data, bytes | bytearray):
+        raise ParameterError(f"data must be bytes, got {type(data).__name__}")
+    p = Path(str(name))
+    if len(data) > MAX_FILE_BYTES:
+        raise ParameterError(f"{p}: {len(data) / 2**20:.0f} MB is larger than the "
+                             f"{MAX_FILE_BYTES // 2**20} MB a reader opens")
+    if not data.strip():
+        raise ParameterError(f"{p}: empty file")
+    data = bytes(data)
+    head = _split_header(p, data)
+    if tuple(head[:1]) == RESONANCE_HEADER[:1]:
+        return _resonances(p, data, in_memory=True)
+    if tuple(head[:2]) == RAW_HEADER[:2]:
+        return _accelerometer(p, data, in_memory=True)
+    raise ParameterError(f"{p}, line 1: not a Klipper CSV: the header must start with "
+                         f"{','.join(RESONANCE_HEADER)} (resonances) or #{','.join(RAW_HEADER)} "
+                         f"(raw accelerometer), got {','.join(head)[:80]!r}")
 
 
 def read_timeseries(path: str | os.PathLike[str]) -> TimeSeries:

@@ -17,6 +17,9 @@ Endpoints (documented with their schemas at ``/api`` (plain HTML, works offline)
 ``POST /api/export``
     One shaper as a download, by the library's exporters: the shaper JSON, a C header for the
     ishape C library, or a RepRapFirmware ``M593`` command.
+``POST /api/measurement``, ``POST /api/measurement/shaped``
+    A Klipper CSV uploaded: its modes, box and spectrum; the spectrum after each shaper
+    (:mod:`inputshaping.web.measurement`, whose upload has its own cap).
 
 Bad input is answered with HTTP 422 and ``{"detail": [{"field": ..., "message": ...}]}``, and so
 is a request that would exceed its memory or time budget (:mod:`inputshaping.web.compute`);
@@ -447,7 +450,10 @@ def create_app(hosts: Iterable[str] | None = None, pool: compute.Pool | None = N
                               "the inputshaping library.")
     app.state.pool = workers
     cheap = _Cheap()
-    app.add_middleware(guard.Guard, hosts=guard.allowed_hosts() if hosts is None else hosts)
+    from inputshaping.web import measurement  # it builds on this module's request models
+
+    app.add_middleware(guard.Guard, hosts=guard.allowed_hosts() if hosts is None else hosts,
+                       streamed={measurement.UPLOAD_PATH})
 
     @app.exception_handler(RequestValidationError)
     async def _invalid(_: Request, exc: RequestValidationError) -> JSONResponse:
@@ -543,4 +549,5 @@ def create_app(hosts: Iterable[str] | None = None, pool: compute.Pool | None = N
         return Response(text, media_type=media,
                         headers={"Content-Disposition": f'attachment; filename="{stem}{suffix}"'})
 
+    measurement.register(app, workers)
     return app

@@ -4,7 +4,9 @@ The Host header must name this server (a page on another site that resolves its 
 127.0.0.1, DNS rebinding, gets 400): by default the loopback names, plus the name the server was
 started with (``inputshaping serve --host NAME``; for a wildcard address, the machine's names).
 A body is read here, to at most :data:`MAX_BODY` bytes counted as they arrive (whatever
-Content-Length or Transfer-Encoding claim), and handed on whole; a larger one gets 413.
+Content-Length or Transfer-Encoding claim), and handed on whole; a larger one gets 413. The
+bodies of the paths named ``streamed`` (file uploads) are not read here: their endpoint reads
+them under its own, larger cap (:mod:`inputshaping.web.measurement`).
 """
 
 from __future__ import annotations
@@ -75,11 +77,14 @@ class Guard:
         The app behind the guard.
     hosts : iterable of str
         The Host names accepted (see :func:`allowed_hosts`).
+    streamed : iterable of str, optional
+        Paths whose endpoint reads and caps its body itself.
     """
 
-    def __init__(self, app: Any, hosts: Iterable[str]) -> None:
+    def __init__(self, app: Any, hosts: Iterable[str], streamed: Iterable[str] = ()) -> None:
         self.app = app
         self.hosts = frozenset(hosts)
+        self.streamed = frozenset(streamed)
 
     async def __call__(self, scope: Any, receive: Any, send: Any) -> None:
         """Check one request, then pass it on (with its body read) or answer it."""
@@ -92,7 +97,7 @@ class Guard:
             await refusal(400, f"Host {name!r} is not a name of this server (start it with "
                                "--host NAME to answer to NAME)", "host")(scope, receive, send)
             return
-        if scope["method"] in {"GET", "HEAD", "OPTIONS"}:
+        if scope["method"] in {"GET", "HEAD", "OPTIONS"} or scope["path"] in self.streamed:
             await self.app(scope, receive, send)
             return
         body, more = b"", True

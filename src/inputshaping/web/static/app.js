@@ -2,7 +2,7 @@
 // Every number shown comes from the server (the inputshaping library); nothing is computed here.
 
 const $ = (id) => document.getElementById(id);
-const COLORS = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b"];
+export const COLORS = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b"];
 const DEFAULT_SHAPERS = ["zv", "zvd", "ei"];
 const state = { catalog: null, chosen: 0, seq: 0, last: null, updates: 0 };
 
@@ -134,7 +134,7 @@ function showStatus(text, error = false) {
   document.body.dataset.error = error ? text : "";
 }
 
-async function post(url, body, signal = undefined) {
+export async function post(url, body, signal = undefined) {
   const response = await fetch(url, {
     method: "POST", headers: { "Content-Type": "application/json" }, body: JSON.stringify(body),
     signal,
@@ -155,10 +155,13 @@ async function update() {
   state.inflight = new AbortController();
   showStatus("computing…");
   try {
-    const data = await (await post("/api/analyze", request(), state.inflight.signal)).json();
+    const body = request();
+    const data = await (await post("/api/analyze", body, state.inflight.signal)).json();
     if (seq !== state.seq) return;  // a newer request is on its way
     state.last = data;
     render(data);
+    // other views of the same answer (measurement.js) draw on this
+    document.dispatchEvent(new CustomEvent("designer:analyzed", { detail: { data, body } }));
     state.updates += 1;
     document.body.dataset.updates = String(state.updates);
     showStatus(`updated in ${((performance.now() - started) / 1000).toFixed(2)} s`);

@@ -1,0 +1,250 @@
+"""The designer's measurement kind: a Klipper CSV uploaded, its modes, box and shaped spectra.
+
+``POST /api/measurement?name=<file name>``
+    The body is the file itself (any media type): a Klipper resonance CSV
+    (``freq,psd_x,psd_y,psd_z,psd_xyz[,shapers...]``) or a raw accelerometer CSV
+    (``#time,accel_x,accel_y,accel_z``), at most :data:`UPLOAD_MAX` bytes (counted as read;
+    more is answered 413), read by the library's readers
+    (:func:`inputshaping.measurements.parse_klipper`) and identified
+    (:func:`inputshaping.identify`) in a worker of the compute pool. The answer: the modes with
+    their intervals, the box of :meth:`Modes.box` around each mode and around all, the main
+    mode, how the uncertainty was obtained, and the spectrum (bins up to
+    :data:`SHOWN_MAX_FREQUENCY`: the PSD as written or computed, Klipper's normalized spectrum,
+    and the fitted model on the fitted band). A file the readers refuse, or one in which no
+    mode can be identified, is answered 422 with the reader's one line (file name and line).
+    At most :data:`UPLOAD_SLOTS` uploads are read at once (one more is answered 503), so the
+    server holds at most ``UPLOAD_SLOTS * UPLOAD_MAX`` bytes of uploads.
+``POST /api/measurement/shaped``
+    JSON: the shapers as for ``/api/design`` plus the ``spectrum`` the first call answered.
+    For each shaper: the PSD after shaping, ``psd * V(f, damping)**2`` with V the residual
+    vibration (:func:`inputshaping.residual_vibration`, definition ``"auto"``: eq. (1) for
+    impulse shapers, as Klipper's estimate; |H| for IIR) at the system's damping -- Klipper's
+    graphs draw the PSD times its shaper's response in the same way -- and, for impulse
+    shapers, Klipper's metrics on the normalized spectrum (remaining vibration, smoothing,
+    max_accel: :mod:`inputshaping.calibrate.klipper`).
+
+The upload cap is 32 MiB: a Klipper resonance CSV is about 6 kB, a raw accelerometer record of
+``TEST_RESONANCES`` (3 axes at 3200 Hz, about 130 s) 10 to 20 MB. Nothing is written to disk.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from fastapi import FastAPI, Query, Request
+from pydantic import Field
+
+from inputshaping import _validation as check
+from inputshaping.protocol import is_filter
+from inputshaping.web import analysis, compute
+from inputshaping.web.app import _ERRORS, DesignIn, _Body, _specs, _system, _unless_gone
+from inputshaping.web.guard import refusal
+
+# largest upload (a raw accelerometer record of a resonance test is 10-20 MB)
+UPLOAD_MAX = 32 * 2**20
+# uploads held at once (read or being identified); one more is answered 503
+UPLOAD_SLOTS = 2
+# bins shown and sent back (Klipper rates shapers up to 200 Hz)
+SHOWN_MAX_FREQUENCY = 200.0
+# most bins a spectrum sent back may have (a raw record at 3200 Hz has 129 up to 200 Hz)
+MAX_BINS = 4096
+UPLOAD_PATH = "/api/measurement"
+
+
+def _num(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
+
+
+def _box(b: Any) -> dict[str, list[float]]:
+    return {"frequency": list(b.frequency_range), "damping": list(b.damping_range)}
+
+
+def identify_job(data: bytes, name: str) -> dict[str, Any]:
+    """``POST /api/measurement``'s computation (run in a worker).
+
+    Parameters
+    ----------
+    data : bytes
+        The uploaded file.
+    name : str
+        Its name, for messages.
+
+    Returns
+    -------
+    dict
+        ``modes``, ``box`` (all modes), ``boxes`` (one per mode), ``main``, ``method``,
+        ``uncertainty``, ``kind`` (``"resonances"`` or ``"raw"``), ``name`` and ``spectrum``
+        (``frequency``, ``psd``, ``normalized``, ``fit_frequency``, ``fit``).
+
+    Raises
+    ------
+    FieldError
+        On field ``file``: what the reader refused, or why no mode could be identified.
+    """
+    from inputshaping.identify import identify
+    from inputshaping.measurements import AccelerometerData, parse_klipper
+
+    try:
+        m = parse_klipper(data, name)
+    except check.ParameterError as exc:
+        raise analysis.FieldError("file", str(exc)) from None
+    kind = "resonances"
+    if isinstance(m, AccelerometerData):
+        kind = "raw"
+        try:
+            m = m.welch()
+        except check.ParameterError as exc:
+            raise analysis.FieldError("file", f"{name}: {exc}") from None
+    f, psd, spectrum = m.frequency, m.psd_xyz, m.spectrum
+    try:
+        modes = identify(m)
+    except (check.ParameterError, check.DesignError) as exc:
+        raise analysis.FieldError("file", f"{name}: no mode identified ({exc})") from None
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+        # the fit failed on a file the readers accept: the file's fault, not the server's
+        raise analysis.FieldError("file", f"{name}: the modes could not be fitted "
+                                          f"({type(exc).__name__}: {exc})") from None
+    out = modes.to_dict()
+    keep = f <= SHOWN_MAX_FREQUENCY
+    main = modes.main
+    out.update(
+        name=name, kind=kind, main={"frequency": _num(main.frequency),
+                                    "damping": _num(main.damping),
+                                    "damping_interval": [_num(v) for v in main.damping_interval]},
+        boxes=[_box(b) for b in modes.box()],
+        spectrum={"frequency": f[keep].tolist(), "psd": psd[keep].tolist(),
+                  "normalized": spectrum[keep].tolist(), "fit_frequency": modes.x.tolist(),
+                  "fit": modes.fitted.tolist()})
+    return out
+
+
+class SpectrumIn(_Body):
+    """A measured spectrum, as ``POST /api/measurement`` answered it."""
+
+    frequency: list[float] = Field(min_length=2, max_length=MAX_BINS,
+                                   description="bin frequencies [Hz], >= 0, increasing")
+    psd: list[float] = Field(min_length=2, max_length=MAX_BINS,
+                             description="PSD on those bins [(mm/s²)²/Hz], >= 0")
+    normalized: list[float] = Field(min_length=2, max_length=MAX_BINS,
+                                    description="Klipper's normalized PSD on those bins, >= 0")
+
+
+class ShapedIn(DesignIn):
+    """Shapers to design, and the measured spectrum to shape with each."""
+
+    spectrum: SpectrumIn
+
+
+def _checked(s: SpectrumIn) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    f = np.asarray(s.frequency, dtype=float)
+    arrays = [f]
+    for name in ("psd", "normalized"):
+        a = np.asarray(getattr(s, name), dtype=float)
+        if a.shape != f.shape:
+            raise analysis.FieldError(f"spectrum.{name}", f"must have as many values as "
+                                                         f"spectrum.frequency ({f.size}), "
+                                                         f"got {a.size}")
+        if not np.all(np.isfinite(a)) or np.any(a < 0):
+            raise analysis.FieldError(f"spectrum.{name}", "values must be finite and >= 0")
+        arrays.append(a)
+    if not np.all(np.isfinite(f)) or f[0] < 0 or np.any(np.diff(f) <= 0):
+        raise analysis.FieldError("spectrum.frequency", "must be finite, >= 0 and increasing")
+    if not np.any(arrays[2] > 0):
+        raise analysis.FieldError("spectrum.normalized", "must not be all zero")
+    return arrays[0], arrays[1], arrays[2]
+
+
+def shaped_job(data: dict[str, Any]) -> dict[str, Any]:
+    """``POST /api/measurement/shaped``'s computation (run in a worker).
+
+    Parameters
+    ----------
+    data : dict
+        A :class:`ShapedIn` body.
+
+    Returns
+    -------
+    dict
+        ``frequency`` and, per shaper, ``name``, ``psd`` (after shaping), ``vibration``,
+        ``smoothing``, ``max_accel`` (None for an IIR shaper).
+    """
+    from inputshaping.calibrate import klipper
+    from inputshaping.sensitivity import residual_vibration
+
+    body = ShapedIn.model_validate(data)
+    f, psd, normalized = _checked(body.spectrum)
+    ctx = _system(body)[0]
+    if body.system.kind != "mode":
+        raise analysis.FieldError("system.kind", "a measurement is shaped as a 'mode'")
+    shapers = analysis.design(ctx, _specs(body.shapers))
+    out = []
+    for s in shapers:
+        v = residual_vibration(s, f, body.system.damping)
+        row: dict[str, Any] = {"name": s.name, "psd": (psd * v**2).tolist(),
+                               "vibration": None, "smoothing": None, "max_accel": None}
+        if not is_filter(s):
+            row.update(vibration=klipper.remaining_vibration(s, f, normalized),
+                       smoothing=klipper.smoothing(s), max_accel=_num(klipper.max_accel(s)))
+        out.append(row)
+    return {"frequency": f.tolist(), "shapers": out}
+
+
+class _Slots:
+    """Uploads held at once (read or being identified), at most UPLOAD_SLOTS."""
+
+    def __init__(self) -> None:
+        self.used = 0
+
+
+async def _read(request: Request) -> bytes | None:
+    """The body, or None once it passes UPLOAD_MAX bytes (counted as they arrive)."""
+    body = bytearray()
+    async for chunk in request.stream():
+        body += chunk
+        if len(body) > UPLOAD_MAX:
+            return None
+    return bytes(body)
+
+
+def register(app: FastAPI, workers: compute.Pool) -> None:
+    """Add the measurement endpoints to the designer's app.
+
+    Parameters
+    ----------
+    app : FastAPI
+        The app of :func:`inputshaping.web.app.create_app`.
+    workers : Pool
+        Its compute pool.
+    """
+    slots = _Slots()
+    upload_errors = {**_ERRORS, 413: {**_ERRORS[413],
+                                      "description": f"file larger than {UPLOAD_MAX} bytes"}}
+
+    @app.post(UPLOAD_PATH, responses=upload_errors, openapi_extra={"requestBody": {
+        "required": True, "content": {"text/csv": {"schema": {"type": "string"}}}}})
+    async def measurement(request: Request,
+                          name: str = Query("upload.csv", max_length=200,
+                                            description="the file's name, for messages")
+                          ) -> Any:
+        """Identify the modes of an uploaded Klipper CSV: modes, box, spectrum."""
+        if slots.used >= UPLOAD_SLOTS:
+            raise compute.BusyError(1)
+        slots.used += 1
+        try:  # the slot is held until the file is let go: at most UPLOAD_SLOTS in memory
+            data = await _read(request)
+            if data is None:
+                return refusal(413, f"file larger than {UPLOAD_MAX} bytes "
+                                    f"({UPLOAD_MAX >> 20} MiB)", "file")
+            return await _unless_gone(request, workers.run(identify_job, data, name))
+        finally:
+            slots.used -= 1
+
+    @app.post(f"{UPLOAD_PATH}/shaped", responses=_ERRORS)
+    async def shaped(body: ShapedIn, request: Request) -> dict[str, Any]:
+        """The measured PSD after each shaper, with Klipper's metrics."""
+        return await _unless_gone(request,  # type: ignore[no-any-return]
+                                  workers.run(shaped_job, body.model_dump()))
+
+

@@ -1,0 +1,224 @@
+"""The designer's measurement kind: uploads of Klipper CSVs, their modes, box and shaped spectra."""
+
+import io
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fastapi.testclient import TestClient
+
+import inputshaping as ish
+from inputshaping import _pulse_test as pt
+from inputshaping.calibrate import klipper
+from inputshaping.measurements import read_resonances
+from inputshaping.web import create_app, measurement
+
+DATA = Path(__file__).parent / "data" / "klipper-voron"
+# a clean single peak: Klipper fits ZV at 66.8 Hz (klipper_calibrate_shaper.tsv)
+GOOD = DATA / "resonances_x_20220919_172212.csv"
+KLIPPER_ZV_HZ = 66.8
+
+
+@pytest.fixture(scope="module")
+def client():
+    with TestClient(create_app(), base_url="http://localhost") as c:
+        yield c
+
+
+def upload(client, data, name="resonances_x.csv"):
+    return client.post(f"/api/measurement?name={name}", content=data,
+                       headers={"Content-Type": "text/csv"})
+
+
+@pytest.fixture(scope="module")
+def good(client):
+    r = upload(client, GOOD.read_bytes(), GOOD.name)
+    assert r.status_code == 200, r.text
+    return r.json()
+
+
+def refused(response):
+    assert response.status_code == 422, response.text
+    assert "Traceback" not in response.text
+    (detail,) = response.json()["detail"]
+    assert detail["field"] == "file"
+    assert "\n" not in detail["message"]  # one line
+    return detail["message"]
+
+
+def test_upload_gives_the_library_identification(good):
+    ref = ish.identify(str(GOOD))  # the file reader, from disk
+    assert len(good["modes"]) == len(ref.modes)
+    for got, want in zip(good["modes"], ref.modes, strict=True):
+        assert got["frequency"] == pytest.approx(want.frequency, rel=1e-12)
+        assert got["frequency_interval"] == pytest.approx(list(want.frequency_interval))
+        assert got["damping_interval"] == pytest.approx(list(want.damping_interval))
+    boxes = ref.box()
+    assert good["boxes"] == [{"frequency": pytest.approx(list(b.frequency_range)),
+                              "damping": pytest.approx(list(b.damping_range))} for b in boxes]
+    assert good["box"]["frequency"][0] == pytest.approx(min(b.frequency_range[0] for b in boxes))
+    assert good["kind"] == "resonances"
+    assert "fit covariance" in good["uncertainty"]  # a PSD file: no bootstrap, and it says so
+    assert good["main"]["frequency"] == pytest.approx(KLIPPER_ZV_HZ, rel=0.03)
+    box = next(b for b in good["boxes"]
+               if b["frequency"][0] <= good["main"]["frequency"] <= b["frequency"][1])
+    assert 0 <= box["damping"][0] < box["damping"][1] < 1
+
+
+def test_upload_spectrum_is_the_files(good):
+    r = read_resonances(GOOD)
+    s = good["spectrum"]
+    keep = r.frequency <= measurement.SHOWN_MAX_FREQUENCY
+    assert s["frequency"] == pytest.approx(r.frequency[keep].tolist())
+    assert s["psd"] == pytest.approx(r.psd_xyz[keep].tolist())
+    assert s["normalized"] == pytest.approx(r.spectrum[keep].tolist())
+    lo, hi = min(s["fit_frequency"]), max(s["fit_frequency"])
+    assert 5 <= lo < hi <= 135
+    assert len(s["fit"]) == len(s["fit_frequency"])
+
+
+def shaped_body(good, shapers, **system):
+    main = good["main"]
+    box = next(b for b in good["boxes"]
+               if b["frequency"][0] <= main["frequency"] <= b["frequency"][1])
+    return {"system": {"kind": "mode", "frequency": main["frequency"],
+                       "damping": main["damping"], **system},
+            "box": box, "vtol": 0.05, "shapers": shapers,
+            "spectrum": {k: good["spectrum"][k] for k in ("frequency", "psd", "normalized")}}
+
+
+def test_shaped_spectra_and_klipper_metrics(client, good):
+    body = shaped_body(good, [{"kind": "zv"}, {"kind": "ei"},
+                                   {"kind": "iir", "params": {"fs": 1000.0}}])
+    r = client.post("/api/measurement/shaped", json=body)
+    assert r.status_code == 200, r.text
+    out = r.json()
+    f = np.array(out["frequency"])
+    psd = np.array(good["spectrum"]["psd"])
+    fn, zn = good["main"]["frequency"], good["main"]["damping"]
+    zv = ish.zv(fn, zn)
+    for row, shaper in zip(out["shapers"][:2], (zv, ish.ei(fn, zn, 0.05)), strict=True):
+        shaped = np.array(row["psd"])
+        assert np.all(shaped <= psd * (1 + 1e-12))  # non-negative impulses only remove energy
+        # independent check: PSD times V^2 by an explicit sum over the impulses (eq. 1)
+        w = 2 * np.pi * f[:, None]
+        t, a = shaper.times, shaper.amplitudes
+        h = (a * np.exp(-zn * w * (t[-1] - t)) * np.exp(1j * w * np.sqrt(1 - zn**2) * t)).sum(1)
+        assert shaped == pytest.approx(psd * np.abs(h) ** 2, rel=1e-9, abs=1e-9 * psd.max())
+        want = klipper.remaining_vibration(shaper, *_spectrum(good))
+        assert row["vibration"] == pytest.approx(want, rel=1e-9)
+        assert row["max_accel"] == pytest.approx(klipper.max_accel(shaper), rel=1e-9)
+    i = int(np.argmin(np.abs(f - fn)))  # ZV removes its own mode: the peak bin drops
+    assert out["shapers"][0]["psd"][i] < 0.05 * psd[i]
+    iir = out["shapers"][2]
+    assert iir["vibration"] is None
+    assert len(iir["psd"]) == f.size
+
+
+def _spectrum(good):
+    return np.array(good["spectrum"]["frequency"]), np.array(good["spectrum"]["normalized"])
+
+
+def test_shaped_refuses_a_bad_spectrum(client, good):
+    body = shaped_body(good, [{"kind": "zv"}])
+    body["spectrum"]["psd"] = body["spectrum"]["psd"][:-1]
+    r = client.post("/api/measurement/shaped", json=body)
+    assert r.status_code == 422
+    assert r.json()["detail"][0]["field"] == "spectrum.psd"
+    body = shaped_body(good, [{"kind": "zv"}])
+    body["spectrum"]["frequency"] = body["spectrum"]["frequency"][::-1]
+    r = client.post("/api/measurement/shaped", json=body)
+    assert r.status_code == 422
+    assert r.json()["detail"][0]["field"] == "spectrum.frequency"
+    body = shaped_body(good, [{"kind": "zv"}])
+    body["spectrum"]["normalized"][3] = -1.0
+    r = client.post("/api/measurement/shaped", json=body)
+    assert r.json()["detail"][0]["field"] == "spectrum.normalized"
+    body = shaped_body(good, [{"kind": "zv"}])
+    body["spectrum"]["extra"] = 1
+    assert client.post("/api/measurement/shaped", json=body).status_code == 422
+
+
+def raw_csv(fs=800.0, truth=((50.0, 0.06, 1.0),), seed=3):
+    """Klipper's full pulse sweep (5-135 Hz) through the modes, as a raw accelerometer CSV."""
+    rng = np.random.default_rng(seed)
+    a = pt.base_excited(pt.pulse_command(fs), fs, list(truth))
+    accel = np.column_stack([a, np.zeros_like(a), np.zeros_like(a)])
+    accel += rng.normal(0, 0.05 * a.std(), accel.shape)
+    t = 3.0 + np.arange(a.size) / fs
+    out = io.StringIO()
+    out.write("#time,accel_x,accel_y,accel_z\n")
+    np.savetxt(out, np.column_stack([t, accel]), fmt="%.6f", delimiter=",")
+    return out.getvalue().encode()
+
+
+def test_raw_accelerometer_upload_beyond_the_json_cap(client):
+    data = raw_csv()
+    assert len(data) > 64 * 1024  # the JSON endpoints' cap does not apply to uploads
+    r = upload(client, data, "raw_x.csv")
+    assert r.status_code == 200, r.text
+    out = r.json()
+    assert out["kind"] == "raw"
+    assert "bootstrap over" in out["uncertainty"]
+    main = out["main"]
+    assert main["frequency"] == pytest.approx(50.0, rel=0.005)
+    assert main["damping"] == pytest.approx(0.06, rel=0.15)
+    assert max(out["spectrum"]["frequency"]) <= measurement.SHOWN_MAX_FREQUENCY
+
+
+GOOD_TEXT = GOOD.read_bytes()
+HEADER = b"freq,psd_x,psd_y,psd_z,psd_xyz\n"
+MALFORMED = {
+    "empty": (b"", "empty file"),
+    "blank": (b"\n \n", "empty file"),
+    "binary": (bytes(range(256)) * 4, "line 1"),
+    "other header": (b"time,angle\n0,1\n0.1,2\n", "not a Klipper CSV"),
+    "header only": (HEADER, "no data rows"),
+    "NaN": (HEADER + b"0,1,1,1,3\n1.5,nan,1,1,3\n3,1,1,1,3\n", "line 3"),
+    "letters": (HEADER + b"0,1,1,1,3\n1.5,1,x,1,3\n", "line 3"),
+    "short row": (HEADER + b"0,1,1,1,3\n1.5,1,1,3\n", "line 3"),
+    "freq decreasing": (HEADER + b"0,1,1,1,3\n3,1,1,1,3\n1.5,1,1,1,3\n", "line 4"),
+    "negative psd": (HEADER + b"0,1,1,1,3\n1.5,-1,1,1,3\n", "line 3"),
+    "too few bins": (HEADER + b"0,1,1,1,3\n1.5,1,1,1,3\n", "no mode identified"),
+    "flat": (HEADER + b"".join(b"%g,0,0,0,0\n" % (1.5 * k) for k in range(130)),
+             "no mode identified"),
+    "raw non-uniform": (b"#time,accel_x,accel_y,accel_z\n" + b"".join(
+        b"%g,1,2,3\n" % (k / 800 if k != 50 else 50.6 / 800) for k in range(2000)), "line 52"),
+    "raw too short": (b"#time,accel_x,accel_y,accel_z\n0,1,2,3\n0.01,1,2,3\n", "segments"),
+}
+
+
+@pytest.mark.parametrize("case", MALFORMED)
+def test_malformed_files_get_422_naming_the_problem(client, case):
+    data, words = MALFORMED[case]
+    message = refused(upload(client, data, "bad.csv"))
+    assert words in message, message
+    assert "bad.csv" in message or case in ("raw too short",)
+
+
+def test_mutated_files_never_give_500(client):
+    rng = np.random.default_rng(0)
+    base = bytearray(GOOD_TEXT)
+    for _ in range(12):
+        data = bytearray(base)
+        for pos in rng.integers(0, len(data), 4):
+            data[pos] = int(rng.integers(0, 256))
+        r = upload(client, bytes(data), "mutated.csv")
+        assert r.status_code in (200, 422), r.text
+
+
+def test_oversized_upload_gets_413(client):
+    big = HEADER + b"0,1,1,1,3\n" * (measurement.UPLOAD_MAX // 10 + 1)
+    r = upload(client, big, "big.csv")
+    assert r.status_code == 413
+    assert r.json()["detail"][0]["field"] == "file"
+    # the other endpoints keep their own, small cap
+    assert client.post("/api/measurement/shaped", content=big[:100_000],
+                       headers={"Content-Type": "application/json"}).status_code == 413
+
+
+def test_openapi_lists_the_measurement_endpoints(client):
+    paths = client.get("/openapi.json").json()["paths"]
+    assert "text/csv" in paths["/api/measurement"]["post"]["requestBody"]["content"]
+    assert "413" in paths["/api/measurement"]["post"]["responses"]
+    assert "/api/measurement/shaped" in paths
