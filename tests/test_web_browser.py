@@ -12,6 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import inputshaping as ish
+
 CHROMIUM = Path("/usr/bin/chromium")
 pytestmark = pytest.mark.skipif(
     not CHROMIUM.exists(),
@@ -189,3 +191,36 @@ def test_iir_and_robust_shapers(page):
     assert page.inner_text("#metrics tbody tr:nth-child(3) td:nth-child(3)") == "IIR"
     changed(page, lambda: page.select_option(".shaper-row:nth-child(1) select.kind", "robust"))
     assert "shortest shaper found" in page.inner_text("#notes")
+
+
+def test_measurement_upload_draws_the_psd_and_fills_the_box(page, tmp_path):
+    csv = Path(__file__).parent / "data" / "klipper-voron" / "resonances_x_20220919_172212.csv"
+    page.select_option("#system-kind", "measurement")
+    assert page.is_visible("#measurement-file")
+    assert not page.is_visible("#plot-psd")  # nothing to draw before a file
+    page.set_input_files("#measurement-file", str(csv))
+    page.wait_for_function("document.body.dataset.measurement && "
+                           "Number(document.body.dataset.shaped) >= 1", timeout=TIMEOUT)
+    assert page.evaluate("document.body.dataset.measurement") == "loaded"
+    assert page.is_visible("#plot-psd")
+    modes = ish.identify(str(csv))  # what the page shows must be the library's identification
+    box = next(b for b in modes.box() if b.frequency_range[0] <= modes.main.frequency
+               <= b.frequency_range[1])
+    for id_, want in (("box-f-lo", box.frequency_range[0]), ("box-f-hi", box.frequency_range[1]),
+                      ("box-z-lo", box.damping_range[0]), ("box-z-hi", box.damping_range[1]),
+                      ("frequency", modes.main.frequency), ("damping", modes.main.damping)):
+        assert float(page.input_value(f"#{id_}")) == pytest.approx(want, rel=1e-3), id_
+    psd = traces(page, "plot-psd")
+    assert [t["name"].split(":")[0] for t in psd] == [f"measured ({csv.name})", "fitted modes",
+                                                      "ZV", "ZVD", "EI"]
+    measured, zv = np.array(psd[0]["y"]), np.array(psd[2]["y"])
+    assert zv.max() < 0.5 * measured.max()  # the PSD after ZV: its peak is gone
+    shapes = page.evaluate("document.getElementById('plot-psd').layout.shapes.length")
+    assert shapes == 2 * len(modes.modes)  # each mode's interval and its frequency
+    assert "95 % interval" in page.inner_text("#measured-modes")
+    bad = tmp_path / "broken.csv"  # a malformed file: the reader's one line, on the page
+    bad.write_text("freq,psd_x,psd_y,psd_z,psd_xyz\n0,1,1,1,3\n1.5,nan,1,1,3\n")
+    page.set_input_files("#measurement-file", str(bad))
+    page.wait_for_function("document.body.dataset.measurement === 'error'", timeout=TIMEOUT)
+    assert "broken.csv, line 3" in page.inner_text("#measurement-info")
+    assert not page.is_visible("#plot-psd")

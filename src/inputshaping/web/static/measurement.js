@@ -6,7 +6,7 @@
 import { COLORS, post } from "./app.js";
 
 const $ = (id) => document.getElementById(id);
-const state = { measured: null, inflight: null, shaped: 0 };
+const state = { measured: null, inflight: null, shaped: 0, last: null };
 const CONFIG = { responsive: true, displaylogo: false };
 const escape = (text) => String(text).replace(/[&<>"]/g,
   (c) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;" })[c]);
@@ -16,7 +16,8 @@ const fmt = (v, digits = 3) => (v === null || v === undefined ? "—"
 const STYLE = `
   #measurement-panel { display: none; margin: 4px 0 6px; }
   body.measurement #measurement-panel { display: block; }
-  #measurement-drop { border: 2px dashed #9ab; border-radius: 6px; padding: 10px; text-align: center;
+  #measurement-drop { display: block; border: 2px dashed #9ab; border-radius: 6px;
+    padding: 10px; text-align: center;
     color: #456; cursor: pointer; }
   #measurement-drop.over { background: #e8f1fb; border-color: #1f77b4; }
   #measurement-drop input { display: block; margin: 6px auto 0; max-width: 100%; }
@@ -36,6 +37,10 @@ function panel() {
   drop.append(input);
   const info = Object.assign(document.createElement("div"), { id: "measurement-info" });
   $("measurement-panel").append(drop, info);
+  const log = Object.assign(document.createElement("input"), { type: "checkbox", id: "psd-log" });
+  const logLabel = Object.assign(document.createElement("span"), { textContent: "log scale" });
+  $("card-psd").querySelector("h2").append(log, logLabel);
+  log.addEventListener("change", () => drawMeasured(state.last));
   input.addEventListener("change", () => input.files.length && upload(input.files[0]));
   drop.addEventListener("dragover", (e) => { e.preventDefault(); drop.classList.add("over"); });
   drop.addEventListener("dragleave", () => drop.classList.remove("over"));
@@ -63,6 +68,7 @@ async function upload(file) {
         .map((d) => d.message).join("; "));
     }
     state.measured = data;
+    state.last = null;
     fill(data);
     say(`${data.name}: ${data.modes.length} mode(s); intervals by ${data.uncertainty}`);
   } catch (err) {
@@ -117,7 +123,8 @@ function modeTable(data) {
     <th>damping</th><th>95 % interval</th><th>quality</th></tr></thead>
     <tbody>${rows.join("")}</tbody></table>
     <div>uncertainty box of the main mode: ${fmt(b.frequency[0], 4)} – ${fmt(b.frequency[1], 4)}
-    Hz, damping ${fmt(b.damping[0])} – ${fmt(b.damping[1])}${data.note ? `; ${escape(data.note)}` : ""}
+    Hz, damping ${fmt(b.damping[0])} – ${fmt(b.damping[1])}
+    ${data.note ? `; ${escape(data.note)}` : ""}
     </div>`;
 }
 
@@ -138,7 +145,7 @@ function drawMeasured(shaped = null) {
   ];
   for (const [i, r] of (shaped?.shapers || []).entries()) {
     const metrics = r.vibration === null ? "" : `: vibr. ${fmt(100 * r.vibration, 2)} %, `
-      + `max_accel ${fmt(r.max_accel, 4)}`;
+      + `max_accel ${r.max_accel === null ? "—" : Math.round(r.max_accel)} mm/s²`;
     traces.push({ x: shaped.frequency, y: r.psd, mode: "lines", name: `${r.name}${metrics}`,
                   line: { color: COLORS[i % COLORS.length], width: 1.5 } });
   }
@@ -146,7 +153,9 @@ function drawMeasured(shaped = null) {
     margin: { l: 70, r: 15, t: 10, b: 40 }, hovermode: "closest",
     legend: { x: 1, xanchor: "right", y: 1, bgcolor: "rgba(255,255,255,0.8)" },
     xaxis: { title: { text: "frequency [Hz]" } },
-    yaxis: { title: { text: "PSD [(mm/s²)²/Hz]" } }, shapes: modeShapes(data) }, CONFIG);
+    yaxis: { title: { text: "PSD [(mm/s²)²/Hz]" },
+             type: $("psd-log").checked ? "log" : "linear" },
+    shapes: modeShapes(data) }, CONFIG);
   modeTable(data);
 }
 
@@ -159,6 +168,7 @@ async function shape(body) {
   try {
     const shaped = await (await post("/api/measurement/shaped", request,
                                      state.inflight.signal)).json();
+    state.last = shaped;
     drawMeasured(shaped);
     state.shaped += 1;
     document.body.dataset.shaped = String(state.shaped);
@@ -172,7 +182,7 @@ function start() {
   const kind = $("system-kind");
   kind.addEventListener("change", () => {
     document.body.classList.toggle("measurement", kind.value === "measurement");
-    drawMeasured();
+    drawMeasured(state.last);
   });
   document.addEventListener("designer:analyzed", (e) => {
     if (state.measured && kind.value === "measurement") shape(e.detail.body);
