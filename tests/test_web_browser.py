@@ -193,7 +193,7 @@ def test_iir_and_robust_shapers(page):
     assert "shortest shaper found" in page.inner_text("#notes")
 
 
-def test_measurement_upload_draws_the_psd_and_fills_the_box(page, tmp_path):
+def test_measurement_upload_draws_the_psd_and_fills_the_box(page):
     csv = Path(__file__).parent / "data" / "klipper-voron" / "resonances_x_20220919_172212.csv"
     page.select_option("#system-kind", "measurement")
     assert page.is_visible("#measurement-file")
@@ -218,9 +218,14 @@ def test_measurement_upload_draws_the_psd_and_fills_the_box(page, tmp_path):
     shapes = page.evaluate("document.getElementById('plot-psd').layout.shapes.length")
     assert shapes == 2 * len(modes.modes)  # each mode's interval and its frequency
     assert "95 % interval" in page.inner_text("#measured-modes")
-    bad = tmp_path / "broken.csv"  # a malformed file: the reader's one line, on the page
-    bad.write_text("freq,psd_x,psd_y,psd_z,psd_xyz\n0,1,1,1,3\n1.5,nan,1,1,3\n")
-    page.set_input_files("#measurement-file", str(bad))
+    # a malformed file dropped on the page: the reader's one line, shown there
+    page.evaluate("""() => {
+        const dt = new DataTransfer();
+        dt.items.add(new File(["freq,psd_x,psd_y,psd_z,psd_xyz\\n0,1,1,1,3\\n1.5,nan,1,1,3\\n"],
+                              "broken.csv", { type: "text/csv" }));
+        document.getElementById("measurement-drop").dispatchEvent(
+            new DragEvent("drop", { dataTransfer: dt, bubbles: true, cancelable: true }));
+    }""")
     page.wait_for_function("document.body.dataset.measurement === 'error'", timeout=TIMEOUT)
     assert "broken.csv, line 3" in page.inner_text("#measurement-info")
     assert not page.is_visible("#plot-psd")

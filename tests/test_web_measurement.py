@@ -1,5 +1,6 @@
 """The designer's measurement kind: uploads of Klipper CSVs, their modes, box and shaped spectra."""
 
+import asyncio
 import io
 from pathlib import Path
 
@@ -222,3 +223,87 @@ def test_openapi_lists_the_measurement_endpoints(client):
     assert "text/csv" in paths["/api/measurement"]["post"]["requestBody"]["content"]
     assert "413" in paths["/api/measurement"]["post"]["responses"]
     assert "/api/measurement/shaped" in paths
+
+
+async def _post(app, chunks):
+    """POST the upload `chunks` (an async iterator) to `app` over raw ASGI: (status, headers)."""
+    scope = {"type": "http", "asgi": {"version": "3.0"}, "http_version": "1.1",
+             "method": "POST", "scheme": "http", "path": "/api/measurement",
+             "raw_path": b"/api/measurement", "query_string": b"name=slow.csv", "root_path": "",
+             "headers": [(b"host", b"localhost"), (b"content-type", b"text/csv")],
+             "client": ("127.0.0.1", 1), "server": ("localhost", 80)}
+    sent, answer, forever = False, {}, asyncio.Event()
+
+    async def receive():
+        nonlocal sent
+        if not sent:
+            try:
+                return {"type": "http.request", "body": await anext(chunks), "more_body": True}
+            except StopAsyncIteration:
+                sent = True
+                return {"type": "http.request", "body": b"", "more_body": False}
+        await forever.wait()  # the client stays connected
+        return {"type": "http.disconnect"}
+
+    async def send(message):
+        if message["type"] == "http.response.start":
+            answer.update(status=message["status"], headers=dict(message["headers"]))
+
+    await app(scope, receive, send)
+    return answer["status"], answer["headers"]
+
+
+def test_uploads_held_at_once_are_bounded():
+    app = create_app()
+
+    async def scenario():
+        gate = asyncio.Event()
+
+        async def slow():  # a client still sending its file
+            yield HEADER
+            await gate.wait()
+            yield b"0,1,1,1,3\n"
+
+        async def whole():
+            yield GOOD_TEXT
+
+        held = [asyncio.create_task(_post(app, slow())) for _ in range(measurement.UPLOAD_SLOTS)]
+        await asyncio.sleep(0.3)
+        busy = await _post(app, whole())
+        gate.set()
+        return busy, [await h for h in held]
+
+    try:
+        (status, headers), held = asyncio.run(scenario())
+    finally:
+        app.state.pool.close()
+    assert status == 503
+    assert int(headers[b"retry-after"]) >= 1
+    assert [h[0] for h in held] == [422] * measurement.UPLOAD_SLOTS  # one bin: no mode
+
+
+def test_parse_klipper_reads_as_the_file_readers_do():
+    from inputshaping.measurements import parse_klipper
+
+    r = parse_klipper(GOOD_TEXT, GOOD.name)
+    want = read_resonances(GOOD)
+    np.testing.assert_array_equal(r.frequency, want.frequency)
+    np.testing.assert_array_equal(r.spectrum, want.spectrum)
+    assert r.normalized
+    assert str(r.path) == GOOD.name
+    with pytest.raises(ish.ParameterError, match=r"^upload\.csv, line 1: not a Klipper CSV"):
+        parse_klipper(b"#time,angle\n0,1\n")
+    with pytest.raises(ish.ParameterError, match="must be bytes"):
+        parse_klipper(GOOD_TEXT.decode())
+
+
+def test_parse_klipper_matches_the_raw_file_reader(tmp_path):
+    from inputshaping.measurements import parse_klipper, read_accelerometer
+
+    data = raw_csv()
+    (tmp_path / "raw.csv").write_bytes(data)
+    want = read_accelerometer(tmp_path / "raw.csv")
+    got = parse_klipper(data, "raw.csv")
+    np.testing.assert_array_equal(got.time, want.time)
+    np.testing.assert_array_equal(got.accel, want.accel)
+    assert got.fs == want.fs
