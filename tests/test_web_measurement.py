@@ -208,6 +208,20 @@ def test_mutated_files_never_give_500(client):
         assert r.status_code in (200, 422), r.text
 
 
+def test_extreme_values_never_give_500(client):
+    # densities spread over 600 decades: fits overflow, and the answer must still be JSON
+    rng = np.random.default_rng(1)
+    lines = GOOD_TEXT.decode().splitlines()
+    for _ in range(8):
+        rows = [lines[0]]
+        for line in lines[1:]:
+            f, *psd = line.split(",")
+            rows.append(",".join([f, *(f"{float(p) * 10 ** rng.uniform(-300, 300):.3e}"
+                                       for p in psd)]))
+        r = upload(client, ("\n".join(rows) + "\n").encode(), "extreme.csv")
+        assert r.status_code in (200, 422), r.text
+
+
 def test_oversized_upload_gets_413(client):
     big = HEADER + b"0,1,1,1,3\n" * (measurement.UPLOAD_MAX // 10 + 1)
     r = upload(client, big, "big.csv")

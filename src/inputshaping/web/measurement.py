@@ -29,7 +29,6 @@ The upload cap is 32 MiB: a Klipper resonance CSV is about 6 kB, a raw accelerom
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -37,6 +36,7 @@ from fastapi import FastAPI, Query, Request
 from pydantic import Field
 
 from inputshaping import _validation as check
+from inputshaping import schema
 from inputshaping.protocol import is_filter
 from inputshaping.web import analysis, compute
 from inputshaping.web.app import _ERRORS, DesignIn, _Body, _specs, _system, _unless_gone
@@ -51,10 +51,6 @@ SHOWN_MAX_FREQUENCY = 200.0
 # most bins a spectrum sent back may have (a raw record at 3200 Hz has 129 up to 200 Hz)
 MAX_BINS = 4096
 UPLOAD_PATH = "/api/measurement"
-
-
-def _num(x: float) -> float | None:
-    return float(x) if math.isfinite(x) else None
 
 
 def _box(b: Any) -> dict[str, list[float]]:
@@ -110,14 +106,13 @@ def identify_job(data: bytes, name: str) -> dict[str, Any]:
     keep = f <= SHOWN_MAX_FREQUENCY
     main = modes.main
     out.update(
-        name=name, kind=kind, main={"frequency": _num(main.frequency),
-                                    "damping": _num(main.damping),
-                                    "damping_interval": [_num(v) for v in main.damping_interval]},
+        name=name, kind=kind, main={"frequency": main.frequency, "damping": main.damping,
+                                    "damping_interval": main.damping_interval},
         boxes=[_box(b) for b in modes.box()],
         spectrum={"frequency": f[keep].tolist(), "psd": psd[keep].tolist(),
                   "normalized": spectrum[keep].tolist(), "fit_frequency": modes.x.tolist(),
                   "fit": modes.fitted.tolist()})
-    return out
+    return schema.jsonable(out)  # type: ignore[no-any-return]
 
 
 class SpectrumIn(_Body):
@@ -186,9 +181,10 @@ def shaped_job(data: dict[str, Any]) -> dict[str, Any]:
                                "vibration": None, "smoothing": None, "max_accel": None}
         if not is_filter(s):
             row.update(vibration=klipper.remaining_vibration(s, f, normalized),
-                       smoothing=klipper.smoothing(s), max_accel=_num(klipper.max_accel(s)))
+                       smoothing=klipper.smoothing(s), max_accel=klipper.max_accel(s))
         out.append(row)
-    return {"frequency": f.tolist(), "shapers": out}
+    # an overflowing fit or metric is null, never NaN (which JSON cannot carry: a 500)
+    return schema.jsonable({"frequency": f.tolist(), "shapers": out})  # type: ignore[no-any-return]
 
 
 class _Slots:
