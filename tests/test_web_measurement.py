@@ -185,6 +185,8 @@ MALFORMED = {
              "no mode identified"),
     "raw non-uniform": (b"#time,accel_x,accel_y,accel_z\n" + b"".join(
         b"%g,1,2,3\n" % (k / 800 if k != 50 else 50.6 / 800) for k in range(2000)), "line 52"),
+    "too many bins": (HEADER + b"".join(b"%g,1,1,1,3\n" % (0.3 * k) for k in range(700)),
+                      "bins up to 200 Hz"),
     "raw too short": (b"#time,accel_x,accel_y,accel_z\n0,1,2,3\n0.01,1,2,3\n", "segments"),
 }
 

@@ -11,15 +11,17 @@
     mode, how the uncertainty was obtained, and the spectrum (bins up to
     :data:`SHOWN_MAX_FREQUENCY`: the PSD as written or computed, Klipper's normalized spectrum,
     and the fitted model on the fitted band). A file the readers refuse, or one in which no
-    mode can be identified, is answered 422 with the reader's one line (file name and line).
-    At most :data:`UPLOAD_SLOTS` uploads are read at once (one more is answered 503), so the
-    server holds at most ``UPLOAD_SLOTS * UPLOAD_MAX`` bytes of uploads.
+    mode can be identified, or one with more than :data:`MAX_BINS` bins up to 200 Hz, is
+    answered 422 with one line (the file name, and the line for a reader's error).
+    At most :data:`UPLOAD_SLOTS` uploads are held at once, read or being identified (one more
+    is answered 503), so the server holds at most ``UPLOAD_SLOTS * UPLOAD_MAX`` bytes of them.
 ``POST /api/measurement/shaped``
     JSON: the shapers as for ``/api/design`` plus the ``spectrum`` the first call answered.
     For each shaper: the PSD after shaping, ``psd * V(f, damping)**2`` with V the residual
     vibration (:func:`inputshaping.residual_vibration`, definition ``"auto"``: eq. (1) for
-    impulse shapers, as Klipper's estimate; |H| for IIR) at the system's damping -- Klipper's
-    graphs draw the PSD times its shaper's response in the same way -- and, for impulse
+    impulse shapers, as Klipper's estimate; |H| for IIR) at the system's damping (Klipper's
+    graph draws an "after shaper" PSD from its shaper's response likewise; a PSD is a power,
+    hence V squared) and, for impulse
     shapers, Klipper's metrics on the normalized spectrum (remaining vibration, smoothing,
     max_accel: :mod:`inputshaping.calibrate.klipper`).
 
@@ -48,8 +50,9 @@ UPLOAD_MAX = 32 * 2**20
 UPLOAD_SLOTS = 2
 # bins shown and sent back (Klipper rates shapers up to 200 Hz)
 SHOWN_MAX_FREQUENCY = 200.0
-# most bins a spectrum sent back may have (a raw record at 3200 Hz has 129 up to 200 Hz)
-MAX_BINS = 4096
+# most bins up to SHOWN_MAX_FREQUENCY (Klipper's 1.56 Hz bins: 129), so that the spectrum
+# sent back to /shaped stays well inside the 64 KiB body cap
+MAX_BINS = 512
 UPLOAD_PATH = "/api/measurement"
 
 
@@ -94,6 +97,11 @@ def identify_job(data: bytes, name: str) -> dict[str, Any]:
         except check.ParameterError as exc:
             raise analysis.FieldError("file", f"{name}: {exc}") from None
     f, psd, spectrum = m.frequency, m.psd_xyz, m.spectrum
+    keep = f <= SHOWN_MAX_FREQUENCY
+    if np.count_nonzero(keep) > MAX_BINS:
+        raise analysis.FieldError("file", f"{name}: {np.count_nonzero(keep)} bins up to "
+                                          f"{SHOWN_MAX_FREQUENCY:g} Hz, the designer takes at "
+                                          f"most {MAX_BINS} (Klipper writes 129)")
     try:
         modes = identify(m)
     except (check.ParameterError, check.DesignError) as exc:
@@ -103,7 +111,6 @@ def identify_job(data: bytes, name: str) -> dict[str, Any]:
         raise analysis.FieldError("file", f"{name}: the modes could not be fitted "
                                           f"({type(exc).__name__}: {exc})") from None
     out = modes.to_dict()
-    keep = f <= SHOWN_MAX_FREQUENCY
     main = modes.main
     out.update(
         name=name, kind=kind, main={"frequency": main.frequency, "damping": main.damping,
