@@ -30,8 +30,13 @@ def readme_command_lines():
 
 
 def test_readme_command_lines_run_as_written_in_a_fresh_folder(run, tmp_path, monkeypatch):
+    import shutil
+
     from inputshaping import reproduce, web
 
+    # the measurements the README's lines name, where a checkout has them
+    data = Path(__file__).parent / "data" / "klipper-voron"
+    shutil.copytree(data, tmp_path / "tests" / "data" / "klipper-voron")
     monkeypatch.chdir(tmp_path)
     # the two that would take minutes or never end: the reproductions are tested apart, and the
     # server is started by tests/test_web_*; here their command lines must parse and reach them

@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import difflib
 import json
+import os
 import re
 import sys
 from collections.abc import Callable, Sequence
@@ -535,6 +536,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (UsageError, check.ParameterError, check.DesignError) as exc:
         print(f"inputshaping: error: {exc}" if not isinstance(exc, UsageError) else str(exc),
               file=sys.stderr)
+    except BrokenPipeError:  # `inputshaping ... | head`: the reader left; nothing to say
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())  # so the interpreter's final flush stays quiet
+        return 0
     except OSError as exc:  # reading or writing: a missing file, a full or read-only disk
         where = f"{exc.filename}: " if exc.filename else ""
         print(f"inputshaping: error: {where}{exc.strerror or exc}", file=sys.stderr)

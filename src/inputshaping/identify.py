@@ -534,7 +534,8 @@ def pool(results: list[Modes]) -> Modes:
                              f"(chi2 {chi2:.1f} on {dof} dof), standard error widened "
                              f"x{math.sqrt(chi2 / dof):.2f}")
             spread = float(np.std(x, ddof=1))
-            vals[name] = (mean, sem, (mean - q * sem, mean + q * sem), spread)
+            # a damping ratio and a frequency are positive: the interval stops at 0
+            vals[name] = (mean, sem, (max(mean - q * sem, 0.0), mean + q * sem), spread)
         notes.append(f"mode near {mode.frequency:.1f} Hz: run-to-run sd {vals['frequency'][3]:.3g}"
                      f" Hz in frequency, {vals['damping'][3]:.3g} in damping over {nrep} files")
         qual = ("damping not resolved" if not math.isfinite(vals["damping"][0])
