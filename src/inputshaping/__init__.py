@@ -30,6 +30,7 @@ _MODULES: dict[str, str] = {
         "simulate_crane simulate_crane_batch"
     ),
     "cv": "cv",
+    "fleet": "Failed calibrate_each identify_each",
     "identify": "Mode Modes identify",
     "iir": (
         "FrequencyResponse Quantization SosShaper UnstableFilterError UnstableFilterWarning "
