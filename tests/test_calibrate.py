@@ -3,6 +3,7 @@
 import csv
 import json
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -120,13 +121,15 @@ def table():
     """Every shared file: our recommendation next to Klipper's printed pick, both rated by
     Klipper's formulas. robust() is left out for speed: the policy takes the largest
     max_accel among candidates as clean as Klipper's pick, so more candidates can only raise
-    it; the criteria below hold a fortiori with it."""
-    out = []
-    for row in ROWS:
-        cal = ish.calibrate(DATA / row["file"], "any",
-                            reference=(row["recommended"], float(row["rec_hz"])), robust=False)
-        out.append((row["file"], cal, cal.for_firmware("klipper")))
-    return out
+    it; the criteria below hold a fortiori with it. The files run on two processes where the
+    machine has two cores (the results do not depend on it: tests/test_fleet.py)."""
+    cals = ish.calibrate_each([DATA / row["file"] for row in ROWS], firmware="any",
+                              robust=False, errors="raise",
+                              workers=2 if (os.cpu_count() or 1) >= 2 else None,
+                              per_file=[{"reference": (row["recommended"], float(row["rec_hz"]))}
+                                        for row in ROWS])
+    return [(row["file"], cal, cal.for_firmware("klipper")) for row, cal in zip(ROWS, cals,
+                                                                                 strict=True)]
 
 
 def _table_text(table):

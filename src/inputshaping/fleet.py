@@ -40,6 +40,12 @@ class Failed:
     error : str
         The error in one line: its type and message, e.g.
         ``"ParameterError: a.csv: fewer than 12 positive PSD bins in band (10, 130) Hz"``.
+
+    Examples
+    --------
+    >>> import inputshaping as ish
+    >>> ish.identify_each(["missing.csv"])[0].source
+    'missing.csv'
     """
 
     source: str
@@ -204,15 +210,18 @@ def calibrate_each(paths: Sequence[Any], *, executor: Any = None, workers: int |
 
     Raises
     ------
-    ParameterError
-        For bad `paths`, `per_file`, `chunk`, `workers`, `executor` or `errors`; with
-        ``errors="raise"``, the first file's error.
-    TypeError
-        For an option :func:`~inputshaping.calibrate` does not take.
+    ParameterError, TypeError
+        As :func:`identify_each` does (for an option :func:`~inputshaping.calibrate` lacks).
 
     See Also
     --------
     identify_each : the same for :func:`~inputshaping.identify`.
+
+    Examples
+    --------
+    >>> import inputshaping as ish
+    >>> [type(r).__name__ for r in ish.calibrate_each(["missing.csv"], robust=False)]
+    ['Failed']
     """
     return _each("calibrate", paths, options, executor=executor, workers=workers, chunk=chunk,
                  per_file=per_file, errors=errors, progress=progress)

@@ -3,7 +3,8 @@
 Reads the Voron resonance files (``../shared/data/klipper-voron`` next to the repository, else
 the copy in ``tests/data/klipper-voron``) and Klipper's printed picks
 (``klipper_calibrate_shaper.tsv``). For every file: our recommendation for ``firmware="any"``
-and for ``"klipper"`` next to Klipper's pick, all rated by Klipper's own formulas. Writes
+and for ``"klipper"`` next to Klipper's pick, all rated by Klipper's own formulas (the files
+on two processes where there are two cores: :func:`inputshaping.calibrate_each`). Writes
 ``table.md`` / ``table.json``, ``claims.json`` and ``report.md`` with the issue's criteria,
 and one file's full calibration output (figures, report, shaper, snippets) in ``example/``.
 """
@@ -12,10 +13,11 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 from pathlib import Path
 
 from inputshaping._files import write_text
-from inputshaping.calibrate import calibrate
+from inputshaping.fleet import calibrate_each
 from inputshaping.reproduce._claims import Claim, write
 from inputshaping.schema import jsonable
 
@@ -44,6 +46,11 @@ def _row(name: str, cal: object, kcal: object) -> dict:
             "klipper_fw_score_ratio": q.score / k.score}
 
 
+def _workers() -> int | None:
+    """Two processes where the machine has two cores (the results are the same either way)."""
+    return 2 if (os.cpu_count() or 1) >= 2 else None
+
+
 def run(out: Path) -> None:
     """Calibrate every file into ``out`` (table, claims, report, one example)."""
     folder = data_folder()
@@ -55,10 +62,12 @@ def run(out: Path) -> None:
         return
     with (folder / "klipper_calibrate_shaper.tsv").open() as fh:
         picks = list(csv.DictReader(fh, delimiter="\t"))
+    cals = calibrate_each([folder / p["file"] for p in picks], firmware="any",
+                          errors="raise", workers=_workers(),
+                          per_file=[{"reference": (p["recommended"], float(p["rec_hz"]))}
+                                    for p in picks])
     rows = []
-    for p in picks:
-        cal = calibrate(folder / p["file"], "any",
-                        reference=(p["recommended"], float(p["rec_hz"])))
+    for p, cal in zip(picks, cals, strict=True):
         rows.append(_row(p["file"], cal, cal.for_firmware("klipper")))
         if p["file"] == _EXAMPLE:
             (out / "example").mkdir(exist_ok=True)
