@@ -95,6 +95,15 @@ def test_a_failing_file_keeps_its_place(tmp_path):
     assert isinstance(cal[1], ish.Calibration)
 
 
+def test_a_bad_option_value_fails_every_file_at_once():
+    calls = []
+    got = ish.identify_each(FILES[:2], modes=9, progress=lambda d, t: calls.append((d, t)))
+    assert [r.error for r in got] == ["ParameterError: modes must be in 1..6, got 9"] * 2
+    assert calls == [(1, 2), (2, 2)]
+    with pytest.raises(ish.ParameterError, match="firmware must be"):
+        ish.calibrate_each(FILES[:2], firmware="prusa", errors="raise")
+
+
 @pytest.mark.parametrize(("kw", "error", "match"), [
     ({"paths": "a.csv"}, ish.ParameterError, "paths must be a list"),
     ({"paths": []}, ish.ParameterError, "at least one file"),

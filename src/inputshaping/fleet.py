@@ -9,7 +9,10 @@ whatever the chunk size.
 
 A file that fails does not cost the others their results: by default its place in the list
 holds a :class:`Failed` record (the file and its one-line error); ``errors="raise"`` raises
-the first failure instead.
+the first failure instead. Every exception is kept, its type in the record: a ParameterError
+or DesignError speaks of the file (or of an option: identify and calibrate check their options
+before they read a file, so a bad value fails every file at once with the same message), any
+other type is a bug to report. Option names are checked here, before any file is read.
 """
 
 from __future__ import annotations
