@@ -61,17 +61,26 @@ def _plots(cal: Any, folder: Path) -> list[Path]:
         ax.set_ylabel("PSD x worst V over the test dampings")
         ax.legend(fontsize=7)
 
+    floor = 1e-3  # % : the log axis shows a vibration of 0 at this floor
+
     def tradeoff(ax: Any) -> None:
-        for c in cal.candidates:
-            ax.plot(c.max_accel, 100 * c.vibration, "o", color="C0", ms=4)
-            ax.annotate(c.name, (c.max_accel, 100 * c.vibration), fontsize=6)
+        def pct(c: Any) -> float:
+            return max(100 * c.vibration, floor)
+
+        for j, c in enumerate(sorted(cal.candidates, key=lambda c: (pct(c), c.max_accel))):
+            ax.plot(c.max_accel, pct(c), "o", color="C0", ms=4)
+            # neighbours in the sorted order alternate above and below their point
+            ax.annotate(c.name, (c.max_accel, pct(c)), fontsize=6, xytext=(3, 4 if j % 2 else -8),
+                        textcoords="offset points")
         r, k = cal.recommended, cal.reference
-        ax.plot(k.max_accel, 100 * k.vibration, "s", color="C1", ms=9, mfc="none",
+        ax.plot(k.max_accel, pct(k), "s", color="C1", ms=9, mfc="none",
                 label=f"Klipper's pick {k.name}")
-        ax.plot(r.max_accel, 100 * r.vibration, "*", color="C3", ms=14,
+        ax.plot(r.max_accel, pct(r), "*", color="C3", ms=14,
                 label=f"recommended ({cal.firmware}) {r.name}")
+        ax.set_yscale("log")
         ax.set_xlabel("Klipper's max_accel [mm/s²]")
-        ax.set_ylabel("remaining vibration [%]")
+        ax.set_ylabel(f"remaining vibration [%] (0 drawn at {floor:g} %)")
+        ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7)
 
     for name, draw in (("spectrum.png", spectrum), ("after.png", after),
