@@ -24,6 +24,7 @@ from inputshaping.crane.inputs import (
     check_options,
     initial_angles,
     servo_gains,
+    servo_root,
     simulation_samples,
     velocity_array,
 )
@@ -403,10 +404,7 @@ def simulate_crane_batch(cranes: Any, velocity_x: Any,
 
     w_fast = float(np.max(dyn.fastest_swing(np.minimum(l0, l1))))
     if drive == "force":
-        # fastest root of the servo loop s^2 + (kd / M) s + kp / M on the trolley alone
-        b, c = kda / masses, kpa / masses
-        roots = np.abs(0.5 * (b + np.sqrt((b * b - 4 * c).astype(complex))))
-        w_fast = max(w_fast, float(roots.max()))
+        w_fast = max(w_fast, servo_root(masses, kpa, kda))
     if substeps is None:
         substeps = rk4_substeps(w_fast, fs)
     substeps = check.integer("substeps", substeps, 1)

@@ -18,7 +18,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from inputshaping import _validation as check
-from inputshaping.crane.inputs import servo_gains, simulation_samples, velocity_array
+from inputshaping.crane.inputs import (
+    servo_gains,
+    servo_root,
+    simulation_samples,
+    velocity_array,
+)
 from inputshaping.crane.model import Crane2D
 from inputshaping.crane.results import CraneBatchResponse
 from inputshaping.crane.ropes import Hoist
@@ -62,9 +67,7 @@ def _fixed_length_and_substeps(cranes: tuple[Crane2D, ...], hoists: tuple[Hoist 
             masses = np.stack([c.drive_masses for c in cranes], axis=-1)
             kpa, kda = servo_gains(masses, options["kp"], options["kd"],
                                    options["servo_frequency"], options["servo_damping"])
-            b, c = kda / masses, kpa / masses
-            w_fast = max(w_fast, float(np.abs(0.5 * (b + np.sqrt((b * b - 4 * c)
-                                                                  .astype(complex)))).max()))
+            w_fast = max(w_fast, servo_root(masses, kpa, kda))
         substeps = rk4_substeps(w_fast, fs)
     return duration, substeps
 

@@ -33,6 +33,7 @@ __all__ = [
     "initial_angles",
     "sample_command",
     "servo_gains",
+    "servo_root",
     "simulation_samples",
     "swing_tail",
     "tail_for",
@@ -293,3 +294,33 @@ def servo_gains(masses: NDArray[np.float64], kp: Any, kd: Any, frequency: float,
         out.append(np.broadcast_to(g.reshape(-1, *([1] * (default.ndim - 1))),
                                    default.shape).astype(float))
     return out[0], out[1]
+
+
+
+def servo_root(masses: Any, kp: Any, kd: Any) -> float:
+    """Fastest root in rad/s of the servo loops ``s^2 + (kd / M) s + kp / M``.
+
+    The trolley alone under its PD servo: what bounds the RK4 step of ``drive="force"`` (see
+    :func:`~inputshaping.crane.rk4_substeps`).
+
+    Parameters
+    ----------
+    masses : array_like
+        Each drive's mass in kg (any shape, e.g. ``(2, B)``).
+    kp, kd : array_like
+        The gains, as :func:`servo_gains` gives them (broadcast against `masses`).
+
+    Returns
+    -------
+    float
+        The largest root magnitude over every drive and scenario.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> m = np.array([2.0, 3.0])
+    >>> round(servo_root(m, *servo_gains(m, None, None, 5.0, 1.0)) / (2 * np.pi), 6)
+    5.0
+    """
+    b, c = np.divide(kd, masses), np.divide(kp, masses)
+    return float(np.abs(0.5 * (b + np.sqrt((b * b - 4 * c).astype(complex)))).max())

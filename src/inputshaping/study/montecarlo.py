@@ -478,9 +478,13 @@ def _crane_setup(move: Any, crane: Any, base: _Setup, fs: float, options: dict[s
         if opts.get("drive") == "force":
             if opts.get("kp") is not None or opts.get("kd") is not None:
                 raise check.ParameterError("give substeps= with drive='force' and kp or kd")
-            w = 2 * math.pi * check.positive("servo_frequency", opts.get("servo_frequency", 5.0))
-            z = check.positive("servo_damping", opts.get("servo_damping", 1.0))
-            w_fast = max(w_fast, w * (z + math.sqrt(max(z * z - 1.0, 0.0))))
+            from inputshaping.crane.inputs import servo_gains, servo_root
+
+            # the default gains scale with the masses: the root is the same for every plant
+            masses = crane.drive_masses
+            w_fast = max(w_fast, servo_root(masses, *servo_gains(
+                masses, None, None, opts.get("servo_frequency", 5.0),
+                opts.get("servo_damping", 1.0))))
         opts["substeps"] = rk4_substeps(w_fast, fs)
     opts["fs"] = fs
     return _Setup("crane", base.seed, base.n, dists, crane=crane, velocity=velocity, options=opts)
