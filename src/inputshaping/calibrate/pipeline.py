@@ -22,18 +22,26 @@ Candidates
     (``klipper:mzv`` ...), the same fitted at the identified damping (``klipper:mzv@z``), our
     exact designs at the identified main mode (MZV, EI and CV with one and two humps), the
     shortest robust shaper for the identified box (:func:`inputshaping.robust`, vtol 5 %),
-    ``LP``: the linear program on this spectrum alone (:mod:`.spectral`), and ``LP-drift``: the
-    same held to the allowance over the stretches ``[1 - s, 1 + s]`` with ``s`` the larger
-    of ``shift`` and Klipper's pick's own ``shift_tolerance``.
+    ``LP``: the least-smoothing linear program on this spectrum alone (:mod:`.spectral`), and
+    ``LP-drift``: the least-smoothing program, started from Klipper's pick, that is at least
+    as clean as Klipper's pick (+ the slack) on every copy of the spectra stretched by a
+    factor in ``[1 - s, 1 + s]``, and within the allowance wherever Klipper's pick is (so
+    its ``shift_tolerance`` is Klipper's pick's or more), with ``s`` the largest of ``shift``,
+    Klipper's pick's own ``shift_tolerance`` and :data:`DRIFT` (at most 15 %): where the
+    resonance may move, it vibrates no more than Klipper's pick would.
 
 Policy (``firmware=``)
     The reference is Klipper's own pick (its rule replayed, or ``reference=`` when the user
-    has Klipper's printed choice). Among the candidates the firmware accepts whose remaining
-    vibration is at most the allowance and whose ``shift_tolerance`` is at least the
-    reference's: ``"klipper"`` takes the least Klipper score, every other target the largest
-    max_accel. The reference itself qualifies when the firmware accepts it, so the
-    recommendation is never worse than Klipper's pick on remaining vibration, drift and
-    max_accel at once. ``aggressive=True`` drops the drift condition: the shaper is then fitted
+    has Klipper's printed choice). The next measurement is predicted by stretching the spectra:
+    ``drift_excess`` is how much more than Klipper's pick a candidate vibrates on any copy
+    stretched by up to ``drift`` (:data:`DRIFT`, or ``shift`` or Klipper's pick's
+    ``shift_tolerance`` when larger; at most 15 %). Among the candidates the firmware accepts
+    whose remaining vibration is at most the allowance, whose ``shift_tolerance`` is at least
+    the reference's and whose ``drift_excess`` is at most 0.1 pp: ``"klipper"`` takes the least
+    Klipper score, every other target the largest max_accel. The reference itself qualifies
+    when the firmware accepts it, so the recommendation is never worse than Klipper's pick on
+    remaining vibration, drift and max_accel at once. ``aggressive=True`` drops both drift
+    conditions: the shaper is then fitted
     to these measurements only (``fastest`` is that choice in every calibration). When no
     accepted candidate is clean enough (Marlin's ZV only), the cleanest is recommended and the
     note says so.
@@ -48,7 +56,7 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -75,8 +83,18 @@ VIBRATION_SLACK = 0.001
 #: and the clean sessions' 75th percentile; the identified interval widens it where the data
 #: say so.
 REPEATABILITY = 0.015
+#: The drift (relative) over which the recommendation must vibrate no more than Klipper's pick,
+#: and LP-drift's design drift floor. Measured on the shared files: between two measurements of
+#: one axis, Klipper's fitted MZV frequency moves by 6 % at the median and 11 % at the 75th
+#: percentile days apart (median 6 %, p75 10 % within a session, December 2021 included).
+#: Of the drifts 0, 3, 6 and 10 % only 10 % kept LP-drift within Klipper's pick's + 0.1 pp on
+#: every cross-validated column (``reproduce calibrate``); leaving each session out in turn,
+#: the other sessions chose 10 % in 6 of 18 folds and no drift design at all in 12.
+DRIFT = 0.10
 _SHIFT_MAX = 0.2
 _SHIFT_STEP = 0.0025
+# the largest drift LP-drift is designed for
+_SHIFT_LP = 0.15
 _RRF_MAX_IMPULSES = 5
 _VTOL = 0.05
 
@@ -121,6 +139,10 @@ class Rated:
     per_measurement : tuple of float
         Remaining vibration (fraction) on each measurement, in the order of
         ``Calibration.sources``.
+    drift_excess : float
+        Largest excess of its remaining vibration over Klipper's pick's (fraction) on the
+        spectra stretched by a factor in ``[1 - d, 1 + d]``, ``d = Calibration.drift``: the
+        policy's prediction of the next measurement (module docstring).
     """
 
     name: str
@@ -138,6 +160,7 @@ class Rated:
     shift_tolerance: float = math.nan
     drift_vibration: float = math.nan
     per_measurement: tuple[float, ...] = ()
+    drift_excess: float = math.nan
 
     def to_dict(self) -> dict[str, Any]:
         """The candidate in the CLI's JSON (the shaper in the shaper JSON schema)."""
@@ -150,7 +173,7 @@ class Rated:
                 "firmware": list(self.firmware), "band_width": self.band_width,
                 "box_worst": self.box_worst, "klipper": self.klipper,
                 "shift_tolerance": self.shift_tolerance,
-                "drift_vibration": self.drift_vibration}
+                "drift_vibration": self.drift_vibration, "drift_excess": self.drift_excess}
 
 
 @dataclass(frozen=True, eq=False)
@@ -192,6 +215,9 @@ class Calibration:
         The revision of Klipper's rule replayed for the reference.
     aggressive : bool
         Whether the drift condition was dropped.
+    drift : float
+        The drift (relative) the recommendation is held to Klipper's pick over
+        (``drift_excess``; module docstring).
     """
 
     recommended: Rated
@@ -211,6 +237,7 @@ class Calibration:
     shift: float = REPEATABILITY
     klipper_rule: str = "2025"
     aggressive: bool = False
+    drift: float = DRIFT
 
     @property
     def allowance(self) -> float:
@@ -254,7 +281,7 @@ class Calibration:
                 "candidates": [c.to_dict() for c in self.candidates],
                 "reference": self.reference.to_dict(), "firmware": self.firmware,
                 "klipper_rule": self.klipper_rule, "aggressive": self.aggressive,
-                "shift": self.shift, "allowance": self.allowance,
+                "shift": self.shift, "drift": self.drift, "allowance": self.allowance,
                 "axis": self.axis, "source": self.source, "sources": list(self.sources),
                 "note": self.note, "paste": self.paste()}
 
@@ -297,7 +324,8 @@ def choose(candidates: Sequence[Rated], reference: Rated, firmware: str, *,
     firmware : {"any", "c", "klipper", "rrf", "marlin"}
         The target.
     aggressive : bool, optional
-        Drop the condition ``shift_tolerance >= reference.shift_tolerance``.
+        Drop the conditions ``shift_tolerance >= reference.shift_tolerance`` and
+        ``drift_excess <= 0.1 pp``.
 
     Returns
     -------
@@ -309,7 +337,8 @@ def choose(candidates: Sequence[Rated], reference: Rated, firmware: str, *,
         raise check.DesignError(f"no candidate can run on firmware {fw!r}")
     clean = [c for c in accepted if c.vibration <= reference.vibration + VIBRATION_SLACK]
     if not aggressive and math.isfinite(reference.shift_tolerance):
-        clean = [c for c in clean if c.shift_tolerance >= reference.shift_tolerance]
+        clean = [c for c in clean if c.shift_tolerance >= reference.shift_tolerance
+                 and not c.drift_excess > VIBRATION_SLACK]
     if not clean:
         pick = min(accepted, key=lambda c: c.vibration)
         return pick, (f"no {fw} shaper is as clean as Klipper's pick {reference.name}; the "
@@ -319,8 +348,11 @@ def choose(candidates: Sequence[Rated], reference: Rated, firmware: str, *,
         pick = min(clean, key=lambda c: c.score)
     else:
         pick = max(clean, key=lambda c: c.max_accel)
-    drift = "" if aggressive else (f", holds over a drift of ±{100 * pick.shift_tolerance:.1f} % "
-                                   f"(Klipper's pick ±{100 * reference.shift_tolerance:.1f} %)")
+    drift = "" if aggressive else (
+        f", holds over a drift of ±{100 * pick.shift_tolerance:.1f} % (Klipper's pick "
+        f"±{100 * reference.shift_tolerance:.1f} %) and vibrates at most "
+        f"{100 * max(pick.drift_excess, 0.0):.2f} pp more than Klipper's pick if the "
+        "resonance moves")
     return pick, (f"{pick.name}: vibration {100 * pick.vibration:.2f} % (Klipper's pick "
                   f"{reference.name}: {100 * reference.vibration:.2f} %), max_accel "
                   f"{pick.max_accel:.0f} mm/s² ({pick.max_accel / reference.max_accel:.2f} x)"
@@ -389,6 +421,7 @@ class _Rater:
         self.spectra, self.dampings = list(spectra), tuple(dampings)
         self.main, self.boxes, self.shift = main, tuple(boxes), shift
         self.allowance = math.nan
+        self.factors = self.reference_drift = np.zeros(0)
 
     def __call__(self, name: str, shaper: Shaper, kl: dict[str, Any] | None = None) -> Rated:
         a, t = shaper.amplitudes, shaper.times
@@ -403,18 +436,48 @@ class _Rater:
             worst = max(b.worst(shaper, definition="eq1").vibration for b in self.boxes)
         drift = float(_stretched(shaper, self.spectra, self.dampings,
                                  1.0 + self.shift * np.linspace(-1.0, 1.0, 9)).max())
-        tol = math.nan
+        tol = excess = math.nan
         if math.isfinite(self.allowance):
             tol = shift_tolerance(shaper, self.spectra, self.allowance, self.dampings)
+            excess = self.excess(shaper)
         named = Shaper(shaper.amplitudes, shaper.times, name=name, design=shaper.design)
         return Rated(name, named, vib, smooth, klipper.max_accel(shaper),
                      klipper.score(vib, smooth), shaper.duration, shaper.n_impulses,
-                     _firmware(named, kl is not None), width, worst, kl, tol, drift, each)
+                     _firmware(named, kl is not None), width, worst, kl, tol, drift, each,
+                     excess)
 
     def with_tolerance(self, r: Rated) -> Rated:
-        """`r` with its shift_tolerance against the allowance now known."""
+        """`r` with its shift_tolerance and drift_excess now that the reference is known."""
         return replace(r, shift_tolerance=shift_tolerance(r.shaper, self.spectra,
-                                                          self.allowance, self.dampings))
+                                                          self.allowance, self.dampings),
+                       drift_excess=self.excess(r.shaper))
+
+    def excess(self, shaper: Shaper) -> float:
+        """Largest excess of the remaining vibration over the reference's within the drift."""
+        ours = _stretched(shaper, self.spectra, self.dampings, self.factors)
+        return float((ours - self.reference_drift).max())
+
+    def reference_set(self, ref: Rated, drift: float) -> None:
+        """Fix the reference: the allowance, the drift and its vibration over the drift."""
+        self.allowance = ref.vibration + VIBRATION_SLACK
+        self.factors = 1.0 + drift * np.linspace(-1.0, 1.0, 17)
+        self.reference_drift = _stretched(ref.shaper, self.spectra, self.dampings,
+                                          self.factors)
+
+
+def _as_clean_as(ref: Rated, rate: _Rater, target: float
+                 ) -> Callable[[NDArray[np.float64]], NDArray[np.float64]]:
+    """LP-drift's allowance at each stretch factor of the spectra.
+
+    The reference's remaining vibration on the stretched spectra plus the slack, and at most
+    `target` within the reference's own shift_tolerance.
+    """
+    def allowed(factors: NDArray[np.float64]) -> NDArray[np.float64]:
+        own = _stretched(ref.shaper, rate.spectra, rate.dampings, factors) + (
+            target - ref.vibration)
+        near = np.abs(factors - 1.0) <= ref.shift_tolerance + 1e-12
+        return np.where(near, np.minimum(own, target), own)
+    return allowed
 
 
 def _band_width(shaper: Shaper, frequency: float, damping: float) -> float:
@@ -622,25 +685,29 @@ def calibrate(measurement: Any, firmware: str = "any", *,
         rated = [r for r in rated if r.name != ref.name] + [ref]
     ours, refused = _ours(rate, main, boxes, robust)
     rated += ours
+    # the reference's own shift_tolerance sets the drift; then every candidate is rated on it
     rate.allowance = ref.vibration + VIBRATION_SLACK
+    ref_tol = shift_tolerance(ref.shaper, spectra, rate.allowance, zs)
+    drift = min(max(shift, ref_tol, DRIFT), _SHIFT_LP)
+    rate.reference_set(ref, drift)
     rated = [rate.with_tolerance(r) for r in rated]
     ref = next(r for r in rated if r.name == ref.name)
     target = ref.vibration + 0.99 * VIBRATION_SLACK
-    shortest = 0.0
-    for name, s in (("LP", 0.0), ("LP-drift", max(shift, ref.shift_tolerance))):
-        # a drift design is never shorter than the shortest nominal one
-        lp = spectrum_shaper(None, None, target, 1.0 / main[0], zs, shift=min(s, 0.1),
-                             spectra=spectra, name=name, shortest=shortest)
-        if lp is not None:
-            rated.append(rate(name, lp))
-            shortest = lp.design["shortest"]
+    lp = spectrum_shaper(None, None, target, 1.0 / main[0], zs, spectra=spectra, name="LP")
+    if lp is not None:
+        rated.append(rate("LP", lp))
+    lp = spectrum_shaper(None, None, _as_clean_as(ref, rate, target), 1.0, zs, shift=drift,
+                         spectra=spectra, name="LP-drift", start=ref.shaper)
+    if lp is not None:
+        rated.append(rate("LP-drift", lp))
     rated.sort(key=lambda c: -c.max_accel)
     pick_r, summary = choose(rated, ref, fw, aggressive=aggressive)
     fast, _ = choose(rated, ref, fw, aggressive=True)
     first_f, first_p = spectra[0]
     return Calibration(pick_r, tuple(rated), ref, fw, first_f, first_p, modes, tuple(boxes),
                        ax, sources[0], "; ".join(x for x in (summary, note, *refused) if x),
-                       fast, tuple(sources), tuple(spectra), shift, rule, bool(aggressive))
+                       fast, tuple(sources), tuple(spectra), shift, rule, bool(aggressive),
+                       drift)
 
 
 # our designs at the identified mode: (candidate name, registry design, its parameters)

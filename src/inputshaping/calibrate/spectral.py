@@ -5,15 +5,23 @@ For impulses on a time grid of duration T, Klipper's remaining vibration
 with ``V_k <= r_k`` written as the polygon constraints ``Re(exp(-j theta_m) H_k) <= r_k
 cos(pi / M)`` (a regular M-gon inside the circle, so the bound is conservative) and one slack
 ``u_k >= psd_k r_k - c`` per bin and test damping, ``R(z) <= target`` for every test damping is
-a set of linear constraints. Among the shapers meeting it, the program minimizes the second
-moment of the impulse times about a centre ``t_c``, which bounds Klipper's 180° smoothing
-(``accel / 2`` times the variance); ``t_c`` is then moved to the amplitude-weighted mean and
-the program solved again. Several durations are tried and each result is scored with the exact
-metrics; the caller keeps the best.
+a set of linear constraints. Among the shapers meeting it, the program minimizes Klipper's
+smoothing: with the amplitude-weighted mean time held at ``t_c`` (a linear constraint), both
+turn offsets of Klipper's smoothing at an acceleration ``a0`` are linear in the amplitudes, so
+their maximum is an epigraph variable to minimize; ``t_c`` and ``a0`` are then moved to the
+result's mean time and max_accel and the program solved again (a first pass minimizing the
+second moment about the grid's middle finds the durations when no starting shaper is given).
+Every result is scored with the exact metrics; the caller keeps the best.
+
+The last impulse carries at least 5 %: eq. (1) measures the vibration against an impulse at
+the shaper's LAST time, so a negligible trailing impulse lowers Klipper's remaining vibration
+by ``exp(-z w dt)`` without changing the motion (a 0.1 % impulse 5 ms late takes 15 % off at
+46 Hz); an earlier version (last impulse >= 0.1 %) drew part of its max_accel gain from this.
 
 For drift, the constraints are repeated on copies of each spectrum stretched in frequency by
 factors ``l`` (the peak moved from f to l f): since eq. (1) depends on frequency and time only
-through their product, that is the shaper's V at ``l f_k`` on the measured bins. Several
+through their product, that is the shaper's V at ``l f_k`` on the measured bins; the target
+may differ per stretch (e.g. a reference shaper's own remaining vibration there). Several
 measurements add their own constraints (each with its own threshold and total), so the
 program holds the target on the worst of them, as Klipper judges several data sets.
 """
@@ -21,7 +29,7 @@ program holds the target on the worst of them, as Klipper judges several data se
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -30,12 +38,25 @@ from scipy import optimize, sparse
 from inputshaping.calibrate import klipper
 from inputshaping.shaper import Shaper
 
-# polygon sides of the |H| bound, grid points per duration, smallest last impulse (so the last
-# grid time is the shaper's end, as eq. (1) needs), amplitudes below this are dropped
+# polygon sides of the |H| bound, grid points per duration, smallest last impulse (module
+# docstring: the last grid time is a real end of the shaper), amplitudes below this dropped
 _POLYGON = 12
 _N_TIMES = 48
-_LAST = 1e-3
+_LAST = 0.05
 _DROP = 1e-7
+# the stretch factors a result is checked on; durations tried from a starting shaper,
+# relative to its own
+_CHECK_STEP = 0.0025
+_AROUND = (1.0, 1.15)
+
+#: an allowance on remaining vibration: one fraction, or one per stretch factor
+Target = float | Callable[[NDArray[np.float64]], NDArray[np.float64]]
+
+
+def _targets(target: Target, stretches: Sequence[float]) -> tuple[float, ...]:
+    if callable(target):
+        return tuple(float(x) for x in target(np.asarray(stretches, dtype=float)))
+    return (float(target),) * len(stretches)
 
 
 def _rows(f: NDArray[np.float64], p: NDArray[np.float64],
@@ -55,7 +76,7 @@ class _Problem:
     """The bins above threshold of each spectrum, and the stretches the target holds over."""
 
     def __init__(self, spectra: Sequence[tuple[NDArray[np.float64], NDArray[np.float64]]],
-                 dampings: Sequence[float], stretches: Sequence[float]):
+                 dampings: Sequence[float], stretches: Sequence[float], target: Target):
         self.parts = []
         for f, psd in spectra:
             # R does not change with the PSD's scale; a unit peak keeps the program well scaled
@@ -64,12 +85,15 @@ class _Problem:
             above = p > threshold
             self.parts.append((f[above], p[above], threshold, float((p[above] - threshold).sum())))
         self.spectra, self.dampings = list(spectra), tuple(dampings)
-        self.stretches = tuple(stretches)
+        self.stretches, self.target = tuple(stretches), target
+        self.targets = _targets(target, self.stretches)
 
-    def blocks(self, t: NDArray[np.float64]) -> list[tuple[NDArray[np.float64], float, float]]:
-        """(rows, threshold, total) per spectrum and stretch."""
-        return [(_rows(lam * f, p, self.dampings, t), c, total)
-                for f, p, c, total in self.parts for lam in self.stretches]
+    def blocks(self, t: NDArray[np.float64]
+               ) -> list[tuple[NDArray[np.float64], float, float, float]]:
+        """(rows, threshold, total, target) per spectrum and stretch."""
+        return [(_rows(lam * f, p, self.dampings, t), c, total, r)
+                for f, p, c, total in self.parts
+                for lam, r in zip(self.stretches, self.targets, strict=True)]
 
     def each(self, a: NDArray[np.float64], t: NDArray[np.float64]) -> NDArray[np.float64]:
         """Exact worst remaining vibration over the spectra and dampings, per stretch."""
@@ -77,10 +101,10 @@ class _Problem:
         return klipper._remaining(a, lam[:, None] * t[None, :], self.spectra, self.dampings)
 
 
-def _solve(blocks: Sequence[tuple[NDArray[np.float64], float, float]], target: float, *,
+def _solve(blocks: Sequence[tuple[NDArray[np.float64], float, float, float]], *,
            t: NDArray[np.float64], centre: float, accel: float | None = None
            ) -> NDArray[np.float64] | None:
-    """Solve one program: amplitudes meeting R <= target on every block, or None if infeasible.
+    """Solve one program: amplitudes meeting each block's R <= target, or None if infeasible.
 
     Without `accel` the cost is the second moment about `centre`; with it, Klipper's smoothing
     at that acceleration with the mean time held at `centre`.
@@ -89,7 +113,7 @@ def _solve(blocks: Sequence[tuple[NDArray[np.float64], float, float]], target: f
     a_rows, u_rows, b_ub = [], [], []
     sums, sum_b = [], []
     n_u = 0
-    for rows, threshold, total in blocks:
+    for rows, threshold, total, target in blocks:
         n_d, n_m, n_k, _ = rows.shape
         # psd Re(.) - u <= c   for each (damping, direction, bin)
         u_index = n_u + np.repeat(np.arange(n_d * n_k).reshape(n_d, 1, n_k), n_m, axis=1).ravel()
@@ -143,9 +167,15 @@ def _solve(blocks: Sequence[tuple[NDArray[np.float64], float, float]], target: f
     return np.clip(res.x[:n_t], 0.0, None)
 
 
-def _shaper(a: NDArray[np.float64], t: NDArray[np.float64], target: float,
-            problem: _Problem, *, name: str, shortest: float) -> Shaper:
+def _point(a: NDArray[np.float64], t: NDArray[np.float64]) -> tuple[float, float]:
+    """(mean time, max_accel) of impulses: where the least-smoothing program linearizes."""
+    return float((a * t).sum() / a.sum()), klipper.max_accel((a, t))
+
+
+def _shaper(a: NDArray[np.float64], t: NDArray[np.float64], problem: _Problem, *,
+            name: str, shortest: float) -> Shaper:
     keep = a > _DROP
+    target = problem.targets if callable(problem.target) else problem.targets[0]
     return Shaper(a[keep], t[keep], name=name, design={
         "type": "spectrum-lp", "target": target, "duration": float(t[-1]),
         "dampings": problem.dampings, "stretches": problem.stretches,
@@ -153,26 +183,29 @@ def _shaper(a: NDArray[np.float64], t: NDArray[np.float64], target: float,
 
 
 def spectrum_shaper(frequency: NDArray[np.float64] | None, psd: NDArray[np.float64] | None,
-                    target: float, period: float,
+                    target: Target, period: float,
                     dampings: Sequence[float] = klipper.TEST_DAMPINGS, *,
                     shift: float = 0.0,
                     spectra: Sequence[tuple[NDArray[np.float64], NDArray[np.float64]]]
-                    | None = None, name: str = "LP", shortest: float = 0.0) -> Shaper | None:
+                    | None = None, name: str = "LP", shortest: float = 0.0,
+                    start: Shaper | None = None) -> Shaper | None:
     """The LP shaper of least smoothing found with ``R <= target`` (None if none is found).
 
     Parameters
     ----------
     frequency, psd : ndarray or None
         The spectrum (Hz, PSD), bins above 200 Hz removed; None when `spectra` is given.
-    target : float
-        Remaining vibration allowed (fraction), >= 0.
+    target : float or callable
+        Remaining vibration allowed (fraction), >= 0; or a function of the stretch factors
+        (ndarray) returning the allowance at each (e.g. a reference shaper's remaining
+        vibration on the stretched spectra, plus a slack).
     period : float
         Period of the main resonance (s): durations of 0.6 to 1.6 periods are tried.
     dampings : sequence of float, optional
         Test dampings; R is held below the target at each.
     shift : float, optional
         Relative drift of the spectrum in frequency the target must hold over (0.015: every
-        copy stretched by 0.985 to 1.015, checked at 9 factors), in [0, 0.5).
+        copy stretched by 0.985 to 1.015, checked on 0.25 % steps), in [0, 0.5).
     spectra : sequence of (ndarray, ndarray), optional
         Several measurements, all held to the target (instead of `frequency`, `psd`).
     name : str, optional
@@ -180,6 +213,10 @@ def spectrum_shaper(frequency: NDArray[np.float64] | None, psd: NDArray[np.float
     shortest : float, optional
         Durations below this (s) are known to be infeasible and not tried (the ``shortest``
         of a design with less drift or fewer measurements).
+    start : Shaper, optional
+        A shaper meeting the target (a reference): the duration search is skipped and the
+        least-smoothing program solved on grids of 1 and 1.15 times its duration at its
+        mean time and max_accel, then at the best result's (`period` and `shortest` unused).
 
     Returns
     -------
@@ -195,12 +232,14 @@ def spectrum_shaper(frequency: NDArray[np.float64] | None, psd: NDArray[np.float
     Each result is scored by the exact metrics (the polygon bound is conservative).
     """
     measured = list(spectra) if spectra is not None else [(frequency, psd)]
-    # the program holds the ends and the middle of the drift; a result is checked on 9
-    # factors and the worst violated one added to the program (cutting planes, at most twice)
-    check_at = tuple(1.0 + shift * np.linspace(-1.0, 1.0, 9)) if shift > 0 else (1.0,)
-    start = (1.0 - shift, 1.0, 1.0 + shift) if shift > 0 else (1.0,)
-    problem = _Problem(measured, dampings, start)
-    verify = _Problem(measured, dampings, check_at)
+    # the program holds the ends and the middle of the drift; a result is checked on 0.25 %
+    # steps and the worst violated one added to the program (cutting planes, at most twice)
+    steps = np.arange(0.0, shift + _CHECK_STEP / 2, _CHECK_STEP)
+    check_at = tuple(np.unique(np.concatenate([1.0 - steps, 1.0 + steps, [1 - shift, 1 + shift]])))
+    ends = (1.0 - shift, 1.0, 1.0 + shift) if shift > 0 else (1.0,)
+    problem = _Problem(measured, dampings, ends, target)
+    verify = _Problem(measured, dampings, check_at, target)
+    allowed = np.asarray(verify.targets) * (1 + 1e-6)
     scale = np.linspace(0.6, 1.6 * (1.0 + shift), 5)
     found: list[tuple[float, float, NDArray[np.float64], NDArray[np.float64]]] = []
 
@@ -210,18 +249,28 @@ def spectrum_shaper(frequency: NDArray[np.float64] | None, psd: NDArray[np.float
         for _ in range(3):
             blocks = held.blocks(t)
             if refine is None:
-                a = _solve(blocks, target, t=t, centre=0.5 * duration)
+                a = _solve(blocks, t=t, centre=0.5 * duration)
             else:
-                a = _solve(blocks, target, t=t, centre=refine[0], accel=refine[1])
+                a = _solve(blocks, t=t, centre=refine[0], accel=refine[1])
             if a is None:
                 return
-            each = verify.each(a, t)
-            if each.max() <= target * (1 + 1e-6):
+            excess = verify.each(a, t) - allowed
+            if excess.max() <= 0:
                 found.append((klipper.max_accel((a, t)), duration, a, t))
                 return
             held = _Problem(measured, dampings,
-                            (*held.stretches, check_at[int(np.argmax(each))]))
+                            (*held.stretches, check_at[int(np.argmax(excess))]), target)
 
+    if start is not None:
+        point = _point(start.amplitudes, start.times)
+        for d in _AROUND:
+            attempt(d * start.duration, point)
+        if not found:
+            return None
+        _, best_d, a, t = max(found, key=lambda x: x[0])
+        attempt(best_d, _point(a, t))
+        _, _, a, t = max(found, key=lambda x: x[0])
+        return _shaper(a, t, problem, name=name, shortest=min(x[1] for x in found))
     for s in scale:
         if s * period >= shortest:
             attempt(s * period, None)
@@ -231,11 +280,10 @@ def spectrum_shaper(frequency: NDArray[np.float64] | None, psd: NDArray[np.float
         return None
     first = min(x[1] for x in found)
     _, best_d, a, t = max(found, key=lambda x: x[0])
-    centre = float((a * t).sum() / a.sum())
-    accel = klipper.max_accel((a, t))
+    centre, accel = _point(a, t)
     step = 0.5 * (scale[1] - scale[0]) * period
     for d in (best_d - step, best_d, best_d + step):
         if math.isfinite(accel) and accel > 0 and d > centre:
             attempt(d, (centre, accel))
     _, _, a, t = max(found, key=lambda x: x[0])
-    return _shaper(a, t, target, problem, name=name, shortest=first)
+    return _shaper(a, t, problem, name=name, shortest=first)
