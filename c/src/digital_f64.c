@@ -100,12 +100,13 @@ double ishape_digital_step_f64(ishape_digital_f64 *s, double x)
 #if !ISHAPE_HAVE_SSE2
 /* y[j] += the pass's taps in tap order, sample by sample, so each sample's sum is
  * ((0 + t0) + t1) + ... as in step(); the x86 kernels of digital_simd.c do the same. */
-static void strips(double *y, const double *const *b, const double *g, uint32_t nt, size_t m)
+static void strips(double *y, const double *const *b, const double *g, uint32_t nt, size_t m,
+                   int add)
 {
     size_t j;
     uint32_t k;
     for (j = 0u; j < m; ++j) {
-        double acc = y[j];
+        double acc = add ? y[j] : 0.0;
         for (k = 0u; k < nt; ++k) {
             acc = acc + g[k] * b[k][j];
         }
@@ -129,46 +130,40 @@ static ishape_internal_strips_f64 pick(void)
 #endif
 }
 
-/* Add taps [first, first + nt) to y[0..c) for the inputs written at pos..pos+c-1. The tap's
- * source run starts at (pos - delay) mod len and wraps at most once; the block is cut where any
- * of the pass's runs wraps, so every piece reads contiguous memory. */
-static void add_group(const ishape_digital_f64 *s, uint32_t pos, uint32_t first, uint32_t nt,
-                      double *y, size_t c, ishape_internal_strips_f64 run)
+/* Reverse b[0..n). */
+static void reverse(double *b, uint32_t n)
 {
-    const uint32_t len = s->buffer_len;
-    uint32_t start[GROUP];
-    size_t cut[GROUP + 1u];
-    uint32_t n_cut = 0u, i, k;
-    size_t a = 0u;
-    for (k = 0u; k < nt; ++k) {
-        const uint32_t d = s->delays[first + k];
-        size_t wrap;
-        start[k] = pos >= d ? pos - d : pos + (len - d);
-        wrap = (size_t)(len - start[k]);
-        if (wrap < c) {
-            for (i = n_cut++; i > 0u && cut[i - 1u] > wrap; --i) {
-                cut[i] = cut[i - 1u];
-            }
-            cut[i] = wrap;
-        }
+    uint32_t i;
+    for (i = 0u; i < n / 2u; ++i) {
+        const double t = b[i];
+        b[i] = b[n - 1u - i];
+        b[n - 1u - i] = t;
     }
-    cut[n_cut++] = c;
-    for (i = 0u; i < n_cut; a = cut[i++]) {
-        const double *b[GROUP];
-        if (cut[i] == a) {
-            continue;
-        }
-        for (k = 0u; k < nt; ++k) {
-            const size_t at = (size_t)start[k] + a;
-            b[k] = s->buffer + (at >= len ? at - len : at);
-        }
-        run(y + a, b, s->gains + first, nt, cut[i] - a);
+}
+
+/* Move the history (the h = delays[n_taps - 1] inputs before pos) to buffer[0..h) and set
+ * pos = h, so that the taps of the next samples read contiguous memory and the inputs are
+ * written after it. Only those h entries are ever read, so no output changes. A contiguous
+ * history is one memmove of h entries; one that wraps around the end (after init, reset or
+ * step()) is rotated in place, O(buffer_len). */
+static void rebase(ishape_digital_f64 *s)
+{
+    const uint32_t len = s->buffer_len, h = s->delays[s->n_taps - 1u], pos = s->pos;
+    const uint32_t from = pos >= h ? pos - h : pos + (len - h);
+    if (from <= len - h) {
+        memmove(s->buffer, s->buffer + from, h * sizeof *s->buffer);
+    } else {
+        /* rotate left by `from`: the oldest entry goes to 0 */
+        reverse(s->buffer, from);
+        reverse(s->buffer + from, len - from);
+        reverse(s->buffer, len);
     }
+    s->pos = h;
 }
 
 void ishape_digital_process_f64(ishape_digital_f64 *s, const double *x, double *y, size_t n)
 {
-    uint32_t len, block;
+    uint32_t len, h;
     ishape_internal_strips_f64 run;
     if (s == NULL || x == NULL || y == NULL) {
         return;
@@ -180,36 +175,37 @@ void ishape_digital_process_f64(ishape_digital_f64 *s, const double *x, double *
         }
         return;
     }
-    /* Writing a block of c inputs overwrites the c oldest entries; the oldest the block's first
-     * output reads is delays[n_taps - 1] back, so c <= len - delays[n_taps - 1]. */
-    block = len - s->delays[s->n_taps - 1u];
-    if (block < BLOCK_MIN) {
+    h = s->delays[s->n_taps - 1u];
+    /* room for fewer than BLOCK_MIN inputs after the history: sample by sample in the ring */
+    if (len - h < BLOCK_MIN) {
         size_t j;
         for (j = 0u; j < n; ++j) {
             y[j] = ishape_digital_step_f64(s, x[j]);
         }
         return;
     }
-    if (block > BLOCK_MAX) {
-        block = BLOCK_MAX;
-    }
     run = pick();
     while (n > 0u) {
-        const uint32_t pos = s->pos;
-        size_t c = n < block ? n : block;
-        size_t j;
-        uint32_t k;
+        size_t c = n < BLOCK_MAX ? n : BLOCK_MAX;
+        uint32_t pos, k;
+        /* the pass reads buffer[pos - h .. pos + c): contiguous once rebased */
+        if (s->pos < h || c > (size_t)(len - s->pos)) {
+            rebase(s);
+        }
+        pos = s->pos;
         if (c > (size_t)(len - pos)) {
             c = len - pos;
         }
         /* copy the inputs first: with y == x they are overwritten below */
         memcpy(s->buffer + pos, x, c * sizeof *x);
-        for (j = 0u; j < c; ++j) {
-            y[j] = 0.0;
-        }
         for (k = 0u; k < s->n_taps; k += GROUP) {
             const uint32_t nt = s->n_taps - k < GROUP ? s->n_taps - k : GROUP;
-            add_group(s, pos, k, nt, y, c, run);
+            const double *b[GROUP];
+            uint32_t i;
+            for (i = 0u; i < nt; ++i) {
+                b[i] = s->buffer + (pos - s->delays[k + i]);
+            }
+            run(y, b, s->gains + k, nt, c, k > 0u);
         }
         s->pos = pos + (uint32_t)c == len ? 0u : pos + (uint32_t)c;
         x += c;

@@ -19,11 +19,11 @@
 
 /* the samples after the last strip, one by one */
 static void tail_f64(double *y, const double *const *b, const double *g, uint32_t nt, size_t j,
-                     size_t m)
+                     size_t m, int add)
 {
     uint32_t k;
     for (; j < m; ++j) {
-        double acc = y[j];
+        double acc = add ? y[j] : 0.0;
         for (k = 0u; k < nt; ++k) {
             acc = acc + g[k] * b[k][j];
         }
@@ -32,11 +32,11 @@ static void tail_f64(double *y, const double *const *b, const double *g, uint32_
 }
 
 static void tail_f32(float *y, const float *const *b, const float *g, uint32_t nt, size_t j,
-                     size_t m)
+                     size_t m, int add)
 {
     uint32_t k;
     for (; j < m; ++j) {
-        float acc = y[j];
+        float acc = add ? y[j] : 0.0f;
         for (k = 0u; k < nt; ++k) {
             acc = acc + g[k] * b[k][j];
         }
@@ -46,12 +46,12 @@ static void tail_f32(float *y, const float *const *b, const float *g, uint32_t n
 
 /* One strip of nq (a constant after inlining) accumulators from sample j on. */
 INLINE void strip_pd(double *y, const double *const *b, const double *g, uint32_t nt, size_t j,
-                     uint32_t nq)
+                     uint32_t nq, int add)
 {
     __m128d a[8];
     uint32_t k, q;
     for (q = 0u; q < nq; ++q) {
-        a[q] = _mm_loadu_pd(y + j + 2u * q);
+        a[q] = add ? _mm_loadu_pd(y + j + 2u * q) : _mm_setzero_pd();
     }
     for (k = 0u; k < nt; ++k) {
         const __m128d gk = _mm_set1_pd(g[k]);
@@ -66,12 +66,12 @@ INLINE void strip_pd(double *y, const double *const *b, const double *g, uint32_
 }
 
 INLINE void strip_ps(float *y, const float *const *b, const float *g, uint32_t nt, size_t j,
-                     uint32_t nq)
+                     uint32_t nq, int add)
 {
     __m128 a[8];
     uint32_t k, q;
     for (q = 0u; q < nq; ++q) {
-        a[q] = _mm_loadu_ps(y + j + 4u * q);
+        a[q] = add ? _mm_loadu_ps(y + j + 4u * q) : _mm_setzero_ps();
     }
     for (k = 0u; k < nt; ++k) {
         const __m128 gk = _mm_set1_ps(g[k]);
@@ -86,47 +86,47 @@ INLINE void strip_ps(float *y, const float *const *b, const float *g, uint32_t n
 }
 
 void ishape_internal_sse2_strips_f64(double *y, const double *const *b, const double *g,
-                                     uint32_t nt, size_t m)
+                                     uint32_t nt, size_t m, int add)
 {
     size_t j = 0u;
     for (; j + 16u <= m; j += 16u) {
-        strip_pd(y, b, g, nt, j, 8u);
+        strip_pd(y, b, g, nt, j, 8u, add);
     }
     if (j + 8u <= m) {
-        strip_pd(y, b, g, nt, j, 4u);
+        strip_pd(y, b, g, nt, j, 4u, add);
         j += 8u;
     }
     if (j + 4u <= m) {
-        strip_pd(y, b, g, nt, j, 2u);
+        strip_pd(y, b, g, nt, j, 2u, add);
         j += 4u;
     }
     if (j + 2u <= m) {
-        strip_pd(y, b, g, nt, j, 1u);
+        strip_pd(y, b, g, nt, j, 1u, add);
         j += 2u;
     }
-    tail_f64(y, b, g, nt, j, m);
+    tail_f64(y, b, g, nt, j, m, add);
 }
 
 void ishape_internal_sse2_strips_f32(float *y, const float *const *b, const float *g,
-                                     uint32_t nt, size_t m)
+                                     uint32_t nt, size_t m, int add)
 {
     size_t j = 0u;
     for (; j + 32u <= m; j += 32u) {
-        strip_ps(y, b, g, nt, j, 8u);
+        strip_ps(y, b, g, nt, j, 8u, add);
     }
     if (j + 16u <= m) {
-        strip_ps(y, b, g, nt, j, 4u);
+        strip_ps(y, b, g, nt, j, 4u, add);
         j += 16u;
     }
     if (j + 8u <= m) {
-        strip_ps(y, b, g, nt, j, 2u);
+        strip_ps(y, b, g, nt, j, 2u, add);
         j += 8u;
     }
     if (j + 4u <= m) {
-        strip_ps(y, b, g, nt, j, 1u);
+        strip_ps(y, b, g, nt, j, 1u, add);
         j += 4u;
     }
-    tail_f32(y, b, g, nt, j, m);
+    tail_f32(y, b, g, nt, j, m, add);
 }
 
 #if ISHAPE_HAVE_AVX2
@@ -135,12 +135,12 @@ void ishape_internal_sse2_strips_f32(float *y, const float *const *b, const floa
 #define AVX2 __attribute__((target("avx2")))
 
 INLINE AVX2 void strip_pd4(double *y, const double *const *b, const double *g, uint32_t nt,
-                           size_t j, uint32_t nq)
+                           size_t j, uint32_t nq, int add)
 {
     __m256d a[8];
     uint32_t k, q;
     for (q = 0u; q < nq; ++q) {
-        a[q] = _mm256_loadu_pd(y + j + 4u * q);
+        a[q] = add ? _mm256_loadu_pd(y + j + 4u * q) : _mm256_setzero_pd();
     }
     for (k = 0u; k < nt; ++k) {
         const __m256d gk = _mm256_set1_pd(g[k]);
@@ -155,12 +155,12 @@ INLINE AVX2 void strip_pd4(double *y, const double *const *b, const double *g, u
 }
 
 INLINE AVX2 void strip_ps8(float *y, const float *const *b, const float *g, uint32_t nt,
-                           size_t j, uint32_t nq)
+                           size_t j, uint32_t nq, int add)
 {
     __m256 a[8];
     uint32_t k, q;
     for (q = 0u; q < nq; ++q) {
-        a[q] = _mm256_loadu_ps(y + j + 8u * q);
+        a[q] = add ? _mm256_loadu_ps(y + j + 8u * q) : _mm256_setzero_ps();
     }
     for (k = 0u; k < nt; ++k) {
         const __m256 gk = _mm256_set1_ps(g[k]);
@@ -175,51 +175,51 @@ INLINE AVX2 void strip_ps8(float *y, const float *const *b, const float *g, uint
 }
 
 AVX2 void ishape_internal_avx2_strips_f64(double *y, const double *const *b, const double *g,
-                                          uint32_t nt, size_t m)
+                                          uint32_t nt, size_t m, int add)
 {
     size_t j = 0u;
     for (; j + 32u <= m; j += 32u) {
-        strip_pd4(y, b, g, nt, j, 8u);
+        strip_pd4(y, b, g, nt, j, 8u, add);
     }
     if (j + 16u <= m) {
-        strip_pd4(y, b, g, nt, j, 4u);
+        strip_pd4(y, b, g, nt, j, 4u, add);
         j += 16u;
     }
     if (j + 8u <= m) {
-        strip_pd4(y, b, g, nt, j, 2u);
+        strip_pd4(y, b, g, nt, j, 2u, add);
         j += 8u;
     }
     if (j + 4u <= m) {
-        strip_pd4(y, b, g, nt, j, 1u);
+        strip_pd4(y, b, g, nt, j, 1u, add);
         j += 4u;
     }
-    tail_f64(y, b, g, nt, j, m);
+    tail_f64(y, b, g, nt, j, m, add);
 }
 
 AVX2 void ishape_internal_avx2_strips_f32(float *y, const float *const *b, const float *g,
-                                          uint32_t nt, size_t m)
+                                          uint32_t nt, size_t m, int add)
 {
     size_t j = 0u;
     for (; j + 64u <= m; j += 64u) {
-        strip_ps8(y, b, g, nt, j, 8u);
+        strip_ps8(y, b, g, nt, j, 8u, add);
     }
     if (j + 32u <= m) {
-        strip_ps8(y, b, g, nt, j, 4u);
+        strip_ps8(y, b, g, nt, j, 4u, add);
         j += 32u;
     }
     if (j + 16u <= m) {
-        strip_ps8(y, b, g, nt, j, 2u);
+        strip_ps8(y, b, g, nt, j, 2u, add);
         j += 16u;
     }
     if (j + 8u <= m) {
-        strip_ps8(y, b, g, nt, j, 1u);
+        strip_ps8(y, b, g, nt, j, 1u, add);
         j += 8u;
     }
     if (j + 4u <= m) {
-        strip_ps(y, b, g, nt, j, 1u);
+        strip_ps(y, b, g, nt, j, 1u, add);
         j += 4u;
     }
-    tail_f32(y, b, g, nt, j, m);
+    tail_f32(y, b, g, nt, j, m, add);
 }
 #endif
 #else

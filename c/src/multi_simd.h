@@ -47,24 +47,24 @@ int ishape_internal_nonfinite_f32(const float *x, size_t n);
  * (sections8). The lanes' flush check points are the caller's (multi_f64.c).
  */
 /*
- * Digital shaper kernels (digital_simd.c): y[j] += sum over k < nt, in tap order, of
- * g[k] * b[k][j], for j < m (y not overlapping any b[k]).
+ * Digital shaper kernels (digital_simd.c): y[j] = (add ? y[j] : 0) + the sum over k < nt, in
+ * tap order, of g[k] * b[k][j], for j < m (y not overlapping any b[k]).
  */
 typedef void (*ishape_internal_strips_f64)(double *y, const double *const *b, const double *g,
-                                           uint32_t nt, size_t m);
+                                           uint32_t nt, size_t m, int add);
 typedef void (*ishape_internal_strips_f32)(float *y, const float *const *b, const float *g,
-                                           uint32_t nt, size_t m);
+                                           uint32_t nt, size_t m, int add);
 #if ISHAPE_HAVE_SSE2
 void ishape_internal_sse2_strips_f64(double *y, const double *const *b, const double *g,
-                                     uint32_t nt, size_t m);
+                                     uint32_t nt, size_t m, int add);
 void ishape_internal_sse2_strips_f32(float *y, const float *const *b, const float *g,
-                                     uint32_t nt, size_t m);
+                                     uint32_t nt, size_t m, int add);
 #endif
 #if ISHAPE_HAVE_AVX2
 void ishape_internal_avx2_strips_f64(double *y, const double *const *b, const double *g,
-                                     uint32_t nt, size_t m);
+                                     uint32_t nt, size_t m, int add);
 void ishape_internal_avx2_strips_f32(float *y, const float *const *b, const float *g,
-                                     uint32_t nt, size_t m);
+                                     uint32_t nt, size_t m, int add);
 #endif
 
 #if ISHAPE_HAVE_SSE2

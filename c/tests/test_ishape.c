@@ -318,40 +318,58 @@ static void test_checked(void)
           "failed digital init: says so", w);
 }
 
-/* process() in any split, in place or not, equals step() bit for bit. */
+/* process() in any split, in place or not, mixed with step() or not, equals step() bit for
+ * bit: 4 taps, and 40 (two groups of taps per pass), in buffers from the smallest (step() alone)
+ * to longer than a pass, shorter and longer than the history. */
 static void test_digital_blocks(void)
 {
-    static const uint32_t d[4] = {1u, 17u, 40u, 63u};
-    static const double g[4] = {0.1, 0.4, 0.3, 0.2};
-    enum { N = 3000 };
-    static double x[N], ref[N], y[N], buf_a[64], buf_b[64 + 700];
-    const uint32_t lens[3] = {64u, 64u + 20u, 64u + 700u};
-    const size_t splits[4] = {1u, 7u, 333u, N};
+    enum { N = 3000, TAPS = 40 };
+    static const uint32_t d4[4] = {1u, 17u, 40u, 63u};
+    static const double g4[4] = {0.1, 0.4, 0.3, -0.2};
+    static uint32_t d40[TAPS];
+    static double g40[TAPS], x[N], ref[N], y[N], buf_a[200], buf_b[200 + 700];
+    const uint32_t rooms[5] = {1u, 16u, 20u, 100u, 700u};
+    const size_t splits[5] = {1u, 7u, 333u, N, 0u}; /* 0: 97 by process, then 23 by step */
+    const uint32_t *d;
+    const double *g;
     ishape_digital_f64 a, b;
-    int li, si, ok;
+    uint32_t nt, k;
+    int ti, li, si, ok;
     size_t j;
+    for (k = 0u; k < TAPS; ++k) {
+        d40[k] = 3u * k + k % 2u;
+        g40[k] = (k % 3u == 0u ? -1.0 : 1.0) / (double)(k + 2u);
+    }
     for (j = 0u; j < N; ++j) {
         x[j] = sin(0.01 * (double)j) + (double)(j % 13u) * 0.125;
     }
-    ishape_digital_init_f64(&a, d, g, 4u, buf_a, 64u);
-    for (j = 0u; j < N; ++j) {
-        ref[j] = ishape_digital_step_f64(&a, x[j]);
-    }
-    for (li = 0; li < 3; ++li) {
-        for (si = 0; si < 4; ++si) {
-            size_t done = 0u;
-            ishape_digital_init_f64(&b, d, g, 4u, buf_b, lens[li]);
-            memcpy(y, x, sizeof y);
-            while (done < N) {
-                size_t c = N - done < splits[si] ? N - done : splits[si];
-                ishape_digital_process_f64(&b, y + done, y + done, c);
-                done += c;
+    for (ti = 0; ti < 2; ++ti) {
+        d = ti == 0 ? d4 : d40;
+        g = ti == 0 ? g4 : g40;
+        nt = ti == 0 ? 4u : TAPS;
+        ishape_digital_init_f64(&a, d, g, nt, buf_a, d[nt - 1u] + 1u);
+        for (j = 0u; j < N; ++j) {
+            ref[j] = ishape_digital_step_f64(&a, x[j]);
+        }
+        for (li = 0; li < 5; ++li) {
+            for (si = 0; si < 5; ++si) {
+                size_t done = 0u;
+                ishape_digital_init_f64(&b, d, g, nt, buf_b, d[nt - 1u] + rooms[li]);
+                memcpy(y, x, sizeof y);
+                while (done < N) {
+                    const size_t want = splits[si] == 0u ? 97u : splits[si];
+                    const size_t c = N - done < want ? N - done : want;
+                    ishape_digital_process_f64(&b, y + done, y + done, c);
+                    for (done += c; splits[si] == 0u && done < N && done % 120u != 0u; ++done) {
+                        y[done] = ishape_digital_step_f64(&b, y[done]);
+                    }
+                }
+                ok = 1;
+                for (j = 0u; j < N; ++j) {
+                    ok = ok && same_bits64(y[j], ref[j]);
+                }
+                check(ok, "in-place process in blocks equals step", "digital blocks");
             }
-            ok = 1;
-            for (j = 0u; j < N; ++j) {
-                ok = ok && same_bits64(y[j], ref[j]);
-            }
-            check(ok, "in-place process in blocks equals step", "digital blocks");
         }
     }
 }

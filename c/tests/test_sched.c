@@ -249,52 +249,53 @@ static void test_strips_paths(void)
     const double *b[40];
     const float *b32[40];
     unsigned seed = 3u, nt, m, k, j;
-    int differ = 0;
+    int differ = 0, add;
     for (j = 0u; j < 512u; ++j) {
         seed = seed * 1103515245u + 12345u;
-        buf[j] = (double)((seed >> 8) & 0xFFFFu) / 4096.0 - 8.0;
+        /* exact zeros, so that a negative gain makes -0.0: the sum from +0.0 gives +0.0 */
+        buf[j] = j % 37u == 0u ? 0.0 : (double)((seed >> 8) & 0xFFFFu) / 4096.0 - 8.0;
         buf32[j] = (float)buf[j];
     }
     for (nt = 1u; nt <= 40u; ++nt) {
         for (k = 0u; k < nt; ++k) {
             b[k] = buf + 7u * k + (k % 3u);
             b32[k] = buf32 + 7u * k + (k % 3u);
-            g[k] = 1.0 / (double)(k + 3u);
+            g[k] = (k % 2u == 0u ? -1.0 : 1.0) / (double)(k + 3u);
             g32[k] = (float)g[k];
         }
         for (m = 0u; m <= 150u; m += (m < 70u ? 1u : 13u)) {
-            for (j = 0u; j < m; ++j) {
-                double acc = 0.25 * (double)j;
-                float acc32 = (float)acc;
-                y[0][j] = y[1][j] = y[2][j] = acc;
-                y32[0][j] = y32[1][j] = y32[2][j] = acc32;
-                for (k = 0u; k < nt; ++k) {
-                    acc = acc + g[k] * b[k][j];
-                    acc32 = acc32 + g32[k] * b32[k][j];
+            for (add = 0; add <= 1; ++add) {
+                for (j = 0u; j < m; ++j) {
+                    double acc = add ? 0.25 * (double)j : 0.0;
+                    float acc32 = (float)acc;
+                    for (k = 0u; k < nt; ++k) {
+                        acc = acc + g[k] * b[k][j];
+                        acc32 = acc32 + g32[k] * b32[k][j];
+                    }
+                    y[0][j] = acc;
+                    y32[0][j] = acc32;
+                    y[1][j] = y[2][j] = 0.25 * (double)j;
+                    y32[1][j] = y32[2][j] = (float)(0.25 * (double)j);
                 }
-                y[0][j] = acc;
-                y32[0][j] = acc32;
-                y[1][j] = y[2][j] = 0.25 * (double)j;
-                y32[1][j] = y32[2][j] = (float)(0.25 * (double)j);
-            }
-            ishape_internal_sse2_strips_f64(y[1], b, g, nt, m);
-            ishape_internal_sse2_strips_f32(y32[1], b32, g32, nt, m);
+                ishape_internal_sse2_strips_f64(y[1], b, g, nt, m, add);
+                ishape_internal_sse2_strips_f32(y32[1], b32, g32, nt, m, add);
 #if ISHAPE_HAVE_AVX2
-            if (ishape_internal_has_avx2()) {
-                ishape_internal_avx2_strips_f64(y[2], b, g, nt, m);
-                ishape_internal_avx2_strips_f32(y32[2], b32, g32, nt, m);
-            } else {
+                if (ishape_internal_has_avx2()) {
+                    ishape_internal_avx2_strips_f64(y[2], b, g, nt, m, add);
+                    ishape_internal_avx2_strips_f32(y32[2], b32, g32, nt, m, add);
+                } else {
+                    memcpy(y[2], y[1], sizeof y[1]);
+                    memcpy(y32[2], y32[1], sizeof y32[1]);
+                }
+#else
                 memcpy(y[2], y[1], sizeof y[1]);
                 memcpy(y32[2], y32[1], sizeof y32[1]);
-            }
-#else
-            memcpy(y[2], y[1], sizeof y[1]);
-            memcpy(y32[2], y32[1], sizeof y32[1]);
 #endif
-            differ += memcmp(y[0], y[1], m * sizeof(double)) != 0;
-            differ += memcmp(y[0], y[2], m * sizeof(double)) != 0;
-            differ += memcmp(y32[0], y32[1], m * sizeof(float)) != 0;
-            differ += memcmp(y32[0], y32[2], m * sizeof(float)) != 0;
+                differ += memcmp(y[0], y[1], m * sizeof(double)) != 0;
+                differ += memcmp(y[0], y[2], m * sizeof(double)) != 0;
+                differ += memcmp(y32[0], y32[1], m * sizeof(float)) != 0;
+                differ += memcmp(y32[0], y32[2], m * sizeof(float)) != 0;
+            }
         }
     }
     check(differ == 0, "SSE2 and AVX2 kernels give the portable loop's bits", "digital paths");
