@@ -812,3 +812,36 @@ def test_numerical_warnings_are_one_line(run, monkeypatch):
     assert code == 0
     assert err == ("inputshaping: warning: numerical: overflow encountered in multiply "
                    "(and 1 other kind)\n")
+
+
+def test_help_imports_no_numpy_and_lists_every_verb():
+    heavy = "('numpy', 'dataclasses', 'inputshaping.designs')"
+    proc = subprocess.run([sys.executable, "-c", "import sys, inputshaping.cli as c; "
+                           "code = c.main(['--help']); "
+                           f"print(sorted(m for m in {heavy} if m in sys.modules), code)"],
+                          capture_output=True, text=True, check=True)
+    assert proc.stdout.rstrip().endswith("[] 0")
+    for verb in ("design", "crane", "calibrate-variation", "reproduce"):
+        assert f"    {verb}" in proc.stdout
+
+
+@pytest.mark.parametrize("words", [
+    ["design", "zv", "--frequency", "4", "--json"],
+    ["design", "cheby2", "--band", "1", "2", "--attenuation-db", "20", "--order", "4",
+     "--fs", "100"],
+    ["crane", "--rope-length", "0.8", "--distance", "1.2"],
+    ["gcode-schedule", "p.gcode", "--table", "t.json", "--by", "z", "--firmware", "rrf"],
+    ["reproduce", "all", "-o", "x"],
+])
+def test_the_parser_built_for_a_command_line_reads_it_like_the_full_parser(words):
+    # main builds only the verb (and design) the command line names
+    lazy = build_parser(words)
+    assert vars(lazy.parse_args(words)) == vars(build_parser().parse_args(words))
+    others = [p for name, p in _subparsers(lazy).choices.items() if name != words[0]]
+    assert all(len(p._actions) == 1 for p in others)  # -h alone
+
+
+def test_a_misspelled_verb_still_gets_its_suggestion(run):
+    code, _, err = run("desing", "zv")
+    assert code == 2
+    assert "did you mean 'design'?" in err

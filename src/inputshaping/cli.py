@@ -18,13 +18,10 @@ line on stderr with nothing written; 1 for an internal failure (a bug: a traceba
 from __future__ import annotations
 
 import argparse
-import difflib
-import json
 import os
 import re
 import sys
 from collections.abc import Callable, Sequence
-from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn
 
 from inputshaping import _validation as check
@@ -40,9 +37,9 @@ from inputshaping._cli.printer import printer_verbs
 from inputshaping._cli.sensitivity import cmd_sensitivity
 from inputshaping._cli.study import EXAMPLE as STUDY_EXAMPLE
 from inputshaping._cli.study import study_arguments
-from inputshaping.designs import CONTEXT_FIELDS, DESIGNS, Context, Design, params
 
 if TYPE_CHECKING:  # the modules behind a verb are imported when it runs: --help starts fast
+    from inputshaping.designs import Design
     from inputshaping.protocol import AnyShaper, FilterLike, ImpulseLike
 
 
@@ -77,6 +74,8 @@ class _Parser(argparse.ArgumentParser):
             name = arg.split("=", 1)[0]
             if not name.startswith("--") or any(o.startswith(name) for o in options):
                 continue  # known, or an abbreviation argparse resolves
+            import difflib
+
             close = difflib.get_close_matches(name, options, n=1, cutoff=0.6)
             return (f"unrecognized option {name!r}"
                     + (f"; did you mean {close[0]!r}?" if close else
@@ -89,6 +88,8 @@ class _Parser(argparse.ArgumentParser):
         if typo is not None:
             message = typo
         elif match:
+            import difflib
+
             choices = [c.strip(" '") for c in match.group(2).split(",")]
             close = difflib.get_close_matches(match.group(1), choices, n=1, cutoff=0.5)
             if close:
@@ -179,6 +180,7 @@ _CONTEXT_ARGUMENTS: dict[str, tuple[tuple[str, ...], dict[str, Any]]] = {
 
 def _registry_verb(design: Design) -> DesignVerb:
     """The command line of a registry design: its context fields, then its parameters."""
+    from inputshaping.designs import CONTEXT_FIELDS, Context, params
 
     def add_arguments(p: argparse.ArgumentParser) -> None:
         for name in CONTEXT_FIELDS:
@@ -273,6 +275,8 @@ _OWN_COMMAND_LINE: dict[str, DesignVerb] = {
 
 def design_verbs() -> dict[str, DesignVerb]:
     """The ``design`` verbs: one per registry design (:data:`inputshaping.designs.DESIGNS`)."""
+    from inputshaping.designs import DESIGNS
+
     return {name: _OWN_COMMAND_LINE.get(name) or _registry_verb(d)
             for name, d in DESIGNS.items()}
 
@@ -287,6 +291,8 @@ def _cmd_design(args: argparse.Namespace) -> int:
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     import contextlib
     import io
+    import json
+    from pathlib import Path
 
     from inputshaping import reproduce
     from inputshaping._files import output_folder
@@ -314,6 +320,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 def _cmd_serve(args: argparse.Namespace) -> int:
     import contextlib
+    import json
 
     from inputshaping import web
 
@@ -358,6 +365,8 @@ def _export_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
+    import json
+
     from inputshaping import export
     from inputshaping.schema import jsonable as schema_jsonable
 
@@ -475,6 +484,8 @@ def _c_path_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _cmd_c_path(args: argparse.Namespace) -> int:
+    import json
+
     from inputshaping.clib import c_include, c_sources
 
     if args.json:
@@ -508,6 +519,8 @@ EXAMPLES = {
 
 def design_example(name: str) -> str:
     """The example command line of ``design <name>``."""
+    from inputshaping.designs import DESIGNS
+
     if name == "cheby2":
         args = "--band 0.38 4.2 --attenuation-db 20 --order 4 --fs 100"
     elif name == "robust":
@@ -517,35 +530,51 @@ def design_example(name: str) -> str:
     return f"inputshaping design {name} {args} -o {name}.json"
 
 
-def _verb(verbs: Any, name: str, text: str, example: str) -> argparse.ArgumentParser:
-    return verbs.add_parser(name, help=text, description=text[0].upper() + text[1:] + ".",
-                            epilog=f"example: {example}")
+def _verb(verbs: Any, name: str, text: str, example: str,
+          arguments: Callable[[argparse.ArgumentParser], None], *, chosen: str | None) -> None:
+    """Add the verb `name`; its arguments only when it is `chosen` (or `chosen` is None: all).
+
+    The other verbs get a bare parser, enough for the list in ``--help`` and for "invalid
+    choice; did you mean": building every verb's arguments costs more than the rest of a
+    ``--help`` (issue 21).
+    """
+    if chosen is not None and chosen != name:
+        verbs.add_parser(name, help=text)
+        return
+    arguments(verbs.add_parser(name, help=text, description=text[0].upper() + text[1:] + ".",
+                               epilog=f"example: {example}"))
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of the ``inputshaping`` command."""
-    parser = _Parser(prog="inputshaping", description="Design, check and deploy input shapers.",
-                     epilog="Exit status: 0 ok, 2 user error (one line on stderr, nothing "
-                     "written), 1 internal failure.")
-    parser.add_argument("--version", action=_Version, help="print the version and exit")
-    verbs = parser.add_subparsers(dest="verb", required=True, parser_class=_Parser,
-                                  metavar="VERB")
+def _chosen(argv: Sequence[str] | None, depth: int) -> str | None:
+    """The `depth`-th word of the command line that is not an option ("" when there is none).
 
-    design = verbs.add_parser("design", help="design a shaper",
-                              epilog=f"example: {design_example('ei')}")
+    The top level and ``design`` take no option with a value, so the first word is the verb and
+    the second the design. None (build everything) when there is no command line.
+    """
+    if argv is None:
+        return None
+    words = [a for a in argv if not a.startswith("-")]
+    return words[depth] if len(words) > depth else ""
+
+
+def _design_arguments(design: argparse.ArgumentParser, chosen: str | None) -> None:
+    from inputshaping.designs import DESIGNS
+
     kinds = design.add_subparsers(dest="shaper", required=True, parser_class=_Parser,
                                   metavar="DESIGN")
     for name, (add_arguments, _) in design_verbs().items():
-        p = _verb(kinds, name, f"design the {DESIGNS[name].label} shaper",
-                  design_example(name))
-        add_arguments(p)
-        cli_out.add_json(p, "the shaper (the shaper file's schema)")
-        cli_out.add_output(p, cli_out.Output("file", {None: (".json",)}),
-                           "write the shaper JSON to this file")
+        def arguments(p: argparse.ArgumentParser, add: Any = add_arguments) -> None:
+            add(p)
+            cli_out.add_json(p, "the shaper (the shaper file's schema)")
+            cli_out.add_output(p, cli_out.Output("file", {None: (".json",)}),
+                               "write the shaper JSON to this file")
+
+        _verb(kinds, name, f"design the {DESIGNS[name].label} shaper", design_example(name),
+              arguments, chosen=chosen)
     design.set_defaults(func=_cmd_design)
 
-    sens = _verb(verbs, "sensitivity", "sensitivity plot and robustness metrics of a shaper",
-                 EXAMPLES["sensitivity"])
+
+def _sensitivity_arguments(sens: argparse.ArgumentParser) -> None:
     sens.add_argument("shaper", help="shaper JSON file")
     sens.add_argument("--frequency", type=float, help="nominal frequency [Hz] (default: design)")
     sens.add_argument("--damping", type=float, help="nominal damping (default: design)")
@@ -564,31 +593,18 @@ def build_parser() -> argparse.ArgumentParser:
                 "write the plot here")
     sens.set_defaults(func=cmd_sensitivity)
 
-    srv = _verb(verbs, "serve", "start the shaper designer in the browser", EXAMPLES["serve"])
+
+def _serve_arguments(srv: argparse.ArgumentParser) -> None:
     srv.add_argument("--port", type=int, default=8765, help="TCP port (default 8765)")
     srv.add_argument("--host", default="127.0.0.1",
                      help="interface to bind (default 127.0.0.1: this machine only)")
     cli_out.add_json(srv, "the address (one line; the server's log goes to stderr)")
     srv.set_defaults(func=_cmd_serve)
 
-    _export_arguments(_verb(verbs, "export", "export a shaper for firmware", EXAMPLES["export"]))
-    crane_arguments(_verb(verbs, "crane", "simulate one crane move", EXAMPLES["crane"]))
-    _schedule_arguments(_verb(verbs, "schedule", "a table of shapers over a variable",
-                              EXAMPLES["schedule"]))
-    study_arguments(_verb(verbs, "study", "a Monte Carlo study from a JSON file",
-                          EXAMPLES["study"]))
-    identify_arguments(_verb(verbs, "identify", "modes with intervals from measurements",
-                             EXAMPLES["identify"]))
-    calibrate_arguments(_verb(verbs, "calibrate", "rank shapers for a measured spectrum",
-                              EXAMPLES["calibrate"]))
-    printer_verbs(verbs, _verb)
-    _c_path_arguments(_verb(verbs, "c-path", "where the ishape C library's header and sources "
-                            "are installed", EXAMPLES["c-path"]))
 
+def _reproduce_arguments(rep: argparse.ArgumentParser) -> None:
     from inputshaping import reproduce
 
-    rep = _verb(verbs, "reproduce", "reproduce a paper's figures and claims",
-                EXAMPLES["reproduce"])
     rep.add_argument("paper", choices=[*reproduce.PAPERS, "all"], metavar="PAPER",
                      help=f"which reproduction: {', '.join(reproduce.PAPERS)}, or all")
     cli_out.add_json(rep, "the folders and files written")
@@ -596,7 +612,54 @@ def build_parser() -> argparse.ArgumentParser:
                      help="output folder (default out); each reproduction appears in "
                      "OUT/<name> only when complete, replacing files of the same names")
     rep.set_defaults(func=_cmd_reproduce, output=cli_out.Output("folder", {}))
+
+
+# the verbs after `design`: name -> (help, example, the function adding its arguments)
+_VERBS: dict[str, tuple[str, str, Callable[[argparse.ArgumentParser], None]]] = {
+    "sensitivity": ("sensitivity plot and robustness metrics of a shaper",
+                    EXAMPLES["sensitivity"], _sensitivity_arguments),
+    "serve": ("start the shaper designer in the browser", EXAMPLES["serve"], _serve_arguments),
+    "export": ("export a shaper for firmware", EXAMPLES["export"], _export_arguments),
+    "crane": ("simulate one crane move", EXAMPLES["crane"], crane_arguments),
+    "schedule": ("a table of shapers over a variable", EXAMPLES["schedule"],
+                 _schedule_arguments),
+    "study": ("a Monte Carlo study from a JSON file", EXAMPLES["study"], study_arguments),
+    "identify": ("modes with intervals from measurements", EXAMPLES["identify"],
+                 identify_arguments),
+    "calibrate": ("rank shapers for a measured spectrum", EXAMPLES["calibrate"],
+                  calibrate_arguments),
+    **printer_verbs(),
+    "c-path": ("where the ishape C library's header and sources are installed",
+               EXAMPLES["c-path"], _c_path_arguments),
+    "reproduce": ("reproduce a paper's figures and claims", EXAMPLES["reproduce"],
+                  _reproduce_arguments),
+}
+
+
+def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """The argument parser of the ``inputshaping`` command.
+
+    With `argv`, only the verb (and design) it names gets its arguments, so ``--help`` and
+    ``design zv`` start fast; without, every verb has them.
+    """
+    parser = _Parser(prog="inputshaping", description="Design, check and deploy input shapers.",
+                     epilog="Exit status: 0 ok, 2 user error (one line on stderr, nothing "
+                     "written), 1 internal failure.")
+    parser.add_argument("--version", action=_Version, help="print the version and exit")
+    verbs = parser.add_subparsers(dest="verb", required=True, parser_class=_Parser,
+                                  metavar="VERB")
+    chosen = _chosen(argv, 0)
+    if chosen is None or chosen == "design":
+        design = verbs.add_parser("design", help="design a shaper",
+                                  epilog=f"example: {design_example('ei')}")
+        _design_arguments(design, _chosen(argv, 1))
+    else:
+        verbs.add_parser("design", help="design a shaper")
+    for name, (text, example, arguments) in _VERBS.items():
+        _verb(verbs, name, text, example, arguments, chosen=chosen)
     return parser
+
+
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -627,7 +690,8 @@ def _print_warnings(caught: list[Any]) -> None:
 
 def _main(argv: Sequence[str] | None) -> int:
     try:
-        args = build_parser().parse_args(argv)
+        words = sys.argv[1:] if argv is None else argv
+        args = build_parser(words).parse_args(words)
         if getattr(args, "out", None) and getattr(args, "output", None):
             args.output.check(args)
         return int(args.func(args))

@@ -8,21 +8,22 @@
 from __future__ import annotations
 
 import argparse
-import json
+import os
 import sys
 from collections.abc import Callable
-from dataclasses import dataclass
-from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, NamedTuple
+
+if TYPE_CHECKING:
+    from pathlib import Path
 
 
-@dataclass(frozen=True)
-class Output:
+class Output(NamedTuple):
     """What a verb's ``-o/--out`` names: a file of the given suffixes, or a folder.
 
     ``suffixes`` maps the value of the argument ``by`` (``export --format``) to the suffixes of
     that format, or holds one tuple under ``None`` for every run of the verb. ``inputs`` names
-    the arguments holding files the verb reads (an output may not replace them).
+    the arguments holding files the verb reads (an output may not replace them). A named tuple,
+    not a dataclass: ``--help`` does not import dataclasses (inspect, ast) for it.
     """
 
     kind: str
@@ -68,7 +69,7 @@ def note(args: argparse.Namespace, text: str) -> None:
 
 def written(args: argparse.Namespace, write: Callable[[], Any]) -> None:
     """Call ``write()`` (which writes -o's file or folder) and say what was done."""
-    existed = Path(args.out).exists()
+    existed = os.path.exists(args.out)
     write()
     note(args, f"{'replaced' if existed else 'wrote'} {args.out}")
 
@@ -93,6 +94,8 @@ def load(path: str) -> Any:
 
 
 def dumps(value: Any) -> str:
+    import json
+
     from inputshaping import schema
 
     return json.dumps(schema.jsonable(value), indent=2, allow_nan=False)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 from typing import Any
 
 from inputshaping._cli.output import Output, add_json, add_output, dumps, note, written
@@ -137,6 +136,8 @@ def _cmd_gcode(args: argparse.Namespace) -> int:
             run(sink)
     summary = box["summary"]
     if args.json:
+        import json
+
         print(json.dumps(summary.to_dict(), indent=2))
     else:
         note(args, summary.describe())
@@ -191,12 +192,14 @@ def _cmd_belts(args: argparse.Namespace) -> int:
     return 0
 
 
-def printer_verbs(verbs: Any, verb: Any) -> None:
-    """Register the three printer verbs (``verb`` is cli's helper making a sub-parser)."""
-    variation_arguments(verb(verbs, "calibrate-variation", "the resonance over bed mass or "
-                             "height, its table and firmware lines", VARIATION_EXAMPLE))
-    gcode_arguments(verb(verbs, "gcode-schedule", "insert each cell's shaper into G-code",
-                         GCODE_EXAMPLE))
-    belts_arguments(verb(verbs, "compare-belts", "compare two belts' resonances with "
-                         "intervals", BELTS_EXAMPLE))
+def printer_verbs() -> dict[str, tuple[str, str, Any]]:
+    """The three printer verbs: name -> (help, example, the function adding its arguments)."""
+    return {
+        "calibrate-variation": ("the resonance over bed mass or height, its table and firmware "
+                                "lines", VARIATION_EXAMPLE, variation_arguments),
+        "gcode-schedule": ("insert each cell's shaper into G-code", GCODE_EXAMPLE,
+                           gcode_arguments),
+        "compare-belts": ("compare two belts' resonances with intervals", BELTS_EXAMPLE,
+                          belts_arguments),
+    }
 
