@@ -1,16 +1,28 @@
 """monte_carlo from 1 to 2 worker processes, and the cost of a chunk (issue 21, item 7).
 
 Two studies: a ZVD shaper's residual vibration over a drawn mode (frequency, damping), and a
-ZV-shaped crane move over a drawn rope length. Each runs in this process (the baseline), and
-with ``workers=1`` and ``workers=2`` (process pools, started and warmed by one run first), best
-of three. Printed: the 1 -> 2 scaling (goal >= 1.7x, which needs two otherwise idle cores: the
-load average is printed first) and, in process, the time per scenario for chunks of 256 and
-4096 scenarios against one chunk of all of them (goal: the per-chunk overhead <= 5 % from 256
-scenarios on). Every run is checked to give the in-process numbers bit for bit.
+ZV-shaped crane move over a drawn rope length. Each runs in this process (the baseline) and on
+process pools of 1 and 2 workers handed in as ``executor=`` (started and warmed by one run
+first); the rows take turns, best of ROUNDS, and every run must give the in-process numbers
+bit for bit.
+
+The machine is shared, so each run is timed twice: on the wall clock, and in CPU seconds, this
+process's and each worker's (``psutil``, read before and after the run). Printed:
+
+- the wall-clock 1 -> 2 scaling (what this run saw: the other processes' load is in it);
+- the CPU-time scaling: the worker CPU of the 1-worker run over the busiest worker's CPU in the
+  2-worker run, i.e. the wall-clock scaling two otherwise idle cores give (load balance and
+  any per-worker extra work are in it; the other processes' turns are not) - the goal >= 1.7x
+  is read on it, and on the wall clock when the load average is below 1;
+- the per-chunk overhead: CPU time of the study cut into chunks of 256 and of 4096 scenarios
+  against one chunk of all of them, in process and through a 1-worker pool (this process and
+  the worker), goal <= 5 % from 256 scenarios on. A mode study runs whole 4096-scenario blocks
+  (its V is evaluated block by block), so its chunk is rounded up to them: the row says so.
 """
 
 from __future__ import annotations
 
+import argparse
 import concurrent.futures as cf
 import os
 import time
@@ -18,22 +30,16 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+import psutil
 
 import inputshaping as ish
+from inputshaping.study.montecarlo import chunk_size
 
 FS = 100.0
+ROUNDS = 3
 
 
-def best(fn: Callable[[], object], repeat: int = 3) -> tuple[float, object]:
-    out, times = None, []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return min(times), out
-
-
-def studies() -> dict[str, tuple[Callable[..., object], int]]:
+def studies(scale: float) -> dict[str, tuple[Callable[..., Any], int]]:
     shaper = ish.zvd(4.0, 0.03)
     mode = {"frequency": ("uniform", 3.0, 5.0), "damping": ("uniform", 0.0, 0.1)}
     move = ish.shape_velocity(ish.trapezoidal_velocity(1.0, 0.5, 1.0, FS), ish.zv(0.8, 0.0),
@@ -42,11 +48,33 @@ def studies() -> dict[str, tuple[Callable[..., object], int]]:
     rope = {"rope_length": ("uniform", 0.4, 1.0)}
     return {
         "shaper (ZVD, V over a drawn mode)":
-            (lambda **kw: ish.monte_carlo(shaper, plant=mode, seed=1, **kw), 400_000),
+            (lambda **kw: ish.monte_carlo(shaper, plant=mode, seed=1, **kw),
+             int(2_097_152 * scale)),
         "crane (ZV move, drawn rope length)":
             (lambda **kw: ish.monte_carlo(move, plant=rope, crane=crane, fs=FS, seed=1, **kw),
-             1_000),
+             int(4_096 * scale)),
     }
+
+
+def cpu_of(pids: list[int]) -> list[float]:
+    return [sum(psutil.Process(p).cpu_times()[:2]) for p in pids]
+
+
+def timed(fn: Callable[[], Any], pool: cf.ProcessPoolExecutor | None = None
+          ) -> tuple[float, float, list[float], Any]:
+    """Wall time, this process's CPU time and each worker's CPU time of one call."""
+    pids = sorted(pool._processes) if pool is not None else []
+    w0, c0, k0 = time.perf_counter(), time.process_time(), cpu_of(pids)
+    out = fn()
+    wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+    return wall, cpu, [b - a for a, b in zip(k0, cpu_of(pids), strict=True)], out
+
+
+def start(pool: cf.ProcessPoolExecutor, workers: int, warm: Callable[[], Any]) -> None:
+    """Start every worker of `pool` (tasks that wait for each other) and warm them up."""
+    list(pool.map(time.sleep, [0.2] * workers))
+    assert len(pool._processes) == workers
+    warm()
 
 
 def same(a: Any, b: Any) -> bool:
@@ -54,32 +82,84 @@ def same(a: Any, b: Any) -> bool:
         np.array_equal(np.asarray(a.table[k]), np.asarray(b.table[k])) for k in a.table)
 
 
-def main() -> None:
-    print(f"load average: {' '.join(f'{v:.1f}' for v in os.getloadavg())} "
-          f"({os.cpu_count()} CPUs); scaling needs idle cores: re-measure on a quiet machine")
-    for name, (run, n) in studies().items():
-        print(f"\n{name}, {n} scenarios")
-        t_in, ref = best(lambda r=run, m=n: r(n=m))
-        rows = {"in process": t_in}
-        for workers in (1, 2):
-            with cf.ProcessPoolExecutor(workers) as pool:
-                run(n=max(n // 100, 64), executor=pool)              # start and warm up
-                t, out = best(lambda r=run, m=n, p=pool: r(n=m, executor=p))
-            assert same(out, ref), f"{workers} workers changed the numbers"
-            rows[f"{workers} worker process(es)"] = t
-        for label, t in rows.items():
-            print(f"  {label:<24} {t:8.3f} s  {n / t:12.0f} scenarios/s")
-        scaling = rows["1 worker process(es)"] / rows["2 worker process(es)"]
-        print(f"  goal 1 -> 2 workers >= 1.7x: {scaling:.2f}x, "
-              f"{'met' if scaling >= 1.7 else 'MISSED'}")
-        t_one, _ = best(lambda r=run, m=n: r(n=m, chunk=m))
-        for chunk in (256, 4096):
-            if chunk >= n:
+def race(rows: dict[str, tuple[Callable[[], Any], Any]], ref: Any
+         ) -> dict[str, tuple[float, float, list[float]]]:
+    """Best (by CPU) of ROUNDS timings per row, rows taking turns; every result checked."""
+    best: dict[str, tuple[float, float, list[float]]] = {}
+    for _ in range(ROUNDS):
+        for name, (fn, pool) in rows.items():
+            wall, cpu, workers, out = timed(fn, pool)
+            assert same(out, ref), f"{name} changed the numbers"
+            total = cpu + sum(workers)
+            if name not in best or total < best[name][1] + sum(best[name][2]):
+                best[name] = (wall, cpu, workers)
+    return best
+
+
+def scaling(name: str, run: Callable[..., Any], n: int) -> None:
+    ref = run(n=n)
+    pools = {k: cf.ProcessPoolExecutor(k) for k in (1, 2)}
+    try:
+        for k, pool in pools.items():
+            start(pool, k, lambda p=pool: run(n=max(n // 64, 64), executor=p))
+        rows = {"in process": (lambda: run(n=n), None)}
+        rows |= {f"{k} worker{'s' * (k > 1)}": (lambda p=p: run(n=n, executor=p), p)
+                 for k, p in pools.items()}
+        best = race(rows, ref)
+    finally:
+        for pool in pools.values():
+            pool.shutdown()
+    print(f"\n{name}, {n} scenarios, chunk {ref.chunk} ({-(-n // ref.chunk)} chunks); "
+          f"best of {ROUNDS}")
+    for label, (wall, cpu, workers) in best.items():
+        per = " + ".join(f"{w:.3f}" for w in workers)
+        print(f"  {label:<11} wall {wall:7.3f} s  CPU here {cpu:7.3f} s"
+              + (f", workers {per} s" if workers else "")
+              + f"  {n / wall:10.0f} scenarios/s (wall)")
+    wall_x = best["1 worker"][0] / best["2 workers"][0]
+    cpu_x = sum(best["1 worker"][2]) / max(best["2 workers"][2])
+    print(f"  1 -> 2 workers: wall {wall_x:.2f}x (load average {os.getloadavg()[0]:.1f}); "
+          f"CPU-time scaling {cpu_x:.2f}x (goal >= 1.7x: {'met' if cpu_x >= 1.7 else 'MISSED'})")
+
+
+def overhead(run: Callable[..., Any], n: int) -> None:
+    ref = run(n=n, chunk=n)
+    with cf.ProcessPoolExecutor(1) as pool:
+        start(pool, 1, lambda: run(n=max(n // 64, 64), executor=pool))
+        rows: dict[str, tuple[Callable[[], Any], Any]] = {}
+        for c in (n, 4096, 256):
+            if c > n or (c < n and c * 4 > n):
                 continue
-            t_chunk, out = best(lambda r=run, m=n, c=chunk: r(n=m, chunk=c))
-            overhead = t_chunk / t_one - 1
-            print(f"  chunks of {chunk:>5}: {overhead * 100:+6.1f} % time against one chunk "
-                  f"(goal <= 5 %: {'met' if overhead <= 0.05 else 'MISSED'})")
+            rows[f"chunk {c} here"] = (lambda c=c: run(n=n, chunk=c), None)
+            rows[f"chunk {c} pool"] = (lambda c=c: run(n=n, chunk=c, executor=pool), pool)
+        best = race(rows, ref)
+    for where in ("here", "pool"):
+        one = best[f"chunk {n} {where}"]
+        base = one[1] + sum(one[2])
+        for c in (4096, 256):
+            row = best.get(f"chunk {c} {where}")
+            if row is None:
+                continue
+            runs_as = chunk_size(ref.system, c, n)
+            chunks = -(-n // runs_as)
+            extra = row[1] + sum(row[2]) - base
+            note = "" if runs_as == c else f" (runs as chunks of {runs_as}: whole blocks)"
+            print(f"  chunks of {c:>5} {'in process' if where == 'here' else 'on 1 worker':<11}"
+                  f" {extra / base * 100:+6.1f} % CPU time against one chunk, "
+                  f"{extra / (chunks - 1) * 1e3:+.2f} ms per chunk{note} "
+                  f"(goal <= 5 %: {'met' if extra <= 0.05 * base else 'MISSED'})")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scale", type=float, default=1.0,
+                    help="scenario counts times this (default 1: ~1 s per run here)")
+    a = ap.parse_args()
+    print(f"load average: {' '.join(f'{v:.1f}' for v in os.getloadavg())} "
+          f"({os.cpu_count()} CPUs)")
+    for name, (run, n) in studies(a.scale).items():
+        scaling(name, run, n)
+        overhead(run, n)
 
 
 if __name__ == "__main__":

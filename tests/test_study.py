@@ -58,6 +58,16 @@ def test_mode_draws_do_not_depend_on_chunk(n, chunk):
     same(ref, ish.monte_carlo(ish.zvd(4.0, 0.03), plant=MODE_PLANT, n=n, seed=3, chunk=chunk))
 
 
+def test_mode_chunks_are_whole_blocks():
+    # a chunk smaller than a block would evaluate the whole block and keep a slice of it
+    calls = []
+    mc = ish.monte_carlo(ish.zvd(4.0, 0.03), plant=MODE_PLANT, n=9001, seed=3, chunk=333,
+                         progress=lambda done, total: calls.append((done, total)))
+    assert mc.chunk == 4096
+    assert calls == [(1, 3), (2, 3), (3, 3)]
+    assert ish.monte_carlo(ish.zv(4.0), plant=MODE_PLANT, n=100, seed=3, chunk=5000).chunk == 100
+
+
 def test_mode_given_samples_on_a_dask_cluster(cluster):
     _, client = cluster
     f = np.random.default_rng(0).uniform(3.0, 5.0, 9000)

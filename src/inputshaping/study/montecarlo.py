@@ -61,6 +61,20 @@ class _Setup:
                        self.velocity, self.options),)
 
 
+def chunk_size(system: str, chunk: int | None, n: int) -> int:
+    """Scenarios per chunk of a study of `n` scenarios of `system` ("mode" or "crane").
+
+    `chunk` (None: the default of `system`), at most `n`. A mode's chunks are whole blocks of
+    ``draws.BLOCK`` scenarios (its V is evaluated block by block, see :func:`_mode_chunk`): a
+    smaller chunk would compute its whole block and keep a slice, so `chunk` is rounded up.
+    """
+    chunk = check.integer("chunk", DEFAULT_CHUNK[system] if chunk is None else chunk, 1,
+                          10_000_000)
+    if system == "mode":
+        chunk = -(-chunk // draws.BLOCK) * draws.BLOCK
+    return min(chunk, n)
+
+
 def _parameters(setup: _Setup, start: int, stop: int) -> dict[str, NDArray[np.float64]]:
     return {k: draws.draw(d, setup.seed, k, start, stop) for k, d in setup.dists.items()}
 
@@ -360,7 +374,8 @@ def monte_carlo(shaper_or_move: Any, *, plant: dict[str, Any], n: int, seed: int
     workers : int, optional
         Run on a local process pool of this many processes instead.
     chunk : int, optional
-        Scenarios per task (default 65536 for a mode, 512 for a crane). The numbers do not
+        Scenarios per task (default 65536 for a mode, 512 for a crane); a mode's is rounded up
+        to whole blocks of 4096 scenarios, on which its V is evaluated. The numbers do not
         depend on it.
     progress : callable, optional
         ``progress(done, total)`` after each completed chunk.
@@ -410,19 +425,18 @@ def monte_carlo(shaper_or_move: Any, *, plant: dict[str, Any], n: int, seed: int
     else:
         setup = _crane_setup(shaper_or_move, crane, _Setup("crane", seed, n, dists), fs,
                              options)
-    chunk = check.integer("chunk", DEFAULT_CHUNK[system] if chunk is None else chunk, 1,
-                          10_000_000)
+    chunk = chunk_size(system, chunk, n)
     if system == "crane":
         # one chunk holds (chunk, 8, samples) float64 states: bound it before any worker runs
         samples = math.floor(setup.options["duration"] * fs + 1e-9) + 1
         check.sample_count(chunk * 8 * samples, f"one chunk ({chunk} scenarios) of the study")
     fn = _mode_chunk if system == "mode" else _crane_chunk
-    parts = map_chunks(fn, n, chunk=min(chunk, n), args=setup.restrict, executor=executor,
+    parts = map_chunks(fn, n, chunk=chunk, args=setup.restrict, executor=executor,
                        workers=workers, progress=progress)
     table = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
     names = tuple(dists)
     return MonteCarlo(table, names, tuple(k for k in table if k not in dists), system, n,
-                      seed, min(chunk, n), {k: d.describe() for k, d in dists.items()}, setup)
+                      seed, chunk, {k: d.describe() for k, d in dists.items()}, setup)
 
 
 def _mode_setup(shaper: Any, dists: dict[str, draws.Distribution], seed: int, n: int,

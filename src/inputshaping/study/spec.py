@@ -230,7 +230,7 @@ def run(study: Study, out: str | os.PathLike[str] | None, *, executor: Any = Non
     """
     from inputshaping import plot
     from inputshaping._files import output_folder, output_folder_path
-    from inputshaping.study.montecarlo import DEFAULT_CHUNK, monte_carlo
+    from inputshaping.study.montecarlo import chunk_size, monte_carlo
 
     target = None if out is None else output_folder_path(out)
     if target is not None:
@@ -241,10 +241,8 @@ def run(study: Study, out: str | os.PathLike[str] | None, *, executor: Any = Non
     results = []
     # the chunks of all cases in one count, for one progress bar
     n = check.integer("n", study.kwargs["n"], 1)
-    chunk = study.kwargs["chunk"]
-    chunk = check.integer("chunk", DEFAULT_CHUNK["crane" if "crane" in study.kwargs else "mode"]
-                          if chunk is None else chunk, 1)
-    per_case = math.ceil(n / min(n, chunk))
+    system = "crane" if "crane" in study.kwargs else "mode"
+    per_case = math.ceil(n / chunk_size(system, study.kwargs["chunk"], n))
     if progress is not None:  # at once: a bar from the start, not after the first chunk
         progress(0, per_case * len(study.cases))
     for k, case in enumerate(study.cases):
