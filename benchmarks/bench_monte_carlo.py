@@ -36,7 +36,7 @@ import inputshaping as ish
 from inputshaping.study.montecarlo import chunk_size
 
 FS = 100.0
-ROUNDS = 3
+ROUNDS = 5
 
 
 def studies(scale: float) -> dict[str, tuple[Callable[..., Any], int]]:
@@ -138,7 +138,7 @@ def overhead(run: Callable[..., Any], n: int) -> None:
         base = one[1] + sum(one[2])
         for c in (4096, 256):
             row = best.get(f"chunk {c} {where}")
-            if row is None:
+            if row is None or c >= n:
                 continue
             runs_as = chunk_size(ref.system, c, n)
             chunks = -(-n // runs_as)

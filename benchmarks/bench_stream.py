@@ -6,7 +6,11 @@ machine's load hits every row alike; every row is warm (run once before timing).
 write into a preallocated array, as a firmware loop does.
 
 * Digital shaper: the 3-hump CV shaper at (4 Hz, 0.03) discretized at 1 kHz (split: 31 taps),
-  10 M samples. Goals: >= 300 M samples/s in float64, >= 500 M samples/s in float32.
+  10 M samples. Goals: >= 300 M samples/s in float64, >= 500 M samples/s in float32. Each tap
+  of each output is one multiply and one add in tap order (bit-exactness), fed by an unaligned
+  4-lane (f64) or 8-lane (f32) load from the history; the last rows print the cycles per sample
+  measured and the bound of those loads (two 32-byte loads per cycle, a load at a random
+  element offset crossing a 64-byte line (32 - element size) / 64 of the time: twice the cost).
 * SOS: the crane paper's Chebyshev II band-stop (2 sections, 100 Hz), 10 M samples, against
   scipy.signal.sosfilt. Goals: one channel >= 1.2x sosfilt; process_checked within 10 % of
   process.
@@ -100,6 +104,14 @@ def digital(x: np.ndarray) -> None:
     report(times, "scipy.signal.lfilter (FIR taps, scaled)")
     goal("float64 rate", N / times["C backend, out= (float64)"] / 1e6, 300, " M/s")
     goal("float32 rate", N / times["C backend, out= (float32)"] / 1e6, 500, " M/s")
+    hz = _cpu_hz()
+    if hz:
+        for dtype, size in (("float64", 8), ("float32", 4)):
+            cycles = times[f"C backend, out= ({dtype})"] * hz / N
+            bound = cv.n_impulses * (1 + (32 - size) / 64) / (32 // size) / 2
+            print(f"  {dtype}: {cycles:.2f} cycles per sample at the nominal {hz / 1e9:.2f} GHz, "
+                  f"{cycles / cv.n_impulses:.3f} per tap; the loads' bound {bound:.2f} cycles "
+                  "per sample")
 
 
 def sos(x: np.ndarray) -> None:
