@@ -107,7 +107,11 @@ def available() -> bool:
     return load()[0] is not None
 
 
+# the cffi array type of each dtype; looked up by the dtype itself: str(dtype) costs ~4 us,
+# more than the C call of a short block
+_ARRAY = {np.dtype(np.uint32): "uint32_t[]", **{np.dtype(d): f"{c}[]" for d, c in CTYPE.items()}}
+
+
 def pointer(ffi: Any, a: NDArray[Any]) -> Any:
     """A C pointer to the contiguous array `a` (uint32, float64 or float32), without a copy."""
-    ctype = "uint32_t" if a.dtype == np.uint32 else CTYPE[str(a.dtype)]
-    return ffi.from_buffer(f"{ctype}[]", a)
+    return ffi.from_buffer(_ARRAY[a.dtype], a)
