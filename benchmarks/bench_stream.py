@@ -104,6 +104,17 @@ def digital(x: np.ndarray) -> None:
     report(times, "scipy.signal.lfilter (FIR taps, scaled)")
     goal("float64 rate", N / times["C backend, out= (float64)"] / 1e6, 300, " M/s")
     goal("float32 rate", N / times["C backend, out= (float32)"] / 1e6, 500, " M/s")
+    blocks = x[:1 << 20].reshape(-1, 256)
+    yb = np.empty(256)
+
+    def stream() -> None:
+        for b in blocks:
+            c64.process(b, out=yb)
+
+    t = race({"blocks": stream}, rounds=3)["blocks"] / len(blocks)
+    c = times["C backend, out= (float64)"] / N * 256
+    print(f"  a stream of 256-sample blocks (float64, out=): {t * 1e6:.1f} us per call, of which "
+          f"{c * 1e6:.2f} us is the shaping at the one-call rate")
     hz = _cpu_hz()
     if hz:
         for dtype, size in (("float64", 8), ("float32", 4)):
