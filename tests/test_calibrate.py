@@ -57,7 +57,7 @@ def test_klipper_families_zero_vibration_and_vibration_matches_eq1():
         s = klipper.klipper_shaper(name, 40.0, 0.1)
         a, t = s.amplitudes, s.times
         for z in (0.0, 0.1, 0.15):
-            np.testing.assert_allclose(klipper._vibration(a, t, f, z),
+            np.testing.assert_allclose(klipper.batch_vibration(a, t, f, z),
                                        ish.residual_vibration(s, f, z, definition="eq1"),
                                        atol=1e-12)
     assert float(ish.residual_vibration(klipper.klipper_shaper("mzv", 40.0, 0.1), 40.0,
@@ -167,7 +167,7 @@ def test_several_spectra_are_judged_by_the_worst():
 
 def test_lp_shaper_meets_its_target_on_a_real_spectrum():
     data = read_resonances(DATA / ROWS[30]["file"])
-    f, p = klipper._spectrum(data.frequency, data.spectrum)
+    f, p = klipper.checked_spectrum(data.frequency, data.spectrum)
     peak = f[np.argmax(np.where(f > 10, p, 0))]
     for target in (0.002, 0.02):
         s = spectrum_shaper(f, p, target, 1.0 / peak)
@@ -245,7 +245,7 @@ def test_cross_validated_on_the_sessions_repeats(session):
     the same way (``reproduce calibrate`` reports them; on this session they miss the goal)."""
     from inputshaping.reproduce.calibrate import RECOMMENDED, cross_validation
 
-    spectra = {n: klipper._spectrum(*_spectrum({"file": n})) for n in session}
+    spectra = {n: klipper.checked_spectrum(*_spectrum({"file": n})) for n in session}
     cv = cross_validation(session, {n: PRINTED[n] for n in session}, spectra)
     got = cv[RECOMMENDED]
     assert len(got["session"]) == 6

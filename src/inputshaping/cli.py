@@ -371,7 +371,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
         tuple(args.frequency_range), tuple(args.damping_range or (0.1, 0.1)))
     fit = None
     if args.fmt in ("klipper", "kalico", "marlin", "prusa") or (
-            args.fmt == "rrf" and (box is not None or not export._rrf_as_is(shaper))):
+            args.fmt == "rrf" and (box is not None or not export.rrf_as_is(shaper))):
         text, fit = export.firmware_export(shaper, args.fmt, box)
         c = fit.cost
         if not args.json:

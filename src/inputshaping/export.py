@@ -346,15 +346,15 @@ def load(path: str | os.PathLike[str]) -> Any:
         raise check.ParameterError(f"{Path(path)}: {exc}") from None
 
 
-def _rrf_as_is(shaper: AnyShaper) -> bool:
+def rrf_as_is(shaper: AnyShaper) -> bool:
     """Whether RRF runs the impulses as they are (else they are fitted), or they must be."""
-    from inputshaping.firmware import _box_of
+    from inputshaping.firmware import design_box
 
     if is_filter(shaper) or is_smoother(shaper):  # refused, or fitted: rrf_command says which
         return is_filter(shaper)
     n = np.asarray(shaper.amplitudes).size
     return (n <= RRF_MAX_IMPULSES and bool(np.all(np.asarray(shaper.amplitudes) >= 0))) or \
-        _box_of(shaper) is None
+        design_box(shaper) is None
 
 
 def rrf_command(shaper: AnyShaper) -> str:
@@ -474,7 +474,7 @@ def export(shaper: AnyShaper, fmt: str, fs: float | None = None, name: str | Non
         return schedule_header(shaper, fs, name, max_delay=max_delay)
     if fmt == "c-header":
         return c_header(shaper, fs, name, max_delay=max_delay)
-    if fmt == "rrf" and box is None and _rrf_as_is(shaper):
+    if fmt == "rrf" and box is None and rrf_as_is(shaper):
         return rrf_command(shaper) + "\n"
     if fmt in _FIRMWARE_FORMATS:
         return firmware_export(shaper, fmt, box)[0]

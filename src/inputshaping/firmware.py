@@ -111,7 +111,8 @@ class FirmwareFit:
 
 # --- costs --------------------------------------------------------------------------------
 
-def _max_accel(shaper: Any) -> float:
+def max_accel_of(shaper: Any) -> float:
+    """Klipper's max_accel of any shaper (NaN for an IIR filter, which it does not rate)."""
     from inputshaping.calibrate.klipper import kernel_max_accel, max_accel
 
     if is_smoother(shaper):
@@ -129,18 +130,18 @@ class _Cost:
     """The cost of a shaper: worst V over the box, or Klipper's R on the spectrum."""
 
     def __init__(self, box: tuple[Any, Any] | None, spectrum: tuple[Any, Any] | None) -> None:
-        from inputshaping.smoother_box import _box
+        from inputshaping.smoother_box import checked_box
 
-        self.box = None if box is None else _box(*box)
+        self.box = None if box is None else checked_box(*box)
         if spectrum is not None:
             try:
                 f, p = spectrum
             except (TypeError, ValueError):
                 raise check.ParameterError(
                     "spectrum must be a pair (frequency, psd) of 1-D arrays") from None
-            from inputshaping.calibrate.klipper import _spectrum
+            from inputshaping.calibrate.klipper import checked_spectrum
 
-            self.spectrum = _spectrum(f, p)
+            self.spectrum = checked_spectrum(f, p)
         else:
             self.spectrum = None
         self.metric = ("Klipper remaining vibration" if self.spectrum is not None
@@ -439,9 +440,9 @@ def pulse_budget(frequency_range: Any, damping_range: Any = (0.0, 0.0), vtol: fl
     >>> s.n_impulses <= 3, s.design["max_residual"] <= 0.05
     (True, True)
     """
-    from inputshaping.smoother_box import _box, worst_vibration
+    from inputshaping.smoother_box import checked_box, worst_vibration
 
-    box = _box(frequency_range, damping_range)
+    box = checked_box(frequency_range, damping_range)
     vt = check.fraction("vtol", vtol)
     if vt < 1e-3:
         raise check.ParameterError(f"vtol must be in [0.001, 1), got {vt:g}")
@@ -551,7 +552,8 @@ def _lines_as_is(shaper: Any, firmware: str, axis: str) -> tuple[str, ...]:
             f"shaper_t_{axis}: " + ", ".join(f"{t:.6f}" for t in shaper.times))
 
 
-def _box_of(shaper: Any) -> tuple[Any, Any] | None:
+def design_box(shaper: Any) -> tuple[Any, Any] | None:
+    """The box a shaper was designed for, from its design details (None if it names none)."""
     d = getattr(shaper, "design", {}) or {}
     if "frequency_range" in d and "damping_range" in d:
         return tuple(d["frequency_range"]), tuple(d["damping_range"])
@@ -606,7 +608,7 @@ def fit_firmware(shaper: AnyShaper, firmware: str, box: Any = None,
     target = check.choice("firmware", firmware, FIRMWARES)
     ax = check.choice("axis", axis, ("x", "y", "z"))
     vt = check.fraction("vtol", vtol)
-    box = box if box is not None or spectrum is not None else _box_of(shaper)
+    box = box if box is not None or spectrum is not None else design_box(shaper)
     if box is None and spectrum is None:
         raise check.ParameterError(
             "box (frequency_range, damping_range) or spectrum is required: the shaper's "
@@ -641,5 +643,5 @@ def fit_firmware(shaper: AnyShaper, firmware: str, box: Any = None,
                  f"no {target} shaper reaches {allowed:.4g}; the one of least {cost.metric}")
     costs = {"metric": cost.metric, "before": before, "after": after,
              "duration_before": _duration(shaper), "duration_after": _duration(chosen),
-             "max_accel_before": _max_accel(shaper), "max_accel_after": _max_accel(chosen)}
+             "max_accel_before": max_accel_of(shaper), "max_accel_after": max_accel_of(chosen)}
     return FirmwareFit(target, chosen, shaper, tuple(lines), costs, note)

@@ -55,6 +55,24 @@ MAX_FIT_BINS = 4096
 #: whose peak wandered over two hours, gives 7.7 %). Added in quadrature to every spectrum
 #: frequency interval, which thus covers the frequency a repeat measurement will show.
 REPEATABILITY = 0.025
+
+
+def run_to_run_se(frequency: float) -> float:
+    """The run-to-run standard error of a mode's frequency in Hz.
+
+    Parameters
+    ----------
+    frequency : float
+        The mode's frequency in Hz.
+
+    Returns
+    -------
+    float
+        ``REPEATABILITY * frequency``: what a repeat measurement moves the frequency by (one
+        standard deviation), the term identify adds in quadrature to a spectrum's interval.
+    """
+    return REPEATABILITY * float(frequency)
+
 #: Damping intervals stay below this (a damping ratio of 1 is no oscillation).
 MAX_DAMPING = 0.99
 STRATUM = 4

@@ -97,7 +97,8 @@ def stationary(c: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.concatenate([[-0.5, 0.5], real[np.abs(real) <= 0.5], np.linspace(-0.5, 0.5, 401)])
 
 
-def _rule(degree: int, reach: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def quadrature_rule(degree: int, reach: float
+                    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """A rule on [0, 1] exact to rounding for P(u) exp(a u) with |a| <= reach."""
     return gauss_panels(max(1, math.ceil(reach / 4.0)), max(12, degree // 2 + 8))
 
@@ -235,7 +236,7 @@ class Smoother(Frozen):
         (weights, times) : numpy.ndarray
             Weights summing to 1 and the times in s.
         """
-        u, w = _rule(self.degree + 4, reach)
+        u, w = quadrature_rule(self.degree + 4, reach)
         if split is None:
             t = u * self.smooth_time
             weights = w * self.smooth_time
@@ -278,7 +279,7 @@ class Smoother(Frozen):
         f, z = mode_grid(frequency, damping)
         a = (2 * math.pi * self.smooth_time * f * (-z + 1j * np.sqrt(1.0 - z**2))).ravel()
         reach = float(np.abs(a).max(initial=0.0))
-        u, w = _rule(self.degree, reach)
+        u, w = quadrature_rule(self.degree, reach)
         weights = w * np.polyval(self.coefficients, u - 0.5)
         # eq. (1) sees the kernel from its end: exp(p (T - t)) has modulus <= 1, no overflow
         lag = 1.0 - u if kind == "eq1" else -u

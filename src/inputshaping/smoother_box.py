@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 from scipy import optimize, special
 
 from inputshaping import _validation as check
-from inputshaping.smoother import KALICO_SMOOTHERS, Smoother, _rule, stationary
+from inputshaping.smoother import KALICO_SMOOTHERS, Smoother, quadrature_rule, stationary
 
 __all__ = ["place_smoother", "smoother_for_box", "worst_vibration"]
 
@@ -44,7 +44,8 @@ _MIN_VTOL = 1e-3
 _PLACE_PERIODS = 6.0
 
 
-def _box(frequency_range: Any, damping_range: Any) -> tuple[tuple[float, float], ...]:
+def checked_box(frequency_range: Any, damping_range: Any) -> tuple[tuple[float, float], ...]:
+    """(frequency_range, damping_range) checked for a kernel: above 0 Hz, a factor <= 25."""
     fr = check.interval("frequency_range", frequency_range, closed_low=True)
     if fr[0] <= 0:
         raise check.ParameterError(
@@ -117,7 +118,7 @@ class _Program:
         """(least gamma, Bernstein coefficients b_1..b_{n-1}) at smoothing time t_sm."""
         n = self.n
         a = self.poles(t_sm)
-        u, w = _rule(n + 2, float(np.abs(a).max()))
+        u, w = quadrature_rule(n + 2, float(np.abs(a).max()))
         lag = 1.0 - u if self.definition == "eq1" else -u
         rows = (np.exp(np.multiply.outer(a, lag)) * w) @ _bernstein(n, u)     # (K, n-1)
         theta = 2 * math.pi * np.arange(_POLYGON) / _POLYGON
@@ -220,7 +221,7 @@ def place_smoother(name: str, frequency_range: Any, damping_range: Any = (0.0, 0
     from inputshaping.smoother import smoother
 
     key = check.choice("name", name, tuple(KALICO_SMOOTHERS))
-    (f_lo, f_hi), zr = _box(frequency_range, damping_range)
+    (f_lo, f_hi), zr = checked_box(frequency_range, damping_range)
     vt = check.fraction("vtol", vtol)
     coefficients, factor, _ = KALICO_SMOOTHERS[key]
     unit = Smoother(coefficients, 1.0)
@@ -291,7 +292,7 @@ def smoother_for_box(frequency_range: Any, damping_range: Any = (0.0, 0.0), vtol
     >>> s.design["max_residual"] <= 0.05, s.duration < ish.smoother("smooth_mzv", 38.0).duration
     (True, True)
     """
-    box = _box(frequency_range, damping_range)
+    box = checked_box(frequency_range, damping_range)
     vt = check.fraction("vtol", vtol)
     if vt < _MIN_VTOL:
         raise check.ParameterError(f"vtol must be in [{_MIN_VTOL:g}, 1), got {vt:g}")

@@ -192,7 +192,7 @@ def klipper_shaper(name: str, frequency: float, damping: float = DAMPING) -> Sha
                   design={"type": "klipper", "shaper_type": name, "frequency": f, "damping": z})
 
 
-def _vibration(a: NDArray[np.float64], t: NDArray[np.float64], f: NDArray[np.float64],
+def batch_vibration(a: NDArray[np.float64], t: NDArray[np.float64], f: NDArray[np.float64],
                z: float) -> NDArray[np.float64]:
     """V of eq. (1) for impulses a, t of shape (..., n) at bin frequencies f: (..., bins)."""
     w = 2.0 * math.pi * f[:, None]
@@ -210,7 +210,8 @@ def _parts(shaper: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     return np.asarray(shaper.amplitudes, dtype=float), np.asarray(shaper.times, dtype=float)
 
 
-def _spectrum(frequency: ArrayLike, psd: ArrayLike) -> tuple[NDArray[np.float64], ...]:
+def checked_spectrum(frequency: ArrayLike, psd: ArrayLike) -> tuple[NDArray[np.float64], ...]:
+    """A spectrum checked (1-D, one length >= 2, psd >= 0 and not all 0), bins <= 200 Hz."""
     f = check.finite_array("frequency", frequency, ndim=1)
     p = check.finite_array("psd", psd, ndim=1)
     if f.shape != p.shape or f.size < 2:
@@ -234,11 +235,11 @@ def _spectra(measurements: Any) -> list[tuple[NDArray[np.float64], NDArray[np.fl
         except (TypeError, ValueError):
             raise check.ParameterError("measurements must be a (frequency, psd) pair or a "
                                        "list of them") from None
-        out.append(_spectrum(f, p))
+        out.append(checked_spectrum(f, p))
     return out
 
 
-def _remaining(a: NDArray[np.float64], t: NDArray[np.float64],
+def worst_remaining(a: NDArray[np.float64], t: NDArray[np.float64],
                measured: Sequence[tuple[NDArray[np.float64], NDArray[np.float64]]],
                dampings: Sequence[float]) -> NDArray[np.float64]:
     """Worst R over the dampings and spectra for impulses a, t of shape (..., n): (...)."""
@@ -250,7 +251,7 @@ def _remaining(a: NDArray[np.float64], t: NDArray[np.float64],
         above = p > threshold if np.all(a >= 0) else np.ones(p.shape, dtype=bool)
         total = np.maximum(p - threshold, 0.0).sum()
         for z in dampings:
-            v = _vibration(a, t, f[above], z)
+            v = batch_vibration(a, t, f[above], z)
             worst = np.maximum(
                 worst, np.maximum(v * p[above] - threshold, 0.0).sum(axis=-1) / total)
     return worst
@@ -282,9 +283,9 @@ def remaining_vibration(shaper: Any, frequency: ArrayLike, psd: ArrayLike,
     float
         The PSD-weighted vibration left above the max/20 threshold over that before shaping.
     """
-    measured = [_spectrum(frequency, psd)]
+    measured = [checked_spectrum(frequency, psd)]
     a, t = _parts(shaper)
-    return float(_remaining(a, t, measured, _dampings(dampings)))
+    return float(worst_remaining(a, t, measured, _dampings(dampings)))
 
 
 def _scv(scv: float) -> float:
@@ -513,7 +514,7 @@ def _scan(name: str, measured: Sequence[tuple[NDArray[np.float64], NDArray[np.fl
         start = int(over[-1]) + 1 if over.size else 0
     grid, smooth, t = grid[start:], smooth[start:], t[start:]
     accel = _max_accel(c90[start:], k90[start:], k180[start:], TARGET_SMOOTHING)
-    vib = _remaining(a, t, measured, opt.dampings)
+    vib = worst_remaining(a, t, measured, opt.dampings)
     # least vibration, the highest frequency among ties (the first one the scan meets)
     best = vib.size - 1 - int(np.argmin(vib[::-1]))
     chosen = best
@@ -576,7 +577,7 @@ def fit_family(name: str, frequency: ArrayLike, psd: ArrayLike, *, damping: floa
     name = check.choice("name", name, tuple(FAMILIES))
     opt = _options(rule, damping, dampings, scv, max_smoothing=max_smoothing,
                    max_vibrations=max_vibrations)
-    scan = _scan(name, [_spectrum(frequency, psd)], opt, _type_damping(name, opt.damping))
+    scan = _scan(name, [checked_spectrum(frequency, psd)], opt, _type_damping(name, opt.damping))
     return scan.fit(scan.chosen)
 
 

@@ -347,7 +347,7 @@ def _stretched(shaper: Shaper, spectra: Sequence[Any], dampings: Sequence[float]
     are stretched instead of the spectra.
     """
     a, t = shaper.amplitudes, shaper.times
-    return klipper._remaining(a, factors[:, None] * t[None, :], spectra, dampings)
+    return klipper.worst_remaining(a, factors[:, None] * t[None, :], spectra, dampings)
 
 
 def shift_tolerance(shaper: Shaper, spectra: Sequence[Any], allowance: float,
@@ -392,7 +392,7 @@ class _Rater:
 
     def __call__(self, name: str, shaper: Shaper, kl: dict[str, Any] | None = None) -> Rated:
         a, t = shaper.amplitudes, shaper.times
-        each = tuple(float(klipper._remaining(a, t, [sp], self.dampings))
+        each = tuple(float(klipper.worst_remaining(a, t, [sp], self.dampings))
                      for sp in self.spectra)
         vib = max(each)
         smooth = klipper.smoothing(shaper)
@@ -489,7 +489,7 @@ def _measurements(measurement: Any, axis: str | None
         raise check.ParameterError(
             f"the files measure axes {' and '.join(axes)}: calibrate one axis at a time "
             "(the CLI writes one section per axis)")
-    spectra = [klipper._spectrum(*(m if isinstance(m, tuple) else (m.frequency, m.spectrum)))
+    spectra = [klipper.checked_spectrum(*(m if isinstance(m, tuple) else (m.frequency, m.spectrum)))
                for m in loaded]
     sources = ["<array>" if isinstance(m, tuple) else m.source for m in loaded]
     ax = axes[0] if axes else (check.choice("axis", axis, ("x", "y", "z")) if axis else "x")

@@ -70,7 +70,7 @@ def _pct(x: float) -> str:
 def _curve(shaper: Any, f: Any) -> Any:
     from inputshaping.calibrate import klipper
 
-    return np.max([klipper._vibration(shaper.amplitudes, shaper.times, f, z)
+    return np.max([klipper.batch_vibration(shaper.amplitudes, shaper.times, f, z)
                    for z in klipper.TEST_DAMPINGS], axis=0)
 
 

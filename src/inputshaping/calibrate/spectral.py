@@ -74,7 +74,7 @@ class _Problem:
     def each(self, a: NDArray[np.float64], t: NDArray[np.float64]) -> NDArray[np.float64]:
         """Exact worst remaining vibration over the spectra and dampings, per stretch."""
         lam = np.asarray(self.stretches)
-        return klipper._remaining(a, lam[:, None] * t[None, :], self.spectra, self.dampings)
+        return klipper.worst_remaining(a, lam[:, None] * t[None, :], self.spectra, self.dampings)
 
 
 def _solve(blocks: Sequence[tuple[NDArray[np.float64], float, float]], target: float, *,

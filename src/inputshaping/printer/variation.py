@@ -87,7 +87,7 @@ def fit_se(mode: Any, run_to_run: bool = True) -> float:
 
     :func:`~inputshaping.identify` gives a spectrum mode's statistical standard error and
     widens only its interval by the measured run-to-run repeatability
-    (``identify.REPEATABILITY`` of the frequency, in quadrature), so that the interval covers
+    (:func:`inputshaping.identify.run_to_run_se`, in quadrature), so that the interval covers
     a repeat measurement. ``run_to_run=True`` adds the same term to the standard error;
     ``False`` keeps the spectral estimate's noise only (for synthetic data, which have no
     run-to-run drift, or back-to-back measurements with nothing changed). Modes not fitted on
@@ -105,10 +105,9 @@ def fit_se(mode: Any, run_to_run: bool = True) -> float:
     float
         The standard error in Hz.
     """
-    import importlib
+    from inputshaping.identify import run_to_run_se
 
-    # the module (ish.identify is the function of the same name)
-    drift = importlib.import_module("inputshaping.identify").REPEATABILITY * mode.frequency
+    drift = run_to_run_se(mode.frequency)
     if not run_to_run or mode.method != "spectrum":
         return float(mode.frequency_se)
     return math.hypot(float(mode.frequency_se), drift)

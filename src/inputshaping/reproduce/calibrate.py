@@ -263,7 +263,7 @@ def run(out: Path) -> None:
     spectra = {}
     for n in names:
         d = read_resonances(folder / n)
-        spectra[n] = klipper._spectrum(d.frequency, d.spectrum)
+        spectra[n] = klipper.checked_spectrum(d.frequency, d.spectrum)
     replayed = sum(
         cals[n].reference.klipper["shaper_type"] == printed[n][0]
         and abs(cals[n].reference.klipper["frequency"] - printed[n][1]) <= 0.2 + 1e-9

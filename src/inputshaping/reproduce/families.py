@@ -46,12 +46,12 @@ def _mode() -> tuple[float, float, float | None, str]:
 def _row(family: str, shaper: Any, f0: float, z0: float, box: tuple[Any, Any], *,
          second: float | None) -> dict[str, Any]:
     import inputshaping as ish
-    from inputshaping.firmware import _max_accel
+    from inputshaping.firmware import max_accel_of
     from inputshaping.smoother_box import worst_vibration
 
     v = ish.residual_vibration
     return {"family": family, "name": shaper.name, "duration_ms": 1e3 * shaper.duration,
-            "max_accel": _max_accel(shaper), "v_mode": float(v(shaper, f0, z0)),
+            "max_accel": max_accel_of(shaper), "v_mode": float(v(shaper, f0, z0)),
             "v_box": worst_vibration(shaper, *box)[0],
             "v_2x": float(v(shaper, 2 * f0, z0)), "v_3x": float(v(shaper, 3 * f0, z0)),
             "v_second": math.nan if second is None else float(v(shaper, second, z0))}
