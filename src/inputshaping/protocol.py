@@ -18,6 +18,9 @@ free functions call them (``residual_vibration`` calls ``vibration``, ``step_sta
   that rate (an impulse shaper is discretized; a sampled one checks the rate and is itself);
 - ``vibration(frequency, damping, definition=...)``: the residual vibration ratio V, with
   ``definitions`` the conventions it has (the first is what ``"auto"`` means);
+- ``vibration_grid(frequencies, dampings, definition=...)``: V on the outer grid, shape
+  ``(frequencies, dampings)`` (the sensitivity surface asks each kind: the impulse kinds sum a
+  uniform frequency grid by blocks);
 - ``duration``: its last impulse (an IIR filter: the last sample before its step settles to
   1e-9), in s;
 - ``staircase()``: the shaped unit step (times, held values, final value);
@@ -62,6 +65,10 @@ class ImpulseLike(Protocol):
                   definition: str = "auto") -> NDArray[np.float64]:
         """Residual vibration ratio V on 2nd-order modes."""
 
+    def vibration_grid(self, frequencies: ArrayLike, dampings: ArrayLike, *,
+                       definition: str = "auto") -> NDArray[np.float64]:
+        """V on the grid frequencies x dampings."""
+
     def sampled(self, fs: float) -> ImpulseLike:
         """The taps at rate `fs`."""
 
@@ -104,6 +111,10 @@ class FilterLike(Protocol):
                   definition: str = "auto") -> NDArray[np.float64]:
         """Residual vibration ratio ``|H(p)|`` on 2nd-order modes."""
 
+    def vibration_grid(self, frequencies: ArrayLike, dampings: ArrayLike, *,
+                       definition: str = "auto") -> NDArray[np.float64]:
+        """V on the grid frequencies x dampings."""
+
     def sampled(self, fs: float) -> FilterLike:
         """Itself, at its own rate `fs`."""
 
@@ -131,6 +142,10 @@ class SmootherLike(Protocol):
     def vibration(self, frequency: ArrayLike, damping: ArrayLike = 0.0, *,
                   definition: str = "auto") -> NDArray[np.float64]:
         """Residual vibration, the integral analogue of eq. (1)."""
+
+    def vibration_grid(self, frequencies: ArrayLike, dampings: ArrayLike, *,
+                       definition: str = "auto") -> NDArray[np.float64]:
+        """V on the grid frequencies x dampings."""
 
     def sampled(self, fs: float) -> ImpulseLike:
         """The FIR that runs it at rate fs."""

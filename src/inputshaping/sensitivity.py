@@ -29,7 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 from inputshaping import _validation as check
 from inputshaping._threads import small_blas
 from inputshaping.parallel import map_chunks, portable, unwrap
-from inputshaping.protocol import AnyShaper, is_impulse
+from inputshaping.protocol import AnyShaper
 
 __all__ = [
     "Band",
@@ -217,6 +217,38 @@ def impulse_vibration(shaper: AnyShaper, frequency: ArrayLike, damping: ArrayLik
     kind = resolve_definition(shaper, definition)
     f, z = mode_grid(frequency, damping)
     return _impulse_vibration(shaper, 2.0 * math.pi * f, z, kind)
+
+
+def impulse_grid(shaper: AnyShaper, frequencies: ArrayLike, dampings: ArrayLike,
+                 definition: str = "auto") -> NDArray[np.float64]:
+    """V of impulses on the grid `frequencies` x `dampings`: the impulse kinds' method.
+
+    A uniform frequency grid of 64 points or more is summed by blocks (see
+    ``_surface_uniform``: one complex matrix product per block instead of three
+    transcendentals per point and impulse); any other grid as :func:`impulse_vibration`.
+
+    Parameters
+    ----------
+    shaper : Shaper or DigitalShaper
+        Anything with ``amplitudes``, ``times`` and ``definitions``.
+    frequencies, dampings : array_like
+        1-D: frequencies in Hz (>= 0) and damping ratios in [0, 1).
+    definition : {"auto", "eq1", "ratio"}
+        See :func:`residual_vibration`.
+
+    Returns
+    -------
+    numpy.ndarray
+        V of shape ``(frequencies, dampings)``.
+    """
+    kind = resolve_definition(shaper, definition)
+    f = check.finite_array("frequencies", frequencies, ndim=1)
+    z = check.finite_array("dampings", dampings, ndim=1)
+    _grid_inputs(f, z)
+    step = _uniform_step(f)
+    if step is None:
+        return impulse_vibration(shaper, f[:, None], z[None, :], kind)
+    return _surface_uniform(shaper, f, step, z, kind)
 
 
 def _uniform_step(f: NDArray[np.float64]) -> float | None:
@@ -445,9 +477,8 @@ def sensitivity_surface(shaper: AnyShaper, frequencies: ArrayLike, dampings: Arr
         per_task = -(-n_blocks // tasks)
     else:
         per_task = -(-check.integer("chunk", chunk, 1) // block)
-    step = _uniform_step(f) if is_impulse(shaper) else None
     parts = map_chunks(_surface_columns, z.size, chunk=per_task * block,
-                       args=lambda a, b: (portable(shaper), (f, step, kind, block), z[a:b]),
+                       args=lambda a, b: (portable(shaper), (f, kind, block), z[a:b]),
                        executor=executor, workers=workers)
     v = parts[0] if len(parts) == 1 else np.concatenate(parts, axis=1)
     return SensitivitySurface(f, z, v, getattr(shaper, "name", ""))
@@ -457,18 +488,13 @@ def _surface_columns(start: int, stop: int, shaper: AnyShaper, grid: tuple[Any, 
                      z: NDArray[np.float64]) -> NDArray[np.float64]:
     """Damping columns ``start .. stop - 1`` of a surface (`z` holds just them), by blocks.
 
-    `grid` is ``(frequencies, uniform step or None, definition, block)``; `start` is a multiple
-    of the block, so these blocks are those of the serial call.
+    `grid` is ``(frequencies, definition, block)``; `start` is a multiple of the block, so
+    these blocks are those of the serial call. Each block is the kind's ``vibration_grid``.
     """
     shaper = unwrap(shaper)
-    f, step, kind, block = grid
-    parts = []
-    for lo in range(0, z.size, block):
-        zb = z[lo:lo + block]
-        if step is not None:
-            parts.append(_surface_uniform(shaper, f, step, zb, kind))
-        else:
-            parts.append(residual_vibration(shaper, f[:, None], zb[None, :], definition=kind))
+    f, kind, block = grid
+    parts = [shaper.vibration_grid(f, z[lo:lo + block], definition=kind)
+             for lo in range(0, z.size, block)]
     return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=1)
 
 

@@ -73,7 +73,25 @@ class Frozen:
             self.__dict__[k] = design_mapping(v) if k == "design" else v
 
 
-class Impulses(Frozen):
+class Kind(Frozen):
+    """The base of every kind: pickling (:class:`Frozen`) and the answers built on its own.
+
+    A kind with a faster way overrides them (the impulse kinds' uniform-grid surface).
+    """
+
+    def vibration_grid(self, frequencies: ArrayLike, dampings: ArrayLike, *,
+                       definition: str = "auto") -> NDArray[np.float64]:
+        """V on the grid `frequencies` x `dampings` (1-D each, Hz and damping ratios).
+
+        Returns an array of shape ``(frequencies, dampings)``, what ``vibration`` gives on the
+        outer grid.
+        """
+        f = check.finite_array("frequencies", frequencies, ndim=1)
+        z = check.finite_array("dampings", dampings, ndim=1)
+        return self.vibration(f[:, None], z[None, :], definition=definition)  # type: ignore[attr-defined, no-any-return]
+
+
+class Impulses(Kind):
     """What both impulse kinds answer from their ``amplitudes`` at ``times``."""
 
     #: the residual definitions this kind has (:func:`~inputshaping.residual_vibration`); the
@@ -89,6 +107,17 @@ class Impulses(Frozen):
         from inputshaping.sensitivity import impulse_vibration
 
         return impulse_vibration(self, frequency, damping, definition)
+
+    def vibration_grid(self, frequencies: ArrayLike, dampings: ArrayLike, *,
+                       definition: str = "auto") -> NDArray[np.float64]:
+        """V on the grid `frequencies` x `dampings`: shape ``(frequencies, dampings)``.
+
+        On a uniform frequency grid of 64 points or more by the block recurrence of
+        :func:`~inputshaping.sensitivity.impulse_grid` (a multiply-add per point and impulse).
+        """
+        from inputshaping.sensitivity import impulse_grid
+
+        return impulse_grid(self, frequencies, dampings, definition)
 
     def staircase(self) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
         """The shaped unit step: (step times in s, value held from each, final value)."""

@@ -39,7 +39,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from inputshaping import _validation as check
-from inputshaping.shaper import DigitalShaper, Frozen, frozen
+from inputshaping.shaper import DigitalShaper, Kind, frozen
 
 __all__ = ["KALICO_SMOOTHERS", "Smoother", "smoother"]
 
@@ -104,7 +104,7 @@ def quadrature_rule(degree: int, reach: float
 
 
 @dataclass(frozen=True, eq=False, repr=False)
-class Smoother(Frozen):
+class Smoother(Kind):
     """A continuous kernel w(t) >= 0 of unit area on [0, T]: a smoother.
 
     Parameters

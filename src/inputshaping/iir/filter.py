@@ -21,7 +21,7 @@ from scipy import signal
 from inputshaping import _validation as check
 from inputshaping._deprecation import renamed_keywords
 from inputshaping.protocol import check_rate
-from inputshaping.shaper import Frozen, design_mapping, frozen
+from inputshaping.shaper import Kind, design_mapping, frozen
 
 __all__ = ["FrequencyResponse", "SosShaper", "UnstableFilterError", "UnstableFilterWarning"]
 
@@ -131,7 +131,7 @@ class FrequencyResponse:
 
 
 @dataclass(frozen=True, eq=False, repr=False)
-class SosShaper(Frozen):
+class SosShaper(Kind):
     """An IIR command filter in second-order sections.
 
     Parameters
