@@ -215,6 +215,26 @@ def test_bad_shapers_and_inputs():
     assert s.dtype == np.float32
 
 
+
+@pytest.mark.parametrize("backend", ["python", "c"])
+def test_any_kind_streams_what_sampled_gives(backend):
+    """The stream runs ``shaper.sampled(fs)``: a smoother streams as its FIR, bit for bit."""
+    sm = ish.smoother("smooth_zv", 40.0)
+    x = np.sin(np.linspace(0.0, 20.0, 700))
+    s = StreamShaper(sm, FS, backend=backend)
+    assert s.kind == "digital"
+    fir = sm.sampled(FS)
+    np.testing.assert_array_equal(s.filter.gains, fir.gains)
+    np.testing.assert_array_equal(s.process(x), StreamShaper(fir, backend=backend).process(x))
+    with pytest.raises(ish.ParameterError, match="fs is required to stream Smoother"):
+        StreamShaper(sm)
+    # a rounding placement is the impulse kind's; a digital shaper has its taps already
+    with pytest.raises(TypeError, match="method"):
+        StreamShaper(ish.discretize(ish.zv(4.0), FS), method="round")
+    with pytest.raises(ish.ParameterError, match="method must be one of"):
+        StreamShaper(ish.zv(4.0), FS, method="nearest")
+
+
 # ---------------------------------------------------------------- hardening (issue 14, 12-15)
 
 def _resonator(radius, angle=0.3):

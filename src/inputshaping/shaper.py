@@ -327,6 +327,16 @@ class DigitalShaper(Impulses):
         check_rate(self.fs, fs)
         return self
 
+    def stream_engine(self, dtype: Any, backend: str, **options: Any) -> tuple[str, Any]:
+        """The taps' streaming engine for :class:`~inputshaping.StreamShaper`.
+
+        See :func:`~inputshaping.stream.shaper.taps_engine` (`dtype`, `backend` and the
+        stream's `options`).
+        """
+        from inputshaping.stream.shaper import taps_engine
+
+        return taps_engine(self, dtype, backend, **options)
+
     @property
     def max_delay(self) -> int:
         """The longest delay in samples (the ring buffer needs ``max_delay + 1`` entries)."""

@@ -305,6 +305,16 @@ class SosShaper(Kind):
         check_rate(self.fs, fs)
         return self
 
+    def stream_engine(self, dtype: Any, backend: str, **options: Any) -> tuple[str, Any]:
+        """The sections' streaming engine for :class:`~inputshaping.StreamShaper`.
+
+        See :func:`~inputshaping.stream.shaper.sections_engine` (`dtype`, `backend` and the
+        stream's `options`).
+        """
+        from inputshaping.stream.shaper import sections_engine
+
+        return sections_engine(self, dtype, backend, **options)
+
     def staircase(self) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
         """The shaped unit step sampled and held, run until it settles to 1e-9.
 

@@ -50,11 +50,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from inputshaping import _validation as check
-from inputshaping.protocol import AnyShaper, check_rate, is_filter, require_shaper
-from inputshaping.shaper import discretize
+from inputshaping.protocol import AnyShaper, require_shaper
 from inputshaping.stream import binding, reference
 
-__all__ = ["BackendWarning", "StreamShaper", "StreamStatus", "c_backend_available"]
+__all__ = ["BackendWarning", "StreamShaper", "StreamStatus", "c_backend_available",
+           "sections_engine", "taps_engine"]
 
 BACKENDS = ("auto", "python", "c")
 _F32_MAX = float(np.finfo(np.float32).max)
@@ -206,7 +206,8 @@ class _CFilter:
     """Instances of the C library, one per channel sharing the coefficients; owns the memory."""
 
     def __init__(self, kind: str, dtype: str, coefficients: tuple[NDArray[Any], ...],
-                 state_len: int, *, allow_unstable: bool = False, channels: int = 1) -> None:
+                 state_len: int, trailing: tuple[int, ...] = (), *,
+                 allow_unstable: bool = False, channels: int = 1) -> None:
         module = binding.load()[0]
         self._ffi, lib = module.ffi, module.lib
         suffix = binding.SUFFIX[dtype]
@@ -222,13 +223,10 @@ class _CFilter:
         unstable = "_unstable" if allow_unstable else ""
         init = getattr(lib, f"ishape_{kind}_init{unstable}_{suffix}")
         buffers = [binding.pointer(self._ffi, c) for c in coefficients]
+        # init(instance, coefficient buffers..., their length, state, trailing sizes...)
         for c in range(channels):
             state = binding.pointer(self._ffi, self._state[c])
-            if kind == "digital":
-                status = init(self._s + c, buffers[0], buffers[1], coefficients[0].size, state,
-                              state_len)
-            else:
-                status = init(self._s + c, buffers[0], coefficients[0].shape[0], state)
+            status = init(self._s + c, *buffers, coefficients[0].shape[0], state, *trailing)
             binding.raise_for(status, "the C library rejected the shaper")
 
     def reset(self, x0: Any) -> None:
@@ -255,14 +253,61 @@ class _CFilter:
                                  binding.pointer(self._ffi, out), x.size))
 
 
-def _as_filter(shaper: AnyShaper, fs: float | None, method: str) -> AnyShaper:
+def _as_filter(shaper: AnyShaper, fs: float | None, method: str) -> Any:
+    """The sampled shaper that runs: ``sampled`` at `fs` (or the shaper's own rate)."""
     shaper = require_shaper(shaper, "StreamShaper")
-    if shaper.kind == "impulse":
-        if fs is None:
-            raise check.ParameterError("fs is required to stream an impulse Shaper")
-        return discretize(shaper, fs, method)
-    check_rate(shaper.fs, fs)
-    return shaper
+    method = check.choice("method", method, ("split", "round"))
+    rate = shaper.fs if fs is None else fs
+    if rate is None:
+        raise check.ParameterError(
+            f"fs is required to stream {type(shaper).__name__} (it has no rate of its own)")
+    # the impulse kind's own placement; the sampled kinds are already on their grid
+    return shaper.sampled(rate) if method == "split" else shaper.sampled(rate, method=method)
+
+
+def taps_engine(shaper: Any, dtype: np.dtype[Any], backend: str, *, channels: int | None,
+                block: int, allow_unstable: bool = False) -> tuple[str, Any]:
+    """The engine that streams a digital shaper's taps: ``("digital", engine)``.
+
+    What :meth:`~inputshaping.DigitalShaper.stream_engine` answers (`allow_unstable` does not
+    apply to taps). The C ring buffer holds ``max_delay + block`` samples.
+    """
+    name = str(dtype)
+    gains = np.asarray(shaper.gains, dtype=dtype)
+    if not np.all(np.isfinite(gains)):
+        raise check.ParameterError(f"gains must be finite in {name}")
+    if backend == "c":
+        delays = np.asarray(shaper.delays, dtype=np.uint32)
+        state_len = shaper.max_delay + block
+        return "digital", _CFilter("digital", name, (delays, gains), state_len, (state_len,),
+                                   channels=channels or 1)
+    delays = np.asarray(shaper.delays)
+    return "digital", _python_impl(channels, lambda: _PythonDigital(delays, gains))
+
+
+def sections_engine(shaper: Any, dtype: np.dtype[Any], backend: str, *,
+                    channels: int | None, block: int = 256,
+                    allow_unstable: bool = False) -> tuple[str, Any]:
+    """The engine that streams second-order sections: ``("sos", engine)``.
+
+    What :meth:`~inputshaping.SosShaper.stream_engine` answers (`block` does not apply to
+    sections). A section with a pole on or outside the unit circle is refused unless
+    `allow_unstable`.
+    """
+    name = str(dtype)
+    sos = np.array(shaper.sos, dtype=dtype, order="C")
+    if not np.all(np.isfinite(sos)):
+        raise check.ParameterError(f"sos must be finite in {name}")
+    bad = reference.unstable_sections(sos)
+    if bad.size and not allow_unstable:
+        raise check.ParameterError(
+            f"sos section {bad[0]} has a pole on or outside the unit circle in {name} "
+            "(|a2| < 1 and |a1| < 1 + a2 are needed); pass allow_unstable=True to run "
+            "it anyway")
+    if backend == "c":
+        return "sos", _CFilter("sos", name, (sos,), 2 * sos.shape[0],
+                               allow_unstable=bool(allow_unstable), channels=channels or 1)
+    return "sos", _python_impl(channels, lambda: _PythonSos(sos))
 
 
 class StreamShaper:
@@ -270,12 +315,13 @@ class StreamShaper:
 
     Parameters
     ----------
-    shaper : Shaper, DigitalShaper or SosShaper
-        An impulse shaper (discretized at `fs` with `method`), a digital shaper, or an IIR
-        shaper in second-order sections.
+    shaper : Shaper, DigitalShaper, SosShaper or Smoother
+        Any shaper: what runs is its ``sampled(fs)`` (an impulse shaper discretized with
+        `method`, a smoother's FIR), whose ``stream_engine`` builds the backend's filter.
     fs : float, optional
-        Sampling rate in Hz, > 0. Required for a :class:`Shaper`; for the others it must equal
-        the shaper's own rate if given.
+        Sampling rate in Hz, > 0. Required for a shaper without a rate of its own (a
+        :class:`Shaper`, a :class:`Smoother`); for the others it must equal the shaper's own
+        rate if given.
     backend : {"auto", "python", "c"}
         ``"python"`` the numpy/scipy reference, ``"c"`` the C library (a
         :class:`ParameterError` if its extension is not built), ``"auto"`` the C library when
@@ -283,7 +329,8 @@ class StreamShaper:
     dtype : {"float64", "float32"}
         Precision of the coefficients, the state and the arithmetic.
     method : {"split", "round"}
-        How an impulse shaper is put on the sample grid (see :func:`discretize`).
+        How an impulse shaper is put on the sample grid (see :func:`discretize`); another kind
+        takes only the default (``"round"`` is a TypeError from its ``sampled``).
     block : int, optional
         C backend, digital shaper: samples per pass of ``process`` (the ring buffer holds
         ``max_delay + block`` samples), 1 <= block <= 65536.
@@ -312,11 +359,9 @@ class StreamShaper:
         backend = check.choice("backend", backend, BACKENDS)
         self._channels = None if channels is None else check.integer("channels", channels, 1,
                                                                      1024)
-        count = self._channels or 1
         self._dtype = np.dtype(check.choice("dtype", str(np.dtype(dtype)), binding.DTYPES))
         block = check.integer("block", block, 1, 65536)
         self._filter = _as_filter(shaper, fs, method)
-        self._kind = "sos" if is_filter(self._filter) else "digital"
         if backend == "c" and not c_backend_available():
             raise check.ParameterError(
                 f"backend 'c' needs the C extension, which cannot be loaded: {binding.load()[1]}")
@@ -325,33 +370,9 @@ class StreamShaper:
             if backend == "python":
                 _warn_fallback(binding.load()[1])
         self._backend = backend
-        name = str(self._dtype)
-        if self._kind == "digital":
-            gains = np.asarray(self._filter.gains, dtype=self._dtype)
-            if not np.all(np.isfinite(gains)):
-                raise check.ParameterError(f"gains must be finite in {name}")
-            if backend == "c":
-                delays = np.asarray(self._filter.delays, dtype=np.uint32)
-                self._impl: Any = _CFilter("digital", name, (delays, gains),
-                                           self._filter.max_delay + block, channels=count)
-            else:
-                self._impl = _python_impl(self._channels, lambda: _PythonDigital(
-                    np.asarray(self._filter.delays), gains))
-        else:
-            sos = np.array(self._filter.sos, dtype=self._dtype, order="C")
-            if not np.all(np.isfinite(sos)):
-                raise check.ParameterError(f"sos must be finite in {name}")
-            bad = reference.unstable_sections(sos)
-            if bad.size and not allow_unstable:
-                raise check.ParameterError(
-                    f"sos section {bad[0]} has a pole on or outside the unit circle in {name} "
-                    "(|a2| < 1 and |a1| < 1 + a2 are needed); pass allow_unstable=True to run "
-                    "it anyway")
-            if backend == "c":
-                self._impl = _CFilter("sos", name, (sos,), 2 * sos.shape[0],
-                                      allow_unstable=bool(allow_unstable), channels=count)
-            else:
-                self._impl = _python_impl(self._channels, lambda: _PythonSos(sos))
+        self._kind, self._impl = self._filter.stream_engine(
+            self._dtype, backend, channels=self._channels, block=block,
+            allow_unstable=allow_unstable)
 
     @property
     def backend(self) -> str:
