@@ -121,6 +121,18 @@ def test_iir_shaper_keeps_the_distance():
     assert m.added_time > 1.0
 
 
+
+def test_a_smoother_delivers_the_whole_move_exactly():
+    """A smoother's response is finite (``fir``): shaped through its FIR, nothing truncated."""
+    sm = ish.smoother("smooth_mzv", 2.0)
+    v = trapezoidal_velocity(1.2, 0.4, 0.5, FS)
+    m = shape_velocity(v, sm, FS)
+    assert sm.fir
+    assert not cheby2_bandstop(4, 20.0, (0.38, 4.2), FS).fir
+    assert m.truncated_distance == 0.0
+    np.testing.assert_array_equal(m.velocity, sm.sampled(FS).shape(v))
+    assert m.distance == pytest.approx(1.2, rel=1e-12)
+
 def test_dc_gain_error_is_reported_not_hidden():
     bad = ish.DigitalShaper([0, 10], [0.5, 0.45], FS, name="lossy")
     v = trapezoidal_velocity(1.0, 0.4, 0.5, FS)

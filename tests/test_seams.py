@@ -24,7 +24,7 @@ SHAPER_TYPES = {"Shaper", "DigitalShaper", "SosShaper", "Smoother", "ImpulseLike
 KIND_TAGS = {"impulse", "digital", "iir", "smoother"}
 KIND_PREDICATES = {"is_impulse", "is_filter", "is_smoother"}
 # kind tests still outside KIND_MODULES (see kind_tests): at most this many
-MAX_KIND_TESTS = 27
+MAX_KIND_TESTS = 23
 
 
 def _modules(package=PACKAGE):

@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from inputshaping import _validation as check
-from inputshaping.protocol import AnyShaper, check_rate, is_impulse
+from inputshaping.protocol import AnyShaper, check_rate
 
 __all__ = [
     "ShapedMove",
@@ -396,7 +396,7 @@ def shape_velocity(velocity: ArrayLike, shaper: AnyShaper, fs: float, *, rtol: f
         raise check.ParameterError("velocity must end at 0 (the last sample is "
                                    f"{v[-1]:g}): a move comes to rest")
     truncated = 0.0
-    if is_impulse(shaper):
+    if getattr(shaper, "fir", False):  # its output ends: the whole move, exactly
         shaped = shaper.shape(v, fs)
     elif callable(getattr(shaper, "shape", None)):
         # a filter (its output never ends exactly) or any object with .shape(command)

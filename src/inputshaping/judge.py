@@ -29,7 +29,7 @@ from inputshaping.protocol import AnyShaper
 from inputshaping.response import StepCosts, step_costs, step_staircase
 from inputshaping.sensitivity import Band, residual_vibration, resolve_definition, robust_band
 
-__all__ = ["GRID", "Box", "Judgement", "KlipperMetrics", "Worst", "judge"]
+__all__ = ["GRID", "Box", "Judgement", "KlipperMetrics", "Worst", "judge", "klipper_metrics"]
 
 #: points per side of a box's grid (frequency x damping); a side of zero width has one
 GRID = 61
@@ -267,7 +267,24 @@ class KlipperMetrics:
     damping: float
 
 
-def _klipper(shaper: AnyShaper, spectrum: Any, definition: str) -> KlipperMetrics:
+def klipper_metrics(shaper: AnyShaper, spectrum: Any, definition: str = "auto"
+                    ) -> KlipperMetrics:
+    """Klipper's metrics of any shaper on a measured spectrum (what :func:`judge` reports).
+
+    Parameters
+    ----------
+    shaper : any shaper
+        Its V (``definition``) weights the spectrum; smoothing and max_accel are taken of the
+        increments of its shaped unit step (its impulse response).
+    spectrum : (array_like, array_like)
+        ``(frequency, psd)``: frequencies >= 0 in Hz, psd >= 0 and not all 0, one length >= 2.
+    definition : {"auto", "eq1", "ratio"}
+        See :func:`~inputshaping.residual_vibration`.
+
+    Returns
+    -------
+    KlipperMetrics
+    """
     from inputshaping.calibrate import klipper
 
     try:
@@ -462,7 +479,7 @@ def judge(shaper: AnyShaper, mode: tuple[float, float], box: Box | None = None,
         _reason(bands[1], v0, vt), box, box.worst(shaper, definition=definition),
         box.area(shaper, vt, definition=definition), step_costs(shaper),
         tuple(float(v) for v in higher),
-        None if spectrum is None else _klipper(shaper, spectrum, definition))
+        None if spectrum is None else klipper_metrics(shaper, spectrum, definition))
 
 
 

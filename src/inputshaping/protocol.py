@@ -21,6 +21,9 @@ free functions call them (``residual_vibration`` calls ``vibration``, ``step_sta
 - ``vibration_grid(frequencies, dampings, definition=...)``: V on the outer grid, shape
   ``(frequencies, dampings)`` (the sensitivity surface asks each kind: the impulse kinds sum a
   uniform frequency grid by blocks);
+- ``fir``: whether its response is finite (the shaped command reaches its final value
+  exactly, ``duration`` after the command's end); False for an IIR filter, whose output only
+  settles to a tolerance;
 - ``duration``: its last impulse (an IIR filter: the last sample before its step settles to
   1e-9), in s;
 - ``staircase()``: the shaped unit step (times, held values, final value);
@@ -60,6 +63,8 @@ class ImpulseLike(Protocol):
 
     #: the residual definitions it has (``("eq1", "ratio")``)
     definitions: tuple[str, ...]
+    #: True: its response ends
+    fir: bool
 
     def vibration(self, frequency: ArrayLike, damping: ArrayLike = 0.0, *,
                   definition: str = "auto") -> NDArray[np.float64]:
@@ -106,6 +111,8 @@ class FilterLike(Protocol):
 
     #: the residual definitions it has (``("ratio",)``)
     definitions: tuple[str, ...]
+    #: False: its response only settles
+    fir: bool
 
     def vibration(self, frequency: ArrayLike, damping: ArrayLike = 0.0, *,
                   definition: str = "auto") -> NDArray[np.float64]:
@@ -131,6 +138,8 @@ class SmootherLike(Protocol):
 
     #: ``"smoother"``
     kind: str
+    #: True: the kernel ends
+    fir: bool
 
     @property
     def duration(self) -> float:

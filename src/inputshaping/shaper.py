@@ -97,6 +97,8 @@ class Impulses(Kind):
     #: the residual definitions this kind has (:func:`~inputshaping.residual_vibration`); the
     #: first is what ``"auto"`` means
     definitions: ClassVar[tuple[str, ...]] = ("eq1", "ratio")
+    #: a finite impulse response: the shaped command reaches its final value exactly
+    fir: ClassVar[bool] = True
 
     def vibration(self, frequency: ArrayLike, damping: ArrayLike = 0.0, *,
                   definition: str = "auto") -> NDArray[np.float64]:

@@ -138,6 +138,8 @@ class Smoother(Kind):
     fs: ClassVar[None] = None
     #: its residual definitions; ``"auto"`` is the first (the integral form of eq. 1)
     definitions: ClassVar[tuple[str, ...]] = ("eq1", "ratio")
+    #: a finite impulse response: the kernel ends at its smoothing time
+    fir: ClassVar[bool] = True
 
     def __post_init__(self) -> None:
         c = check.finite_array("coefficients", self.coefficients, ndim=1)

@@ -286,6 +286,8 @@ class SosShaper(Kind):
 
     #: the residual definitions this kind has: |H(p)| only (a filter has no last impulse)
     definitions: ClassVar[tuple[str, ...]] = ("ratio",)
+    #: not a finite impulse response: the shaped command only settles (to a tolerance)
+    fir: ClassVar[bool] = False
 
     def vibration(self, frequency: ArrayLike, damping: ArrayLike = 0.0, *,
                   definition: str = "auto") -> NDArray[np.float64]:

@@ -58,7 +58,6 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from inputshaping import _validation as check
 from inputshaping import schema
 from inputshaping.designs import cheap_names
-from inputshaping.protocol import is_filter
 from inputshaping.web import analysis, compute, guard
 from inputshaping.web.catalog import KINDS
 from inputshaping.web.models import (
@@ -116,7 +115,7 @@ def design_job(data: dict[str, Any]) -> dict[str, Any]:
 def _affordable(shapers: list[Any]) -> None:
     """Refuse, before any of it runs, a filter whose settled step would be too long to make."""
     for i, s in enumerate(shapers):
-        if is_filter(s):
+        if not s.fir:  # its step only settles: it could run for long
             with analysis.field(f"shapers[{i}]"):
                 n = s.settle_window(1e-9)
             if n > MAX_SETTLE:
@@ -182,8 +181,8 @@ def export_job(data: dict[str, Any]) -> tuple[str, str]:
         return klipper_text(body, ctx), design_name(body.shaper) or "shaper"
 
     shaper = analysis.design_one(system(body)[0], specs([body.shaper])[0], "shaper")
-    # an IIR shaper runs at its own rate: a rate sent along for impulse shapers is dropped
-    fs = None if is_filter(shaper) else body.fs
+    # a shaper with a rate of its own runs at it: the rate sent along is for those without
+    fs = body.fs if shaper.fs is None else None
     try:
         text = exporter.export(shaper, body.format, fs, body.name)
     except check.ParameterError as exc:

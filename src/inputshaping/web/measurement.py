@@ -52,7 +52,6 @@ from pydantic import Field
 
 from inputshaping import _validation as check
 from inputshaping import schema
-from inputshaping.protocol import is_filter
 from inputshaping.web import analysis, compute
 from inputshaping.web.guard import read_body, refusal
 from inputshaping.web.models import ERRORS, Body, DesignIn, specs, system, unless_gone
@@ -236,9 +235,10 @@ def shaped_job(data: dict[str, Any]) -> dict[str, Any]:
     -------
     dict
         ``frequency`` and, per shaper, ``name``, ``psd`` (after shaping), ``vibration``,
-        ``smoothing``, ``max_accel`` (None for an IIR shaper).
+        ``smoothing``, ``max_accel`` (:func:`~inputshaping.judge.klipper_metrics` on the
+        normalized spectrum; None for an IIR shaper, which Klipper does not run).
     """
-    from inputshaping.calibrate import klipper
+    from inputshaping.judge import klipper_metrics
     from inputshaping.sensitivity import residual_vibration
 
     body = ShapedIn.model_validate(data)
@@ -252,9 +252,10 @@ def shaped_job(data: dict[str, Any]) -> dict[str, Any]:
         v = residual_vibration(s, f, body.system.damping)
         row: dict[str, Any] = {"name": s.name, "psd": (psd * v**2).tolist(),
                                "vibration": None, "smoothing": None, "max_accel": None}
-        if not is_filter(s):
-            row.update(vibration=klipper.remaining_vibration(s, f, normalized),
-                       smoothing=klipper.smoothing(s), max_accel=klipper.max_accel(s))
+        if s.fir:  # Klipper rates finite impulse responses (the judge's numbers)
+            k = klipper_metrics(s, (f, normalized))
+            row.update(vibration=k.remaining_vibration, smoothing=k.smoothing,
+                       max_accel=k.max_accel)
         out.append(row)
     # an overflowing fit or metric is null, never NaN (which JSON cannot carry: a 500)
     return schema.jsonable({"frequency": f.tolist(), "shapers": out})  # type: ignore[no-any-return]
