@@ -264,7 +264,8 @@ def test_cli_design_and_sensitivity(tmp_path, capsys):
     assert printed == json.loads(out.read_text())
     assert main(["sensitivity", str(out), "--vtol", "0.11", "--json"]) == 0
     metrics = json.loads(capsys.readouterr().out)
-    assert metrics["duration"] is None
+    assert metrics["duration"] == ish.load(out).duration  # its step settled to 1e-9
+    assert metrics["duration"] > 1.0
     assert metrics["band_frequency"]["low"] <= 0.38
     assert metrics["band_frequency"]["high"] >= 4.2
 

@@ -157,6 +157,20 @@ def test_rrf_refuses_what_firmware_cannot_run():
         export.rrf_command(cheby2_bandstop(4, 20.0, (0.38, 4.2), FS))
     with pytest.raises(ish.ParameterError, match="has 1"):
         export.rrf_command(ish.Shaper([1.0], [0.0]))
+    with pytest.raises(ish.ParameterError, match="Smoother smooth_zv has no impulses"):
+        export.rrf_command(ish.smoother("smooth_zv", 40.0))
+    # a negative impulse: the cumulative H would fall, which RRF's custom shaper cannot mean
+    with pytest.raises(ish.ParameterError, match="non-negative impulses"):
+        export.rrf_command(ish.Shaper([1.0, -0.5, 1.0], [0.0, 0.01, 0.02]))
+    lossy = ish.DigitalShaper([0, 10], [0.5, 0.45], FS)
+    with pytest.raises(ish.ParameterError, match="summing to 1"):
+        export.rrf_command(lossy)
+
+
+def test_rrf_of_a_digital_shaper_is_that_of_its_impulses():
+    zv = ish.zv(40.0, 0.1)
+    d = ish.discretize(zv, 1000.0, method="round")
+    assert export.rrf_command(d) == export.rrf_command(ish.Shaper(d.gains, d.times))
 
 
 def test_json_with_fs_is_the_digital_shaper():

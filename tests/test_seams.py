@@ -23,8 +23,10 @@ SHAPER_TYPES = {"Shaper", "DigitalShaper", "SosShaper", "Smoother", "ImpulseLike
                 "SmootherLike", "AnyShaper"}
 KIND_TAGS = {"impulse", "digital", "iir", "smoother"}
 KIND_PREDICATES = {"is_impulse", "is_filter", "is_smoother"}
+# names a shaper goes by, for a table looked up by its kind tag (``TABLE[shaper.kind]``)
+SHAPER_NAMES = {"shaper", "sampled", "s", "unit", "base"}
 # kind tests still outside KIND_MODULES (see kind_tests): at most this many
-MAX_KIND_TESTS = 23
+MAX_KIND_TESTS = 14
 
 
 def _modules(package=PACKAGE):
@@ -100,6 +102,10 @@ def _kind_test(node: ast.AST) -> bool:
             return bool(SHAPER_TYPES & {n.id if isinstance(n, ast.Name) else n.attr
                                         for n in ast.walk(node.args[1])
                                         if isinstance(n, ast.Name | ast.Attribute)})
+    if isinstance(node, ast.Subscript):
+        key = node.slice
+        return (isinstance(key, ast.Attribute) and key.attr == "kind"
+                and isinstance(key.value, ast.Name) and key.value.id in SHAPER_NAMES)
     if isinstance(node, ast.Compare):
         sides = [node.left, *node.comparators]
         tags = {n.value for s in sides for n in ast.walk(s)
@@ -116,8 +122,8 @@ def kind_tests():
     """(module, line) of each test of which kind a shaper is, outside :data:`KIND_MODULES`.
 
     A call of ``is_impulse``/``is_filter``/``is_smoother``, an ``isinstance`` against a shaper
-    class or protocol, or a comparison of a ``kind`` with a kind tag (``"impulse"``,
-    ``"digital"``, ``"iir"``, ``"smoother"``).
+    class or protocol, a comparison of a ``kind`` with a kind tag (``"impulse"``,
+    ``"digital"``, ``"iir"``, ``"smoother"``), or a table looked up by a shaper's kind.
     """
     found = []
     for path, tree in _modules():
@@ -145,6 +151,7 @@ def test_kind_tests_stay_in_the_kinds():
     ("is_filter(s)", True), ("isinstance(s, Shaper | SosShaper)", True),
     ("s.kind == 'digital'", True), ("getattr(s, 'kind', None) == 'iir'", True),
     ("kind in ('impulse', 'digital')", True), ("body.system.kind != 'mode'", False),
+    ("PRINTERS[shaper.kind]", True), ("KINDS[c.kind]", False),
     ("isinstance(s, dict)", False), ("s.fs is None", False)])
 def test_kind_test_detector(source, expected):
     assert _kind_test(ast.parse(source, mode="eval").body) is expected

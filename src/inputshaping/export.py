@@ -31,14 +31,16 @@ from __future__ import annotations
 import json
 import os
 import re
+import textwrap
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from inputshaping import _validation as check
 from inputshaping import schema
-from inputshaping.protocol import AnyShaper, check_rate, is_filter, is_smoother, require_shaper
+from inputshaping.protocol import AnyShaper, check_rate, require_shaper
 from inputshaping.schedule.table import filtered
 from inputshaping.shaper import DigitalShaper, Shaper
 
@@ -140,16 +142,10 @@ def c_header(shaper: AnyShaper, fs: float | None = None, name: str | None = None
     macro = _macro_name(name, shaper)
     guard = f"{macro}_ISHAPE_H"
     sampled = _sampled(shaper, fs)
-    about, usage, body = _C_PARTS[sampled.kind](sampled, macro, max_delay)
-    if is_smoother(shaper):
-        about += (f"\n * From a kernel of smoothing time {shaper.duration:.6g} s: each tap is "
-                  "the kernel\n * integrated against the linear interpolation's hat at its "
-                  "sample.")
-    elif shaper.fs is None:
-        about += (f"\n * From {shaper.n_impulses} impulses, discretized with the split "
-                  "method: an impulse between two\n * samples becomes two taps (one on "
-                  "each), one on a sample (the first, at t = 0) stays one,\n * so n "
-                  "impulses give up to 2n - 1 taps.")
+    about, usage, body = sampled.c_parts(macro, max_delay)
+    if shaper.sampling:  # how the kind went onto the grid
+        about += "\n" + textwrap.fill(shaper.sampling, 95, initial_indent=" * ",
+                                      subsequent_indent=" * ")
     label = shaper.name or "shaper"
     head = (f"/*\n * {label} for the ishape C library, written by `inputshaping export`.\n"
             f"{about}\n * The float literals are decimal with 17 significant digits: exact in "
@@ -161,8 +157,11 @@ def c_header(shaper: AnyShaper, fs: float | None = None, name: str | None = None
                       f"#endif /* {guard} */", ""])
 
 
-def _c_sos(shaper: Any, macro: str, _: int) -> tuple[str, str, list[str]]:
-    """The about text, usage and macros of an SOS cascade."""
+def sections_c_parts(shaper: Any, macro: str, max_delay: int = 0) -> tuple[str, str, list[str]]:
+    """The about text, usage and macros of an SOS cascade (`max_delay` does not apply).
+
+    What :meth:`~inputshaping.SosShaper.c_parts` answers for :func:`c_header`.
+    """
     sos = np.asarray(shaper.sos, dtype=np.float64)
     n = sos.shape[0]
     about = (f" * SOS cascade (direct form II transposed, scipy's layout b0 b1 b2 a0 a1 a2):\n"
@@ -179,8 +178,12 @@ def _c_sos(shaper: Any, macro: str, _: int) -> tuple[str, str, list[str]]:
     return about, usage, body
 
 
-def _c_taps(shaper: DigitalShaper, macro: str, max_delay: int) -> tuple[str, str, list[str]]:
-    """The about text, usage and macros of a digital shaper's taps."""
+def taps_c_parts(shaper: DigitalShaper, macro: str, max_delay: int
+                 ) -> tuple[str, str, list[str]]:
+    """The about text, usage and macros of a digital shaper's taps (delays <= `max_delay`).
+
+    What :meth:`~inputshaping.DigitalShaper.c_parts` answers for :func:`c_header`.
+    """
     d = _bounded(shaper, max_delay)
     about = (f" * Digital impulse shaper: {d.n_impulses} taps at fs = {d.fs:g} Hz, longest "
              f"delay {d.max_delay} samples\n * ({d.duration:.6g} s), gains summing to "
@@ -201,10 +204,6 @@ def _c_taps(shaper: DigitalShaper, macro: str, max_delay: int) -> tuple[str, str
             f"#define {macro}_GAINS_F64 {_initializer(_literals64(d.gains))}",
             f"#define {macro}_GAINS_F32 {_initializer(_literals32(d.gains))}"]
     return about, usage, body
-
-
-# the C data of each sampled kind (what shaper.sampled(fs) returns)
-_C_PARTS = {"digital": _c_taps, "iir": _c_sos}
 
 
 def _edges(table: Any) -> tuple[list[str], list[str]]:
@@ -346,15 +345,38 @@ def load(path: str | os.PathLike[str]) -> Any:
         raise check.ParameterError(f"{Path(path)}: {exc}") from None
 
 
+def _rrf_impulses(shaper: AnyShaper) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """(cumulative amplitudes, times) of the impulses RRF would run, or a one-line refusal."""
+    n = require_shaper(shaper, "rrf_command").n_impulses
+    if n is None:
+        raise check.ParameterError(
+            f"the rrf format takes impulse shapers only; {type(shaper).__name__} "
+            f"{shaper.name or ''} has no impulses (an IIR (SOS) shaper or a kernel)")
+    t, held, final = shaper.staircase()
+    if np.any(np.diff(held, prepend=0.0) < 0) or not np.isclose(final, 1.0, rtol=0,
+                                                                  atol=1e-9):
+        raise check.ParameterError("the rrf format needs non-negative impulses (gains) "
+                                   "summing to 1")
+    if not 2 <= n <= RRF_MAX_IMPULSES:
+        raise check.ParameterError(
+            f"RepRapFirmware's custom shaper takes 2 to {RRF_MAX_IMPULSES} impulses; "
+            f"{shaper.name or 'this shaper'} has {n} (use --format c-header or json)")
+    return held / final, t
+
+
 def rrf_as_is(shaper: AnyShaper) -> bool:
-    """Whether RRF runs the impulses as they are (else they are fitted), or they must be."""
+    """Whether RRF runs the shaper as it is (else it is fitted over its design box).
+
+    As it is when RRF can run it, or when it names no box to fit over (:func:`rrf_command`
+    then says why it cannot).
+    """
     from inputshaping.firmware import design_box
 
-    if is_filter(shaper) or is_smoother(shaper):  # refused, or fitted: rrf_command says which
-        return is_filter(shaper)
-    n = np.asarray(shaper.amplitudes).size
-    return (n <= RRF_MAX_IMPULSES and bool(np.all(np.asarray(shaper.amplitudes) >= 0))) or \
-        design_box(shaper) is None
+    try:
+        _rrf_impulses(shaper)
+    except check.ParameterError:
+        return design_box(shaper) is None
+    return True
 
 
 def rrf_command(shaper: AnyShaper) -> str:
@@ -363,7 +385,8 @@ def rrf_command(shaper: AnyShaper) -> str:
     Parameters
     ----------
     shaper : Shaper or DigitalShaper
-        An impulse shaper (a digital one needs non-negative gains summing to one).
+        An impulse shaper of 2 to 5 non-negative impulses summing to one (its staircase);
+        a kind without impulses (an IIR filter, a smoother) is refused.
 
     Returns
     -------
@@ -371,25 +394,9 @@ def rrf_command(shaper: AnyShaper) -> str:
         ``M593 P"custom" H<h1>:...:<hn-1> T<dt1>:...:<dtn-1>`` with ``h_i`` the cumulative
         amplitudes and ``dt_i`` the intervals between impulses in seconds.
     """
-    if is_filter(shaper):
-        raise check.ParameterError(
-            "the rrf format takes impulse shapers only; an IIR (SOS) shaper has no impulses")
-    if getattr(shaper, "kind", None) == "digital":
-        if np.any(shaper.gains < 0) or not np.isclose(shaper.dc_gain, 1.0, rtol=0, atol=1e-9):
-            raise check.ParameterError(
-                "the rrf format needs non-negative gains summing to 1")
-        shaper = Shaper(shaper.gains, shaper.times, name=shaper.name)
-    if not isinstance(shaper, Shaper):
-        raise TypeError(f"rrf_command takes a Shaper, got {type(shaper).__name__}")
-    n = shaper.n_impulses
-    if not 2 <= n <= RRF_MAX_IMPULSES:
-        raise check.ParameterError(
-            f"RepRapFirmware's custom shaper takes 2 to {RRF_MAX_IMPULSES} impulses; "
-            f"{shaper.name or 'this shaper'} has {n} (use --format c-header or json)")
-    h = np.cumsum(shaper.amplitudes)[:-1]
-    t = np.diff(shaper.times)
-    return ('M593 P"custom" H' + ":".join(f"{v:.7g}" for v in h)
-            + " T" + ":".join(f"{v:.7g}" for v in t))
+    held, times = _rrf_impulses(shaper)
+    return ('M593 P"custom" H' + ":".join(f"{v:.7g}" for v in held[:-1])
+            + " T" + ":".join(f"{v:.7g}" for v in np.diff(times)))
 
 
 def firmware_export(shaper: AnyShaper, firmware: str, box: Any = None, *,
@@ -422,8 +429,8 @@ def firmware_export(shaper: AnyShaper, firmware: str, box: Any = None, *,
     from inputshaping.firmware import fit_firmware
 
     fmt = check.choice("format", firmware, _FIRMWARE_FORMATS)
-    if fmt == "rrf" and is_filter(shaper):
-        rrf_command(shaper)  # refuses with its message
+    if fmt == "rrf" and not shaper.fir:
+        rrf_command(shaper)  # a response that never ends is refused, not fitted (a kernel is)
     fit = fit_firmware(shaper, fmt, box=box, vtol=vtol)
     c = fit.cost
     allowed = max(c["before"], vtol) * (1 + 1e-9)
@@ -479,8 +486,8 @@ def export(shaper: AnyShaper, fmt: str, fs: float | None = None, name: str | Non
     if fmt in _FIRMWARE_FORMATS:
         return firmware_export(shaper, fmt, box)[0]
     max_delay = check.integer("max_delay", max_delay, 0)
-    if fs is not None and not is_filter(shaper):
-        shaper = _digital(shaper, fs, max_delay)
-    elif fs is not None:
-        check_rate(shaper.fs, fs)
+    if fs is not None:  # what runs at that rate: taps (bounded) or the filter itself
+        shaper = shaper.sampled(fs)
+        if shaper.fir:
+            _bounded(shaper, max_delay)
     return schema.to_json(shaper) + "\n"

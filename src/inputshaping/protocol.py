@@ -27,6 +27,11 @@ free functions call them (``residual_vibration`` calls ``vibration``, ``step_sta
 - ``duration``: its last impulse (an IIR filter: the last sample before its step settles to
   1e-9), in s;
 - ``staircase()``: the shaped unit step (times, held values, final value);
+- ``n_impulses``: how many impulses (None for a filter or a kernel, which have none), and
+  ``sampling``: how ``sampled(fs)`` puts it on a grid, in words ("" when it is on one);
+- a sampled kind (what ``sampled`` returns) also builds what runs it: ``c_parts(macro,
+  max_delay)`` for :func:`~inputshaping.export.c_header` and ``stream_engine(dtype, backend,
+  ...)`` for :class:`~inputshaping.StreamShaper`;
 - ``shape(command, fs=None)``: a sampled command shaped; a shaper with its own rate checks `fs`
   against it (:func:`check_rate`).
 

@@ -79,6 +79,16 @@ class Kind(Frozen):
     A kind with a faster way overrides them (the impulse kinds' uniform-grid surface).
     """
 
+    @property
+    def n_impulses(self) -> int | None:
+        """Number of impulses; None for a kind that has none (a filter, a kernel)."""
+        return None
+
+    @property
+    def sampling(self) -> str:
+        """How ``sampled(fs)`` puts it on a sample grid, in words ("" if it is on one)."""
+        return ""
+
     def vibration_grid(self, frequencies: ArrayLike, dampings: ArrayLike, *,
                        definition: str = "auto") -> NDArray[np.float64]:
         """V on the grid `frequencies` x `dampings` (1-D each, Hz and damping ratios).
@@ -218,6 +228,13 @@ class Shaper(Impulses):
         return discretize(self, fs, method)
 
     @property
+    def sampling(self) -> str:
+        """How ``sampled(fs)`` puts it on a sample grid, in words."""
+        return (f"From {self.n_impulses} impulses, discretized with the split method: an "
+                "impulse between two samples becomes two taps (one on each), one on a sample "
+                "(the first, at t = 0) stays one, so n impulses give up to 2n - 1 taps.")
+
+    @property
     def n_impulses(self) -> int:
         """Number of impulses."""
         return int(self.amplitudes.size)
@@ -328,6 +345,12 @@ class DigitalShaper(Impulses):
         """The shaper at rate `fs`: itself, whose rate it must be (taps do not resample)."""
         check_rate(self.fs, fs)
         return self
+
+    def c_parts(self, macro: str, max_delay: int) -> tuple[str, str, list[str]]:
+        """The taps' C header parts: :func:`~inputshaping.export.taps_c_parts`."""
+        from inputshaping.export import taps_c_parts
+
+        return taps_c_parts(self, macro, max_delay)
 
     def stream_engine(self, dtype: Any, backend: str, **options: Any) -> tuple[str, Any]:
         """The taps' streaming engine for :class:`~inputshaping.StreamShaper`.

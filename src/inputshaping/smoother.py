@@ -173,6 +173,12 @@ class Smoother(Kind):
         return self.smooth_time
 
     @property
+    def sampling(self) -> str:
+        """How ``sampled(fs)`` puts it on a sample grid, in words."""
+        return (f"From a kernel of smoothing time {self.duration:.6g} s: each tap is the kernel "
+                "integrated against the linear interpolation's hat at its sample.")
+
+    @property
     def degree(self) -> int:
         """Degree of the kernel's polynomial."""
         return int(self.coefficients.size - 1)

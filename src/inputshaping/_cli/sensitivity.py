@@ -54,7 +54,6 @@ def cmd_sensitivity(args: argparse.Namespace) -> int:
     import numpy as np
 
     from inputshaping import sensitivity as sens
-    from inputshaping.protocol import is_impulse
 
     shaper = load(args.shaper)
     if not getattr(shaper, "is_stable", True):
@@ -71,7 +70,7 @@ def cmd_sensitivity(args: argparse.Namespace) -> int:
     kind = "surface" if args.surface else "diagonal" if args.diagonal else "frequency"
     metrics = {
         "shaper": shaper.name, "frequency": fn, "damping": zn, "vtol": vtol,
-        "duration": shaper.duration if is_impulse(shaper) else None,
+        "duration": shaper.duration,  # an IIR filter's: its step settled to 1e-9
         "band_frequency": _band(shaper, fn, zn, vtol, "frequency"),
         "band_diagonal": _band(shaper, fn, zn, vtol, "diagonal"),
         "robust_area": sens.robust_area(shaper, (0.0, 2 * fn), (0.0, min(2 * zn, 0.99)), vtol),

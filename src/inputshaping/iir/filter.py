@@ -307,6 +307,12 @@ class SosShaper(Kind):
         check_rate(self.fs, fs)
         return self
 
+    def c_parts(self, macro: str, max_delay: int = 0) -> tuple[str, str, list[str]]:
+        """The sections' C header parts: :func:`~inputshaping.export.sections_c_parts`."""
+        from inputshaping.export import sections_c_parts
+
+        return sections_c_parts(self, macro, max_delay)
+
     def stream_engine(self, dtype: Any, backend: str, **options: Any) -> tuple[str, Any]:
         """The sections' streaming engine for :class:`~inputshaping.StreamShaper`.
 
