@@ -27,14 +27,15 @@ over the model's band (not guaranteed: a curved model is only approximated).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from inputshaping import _validation as check
 
-__all__ = ["FIRMWARE", "VARIABLES", "cell_command", "table_lines", "variation_lines",
-           "zvd_parameters"]
+__all__ = ["FIRMWARE", "VARIABLES", "PrusaWeight", "cell_command", "prusa_weight",
+           "table_lines", "variation_lines", "zvd_parameters"]
 
 FIRMWARE = ("klipper", "kalico", "rrf", "marlin", "prusa")
 #: the variables the firmware knobs and the G-code post-processor follow: name -> what
@@ -124,6 +125,95 @@ def table_lines(table: Any, variable: str, firmware: str, axis: str = "y") -> li
     """
     return [f"; {variable} {c.low:g}..{c.high:g}: {cell_command(c.shaper, firmware, axis)}"
             for c in table.cells]
+
+
+@dataclass(frozen=True)
+class PrusaWeight:
+    """Prusa's weight adjustment fitted to a mass table: ``M593 Y ... A M`` and ``M74 W``.
+
+    Attributes
+    ----------
+    frequency : float
+        F, the Y frequency (Hz) with nothing on the bed.
+    delta : float
+        A (Hz, < 0): the change at the mass limit.
+    mass_limit : float
+        M (g): the table's upper end; beyond it the frequency stays at F + A.
+    damping : float
+        D, the ZVD's damping ratio (the cells' mean).
+    damping_range : (float, float)
+        The table's damping ratios (the check's).
+    vtol : float
+        The table's tolerance.
+    """
+
+    frequency: float
+    delta: float
+    mass_limit: float
+    damping: float
+    damping_range: tuple[float, float]
+    vtol: float
+
+    @property
+    def line(self) -> str:
+        """The ``M593 Y T1 F D A M`` line that sets it up."""
+        return (f"M593 Y T1 F{self.frequency:.3f} D{self.damping:.4f} A{self.delta:.3f} "
+                f"M{self.mass_limit:.1f}")
+
+    def frequency_at(self, grams: float) -> float:
+        """The Y frequency Prusa's firmware runs after ``M74 W<grams>``."""
+        t = min(max(grams, 0.0), self.mass_limit) / self.mass_limit
+        return self.frequency + t * self.delta
+
+    def worst(self, grams: float, frequency_range: tuple[float, float]) -> float:
+        """Worst V of the ZVD run after ``M74 W<grams>`` over a frequency box."""
+        from inputshaping.impulse import zvd
+        from inputshaping.sensitivity import residual_vibration
+
+        shaper = zvd(self.frequency_at(grams), self.damping)
+        f = np.linspace(*frequency_range, 41)
+        return max(float(np.max(residual_vibration(shaper, f, z)))
+                   for z in np.linspace(*self.damping_range, 5))
+
+
+def prusa_weight(table: Any) -> PrusaWeight:
+    """Prusa's weight adjustment that follows a table of ZVD cells over ``bed_mass_g``.
+
+    ``M74 W`` is sent as each cell is entered, with the grams laid; the line F + A W / M is
+    the least-squares line through (each cell's lower mass, its ZVD's frequency), so the
+    firmware runs each cell's frequency where the cell starts (exactly for a straight model).
+    What each cell then gets is checked by :meth:`PrusaWeight.worst` over its box.
+
+    Parameters
+    ----------
+    table : Schedule
+        ZVD cells over grams on the bed, starting at >= 0 g.
+
+    Returns
+    -------
+    PrusaWeight
+
+    Raises
+    ------
+    ParameterError
+        When the cells are not ZVD, the table starts below 0 g, or the frequency does not
+        fall with the mass (Prusa's A must be < 0).
+    """
+    lo, hi = table.variable_range
+    fz = np.array([zvd_parameters(c.shaper) for c in table.cells])
+    edges = np.array([c.low for c in table.cells])
+    if lo < 0 or not hi > 0:
+        raise check.ParameterError(f"Prusa's weight adjustment needs a table over grams >= 0, "
+                                   f"got [{lo:g}, {hi:g}]")
+    slope, f0 = np.polyfit(edges, fz[:, 0], 1) if edges.size > 1 else (0.0, fz[0, 0])
+    if not slope < 0:
+        raise check.ParameterError(
+            "Prusa's weight adjustment needs a frequency falling with the mass (A < 0); the "
+            f"table's cells rise or stay ({slope:.3g} Hz/g)")
+    # rounded as the line prints them: the check is of what the firmware is sent
+    return PrusaWeight(round(float(f0), 3), round(float(slope * hi), 3), round(float(hi), 1),
+                       round(float(np.mean(fz[:, 1])), 4),
+                       tuple(map(float, table.damping_range)), float(table.vtol))
 
 
 def _line_fit(variation: Any, lo: float, hi: float) -> tuple[float, float]:

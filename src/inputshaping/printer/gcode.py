@@ -37,22 +37,17 @@ import numpy as np
 from numpy.typing import NDArray
 
 from inputshaping import _validation as check
-from inputshaping.printer.firmware import FIRMWARE, VARIABLES, cell_command
+from inputshaping.printer import _gcode_scan as gs
+from inputshaping.printer.firmware import FIRMWARE, VARIABLES, cell_command, prusa_weight
 
 __all__ = ["BY", "GcodeSummary", "Insertion", "load_table", "schedule_gcode"]
 
 BY = ("z", "mass")
 _VARIABLE = {what: name for name, what in VARIABLES.items()}
-_BLOCK = 1 << 22
+_BLOCK = 1 << 18
 # a longer line is refused (the memory bound holds for any input)
 _LONGEST_LINE = 1 << 24
-# the longest number read (18 digits and a point: the int64 mantissa holds them)
-_WIDTH = 19
-_NL, _SEMI, _SPACE, _TAB, _DOT, _MINUS, _PLUS = 10, 59, 32, 9, 46, 45, 43
-_G, _M = ord("G"), ord("M")
-_LETTERS = {"E": (ord("E"),), "Z": (ord("Z"),), "XY": (ord("X"), ord("Y"))}
-# event kinds
-_MOVE, _G90, _G91, _G92, _M82, _M83 = 0, 1, 2, 3, 4, 5
+_PAD = b"\n" * gs.PAD
 
 
 @dataclass(frozen=True)
@@ -97,6 +92,9 @@ class GcodeSummary:
         Where values left the table's range and were held at its end ("" if never).
     variable_range : (float, float)
         The table's range.
+    firmware_note : str
+        What the inserted commands hold when the firmware's own mechanism is used (Prusa's
+        weight adjustment: the worst V over the cells' boxes), else "".
     """
 
     by: str
@@ -107,6 +105,7 @@ class GcodeSummary:
     final: float
     held: str = ""
     variable_range: tuple[float, float] = field(default=(math.nan, math.nan))
+    firmware_note: str = ""
 
     def describe(self) -> str:
         """The summary in words: how many lines were inserted, and where.
@@ -124,6 +123,7 @@ class GcodeSummary:
                 f"({self.bytes} bytes): {where or 'none (no extruding move)'}{more}")
         if not math.isnan(self.final):
             text += f"; final {self.by} {self.final:.4g} {unit}"
+        text += f"; {self.firmware_note}" if self.firmware_note else ""
         return text + (f"; {self.held}" if self.held else "")
 
     def to_dict(self) -> dict[str, Any]:
@@ -133,12 +133,13 @@ class GcodeSummary:
         -------
         dict
             ``{"by", "firmware", "lines", "bytes", "inserted": [{"line", "value", "cell",
-            "text"}], "final", "held"}``.
+            "text"}], "final", "held", "firmware_note"}``.
         """
         return {"by": self.by, "firmware": self.firmware, "lines": self.lines,
                 "bytes": self.bytes, "final": None if math.isnan(self.final) else self.final,
                 "inserted": [{"line": i.line, "value": i.value, "cell": i.cell, "text": i.text}
-                             for i in self.inserted], "held": self.held}
+                             for i in self.inserted], "held": self.held,
+                "firmware_note": self.firmware_note}
 
 
 def load_table(data: Any) -> tuple[Any, str]:
@@ -174,45 +175,6 @@ def load_table(data: Any) -> tuple[Any, str]:
     return Schedule.from_dict(data), variable
 
 
-def _parse(pad: NDArray[np.uint8], begin: NDArray[np.int64]) -> NDArray[np.float64]:
-    """The numbers starting at `begin`, nan where none; vectorized, exact.
-
-    A number is an optional sign, digits and at most one point; it ends at the first other
-    character (a second point ends it too, as strtod reads). Its digits are gathered one column
-    at a time for the numbers still being read (Horner's rule on an integer mantissa), and the
-    mantissa divided by a power of ten: the correctly rounded value, as ``float()`` gives.
-    """
-    c = pad[begin]
-    neg = c == _MINUS
-    at = begin + (neg | (c == _PLUS))
-    n = begin.size
-    mantissa = np.zeros(n, dtype=np.int64)
-    decimals = np.zeros(n, dtype=np.int64)
-    digits = np.zeros(n, dtype=np.int64)
-    point = np.zeros(n, dtype=bool)
-    live = np.arange(n)
-    for _ in range(_WIDTH):
-        c = pad[at[live]]
-        d = c - np.uint8(48)
-        is_digit = d <= 9
-        is_point = (c == _DOT) & ~point[live]
-        going = is_digit | is_point
-        live, d, is_digit, is_point = live[going], d[going], is_digit[going], is_point[going]
-        if live.size == 0:
-            break
-        k = live[is_digit]
-        mantissa[k] = mantissa[k] * 10 + d[is_digit]
-        decimals[k] += point[k]
-        digits[k] += 1
-        point[live[is_point]] = True
-        at[live] += 1
-    else:
-        raise check.ParameterError(f"G-code: a number longer than {_WIDTH} characters")
-    value = mantissa / 10.0 ** decimals
-    value[digits == 0] = np.nan
-    return np.where(neg, -value, value)
-
-
 def _track(anchor: NDArray[np.bool_], value: NDArray[np.float64], start: float
            ) -> NDArray[np.float64]:
     """Positions after each event: an anchor sets `value`, any other event adds it."""
@@ -239,82 +201,55 @@ class _State:
     held: str = ""
 
 
-def _lines(a: NDArray[np.uint8]) -> tuple[NDArray[np.int64], NDArray[np.int64],
-                                            NDArray[np.int64], NDArray[np.int32]]:
-    """Per line: start, first non-blank byte, comment start; and each byte's line."""
-    is_nl = a == _NL
-    line_of_byte = np.cumsum(is_nl, dtype=np.int32) - 1  # the block starts with its "\n"
-    nl = np.flatnonzero(is_nl)
-    starts = nl + 1
-    ends = np.append(nl[1:], a.size)
-    first = starts.copy()
-    lead = a[np.minimum(first, a.size - 1)]
-    for k in np.flatnonzero((lead == _SPACE) | (lead == _TAB)):
-        while first[k] < ends[k] and a[first[k]] in (_SPACE, _TAB):
-            first[k] += 1
-    comment = ends.copy()
-    semi = np.flatnonzero(a == _SEMI)
-    if semi.size:
-        line = line_of_byte[semi]
-        first_semi = np.concatenate([[True], line[1:] != line[:-1]])  # line is sorted
-        comment[line[first_semi]] = semi[first_semi]
-    return starts, first, comment, line_of_byte
+def _scan(scan: bytes, size: int, st: _State, g_per_mm: float, by: str
+          ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
+    """Lines (0-based) and byte starts of a block's extruding moves, and the variable at each.
 
-
-def _scan(buf: bytes, st: _State, g_per_mm: float, by: str
-          ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
-    """Starts (in `buf`) of the extruding moves' lines, and the variable's value at each."""
-    a = np.frombuffer(buf, dtype=np.uint8)
-    pad = np.concatenate([a, np.full(_WIDTH + 4, _NL, dtype=np.uint8)])
-    starts, first, comment, line_of_byte = _lines(a)
-    c0, c1, c2, c3 = (pad[first + k].astype(np.int64) for k in range(4))
-
-    def ends_word(c: NDArray[np.int64]) -> NDArray[np.bool_]:
-        return ~(((c >= 48) & (c <= 57)) | (c == _DOT))
-
-    kind = np.full(starts.size, -1)
-    kind[(c0 == _G) & (c1 >= 48) & (c1 <= 51) & ends_word(c2)] = _MOVE
-    g9 = (c0 == _G) & (c1 == 57) & ends_word(c3)
-    kind[g9 & (c2 == 48)], kind[g9 & (c2 == 49)], kind[g9 & (c2 == 50)] = _G90, _G91, _G92
-    m8 = (c0 == _M) & (c1 == 56) & ends_word(c3)
-    kind[m8 & (c2 == 50)], kind[m8 & (c2 == 51)] = _M82, _M83
+    `scan` is the block (`size` bytes) with one newline before it and PAD after it.
+    """
+    a = np.frombuffer(scan, dtype=np.uint8)
+    starts, ends, first = gs.lines(a, size)
+    kind = gs.commands(a, first)
     ev = np.flatnonzero(kind >= 0)
+    none = np.empty(0, dtype=np.int64)
     if ev.size == 0:
-        return np.empty(0, dtype=np.int64), np.empty(0)
-    kind = kind[ev]
-    line_of = np.full(starts.size, -1)
-    line_of[ev] = np.arange(ev.size)
-    words = {}
-    for letter, codes in _LETTERS.items():
-        if letter != "E" and by == "mass":
-            continue
-        hit = a == codes[0]
-        for code in codes[1:]:
-            hit |= a == code
-        pos = np.flatnonzero(hit)
-        line = line_of_byte[pos]
-        ok = (line >= 0) & (pos > first[line] + 1) & (pos < comment[line])
-        pos, line = pos[ok], line[ok]
-        evi = line_of[line]
-        keep = evi >= 0
-        keep[keep] = (kind[evi[keep]] == _MOVE) | (kind[evi[keep]] == _G92)
-        pos, evi = pos[keep], evi[keep]
-        at = np.ones(evi.size, dtype=bool)  # the first such word of a line (evi is sorted)
-        at[1:] = evi[1:] != evi[:-1]
+        return none, none, np.empty(0)
+    kind, f = kind[ev], first[ev]
+    stop = gs.code_ends(a, f, ends[ev])
+    move, g92 = kind == gs.MOVE, kind == gs.G92
+    begin = f + 2
+
+    def word(hits: NDArray[np.int64], parse: bool = True) -> NDArray[np.float64]:
+        p = gs.first_hit(hits, begin, stop)
+        found = p >= 0
         w = np.full(ev.size, np.nan)
-        w[evi[at]] = _parse(pad, pos[at] + 1) if letter in "EZ" else 1.0
-        words[letter] = w
+        w[found] = gs.numbers(a, p[found] + 1) if parse else 1.0
+        return w
+
+    e_word = word(gs.letters(a, "e"))
+    if by == "z":
+        z_word, xy = word(gs.letters(a, "z")), word(gs.letters(a, "xy"), parse=False)
+        bare = g92 & np.isnan(e_word) & np.isnan(z_word) & np.isnan(xy)
+    else:
+        z_word = xy = np.full(ev.size, np.nan)
+        bare = g92 & np.isnan(e_word)
+        if bare.any():
+            bare &= np.isnan(word(gs.letters(a, "xyz"), parse=False))
+    # G92 with no axis sets every axis to 0 (Klipper's rule)
+    e_word[bare] = 0.0
+    z_word[bare] = 0.0
     n = ev.size
-    move, g92 = kind == _MOVE, kind == _G92
 
     def mode(on: int, off: int, start: bool) -> NDArray[np.bool_]:
+        if not switches:
+            return np.full(n, start)
         set_at = np.where(kind == on, 1, np.where(kind == off, 0, -1))
         idx = np.maximum.accumulate(np.where(set_at >= 0, np.arange(n), -1))
         return np.where(idx >= 0, set_at[np.maximum(idx, 0)] == 1, start)
 
-    rel = mode(_G91, _G90, st.relative)
-    m83 = mode(_M83, _M82, st.e_relative)
-    e_word, z_word = words["E"], words.get("Z", np.full(n, np.nan))
+    switches = bool(np.any((kind != gs.MOVE) & (kind != gs.G92)))
+    rel = mode(gs.G91, gs.G90, st.relative)
+    m83 = mode(gs.M83, gs.M82, st.e_relative)
     has_e, has_z = np.isfinite(e_word), np.isfinite(z_word)
     e_pos = _positions(has_e, e_word, move & ~(rel | m83), g92, st.e)
     z_pos = _positions(has_z, z_word, move & ~rel, g92, st.z)
@@ -325,14 +260,15 @@ def _scan(buf: bytes, st: _State, g_per_mm: float, by: str
     laid_before = np.concatenate([[st.laid], laid[:-1]])
     extruding = move & (laid > laid_before)
     if by == "z":
-        extruding &= np.isfinite(words["XY"])
+        extruding &= np.isfinite(xy)
         values = z_pos[extruding]
     else:
         values = laid_before[extruding] * g_per_mm
     st.relative, st.e_relative = bool(rel[-1]), bool(m83[-1])
     st.e, st.z = float(e_pos[-1]), float(z_pos[-1])
     st.pushed, st.laid = float(pushed[-1]), float(laid[-1])
-    return starts[ev[extruding]], values
+    line = ev[extruding]
+    return line, starts[line] - 1, values
 
 
 def _positions(has: NDArray[np.bool_], word: NDArray[np.float64], absolute_move: NDArray,
@@ -407,10 +343,50 @@ def schedule_gcode(source: Any, target: Any, table: Any, by: str, firmware: str,
     if name != _VARIABLE[by]:
         raise check.ParameterError(f"the table's variable is {name!r}; --by {by} needs a "
                                    f"{_VARIABLE[by]!r} table")
-    commands = [cell_command(c.shaper, fw, axis) for c in table.cells]
+    enter = _Enter(table, fw, axis, by)
     g_per_mm = rho * math.pi * d * d / 4000.0
     with _Opened(source, "rb") as src, _Opened(target, "wb") as dst:
-        return _run(src, dst, table, commands, by=by, fw=fw, g_per_mm=g_per_mm, block=block)
+        return _run(src, dst, table, enter, by=by, fw=fw, g_per_mm=g_per_mm, block=block)
+
+
+class _Enter:
+    """The lines inserted where the print enters a cell, and what they hold (`note`).
+
+    Each cell's command (:func:`~inputshaping.printer.firmware.cell_command`); for Prusa by
+    mass on Y, the firmware's own mechanism instead: its weight adjustment set up once
+    (:func:`~inputshaping.printer.firmware.prusa_weight`) and ``M74 W<grams laid>`` at each
+    cell, every cell's V checked over its box.
+    """
+
+    def __init__(self, table: Any, fw: str, axis: str, by: str) -> None:
+        self.table, self.by = table, by
+        self.commands = [cell_command(c.shaper, fw, axis) for c in table.cells]
+        self.weight = None
+        self.note = ""
+        self.worst: list[float] = []
+        if fw == "prusa" and by == "mass" and axis == "y":
+            self.weight = prusa_weight(table)
+            self.note = (f"Prusa's weight adjustment {self.weight.line}, then M74 W<grams> "
+                         "at each cell")
+
+    def __call__(self, k: int, value: float) -> list[str]:
+        c = self.table.cells[k]
+        where = f"; inputshaping: {self.by} {value:.4g} enters cell {k} [{c.low:g}, {c.high:g}]"
+        if self.weight is None:
+            return [f"{self.commands[k]} {where}"]
+        grams = round(max(value, 0.0), 1)
+        worst = self.weight.worst(grams, c.frequency_range)
+        self.worst.append(worst)
+        verdict = "holds" if worst <= self.weight.vtol else "MISSES"
+        self.note = (f"Prusa's weight adjustment {self.weight.line}, then M74 W<grams> at each "
+                     f"cell: worst V {100 * max(self.worst):.2f} % over the cells' boxes "
+                     f"(vtol {100 * self.weight.vtol:g} %: "
+                     f"{'holds' if max(self.worst) <= self.weight.vtol else 'MISSED'})")
+        out = [] if len(self.worst) > 1 else [
+            f"{self.weight.line} ; inputshaping: Prusa's weight adjustment fitted to the "
+            "table's cells"]
+        return [*out, f"M74 W{grams:.1f} {where}: Y at {self.weight.frequency_at(grams):.3f} "
+                f"Hz, V <= {100 * worst:.2f} % over the cell's box ({verdict})"]
 
 
 class _Opened:
@@ -432,7 +408,7 @@ class _Opened:
             self.fh.close()
 
 
-def _run(src: IO[bytes], dst: IO[bytes], table: Any, commands: list[str], *, by: str, fw: str,
+def _run(src: IO[bytes], dst: IO[bytes], table: Any, enter: _Enter, *, by: str, fw: str,
          g_per_mm: float, block: int) -> GcodeSummary:
     st = _State()
     lo, hi = table.variable_range
@@ -444,7 +420,7 @@ def _run(src: IO[bytes], dst: IO[bytes], table: Any, commands: list[str], *, by:
     while True:
         data = src.read(block)
         eof = not data
-        buf = rest + data
+        buf = rest + data if rest else data
         cut = len(buf) if eof else buf.rfind(b"\n") + 1
         if cut == 0 and not eof:  # no line end yet: read more
             if len(buf) > _LONGEST_LINE:
@@ -453,44 +429,38 @@ def _run(src: IO[bytes], dst: IO[bytes], table: Any, commands: list[str], *, by:
                     "G-code?)")
             rest = buf
             continue
-        part, rest = buf[:cut], buf[cut:]
-        if newline is None and b"\n" in part:
-            newline = b"\r\n" if part[:part.index(b"\n")].endswith(b"\r") else b"\n"
-        scan = b"\n" + part
-        idx, values = _scan(scan, st, g_per_mm, by)
+        view = memoryview(buf)
+        part, rest = view[:cut], bytes(view[cut:])
+        first_nl = buf.find(b"\n", 0, cut) if newline is None else -1
+        if first_nl >= 0:
+            newline = b"\r\n" if first_nl and buf[first_nl - 1] == 13 else b"\n"
+        line_idx, offsets, values = _scan(b"".join((b"\n", part, _PAD)), cut, st, g_per_mm,
+                                          by)
         cells = np.searchsorted(inner, np.clip(values, lo, hi), side="right")
         prev = np.concatenate([[st.cell], cells[:-1]])
         change = np.flatnonzero(cells != prev)
         out = (values < lo) | (values > hi)
         if out.any() and not st.held:
             k = int(np.argmax(out))
-            line_no = lines + part.count(b"\n", 0, int(idx[k]) - 1) + 1
             st.held = (f"{by} {values[k]:.4g} left the table's range [{lo:g}, {hi:g}] at line "
-                       f"{line_no}; held at the nearest cell from there")
+                       f"{lines + int(line_idx[k]) + 1}; held at the nearest cell from there")
         if values.size:
             st.last_value = float(values[-1])
-        positions: list[int] = []
-        if change.size:
-            for j in change:
-                pos = int(idx[j]) - 1  # the line's start in part (scan has one more byte)
-                k = int(cells[j])
-                line_no = lines + part.count(b"\n", 0, pos) + 1
-                text = (f"{commands[k]} ; inputshaping: {by} {values[j]:.4g} enters cell {k} "
-                        f"[{table.cells[k].low:g}, {table.cells[k].high:g}]")
-                inserted.append(Insertion(line_no, float(values[j]), k, text))
-                positions.append(pos)
             st.cell = int(cells[-1])
         at = 0
-        for pos, ins in zip(positions, inserted[len(inserted) - len(positions):], strict=True):
+        for j in change:
+            pos, k, value = int(offsets[j]), int(cells[j]), float(values[j])
             dst.write(part[at:pos])
-            dst.write(ins.text.encode("utf-8") + (newline or b"\n"))
+            for text in enter(k, value):
+                inserted.append(Insertion(lines + int(line_idx[j]) + 1, value, k, text))
+                dst.write(text.encode("utf-8") + (newline or b"\n"))
             at = pos
         dst.write(part[at:])
-        lines += part.count(b"\n")
-        size += len(part)
+        lines += buf.count(b"\n", 0, cut)
+        size += cut
         if eof:
-            if part and not part.endswith(b"\n"):
+            if cut and buf[-1] != 10:
                 lines += 1
             break
     return GcodeSummary(by, fw, lines, size, tuple(inserted), st.last_value, st.held,
-                        (lo, hi))
+                        (lo, hi), enter.note)
