@@ -12,6 +12,8 @@ import pytest
 
 import inputshaping as ish
 from inputshaping.cli import main
+from inputshaping.printer import _gcode_scan
+from inputshaping.printer.firmware import prusa_weight
 from inputshaping.printer.gcode import load_table, schedule_gcode
 
 DATA = Path(__file__).parent / "data" / "gcode"
@@ -49,13 +51,15 @@ def reference(src, by, table):
     inner = table.boundaries[1:-1]
     lo, hi = table.variable_range
     for number, raw in enumerate(lines, start=1):
-        code = raw.split(";", 1)[0].split()
+        code = raw.split(";", 1)[0].upper().split()
         if not code:
             continue
         cmd, words = code[0], {}
         for t in code[1:]:
             if t[0] in "EZXY" and t[0] not in words:
                 words[t[0]] = float(t[1:]) if t[0] in "EZ" else 1.0
+        if cmd == "G92" and not words:
+            words = {"E": 0.0, "Z": 0.0}
         if cmd in {"G90", "G91"}:
             rel = cmd == "G91"
         elif cmd in {"M82", "M83"}:
@@ -218,3 +222,65 @@ def test_cli_summary_and_refusal(tmp_path, capsys):
     assert err.count("\n") == 1
     assert "z_mm" in err
     assert not (tmp_path / "x.gcode").exists()
+
+
+def test_numbers_are_read_as_float_reads_them():
+    rng = np.random.default_rng(5)
+    texts = ["1", "-2", "+3.", ".5", "1.2.3", "-.", "", "0", "-0", "123456789012.5", "7e3",
+             "00012.500", "-.8", "9" * 15, "1" * 18, "0.1", "2.675", "1e", "."]
+    texts += [f"{v:.{k}f}".replace("0.", ".", 1) for v, k in zip(
+        rng.uniform(-300, 300, 400), rng.integers(0, 7, 400), strict=True)]
+
+    def by_float(t):
+        m = __import__("re").match(r"[-+]?\d*\.?\d*", t).group()
+        return float(m) if any(ch.isdigit() for ch in m) else math.nan
+
+    want = np.array([by_float(t) for t in texts])
+    raw = ("".join(f"E{t} F1\n" for t in texts) + "\n" * _gcode_scan.PAD).encode()
+    a = np.frombuffer(raw, dtype=np.uint8)
+    begin = np.flatnonzero(a == ord("E")) + 1
+    for take in (slice(None), slice(0, 5)):  # the vectorized reading, and float() for a few
+        got = _gcode_scan.numbers(a, begin[take])
+        assert np.array_equal(got, want[take], equal_nan=True)
+    with pytest.raises(ish.ParameterError, match="longer than"):
+        _gcode_scan.numbers(np.frombuffer(b"1" * 40 + b"\n" * 30, dtype=np.uint8),
+                            np.zeros(80, dtype=np.int64))
+
+
+def test_lowercase_words_and_a_bare_g92_are_read():
+    g = (b"g90\nm82\ng92 e0\ng1 z.8 f600\ng1 x10 y10 e5\ng92\ng1 x20 e2\nG1 Z0.8\n"
+         b"  g1 X0 e4 ; indented, lowercase\ng1 x5 e9\n")
+    table, variable = z_table(), "z_mm"
+    out = io.BytesIO()
+    s = schedule_gcode(io.BytesIO(g), out, table, "z", "klipper", variable=variable)
+    want = reference(g, "z", table)
+    assert [(i.line, i.cell) for i in s.inserted] == [(a, c) for a, _, c in want]
+    # the bare G92 set Z to 0 (cell 0) until Z0.8, and E to 0 (absolute E: E2 lays 2 mm)
+    assert [(i.line, i.value) for i in s.inserted] == [(5, 0.8), (7, 0.0), (9, 0.8)]
+    m = io.BytesIO()
+    s = schedule_gcode(io.BytesIO(g), m, mass_table(), "mass", "klipper", variable="bed_mass_g")
+    assert s.final == pytest.approx((5 + 2 + 2) * G_PER_MM)
+
+
+def test_prusa_by_mass_sets_its_weight_adjustment_once_and_sends_m74():
+    _src, _out, summary, table = run("prusaslicer", "mass", "prusa")
+    texts = [i.text for i in summary.inserted]
+    weight = prusa_weight(table)
+    assert texts[0].startswith(weight.line + " ;")
+    assert texts[0].startswith("M593 Y T1 F")
+    assert sum(t.startswith("M593") for t in texts) == 1
+    m74 = [i for i in summary.inserted if i.text.startswith("M74 W")]
+    assert [i.cell for i in m74] == sorted({i.cell for i in m74})
+    assert len(m74) >= 2
+    for i in m74:
+        grams = float(i.text.split()[1][1:])
+        assert grams == pytest.approx(i.value, abs=0.05)
+        # Prusa's lerp, written out: F + A * W / M, held at F + A beyond M
+        f = weight.frequency + weight.delta * min(grams, weight.mass_limit) / weight.mass_limit
+        assert f"Y at {f:.3f} Hz" in i.text
+    assert "worst V" in summary.firmware_note
+    assert summary.firmware_note in summary.describe()
+    # by z, and on X, Prusa gets a command per cell (no Z knob; the weight adjustment is Y's)
+    _, _, by_x, _ = run("prusaslicer", "mass", "prusa", axis="x")
+    assert all(i.text.startswith("M593 X T1 F") for i in by_x.inserted)
+    assert by_x.firmware_note == ""

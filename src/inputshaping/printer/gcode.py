@@ -3,15 +3,20 @@
 The input is copied byte for byte; the only change is whole lines inserted before some of its
 lines (with the file's own line ending), so the output minus the inserted lines is the input.
 The file is read in blocks of lines (memory bounded by the block size, whatever the file's
-size) and scanned by regular expressions and numpy, never line by line in Python.
+size) and each block scanned by numpy (:mod:`._gcode_scan`), never line by line in Python.
 
 What is read (Marlin's conventions, which PrusaSlicer, OrcaSlicer and Cura write):
 
-- a command is the first word of a line (leading blanks allowed, upper case); text after ``;``
-  is a comment. Moves are ``G0``-``G3``; words are a letter and a number (``E-.8``, ``Z.2``);
+- a command is the first word of a line (leading blanks allowed); text after ``;`` is a
+  comment. Moves are ``G0``-``G3``; words are a letter and a number (``E-.8``, ``Z.2``; the
+  first word of a letter on a line counts). Letters are read in either case (``g1 x10 e.5``):
+  Klipper upper-cases every line, Marlin does with ``GCODE_CASE_INSENSITIVE``. Not read: line
+  numbers and checksums (``N12 G1 ... *71``), ``( )`` comments, macros and expressions
+  (Klipper's ``{...}``, RRF's meta commands), inches (G20);
 - ``G90``/``G91`` set absolute/relative coordinates, ``M82``/``M83`` absolute/relative E; E is
   relative under ``G91`` or ``M83`` (Marlin's rule); ``G92`` sets the position of the axes it
-  names (``G92 E0`` resets E);
+  names (``G92 E0`` resets E), and ``G92`` naming no axis sets every axis to 0 (Klipper's
+  rule; no slicer writes it);
 - the filament pushed is the sum of E's changes (retractions subtract, their primes add back);
   the filament *laid* is its running maximum (a retraction takes no plastic off the bed). An
   extruding move is a move that lays new filament;
@@ -24,6 +29,12 @@ What is read (Marlin's conventions, which PrusaSlicer, OrcaSlicer and Cura write
 The cell of the first extruding move gets its command before that move; afterwards a command is
 inserted before each extruding move whose value lies in another cell than the last one. A value
 outside the table's range is held to the nearest end (the summary says from which line).
+
+Prusa by mass (axis Y) uses the firmware's own mechanism rather than a command per cell: its
+weight adjustment ``M593 Y T1 F D A M`` once, before the first cell's line
+(:func:`~inputshaping.printer.firmware.prusa_weight`: the line through the cells' ZVD
+frequencies), then ``M74 W<grams laid>`` where each cell is entered; each cell's V under the
+frequency the firmware then runs is checked over the cell's box and said in the summary.
 """
 
 from __future__ import annotations

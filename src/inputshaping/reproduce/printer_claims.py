@@ -1,0 +1,192 @@
+"""The printer workbench's statistical claims, measured over seeded synthetic cases.
+
+Run alone: ``python -m inputshaping.reproduce.printer_claims [--seeds 200] [--belts 400]``
+prints every rate with its 95 % Clopper-Pearson interval; :mod:`.printer` writes the same
+numbers into out/printer/claims.json.
+
+- Fit: the bed-slinger truth of :mod:`.printer` measured at 0, 400 and 800 g (one synthetic
+  CSV each, identify with one mode), the mass form fitted. Per point: identify's error and
+  its z-score (error / standard error: mean 0 and spread 1 when identify is unbiased and its
+  standard error right), the model's error and whether its 95 % interval covers the truth.
+  The three intervals of one fit are correlated, so each point's coverage (one per seed,
+  independent) carries its own binomial interval.
+- Belts: independent pairs (50 vs 52 Hz, and 50 vs 50 Hz), each belt its own seed.
+- Cells: seeds whose every cell holds vtol over the true model's frequencies.
+
+The synthetic truth has no run-to-run drift: the fits and tests weigh the spectral noise only
+(``run_to_run=False``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import stats
+
+from inputshaping.identify import identify
+from inputshaping.printer.belts import compare_belts
+from inputshaping.printer.synthetic import synthetic_resonances
+from inputshaping.printer.variation import calibrate_variation, fit_se
+from inputshaping.sensitivity import residual_vibration
+
+F0, MOVING_MASS, DAMPING = 30.0, 905.0, 0.05
+POINTS = (0.0, 400.0, 800.0)
+# small spectra for the many seeded cases (the mode sits well inside)
+FAST = {"max_frequency": 70.0}
+OPTIONS = {"modes": 1, "band": (10.0, 60.0)}
+BELT_SPECTRUM = {"max_frequency": 90.0, "averages": 16}
+BELT_OPTIONS = {"modes": 1, "band": (20.0, 85.0)}
+
+
+def truth(m: NDArray[np.float64] | float) -> NDArray[np.float64]:
+    """The bed-slinger's Y frequency (Hz) with `m` grams on the bed."""
+    return F0 * np.sqrt(MOVING_MASS / (MOVING_MASS + np.asarray(m, dtype=float)))
+
+
+def rate_interval(hits: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
+    """Clopper-Pearson interval of a binomial rate."""
+    a = (1 - confidence) / 2
+    lo = stats.beta.ppf(a, hits, n - hits + 1) if hits > 0 else 0.0
+    hi = stats.beta.ppf(1 - a, hits + 1, n - hits) if hits < n else 1.0
+    return float(lo), float(hi)
+
+
+@dataclass(frozen=True)
+class FitStudy:
+    """Per seed (rows) and point (columns): identify's and the model's results.
+
+    Attributes
+    ----------
+    true, identified, se, model, low, high : numpy.ndarray
+        (seeds, points): the truth, identify's frequency and its standard error as the fit
+        weighs it, the model's frequency and its 95 % interval.
+    """
+
+    true: NDArray[np.float64]
+    identified: NDArray[np.float64]
+    se: NDArray[np.float64]
+    model: NDArray[np.float64]
+    low: NDArray[np.float64]
+    high: NDArray[np.float64]
+
+    @property
+    def model_error(self) -> NDArray[np.float64]:
+        """|model / truth - 1|."""
+        return np.abs(self.model / self.true - 1)
+
+    @property
+    def identify_error(self) -> NDArray[np.float64]:
+        """|identified / truth - 1|."""
+        return np.abs(self.identified / self.true - 1)
+
+    @property
+    def z(self) -> NDArray[np.float64]:
+        """The z-scores of identify, (identified - truth) / se."""
+        return (self.identified - self.true) / self.se
+
+    @property
+    def covered(self) -> NDArray[np.bool_]:
+        """Whether the model's interval covers the truth."""
+        return (self.low <= self.true) & (self.true <= self.high)
+
+    def lines(self) -> list[str]:
+        """The study in words: errors, bias, z spread, coverage per point with intervals."""
+        n = self.true.shape[0]
+        z = self.z
+        worst = np.unravel_index(np.argmax(self.model_error), self.model_error.shape)
+        out = [f"fit: {n} seeds x {self.true.shape[1]} points (mass form through identify)",
+               f"  model error: worst {100 * self.model_error.max():.2f} %, 99th percentile "
+               f"{100 * np.percentile(self.model_error, 99):.2f} % (at the worst: identify "
+               f"{100 * self.identify_error[worst]:.2f} %, z {z[worst]:+.2f})",
+               f"  identify error: worst {100 * self.identify_error.max():.2f} %, relative "
+               f"bias {100 * np.mean(self.identified / self.true - 1):+.3f} % (+- "
+               f"{100 * np.std(self.identified / self.true - 1) / math.sqrt(z.size):.3f}); "
+               f"z mean {z.mean():+.3f}, z spread {z.std(ddof=1):.3f} (1 if the se is right)"]
+        for k, v in enumerate(POINTS):
+            hits = int(self.covered[:, k].sum())
+            lo, hi = rate_interval(hits, n)
+            out.append(f"  coverage at {v:g} g: {100 * hits / n:.1f} % [{100 * lo:.1f}, "
+                       f"{100 * hi:.1f}] (95 % claimed)")
+        hits = int(self.covered.sum())
+        out.append(f"  coverage, all points: {100 * hits / self.covered.size:.1f} %")
+        return out
+
+
+def fit_study(seeds: int = 200) -> FitStudy:
+    """Identify and fit `seeds` seeded synthetic variations (module docstring)."""
+    values = np.array(POINTS)
+    f_true = truth(values)
+    rows = []
+    for seed in range(seeds):
+        modes = {float(m): identify(synthetic_resonances([(float(f), DAMPING)],
+                                                         seed=3 * seed + k, **FAST), **OPTIONS)
+                 for k, (m, f) in enumerate(zip(values, f_true, strict=True))}
+        var = calibrate_variation(modes, "bed_mass_g", form="mass", run_to_run=False)
+        lo, hi = var.band(values)
+        rows.append(np.stack([[m.main.frequency for m in modes.values()],
+                              [fit_se(m.main, run_to_run=False) for m in modes.values()],
+                              var.frequency(values), lo, hi]))
+    r = np.array(rows)
+    return FitStudy(np.broadcast_to(f_true, r[:, 0].shape), *(r[:, i] for i in range(5)))
+
+
+def belt_study(seeds: int = 400) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+    """Flags of `seeds` independent pairs: 50 vs 52 Hz, and 50 vs 50 Hz."""
+    apart, same = [], []
+    for s in range(seeds):
+        a, b, c = (identify(synthetic_resonances([(f, DAMPING)], seed=base + s,
+                                                 **BELT_SPECTRUM), **BELT_OPTIONS)
+                   for f, base in ((50.0, 10_000), (52.0, 20_000), (50.0, 30_000)))
+        apart.append(compare_belts(a, b, run_to_run=False).differ)
+        same.append(compare_belts(a, c, run_to_run=False).differ)
+    return np.array(apart), np.array(same)
+
+
+def cells_hold(seed: int, vtol: float = 0.05) -> bool:
+    """Whether every cell of one seed's table holds vtol over the true model's frequencies."""
+    pts = {float(m): synthetic_resonances([(float(truth(m)), DAMPING)], seed=7000 + 3 * seed + k,
+                                          **FAST) for k, m in enumerate(POINTS)}
+    var = calibrate_variation(pts, "bed_mass_g", options=OPTIONS, run_to_run=False)
+    table = var.schedule(vtol)
+    for c in table.cells:
+        m = np.linspace(c.low, c.high, 101)
+        f = np.linspace(truth(m).min(), truth(m).max(), 61)
+        for z in np.linspace(*var.damping_range, 5):
+            if residual_vibration(c.shaper, f, z).max() > vtol * (1 + 1e-9):
+                return False
+    return True
+
+
+def belt_lines(apart: NDArray[np.bool_], same: NDArray[np.bool_]) -> list[str]:
+    """The belt study in words, with intervals."""
+    out = []
+    for name, flags in (("2 Hz at 50 Hz flagged", apart), ("same belt flagged (false)", same)):
+        lo, hi = rate_interval(int(flags.sum()), flags.size)
+        out.append(f"belts: {name}: {100 * flags.mean():.1f} % [{100 * lo:.1f}, "
+                   f"{100 * hi:.1f}] over {flags.size} independent pairs")
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Print the studies (``--seeds`` fits, ``--belts`` pairs, ``--cells`` tables)."""
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--seeds", type=int, default=200)
+    p.add_argument("--belts", type=int, default=400)
+    p.add_argument("--cells", type=int, default=0)
+    args = p.parse_args(argv)
+    if args.seeds:
+        print("\n".join(fit_study(args.seeds).lines()), flush=True)
+    if args.belts:
+        print("\n".join(belt_lines(*belt_study(args.belts))), flush=True)
+    if args.cells:
+        held = sum(cells_hold(s) for s in range(args.cells))
+        print(f"cells: {held}/{args.cells} seeds hold vtol over the true model")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
