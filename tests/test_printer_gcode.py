@@ -193,11 +193,6 @@ def test_tables_are_checked_before_any_output(tmp_path):
     plain.write_text(json.dumps(z.to_dict()))
     with pytest.raises(ish.ParameterError, match="no variable"):
         load_table(plain)
-    robust = ish.schedule((0.0, 1.3), lambda v: 45 - 5 * v, (0.0, 0.1), design="robust",
-                          cells=1)
-    with pytest.raises(ish.ParameterError, match="ZVD"):
-        schedule_gcode(DATA / "cura.gcode", io.BytesIO(), robust, "z", "klipper",
-                       variable="z_mm")
     with pytest.raises(ish.ParameterError, match="filament_diameter"):
         schedule_gcode(DATA / "cura.gcode", io.BytesIO(), z, "z", "rrf", variable="z_mm",
                        filament_diameter=-1)
@@ -284,3 +279,24 @@ def test_prusa_by_mass_sets_its_weight_adjustment_once_and_sends_m74():
     _, _, by_x, _ = run("prusaslicer", "mass", "prusa", axis="x")
     assert all(i.text.startswith("M593 X T1 F") for i in by_x.inserted)
     assert by_x.firmware_note == ""
+
+
+def test_cells_that_are_not_zvd_are_fitted_to_the_firmware_and_checked():
+    from inputshaping.calibrate.klipper import klipper_shaper
+    from inputshaping.sensitivity import residual_vibration
+
+    robust = ish.schedule((0.0, 1.3), lambda v: 45 - 5 * v, (0.0, 0.1), design="robust",
+                          cells=2)
+    s = schedule_gcode(DATA / "cura.gcode", io.BytesIO(), robust, "z", "klipper",
+                       variable="z_mm")
+    assert "cells fitted to klipper's shapers" in s.firmware_note
+    for ins in s.inserted:
+        words = dict(w.split("=") for w in ins.text.split(";")[0].split()[1:])
+        shaper = klipper_shaper(words["SHAPER_TYPE_Y"], float(words["SHAPER_FREQ_Y"]),
+                                float(words["DAMPING_RATIO_Y"]))
+        cell = robust.cells[ins.cell]
+        f = np.linspace(*cell.frequency_range, 81)
+        worst = max(residual_vibration(shaper, f, z).max()
+                    for z in np.linspace(*robust.damping_range, 6))
+        # the firmware's shaper, rebuilt here, holds the cell's box within the fit's tolerance
+        assert worst <= 0.05 * 1.02, (ins.text, worst)

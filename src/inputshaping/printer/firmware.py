@@ -1,9 +1,11 @@
 """Printer firmware lines for a shaper table or a fitted variation.
 
-Every firmware below runs named shapers; a table's cells must be ZVD (``design="zvd"``, the
-type all five have). The ZVD's frequency and damping are read back from its impulses
-(amplitudes ``1 : 2K : K²``, spacing half a damped period), so a table edited by hand is read
-as it is. Facts from each firmware's documentation and G-code handlers:
+Every firmware below runs named shapers. A ZVD cell (``design="zvd"``, the type all five
+have) is run as it is: its frequency and damping are read back from its impulses (amplitudes
+``1 : 2K : K²``, spacing half a damped period), so a table edited by hand is read as it is.
+Any other cell is fitted to the firmware's shapers over the cell's box
+(:func:`cell_commands`, through :func:`inputshaping.fit_firmware`), its V there stated.
+Facts from each firmware's documentation and G-code handlers:
 
 - Klipper and Kalico: ``SET_INPUT_SHAPER SHAPER_TYPE_Y=zvd SHAPER_FREQ_Y=<Hz>
   DAMPING_RATIO_Y=<z>``; no variation knob, so the post-processor inserts one per cell.
@@ -34,8 +36,8 @@ import numpy as np
 
 from inputshaping import _validation as check
 
-__all__ = ["FIRMWARE", "VARIABLES", "PrusaWeight", "cell_command", "prusa_weight",
-           "table_lines", "variation_lines", "zvd_parameters"]
+__all__ = ["FIRMWARE", "VARIABLES", "PrusaWeight", "cell_command", "cell_commands",
+           "prusa_weight", "table_lines", "variation_lines", "zvd_parameters"]
 
 FIRMWARE = ("klipper", "kalico", "rrf", "marlin", "prusa")
 #: the variables the firmware knobs and the G-code post-processor follow: name -> what
@@ -104,6 +106,71 @@ def cell_command(shaper: Any, firmware: str, axis: str = "y") -> str:
     return f"M593 {ax} T1 F{f:.3f} D{z:.4f}"
 
 
+def _as_gcode(lines: tuple[str, ...], firmware: str, axis: str) -> str:
+    """The one G-code line of a firmware fit (Klipper's config keys as SET_INPUT_SHAPER)."""
+    if firmware not in {"klipper", "kalico"}:
+        return lines[0]
+    keys = dict(line.split(": ", 1) for line in lines)
+    ax = axis.upper()
+    kind = keys.get(f"shaper_type_{axis}", "")
+    if set(keys) != {f"shaper_type_{axis}", f"shaper_freq_{axis}", f"damping_ratio_{axis}"} \
+            or not kind.replace("_", "").isalnum():
+        raise check.ParameterError(
+            f"{firmware}: the closest shaper it runs ({kind or 'custom'}) cannot be set by "
+            "SET_INPUT_SHAPER in G-code; build the table with design='zvd'")
+    return (f"SET_INPUT_SHAPER SHAPER_TYPE_{ax}={kind} SHAPER_FREQ_{ax}="
+            f"{keys[f'shaper_freq_{axis}']} DAMPING_RATIO_{ax}={keys[f'damping_ratio_{axis}']}")
+
+
+def cell_commands(table: Any, firmware: str, axis: str = "y"
+                  ) -> tuple[list[str], list[float | None]]:
+    """Every cell's command, and the worst V of what a fitted cell runs.
+
+    A ZVD cell is run as it is (:func:`cell_command`; None). Any other cell (a robust, EI or
+    CV table) is fitted to the firmware's shapers over its box, the cell's frequency range by
+    the table's damping range (:func:`inputshaping.fit_firmware`: the shortest the firmware
+    runs within max(the cell's V, vtol)); its worst V there is returned beside the command.
+
+    Parameters
+    ----------
+    table : Schedule
+        The table.
+    firmware : {"klipper", "kalico", "rrf", "marlin", "prusa"}
+        The target (Kalico is fitted with Klipper's named shapers, which it runs too).
+    axis : {"x", "y"}
+        The axis shaped.
+
+    Returns
+    -------
+    (list of str, list of float or None)
+        One G-code line per cell; the fitted cells' worst V (None for ZVD cells).
+
+    Raises
+    ------
+    ParameterError
+        When the closest shaper cannot be set by G-code (a custom shaper in Klipper/Kalico).
+    """
+    from inputshaping.firmware import fit_firmware
+
+    fw = check.choice("firmware", firmware, FIRMWARE)
+    ax = check.choice("axis", axis, _AXES)
+    lines: list[str] = []
+    worst: list[float | None] = []
+    for c in table.cells:
+        try:
+            lines.append(cell_command(c.shaper, fw, ax))
+            worst.append(None)
+            continue
+        except check.ParameterError:
+            pass
+        target = "klipper" if fw == "kalico" else fw
+        fit = fit_firmware(c.shaper, target, box=(c.frequency_range, table.damping_range),
+                           vtol=table.vtol, axis=ax)
+        lines.append(_as_gcode(fit.lines, fw, ax))
+        worst.append(float(fit.cost["after"]))
+    return lines, worst
+
+
 def table_lines(table: Any, variable: str, firmware: str, axis: str = "y") -> list[str]:
     """One comment-and-command line per cell: what the post-processor inserts, and where.
 
@@ -123,8 +190,10 @@ def table_lines(table: Any, variable: str, firmware: str, axis: str = "y") -> li
     list of str
         ``"; <variable> <low>..<high>: <command>"`` per cell.
     """
-    return [f"; {variable} {c.low:g}..{c.high:g}: {cell_command(c.shaper, firmware, axis)}"
-            for c in table.cells]
+    lines, worst = cell_commands(table, firmware, axis)
+    return [f"; {variable} {c.low:g}..{c.high:g}: {line}" + (
+        "" if v is None else f" (fitted: V <= {100 * v:.2f} % over the cell's box)")
+        for c, line, v in zip(table.cells, lines, worst, strict=True)]
 
 
 @dataclass(frozen=True)

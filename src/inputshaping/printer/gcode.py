@@ -49,7 +49,13 @@ from numpy.typing import NDArray
 
 from inputshaping import _validation as check
 from inputshaping.printer import _gcode_scan as gs
-from inputshaping.printer.firmware import FIRMWARE, VARIABLES, cell_command, prusa_weight
+from inputshaping.printer.firmware import (
+    FIRMWARE,
+    VARIABLES,
+    cell_commands,
+    prusa_weight,
+    zvd_parameters,
+)
 
 __all__ = ["BY", "GcodeSummary", "Insertion", "load_table", "schedule_gcode"]
 
@@ -363,22 +369,24 @@ def schedule_gcode(source: Any, target: Any, table: Any, by: str, firmware: str,
 class _Enter:
     """The lines inserted where the print enters a cell, and what they hold (`note`).
 
-    Each cell's command (:func:`~inputshaping.printer.firmware.cell_command`); for Prusa by
-    mass on Y, the firmware's own mechanism instead: its weight adjustment set up once
-    (:func:`~inputshaping.printer.firmware.prusa_weight`) and ``M74 W<grams laid>`` at each
-    cell, every cell's V checked over its box.
+    Each cell's command (:func:`~inputshaping.printer.firmware.cell_commands`); for Prusa by
+    mass on Y with ZVD cells, the firmware's own mechanism instead: its weight adjustment set
+    up once (:func:`~inputshaping.printer.firmware.prusa_weight`) and ``M74 W<grams laid>``
+    at each cell, every cell's V checked over its box.
     """
 
     def __init__(self, table: Any, fw: str, axis: str, by: str) -> None:
         self.table, self.by = table, by
-        self.commands = [cell_command(c.shaper, fw, axis) for c in table.cells]
         self.weight = None
-        self.note = ""
         self.worst: list[float] = []
-        if fw == "prusa" and by == "mass" and axis == "y":
+        if fw == "prusa" and by == "mass" and axis == "y" and _all_zvd(table):
             self.weight = prusa_weight(table)
-            self.note = (f"Prusa's weight adjustment {self.weight.line}, then M74 W<grams> "
-                         "at each cell")
+        self.commands, fitted = cell_commands(table, fw, axis)
+        worst = [v for v in fitted if v is not None]
+        self.note = "" if not worst else (
+            f"{len(worst)} cells fitted to {fw}'s shapers: worst V {100 * max(worst):.2f} % over "
+            f"their boxes (vtol {100 * table.vtol:g} %: "
+            f"{'holds' if max(worst) <= table.vtol * (1 + 1e-9) else 'MISSED'})")
 
     def __call__(self, k: int, value: float) -> list[str]:
         c = self.table.cells[k]
@@ -398,6 +406,15 @@ class _Enter:
             "table's cells"]
         return [*out, f"M74 W{grams:.1f} {where}: Y at {self.weight.frequency_at(grams):.3f} "
                 f"Hz, V <= {100 * worst:.2f} % over the cell's box ({verdict})"]
+
+
+def _all_zvd(table: Any) -> bool:
+    try:
+        for c in table.cells:
+            zvd_parameters(c.shaper)
+    except check.ParameterError:
+        return False
+    return True
 
 
 class _Opened:
