@@ -165,10 +165,13 @@ def first_hit(hits: NDArray[np.int64], begin: NDArray[np.int64], stop: NDArray[n
 
 
 def letters(a: NDArray[np.uint8], which: str) -> NDArray[np.int64]:
-    """Positions of a letter in either case (``"e"``, ``"z"``), ``"xy"`` or ``"xyz"``."""
+    """Positions of a letter, or of ``"xy"`` or ``"xyz"``, in either case.
+
+    ``"xy"`` is looked for in the block `a`; a letter (``"e"``, ``"z"``) and ``"xyz"`` in
+    ``a | 32``, the block in lower case.
+    """
     if which == "xy":  # X, Y, x, y and nothing else have all the bits of 0x58 within 0x79
         return np.flatnonzero((a | np.uint8(0x21)) == 0x79)
-    lower = a | np.uint8(32)
     if which == "xyz":
-        return np.flatnonzero((lower - np.uint8(ord("x"))) < 3)
-    return np.flatnonzero(lower == ord(which))
+        return np.flatnonzero((a - np.uint8(ord("x"))) < 3)
+    return np.flatnonzero(a == ord(which))

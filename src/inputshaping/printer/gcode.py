@@ -243,15 +243,12 @@ def _scan(scan: bytes, size: int, st: _State, g_per_mm: float, by: str
         w[found] = gs.numbers(a, p[found] + 1) if parse else 1.0
         return w
 
-    e_word = word(gs.letters(a, "e"))
-    if by == "z":
-        z_word, xy = word(gs.letters(a, "z")), word(gs.letters(a, "xy"), parse=False)
-        bare = g92 & np.isnan(e_word) & np.isnan(z_word) & np.isnan(xy)
-    else:
-        z_word = xy = np.full(ev.size, np.nan)
-        bare = g92 & np.isnan(e_word)
-        if bare.any():
-            bare &= np.isnan(word(gs.letters(a, "xyz"), parse=False))
+    lower = a | np.uint8(32)
+    e_word = word(gs.letters(lower, "e"))
+    z_word = word(gs.letters(lower, "z")) if by == "z" else np.full(ev.size, np.nan)
+    bare = g92 & np.isnan(e_word) & np.isnan(z_word)
+    if bare.any():
+        bare &= np.isnan(word(gs.letters(lower, "xyz"), parse=False))
     # G92 with no axis sets every axis to 0 (Klipper's rule)
     e_word[bare] = 0.0
     z_word[bare] = 0.0
@@ -276,8 +273,9 @@ def _scan(scan: bytes, size: int, st: _State, g_per_mm: float, by: str
     laid = np.maximum.accumulate(np.maximum(pushed, st.laid))
     laid_before = np.concatenate([[st.laid], laid[:-1]])
     extruding = move & (laid > laid_before)
-    if by == "z":
-        extruding &= np.isfinite(xy)
+    if by == "z":  # a layer's move has X or Y: looked up for the extruding moves only
+        k = np.flatnonzero(extruding)
+        extruding[k[gs.first_hit(gs.letters(a, "xy"), begin[k], stop[k]) < 0]] = False
         values = z_pos[extruding]
     else:
         values = laid_before[extruding] * g_per_mm
