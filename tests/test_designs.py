@@ -10,6 +10,8 @@ import pytest
 
 import inputshaping as ish
 from inputshaping import cli, designs, protocol
+from inputshaping.smoother import KALICO_SMOOTHERS
+from inputshaping.stream import ScheduleStream
 from inputshaping.study import spec as study_spec
 from inputshaping.web import catalog
 
@@ -43,6 +45,7 @@ def test_every_design_builds_a_shaper_of_its_family(name):
     shaper = d.build(CONTEXT, designs.params(d, {}, CONTEXT.frequency))
     assert protocol.is_filter(shaper) == (d.family == "iir")
     assert protocol.is_impulse(shaper) == (d.family == "impulse")
+    assert protocol.is_smoother(shaper) == (d.family == "smoother")
 
 
 def test_candidates_are_one_hertz_designs():
@@ -125,7 +128,11 @@ def test_schedule_cheby2_is_the_old_iir_box_with_a_warning():
 def test_forms_cheap_flags_and_physical_units():
     formed = [n for n, d in designs.DESIGNS.items() if d.form is not None]
     assert formed == ["zv", "mzv", "zvd", "zvdd", "ei", "cv"]
-    assert designs.cheap_names() == frozenset(formed)
+    # the cheap ones: the 1 Hz forms and Kalico's six smoothers (published kernels, scaled)
+    smoothers = [n for n, d in designs.DESIGNS.items() if d.family == "smoother"]
+    assert smoothers == [*designs.KALICO_SMOOTHER_NAMES, "smoother_for_box"]
+    assert tuple(KALICO_SMOOTHERS) == designs.KALICO_SMOOTHER_NAMES
+    assert designs.cheap_names() == frozenset(formed) | set(designs.KALICO_SMOOTHER_NAMES)
     for name in formed:
         s = designs.DESIGNS[name].form(0.02, 0.05)
         # a 1 Hz form: what the design builds at 1 Hz
@@ -144,3 +151,27 @@ def test_forms_cheap_flags_and_physical_units():
     with pytest.raises(ish.ParameterError, match="band_low"):
         designs.params(d, {})
     assert designs.lookup("zvd").label == "ZVD"
+
+
+def test_a_schedule_of_smoothers_meets_its_cells_and_shapes_through_their_fir():
+    # the box's smoother per cell; the table shapes (and streams) through each kernel's FIR
+    table = ish.schedule((0.9, 1.0), lambda x: 4.0 * x, (0.0, 0.02), 0.1,
+                         design="smoother_for_box", cells=2)
+    assert table.meets
+    assert all(protocol.is_smoother(c.shaper) for c in table.cells)
+    for c in table.cells:
+        worst = ish.Box(c.frequency_range, (0.0, 0.02)).worst(c.shaper).vibration
+        assert c.max_residual == worst <= 0.1
+    variable = np.full(300, 0.95)
+    y = table.shape(np.ones(300), 100.0, variable)
+    cell = table.shaper_at(0.95)
+    assert np.allclose(y[:300], cell.shape(np.ones(300), 100.0)[:300], atol=1e-12)
+    for backend in ("python", "c"):
+        stream = ScheduleStream(table, 100.0, backend=backend)
+        assert np.allclose(stream.process(np.ones(300), variable), y[:300], atol=1e-12)
+    # Kalico's kernels placed at the cell's middle frequency (their smoother_freq) do not
+    # hold a 10 % box at damping 0-0.02: the table says so instead of claiming it
+    kalico = ish.schedule((0.9, 1.0), lambda x: 4.0 * x, (0.0, 0.02), 0.1,
+                          design="smooth_mzv", cells=1)
+    assert not kalico.meets
+    assert kalico.cells[0].max_residual > 0.1

@@ -472,3 +472,37 @@ def test_export_klipper_section_names_klippers_own_shaper(client):
     r = client.post("/api/export", json={**body, "system": {"frequency": 42.0, "damping": 0.5},
                                          "shaper": {"design": "ei"}})  # Klipper's EI: <= 0.4
     assert fields(r) == ["system.damping"]
+
+
+def test_smoothers_are_drawn_as_their_kernel_and_rated_like_the_others(client):
+    # Kalico's smoother at the mode and the shortest smoother for the box (issue 20)
+    f, z, box_f, box_z = 40.0, 0.05, (36.0, 44.0), (0.02, 0.08)
+    r = client.post("/api/analyze", json={
+        "system": {"frequency": f, "damping": z},
+        "box": {"frequency": list(box_f), "damping": list(box_z)}, "vtol": 0.05,
+        "shapers": [{"kind": "smooth_mzv"}, {"kind": "smoother_for_box",
+                                             "params": {"degree": 8}}, {"kind": "zv"}],
+        "grid": {"curve": 101, "surface_frequencies": 16, "surface_dampings": 8}})
+    assert r.status_code == 200, r.text
+    items = r.json()["shapers"]
+    library = [ish.smoother("smooth_mzv", f), ish.smoother_for_box(box_f, box_z, 0.05, 8)]
+    for item, s in zip(items[:2], library, strict=True):
+        assert item["family"] == "smoother"
+        assert "impulses" not in item
+        assert "frequency_response" not in item
+        got = schema.from_dict(item["shaper"])
+        np.testing.assert_allclose(got.coefficients, s.coefficients, rtol=1e-9)
+        t = np.array(item["kernel"]["times"])
+        assert t[0] == 0.0
+        assert t[-1] == pytest.approx(s.duration, rel=1e-12)
+        np.testing.assert_allclose(item["kernel"]["values"], s.kernel(t), rtol=1e-12)
+        m = item["metrics"]
+        assert m["n_impulses"] is None
+        assert m["kernel_degree"] == s.degree
+        assert m["duration"] == pytest.approx(s.duration, rel=1e-12)
+        assert m["worst_in_box"] == pytest.approx(
+            ish.Box(box_f, box_z).worst(s).vibration, rel=1e-9)
+    assert items[1]["metrics"]["worst_in_box"] <= 0.05 * (1 + 1e-6)
+    assert items[0]["metrics"]["worst_in_box"] > 0.05  # Kalico's, at smoother_freq = f
+    assert "kernel" not in items[2]
+    assert items[2]["metrics"]["kernel_degree"] is None

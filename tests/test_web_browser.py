@@ -196,6 +196,21 @@ def test_iir_and_robust_shapers(page):
     assert "shortest shaper found" in page.inner_text("#notes")
 
 
+def test_a_smoother_is_drawn_as_its_kernel_on_its_own_axis(page):
+    changed(page, lambda: page.select_option(".shaper-row:nth-child(3) select.kind",
+                                             "smooth_mzv"))
+    drawn = page.evaluate("""() => document.getElementById("plot-shape").data
+        .filter(t => t.yaxis === "y2").map(t => ({name: t.name, x: t.x, y: t.y}))""")
+    assert [t["name"] for t in drawn] == ["smooth_mzv kernel"]
+    s = ish.smoother("smooth_mzv", 2.0)  # the page's default mode is 2 Hz
+    np.testing.assert_allclose(drawn[0]["y"], s.kernel(np.array(drawn[0]["x"])), rtol=1e-9)
+    assert drawn[0]["x"][-1] == pytest.approx(s.duration, rel=1e-12)
+    assert page.evaluate("document.getElementById('plot-shape').layout.yaxis2.title.text") == (
+        "kernel w(t) [1/s]")
+    assert page.inner_text("#metrics tbody tr:nth-child(3) td:nth-child(3)") == (
+        "kernel (degree 6)")
+
+
 def test_table_and_exports_are_in_view_and_nothing_covers_the_plots(page):
     """At 1400 x 1000 the metrics table and the export buttons need no scrolling."""
     for sel in ("#metrics", "#download-json", "#download-c", "#download-rrf", "#export-fs"):

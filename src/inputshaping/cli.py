@@ -136,6 +136,17 @@ def _print_sos(shaper: FilterLike) -> None:
         print(f"{i:>7}  " + "  ".join(f"{c:>12.9f}" for c in row))
 
 
+def _print_smoother(shaper: Any) -> None:
+    print(f"{shaper.name or 'smoother'}: polynomial kernel of degree {shaper.degree}, "
+          f"smoothing time {shaper.smooth_time:.6g} s, centroid {shaper.centroid:.6g} s")
+    worst = shaper.design.get("max_residual")
+    if worst is not None:
+        print(f"  worst V over the box {worst:.4g} (vtol {shaper.design['vtol']:g})")
+    print("coefficients of P(u), u = t / T - 1/2, highest degree first (Kalico's coeffs):")
+    for c in shaper.coefficients:
+        print(f"  {c:.12g}")
+
+
 def emit_shaper(shaper: AnyShaper, args: argparse.Namespace,
                 show: Callable[[Any], None] | None = None) -> None:
     """Print a designed shaper (table, or JSON with --json) and write it with -o."""
@@ -152,7 +163,8 @@ def emit_shaper(shaper: AnyShaper, args: argparse.Namespace,
 
 # how the design verbs print each kind of shaper (its protocol kind tag)
 _PRINTERS: dict[str, Callable[[Any], None]] = {"impulse": _print_impulses,
-                                               "digital": _print_impulses, "iir": _print_sos}
+                                               "digital": _print_impulses, "iir": _print_sos,
+                                               "smoother": _print_smoother}
 
 
 # design verbs: name -> (add_arguments, build_shaper)
@@ -512,6 +524,8 @@ def design_example(name: str) -> str:
         args = "--band 0.38 4.2 --attenuation-db 20 --order 4 --fs 100"
     elif name == "robust":
         args = "--frequency-range 3 5"
+    elif name == "smoother_for_box":  # a narrow box: the published six are placed on it too
+        args = "--frequency-range 4 4.4 --damping-range 0.05 0.05"
     else:
         args = " ".join(v for k, v in _EXAMPLE_VALUES.items() if k in DESIGNS[name].uses)
     return f"inputshaping design {name} {args} -o {name}.json"

@@ -7,7 +7,8 @@ a help text) and builds the shaper with the library's design function. A design 
 shape scaled to the frequency gives its 1 Hz ``form(damping, vtol)``; ``cheap`` marks a closed
 form the designer serves at once; ``needs_fs`` a digital filter. ``candidates`` are the 1 Hz
 designs :func:`~inputshaping.robust` places on a box (the named impulse shapers it compares with
-its own).
+its own). ``family`` is ``"impulse"``, ``"iir"`` or ``"smoother"`` (Kalico's six at their
+``smoother_freq``, and the shortest smoother for a box).
 
 The command line's design verbs, the designer's catalog and cheap set, study files,
 ``schedule(design=)``, ``time_varying(form=)``, robust()'s candidates and the figures' names
@@ -35,9 +36,9 @@ if TYPE_CHECKING:  # the command line builds its parser from this registry witho
     from inputshaping.protocol import AnyShaper
     from inputshaping.shaper import Shaper
 
-__all__ = ["CONTEXT_FIELDS", "DESIGNS", "IIR_FAMILIES", "ROBUST_MAX_DAMPING", "ROBUST_MAX_RATIO",
-           "ROBUST_MIN_VTOL", "Context", "Design", "Param", "cheap_names", "lookup", "names",
-           "params", "robust_candidates"]
+__all__ = ["CONTEXT_FIELDS", "DESIGNS", "IIR_FAMILIES", "KALICO_SMOOTHER_NAMES",
+           "ROBUST_MAX_DAMPING", "ROBUST_MAX_RATIO", "ROBUST_MIN_VTOL", "Context", "Design",
+           "Param", "cheap_names", "lookup", "names", "params", "robust_candidates"]
 
 _NAN_PAIR = (math.nan, math.nan)
 
@@ -207,6 +208,21 @@ def _robust(c: Context, _: Mapping[str, Any]) -> AnyShaper:
     return robust(c.frequency_range, c.damping_range, c.vtol, candidates=False).shaper
 
 
+def _kalico(name: str) -> Builder:
+    def build(c: Context, _: Mapping[str, Any]) -> AnyShaper:
+        from inputshaping.smoother import smoother
+
+        return smoother(name, c.frequency)
+
+    return build
+
+
+def _smoother_box(c: Context, p: Mapping[str, Any]) -> AnyShaper:
+    from inputshaping.smoother_box import smoother_for_box
+
+    return smoother_for_box(c.frequency_range, c.damping_range, c.vtol, p["degree"])
+
+
 def _band(_: Context, p: Mapping[str, Any]) -> tuple[float, float]:
     return check.positive("band_low", p["band_low"]), check.positive("band_high", p["band_high"])
 
@@ -262,6 +278,10 @@ def _humped(name: str, form: Callable[[int], Form], humps: int) -> NamedForm:
     return (name if humps == 1 else f"{name}{humps}", form(humps))
 
 
+#: Kalico's six smoothers (:data:`inputshaping.smoother.KALICO_SMOOTHERS`; named here so the
+#: command line builds its verbs without importing numpy)
+KALICO_SMOOTHER_NAMES = ("smooth_zv", "smooth_mzv", "smooth_ei", "smooth_2hump_ei", "smooth_si",
+                         "smooth_zvd_ei")
 #: the IIR families a band-stop design may take, with their names in words
 IIR_FAMILIES = {"butter": "Butterworth", "cheby1": "Chebyshev I", "cheby2": "Chebyshev II",
                 "ellip": "elliptic", "notch": "notch"}
@@ -292,6 +312,12 @@ DESIGNS: dict[str, Design] = {d.name: d for d in (
     Design("um_zv", "UM-ZV (negative impulses)", "impulse", (), _negative),
     Design("um_zvd", "UM-ZVD (negative impulses)", "impulse", (),
            lambda c, p: _negative(c, p, derivative=True)),
+    *(Design(name, f"Kalico {name} (smoother)", "smoother", (), _kalico(name),
+             uses=("frequency",), cheap=True,
+             long_name="Kalico's smooth shaper; the frequency is its smoother_freq")
+      for name in KALICO_SMOOTHER_NAMES),
+    Design("smoother_for_box", "shortest smoother for the box", "smoother",
+           (Param("degree", "kernel degree", "int", 11, 4, 11, 1),), _smoother_box, uses=_BOX),
     Design("cheby2", "Chebyshev II band-stop (paper)", "iir",
            (_ORDER, _ATTENUATION, *_BAND, _FS), _cheby2, uses=("frequency",)),
     Design("iir", "IIR band-stop (scipy families)", "iir",

@@ -207,8 +207,6 @@ class Schedule:
             at its last value).
         """
         from inputshaping import tvshaping
-        from inputshaping.shaper import discretize
-
         x = check.finite_array("command", command, ndim=1)
         if x.size == 0:
             raise check.ParameterError("command must hold at least one sample")
@@ -222,7 +220,7 @@ class Schedule:
             tail = max(s.settle_window(1e-9) for s in shapers)
             n_out = x.size + tail
         else:
-            digital = [discretize(s, fs) for s in shapers]
+            digital = [s.sampled(fs) for s in shapers]  # a smoother's cells: its FIR
             n_out = x.size + max(d.max_delay for d in digital)
         check.sample_count(n_out, "the shaped command")
         held = np.concatenate([var, np.full(max(0, n_out - var.size), var[-1])])[:n_out]

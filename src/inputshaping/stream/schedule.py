@@ -255,7 +255,6 @@ class ScheduleStream:
                  dtype: str = "float64", policy: str = "steady", tol: float = 0.0) -> None:
         from inputshaping.protocol import check_rate
         from inputshaping.schedule import Schedule
-        from inputshaping.shaper import discretize
         from inputshaping.tvshaping.handover import padded_sections
 
         if not isinstance(table, Schedule):
@@ -284,7 +283,7 @@ class ScheduleStream:
             else:
                 self._impl = _PythonSosTable(sos, bounds)
             return
-        cells = [discretize(c.shaper, fs) for c in table.cells]
+        cells = [c.shaper.sampled(fs) for c in table.cells]  # a smoother: its FIR
         longest = max(d.max_delay for d in cells)
         buffer_len = longest + 1
         check.sample_count(buffer_len, "the table's history")

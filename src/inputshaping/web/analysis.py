@@ -20,7 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 from inputshaping import _validation as check
 from inputshaping import schema, sensitivity
 from inputshaping.judge import GRID, Box
-from inputshaping.protocol import AnyShaper, is_impulse
+from inputshaping.protocol import AnyShaper, is_filter, is_impulse, is_smoother
 from inputshaping.response import settling_time, step_costs, time_to_settle
 from inputshaping.systems import SecondOrder
 from inputshaping.web.catalog import KINDS, Context, Kind, params
@@ -41,6 +41,8 @@ BAND_MAX_SCALE = 4.0
 SETTLE_BAND = 0.01
 # a crane move is sampled at least this many times per swing period
 SAMPLES_PER_SWING = 20
+# points of a smoother's kernel w(t) drawn in place of stems
+KERNEL_POINTS = 201
 # designs kept in memory (the robust and IIR-for-a-box designs take a second or more)
 DESIGN_CACHE = 128
 
@@ -299,7 +301,8 @@ def _summary(shaper: AnyShaper, ctx: Context, response: Mapping[str, Any],
     return {
         "name": shaper.name,
         "n_impulses": shaper.n_impulses if is_impulse(shaper) else None,
-        "duration": shaper.duration if is_impulse(shaper) else None,
+        "duration": None if is_filter(shaper) else shaper.duration,
+        "kernel_degree": shaper.degree if is_smoother(shaper) else None,
         "residual_nominal": float(sensitivity.residual_vibration(
             shaper, ctx.frequency, ctx.damping, definition=definition)),
         "band_frequency": _band(shaper, ctx, "frequency", definition),
@@ -326,6 +329,9 @@ def _note(shaper: AnyShaper, final: float) -> str:
 
 
 def _shape_picture(shaper: AnyShaper, frequencies: NDArray[np.float64]) -> dict[str, Any]:
+    if is_smoother(shaper):  # the kernel w(t) [1/s] in place of stems
+        t = np.linspace(0.0, shaper.duration, KERNEL_POINTS)
+        return {"kernel": {"times": floats(t), "values": floats(shaper.kernel(t))}}
     if is_impulse(shaper):
         return {"impulses": {"times": floats(shaper.times),
                              "amplitudes": floats(shaper.amplitudes)}}

@@ -236,13 +236,24 @@ function drawShapes(data) {
                       marker: { color }, showlegend: false, legendgroup: i,
                       name: s.shaper.name, customdata: s.impulses.times,
                       hovertemplate: "t = %{customdata:.4f} s<br>A = %{y:.4f}" });
+    } else if (s.kernel) {  // a smoother: its kernel w(t) on the right axis, in place of stems
+      impulses.push({ x: s.kernel.times, y: s.kernel.values, mode: "lines", yaxis: "y2",
+                      name: `${s.shaper.name} kernel`, line: { color, width: 2 },
+                      fill: "tozeroy", legendgroup: i,
+                      hovertemplate: "t = %{x:.4f} s<br>w = %{y:.4g} 1/s" });
     } else {
       frf.push({ x: s.frequency_response.frequency, y: s.frequency_response.magnitude,
                  mode: "lines", name: s.shaper.name, line: { color } });
     }
   });
+  const kernels = data.shapers.some((s) => s.kernel);
+  const y2 = { title: { text: "kernel w(t) [1/s]" }, overlaying: "y", side: "right",
+               rangemode: "tozero", showgrid: false };
   Plotly.react("plot-shape", impulses, { ...LAYOUT, xaxis: { title: { text: "time [s]" } },
-                                          yaxis: { title: { text: "amplitude" } } }, CONFIG);
+                                          yaxis: { title: { text: "amplitude" } },
+                                          ...(kernels ? { yaxis2: y2 } : {}),
+                                          margin: { ...LAYOUT.margin, r: kernels ? 55 : 15 } },
+               CONFIG);
   $("card-frf").classList.toggle("hidden", frf.length === 0);
   if (frf.length) {
     Plotly.react("plot-frf", frf, { ...LAYOUT, xaxis: { title: { text: "frequency [Hz]" } },
@@ -338,7 +349,8 @@ const settled = (t, window) => (t === null ? `> ${sec(window)}` : sec(t));
 const deg = (v) => (v === null ? null : v * 180 / Math.PI);
 const COLUMNS = [
   ["shaper", (m) => m.name],
-  ["impulses", (m) => m.n_impulses ?? "IIR"],
+  ["impulses", (m) => m.n_impulses ?? (m.kernel_degree === null ? "IIR"
+    : `kernel (degree ${m.kernel_degree})`)],
   ["duration [s]", (m) => sec(m.duration)],
   ["V nominal [%]", (m) => pctf(times100(m.residual_nominal))],
   ["band along f [% f<sub>n</sub>]", (m) => pctf(times100(m.band_frequency.relative_width))],
