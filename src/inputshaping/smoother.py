@@ -39,7 +39,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from inputshaping import _validation as check
-from inputshaping.shaper import DigitalShaper, Frozen, frozen
+from inputshaping.shaper import DigitalShaper, Kind, frozen
 
 __all__ = ["KALICO_SMOOTHERS", "Smoother", "smoother"]
 
@@ -97,13 +97,14 @@ def stationary(c: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.concatenate([[-0.5, 0.5], real[np.abs(real) <= 0.5], np.linspace(-0.5, 0.5, 401)])
 
 
-def _rule(degree: int, reach: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def quadrature_rule(degree: int, reach: float
+                    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """A rule on [0, 1] exact to rounding for P(u) exp(a u) with |a| <= reach."""
     return gauss_panels(max(1, math.ceil(reach / 4.0)), max(12, degree // 2 + 8))
 
 
 @dataclass(frozen=True, eq=False, repr=False)
-class Smoother(Frozen):
+class Smoother(Kind):
     """A continuous kernel w(t) >= 0 of unit area on [0, T]: a smoother.
 
     Parameters
@@ -137,6 +138,8 @@ class Smoother(Frozen):
     fs: ClassVar[None] = None
     #: its residual definitions; ``"auto"`` is the first (the integral form of eq. 1)
     definitions: ClassVar[tuple[str, ...]] = ("eq1", "ratio")
+    #: a finite impulse response: the kernel ends at its smoothing time
+    fir: ClassVar[bool] = True
 
     def __post_init__(self) -> None:
         c = check.finite_array("coefficients", self.coefficients, ndim=1)
@@ -168,6 +171,12 @@ class Smoother(Frozen):
     def duration(self) -> float:
         """The smoothing time T in s (the delay the smoother adds at most)."""
         return self.smooth_time
+
+    @property
+    def sampling(self) -> str:
+        """How ``sampled(fs)`` puts it on a sample grid, in words."""
+        return (f"From a kernel of smoothing time {self.duration:.6g} s: each tap is the kernel "
+                "integrated against the linear interpolation's hat at its sample.")
 
     @property
     def degree(self) -> int:
@@ -235,7 +244,7 @@ class Smoother(Frozen):
         (weights, times) : numpy.ndarray
             Weights summing to 1 and the times in s.
         """
-        u, w = _rule(self.degree + 4, reach)
+        u, w = quadrature_rule(self.degree + 4, reach)
         if split is None:
             t = u * self.smooth_time
             weights = w * self.smooth_time
@@ -278,7 +287,7 @@ class Smoother(Frozen):
         f, z = mode_grid(frequency, damping)
         a = (2 * math.pi * self.smooth_time * f * (-z + 1j * np.sqrt(1.0 - z**2))).ravel()
         reach = float(np.abs(a).max(initial=0.0))
-        u, w = _rule(self.degree, reach)
+        u, w = quadrature_rule(self.degree, reach)
         weights = w * np.polyval(self.coefficients, u - 0.5)
         # eq. (1) sees the kernel from its end: exp(p (T - t)) has modulus <= 1, no overflow
         lag = 1.0 - u if kind == "eq1" else -u
