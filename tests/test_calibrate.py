@@ -295,8 +295,15 @@ def test_sessions_group_repeats_within_an_hour():
     rows = {row["file"]: row for row in ROWS}
     rep = repeatability(names, rows, {n: float(rows[n]["mzv_hz"]) for n in names})
     # the figures documented for the drift floor, and the floor above the typical spread
-    from inputshaping.calibrate.pipeline import REPEATABILITY
+    from inputshaping.calibrate.pipeline import DRIFT, REPEATABILITY
+    from inputshaping.reproduce.calibrate import pair_drift
 
+    moved = pair_drift(names, rows)
+    assert (moved["session"]["n"], moved["days"]["n"]) == (120, 804)
+    days, same = moved["days"], moved["session"]
+    assert (round(100 * days["median"]), round(100 * days["p75"])) == (6, 11)
+    assert (round(100 * same["median"]), round(100 * same["p75"])) == (6, 10)
+    assert days["median"] < DRIFT < days["p75"]
     mzv = rep["klipper_mzv"]
     assert mzv["n"] == 38
     assert (round(100 * mzv["median"], 1), round(100 * mzv["p75"], 1),

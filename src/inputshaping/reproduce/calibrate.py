@@ -169,6 +169,32 @@ def repeatability(names: Sequence[str], rows: Mapping[str, Mapping[str, str]],
     return out
 
 
+def pair_drift(names: Sequence[str], rows: Mapping[str, Mapping[str, str]]
+               ) -> dict[str, dict[str, float]]:
+    """How far the resonance moves between two measurements of one axis (behind ``DRIFT``).
+
+    Parameters
+    ----------
+    names : sequence of str
+        The files.
+    rows : mapping
+        Klipper's printed row of each file (its MZV fit ``mzv_hz``).
+
+    Returns
+    -------
+    dict
+        For ``"session"`` and ``"days"`` pairs (:func:`pairs`): ``n`` and the median, 75th and
+        90th percentile of ``|f_judged / f_chosen - 1|`` of Klipper's fitted MZV frequency.
+    """
+    out = {}
+    for kind, ps in pairs(names).items():
+        d = np.array([abs(float(rows[b]["mzv_hz"]) / float(rows[a]["mzv_hz"]) - 1.0)
+                      for a, b in ps])
+        out[kind] = {"n": int(d.size), "median": float(np.median(d)),
+                     "p75": float(np.percentile(d, 75)), "p90": float(np.percentile(d, 90))}
+    return out
+
+
 def _workers() -> int | None:
     """Two processes where the machine has two cores (the results are the same either way)."""
     return 2 if (os.cpu_count() or 1) >= 2 else None
@@ -275,10 +301,12 @@ def run(out: Path) -> None:
     table, lines = _table(cv)
     main = {n: cals[n].modes.main.frequency for n in names if cals[n].modes is not None}
     rep = repeatability([n for n in names if n in main], rows, main)
+    moved = pair_drift(names, rows)
     write_text(out / "table.md", "\n".join(lines) + "\n")
     together = _together(names, folder, printed, spectra)
     write_text(out / "table.json", json.dumps(jsonable(
-        {"cross_validation": table, "repeatability": rep, "together": together}), indent=2)
+        {"cross_validation": table, "repeatability": rep, "pair_drift": moved,
+         "together": together}), indent=2)
         + "\n")
     (out / "example").mkdir(exist_ok=True)
     cals[_EXAMPLE].save(out / "example")
@@ -322,6 +350,12 @@ def run(out: Path) -> None:
               [round(100 * rep["klipper_mzv"]["p90"], 2), round(100 * rep["identified"]["p90"],
                                                                  2)],
               REPORTED, True, f"over {rep['klipper_mzv']['n']} repeats in sessions of 2+",
+              kind="finding", unit="%"),
+        Claim("the resonance's move between two files of one axis (median, p75 of |f_b / f_a"
+              " - 1|, Klipper's MZV fit; days apart), behind DRIFT", "-",
+              [round(100 * moved["days"]["median"], 1), round(100 * moved["days"]["p75"], 1)],
+              REPORTED, True, f"{moved['days']['n']} pairs days apart; same session "
+              f"{100 * moved['session']['median']:.1f} / {100 * moved['session']['p75']:.1f}",
               kind="finding", unit="%"),
     ]
     tl = ["| session | ours | worst % | max_accel | worst % of Klipper's picks (worst, best) | "
