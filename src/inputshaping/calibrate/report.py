@@ -55,8 +55,12 @@ _GLOSSARY = [
      "box"),
     ("LP", "a shaper designed by linear programming for this spectrum only (fastest, fitted "
      "to this measurement)"),
-    ("LP-drift", "the same, held to the allowance over the expected drift and Klipper's pick's "
-     "drift"),
+    ("LP-drift", "the least-smoothing LP that vibrates no more than Klipper's pick (+ 0.1 pp) "
+     "wherever the resonance may move within ±drift (below), and within the allowance "
+     "wherever Klipper's pick is"),
+    ("vs Klipper if moved pp", "drift_excess: the most the candidate vibrates above Klipper's "
+     "pick on the spectrum stretched by up to ±drift (percentage points); the recommendation "
+     "is at most 0.1"),
     ("band %", "width of the band around the main mode where V <= 5 % at its damping, in % of "
      "its frequency"),
     ("box worst %", "the worst V (eq. 1) over the identified box of each mode"),
@@ -195,7 +199,9 @@ def _report(cal: Any) -> str:
               "the interval's half width and the run-to-run repeatability measured on "
               "repeats minutes apart). The recommendation holds the allowance over "
               f"±{100 * r.shift_tolerance:.2f} % (shift_tolerance), Klipper's pick over "
-              f"±{100 * k.shift_tolerance:.2f} %.", ""]
+              f"±{100 * k.shift_tolerance:.2f} %. Drift the recommendation is held to "
+              f"Klipper's pick over: ±{100 * cal.drift:.1f} % (at least DRIFT, 10 %: how far "
+              "the resonance moved between measurements of one axis on the shared data).", ""]
     if len(cal.sources) > 1:
         lines += ["One shaper for all files (the worst of them counts):", "",
                   "| file | vibration % (recommended) | vibration % (Klipper's pick) |",
@@ -204,14 +210,15 @@ def _report(cal: Any) -> str:
                   zip(cal.sources, r.per_measurement, k.per_measurement, strict=True)]
         lines.append("")
     lines += [f"Allowance: {_pct(cal.allowance)} %.", "",
-              "| candidate | vibration % | vib. if drifted % | drift ±% | max_accel | "
-              "smoothing mm | score | duration ms | impulses | band % | box worst % | "
-              "firmware |", "|" + "---|" * 12]
+              "| candidate | vibration % | vib. if drifted % | drift ±% | vs Klipper if moved "
+              "pp | max_accel | smoothing mm | score | duration ms | impulses | band % | "
+              "box worst % | firmware |", "|" + "---|" * 13]
     for c in cal.candidates:
         mark = " (recommended)" if c is r else ""
         mark += " (Klipper's pick)" if c is k else ""
         lines.append(f"| {c.name}{mark} | {_pct(c.vibration)} | {_pct(c.drift_vibration)} | "
-                     f"{_pct(c.shift_tolerance)} | {c.max_accel:.0f} | {c.smoothing:.4f} | "
+                     f"{_pct(c.shift_tolerance)} | {_pct(c.drift_excess)} | "
+                     f"{c.max_accel:.0f} | {c.smoothing:.4f} | "
                      f"{c.score:.3g} | {1000 * c.duration:.2f} | {c.n_impulses} | "
                      f"{_pct(c.band_width)} | {_pct(c.box_worst)} | {', '.join(c.firmware)} |")
     lines += ["", "What the columns and names mean:", ""]
