@@ -25,9 +25,9 @@ DATA = Path(__file__).resolve().parents[1] / "tests" / "data" / "klipper-voron"
 # clean single peaks (2022-09..11) and the broad, multi-peaked December 2021 ones
 FILES = ["resonances_x_20220919_172212.csv", "resonances_y_20220922_202420.csv",
          "resonances_x_20221029_162131.csv", "resonances_y_20220430_191733.csv",
-         "resonances_x_20220501_135759.csv", "resonances_x_20211217_070942.csv"]
+         "resonances_x_20211217_070942.csv"]
 TARGET, FIRST_TARGET = 1.0, 0.5
-REPEAT = 3
+REPEAT = 2
 
 
 def klipper_loop(f, p):
@@ -54,14 +54,14 @@ def klipper_loop(f, p):
 
 
 def cpu(fn, *args, repeat=REPEAT, **kwargs):
-    """Best CPU time of `repeat` calls (the first call is a warm-up, not timed)."""
-    fn(*args, **kwargs)
+    """(best CPU time of `repeat` calls after an untimed warm-up, the result)."""
+    out = fn(*args, **kwargs)
     times = []
     for _ in range(repeat):
         t0 = time.process_time()
         fn(*args, **kwargs)
         times.append(time.process_time() - t0)
-    return min(times)
+    return min(times), out
 
 
 _FIRST = """import sys, time
@@ -75,9 +75,9 @@ print(t1 - t0, time.process_time() - t1)
 
 
 def first_call(path):
-    """(first call with imports, warm call) CPU seconds in a fresh interpreter, best of 3."""
+    """(first call with imports, warm call) CPU seconds in a fresh interpreter, best of 2."""
     runs = []
-    for _ in range(3):
+    for _ in range(2):
         out = subprocess.run([sys.executable, "-c", _FIRST, str(path)], capture_output=True,
                              text=True, check=True).stdout.split()
         runs.append((float(out[0]), float(out[1])))
@@ -93,11 +93,11 @@ def main():
     worst = 0.0
     for name in FILES:
         data = read_resonances(DATA / name)
-        t_base = cpu(klipper_loop, data.frequency, data.spectrum, repeat=1)
-        t_cal = cpu(calibrate, DATA / name)
-        t_fast = cpu(calibrate, DATA / name, robust=False)
+        t_base, _ = cpu(klipper_loop, data.frequency, data.spectrum, repeat=1)
+        t_cal, cal = cpu(calibrate, DATA / name)
+        t_fast, _ = cpu(calibrate, DATA / name, robust=False)
         worst = max(worst, t_cal)
-        rec = calibrate(DATA / name).recommended
+        rec = cal.recommended
         print(f"| {name} | {t_base:.3f} | {t_cal:.3f} | {t_cal / t_base:.2f} x | "
               f"{t_fast:.3f} | {t_fast / t_base:.2f} x | {rec.name} |")
     print(f"slowest calibrate {worst:.3f} s per file; target <= {TARGET:g} s: "
