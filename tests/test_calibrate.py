@@ -316,7 +316,7 @@ def test_firmware_restrictions(session):
     assert marlin.n_impulses == 2
     assert "marlin" in marlin.firmware
     with pytest.raises(ish.ParameterError, match="firmware"):
-        cal.for_firmware("prusa")
+        cal.for_firmware("bambu")
 
 
 def test_paste_lines_for_each_firmware(session):
@@ -328,7 +328,7 @@ def test_paste_lines_for_each_firmware(session):
     assert f"shaper_freq_x: {rec['frequency']:.1f}" in lines
     assert lines[-2:] == ["[printer]", f"max_accel: {int(k.recommended.max_accel // 100 * 100)}"]
     assert cal.for_firmware("rrf").paste().splitlines()[1].startswith('M593 P"custom"')
-    assert "M593 F" in cal.for_firmware("marlin").paste()
+    assert "M593 X F" in cal.for_firmware("marlin").paste()  # this axis only (X flag)
 
 
 def test_save_writes_report_json_and_snippets(session, tmp_path):
@@ -402,7 +402,7 @@ def test_identify_cli_json_keys(capsys):
 @pytest.mark.parametrize("argv", [
     ["calibrate", "missing.csv"],
     ["calibrate", "{bad}"],
-    ["calibrate", "{good}", "--firmware", "prusa"],
+    ["calibrate", "{good}", "--firmware", "bambu"],
     ["calibrate", "{good}", "-o", "{bad}"],  # a file where the output folder goes
     ["identify", "{bad}"],
     ["identify", "{good}", "--axis", "w"],

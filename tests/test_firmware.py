@@ -52,6 +52,28 @@ def test_pulse_budget_meets_the_box_within_the_budget():
         pulse_budget(*BOX, 0.05, pulses=3, min_amplitude=0.5)
 
 
+def test_pulse_budget_with_negative_impulses_meets_the_box_and_is_no_longer():
+    # Kalico's custom shaper: at most 5 pulses, |a| >= 0.001, amplitudes may be negative
+    box = ((45.0, 50.0), (0.1, 0.1))
+    kw = {"max_duration": KALICO_MAX_DURATION, "min_amplitude": 0.001, "n_times": 24}
+    positive = pulse_budget(*box, 0.05, 5, **kw)
+    negative = pulse_budget(*box, 0.05, 5, negative=True, **kw)
+    assert negative.n_impulses <= 5
+    assert np.any(negative.amplitudes < 0)
+    assert np.all(np.abs(negative.amplitudes) >= 0.001)
+    partial = np.cumsum(negative.amplitudes)
+    assert partial.min() >= -1e-12
+    assert partial.max() <= 1 + 1e-12  # the shaped command stays within the unshaped range
+    f = np.linspace(*box[0], 4001)
+    assert float(ish.residual_vibration(negative, f, 0.1).max()) <= 0.05
+    assert worst_vibration(negative, *box)[0] == negative.design["max_residual"] <= 0.05
+    # every non-negative shaper is a feasible negative one: never longer (here 18 % shorter)
+    assert negative.duration <= positive.duration
+    assert negative.duration < 0.9 * positive.duration
+    assert negative.name == "BUDGET5-neg"
+    assert negative.design["negative"]
+
+
 def _cost_ok(fit):
     c = fit.cost
     for key in ("before", "after", "duration_before", "duration_after", "max_accel_before",

@@ -398,14 +398,19 @@ def _choose(options: Sequence[tuple[float, float, Any, tuple[str, ...]]], cost: 
 
 def pulse_budget(frequency_range: Any, damping_range: Any = (0.0, 0.0), vtol: float = 0.05,
                  pulses: int = 5, *, max_duration: float | None = None,
-                 min_amplitude: float = 0.0, n_times: int = 48) -> Shaper:
-    """The shortest shaper of at most `pulses` non-negative impulses keeping V <= vtol on a box.
+                 min_amplitude: float = 0.0, n_times: int = 48,
+                 negative: bool = False, time_limit: float = 20.0) -> Shaper:
+    """The shortest shaper of at most `pulses` impulses keeping V <= vtol on a box.
 
     A mixed-integer linear program (scipy.optimize.milp, HiGHS) at each duration T, impulses
     on ``n_times + 1`` grid times over [0, T] with a binary per time (at most `pulses` on,
     each on impulse >= `min_amplitude`), ``V (eq. 1)`` inside a 16-gon of radius vtol at the
     box's grid points; a bisection on T (relative 1e-3), then a dense check (the tolerance
-    tightens until it passes).
+    tightens until it passes). With `negative`, each time has a positive and a negative part
+    with a binary each (at most one on, ``|a| >= min_amplitude``), and every partial sum of
+    the impulses is kept in [0, 1], as :func:`inputshaping.robust` with ``negative=True``:
+    the shaped command never leaves the range of the unshaped one (Kalico's custom shaper
+    takes negative amplitudes).
 
     Parameters
     ----------
@@ -418,9 +423,16 @@ def pulse_budget(frequency_range: Any, damping_range: Any = (0.0, 0.0), vtol: fl
     max_duration : float, optional
         Longest duration searched (s); default 4 periods of the lowest frequency.
     min_amplitude : float, optional
-        Smallest amplitude of an impulse that is on (Kalico's 0.001), in [0, 1 / pulses].
+        Smallest amplitude (magnitude) of an impulse that is on (Kalico's 0.001), in
+        [0, 1 / pulses].
     n_times : int, optional
         Grid intervals, 16 to 200.
+    negative : bool, optional
+        Allow negative impulses (partial sums in [0, 1]).
+    time_limit : float, optional
+        Seconds one program may take, > 0: any impulses it found by then meet the program (it
+        has no objective); one that found none counts as infeasible, so the result still
+        meets the box but may be longer than the shortest.
 
     Returns
     -------
@@ -452,6 +464,8 @@ def pulse_budget(frequency_range: Any, damping_range: Any = (0.0, 0.0), vtol: fl
         raise check.ParameterError(f"min_amplitude must be in [0, {1 / n_max:g}], got {a_min:g}")
     (f_lo, f_hi), (z_lo, z_hi) = box
     t_max = 4.0 / f_lo if max_duration is None else check.positive("max_duration", max_duration)
+    signs = (1.0, -1.0) if negative else (1.0,)
+    limit = check.positive("time_limit", time_limit)
 
     def solve(duration: float, target: float) -> NDArray[np.float64] | None:
         nf = 1 if f_hi == f_lo else min(200, max(16, math.ceil(6 * duration * (f_hi - f_lo))))
@@ -463,27 +477,35 @@ def pulse_budget(frequency_range: Any, damping_range: Any = (0.0, 0.0), vtol: fl
         theta = 2 * math.pi * np.arange(_POLYGON) / _POLYGON
         rows = (np.cos(theta)[:, None, None] * e.real
                 + np.sin(theta)[:, None, None] * e.imag).reshape(-1, t.size)
-        n = t.size
-        eye = np.eye(n)
-        # variables: amplitudes (n), binaries (n)
+        n, k = t.size, len(signs)
+        # variables: the amplitude parts (k blocks of n; a = a+ - a-), then their binaries
+        part = np.hstack([sign * np.eye(n) for sign in signs])              # a from the parts
+        eye, none = np.eye(k * n), np.zeros((k * n, k * n))
         constraints = [
-            optimize.LinearConstraint(np.hstack([rows, np.zeros_like(rows)]), -np.inf,
-                                      target * math.cos(math.pi / _POLYGON)),
-            optimize.LinearConstraint(np.concatenate([np.ones(n), np.zeros(n)])[None, :], 1, 1),
-            optimize.LinearConstraint(np.concatenate([np.zeros(n), np.ones(n)])[None, :], 0,
-                                      n_max),
+            optimize.LinearConstraint(np.hstack([rows @ part, np.zeros((rows.shape[0], k * n))]),
+                                      -np.inf, target * math.cos(math.pi / _POLYGON)),
+            optimize.LinearConstraint(np.concatenate([np.ones(n) @ part, np.zeros(k * n)])[None],
+                                      1, 1),
+            optimize.LinearConstraint(np.concatenate([np.zeros(k * n), np.ones(k * n)])[None],
+                                      0, n_max),
             optimize.LinearConstraint(np.hstack([eye, -eye]), -np.inf, 0),          # a <= y
             optimize.LinearConstraint(np.hstack([eye, -a_min * eye]), 0, np.inf),   # a >= a_min y
         ]
-        lower = np.zeros(2 * n)
-        lower[n - 1] = lower[2 * n - 1] = max(a_min, 1e-4)   # the last impulse sits at T
-        res = optimize.milp(np.zeros(2 * n), constraints=constraints,
-                            integrality=np.concatenate([np.zeros(n), np.ones(n)]),
-                            bounds=optimize.Bounds(lower, np.ones(2 * n)),
-                            options={"time_limit": 20.0})
-        if res.status != 0 or res.x is None:
+        if negative:  # one sign per time; every partial sum in [0, 1]
+            constraints += [
+                optimize.LinearConstraint(np.hstack([none[:n], np.eye(n), np.eye(n)]), 0, 1),
+                optimize.LinearConstraint(np.hstack([np.tril(np.ones((n, n))) @ part,
+                                                     np.zeros((n, k * n))]), 0, 1)]
+        lower = np.zeros(2 * k * n)
+        lower[n - 1] = lower[k * n + n - 1] = max(a_min, 1e-4)   # the last impulse sits at T
+        res = optimize.milp(np.zeros(2 * k * n), constraints=constraints,
+                            integrality=np.concatenate([np.zeros(k * n), np.ones(k * n)]),
+                            bounds=optimize.Bounds(lower, np.ones(2 * k * n)),
+                            options={"time_limit": limit})
+        if res.x is None or res.status not in {0, 1}:  # 1: out of time with impulses found
             return None
-        a = np.where(res.x[n:] > 0.5, res.x[:n], 0.0)
+        on = res.x[k * n:] > 0.5
+        a = part @ np.where(on, res.x[:k * n], 0.0)
         return np.stack([a, t])
 
     target = vt
@@ -505,14 +527,15 @@ def pulse_budget(frequency_range: Any, damping_range: Any = (0.0, 0.0), vtol: fl
             else:
                 t_hi, best = mid, found
         a, t = best
-        keep = a > 0
+        keep = a != 0
         shaper = Shaper(a[keep], t[keep])
         worst, where = worst_vibration(shaper, *box)
         if worst <= vt:
-            return Shaper(shaper.amplitudes, shaper.times, name=f"BUDGET{n_max}", design={
-                "type": "pulse_budget", "pulses": n_max, "frequency_range": box[0],
-                "damping_range": box[1], "vtol": vt, "max_residual": worst,
-                "worst_point": where})
+            return Shaper(shaper.amplitudes, shaper.times,
+                          name=f"BUDGET{n_max}" + ("-neg" if negative else ""), design={
+                              "type": "pulse_budget", "pulses": n_max, "negative": bool(negative),
+                              "frequency_range": box[0], "damping_range": box[1], "vtol": vt,
+                              "max_residual": worst, "worst_point": where})
         target *= min(0.999, vt / worst)
     raise check.DesignError(f"the {n_max}-impulse program did not pass the dense check "
                             f"(worst V {worst:.4g} > {vt:g})")

@@ -80,13 +80,18 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     return 0
 
 
+# calibrate's targets (inputshaping.calibrate.firmwares.FIRMWARES; named here without numpy)
+CALIBRATE_FIRMWARES = ("any", "c", "klipper", "kalico", "rrf", "marlin", "prusa")
+
+
 def calibrate_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("files", nargs="+", metavar="FILE",
                    help="Klipper resonance or raw accelerometer CSV(s): several of one axis "
                         "get ONE shaper for the worst of them; files of several axes get one "
                         "section per axis (the axis from Klipper's file names, or --axis)")
-    p.add_argument("--firmware", choices=("any", "c", "klipper", "rrf", "marlin"),
-                   default="any", help="what the shaper must run on (default any)")
+    p.add_argument("--firmware", choices=CALIBRATE_FIRMWARES,
+                   default="any", help="what the shaper must run on (default any); kalico, "
+                   "rrf, marlin and prusa add the shapers that firmware runs as candidates")
     p.add_argument("--klipper-rule", choices=("2025", "2021"), default="2025",
                    help="revision of Klipper's choice rule replayed as the reference "
                         "(default 2025: Klipper since 2025-10; 2021: before)")

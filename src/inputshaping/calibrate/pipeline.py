@@ -40,8 +40,11 @@ Policy (``firmware=``)
 
 Firmware
     ``"klipper"``: its named types with any frequency and damping_ratio; ``"rrf"``: custom
-    shapers of 2 to 5 impulses (M593 P"custom"), which include its named types;
-    ``"marlin"``: ZV (M593 F D); ``"c"`` and ``"any"``: every shaper (the C library takes any).
+    shapers of 2 to 5 non-negative impulses (M593 P"custom"), which include its named types;
+    ``"marlin"``: ZV (M593 F D); ``"kalico"``: Klipper's types, smoothers and custom shapers of
+    at most 5 pulses; ``"prusa"``: Klipper's types (M593 T); ``"c"`` and ``"any"``: every
+    shaper (the C library takes any). With ``firmware="kalico" | "rrf" | "marlin" | "prusa"``
+    the shapers that firmware runs are candidates too (:mod:`.firmwares`).
 """
 
 from __future__ import annotations
@@ -57,14 +60,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from inputshaping import _validation as check
-from inputshaping.calibrate import klipper
+from inputshaping.calibrate import firmwares, klipper
 from inputshaping.calibrate.spectral import spectrum_shaper
 from inputshaping.shaper import Shaper
 
 __all__ = ["REPEATABILITY", "Calibration", "Rated", "calibrate", "choose", "fallback_box",
            "shift_tolerance"]
 
-FIRMWARE = ("any", "c", "klipper", "rrf", "marlin")
+FIRMWARE = firmwares.FIRMWARES
 # the policy's tolerance on remaining vibration above Klipper's pick (0.1 percentage point)
 VIBRATION_SLACK = 0.001
 #: Run-to-run repeatability of a resonance frequency (relative), the floor of the expected drift.
@@ -77,7 +80,6 @@ VIBRATION_SLACK = 0.001
 REPEATABILITY = 0.015
 _SHIFT_MAX = 0.2
 _SHIFT_STEP = 0.0025
-_RRF_MAX_IMPULSES = 5
 _VTOL = 0.05
 
 
@@ -229,7 +231,7 @@ class Calibration:
 
         Parameters
         ----------
-        firmware : {"any", "c", "klipper", "rrf", "marlin"}
+        firmware : {"any", "c", "klipper", "kalico", "rrf", "marlin", "prusa"}
             The target.
         aggressive : bool, optional
             Drop the drift condition (default: as this calibration).
@@ -294,7 +296,7 @@ def choose(candidates: Sequence[Rated], reference: Rated, firmware: str, *,
         The rated candidates.
     reference : Rated
         Klipper's pick.
-    firmware : {"any", "c", "klipper", "rrf", "marlin"}
+    firmware : {"any", "c", "klipper", "kalico", "rrf", "marlin", "prusa"}
         The target.
     aggressive : bool, optional
         Drop the condition ``shift_tolerance >= reference.shift_tolerance``.
@@ -328,17 +330,6 @@ def choose(candidates: Sequence[Rated], reference: Rated, firmware: str, *,
                              if aggressive else ""))
 
 
-def _firmware(shaper: Shaper, is_klipper: bool) -> tuple[str, ...]:
-    out = ["any", "c"]
-    if is_klipper:
-        out.append("klipper")
-    if 2 <= shaper.n_impulses <= _RRF_MAX_IMPULSES:
-        out.append("rrf")
-    if shaper.name in {"ZV", "klipper:zv"} or shaper.name.startswith("klipper:zv@"):
-        out.append("marlin")
-    return tuple(out)
-
-
 def _stretched(shaper: Shaper, spectra: Sequence[Any], dampings: Sequence[float],
                factors: NDArray[np.float64]) -> NDArray[np.float64]:
     """Worst remaining vibration over the spectra moved by each factor.
@@ -346,7 +337,7 @@ def _stretched(shaper: Shaper, spectra: Sequence[Any], dampings: Sequence[float]
     Eq. (1) depends on frequency and time through their product only, so the shaper's times
     are stretched instead of the spectra.
     """
-    a, t = shaper.amplitudes, shaper.times
+    a, t = firmwares.parts(shaper)
     return klipper._remaining(a, factors[:, None] * t[None, :], spectra, dampings)
 
 
@@ -391,11 +382,11 @@ class _Rater:
         self.allowance = math.nan
 
     def __call__(self, name: str, shaper: Shaper, kl: dict[str, Any] | None = None) -> Rated:
-        a, t = shaper.amplitudes, shaper.times
+        a, t = firmwares.parts(shaper)
         each = tuple(float(klipper._remaining(a, t, [sp], self.dampings))
                      for sp in self.spectra)
         vib = max(each)
-        smooth = klipper.smoothing(shaper)
+        smooth = firmwares.smoothing(shaper)
         f0, z0 = self.main
         width = _band_width(shaper, f0, z0)
         worst = math.nan
@@ -406,10 +397,11 @@ class _Rater:
         tol = math.nan
         if math.isfinite(self.allowance):
             tol = shift_tolerance(shaper, self.spectra, self.allowance, self.dampings)
-        named = Shaper(shaper.amplitudes, shaper.times, name=name, design=shaper.design)
-        return Rated(name, named, vib, smooth, klipper.max_accel(shaper),
-                     klipper.score(vib, smooth), shaper.duration, shaper.n_impulses,
-                     _firmware(named, kl is not None), width, worst, kl, tol, drift, each)
+        named = firmwares.renamed(shaper, name)
+        return Rated(name, named, vib, smooth, firmwares.max_accel(shaper),
+                     klipper.score(vib, smooth), shaper.duration,
+                     getattr(shaper, "n_impulses", 0),
+                     firmwares.accepted(named, kl is not None), width, worst, kl, tol, drift, each)
 
     def with_tolerance(self, r: Rated) -> Rated:
         """`r` with its shift_tolerance against the allowance now known."""
@@ -557,7 +549,7 @@ def calibrate(measurement: Any, firmware: str = "any", *,
         return, or arrays of bin frequencies (Hz) and an already normalized PSD. A list is
         several measurements of one axis (repeats, positions on the bed): ONE shaper is
         designed and rated for the worst of them, as Klipper does; their modes are pooled.
-    firmware : {"any", "c", "klipper", "rrf", "marlin"}
+    firmware : {"any", "c", "klipper", "kalico", "rrf", "marlin", "prusa"}
         What the shaper must run on (module docstring).
     reference : (str, float), optional
         Klipper's own pick ``(shaper_type, shaper_freq)`` as its script printed it; default:
@@ -625,6 +617,10 @@ def calibrate(measurement: Any, firmware: str = "any", *,
     rate.allowance = ref.vibration + VIBRATION_SLACK
     rated = [rate.with_tolerance(r) for r in rated]
     ref = next(r for r in rated if r.name == ref.name)
+    own, not_made = firmwares.candidates(fw, rate, main, boxes, reference=ref, shift=shift,
+                                         axis=ax)
+    rated += own
+    refused += not_made
     target = ref.vibration + 0.99 * VIBRATION_SLACK
     shortest = 0.0
     for name, s in (("LP", 0.0), ("LP-drift", max(shift, ref.shift_tolerance))):

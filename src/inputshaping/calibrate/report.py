@@ -279,9 +279,15 @@ def paste(cal: Any) -> str:
     str
         Comment lines (``#``) saying where, then the lines: for Klipper the ``[input_shaper]``
         section and ``max_accel`` of ``[printer]`` (Klipper's suggestion rounded down to
-        100 mm/s²); for RepRapFirmware its ``M593`` and ``M201`` commands; for Marlin ``M593``.
+        100 mm/s²); for RepRapFirmware its ``M593`` and ``M201`` commands; for Kalico, Marlin
+        and Prusa their own lines (:func:`.firmwares.paste_lines`).
         A shaper only the C library runs is named, with Klipper's lines as the alternative.
     """
+    from inputshaping.calibrate.firmwares import paste_lines
+
+    own = paste_lines(cal)  # Kalico, Marlin and Prusa: the firmware's own lines
+    if own is not None:
+        return own
     rec = cal.recommended
     if cal.firmware == "marlin" and rec.klipper is not None:
         k = rec.klipper
