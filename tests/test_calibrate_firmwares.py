@@ -108,14 +108,14 @@ def test_a_smoother_is_rated_by_the_integral_form():
     # Klipper's remaining vibration of a kernel from its Gauss points equals that of its FIR
     # at 40 kHz (taps = the kernel integrated against hats), and the end T is eq. (1)'s t_n
     m = load(DATA / FILES[0])[0]
-    f, p = klipper._spectrum(m.frequency, m.spectrum)
+    f, p = klipper.checked_spectrum(m.frequency, m.spectrum)
     s = ish.smoother("smooth_mzv", 60.0)  # its band misses the 46 Hz peak: R > 0
     a, t = firmwares.parts(s)
     assert t[-1] == s.duration
     assert a.sum() == pytest.approx(1.0, abs=1e-12)
     fir = s.sampled(40000.0)
-    exact = klipper._remaining(a, t, [(f, p)], klipper.TEST_DAMPINGS)
-    sampled = klipper._remaining(fir.gains, fir.times, [(f, p)], klipper.TEST_DAMPINGS)
+    exact = klipper.worst_remaining(a, t, [(f, p)], klipper.TEST_DAMPINGS)
+    sampled = klipper.worst_remaining(fir.gains, fir.times, [(f, p)], klipper.TEST_DAMPINGS)
     assert exact == pytest.approx(sampled, abs=2e-4)
     assert exact > 1e-3  # a number that can differ
     assert firmwares.max_accel(s) == klipper.kernel_max_accel(s)

@@ -43,7 +43,6 @@ from numpy.typing import NDArray
 
 from inputshaping import _validation as check
 from inputshaping.calibrate import klipper
-from inputshaping.protocol import is_smoother
 
 __all__ = ["FIRMWARES", "accepted", "candidates", "max_accel", "parts", "paste_lines",
            "smoothing"]
@@ -60,11 +59,10 @@ _TIME_LIMIT = 1.0
 
 
 def parts(shaper: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """(amplitudes, times) Klipper's formulas read: a smoother's kernel as weighted points.
+    """(amplitudes, times) Klipper's formulas read (a smoother: its kernel's weighted points).
 
-    The points integrate ``w(t) exp(p t)`` exactly for every bin up to Klipper's 200 Hz on
-    spectra stretched by up to 25 %; the end T is added with weight 0, so eq. (1) sees the
-    kernel from T as :meth:`inputshaping.Smoother.vibration` does.
+    The shaper's :meth:`~inputshaping.Smoother.points`, exact for every bin's exponential up
+    to Klipper's 200 Hz on spectra stretched by up to 25 % (an impulse shaper: its impulses).
 
     Parameters
     ----------
@@ -75,23 +73,17 @@ def parts(shaper: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     -------
     (numpy.ndarray, numpy.ndarray)
     """
-    if is_smoother(shaper):
-        reach = 2 * math.pi * klipper.MAX_FREQUENCY * _STRETCH * shaper.duration
-        w, t = shaper.quadrature(reach=reach)
-        return np.append(w, 0.0), np.append(t, shaper.duration)
-    return np.asarray(shaper.amplitudes, dtype=float), np.asarray(shaper.times, dtype=float)
+    return shaper.points(2 * math.pi * klipper.MAX_FREQUENCY * _STRETCH * shaper.duration)
 
 
 def smoothing(shaper: Any) -> float:
     """Klipper's smoothing (mm) of an impulse shaper or (integral form) of a smoother."""
-    return (klipper.kernel_smoothing(shaper) if is_smoother(shaper)
-            else klipper.smoothing(shaper))
+    return klipper.smoothing(parts(shaper))
 
 
 def max_accel(shaper: Any) -> float:
     """Klipper's max_accel (mm/s²) of an impulse shaper or (integral form) of a smoother."""
-    return (klipper.kernel_max_accel(shaper) if is_smoother(shaper)
-            else klipper.max_accel(shaper))
+    return klipper.max_accel(parts(shaper))
 
 
 def renamed(shaper: Any, name: str) -> Any:
@@ -114,23 +106,14 @@ def accepted(shaper: Any, is_klipper: bool) -> tuple[str, ...]:
     -------
     tuple of str
     """
-    from inputshaping import firmware as fw
+    from inputshaping.firmware import runs_as_is
 
     out = ["any", "c"]
     if is_klipper:
         out += ["klipper", "kalico", "prusa"]
-    if is_smoother(shaper):
-        if shaper.coefficients.size <= fw.KALICO_MAX_COEFFICIENTS:
-            out.append("kalico")
-    else:
-        a = shaper.amplitudes
-        if 2 <= a.size <= fw.RRF_MAX_PULSES and bool(np.all(a >= 0)):
-            out.append("rrf")
-        if (a.size <= fw.KALICO_MAX_PULSES and shaper.duration <= fw.KALICO_MAX_DURATION
-                and bool(np.all(np.abs(a) >= fw.KALICO_MIN_AMPLITUDE))):
-            out.append("kalico")
-        if shaper.name in {"ZV", "klipper:zv"} or shaper.name.startswith("klipper:zv@"):
-            out.append("marlin")  # its legacy M593 F D: ZV of the classic formula
+    out += [target for target in ("rrf", "kalico") if runs_as_is(shaper, target)]
+    if shaper.name in {"ZV", "klipper:zv"} or shaper.name.startswith("klipper:zv@"):
+        out.append("marlin")  # its legacy M593 F D: ZV of the classic formula
     out += list((shaper.design or {}).get("firmware_lines", {}))
     return tuple(dict.fromkeys(out))
 
@@ -138,25 +121,25 @@ def accepted(shaper: Any, is_klipper: bool) -> tuple[str, ...]:
 def _place(rate: Any, family: Any, firmware: str, *, z: float, f0: float, target: float,
            s: float) -> Any:
     """The family at the highest grid frequency holding the rule (module docstring), or None."""
-    from inputshaping.firmware import _at
+    from inputshaping.firmware import at_frequency
 
     try:
         unit = family.unit(z)
     except (check.DesignError, check.ParameterError):
         return None
     f_grid = np.geomspace(0.6 * f0, 1.8 * f0, _PLACE_GRID)
-    a, t = parts(_at(unit, float(f_grid[0])))
+    a, t = parts(at_frequency(unit, float(f_grid[0])))
     t = t * float(f_grid[0])                                  # the 1 Hz times
-    clean = klipper._remaining(a, t / f_grid[:, None], rate.spectra, rate.dampings) <= target
+    clean = klipper.worst_remaining(a, t / f_grid[:, None], rate.spectra, rate.dampings) <= target
     factors = 1.0 + s * np.linspace(-1.0, 1.0, _DRIFT_POINTS)
     for f in f_grid[clean][::-1]:  # from the highest: the first holding the drift wins
-        drift = klipper._remaining(a, np.outer(factors / f, t), rate.spectra, rate.dampings)
+        drift = klipper.worst_remaining(a, np.outer(factors / f, t), rate.spectra, rate.dampings)
         if drift.max() <= rate.allowance:
             break
     else:
         return None
     f = float(f)
-    placed = _at(unit, f)
+    placed = at_frequency(unit, f)
     design = {"type": f"{firmware}:{family.label}", "frequency": f, "damping": z,
               "firmware_lines": {firmware: list(family.lines(f, z))}}
     return dataclasses.replace(placed, name=family.label, design=design)
@@ -227,16 +210,14 @@ def candidates(firmware: str, rate: Any, main: tuple[float, float], boxes: Seque
     """
     from inputshaping import firmware as fw
 
-    families = {"kalico": fw._kalico_families, "marlin": fw._marlin_families,
-                "prusa": fw._prusa_families}.get(firmware)
-    if families is None and firmware != "rrf":
+    if firmware not in {"kalico", "rrf", "marlin", "prusa"}:
         return [], []
     z = round(float(np.clip(main[1], 0.01, 0.5)), 3)
     target = reference.vibration + 0.99 * (rate.allowance - reference.vibration)
     s = max(shift, reference.shift_tolerance if math.isfinite(reference.shift_tolerance)
             else 0.0)
     out = []
-    for family in families(axis) if families else []:
+    for family in fw.families(firmware, axis):
         placed = _place(rate, family, firmware, z=z, f0=main[0], target=target, s=s)
         if placed is not None:
             out.append(rate(f"{firmware}:{family.label}", placed))
@@ -285,7 +266,7 @@ def paste_lines(cal: Any) -> str | None:
     elif k is not None:  # Marlin's legacy M593 runs Klipper's ZV
         lines = [f"M593 {axis.upper()} F{k['frequency']:.2f} D{k['damping']:.4f}"]
     else:
-        lines = list(fw._lines_as_is(rec.shaper, target, axis))
+        lines = list(fw.lines_as_is(rec.shaper, target, axis))
     where = {"kalico": "# printer.cfg, [input_shaper] (replace the shaper lines of this axis):",
              "marlin": "# Marlin (start G-code or the terminal, then M500):",
              "prusa": "# Prusa (start G-code or the terminal):"}[target]
