@@ -16,13 +16,14 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from inputshaping._files import write_text
-from inputshaping.reproduce._claims import REPORTED, Claim, write
+from inputshaping.reproduce._claims import Claim, write
 from inputshaping.schema import jsonable
 
 _FILE = "resonances_x_20220919_172212.csv"
@@ -132,6 +133,48 @@ def _firmware(robust: Any, box: tuple[Any, Any]) -> list[dict[str, Any]]:
     return out
 
 
+def family_claims(by: Mapping[str, Mapping[str, Any]], kalico: Sequence[Mapping[str, Any]],
+                  rrf: Mapping[str, Any]) -> list[Claim]:
+    """The claims of the reproduction from its table rows (by shaper name) and the RRF fit.
+
+    Parameters
+    ----------
+    by : mapping
+        Rows of :func:`_row` by shaper name: ``"SMOOTH-BOX"``, ``"ZV"``, ``"UM-ZV"``,
+        ``"ROBUST"`` and ``"ROBUST-NEG"`` are read.
+    kalico : sequence of mapping
+        The rows of Kalico's smoothers placed on the box (those that meet it).
+    rrf : mapping
+        The fit of the robust shaper to RepRapFirmware (``impulses``).
+
+    Returns
+    -------
+    list of Claim
+    """
+    ours = by["SMOOTH-BOX"]
+    shortest_kalico = min((r["duration_ms"] for r in kalico), default=math.nan)
+    zv, um_zv = by["ZV"], by["UM-ZV"]
+    robust, negative = by["ROBUST"], by["ROBUST-NEG"]
+    return [
+        Claim("our smoother meets the box", "<= 0.05", ours["v_box"], "<= 0.05",
+              ours["v_box"] <= 0.05, kind="target"),
+        Claim("our smoother is no longer than any Kalico smoother meeting the box",
+              shortest_kalico, ours["duration_ms"], "<=",
+              not ours["duration_ms"] > shortest_kalico, f"{len(kalico)} of 6 placed on the box",
+              kind="target", unit="ms"),
+        Claim("UM-ZV is shorter than ZV (2/3 undamped)", zv["duration_ms"],
+              um_zv["duration_ms"], "<", um_zv["duration_ms"] < zv["duration_ms"],
+              kind="finding", unit="ms"),
+        Claim("the robust LP with negative impulses is shorter", robust["duration_ms"],
+              negative["duration_ms"], "<", negative["duration_ms"] < robust["duration_ms"],
+              kind="target", unit="ms"),
+        Claim("negative shapers amplify a mode at 3 f more than ZV", zv["v_3x"], um_zv["v_3x"],
+              ">", um_zv["v_3x"] > zv["v_3x"], "V(3f) of UM-ZV against ZV's", kind="finding"),
+        Claim("the RRF fit has at most 5 impulses", 5, rrf["impulses"], "<= 5",
+              (rrf["impulses"] or 99) <= 5, kind="target"),
+    ]
+
+
 def run(out: Path) -> None:
     """Design every family at the measured mode into ``out`` (tables, figures, claims)."""
     f0, z0, second, source = _mode()
@@ -156,29 +199,8 @@ def run(out: Path) -> None:
                  f"{1e3 * r['duration_after']:.2f} | {r['max_accel_before']:.0f} -> "
                  f"{r['max_accel_after']:.0f} | `{r['lines']}` |" for r in fits]
     write_text(out / "firmware.md", "\n".join(fw_table) + "\n")
-    ours = by["SMOOTH-BOX"]
-    kalico = [r for r in rows if r["family"] == "Kalico smoother"]
-    shortest_kalico = min((r["duration_ms"] for r in kalico), default=math.nan)
     rrf = next(r for r in fits if r["firmware"] == "rrf")
-    claims = [
-        Claim("our smoother meets the box", "<= 0.05", ours["v_box"], "<= 0.05",
-              ours["v_box"] <= 0.05, kind="target"),
-        Claim("our smoother is no longer than any Kalico smoother meeting the box",
-              shortest_kalico, ours["duration_ms"], "<=", ours["duration_ms"] <= shortest_kalico,
-              f"{len(kalico)} of 6 placed on the box", kind="target", unit="ms"),
-        Claim("UM-ZV is shorter than ZV (2/3 undamped)", by["ZV"]["duration_ms"],
-              by["UM-ZV"]["duration_ms"], "<", by["UM-ZV"]["duration_ms"] < by["ZV"][
-                  "duration_ms"], kind="finding", unit="ms"),
-        Claim("the robust LP with negative impulses is shorter", by["ROBUST"]["duration_ms"],
-              by["ROBUST-NEG"]["duration_ms"], "<",
-              by["ROBUST-NEG"]["duration_ms"] < by["ROBUST"]["duration_ms"], kind="target",
-              unit="ms"),
-        Claim("negative shapers amplify a mode at 3 f", "V(3f) of ZV",
-              [by["UM-ZV"]["v_3x"], by["ZV"]["v_3x"]], REPORTED, True,
-              "UM-ZV, ZV", kind="finding"),
-        Claim("the RRF fit has at most 5 impulses", 5, rrf["impulses"], "<= 5",
-              (rrf["impulses"] or 99) <= 5, kind="target"),
-    ]
+    claims = family_claims(by, [r for r in rows if r["family"] == "Kalico smoother"], rrf)
     write(out, "Every shaper family at one measured mode", claims, [
         f"Mode identified from {source}: {f0:.2f} Hz, damping {z0:.4f}"
         + ("" if second is None else f"; second mode {second:.1f} Hz") + ". Box: "
