@@ -180,3 +180,22 @@ def test_the_judge_rates_a_smoother_like_any_shaper():
     assert higher["2x"] == pytest.approx(float(s.vibration(80.0, 0.1)))
     assert higher["3x"] == pytest.approx(float(s.vibration(120.0, 0.1)))
     assert j.to_dict()["costs"]["mean_delay"] == pytest.approx(s.centroid, rel=1e-3)
+
+
+def test_the_judges_klipper_metrics_of_a_kernel_are_its_integral_form():
+    from inputshaping.calibrate import firmwares, klipper
+    from inputshaping.judge import klipper_metrics
+    from inputshaping.response import step_staircase
+
+    f = np.arange(0.0, 200.0, 1.25)
+    psd = 1.0 / ((1 - (f / 45.0) ** 2) ** 2 + (0.2 * f / 45.0) ** 2)
+    for s in (ish.smoother("smooth_zvd_ei", 40.0), ish.smoother_for_box((38.0, 44.0))):
+        m = klipper_metrics(s, (f, psd))
+        # the same numbers as calibrate's rating of the kernel, and as the kernel functions
+        assert m.max_accel == pytest.approx(firmwares.max_accel(s), rel=1e-12)
+        assert m.max_accel == pytest.approx(klipper.kernel_max_accel(s), rel=1e-12)
+        assert m.smoothing == pytest.approx(klipper.kernel_smoothing(s), rel=1e-12)
+        # the 4001-step staircase the judge used before agrees to ~1e-7 (it is not exact)
+        t, v, _ = step_staircase(s)
+        stair = klipper.max_accel((np.diff(v, prepend=0.0), t))
+        assert 0 < abs(stair / m.max_accel - 1) < 1e-6

@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 
 from inputshaping import _validation as check
 from inputshaping.protocol import AnyShaper
-from inputshaping.response import StepCosts, step_costs, step_staircase
+from inputshaping.response import StepCosts, step_costs
 from inputshaping.sensitivity import Band, residual_vibration, resolve_definition, robust_band
 
 __all__ = ["GRID", "Box", "Judgement", "KlipperMetrics", "Worst", "judge", "klipper_metrics"]
@@ -309,15 +309,10 @@ def klipper_metrics(shaper: AnyShaper, spectrum: Any, definition: str = "auto"
         r = float(np.maximum(shaped - threshold, 0.0).sum() / total)
         if r > best[0]:
             best = (r, z, shaped)
-    impulses = _impulses(shaper)
+    impulses = shaper.points()  # a smoother's: the integral form (its kernel's points)
     return KlipperMetrics(best[0], klipper.smoothing(impulses), klipper.max_accel(impulses),
                           f, p, best[2], best[1])
 
-
-def _impulses(shaper: AnyShaper) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """(amplitudes, times): the increments of the shaped unit step (an IIR's impulse response)."""
-    t, v, _ = step_staircase(shaper)
-    return np.diff(v, prepend=0.0), t
 
 
 def _reason(band: Band, vibration: float, vtol: float) -> str:

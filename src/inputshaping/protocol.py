@@ -27,6 +27,10 @@ free functions call them (``residual_vibration`` calls ``vibration``, ``step_sta
 - ``duration``: its last impulse (an IIR filter: the last sample before its step settles to
   1e-9), in s;
 - ``staircase()``: the shaped unit step (times, held values, final value);
+- ``points(reach=0.0)``: (weights, times) for sums over impulses such as Klipper's smoothing
+  (impulses as they are; a smoother's kernel as quadrature points, its integral form, exact
+  for exponentials up to ``|a| = reach`` in units of 1 / T; an IIR filter's sampled impulse
+  response);
 - ``n_impulses``: how many impulses (None for a filter or a kernel, which have none), and
   ``sampling``: how ``sampled(fs)`` puts it on a grid, in words ("" when it is on one);
 - a sampled kind (what ``sampled`` returns) also builds what runs it: ``c_parts(macro,

@@ -331,6 +331,14 @@ class SosShaper(Kind):
         y = np.array(self._step)
         return np.arange(y.size) / self.fs, y, float(self.dc_gain)
 
+    def points(self, reach: float = 0.0) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(gains, times): the sampled impulse response, the increments of :meth:`staircase`.
+
+        What sums over impulses read (Klipper's smoothing); `reach` is ignored here.
+        """
+        t, y, _ = self.staircase()
+        return np.diff(y, prepend=0.0), t
+
     @functools.cached_property
     def _step(self) -> NDArray[np.float64]:
         # the shaped unit step settled to 1e-9, computed once (the shaper is immutable)
