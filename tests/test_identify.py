@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy import stats
 
 import inputshaping as ish
 from inputshaping import _pulse_test as pt
@@ -19,21 +20,49 @@ SEEDS = 200
 FS = 1600.0  # an ADXL345 rate Klipper offers; the bins stay 1.56 Hz wide (0.64 s segments)
 
 
-def pulse_record(truth, seed, f_start, f_end, fs=FS):
-    """Klipper's pulse sweep (1 Hz/s) through base-excited modes, 5 % sensor noise."""
+def pulse_record(truth, seed, f_start, f_end, fs=FS, *, noise=0.05):
+    """Klipper's pulse sweep (1 Hz/s) through base-excited modes, sensor noise `noise` x rms."""
     rng = np.random.default_rng(seed)
     a = pt.base_excited(pt.pulse_command(fs, f_start, f_end), fs, truth)
-    noise = 0.05 * a.std()
     return np.column_stack([a, np.zeros_like(a), np.zeros_like(a)]) + rng.normal(
-        0, noise, (a.size, 3))
+        0, noise * a.std(), (a.size, 3))
 
 
 def covered(lo, hi, x):
     return lo <= x <= hi
 
 
+def coverage_bounds(n, rate=0.95, tail=0.001):
+    """Counts of n seeds that an interval of the claimed rate holds the truth, +-0.1 % tails."""
+    return stats.binom.ppf(tail, n, rate), stats.binom.isf(tail, n, rate)
+
+
+def scatter_bounds(n, tail=0.001):
+    """Range of the rms of n standard-normal scores (chi-squared on n dof), +-0.1 % tails."""
+    return np.sqrt(stats.chi2.ppf([tail, 1 - tail], n) / n)
+
+
+def test_spectrum_standard_errors_hold_their_rate():
+    # Klipper-like resonance CSVs (16 averages: the scatter of a real file) from one known mode:
+    # the standard errors account for the window's correlation between bins (2.0 bins for
+    # Kaiser 6 with 50 % overlap), so est +- 1.96 se holds the truth 95 % of the time
+    n, f0, z0 = 200, 50.0, 0.05
+    score, hits = [], np.zeros(2)
+    for seed in range(n):
+        m = ish.identify(ish.synthetic_resonances([(f0, z0)], averages=16, seed=seed),
+                         modes=1).modes[0]
+        score.append((m.frequency - f0) / m.frequency_se)
+        hits += [abs(m.frequency - f0) <= 1.96 * m.frequency_se,
+                 m.damping_interval[0] <= z0 <= m.damping_interval[1]]
+        assert m.frequency_interval[0] < f0 - 1.96 * m.frequency_se  # the run-to-run floor
+    lo, hi = coverage_bounds(n)
+    assert np.all((lo <= hits) & (hits <= hi)), hits / n
+    s_lo, s_hi = scatter_bounds(n)
+    assert s_lo <= np.sqrt(np.mean(np.square(score))) <= s_hi, np.std(score)
+
+
 # The sweep covers the modes with 15 Hz to spare at Klipper's rate (1 Hz/s): Klipper's full
-# 5-135 Hz sweep only adds bins the fit band does not use, and 200 seeds stay fast.
+# 5-135 Hz sweep only adds bins the fit band does not use.
 PULSE_CASES = {
     "one mode": ([(50.0, 0.06, 1.0)], 30.0, 70.0, (35.0, 65.0)),
     "two modes": ([(45.0, 0.05, 1.0), (75.0, 0.04, 0.3)], 25.0, 95.0, (30.0, 90.0)),
@@ -42,21 +71,32 @@ PULSE_CASES = {
 
 @pytest.mark.parametrize("case", PULSE_CASES)
 def test_pulse_test_recovers_modes_with_honest_intervals(case):
+    # sensor noise 30 % of the signal's rms: the noise, not the sweep's own structure, makes the
+    # scatter (at 5 % the intervals of a single mode are about 2.7 times too wide, see the note)
     truth, f0, f1, band = PULSE_CASES[case]
+    n = 80
     hits = np.zeros((len(truth), 2))
-    for seed in range(SEEDS):
-        accel = pulse_record(truth, seed, f0, f1)
-        got = ish.identify(welch(accel.T, FS), band=band, max_modes=2, bootstrap=100,
-                           seed=seed)
-        assert len(got.modes) == len(truth), (seed, got.criterion)
+    for seed in range(n):
+        accel = pulse_record(truth, seed, f0, f1, noise=0.3)
+        got = ish.identify(welch(accel.T, FS), band=band, modes=len(truth))
+        assert "noise of" in got.uncertainty
         for k, (f, z, _) in enumerate(truth):
             m = got.modes[k]
             assert abs(m.frequency / f - 1) < 0.005
-            assert abs(m.damping / z - 1) < 0.15
+            assert abs(m.damping / z - 1) < 0.1
             assert m.quality == "clean peak"
-            hits[k] += [covered(*m.frequency_interval, f), covered(*m.damping_interval, z)]
-    coverage = hits / SEEDS
-    assert np.all(coverage >= 0.90), coverage
+            hits[k] += [abs(m.frequency - f) <= 1.96 * m.frequency_se,
+                        covered(*m.damping_interval, z)]
+    lo, hi = coverage_bounds(n)
+    assert np.all((lo <= hits) & (hits <= hi)), hits / n
+
+
+def test_pulse_test_chooses_the_number_of_modes():
+    for case, (truth, f0, f1, band) in PULSE_CASES.items():
+        for seed in range(6):
+            got = ish.identify(welch(pulse_record(truth, seed, f0, f1).T, FS), band=band,
+                               max_modes=2)
+            assert len(got.modes) == len(truth), (case, seed, got.criterion)
 
 
 def test_pulse_test_through_a_raw_csv_file(tmp_path):
@@ -68,7 +108,7 @@ def test_pulse_test_through_a_raw_csv_file(tmp_path):
         fh.write("#time,accel_x,accel_y,accel_z\n")
         np.savetxt(fh, np.column_stack([t, accel]), fmt="%.6f", delimiter=",")
     got = ish.identify(str(p), band=band)
-    assert "bootstrap over" in got.uncertainty
+    assert "noise of" in got.uncertainty
     assert got.sources == (str(p),) or got.sources == ("<array>",)
     for m, (f, z, _) in zip(got.modes, truth, strict=True):
         assert abs(m.frequency / f - 1) < 0.005
@@ -317,7 +357,7 @@ def as_spectrum_file(w):
                        psd_xyz=psd.sum(0), spectrum=psd.sum(0), normalized=False)
 
 
-@pytest.mark.parametrize("path", ["spectrum file", "raw bootstrap"])
+@pytest.mark.parametrize("path", ["spectrum file", "raw segments"])
 def test_interval_covers_a_repeat_with_drifting_peak(path):
     # each repeat's peak drifts by 1.06 % sd (1.5 % between two repeats: the top of the
     # 0.3-1.5 % Klipper's fits move on real printers); the interval of one repeat must hold
@@ -329,8 +369,7 @@ def test_interval_covers_a_repeat_with_drifting_peak(path):
         f0 = 50.0 * np.exp(rng.normal(0, drift))
         w = welch(pulse_record([(f0, 0.06, 1.0)], seed, 30.0, 70.0).T, FS)
         data = as_spectrum_file(w) if path == "spectrum file" else w
-        mains.append(ish.identify(data, band=(35.0, 65.0), modes=1, bootstrap=50,
-                                  seed=seed).main)
+        mains.append(ish.identify(data, band=(35.0, 65.0), modes=1).main)
     hits = [a.frequency_interval[0] <= b.frequency <= a.frequency_interval[1]
             for a, b in itertools.pairwise(mains)]
     assert np.mean(hits) >= 0.9, np.mean(hits)

@@ -160,7 +160,7 @@ def test_raw_accelerometer_upload_beyond_the_json_cap(client):
     assert r.status_code == 200, r.text
     out = r.json()
     assert out["kind"] == "raw"
-    assert "bootstrap over" in out["uncertainty"]
+    assert "Welch segments" in out["uncertainty"]
     main = out["main"]
     assert main["frequency"] == pytest.approx(50.0, rel=0.005)
     assert main["damping"] == pytest.approx(0.06, rel=0.15)

@@ -46,6 +46,119 @@ def kernel(bin_width: float, nperseg: int = 1024, beta: float = 6.0, per_bin: in
     return x * bin_width, weight / weight.sum()
 
 
+def bin_correlation(nperseg: int = 1024, beta: float = 6.0, lags: int = 4) -> NDArray[np.float64]:
+    """Correlation of a Welch PSD's bins at lags ``0..lags`` (Kaiser window, 50 % overlap).
+
+    For noise of locally flat density, segment periodograms at bins k apart and segments ``d``
+    hops apart covary as ``|sum_n w_n w_(n + d D) exp(-2 pi i k n / N)|²`` (D = N/2); averaged
+    over many segments, the correlation at lag k is that sum over d = -1, 0, 1 normalized at
+    k = 0. For Kaiser beta 6 the lags sum (both sides) to 2.0 bins: fit residuals on
+    neighbouring bins are not independent, and the window's noise bandwidth (1.47 bins) is not
+    what a standard error must be inflated by.
+    """
+    power = _window_terms(nperseg, beta, lags)[1]
+    return power / power[0]
+
+
+def fit_covariance(J: NDArray[np.float64], resid: NDArray[np.float64],
+                   rho: NDArray[np.float64]) -> tuple[NDArray[np.float64], float]:
+    """Covariance of least-squares estimates from residuals correlated between bins, and its dof.
+
+    The residuals have correlation ``rho[|i - j|]`` (Toeplitz, :func:`bin_correlation`) and a
+    common variance estimated from the residuals themselves: the sandwich ``s² A R A^T`` (``A``
+    the least-squares solve), with ``s²`` the residual sum of squares over its expectation
+    ``tr((I - H) R)`` per unit variance. Returns the covariance and the effective degrees of
+    freedom of ``s²`` (Satterthwaite: ``tr(M)² / tr(M²)``, ``M = (I - H) R``), for the t
+    quantile of an interval.
+    """
+    n = resid.size
+    lag = np.abs(np.subtract.outer(np.arange(n), np.arange(n)))
+    R = np.where(lag < rho.size, rho[np.minimum(lag, rho.size - 1)], 0.0)
+    A = np.linalg.pinv(J)
+    M = R - J @ (A @ R)
+    tr = float(np.trace(M))
+    s2 = float(resid @ resid) / max(tr, 1e-300)
+    dof = tr * tr / max(float(np.sum(M * M.T)), 1e-300)
+    return s2 * (A @ R @ A.T), dof
+
+
+def _window_terms(nperseg: int, beta: float, lags: int
+                  ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """|gamma_k| and |gamma_k|² + 2 |gamma_(D,k)|² of a Kaiser window at bin lags 0..lags."""
+    w = np.kaiser(nperseg, beta)
+    half = nperseg // 2
+    lag_w = np.zeros(nperseg)
+    lag_w[:nperseg - half] = w[:nperseg - half] * w[half:]
+    norm = np.sum(w * w)
+    amp = np.abs(np.fft.fft(w * w))[:lags + 1] / norm
+    over = np.abs(np.fft.fft(lag_w))[:lags + 1] / norm
+    return amp, amp**2 + 2 * over**2
+
+
+def noise_floor(seg: NDArray[np.float64], cut: float = 4.0, iterations: int = 4
+                ) -> NDArray[np.float64]:
+    """Mean noise power per bin of segment periodograms (K, n) where a sweep excites few segments.
+
+    Noise alone makes a bin's periodogram exponential (two degrees of freedom); the segments a
+    sweep excites at that bin lie far above it. Started at median / ln 2, the estimate is the
+    mean of the values below `cut` times itself, corrected for the truncation.
+    """
+    sigma2 = np.median(seg, axis=0) / np.log(2.0)
+    keep = 1.0 - cut * np.exp(-cut) / (1.0 - np.exp(-cut))
+    for _ in range(iterations):
+        below = seg < cut * sigma2
+        sigma2 = np.maximum(np.sum(seg * below, axis=0), 1e-300) / (
+            np.maximum(np.count_nonzero(below, axis=0), 1) * keep)
+    return sigma2
+
+
+def welch_log_covariance(segments: NDArray[np.float64], nperseg: int, beta: float = 6.0,
+                         lags: int = 3) -> NDArray[np.float64]:
+    """Covariance of the log of a Welch mean over bins from its segments (K, axes, n).
+
+    Each segment's periodogram at a bin is ``|A + N|²``: a deterministic part A (the swept
+    excitation, different in every segment) and complex Gaussian noise N of power sigma² (from
+    :func:`noise_floor`). Repeating the test with new noise, ``Var |A + N|² = 2 |A|² sigma² +
+    sigma⁴``; bins k apart covary through the window (``|gamma_k|`` for the first term,
+    ``|gamma_k|²`` plus the overlapping neighbours' share for the second). The axes' noises are
+    independent; the log of the summed mean covaries as the sum over the mean squared.
+    """
+    K, n_ax, n = segments.shape
+    amp, power = _window_terms(nperseg, beta, lags)
+    total = segments.mean(axis=0).sum(axis=0)
+    cov = np.zeros((n, n))
+    for a in range(n_ax):
+        seg = segments[:, a, :]
+        if not np.any(seg):
+            continue
+        sigma2 = noise_floor(seg)
+        sigma = np.sqrt(sigma2)
+        det = np.sqrt(np.maximum(seg - sigma2, 0.0))
+        for k in range(min(lags, n - 1) + 1):
+            i = np.arange(n - k)
+            cross = np.einsum("si,si->i", det[:, :n - k], det[:, k:]) / K
+            c = (2 * cross * sigma[:n - k] * sigma[k:] * amp[k]
+                 + sigma2[:n - k] * sigma2[k:] * power[k]) / K
+            cov[i, i + k] += c
+            if k:
+                cov[i + k, i] += c
+    return cov / np.outer(total, total)
+
+
+def model_covariance(J: NDArray[np.float64], resid: NDArray[np.float64],
+                     noise: NDArray[np.float64]) -> tuple[NDArray[np.float64], float]:
+    """Covariance of least-squares estimates under a known residual covariance `noise`.
+
+    ``A C A^T`` (``A`` the least-squares solve), multiplied by the misfit factor ``rss /
+    tr((I - H) C)`` when the residuals exceed what the noise explains (a model that does not
+    fit the data is not as sure as its noise says). Returns the covariance and that factor.
+    """
+    A = np.linalg.pinv(J)
+    expected = float(np.trace(noise) - np.sum((J @ A) * noise.T))
+    inflate = float(resid @ resid) / max(expected, 1e-300)
+    return max(inflate, 1.0) * (A @ noise @ A.T), inflate
+
+
 def _peaks_part(theta: NDArray[np.float64], f: NDArray[np.float64]) -> NDArray[np.float64]:
     """The density without its floor, ``c (F / 50)^p |1 + sum_k ...|²``: rows (..., P) -> (..., n).
 
@@ -156,6 +269,10 @@ def mode_effect(theta: NDArray[np.float64], f: NDArray[np.float64], smear=None
     return np.array(out)
 
 
+def _rss(theta: NDArray, f: NDArray, logp: NDArray, smear) -> float:
+    return float(np.sum((log_model(theta, f, smear) - logp) ** 2))
+
+
 def _bic(rss: float, n: int, p: int) -> float:
     # a model that fits exactly (a flat spectrum) has rss 0: floor it, as the data's precision does
     return n * np.log(max(rss / n, 1e-24)) + p * np.log(n)
@@ -188,6 +305,11 @@ def fit_orders(f: NDArray[np.float64], logp: NDArray[np.float64], max_modes: int
             break
         start = _start(f, logp, theta, smear)
         theta = fit(f, logp, m, band, start, smear=smear)
+        if m > 1:  # the previous order's tilt and level can hold the fit in a local minimum
+            start[:N_GLOBAL] = _start(f, logp, None, smear)[:N_GLOBAL]
+            fresh = fit(f, logp, m, band, start, smear=smear)
+            if _rss(fresh, f, logp, smear) < _rss(theta, f, logp, smear):
+                theta = fresh
         # sort by frequency so mode k means the same thing in every refit
         order = np.argsort(theta[N_GLOBAL::PER_MODE])
         modes = theta[N_GLOBAL:].reshape(m, PER_MODE)[order]
@@ -196,8 +318,7 @@ def fit_orders(f: NDArray[np.float64], logp: NDArray[np.float64], max_modes: int
         at_limit = np.any(z < 1.01 * DAMPING_LIMITS[0]) or np.any(z > 0.99 * DAMPING_LIMITS[1])
         if prune and m > 1 and (np.any(mode_effect(theta, f, smear) < np.log(2.0)) or at_limit):
             break
-        rss = float(np.sum((log_model(theta, f, smear) - logp) ** 2))
-        out.append((theta, _bic(rss, n, theta.size)))
+        out.append((theta, _bic(_rss(theta, f, logp, smear), n, theta.size)))
     return out
 
 

@@ -6,11 +6,15 @@ Two methods, chosen by the data:
   second-order peaks plus a noise floor fitted to the log PSD (the model is stated in
   ``inputshaping._peaks``: the acceleration response of a base-excited structure to a power-law
   excitation, seen through the Welch window). The number of peaks is chosen by the Bayesian
-  information criterion (a peak must at least double the PSD somewhere). Uncertainty: with raw data,
-  a bootstrap over the Welch segments, resampled within blocks of 4 consecutive segments (a swept
-  test excites one frequency at a time, so resampling over the whole record would move
-  excitation between frequencies); with only a PSD file, the fit covariance ``s² (J^T J)^-1``
-  inflated by the window's equivalent noise bandwidth in bins (neighbouring bins are correlated).
+  information criterion (a peak must at least double the PSD somewhere). Uncertainty: the fit's
+  sandwich covariance ``A C A^T`` (``A`` the least-squares solve) with the bins correlated as
+  Klipper's Kaiser window (beta 6) with 50 % overlap correlates them (2.0 bins summed; not its
+  noise bandwidth, 1.47). With only a PSD file, ``C`` is that correlation times a variance
+  estimated from the residuals, intervals with the t quantile on their effective dof. With raw
+  data, ``C`` comes from the Welch segments: each bin's sensor noise from the segments the sweep
+  does not excite, propagated into the mean (widened when the fit's misfit exceeds it);
+  ``bootstrap=`` keeps the block bootstrap over the segments (it counts the sweep's own change
+  from segment to segment as noise). Checked over seeds in ``tests/test_identify.py``.
   Cross-check: the half-power width at max/2.
 - **timeseries** (a free decay): damped sinusoids, started by the matrix pencil, fitted by least
   squares with their covariance; the log decrement is the cross-check.
@@ -58,6 +62,7 @@ REPEATABILITY = 0.025
 #: Damping intervals stay below this (a damping ratio of 1 is no oscillation).
 MAX_DAMPING = 0.99
 STRATUM = 4
+_FLOOR = "; frequency interval widened by the run-to-run repeatability"
 _AXES = {"x": 0, "y": 1, "z": 2}
 
 
@@ -77,7 +82,8 @@ class Mode:
         Intervals at the confidence of the identification (95 % by default);
         ``(0, bound)`` for an unresolved damping. From a spectrum, the frequency interval also
         holds the run-to-run repeatability (:data:`REPEATABILITY`, in quadrature): it contains
-        the frequency a repeat measurement of the axis shows, at that confidence.
+        the frequency a repeat measurement of the axis shows, at that confidence. Pooled:
+        the intervals of the mean over the repeats (no run-to-run floor).
     amplitude : float
         Spectrum: the peak's gain ``b`` (1 for a single base-excited mode); time series: the
         initial amplitude of the decay, in the signal's units.
@@ -297,7 +303,7 @@ def _load(item: Any, axis: str | None) -> list[Any]:
 def identify(data: Any, *, modes: int | None = None, max_modes: int = 3,
              axis: str | None = None, psd: str = "all",
              band: tuple[float, float] = (10.0, 130.0), confidence: float = 0.95,
-             bootstrap: int = 200, seed: int = 0, signal: int = 0) -> Modes:
+             bootstrap: int | None = None, seed: int = 0, signal: int = 0) -> Modes:
     """Identify vibration modes with standard errors and intervals.
 
     Parameters
@@ -320,8 +326,11 @@ def identify(data: Any, *, modes: int | None = None, max_modes: int = 3,
         Frequency band of the spectrum fit in Hz (default: inside Klipper's 5-135 Hz sweep).
     confidence : float
         Confidence of the intervals, in (0, 1).
-    bootstrap : int
-        Bootstrap resamples for raw accelerometer data (20..5000).
+    bootstrap : int, optional
+        Raw accelerometer data only: None (default) propagates the segments' noise through the
+        fit; a number (20..5000) of resamples uses the block bootstrap over the Welch segments
+        instead (it counts the sweep's own segment-to-segment change as noise: several times too
+        wide on a clean sweep, and its chord refits may not move).
     seed : int
         Seed of the bootstrap.
     signal : int
@@ -358,7 +367,8 @@ def identify(data: Any, *, modes: int | None = None, max_modes: int = 3,
     psd = check.choice("psd", psd, ("all", *measurements.AXES))
     band = check.interval("band", band)
     confidence = check.fraction("confidence", confidence)
-    bootstrap = check.integer("bootstrap", bootstrap, 20, 5000)
+    if bootstrap is not None:
+        bootstrap = check.integer("bootstrap", bootstrap, 20, 5000)
     seed = check.integer("seed", seed, 0)
     signal = check.integer("signal", signal, 0)
     items = list(data) if isinstance(data, list | tuple) else [data]
@@ -512,7 +522,19 @@ def _identify_spectrum(m: Measurement, orders: list[int], column: str,
     zq = stats.norm.ppf(1 - alpha)
     est = theta[_peaks.N_GLOBAL:].reshape(n, 3)[:, :2]
     samples = None
-    if segments is not None:
+    if segments is not None and bootstrap is None:
+        axes = slice(None) if column == "all" else slice(_AXES[column], _AXES[column] + 1)
+        noise = _peaks.welch_log_covariance(m.welch.segments[:, axes][..., sel], nperseg)
+        cov, inflate = _peaks.model_covariance(_peaks.jacobian(theta, fb, smear), resid, noise)
+        se_log = np.sqrt(np.maximum(np.diag(cov), 0.0))[_peaks.N_GLOBAL:].reshape(n, 3)[:, :2]
+        with np.errstate(over="ignore"):
+            lo_q, hi_q = np.exp(est - zq * se_log), np.exp(est + zq * se_log)
+        uncertainty = (f"noise of {segments.shape[0]} Welch segments (each bin's sensor noise "
+                       f"from the segments the sweep does not excite, correlated between bins "
+                       f"by the window), propagated through the fit")
+        if inflate > 1:
+            uncertainty += f", widened x{math.sqrt(inflate):.2f} by the fit's misfit"
+    elif segments is not None:
         means = _bootstrap_means(segments[:, sel], bootstrap, seed) / scale
         boot = np.log(np.maximum(means, np.finfo(float).tiny))
         th_b = _peaks.refit_batch(theta, fb, boot, band, smear=smear)
@@ -522,19 +544,17 @@ def _identify_spectrum(m: Measurement, orders: list[int], column: str,
         se_log = np.log(samples).std(axis=0, ddof=1)
         lo_q, hi_q = np.percentile(samples, [100 * alpha, 100 * (1 - alpha)], axis=0)
     else:
-        J = _peaks.jacobian(theta, fb, smear)
-        win = np.kaiser(nperseg, 6.0)
-        enbw = nperseg * np.sum(win**2) / np.sum(win) ** 2
-        s2 = float(resid @ resid) / max(resid.size - theta.size, 1) * enbw
-        cov = s2 * np.linalg.pinv(J.T @ J)
+        rho = _peaks.bin_correlation(nperseg)
+        cov, dof = _peaks.fit_covariance(_peaks.jacobian(theta, fb, smear), resid, rho)
         se_log = np.sqrt(np.maximum(np.diag(cov), 0.0))[_peaks.N_GLOBAL:].reshape(n, 3)[:, :2]
+        tq = stats.t.ppf(1 - alpha, dof)
         with np.errstate(over="ignore"):
-            lo_q, hi_q = np.exp(est - zq * se_log), np.exp(est + zq * se_log)
+            lo_q, hi_q = np.exp(est - tq * se_log), np.exp(est + tq * se_log)
         uncertainty = (f"fit covariance of the log-PSD residuals (no raw data: no bootstrap), "
-                       f"inflated by the window's noise bandwidth ({enbw:.2f} bins)")
-    uncertainty += (f"; frequency interval widened by the run-to-run repeatability "
-                    f"({100 * REPEATABILITY:.2g} %, measured on repeats of one day): it covers "
-                    f"a repeat measurement's frequency")
+                       f"bins correlated as Klipper's Kaiser window with 50 % overlap makes "
+                       f"them ({2 * rho[1:].sum() + 1:.2f} bins), t quantile on {dof:.0f} dof")
+    uncertainty += (f"{_FLOOR} ({100 * REPEATABILITY:.2g} %, measured on repeats of one day): "
+                    f"it covers a repeat measurement's frequency")
     fk, zk, bk = np.exp(est[:, 0]), np.exp(est[:, 1]), theta[_peaks.N_GLOBAL + 2::3]
     resolved = 2 * zk * fk >= df
     quality = _quality(fk, zk, resolved)
@@ -636,7 +656,9 @@ def pool(results: list[Modes]) -> Modes:
     Modes
         Inverse-variance weighted means; when the repeats disagree beyond their standard errors
         (chi-squared test at 5 %), standard errors multiplied by the Birge ratio
-        ``sqrt(chi² / (n - 1))`` and ``widened`` set. ``note`` gives the spread.
+        ``sqrt(chi² / (n - 1))`` and ``widened`` set. The intervals describe the mean over the
+        repeats, not where a next measurement falls (no run-to-run floor; ``note`` gives the
+        run-to-run spread).
     """
     if len(results) < 2:
         raise ParameterError("pool needs at least two results")
@@ -693,7 +715,10 @@ def pool(results: list[Modes]) -> Modes:
     empty = np.empty(0)
     return Modes(modes=tuple(pooled), method="pooled",
                  uncertainty=f"inverse-variance pooling of {nrep} repeats "
-                             f"({results[0].uncertainty} each)", confidence=confidence,
+                             f"({results[0].uncertainty.split(_FLOOR)[0]} each): the intervals "
+                             f"are those of the mean over the repeats, without the run-to-run "
+                             f"floor (a next measurement scatters by the run-to-run sd in the "
+                             f"note)", confidence=confidence,
                  criterion={}, x=empty, y=empty,
                  fitted=empty, sources=tuple(s for r in results for s in r.sources),
                  repeats=tuple(results), widened=widened, note="; ".join(notes),
