@@ -13,7 +13,7 @@ def test_demo_writes_its_files_and_claims(tmp_path, monkeypatch):
     for name in ("variation.json", "table.json", "variation.png", "firmware_prusa.txt",
                  "firmware_marlin.txt", "firmware_klipper.txt", "shaped_z.gcode",
                  "gcode_summary.txt", "belts.json", "belts.png", "belts_same.png",
-                 "claims.json", "report.md"):
+                 "claims.json", "report.md", "studies.txt"):
         assert (tmp_path / name).is_file(), name
     assert len(list((tmp_path / "points").glob("*.csv"))) == 5
     assert (tmp_path / "firmware_prusa.txt").read_text().startswith("M593 Y T1 F")
