@@ -25,12 +25,6 @@ LONGEST = 19
 #: bytes of newlines after a block: a number read from inside it ends inside
 PAD = LONGEST + 2
 _NL, _SEMI, _SPACE, _TAB, _DOT, _MINUS, _PLUS = 10, 59, 32, 9, 46, 45, 43
-# fewer numbers than this are read side by side in one 2-D array (a few calls); more, column
-# by column (~100 calls on arrays that shrink as the numbers end)
-_FEW = 2048
-_COLUMNS = np.arange(PAD)
-_NAN = np.frombuffer(b"nan".ljust(PAD), dtype=np.uint8)
-
 # command kinds
 MOVE, G90, G91, G92, M82, M83 = 0, 1, 2, 3, 4, 5
 
@@ -42,11 +36,8 @@ def numbers(a: NDArray[np.uint8], begin: NDArray[np.int64]) -> NDArray[np.float6
     character (a second point ends it too, as strtod reads). Its digits are gathered one
     column at a time for the numbers still being read (Horner's rule on an integer mantissa,
     at most 18 digits), and the mantissa divided by a power of ten: one correctly rounded
-    division for up to 15 digits. Fewer numbers are cut out side by side and read by numpy's
-    text parser (strtod: correctly rounded).
+    division for up to 15 digits.
     """
-    if begin.size < _FEW:
-        return _side_by_side(a, begin)
     c = a[begin]
     neg = c == _MINUS
     at = begin + (neg | (c == _PLUS))
@@ -78,28 +69,6 @@ def numbers(a: NDArray[np.uint8], begin: NDArray[np.int64]) -> NDArray[np.float6
     value = mantissa / 10.0 ** decimals
     value[digits == 0] = np.nan
     return np.where(neg, -value, value)
-
-
-def _side_by_side(a: NDArray[np.uint8], begin: NDArray[np.int64]) -> NDArray[np.float64]:
-    """The numbers as rows of bytes (blanks after each end, ``nan`` where no digit), parsed."""
-    if begin.size == 0:
-        return np.empty(0)
-    rows = np.lib.stride_tricks.as_strided(a, (a.size - PAD + 1, PAD), (1, 1))[begin]
-    d = rows - np.uint8(48)
-    digit = d < 10
-    point = d == 254
-    ok = (digit | point) & (np.cumsum(point, axis=1) <= 1)
-    signed = (rows[:, 0] == _MINUS) | (rows[:, 0] == _PLUS)
-    ok[:, 0] |= signed
-    end = np.argmin(ok, axis=1)
-    inside = end[:, None] > _COLUMNS
-    if (np.any(ok[np.arange(end.size), end]) or np.any(end - signed > LONGEST)
-            or np.any((digit & inside).sum(axis=1) > 18)):
-        raise check.ParameterError(f"G-code: a number longer than {LONGEST} characters or "
-                                   "of more than 18 digits")
-    text = np.where(inside, rows, np.uint8(_SPACE))
-    text[~np.any(digit & inside, axis=1)] = _NAN
-    return np.fromstring(text.tobytes(), dtype=np.float64, sep=" ")
 
 
 def lines(a: NDArray[np.uint8], size: int) -> tuple[NDArray[np.int64], NDArray[np.int64],
