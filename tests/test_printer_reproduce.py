@@ -24,3 +24,23 @@ def test_demo_writes_its_files_and_claims(tmp_path, monkeypatch):
     claims = json.loads((tmp_path / "claims.json").read_text())
     assert len(claims) == 6
     assert all(c["status"] in {"met", "MISSED", "holds", "reported"} for c in claims)
+
+
+def test_studies_do_not_depend_on_the_executor_and_intervals_are_clopper_pearson():
+    from concurrent.futures import ThreadPoolExecutor
+
+    import numpy as np
+    from scipy import stats
+
+    from inputshaping.reproduce import printer_claims as study
+
+    alone = study.fit_study(3)
+    with ThreadPoolExecutor(2) as pool:
+        pooled = study.fit_study(3, pool)
+        assert study.cells_study(2, pool) == study.cells_study(2)
+    assert np.array_equal(alone.model, pooled.model)
+    assert np.array_equal(alone.covered, pooled.covered)
+    assert len(alone.lines()) == 3 + len(study.POINTS) + 1
+    for hits, n in ((0, 20), (7, 200), (190, 200), (20, 20)):
+        ci = stats.binomtest(hits, n).proportion_ci(0.95, method="exact")
+        assert np.allclose(study.rate_interval(hits, n), (ci.low, ci.high))

@@ -23,6 +23,8 @@ from __future__ import annotations
 
 import io
 import json
+import os
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -107,9 +109,11 @@ def run(out: Path) -> None:
     plot.save_figure(lambda axes: same.plot(ax=axes), out / "belts_same.png", nrows=2,
                      figsize=(7, 6.5))
 
-    fits = study.fit_study(SEEDS)
-    held = [study.cells_hold(s) for s in range(TABLE_SEEDS)]
-    apart_flags, same_flags = study.belt_study(BELT_SEEDS)
+    # the seeded studies in worker processes (the same numbers in any executor)
+    with ProcessPoolExecutor(max(1, min(4, os.cpu_count() or 1))) as pool:
+        fits = study.fit_study(SEEDS, pool)
+        held = study.cells_study(TABLE_SEEDS, pool)
+        apart_flags, same_flags = study.belt_study(BELT_SEEDS, pool)
     lines = [*fits.lines(), *study.belt_lines(apart_flags, same_flags),
              f"cells: {sum(held)}/{TABLE_SEEDS} seeds hold vtol over the true model"]
     write_text(out / "studies.txt", "\n".join(lines) + "\n")

@@ -21,7 +21,9 @@ from __future__ import annotations
 
 import argparse
 import math
+from concurrent.futures import Executor
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -40,6 +42,8 @@ FAST = {"max_frequency": 70.0}
 OPTIONS = {"modes": 1, "band": (10.0, 60.0)}
 BELT_SPECTRUM = {"max_frequency": 90.0, "averages": 16}
 BELT_OPTIONS = {"modes": 1, "band": (20.0, 85.0)}
+# seeds per task of an executor
+_CHUNK = 10
 
 
 def truth(m: NDArray[np.float64] | float) -> NDArray[np.float64]:
@@ -116,12 +120,12 @@ class FitStudy:
         return out
 
 
-def fit_study(seeds: int = 200) -> FitStudy:
-    """Identify and fit `seeds` seeded synthetic variations (module docstring)."""
+def _fit_rows(seeds: range) -> NDArray[np.float64]:
+    """(seeds, 5, points): identified, se, model, low, high."""
     values = np.array(POINTS)
     f_true = truth(values)
     rows = []
-    for seed in range(seeds):
+    for seed in seeds:
         modes = {float(m): identify(synthetic_resonances([(float(f), DAMPING)],
                                                          seed=3 * seed + k, **FAST), **OPTIONS)
                  for k, (m, f) in enumerate(zip(values, f_true, strict=True))}
@@ -130,20 +134,66 @@ def fit_study(seeds: int = 200) -> FitStudy:
         rows.append(np.stack([[m.main.frequency for m in modes.values()],
                               [fit_se(m.main, run_to_run=False) for m in modes.values()],
                               var.frequency(values), lo, hi]))
-    r = np.array(rows)
-    return FitStudy(np.broadcast_to(f_true, r[:, 0].shape), *(r[:, i] for i in range(5)))
+    return np.array(rows).reshape(len(seeds), 5, len(POINTS))
 
 
-def belt_study(seeds: int = 400) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
-    """Flags of `seeds` independent pairs: 50 vs 52 Hz, and 50 vs 50 Hz."""
-    apart, same = [], []
-    for s in range(seeds):
+def _chunks(n: int) -> list[range]:
+    return [range(i, min(i + _CHUNK, n)) for i in range(0, n, _CHUNK)]
+
+
+def _mapped(fn: Any, n: int, executor: Executor | None) -> list[Any]:
+    """`fn` over chunks of seeds 0..n-1, in order (the same results in any executor)."""
+    chunks = _chunks(n)
+    return list(map(fn, chunks) if executor is None else executor.map(fn, chunks))
+
+
+def fit_study(seeds: int = 200, executor: Executor | None = None) -> FitStudy:
+    """Identify and fit `seeds` seeded synthetic variations (module docstring).
+
+    Parameters
+    ----------
+    seeds : int
+        Number of seeded cases.
+    executor : concurrent.futures.Executor, optional
+        Runs chunks of seeds (default in process); the results do not depend on it.
+
+    Returns
+    -------
+    FitStudy
+    """
+    r = np.concatenate(_mapped(_fit_rows, seeds, executor))
+    return FitStudy(np.broadcast_to(truth(np.array(POINTS)), r[:, 0].shape),
+                    *(r[:, i] for i in range(5)))
+
+
+def _belt_flags(seeds: range) -> NDArray[np.bool_]:
+    out = []
+    for s in seeds:
         a, b, c = (identify(synthetic_resonances([(f, DAMPING)], seed=base + s,
                                                  **BELT_SPECTRUM), **BELT_OPTIONS)
                    for f, base in ((50.0, 10_000), (52.0, 20_000), (50.0, 30_000)))
-        apart.append(compare_belts(a, b, run_to_run=False).differ)
-        same.append(compare_belts(a, c, run_to_run=False).differ)
-    return np.array(apart), np.array(same)
+        out.append((compare_belts(a, b, run_to_run=False).differ,
+                    compare_belts(a, c, run_to_run=False).differ))
+    return np.array(out, dtype=bool).reshape(len(seeds), 2)
+
+
+def belt_study(seeds: int = 400, executor: Executor | None = None
+               ) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+    """Flags of `seeds` independent pairs: 50 vs 52 Hz, and 50 vs 50 Hz.
+
+    `executor` as in :func:`fit_study`.
+    """
+    flags = np.concatenate(_mapped(_belt_flags, seeds, executor))
+    return flags[:, 0], flags[:, 1]
+
+
+def _cells(seeds: range) -> list[bool]:
+    return [cells_hold(s) for s in seeds]
+
+
+def cells_study(seeds: int = 12, executor: Executor | None = None) -> list[bool]:
+    """:func:`cells_hold` for seeds 0..seeds-1 (`executor` as in :func:`fit_study`)."""
+    return [h for chunk in _mapped(_cells, seeds, executor) for h in chunk]
 
 
 def cells_hold(seed: int, vtol: float = 0.05) -> bool:
@@ -177,15 +227,25 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seeds", type=int, default=200)
     p.add_argument("--belts", type=int, default=400)
     p.add_argument("--cells", type=int, default=0)
+    p.add_argument("--workers", type=int, default=1, help="processes (default 1: in process)")
     args = p.parse_args(argv)
-    if args.seeds:
-        print("\n".join(fit_study(args.seeds).lines()), flush=True)
-    if args.belts:
-        print("\n".join(belt_lines(*belt_study(args.belts))), flush=True)
-    if args.cells:
-        held = sum(cells_hold(s) for s in range(args.cells))
-        print(f"cells: {held}/{args.cells} seeds hold vtol over the true model")
+    with _pool(args.workers) as pool:
+        if args.seeds:
+            print("\n".join(fit_study(args.seeds, pool).lines()), flush=True)
+        if args.belts:
+            print("\n".join(belt_lines(*belt_study(args.belts, pool))), flush=True)
+        if args.cells:
+            held = sum(cells_study(args.cells, pool))
+            print(f"cells: {held}/{args.cells} seeds hold vtol over the true model")
     return 0
+
+
+def _pool(workers: int) -> Any:
+    """A process pool of `workers` (a do-nothing context for 1)."""
+    import contextlib
+    from concurrent.futures import ProcessPoolExecutor
+
+    return ProcessPoolExecutor(workers) if workers > 1 else contextlib.nullcontext()
 
 
 if __name__ == "__main__":
