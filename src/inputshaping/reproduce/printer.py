@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import io
 import json
+import multiprocessing
 import os
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -110,7 +111,8 @@ def run(out: Path) -> None:
                      figsize=(7, 6.5))
 
     # the seeded studies in worker processes (the same numbers in any executor)
-    with ProcessPoolExecutor(max(1, min(4, os.cpu_count() or 1))) as pool:
+    with ProcessPoolExecutor(max(1, min(4, os.cpu_count() or 1)),
+                             mp_context=multiprocessing.get_context("spawn")) as pool:
         fits = study.fit_study(SEEDS, pool)
         held = study.cells_study(TABLE_SEEDS, pool)
         apart_flags, same_flags = study.belt_study(BELT_SEEDS, pool)

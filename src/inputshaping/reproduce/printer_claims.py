@@ -243,9 +243,12 @@ def main(argv: list[str] | None = None) -> int:
 def _pool(workers: int) -> Any:
     """A process pool of `workers` (a do-nothing context for 1)."""
     import contextlib
+    import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
-    return ProcessPoolExecutor(workers) if workers > 1 else contextlib.nullcontext()
+    if workers <= 1:
+        return contextlib.nullcontext()
+    return ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
 
 
 if __name__ == "__main__":
