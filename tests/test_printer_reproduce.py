@@ -9,6 +9,7 @@ def test_demo_writes_its_files_and_claims(tmp_path, monkeypatch):
     monkeypatch.setattr(printer, "SEEDS", 3)
     monkeypatch.setattr(printer, "TABLE_SEEDS", 1)
     monkeypatch.setattr(printer, "BELT_SEEDS", 2)
+    monkeypatch.setattr(printer, "WORKERS", 1)
     printer.run(tmp_path)
     for name in ("variation.json", "table.json", "variation.png", "firmware_prusa.txt",
                  "firmware_marlin.txt", "firmware_klipper.txt", "shaped_z.gcode",

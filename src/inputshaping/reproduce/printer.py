@@ -23,9 +23,7 @@ from __future__ import annotations
 
 import io
 import json
-import multiprocessing
 import os
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -47,6 +45,8 @@ MASSES = (0.0, 200.0, 400.0, 600.0, 800.0)
 SEEDS = 200
 TABLE_SEEDS = 12
 BELT_SEEDS = 400
+# processes for the seeded studies
+WORKERS = min(4, os.cpu_count() or 1)
 
 
 def _demo_print(layers: int, height: float = 0.2) -> str:
@@ -111,8 +111,7 @@ def run(out: Path) -> None:
                      figsize=(7, 6.5))
 
     # the seeded studies in worker processes (the same numbers in any executor)
-    with ProcessPoolExecutor(max(1, min(4, os.cpu_count() or 1)),
-                             mp_context=multiprocessing.get_context("spawn")) as pool:
+    with study.pool(WORKERS) as pool:
         fits = study.fit_study(SEEDS, pool)
         held = study.cells_study(TABLE_SEEDS, pool)
         apart_flags, same_flags = study.belt_study(BELT_SEEDS, pool)

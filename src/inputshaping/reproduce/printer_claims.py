@@ -229,19 +229,19 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--cells", type=int, default=0)
     p.add_argument("--workers", type=int, default=1, help="processes (default 1: in process)")
     args = p.parse_args(argv)
-    with _pool(args.workers) as pool:
+    with pool(args.workers) as executor:
         if args.seeds:
-            print("\n".join(fit_study(args.seeds, pool).lines()), flush=True)
+            print("\n".join(fit_study(args.seeds, executor).lines()), flush=True)
         if args.belts:
-            print("\n".join(belt_lines(*belt_study(args.belts, pool))), flush=True)
+            print("\n".join(belt_lines(*belt_study(args.belts, executor))), flush=True)
         if args.cells:
-            held = sum(cells_study(args.cells, pool))
+            held = sum(cells_study(args.cells, executor))
             print(f"cells: {held}/{args.cells} seeds hold vtol over the true model")
     return 0
 
 
-def _pool(workers: int) -> Any:
-    """A process pool of `workers` (a do-nothing context for 1)."""
+def pool(workers: int) -> Any:
+    """A process pool of `workers`, spawned (a context giving None for 1: in process)."""
     import contextlib
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
