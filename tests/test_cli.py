@@ -284,6 +284,32 @@ def test_cheby2_bad_input_is_one_line_exit_2(argv, capsys):
     assert "error" in err
 
 
+
+def test_band_edges_that_read_as_old_multiples_warn_with_the_unit(capsys):
+    """--band-low/--band-high are Hz; the old x f values (0.2-1, 1-3) missing the mode warn."""
+    argv = ["design", "iir", "--frequency", "10", "--fs", "200", "--json"]
+    assert main([*argv, "--band-low", "0.8", "--band-high", "1.25"]) == 0
+    out = capsys.readouterr()
+    err = out.err.strip().splitlines()
+    assert len(err) == 1
+    assert "are in Hz" in err[0]
+    assert "--band-low 8 --band-high 12.5" in err[0]
+    # read in Hz as documented, not silently rescaled
+    assert np.array_equal(np.array(json.loads(out.out)["sos"]),
+                          ish.iir_bandstop(4, (0.8, 1.25), 200.0, family="butter",
+                                           attenuation_db=20.0, ripple_db=1.0).sos)
+    for edges in (["--band-low", "8", "--band-high", "12.5"],    # Hz around the mode
+                  ["--band-low", "0.5", "--band-high", "20"]):  # 20 is no old multiple
+        assert main([*argv, *edges]) == 0
+        assert capsys.readouterr().err == ""
+    # a refused band is still one line, the note joined to the error
+    assert main([*argv, "--band-high", "1.5"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert "band[0] must be < band[1]" in err
+    assert "--band-high 15" in err
+
+
 # --- eq. (14) of the crane paper ---------------------------------------------------------
 
 

@@ -8,6 +8,7 @@ import pytest
 import inputshaping as ish
 from inputshaping._deprecation import renamed_keywords
 from inputshaping.crane.double import double_pendulum_frequencies
+from inputshaping.response import time_to_settle
 
 
 def test_renamed_keyword_warns_and_forwards():
@@ -61,3 +62,28 @@ def test_designs_candidate_is_named_form():
     assert form(0.05, 0.05).times[0] == 0.0
     with pytest.raises(AttributeError):
         designs.no_such_name  # noqa: B018
+
+
+def test_identify_band_is_frequency_range():
+    from pathlib import Path
+
+    data = sorted((Path(__file__).parent / "data" / "klipper-voron").glob("resonances_x_*.csv"))[0]
+    new = ish.identify(data, frequency_range=(20.0, 120.0), modes=1).modes[0]
+    with pytest.warns(DeprecationWarning, match="'band' is deprecated, use 'frequency_range'"):
+        old = ish.identify(data, band=(20.0, 120.0), modes=1).modes[0]
+    assert old.frequency == new.frequency
+    with pytest.raises(ish.ParameterError, match="frequency_range"):
+        ish.identify(data, frequency_range=(120.0, 20.0))
+
+
+def test_time_to_settle_and_settle_window_take_settle_tolerance():
+    t, dev = [0.0, 1.0, 2.0, 3.0], [1.0, 0.5, 0.01, 0.0]
+    assert time_to_settle(t, dev, settle_tolerance=0.1) == 2.0
+    with pytest.warns(DeprecationWarning, match="'tolerance' is deprecated"):
+        assert time_to_settle(t, dev, tolerance=0.1) == 2.0
+    iir = ish.cheby2_bandstop(4, 20.0, (3.0, 5.0), 100.0)
+    with pytest.warns(DeprecationWarning, match="'tolerance' is deprecated"):
+        old = iir.settle_window(tolerance=1e-6)
+    assert old == iir.settle_window(settle_tolerance=1e-6) == iir.settle_window(1e-6)
+    with pytest.raises(ish.ParameterError, match="settle_tolerance"):
+        iir.settle_window(2.0)

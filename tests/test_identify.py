@@ -46,7 +46,7 @@ def test_pulse_test_recovers_modes_with_honest_intervals(case):
     hits = np.zeros((len(truth), 2))
     for seed in range(SEEDS):
         accel = pulse_record(truth, seed, f0, f1)
-        got = ish.identify(welch(accel.T, FS), band=band, max_modes=2, bootstrap=100,
+        got = ish.identify(welch(accel.T, FS), frequency_range=band, max_modes=2, bootstrap=100,
                            seed=seed)
         assert len(got.modes) == len(truth), (seed, got.criterion)
         for k, (f, z, _) in enumerate(truth):
@@ -67,7 +67,7 @@ def test_pulse_test_through_a_raw_csv_file(tmp_path):
     with p.open("w") as fh:
         fh.write("#time,accel_x,accel_y,accel_z\n")
         np.savetxt(fh, np.column_stack([t, accel]), fmt="%.6f", delimiter=",")
-    got = ish.identify(str(p), band=band)
+    got = ish.identify(str(p), frequency_range=band)
     assert "bootstrap over" in got.uncertainty
     assert got.sources == (str(p),) or got.sources == ("<array>",)
     for m, (f, z, _) in zip(got.modes, truth, strict=True):
@@ -119,7 +119,7 @@ def test_free_decay_recovers_modes_with_honest_intervals(case):
 def test_unresolved_damping_is_a_bound():
     # 0.2 % damping at 50 Hz: a 0.2 Hz half-power band inside 1.56 Hz bins
     accel = pulse_record([(50.0, 0.002, 1.0)], 0, 30.0, 70.0)
-    m = ish.identify(welch(accel.T, FS), band=(35.0, 65.0), modes=1).modes[0]
+    m = ish.identify(welch(accel.T, FS), frequency_range=(35.0, 65.0), modes=1).modes[0]
     assert m.quality == "damping not resolved"
     assert np.isnan(m.damping)
     assert m.damping_interval[0] == 0.0
@@ -178,7 +178,7 @@ def test_same_day_repeats_agree_or_are_widened():
 
 def test_box_feeds_robust_and_options_are_checked():
     accel = pulse_record([(50.0, 0.06, 1.0)], 1, 30.0, 70.0)
-    got = ish.identify(welch(accel.T, FS), band=(35.0, 65.0))
+    got = ish.identify(welch(accel.T, FS), frequency_range=(35.0, 65.0))
     (box,) = got.box()
     assert box.frequency_range[0] < 50.0 < box.frequency_range[1]
     wide = got.box(0.99)[0]
@@ -306,7 +306,7 @@ def test_many_bins_are_refused_quickly_in_one_line(tmp_path):
     with pytest.raises(ish.ParameterError, match="more than the 4096 identify fits") as info:
         ish.identify(p)
     assert "\n" not in str(info.value)
-    assert ish.identify(p, band=(55.0, 60.0)).modes  # a narrow band holds fewer bins
+    assert ish.identify(p, frequency_range=(55.0, 60.0)).modes  # a narrow band holds fewer bins
 
 
 def as_spectrum_file(w):
@@ -329,7 +329,7 @@ def test_interval_covers_a_repeat_with_drifting_peak(path):
         f0 = 50.0 * np.exp(rng.normal(0, drift))
         w = welch(pulse_record([(f0, 0.06, 1.0)], seed, 30.0, 70.0).T, FS)
         data = as_spectrum_file(w) if path == "spectrum file" else w
-        mains.append(ish.identify(data, band=(35.0, 65.0), modes=1, bootstrap=50,
+        mains.append(ish.identify(data, frequency_range=(35.0, 65.0), modes=1, bootstrap=50,
                                   seed=seed).main)
     hits = [a.frequency_interval[0] <= b.frequency <= a.frequency_interval[1]
             for a, b in itertools.pairwise(mains)]

@@ -139,7 +139,7 @@ def test_time_to_settle_equals_a_backward_scan():
 def test_time_to_settle_bad_input(kwargs, match):
     from inputshaping.response import time_to_settle
 
-    args = {"times": np.arange(5.0), "deviation": np.zeros(5), "tolerance": 0.1} | kwargs
+    args = {"times": np.arange(5.0), "deviation": np.zeros(5), "settle_tolerance": 0.1} | kwargs
     with pytest.raises(ish.ParameterError, match=match):
         time_to_settle(**args)
 

@@ -192,7 +192,9 @@ def _registry_verb(design: Design) -> DesignVerb:
                                help=f"{q.label} (default {q.default})")
             elif q.per_frequency:
                 p.add_argument(flag, dest=q.name, type=float, default=None,
-                               help=f"{q.label} (default {q.default:g} x --frequency)")
+                               help=f"{q.label} (default {q.default:g} x --frequency; in Hz, "
+                               "where earlier releases took multiples of --frequency: values "
+                               "that read as those warn)")
             else:
                 p.add_argument(flag, dest=q.name, type=int if q.type == "int" else float,
                                default=q.default, help=f"{q.label} (default {q.default:g}; "
@@ -201,10 +203,49 @@ def _registry_verb(design: Design) -> DesignVerb:
     def build(a: argparse.Namespace) -> AnyShaper:
         ctx = Context(**{name: tuple(getattr(a, name)) if name.endswith("_range")
                          else getattr(a, name) for name in design.uses})
-        return design.build(ctx, params(design, {q.name: getattr(a, q.name)
-                                                 for q in design.params}, ctx.frequency))
+        given = {q.name: getattr(a, q.name) for q in design.params}
+        note = relative_band_note(given, ctx.frequency)
+        try:
+            shaper = design.build(ctx, params(design, given, ctx.frequency))
+        except check.ParameterError as exc:  # one line still: the note joins the error
+            if not note:
+                raise
+            raise check.ParameterError(f"{exc} (note: {note})") from None
+        if note:  # one line, as the crane verb's unit notes
+            print(f"inputshaping: warning: {note}", file=sys.stderr)
+        return shaper
 
     return add_arguments, build
+
+
+# the old "x f" reading of --band-low/--band-high: the page's sliders' ranges, as multiples
+_OLD_BAND_MULTIPLES = {"band_low": (0.2, 1.0), "band_high": (1.0, 3.0)}
+
+
+def relative_band_note(given: dict[str, Any], frequency: float) -> str:
+    """A warning when --band-low/--band-high look like the old multiples of --frequency.
+
+    They are in Hz. A band whose given edges lie within the old multiples' ranges (low 0.2 to
+    1, high 1 to 3, the page's sliders) but which, read in Hz, misses the mode, was most
+    likely meant as multiples: the note says the unit and what the multiples would give.
+    "" otherwise (or when neither edge is given).
+    """
+    edges = {k: given.get(k) for k in _OLD_BAND_MULTIPLES}
+    if all(v is None for v in edges.values()) or not frequency > 0:
+        return ""
+    if not all(v is None or lo <= v <= hi
+               for v, (lo, hi) in zip(edges.values(), _OLD_BAND_MULTIPLES.values(),
+                                      strict=True)):
+        return ""
+    low = edges["band_low"] if edges["band_low"] is not None else 0.8 * frequency
+    high = edges["band_high"] if edges["band_high"] is not None else 1.25 * frequency
+    if low <= frequency <= high:
+        return ""
+    shown = " ".join(f"--{k.replace('_', '-')} {v * frequency:g}"
+                     for k, v in edges.items() if v is not None)
+    return (f"--band-low/--band-high are in Hz (earlier releases took multiples of "
+            f"--frequency): {low:g}..{high:g} Hz misses the mode at {frequency:g} Hz; for "
+            f"multiples give {shown}")
 
 
 def _cheby2_arguments(p: argparse.ArgumentParser) -> None:

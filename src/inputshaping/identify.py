@@ -34,6 +34,7 @@ from scipy import stats
 
 from inputshaping import _decay, _peaks, measurements
 from inputshaping import _validation as check
+from inputshaping._deprecation import renamed_keywords
 from inputshaping._timeseries import TIME_NAMES
 from inputshaping._validation import ParameterError
 from inputshaping.measurements import (
@@ -312,9 +313,10 @@ def _load(item: Any, axis: str | None) -> list[Any]:
     return measurements.load(item, axis=axis)
 
 
+@renamed_keywords(band="frequency_range")
 def identify(data: Any, *, modes: int | None = None, max_modes: int = 3,
              axis: str | None = None, psd: str = "all",
-             band: tuple[float, float] = (10.0, 130.0), confidence: float = 0.95,
+             frequency_range: tuple[float, float] = (10.0, 130.0), confidence: float = 0.95,
              bootstrap: int = 200, seed: int = 0, signal: int = 0) -> Modes:
     """Identify vibration modes with standard errors and intervals.
 
@@ -334,8 +336,9 @@ def identify(data: Any, *, modes: int | None = None, max_modes: int = 3,
         (``"all"``, the former default, means None). Several files need a known axis.
     psd : {"all", "x", "y", "z"}
         Which density of a Klipper measurement to fit ("all": their sum, what Klipper fits).
-    band : (float, float)
-        Frequency band of the spectrum fit in Hz (default: inside Klipper's 5-135 Hz sweep).
+    frequency_range : (float, float)
+        Frequencies of the spectrum fit in Hz (default: inside Klipper's 5-135 Hz sweep;
+        ``band``: the deprecated spelling).
     confidence : float
         Confidence of the intervals, in (0, 1).
     bootstrap : int
@@ -374,7 +377,7 @@ def identify(data: Any, *, modes: int | None = None, max_modes: int = 3,
     if axis is not None:
         axis = check.choice("axis", axis, measurements.AXES)
     psd = check.choice("psd", psd, ("all", *measurements.AXES))
-    band = check.interval("band", band)
+    band = check.interval("frequency_range", frequency_range)
     confidence = check.fraction("confidence", confidence)
     bootstrap = check.integer("bootstrap", bootstrap, 20, 5000)
     seed = check.integer("seed", seed, 0)

@@ -111,8 +111,8 @@ class FilterLike(Protocol):
     def transfer(self, p: ArrayLike) -> NDArray[np.complex128]:
         """``H(exp(p / fs)) / H(1)`` at continuous-time poles p (rad/s)."""
 
-    def settle_window(self, tolerance: float) -> int:
-        """Samples for the slowest pole's envelope to shrink by `tolerance`."""
+    def settle_window(self, settle_tolerance: float) -> int:
+        """Samples for the slowest pole's envelope to shrink by `settle_tolerance`."""
 
     #: the residual definitions it has (``("ratio",)``)
     definitions: tuple[str, ...]

@@ -59,15 +59,16 @@ def step_staircase(shaper: AnyShaper) -> tuple[NDArray[np.float64], NDArray[np.f
     return staircase()
 
 
-def time_to_settle(times: ArrayLike, deviation: ArrayLike, tolerance: Any, *,
+@renamed_keywords(tolerance="settle_tolerance")
+def time_to_settle(times: ArrayLike, deviation: ArrayLike, settle_tolerance: Any, *,
                    hold: Any = 1, axis: int = -1) -> Any:
     """Time from which a deviation stays within a tolerance to the end, for good.
 
     The one settling rule of the package (shaped steps, the designer's responses, the crane's
     trolley and payload): settled from the sample after the last one with
-    ``deviation > tolerance``; at ``times[0]`` if there is none; never (``inf``) if fewer than
-    `hold` samples at the end are inside, so a signal passing through the band at the end of
-    the record does not count. :func:`settled_from` applies the rule to the index of that
+    ``deviation > settle_tolerance``; at ``times[0]`` if there is none; never (``inf``) if
+    fewer than `hold` samples at the end are inside, so a signal passing through the band at
+    the end of the record does not count. :func:`settled_from` applies the rule to the index of that
     sample when a caller finds it itself (the crane metrics, block by block).
 
     Parameters
@@ -76,9 +77,10 @@ def time_to_settle(times: ArrayLike, deviation: ArrayLike, tolerance: Any, *,
         ``(n,)`` sample times in s, increasing.
     deviation : array_like
         Distances from the final value (``>= 0``: an absolute error, a norm, or its square
-        with `tolerance` squared), ``n`` samples along `axis`.
-    tolerance : float or array_like
-        The band, broadcast against the other axes of `deviation`.
+        with `settle_tolerance` squared), ``n`` samples along `axis`.
+    settle_tolerance : float or array_like
+        The band, broadcast against the other axes of `deviation` (``tolerance``: the
+        deprecated spelling).
     hold : int or array_like, optional
         Samples the end must stay inside, >= 1 (per row, broadcast); default 1.
     axis : int, optional
@@ -96,7 +98,7 @@ def time_to_settle(times: ArrayLike, deviation: ArrayLike, tolerance: Any, *,
     >>> time_to_settle([0.0, 1.0, 2.0, 3.0], [1.0, 0.5, 0.01, 0.0], 0.1, hold=3)
     inf
     """
-    outside = np.asarray(deviation, dtype=float) > tolerance
+    outside = np.asarray(deviation, dtype=float) > settle_tolerance
     n = outside.shape[axis]
     if np.shape(times) != (n,):
         raise check.ParameterError(f"times must hold the {n} sample times of deviation, got "

@@ -432,9 +432,13 @@ class SosShaper(Kind):
     def _label(self) -> str:
         return f"filter {self.name!r}" if self.name else "the filter"
 
-    def settle_window(self, tolerance: float) -> int:
-        """Samples for the slowest pole's envelope to shrink by `tolerance`, in (0, 1)."""
-        tol = check.fraction("tolerance", tolerance)
+    @renamed_keywords(tolerance="settle_tolerance")
+    def settle_window(self, settle_tolerance: float) -> int:
+        """Samples for the slowest pole's envelope to shrink by `settle_tolerance`, in (0, 1).
+
+        (``tolerance``: the deprecated spelling.)
+        """
+        tol = check.fraction("settle_tolerance", settle_tolerance)
         r = self.max_pole_radius
         if r >= 1.0:
             raise UnstableFilterError(f"{self._label()} is unstable (largest pole radius "
