@@ -187,7 +187,8 @@ def test_box_feeds_robust_and_options_are_checked():
     with pytest.raises(ish.ParameterError, match="confidence"):
         got.box(1.5)
     for kwargs, name in (({"modes": 0}, "modes"), ({"axis": "w"}, "axis"),
-                         ({"band": (50, 10)}, "band"), ({"bootstrap": 5}, "bootstrap"),
+                         ({"frequency_range": (50, 10)}, "frequency_range"),
+                         ({"bootstrap": 5}, "bootstrap"),
                          ({"confidence": 0.0}, "confidence")):
         with pytest.raises(ish.ParameterError, match=name):
             ish.identify(DATA / "resonances_x_20220919_172212.csv", **kwargs)
