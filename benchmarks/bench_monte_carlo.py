@@ -14,10 +14,12 @@ process's and each worker's (``psutil``, read before and after the run). Printed
   2-worker run, i.e. the wall-clock scaling two otherwise idle cores give (load balance and
   any per-worker extra work are in it; the other processes' turns are not) - the goal >= 1.7x
   is read on it, and on the wall clock when the load average is below 1;
-- the per-chunk overhead: CPU time of the study cut into chunks of 256 and of 4096 scenarios
+- the per-chunk overhead: CPU time of the study cut into chunks (256 scenarios and more)
   against one chunk of all of them, in process and through a 1-worker pool (this process and
-  the worker), goal <= 5 % from 256 scenarios on. A mode study runs whole 4096-scenario blocks
-  (its V is evaluated block by block), so its chunk is rounded up to them: the row says so.
+  the worker), in % and in ms per chunk; goal <= 5 % from 256 scenarios on. A mode study runs
+  whole 4096-scenario blocks (its V is evaluated block by block), so its chunk is rounded up
+  to them: the row says so. One chunk of everything is not always the fastest (a crane chunk
+  of 4096 scenarios holds 160 MB of states): a negative overhead says so.
 """
 
 from __future__ import annotations
@@ -39,7 +41,8 @@ FS = 100.0
 ROUNDS = 5
 
 
-def studies(scale: float) -> dict[str, tuple[Callable[..., Any], int]]:
+def studies(scale: float) -> dict[str, tuple[Callable[..., Any], int, tuple[int, ...]]]:
+    """Name -> (run, scenarios, the chunk sizes of the overhead rows)."""
     shaper = ish.zvd(4.0, 0.03)
     mode = {"frequency": ("uniform", 3.0, 5.0), "damping": ("uniform", 0.0, 0.1)}
     move = ish.shape_velocity(ish.trapezoidal_velocity(1.0, 0.5, 1.0, FS), ish.zv(0.8, 0.0),
@@ -49,10 +52,10 @@ def studies(scale: float) -> dict[str, tuple[Callable[..., Any], int]]:
     return {
         "shaper (ZVD, V over a drawn mode)":
             (lambda **kw: ish.monte_carlo(shaper, plant=mode, seed=1, **kw),
-             int(2_097_152 * scale)),
+             int(2_097_152 * scale), (256, 4096, 16384, 65536)),
         "crane (ZV move, drawn rope length)":
             (lambda **kw: ish.monte_carlo(move, plant=rope, crane=crane, fs=FS, seed=1, **kw),
-             int(4_096 * scale)),
+             int(4_096 * scale), (256, 1024)),
     }
 
 
@@ -122,31 +125,27 @@ def scaling(name: str, run: Callable[..., Any], n: int) -> None:
           f"CPU-time scaling {cpu_x:.2f}x (goal >= 1.7x: {'met' if cpu_x >= 1.7 else 'MISSED'})")
 
 
-def overhead(run: Callable[..., Any], n: int) -> None:
+def overhead(run: Callable[..., Any], n: int, asked: tuple[int, ...]) -> None:
     ref = run(n=n, chunk=n)
+    sizes = {c: chunk_size(ref.system, c, n) for c in asked if c < n}
+    runs = sorted({n, *sizes.values()}, reverse=True)
     with cf.ProcessPoolExecutor(1) as pool:
         start(pool, 1, lambda: run(n=max(n // 64, 64), executor=pool))
         rows: dict[str, tuple[Callable[[], Any], Any]] = {}
-        for c in (n, 4096, 256):
-            if c > n or (c < n and c * 4 > n):
-                continue
+        for c in runs:
             rows[f"chunk {c} here"] = (lambda c=c: run(n=n, chunk=c), None)
             rows[f"chunk {c} pool"] = (lambda c=c: run(n=n, chunk=c, executor=pool), pool)
         best = race(rows, ref)
     for where in ("here", "pool"):
         one = best[f"chunk {n} {where}"]
         base = one[1] + sum(one[2])
-        for c in (4096, 256):
-            row = best.get(f"chunk {c} {where}")
-            if row is None or c >= n:
-                continue
-            runs_as = chunk_size(ref.system, c, n)
-            chunks = -(-n // runs_as)
+        for c, runs_as in sizes.items():
+            row = best[f"chunk {runs_as} {where}"]
             extra = row[1] + sum(row[2]) - base
             note = "" if runs_as == c else f" (runs as chunks of {runs_as}: whole blocks)"
             print(f"  chunks of {c:>5} {'in process' if where == 'here' else 'on 1 worker':<11}"
                   f" {extra / base * 100:+6.1f} % CPU time against one chunk, "
-                  f"{extra / (chunks - 1) * 1e3:+.2f} ms per chunk{note} "
+                  f"{extra / (-(-n // runs_as) - 1) * 1e3:+.2f} ms per chunk{note} "
                   f"(goal <= 5 %: {'met' if extra <= 0.05 * base else 'MISSED'})")
 
 
@@ -157,9 +156,9 @@ def main() -> None:
     a = ap.parse_args()
     print(f"load average: {' '.join(f'{v:.1f}' for v in os.getloadavg())} "
           f"({os.cpu_count()} CPUs)")
-    for name, (run, n) in studies(a.scale).items():
+    for name, (run, n, chunks) in studies(a.scale).items():
         scaling(name, run, n)
-        overhead(run, n)
+        overhead(run, n, chunks)
 
 
 if __name__ == "__main__":

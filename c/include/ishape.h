@@ -181,7 +181,11 @@ float ishape_digital_step_f32(ishape_digital_f32 *s, float x);
 /*
  * n samples: x [size: n] in, y [size: n] out; y == x is allowed (other overlaps are not).
  * Equal, bit for bit, to n calls of step. Works in blocks of buffer_len - delays[n_taps - 1]
- * samples (see ISHAPE_DIGITAL_BUFFER_LEN).
+ * samples (see ISHAPE_DIGITAL_BUFFER_LEN): it moves the last delays[n_taps - 1] inputs to the
+ * start of the buffer when a block would not fit after them (one memmove; a rotation of the
+ * buffer when they wrap around its end, as after init, reset or step), so that every tap
+ * reads contiguous memory. Only those inputs are ever read, so the buffer's other entries
+ * (and pos) may differ from n calls of step; the outputs do not.
  */
 void ishape_digital_process_f64(ishape_digital_f64 *s, const double *x, double *y, size_t n);
 void ishape_digital_process_f32(ishape_digital_f32 *s, const float *x, float *y, size_t n);
