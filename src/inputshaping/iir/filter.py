@@ -21,7 +21,7 @@ from scipy import signal
 from inputshaping import _validation as check
 from inputshaping._deprecation import renamed_keywords
 from inputshaping.protocol import check_rate
-from inputshaping.shaper import Frozen, design_mapping, frozen
+from inputshaping.shaper import Kind, design_mapping, frozen
 
 __all__ = ["FrequencyResponse", "SosShaper", "UnstableFilterError", "UnstableFilterWarning"]
 
@@ -131,7 +131,7 @@ class FrequencyResponse:
 
 
 @dataclass(frozen=True, eq=False, repr=False)
-class SosShaper(Frozen):
+class SosShaper(Kind):
     """An IIR command filter in second-order sections.
 
     Parameters
@@ -286,6 +286,8 @@ class SosShaper(Frozen):
 
     #: the residual definitions this kind has: |H(p)| only (a filter has no last impulse)
     definitions: ClassVar[tuple[str, ...]] = ("ratio",)
+    #: not a finite impulse response: the shaped command only settles (to a tolerance)
+    fir: ClassVar[bool] = False
 
     def vibration(self, frequency: ArrayLike, damping: ArrayLike = 0.0, *,
                   definition: str = "auto") -> NDArray[np.float64]:
@@ -304,6 +306,22 @@ class SosShaper(Frozen):
         """The filter at rate `fs`: itself, whose rate it must be (sections do not resample)."""
         check_rate(self.fs, fs)
         return self
+
+    def c_parts(self, macro: str, max_delay: int = 0) -> tuple[str, str, list[str]]:
+        """The sections' C header parts: :func:`~inputshaping.export.sections_c_parts`."""
+        from inputshaping.export import sections_c_parts
+
+        return sections_c_parts(self, macro, max_delay)
+
+    def stream_engine(self, dtype: Any, backend: str, **options: Any) -> tuple[str, Any]:
+        """The sections' streaming engine for :class:`~inputshaping.StreamShaper`.
+
+        See :func:`~inputshaping.stream.shaper.sections_engine` (`dtype`, `backend` and the
+        stream's `options`).
+        """
+        from inputshaping.stream.shaper import sections_engine
+
+        return sections_engine(self, dtype, backend, **options)
 
     def staircase(self) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
         """The shaped unit step sampled and held, run until it settles to 1e-9.
