@@ -816,7 +816,7 @@ def test_numerical_warnings_are_one_line(run, monkeypatch):
 
 
 def test_help_imports_no_numpy_and_lists_every_verb():
-    heavy = "('numpy', 'dataclasses', 'inputshaping.designs')"
+    heavy = "('numpy', 'scipy', 'inputshaping.designs')"
     proc = subprocess.run([sys.executable, "-c", "import sys, inputshaping.cli as c; "
                            "code = c.main(['--help']); "
                            f"print(sorted(m for m in {heavy} if m in sys.modules), code)"],
