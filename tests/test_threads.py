@@ -1,10 +1,14 @@
 """Small linear algebra runs on one BLAS thread (issue 14, item 16)."""
 
 import numpy as np
+import pytest
 from threadpoolctl import threadpool_info
 
 import inputshaping as ish
 from inputshaping import _threads
+
+# what these tests claim depends on BLAS having more than one thread to hold back
+pytestmark = pytest.mark.blas_threads
 
 
 def blas_threads():
