@@ -1,9 +1,11 @@
 """Printer firmware lines for a shaper table or a fitted variation.
 
-Every firmware below runs named shapers; a table's cells must be ZVD (``design="zvd"``, the
-type all five have). The ZVD's frequency and damping are read back from its impulses
-(amplitudes ``1 : 2K : K²``, spacing half a damped period), so a table edited by hand is read
-as it is. Facts from each firmware's documentation and G-code handlers:
+Every firmware below runs named shapers. A ZVD cell (``design="zvd"``, the type all five
+have) is run as it is: its frequency and damping are read back from its impulses (amplitudes
+``1 : 2K : K²``, spacing half a damped period), so a table edited by hand is read as it is.
+Any other cell is fitted to the firmware's shapers over the cell's box
+(:func:`cell_commands`, through :func:`inputshaping.fit_firmware`), its V there stated.
+Facts from each firmware's documentation and G-code handlers:
 
 - Klipper and Kalico: ``SET_INPUT_SHAPER SHAPER_TYPE_Y=zvd SHAPER_FREQ_Y=<Hz>
   DAMPING_RATIO_Y=<z>``; no variation knob, so the post-processor inserts one per cell.
@@ -27,14 +29,15 @@ over the model's band (not guaranteed: a curved model is only approximated).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from inputshaping import _validation as check
 
-__all__ = ["FIRMWARE", "VARIABLES", "cell_command", "table_lines", "variation_lines",
-           "zvd_parameters"]
+__all__ = ["FIRMWARE", "VARIABLES", "PrusaWeight", "cell_command", "cell_commands",
+           "prusa_weight", "table_lines", "variation_lines", "zvd_parameters"]
 
 FIRMWARE = ("klipper", "kalico", "rrf", "marlin", "prusa")
 #: the variables the firmware knobs and the G-code post-processor follow: name -> what
@@ -103,6 +106,71 @@ def cell_command(shaper: Any, firmware: str, axis: str = "y") -> str:
     return f"M593 {ax} T1 F{f:.3f} D{z:.4f}"
 
 
+def _as_gcode(lines: tuple[str, ...], firmware: str, axis: str) -> str:
+    """The one G-code line of a firmware fit (Klipper's config keys as SET_INPUT_SHAPER)."""
+    if firmware not in {"klipper", "kalico"}:
+        return lines[0]
+    keys = dict(line.split(": ", 1) for line in lines)
+    ax = axis.upper()
+    kind = keys.get(f"shaper_type_{axis}", "")
+    if set(keys) != {f"shaper_type_{axis}", f"shaper_freq_{axis}", f"damping_ratio_{axis}"} \
+            or not kind.replace("_", "").isalnum():
+        raise check.ParameterError(
+            f"{firmware}: the closest shaper it runs ({kind or 'custom'}) cannot be set by "
+            "SET_INPUT_SHAPER in G-code; build the table with design='zvd'")
+    return (f"SET_INPUT_SHAPER SHAPER_TYPE_{ax}={kind} SHAPER_FREQ_{ax}="
+            f"{keys[f'shaper_freq_{axis}']} DAMPING_RATIO_{ax}={keys[f'damping_ratio_{axis}']}")
+
+
+def cell_commands(table: Any, firmware: str, axis: str = "y"
+                  ) -> tuple[list[str], list[float | None]]:
+    """Every cell's command, and the worst V of what a fitted cell runs.
+
+    A ZVD cell is run as it is (:func:`cell_command`; None). Any other cell (a robust, EI or
+    CV table) is fitted to the firmware's shapers over its box, the cell's frequency range by
+    the table's damping range (:func:`inputshaping.fit_firmware`: the shortest the firmware
+    runs within max(the cell's V, vtol)); its worst V there is returned beside the command.
+
+    Parameters
+    ----------
+    table : Schedule
+        The table.
+    firmware : {"klipper", "kalico", "rrf", "marlin", "prusa"}
+        The target (Kalico is fitted with Klipper's named shapers, which it runs too).
+    axis : {"x", "y"}
+        The axis shaped.
+
+    Returns
+    -------
+    (list of str, list of float or None)
+        One G-code line per cell; the fitted cells' worst V (None for ZVD cells).
+
+    Raises
+    ------
+    ParameterError
+        When the closest shaper cannot be set by G-code (a custom shaper in Klipper/Kalico).
+    """
+    from inputshaping.firmware import fit_firmware
+
+    fw = check.choice("firmware", firmware, FIRMWARE)
+    ax = check.choice("axis", axis, _AXES)
+    lines: list[str] = []
+    worst: list[float | None] = []
+    for c in table.cells:
+        try:
+            lines.append(cell_command(c.shaper, fw, ax))
+            worst.append(None)
+            continue
+        except check.ParameterError:
+            pass
+        target = "klipper" if fw == "kalico" else fw
+        fit = fit_firmware(c.shaper, target, box=(c.frequency_range, table.damping_range),
+                           vtol=table.vtol, axis=ax)
+        lines.append(_as_gcode(fit.lines, fw, ax))
+        worst.append(float(fit.cost["after"]))
+    return lines, worst
+
+
 def table_lines(table: Any, variable: str, firmware: str, axis: str = "y") -> list[str]:
     """One comment-and-command line per cell: what the post-processor inserts, and where.
 
@@ -122,8 +190,99 @@ def table_lines(table: Any, variable: str, firmware: str, axis: str = "y") -> li
     list of str
         ``"; <variable> <low>..<high>: <command>"`` per cell.
     """
-    return [f"; {variable} {c.low:g}..{c.high:g}: {cell_command(c.shaper, firmware, axis)}"
-            for c in table.cells]
+    lines, worst = cell_commands(table, firmware, axis)
+    return [f"; {variable} {c.low:g}..{c.high:g}: {line}" + (
+        "" if v is None else f" (fitted: V <= {100 * v:.2f} % over the cell's box)")
+        for c, line, v in zip(table.cells, lines, worst, strict=True)]
+
+
+@dataclass(frozen=True)
+class PrusaWeight:
+    """Prusa's weight adjustment fitted to a mass table: ``M593 Y ... A M`` and ``M74 W``.
+
+    Attributes
+    ----------
+    frequency : float
+        F, the Y frequency (Hz) with nothing on the bed.
+    delta : float
+        A (Hz, < 0): the change at the mass limit.
+    mass_limit : float
+        M (g): the table's upper end; beyond it the frequency stays at F + A.
+    damping : float
+        D, the ZVD's damping ratio (the cells' mean).
+    damping_range : (float, float)
+        The table's damping ratios (the check's).
+    vtol : float
+        The table's tolerance.
+    """
+
+    frequency: float
+    delta: float
+    mass_limit: float
+    damping: float
+    damping_range: tuple[float, float]
+    vtol: float
+
+    @property
+    def line(self) -> str:
+        """The ``M593 Y T1 F D A M`` line that sets it up."""
+        return (f"M593 Y T1 F{self.frequency:.3f} D{self.damping:.4f} A{self.delta:.3f} "
+                f"M{self.mass_limit:.1f}")
+
+    def frequency_at(self, grams: float) -> float:
+        """The Y frequency Prusa's firmware runs after ``M74 W<grams>``."""
+        t = min(max(grams, 0.0), self.mass_limit) / self.mass_limit
+        return self.frequency + t * self.delta
+
+    def worst(self, grams: float, frequency_range: tuple[float, float]) -> float:
+        """Worst V of the ZVD run after ``M74 W<grams>`` over a frequency box."""
+        from inputshaping.impulse import zvd
+        from inputshaping.sensitivity import residual_vibration
+
+        shaper = zvd(self.frequency_at(grams), self.damping)
+        f = np.linspace(*frequency_range, 41)
+        return max(float(np.max(residual_vibration(shaper, f, z)))
+                   for z in np.linspace(*self.damping_range, 5))
+
+
+def prusa_weight(table: Any) -> PrusaWeight:
+    """Prusa's weight adjustment that follows a table of ZVD cells over ``bed_mass_g``.
+
+    ``M74 W`` is sent as each cell is entered, with the grams laid; the line F + A W / M is
+    the least-squares line through (each cell's lower mass, its ZVD's frequency), so the
+    firmware runs each cell's frequency where the cell starts (exactly for a straight model).
+    What each cell then gets is checked by :meth:`PrusaWeight.worst` over its box.
+
+    Parameters
+    ----------
+    table : Schedule
+        ZVD cells over grams on the bed, starting at >= 0 g.
+
+    Returns
+    -------
+    PrusaWeight
+
+    Raises
+    ------
+    ParameterError
+        When the cells are not ZVD, the table starts below 0 g, or the frequency does not
+        fall with the mass (Prusa's A must be < 0).
+    """
+    lo, hi = table.variable_range
+    fz = np.array([zvd_parameters(c.shaper) for c in table.cells])
+    edges = np.array([c.low for c in table.cells])
+    if lo < 0 or not hi > 0:
+        raise check.ParameterError(f"Prusa's weight adjustment needs a table over grams >= 0, "
+                                   f"got [{lo:g}, {hi:g}]")
+    slope, f0 = np.polyfit(edges, fz[:, 0], 1) if edges.size > 1 else (0.0, fz[0, 0])
+    if not slope < 0:
+        raise check.ParameterError(
+            "Prusa's weight adjustment needs a frequency falling with the mass (A < 0); the "
+            f"table's cells rise or stay ({slope:.3g} Hz/g)")
+    # rounded as the line prints them: the check is of what the firmware is sent
+    return PrusaWeight(round(float(f0), 3), round(float(slope * hi), 3), round(float(hi), 1),
+                       round(float(np.mean(fz[:, 1])), 4),
+                       tuple(map(float, table.damping_range)), float(table.vtol))
 
 
 def _line_fit(variation: Any, lo: float, hi: float) -> tuple[float, float]:
