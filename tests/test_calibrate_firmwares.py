@@ -128,3 +128,14 @@ def test_a_multi_peaked_axis_still_gets_a_runnable_recommendation():
                         cal.paste()), cal.paste()
     prusa = cal.for_firmware("prusa")  # Klipper's types are Prusa's: its pick qualifies
     assert prusa.recommended.klipper["shaper_type"] in set(PRUSA_TYPES.values())
+
+
+def test_a_smoother_recommendation_saves_its_report_figures_and_kernel(tmp_path):
+    cal = calibration("kalico")
+    ours = next(c for c in cal.candidates if c.name == "SMOOTH-BOX")
+    chosen = dataclasses.replace(cal, recommended=ours)
+    files = {p.name for p in chosen.save(tmp_path)}
+    assert {"report.md", "after.png", "shaper.json", "shaper.h"} <= files
+    assert ish.load(tmp_path / "shaper.json").kind == "smoother"
+    assert "shaper_type_y: smoother" in (tmp_path / "report.md").read_text(encoding="utf-8")
+    assert chosen.to_dict()["recommended"]["shaper"]["type"] == "smoother"

@@ -68,10 +68,10 @@ def _pct(x: float) -> str:
 
 
 def _curve(shaper: Any, f: Any) -> Any:
-    from inputshaping.calibrate import klipper
+    from inputshaping.calibrate import firmwares, klipper
 
-    return np.max([klipper.batch_vibration(shaper.amplitudes, shaper.times, f, z)
-                   for z in klipper.TEST_DAMPINGS], axis=0)
+    a, t = firmwares.parts(shaper)  # a smoother's kernel as its points
+    return np.max([klipper.batch_vibration(a, t, f, z) for z in klipper.TEST_DAMPINGS], axis=0)
 
 
 _PSD_LABEL = "Klipper-normalized PSD [(mm/s²)²/Hz²]"
