@@ -54,8 +54,9 @@ _STRETCH = 1.25
 _PLACE_GRID = 49
 _DRIFT_POINTS = 9
 _VTOL = 0.05
-# seconds one pulse-budget program may take in a calibration (see pulse_budget's time_limit)
-_TIME_LIMIT = 1.0
+# time grid of the pulse-budget programs (no time limit: the answer must not depend on the
+# machine's load)
+_TIMES = 24
 
 
 def parts(shaper: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -167,12 +168,11 @@ def _designed(firmware: str, main: tuple[float, float], boxes: Sequence[Any]
                  ("BUDGET5-neg", lambda: fw.pulse_budget(
                      box.frequency_range, box.damping_range, _VTOL, fw.KALICO_MAX_PULSES,
                      max_duration=fw.KALICO_MAX_DURATION,
-                     min_amplitude=fw.KALICO_MIN_AMPLITUDE, negative=True, n_times=24,
-                     time_limit=_TIME_LIMIT))]
+                     min_amplitude=fw.KALICO_MIN_AMPLITUDE, negative=True, n_times=_TIMES))]
     if box is not None and firmware == "rrf":
         jobs.append(("BUDGET5", lambda: fw.pulse_budget(
             box.frequency_range, box.damping_range, _VTOL, fw.RRF_MAX_PULSES,
-            time_limit=_TIME_LIMIT)))
+            n_times=_TIMES)))
     out, refused = [], []
     for name, build in jobs:
         try:
