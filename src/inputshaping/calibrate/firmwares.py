@@ -26,9 +26,14 @@ allowance on every copy stretched by ``1 +- s`` (``s`` the larger of the expecte
 Klipper's pick's shift_tolerance); of the frequencies on a grid of 0.6 to 1.8 times the main
 mode that hold it, the highest (the shortest shaper, the most max_accel).
 
-A smoother is rated through its kernel: Klipper's remaining vibration is the integral form
-(the kernel as Gauss-Legendre points exact for every bin's exponential, seen from its end T),
-its smoothing and max_accel :func:`.klipper.kernel_smoothing` and :func:`.klipper.kernel_max_accel`.
+A smoother is rated through its kernel's points (:meth:`inputshaping.Smoother.points`): every
+sum over impulses in Klipper's formulas becomes its integral, exact for every bin's exponential
+(remaining vibration, seen from the kernel's end T) and for the smoothing's polynomials (split
+at the centroid: the same numbers as :func:`.klipper.kernel_smoothing` and
+:func:`.klipper.kernel_max_accel`).
+
+:meth:`Calibration.for_firmware` re-chooses among the candidates made; a firmware's own
+candidates come with ``calibrate(firmware=...)``.
 """
 
 from __future__ import annotations
