@@ -175,3 +175,13 @@ def test_a_schedule_of_smoothers_meets_its_cells_and_shapes_through_their_fir():
                           design="smooth_mzv", cells=1)
     assert not kalico.meets
     assert kalico.cells[0].max_residual > 0.1
+
+
+def test_a_study_of_a_smoother_is_its_own_vibration_at_the_drawn_modes():
+    s = ish.smoother("smooth_mzv", 4.0)
+    study = ish.monte_carlo(s, plant={"frequency": ["uniform", 3.0, 5.0],
+                                      "damping": ["uniform", 0.0, 0.05]}, n=64, seed=2)
+    t = study.table
+    np.testing.assert_allclose(t["residual_vibration"],
+                               s.vibration(t["frequency"], t["damping"]), rtol=1e-12)
+    assert t["residual_vibration"].max() > 0.05  # Kalico's kernel misses part of 3-5 Hz

@@ -444,7 +444,7 @@ def _mode_setup(shaper: Any, dists: dict[str, draws.Distribution], seed: int, n:
     if "frequency" not in dists:
         raise check.ParameterError("plant needs 'frequency' for a vibration mode (or give "
                                    "crane= for a crane)")
-    if not (callable(getattr(shaper, "transfer", None)) or hasattr(shaper, "amplitudes")):
+    if not callable(getattr(shaper, "vibration", None)):  # any kind: it answers V of a mode
         raise check.ParameterError(f"shaper_or_move must be a shaper for a vibration mode, got "
                                    f"{type(shaper).__name__}")
     extra = sorted(set(options) - set(MODE_OPTIONS))
