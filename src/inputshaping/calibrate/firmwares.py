@@ -26,9 +26,14 @@ allowance on every copy stretched by ``1 +- s`` (``s`` the larger of the expecte
 Klipper's pick's shift_tolerance); of the frequencies on a grid of 0.6 to 1.8 times the main
 mode that hold it, the highest (the shortest shaper, the most max_accel).
 
-A smoother is rated through its kernel: Klipper's remaining vibration is the integral form
-(the kernel as Gauss-Legendre points exact for every bin's exponential, seen from its end T),
-its smoothing and max_accel :func:`.klipper.kernel_smoothing` and :func:`.klipper.kernel_max_accel`.
+A smoother is rated through its kernel's points (:meth:`inputshaping.Smoother.points`): every
+sum over impulses in Klipper's formulas becomes its integral, exact for every bin's exponential
+(remaining vibration, seen from the kernel's end T) and for the smoothing's polynomials (split
+at the centroid: the same numbers as :func:`.klipper.kernel_smoothing` and
+:func:`.klipper.kernel_max_accel`).
+
+:meth:`Calibration.for_firmware` re-chooses among the candidates made; a firmware's own
+candidates come with ``calibrate(firmware=...)``.
 """
 
 from __future__ import annotations
@@ -54,8 +59,9 @@ _STRETCH = 1.25
 _PLACE_GRID = 49
 _DRIFT_POINTS = 9
 _VTOL = 0.05
-# seconds one pulse-budget program may take in a calibration (see pulse_budget's time_limit)
-_TIME_LIMIT = 1.0
+# time grid of the pulse-budget programs (no time limit: the answer must not depend on the
+# machine's load)
+_TIMES = 24
 
 
 def parts(shaper: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -167,12 +173,11 @@ def _designed(firmware: str, main: tuple[float, float], boxes: Sequence[Any]
                  ("BUDGET5-neg", lambda: fw.pulse_budget(
                      box.frequency_range, box.damping_range, _VTOL, fw.KALICO_MAX_PULSES,
                      max_duration=fw.KALICO_MAX_DURATION,
-                     min_amplitude=fw.KALICO_MIN_AMPLITUDE, negative=True, n_times=24,
-                     time_limit=_TIME_LIMIT))]
+                     min_amplitude=fw.KALICO_MIN_AMPLITUDE, negative=True, n_times=_TIMES))]
     if box is not None and firmware == "rrf":
         jobs.append(("BUDGET5", lambda: fw.pulse_budget(
             box.frequency_range, box.damping_range, _VTOL, fw.RRF_MAX_PULSES,
-            time_limit=_TIME_LIMIT)))
+            n_times=_TIMES)))
     out, refused = [], []
     for name, build in jobs:
         try:
