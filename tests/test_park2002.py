@@ -160,4 +160,7 @@ def test_claims_summary_says_what_each_miss_is():
     assert line.startswith("1/4 claims hold (")
     assert "2 paper claims NOT confirmed: a finding about the paper" in line
     assert "1 target of ours MISSED" in line
+    more = [*rows, Claim("e", 1, 2, "", False, kind="target"),
+            *(Claim(x, 1, 2, "", False, kind="finding") for x in "fg")]
+    assert "2 targets of ours MISSED; 2 findings of ours do NOT hold" in summary(more)
     assert summary(rows[:1]) == "1/1 claims hold"

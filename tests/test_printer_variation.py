@@ -183,7 +183,7 @@ def test_plot_draws_points_band_and_cells():
     matplotlib.use("Agg")
     var = ish.calibrate_variation(draws(10), "bed_mass_g", form="mass")
     ax = var.plot(table=var.schedule(0.05, cells=2))
-    assert ax.get_xlabel() == "bed_mass_g"
+    assert ax.get_xlabel() == "bed mass [g]"
     assert len(ax.lines) >= 3
 
 

@@ -123,7 +123,7 @@ def sensitivity_curve(curve: Any, ax: Any = None, *, vtol: float | None = None,
     ax = axes(ax)
     if curve.along == "diagonal":
         x = curve.scales
-        ax.set_xlabel(r"scale $s$  ($\omega = s\,\omega_n$, $\zeta = s\,\zeta_n$)")
+        ax.set_xlabel(r"scale $s$ [-]  ($\omega = s\,\omega_n$, $\zeta = s\,\zeta_n$)")
     else:
         x = curve.frequencies
         ax.set_xlabel("frequency [Hz]")
@@ -189,7 +189,7 @@ def sensitivity_surface(surface: Any, ax: Any = None, *, kind: str = "surface",
         # a contour set has no legend entry of its own: a proxy line stands for it
         ax.plot([], [], color="tab:red", lw=1.2, label=label)
     ax.set_xlabel("frequency [Hz]")
-    ax.set_ylabel("damping ratio")
+    ax.set_ylabel("damping ratio [-]")
     if surface.label:
         ax.set_title(surface.label)
     return artist
@@ -303,7 +303,7 @@ def impulses(shaper: ImpulseLike, ax: Any = None, **kwargs: Any) -> Any:
     ax = axes(ax)
     stems = ax.stem(shaper.times, shaper.amplitudes, basefmt=" ", **kwargs)
     ax.set_xlabel("time [s]")
-    ax.set_ylabel("amplitude")
+    ax.set_ylabel("amplitude [-]")
     ax.grid(True, alpha=0.3)
     return stems
 
@@ -445,7 +445,7 @@ def step_costs(costs: Any, ax: Any = None, **kwargs: Any) -> Any:
         ax.axhline(costs.final * (1 + s * 0.01), color="0.5", lw=0.6, ls="--",
                    label=_once(ax, "±1 % of the final value"))
     ax.set_xlabel("time [s]")
-    ax.set_ylabel("shaped unit step")
+    ax.set_ylabel("shaped unit step [-]")
     ax.grid(True, alpha=0.3)
     return line
 
@@ -559,7 +559,7 @@ def save_figure(draw: Callable[[Any], Any], path: str | os.PathLike[str], *,
 
     With ``legend=True`` every axes with labelled artists gets its legend beside it, outside
     the data (the figure grows to hold it), so no legend hides a curve. ``nrows > 1`` stacks
-    that many axes sharing x and passes ``draw`` the list.
+    that many axes sharing x and passes ``draw`` the list; only the bottom one numbers x.
     """
     output_path(path)
     plt = _pyplot()
@@ -570,6 +570,9 @@ def save_figure(draw: Callable[[Any], Any], path: str | os.PathLike[str], *,
             all_axes = [first, *(fig.add_subplot(nrows, 1, k + 1, sharex=first)
                                  for k in range(1, nrows))]
             draw(all_axes)
+            for ax in all_axes[:-1]:
+                ax.tick_params(labelbottom=False)
+                ax.set_xlabel("")
         else:
             all_axes = [fig.add_subplot(projection=projection)]
             draw(all_axes[0])

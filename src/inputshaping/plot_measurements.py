@@ -42,11 +42,12 @@ def modes_plot(modes: Any, ax: Any = None) -> Any:
             ax.axvspan(*m.frequency_interval, color="C3", alpha=0.25)
             ax.axvline(m.frequency, color="C3", lw=0.8,
                        label=f"{m.frequency:.2f} Hz, damping {z} ({m.quality})")
-        ax.set_xlabel("frequency (Hz)")
-        ax.set_ylabel("PSD ((mm/s²)²/Hz)")
+        ax.set_xlabel("frequency [Hz]")
+        ax.set_ylabel("PSD [(mm/s²)²/Hz]")
     else:
-        ax.set_xlabel("time (s)")
-        ax.set_ylabel("signal")
-        ax.set_title(", ".join(f"{m.frequency:.3f} Hz / {m.damping:.4f}" for m in modes.modes))
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel("signal [input units]")
+    ax.set_title("identified: " + (", ".join(f"{m.frequency:.3f} Hz / {m.damping:.4f}"
+                                             for m in modes.modes) or "no resolvable peak"))
     ax.legend(fontsize="small")
     return ax

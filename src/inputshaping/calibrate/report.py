@@ -198,15 +198,15 @@ def _report(cal: Any) -> str:
               f"±{100 * k.shift_tolerance:.2f} %.", ""]
     if len(cal.sources) > 1:
         lines += ["One shaper for all files (the worst of them counts):", "",
-                  "| file | vibration % (recommended) | vibration % (Klipper's pick) |",
+                  "| file | vibration [%] (recommended) | vibration [%] (Klipper's pick) |",
                   "|---|---|---|"]
         lines += [f"| {Path(s).name} | {_pct(v)} | {_pct(kv)} |" for s, v, kv in
                   zip(cal.sources, r.per_measurement, k.per_measurement, strict=True)]
         lines.append("")
     lines += [f"Allowance: {_pct(cal.allowance)} %.", "",
-              "| candidate | vibration % | vib. if drifted % | drift ±% | max_accel | "
-              "smoothing mm | score | duration ms | impulses | band % | box worst % | "
-              "firmware |", "|" + "---|" * 12]
+              "| candidate | vibration [%] | vib. if drifted [%] | drift ± [%] | "
+              "max_accel [mm/s²] | smoothing [mm] | score [-] | duration [ms] | impulses [-] | "
+              "band [%] | box worst [%] | firmware |", "|" + "---|" * 12]
     for c in cal.candidates:
         mark = " (recommended)" if c is r else ""
         mark += " (Klipper's pick)" if c is k else ""

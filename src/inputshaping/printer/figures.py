@@ -6,6 +6,18 @@ from typing import Any
 
 import numpy as np
 
+# a variable named like "bed_mass_g" or "z_mm" carries its unit in its last part
+_UNIT_SUFFIXES = {"g": "g", "kg": "kg", "mm": "mm", "cm": "cm", "m": "m", "s": "s", "c": "°C",
+                  "degc": "°C", "pct": "%"}
+
+
+def _variable_label(name: str) -> str:
+    """An axis label for a variable: ``"bed_mass_g"`` -> ``"bed mass [g]"``."""
+    stem, _, suffix = name.rpartition("_")
+    if stem and suffix.lower() in _UNIT_SUFFIXES:
+        return f"{stem.replace('_', ' ')} [{_UNIT_SUFFIXES[suffix.lower()]}]"
+    return f"{name} [input unit]"
+
 
 def variation_plot(variation: Any, ax: Any = None, table: Any = None) -> Any:
     """Frequency over the variable: points with intervals, model, band, cells' boxes.
@@ -47,7 +59,7 @@ def variation_plot(variation: Any, ax: Any = None, table: Any = None) -> Any:
             (a, b), (f0, f1) = (c.low, c.high), c.frequency_range
             ax.plot([a, b, b, a, a], [f0, f0, f1, f1, f0], color="C3" if not c.meets else "C2",
                     lw=1, ls="--", label="cells (box held to vtol)" if k == 0 else None)
-    ax.set_xlabel(variation.variable)
+    ax.set_xlabel(_variable_label(variation.variable))
     ax.set_ylabel("frequency [Hz]")
     ax.set_title(f"{variation.form} model of the resonance over {variation.variable}")
     ax.legend(fontsize=8)
@@ -82,7 +94,7 @@ def belts_plot(comparison: Any, axes: Any = None) -> list[Any]:
             top.axvspan(*m.frequency_interval, color=color, alpha=0.25, lw=0)
             top.axvline(m.frequency, color=color, lw=0.8, ls="--")
     top.set_xlabel("frequency [Hz]")
-    top.set_ylabel("PSD")
+    top.set_ylabel("PSD [(mm/s²)²/Hz]")
     top.legend(fontsize=8)
     top.set_title(("belts differ" if comparison.differ else "belts match") + " at "
                   f"{100 * comparison.confidence:g} %")

@@ -93,11 +93,13 @@ def summary(claims: list[Claim]) -> str:
     for c in claims:
         if not c.holds:
             misses[c.kind] = misses.get(c.kind, 0) + 1
-    words = {"paper": ("paper claim", "NOT confirmed: a finding about the paper"),
-             "finding": ("finding of ours", "does NOT hold"),
-             "target": ("target of ours", "MISSED")}
-    parts = [f"{n} {words[k][0]}{'s' if n > 1 else ''} {words[k][1]}"
-             for k, n in misses.items()]
+    # (one, several) of each kind
+    words = {"paper": (("paper claim", "paper claims"),
+                       ("NOT confirmed: a finding about the paper",) * 2),
+             "finding": (("finding of ours", "findings of ours"),
+                         ("does NOT hold", "do NOT hold")),
+             "target": (("target of ours", "targets of ours"), ("MISSED",) * 2)}
+    parts = [f"{n} {words[k][0][n > 1]} {words[k][1][n > 1]}" for k, n in misses.items()]
     tail = f" ({'; '.join(parts)}, see report.md)" if parts else ""
     return f"{held}/{len(claims)} claims hold{tail}"
 
@@ -111,7 +113,8 @@ def write(folder: Path, title: str, claims: list[Claim], sections: list[str]) ->
     lines = [f"# {title}", "",
              "Kind: claim of the paper, our finding (not stated by the paper), or our target (a "
              "threshold we chose, or a check of our own computation). Status: "
-             + ", ".join(f"{n} {s}" for s, n in counts.items()) + ".", "",
+             + ", ".join(f"{n} {s}" for s, n in counts.items()) + ". A number shown without a "
+             "unit is dimensionless.", "",
              "| kind | claim | paper | ours | tolerance | status |",
              "|---|---|---|---|---|---|"]
     for c in claims:

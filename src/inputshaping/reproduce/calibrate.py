@@ -201,10 +201,11 @@ def _table(cv: Mapping[str, Mapping[str, Any]]) -> tuple[list[dict[str, Any]], l
     def pct(x: float) -> str:
         return f"{100 * x:.2f}"
 
-    lines = ["| chosen on one file: | same session: median % | p90 % | Klipper's pick: median "
-             "% | p90 % | pairs dirtier than Klipper's + 0.1 pp | days apart: median % | p90 % "
-             "| Klipper's pick: median % | p90 % | own file: max_accel / Klipper's (median) | "
-             ">= 1.05 x | vibration <= Klipper's + 0.1 pp |", "|" + "---|" * 14]
+    lines = ["| chosen on one file: | same session: median [%] | p90 [%] | Klipper's pick: "
+             "median [%] | p90 [%] | pairs dirtier than Klipper's + 0.1 pp | days apart: median "
+             "[%] | p90 [%] | Klipper's pick: median [%] | p90 [%] | own file: max_accel / "
+             "Klipper's (median) [-] | >= 1.05 x | vibration <= Klipper's + 0.1 pp |",
+             "|" + "---|" * 14]
     lines += [f"| {r['family']} | {pct(r['session_median'])} | {pct(r['session_p90'])} | "
               f"{pct(r['klipper_session_median'])} | {pct(r['klipper_session_p90'])} | "
               f"{100 * r['session_dirtier']:.0f} % | {pct(r['days_median'])} | "
@@ -324,8 +325,9 @@ def run(out: Path) -> None:
               REPORTED, True, f"over {rep['klipper_mzv']['n']} repeats in sessions of 2+",
               kind="finding", unit="%"),
     ]
-    tl = ["| session | ours | worst % | max_accel | worst % of Klipper's picks (worst, best) | "
-          "Klipper on them together | worst % | max_accel |", "|" + "---|" * 8]
+    tl = ["| session | ours | worst [%] | max_accel [mm/s²] | worst [%] of Klipper's picks "
+          "(worst, best) | Klipper on them together | worst [%] | max_accel [mm/s²] |",
+          "|" + "---|" * 8]
     tl += [f"| {t['files'][0][:-11]}… ({len(t['files'])}) | {t['ours']} | "
            f"{100 * t['ours_worst']:.2f} | {t['ours_max_accel']:.0f} | "
            f"{100 * t['klipper_picks_worst']:.2f}, {100 * t['klipper_picks_best']:.2f} | "
@@ -336,6 +338,7 @@ def run(out: Path) -> None:
            "normalized PSD above max/20, worst over dampings 0.075/0.1/0.15; max_accel for "
            "smoothing 0.12 mm at 5000 mm/s², scv 5) on the other files of the same axis: the "
            "same session (repeats < 1 h apart) and other days; Klipper's printed pick "
-           f"(klipper_calibrate_shaper.tsv, revision 84104bb) on the same pairs. Data: {folder}.",
+           f"(klipper_calibrate_shaper.tsv, revision 84104bb) on the same pairs. Data: "
+           f"{folder.name}/ ({n} files).",
            "", *lines, "", "Sessions calibrated together (one shaper for all repeats):", "",
            *tl])

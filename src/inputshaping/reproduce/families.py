@@ -40,7 +40,8 @@ def _mode() -> tuple[float, float, float | None, str]:
         return 67.17, 0.0647, 106.2, "fallback values (the measurement file was not found)"
     modes = ish.identify(folder / _FILE).modes
     second = modes[1].frequency if len(modes) > 1 else None
-    return modes[0].frequency, modes[0].damping, second, f"{folder / _FILE}"
+    # the folder's name, not its path: the report holds no path of this machine
+    return modes[0].frequency, modes[0].damping, second, f"{folder.name}/{_FILE}"
 
 
 def _row(family: str, shaper: Any, f0: float, z0: float, box: tuple[Any, Any], *,
@@ -95,7 +96,7 @@ def _figures(out: Path, rows: list[tuple[str, Any]], f0: float, z0: float) -> No
             ax.plot(1e3 * t, s.kernel(t) * s.duration, label=f"{s.name} ({1e3 * s.duration:.1f}"
                     " ms)")
         ax.set_xlabel("time [ms]")
-        ax.set_ylabel("w(t) T (unit area over T)")
+        ax.set_ylabel("w(t) T [-] (unit area over T)")
         ax.set_title(f"smoother kernels placed on the box around {f0:.1f} Hz")
         ax.grid(True, alpha=0.3)
 
@@ -109,11 +110,12 @@ def _figures(out: Path, rows: list[tuple[str, Any]], f0: float, z0: float) -> No
             ax.plot(f / f0, s.vibration(f, z0), label=f"{smooth} at {f0:.1f} Hz")
             ax.plot(f / f0, ish.residual_vibration(k, f, z0), "--",
                     label=f"Klipper {name} at {f0:.1f} Hz")
-            ax.axhline(0.05, color="0.5", lw=0.8)
-            ax.set_ylabel("V")
+            ax.axhline(0.05, color="0.5", lw=0.8, label="V = 0.05 (5 %)")
+            ax.set_ylabel("V [-]")
             ax.set_ylim(0, 1.05)
             ax.grid(True, alpha=0.3)
-        axs[-1].set_xlabel(f"mode frequency / {f0:.1f} Hz (damping {z0:.3f})")
+        axs[-1].set_xlabel(f"mode frequency / {f0:.1f} Hz [-] (damping {z0:.3f})")
+        axs[0].set_title("Residual vibration of each smoother and its Klipper shaper")
 
     plot.save_figure(curves, out / "smoother_v.png", legend=True, figsize=(7.5, 9.0),
                      nrows=len(_PAIRS))
@@ -139,8 +141,8 @@ def run(out: Path) -> None:
     designs = _designs(f0, z0, box)
     rows = [_row(fam, s, f0, z0, box, second=second) for fam, s in designs]
     write_text(out / "families.json", json.dumps(jsonable(rows), indent=2) + "\n")
-    table = ["| family | shaper | duration [ms] | max_accel [mm/s²] | V at mode | worst V box | "
-             "V at 2f | V at 3f | V at 2nd mode |", "|" + "---|" * 9]
+    table = ["| family | shaper | duration [ms] | max_accel [mm/s²] | V at mode [-] | "
+             "worst V box [-] | V at 2f [-] | V at 3f [-] | V at 2nd mode [-] |", "|" + "---|" * 9]
     table += [f"| {r['family']} | {r['name']} | {r['duration_ms']:.2f} | {r['max_accel']:.0f} | "
               f"{r['v_mode']:.3g} | {r['v_box']:.3g} | {r['v_2x']:.3g} | {r['v_3x']:.3g} | "
               f"{r['v_second']:.3g} |" for r in rows]
@@ -149,8 +151,8 @@ def run(out: Path) -> None:
     by = {r["name"]: r for r in rows}
     robust = next(s for fam, s in designs if s.name == "ROBUST")
     fits = _firmware(robust, box)
-    fw_table = ["| firmware | runs | impulses | V box before -> after | duration [ms] | "
-                "max_accel | lines |", "|" + "---|" * 7]
+    fw_table = ["| firmware | runs | impulses [-] | V box before -> after [-] | "
+                "duration [ms] | max_accel [mm/s²] | lines |", "|" + "---|" * 7]
     fw_table += [f"| {r['firmware']} | {r['shaper']} | {r['impulses'] or '-'} | "
                  f"{r['before']:.3g} -> {r['after']:.3g} | {1e3 * r['duration_before']:.2f} -> "
                  f"{1e3 * r['duration_after']:.2f} | {r['max_accel_before']:.0f} -> "

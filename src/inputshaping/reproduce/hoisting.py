@@ -260,7 +260,8 @@ def _transients(crane: Crane2D, designs: dict[str, Any]) -> str:
     new = designs["bandstop"](_frequency(crane, SHORT))
     v = trapezoidal_velocity(DISTANCE, V_MAX, A_MAX, FS)
     x = np.concatenate([v, np.zeros(max(old.settle_window(1e-9), new.settle_window(1e-9)))])
-    lines = ["| switch at | hand-over | deviation | jump | V |", "|---|---|---|---|---|"]
+    lines = ["| switch at | hand-over | deviation [-] | jump [-] | V [-] |",
+             "|---|---|---|---|---|"]
     for at, what in ((0.3, "0.3 s (accelerating)"), (2.0, "2.0 s (cruising)")):
         for h in ("keep", "history", "reset", "bank", "crossfade"):
             t = handover_transient(old, new, x, round(at * FS), handover=h, fade=FADE,

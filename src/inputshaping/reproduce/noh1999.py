@@ -236,7 +236,7 @@ def _sections(nominal: Crane2D, moves: dict[str, Any], rows: list[dict[str, Any]
         "Chebyshev II filter's tail decays for many seconds after its speed is below 0.1 %: "
         f"its command ends at {ends['Cheby2']:.2f} s while its profile is "
         f"{moves['Cheby2'].added_time:.2f} s longer than the trapezoid.", "",
-        "| shaper | distance [m] | relative error | command end [s] | command end added [s] | "
+        "| shaper | distance [m] | relative error [-] | command end [s] | command end added [s] | "
         "profile length [s] | added time [s] |", "|---|---|---|---|---|---|---|",
         distances, "",
         "## Swing per rope length (degrees; times in s)", "",
@@ -265,8 +265,9 @@ def _table_markdown(rows: list[dict[str, Any]]) -> str:
     for length in ROPE_LENGTHS:
         f = math.sqrt(9.81 / length) / (2 * math.pi)
         lines += [f"### l = {length:g} m (f = {f:.4f} Hz)", "",
-                  "| shaper | max X | max Y | after end X | after end Y | free X | free Y | "
-                  "command end | finish | settle |", "|---|---|---|---|---|---|---|---|---|---|"]
+                  "| shaper | max X [deg] | max Y [deg] | after end X [deg] | after end Y [deg] | "
+                  "free X [deg] | free Y [deg] | command end [s] | finish [s] | settle [s] |",
+                  "|---|---|---|---|---|---|---|---|---|---|"]
         for r in rows:
             if r["rope_length"] != length:
                 continue

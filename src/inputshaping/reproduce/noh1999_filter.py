@@ -221,7 +221,7 @@ def _fig_step(out: Path, exact: SosShaper, printed_step: NDArray[np.float64]) ->
         ax.semilogy(np.arange(y.size) / exact.fs, np.abs(y), label="designed: |y|")
         ax.set_xlim(0, 2)
         ax.set_xlabel("time [s]")
-        ax.set_ylabel("|unit-step response|")
+        ax.set_ylabel("|unit-step response| [-]")
         ax.grid(True, which="both", alpha=0.3)
         ax.set_title("Implemented as printed, eq. (14) diverges")
 
@@ -241,9 +241,10 @@ def _fig_poles(out: Path, exact: SosShaper, printed: dict[str, Any]) -> None:
         ax.plot(printed["zeros"].real, printed["zeros"].imag, "o", mfc="none",
                 color="tab:red", label="printed zeros")
         ax.set_aspect("equal")
-        ax.set_xlabel("Re z")
-        ax.set_ylabel("Im z")
+        ax.set_xlabel("Re z [-]")
+        ax.set_ylabel("Im z [-]")
         ax.grid(True, alpha=0.3)
+        ax.set_title("Poles and zeros: designed filter and eq. (14) as printed")
 
     plot.save_figure(draw, out / "poles_zeros.png", legend=True)
 
@@ -263,8 +264,8 @@ def _fig_digits(out: Path, digits: dict[str, Any], printed_radius: float) -> Non
         low = min(float(np.min(c)) for c in curves)
         high = max(printed_radius - 1, *(float(np.max(c)) for c in curves))
         ax.set_ylim(3 * low, 3 * high)  # margins beyond the extreme points, never on the edge
-        ax.set_xlabel("decimals kept")
-        ax.set_ylabel("largest pole radius - 1 (> 0: unstable)\n"
+        ax.set_xlabel("decimals kept [-]")
+        ax.set_ylabel("largest pole radius - 1 [-] (> 0: unstable)\n"
                       "symlog: linear within +-1e-4")
         ax.grid(True, which="both", alpha=0.3)
         ax.set_title("Rounding the coefficients: the slowest pole against |z| = 1")
@@ -403,11 +404,11 @@ def _write_eq14(out: Path, found: dict[str, Any], printed: dict[str, Any], *,
             (f"exact, fs = {fs_fit:.3f} Hz (fit), prewarped", coefficients(fs_fit, True))]
     lines = ["# Eq. (14): the printed filter and ours", "",
              "Coefficients b0..b4, a1..a4 (a0 = 1): exact, and rounded to one decimal as "
-             "printed.", "", "| design | exact | rounded to 1 decimal |", "|---|---|---|"]
+             "printed.", "", "| design | exact [-] | rounded to 1 decimal [-] |", "|---|---|---|"]
     lines += [f"| {name} | {fmt(c)} | {_fmt(np.round(c, 1) + 0.0)} |" for name, c in rows]
     lines += ["", "## Search over the sampling rate", "",
               "| reading | prewarp | fs intervals reproducing eq. (14) [Hz] | best fit fs [Hz] "
-              "| rms | mismatches at 100 Hz |", "|---|---|---|---|---|---|"]
+              "| rms [-] | mismatches at 100 Hz [-] |", "|---|---|---|---|---|---|"]
     for v in found.values():
         if "reading" in v:
             iv = "; ".join(f"{lo:.4f}-{hi:.4f}" for lo, hi in v["intervals_hz"]) or "none"

@@ -69,8 +69,8 @@ def run(out: Path) -> None:
                          figsize=(7.0, 4.8))
     rows = [metrics(sh) for sh in designed]
     write_text(out / "metrics.json", json.dumps(jsonable(rows), indent=2) + "\n")
-    lines = ["| shaper | impulses | duration [s] | band along f | band along diagonal | "
-             "robust area |", "|---|---|---|---|---|---|"]
+    lines = ["| shaper | impulses [-] | duration [s] | band along f [-] | "
+             "band along diagonal [-] | robust area [-] |", "|---|---|---|---|---|---|"]
     lines += [f"| {r['shaper']} | {r['impulses']} | {r['duration_s']:.4f} | "
               f"{r['band_frequency']:.3f} | {r['band_diagonal']:.3f} | {r['robust_area']:.3f} |"
               for r in rows]

@@ -236,7 +236,7 @@ def _step_figs_11_12(out: Path, state: dict[str, Any]) -> None:
                 ax.plot(r["t"], r["y"], label=f"{name}: residual "
                         f"{100 * r['simulated_eq1']:.1f} % (eq. 1)")
             ax.set_xlabel("time [s]")
-            ax.set_ylabel("response")
+            ax.set_ylabel("response to a unit step [-]")
             ax.grid(True, alpha=0.3)
             ax.set_title(f"Fig. {fig}: step response, {mode.frequency:g} Hz, "
                          f"damping {mode.damping:g}")
@@ -368,7 +368,8 @@ def _sections(state: dict[str, Any]) -> list[str]:
              "The same-instant ratio |H(p)| (`\"ratio\"`) is larger by exp(z w t_n) for a "
              "damped mode; both are shown for the simulation.", "",
              "## CV designs (k solved by root finding; humps measured along the diagonal)", "",
-             "| shaper | k | ZV design points (Hz / damping) | hump heights | solver residual |",
+             "| shaper | k [-] | ZV design points [Hz / -] | hump heights [-] | "
+             "solver residual [-] |",
              "|---|---|---|---|---|"]
     for s in c.values():
         d = s.design
@@ -381,8 +382,9 @@ def _sections(state: dict[str, Any]) -> list[str]:
               f"({RISE * FREQUENCY:g} Hz, {RISE * DAMPING:g}); band = contiguous range of the "
               "scale s with V <= 5 % along the diagonal (width as a fraction of f_n); robust "
               "area = fraction of [0, 2 f_n] x [0, 2 z_n] with V <= 5 %.", "",
-              "| shaper | impulses | duration [s] | V nominal | V +75 % | band (s) | band width |"
-              " robust area |", "|---|---|---|---|---|---|---|---|"]
+              "| shaper | impulses [-] | duration [s] | V nominal [-] | V +75 % [-] | "
+              "band, scale s [-] | band width [-] | robust area [-] |",
+              "|---|---|---|---|---|---|---|---|"]
     for r in state["rows"]:
         lines.append(f"| {r['shaper']} | {r['impulses']} | {r['duration_s']:.4f} | "
                      f"{r['V_nominal']:.4f} | {r['V_plus75']:.4f} | "
@@ -392,8 +394,8 @@ def _sections(state: dict[str, Any]) -> list[str]:
               f"Unit step shaped by the shaper put on a {FS:g} Hz grid (split), exact ZOH "
               "simulation of the mode, residual fitted after the last tap by "
               "`residual_amplitude`.", "",
-              "| system | shaper | simulated (eq. 1) | residual_vibration (eq. 1) | "
-              "digital shaper (eq. 1) | simulated ratio | residual_vibration ratio |",
+              "| system | shaper | simulated (eq. 1) [-] | residual_vibration (eq. 1) [-] | "
+              "digital shaper (eq. 1) [-] | simulated ratio [-] | residual_vibration ratio [-] |",
               "|---|---|---|---|---|---|---|"]
     for tag, sims in state["sim"].items():
         f, z = sims["mode"]
@@ -406,7 +408,7 @@ def _sections(state: dict[str, Any]) -> list[str]:
     lines += ["", "## Beyond the paper: the shortest shaper for the whole +0..75 % box", "",
               f"Box: {FREQUENCY:g}-{RISE * FREQUENCY:g} Hz x damping {DAMPING:g}-"
               f"{RISE * DAMPING:g}, V <= {VTOL:g} (eq. 1). {box.message}.", "",
-              "| shaper | meets | duration [s] | worst V in box |", "|---|---|---|---|",
+              "| shaper | meets | duration [s] | worst V in box [-] |", "|---|---|---|---|",
               f"| robust() | {'yes' if box.meets else 'no'} | {box.duration:.4f} | "
               f"{box.max_residual:.4f} |"]
     lines += [f"| {cand.name} (best placement) | {'yes' if cand.meets else 'no'} | "

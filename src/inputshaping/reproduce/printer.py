@@ -121,8 +121,11 @@ def run(out: Path) -> None:
     var = calibrate_variation(files, "bed_mass_g", options={"modes": 1})
     table = var.schedule(0.05)
     table_json = {**table.to_dict(), "variable": var.variable}
+    model = var.to_dict()
+    for point in model["points"]:  # the sources relative to the folder, not where it was built
+        point["sources"] = [Path(s).relative_to(out).as_posix() for s in point["sources"]]
     write_text(out / "variation.json", json.dumps(jsonable(
-        {"model": var.to_dict(), "table": table_json}), indent=2) + "\n")
+        {"model": model, "table": table_json}), indent=2) + "\n")
     write_text(out / "table.json", json.dumps(jsonable(table_json), indent=2) + "\n")
     plot.save_figure(lambda ax: var.plot(ax=ax, table=table), out / "variation.png",
                      figsize=(7, 4.5))
