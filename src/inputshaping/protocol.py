@@ -18,9 +18,20 @@ free functions call them (``residual_vibration`` calls ``vibration``, ``step_sta
   that rate (an impulse shaper is discretized; a sampled one checks the rate and is itself);
 - ``vibration(frequency, damping, definition=...)``: the residual vibration ratio V, with
   ``definitions`` the conventions it has (the first is what ``"auto"`` means);
+- ``vibration_grid(frequencies, dampings, definition=...)``: V on the outer grid, shape
+  ``(frequencies, dampings)`` (the sensitivity surface asks each kind: the impulse kinds sum a
+  uniform frequency grid by blocks);
+- ``fir``: whether its response is finite (the shaped command reaches its final value
+  exactly, ``duration`` after the command's end); False for an IIR filter, whose output only
+  settles to a tolerance;
 - ``duration``: its last impulse (an IIR filter: the last sample before its step settles to
   1e-9), in s;
 - ``staircase()``: the shaped unit step (times, held values, final value);
+- ``n_impulses``: how many impulses (None for a filter or a kernel, which have none), and
+  ``sampling``: how ``sampled(fs)`` puts it on a grid, in words ("" when it is on one);
+- a sampled kind (what ``sampled`` returns) also builds what runs it: ``c_parts(macro,
+  max_delay)`` for :func:`~inputshaping.export.c_header` and ``stream_engine(dtype, backend,
+  ...)`` for :class:`~inputshaping.StreamShaper`;
 - ``shape(command, fs=None)``: a sampled command shaped; a shaper with its own rate checks `fs`
   against it (:func:`check_rate`).
 
@@ -57,10 +68,16 @@ class ImpulseLike(Protocol):
 
     #: the residual definitions it has (``("eq1", "ratio")``)
     definitions: tuple[str, ...]
+    #: True: its response ends
+    fir: bool
 
     def vibration(self, frequency: ArrayLike, damping: ArrayLike = 0.0, *,
                   definition: str = "auto") -> NDArray[np.float64]:
         """Residual vibration ratio V on 2nd-order modes."""
+
+    def vibration_grid(self, frequencies: ArrayLike, dampings: ArrayLike, *,
+                       definition: str = "auto") -> NDArray[np.float64]:
+        """V on the grid frequencies x dampings."""
 
     def sampled(self, fs: float) -> ImpulseLike:
         """The taps at rate `fs`."""
@@ -99,10 +116,16 @@ class FilterLike(Protocol):
 
     #: the residual definitions it has (``("ratio",)``)
     definitions: tuple[str, ...]
+    #: False: its response only settles
+    fir: bool
 
     def vibration(self, frequency: ArrayLike, damping: ArrayLike = 0.0, *,
                   definition: str = "auto") -> NDArray[np.float64]:
         """Residual vibration ratio ``|H(p)|`` on 2nd-order modes."""
+
+    def vibration_grid(self, frequencies: ArrayLike, dampings: ArrayLike, *,
+                       definition: str = "auto") -> NDArray[np.float64]:
+        """V on the grid frequencies x dampings."""
 
     def sampled(self, fs: float) -> FilterLike:
         """Itself, at its own rate `fs`."""
@@ -120,6 +143,8 @@ class SmootherLike(Protocol):
 
     #: ``"smoother"``
     kind: str
+    #: True: the kernel ends
+    fir: bool
 
     @property
     def duration(self) -> float:
@@ -131,6 +156,10 @@ class SmootherLike(Protocol):
     def vibration(self, frequency: ArrayLike, damping: ArrayLike = 0.0, *,
                   definition: str = "auto") -> NDArray[np.float64]:
         """Residual vibration, the integral analogue of eq. (1)."""
+
+    def vibration_grid(self, frequencies: ArrayLike, dampings: ArrayLike, *,
+                       definition: str = "auto") -> NDArray[np.float64]:
+        """V on the grid frequencies x dampings."""
 
     def sampled(self, fs: float) -> ImpulseLike:
         """The FIR that runs it at rate fs."""

@@ -73,12 +73,42 @@ class Frozen:
             self.__dict__[k] = design_mapping(v) if k == "design" else v
 
 
-class Impulses(Frozen):
+class Kind(Frozen):
+    """The base of every kind: pickling (:class:`Frozen`) and the answers built on its own.
+
+    A kind with a faster way overrides them (the impulse kinds' uniform-grid surface).
+    """
+
+    @property
+    def n_impulses(self) -> int | None:
+        """Number of impulses; None for a kind that has none (a filter, a kernel)."""
+        return None
+
+    @property
+    def sampling(self) -> str:
+        """How ``sampled(fs)`` puts it on a sample grid, in words ("" if it is on one)."""
+        return ""
+
+    def vibration_grid(self, frequencies: ArrayLike, dampings: ArrayLike, *,
+                       definition: str = "auto") -> NDArray[np.float64]:
+        """V on the grid `frequencies` x `dampings` (1-D each, Hz and damping ratios).
+
+        Returns an array of shape ``(frequencies, dampings)``, what ``vibration`` gives on the
+        outer grid.
+        """
+        f = check.finite_array("frequencies", frequencies, ndim=1)
+        z = check.finite_array("dampings", dampings, ndim=1)
+        return self.vibration(f[:, None], z[None, :], definition=definition)  # type: ignore[attr-defined, no-any-return]
+
+
+class Impulses(Kind):
     """What both impulse kinds answer from their ``amplitudes`` at ``times``."""
 
     #: the residual definitions this kind has (:func:`~inputshaping.residual_vibration`); the
     #: first is what ``"auto"`` means
     definitions: ClassVar[tuple[str, ...]] = ("eq1", "ratio")
+    #: a finite impulse response: the shaped command reaches its final value exactly
+    fir: ClassVar[bool] = True
 
     def vibration(self, frequency: ArrayLike, damping: ArrayLike = 0.0, *,
                   definition: str = "auto") -> NDArray[np.float64]:
@@ -89,6 +119,17 @@ class Impulses(Frozen):
         from inputshaping.sensitivity import impulse_vibration
 
         return impulse_vibration(self, frequency, damping, definition)
+
+    def vibration_grid(self, frequencies: ArrayLike, dampings: ArrayLike, *,
+                       definition: str = "auto") -> NDArray[np.float64]:
+        """V on the grid `frequencies` x `dampings`: shape ``(frequencies, dampings)``.
+
+        On a uniform frequency grid of 64 points or more by the block recurrence of
+        :func:`~inputshaping.sensitivity.impulse_grid` (a multiply-add per point and impulse).
+        """
+        from inputshaping.sensitivity import impulse_grid
+
+        return impulse_grid(self, frequencies, dampings, definition)
 
     def staircase(self) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
         """The shaped unit step: (step times in s, value held from each, final value)."""
@@ -185,6 +226,13 @@ class Shaper(Impulses):
     def sampled(self, fs: float, method: str = "split") -> DigitalShaper:
         """The shaper on the sample grid of rate `fs` (:func:`discretize`)."""
         return discretize(self, fs, method)
+
+    @property
+    def sampling(self) -> str:
+        """How ``sampled(fs)`` puts it on a sample grid, in words."""
+        return (f"From {self.n_impulses} impulses, discretized with the split method: an "
+                "impulse between two samples becomes two taps (one on each), one on a sample "
+                "(the first, at t = 0) stays one, so n impulses give up to 2n - 1 taps.")
 
     @property
     def n_impulses(self) -> int:
@@ -297,6 +345,22 @@ class DigitalShaper(Impulses):
         """The shaper at rate `fs`: itself, whose rate it must be (taps do not resample)."""
         check_rate(self.fs, fs)
         return self
+
+    def c_parts(self, macro: str, max_delay: int) -> tuple[str, str, list[str]]:
+        """The taps' C header parts: :func:`~inputshaping.export.taps_c_parts`."""
+        from inputshaping.export import taps_c_parts
+
+        return taps_c_parts(self, macro, max_delay)
+
+    def stream_engine(self, dtype: Any, backend: str, **options: Any) -> tuple[str, Any]:
+        """The taps' streaming engine for :class:`~inputshaping.StreamShaper`.
+
+        See :func:`~inputshaping.stream.shaper.taps_engine` (`dtype`, `backend` and the
+        stream's `options`).
+        """
+        from inputshaping.stream.shaper import taps_engine
+
+        return taps_engine(self, dtype, backend, **options)
 
     @property
     def max_delay(self) -> int:
