@@ -332,20 +332,21 @@ def _figures(out: Path, rows: list[dict[str, Any]], designs: dict[str, Any], bat
     k_of = {r: i for i, r in enumerate(runs)}
 
     def swing(axs: Any) -> None:
-        # unshaped above (tens of degrees), the shaped ones below on their own scale
-        top, bottom = axs
-        k = k_of[("up", max(SPEEDS), "unshaped")]
-        top.plot(batch.time, np.degrees(batch.states[k, 2]), label="unshaped", lw=1,
-                 color="C0")
-        for i, name in enumerate(IMPULSE, start=1):
-            k = k_of[("up", max(SPEEDS), name)]
-            bottom.plot(batch.time, np.degrees(batch.states[k, 2]), label=name, lw=1,
-                        color=f"C{i}", ls=("-", "--", ":", "-.")[i % 4])
-        for ax in axs:
+        # unshaped on top (tens of degrees), then the fixed and the adaptive shapers, each
+        # panel on its own scale so that no more than three traces share one
+        groups = (("unshaped",), FIXED["impulse"], ADAPTIVE["impulse"])
+        colors = {name: f"C{i}" for i, name in enumerate(("unshaped", *IMPULSE))}
+        for ax, names in zip(axs, groups, strict=True):
+            for j, name in enumerate(names):
+                k = k_of[("up", max(SPEEDS), name)]
+                ax.plot(batch.time, np.degrees(batch.states[k, 2]), label=name, lw=1,
+                        color=colors[name], ls=("-", "--", ":")[j])
             ax.set_ylabel("swing θx [deg]")
-        bottom.set_xlabel("time [s]")
-        top.set_title(f"Swing while hoisting up at {max(SPEEDS):g} m/s (the move is along X)")
-    plot.save_figure(swing, out / "swing_fastest_up.png", figsize=(8, 6), legend=True, nrows=2)
+        axs[-1].set_xlabel("time [s]")
+        axs[0].set_title(f"Swing while hoisting up at {max(SPEEDS):g} m/s (the move is along "
+                         "X): unshaped, fixed, adaptive")
+    plot.save_figure(swing, out / "swing_fastest_up.png", figsize=(8, 7.5), legend=True,
+                     nrows=3)
     def schedule_map(ax: Any) -> None:
         plot_schedule(designs["table"], ax=ax)
         ax.set_xlabel("rope length [m] (the scheduling variable)")
