@@ -238,6 +238,30 @@ def test_shift_tolerance_is_the_largest_drift_within_the_allowance(session):
     assert held >= 3
 
 
+def test_lp_drift_is_as_clean_as_klippers_pick_on_every_stretch(session):
+    """LP-drift vibrates no more than Klipper's pick (+ the slack) wherever the resonance may
+    move within its design drift, and within the allowance where Klipper's pick is."""
+    from inputshaping.calibrate.pipeline import VIBRATION_SLACK, _stretched
+
+    checked = 0
+    for cal in session.values():
+        lp = next((c for c in cal.candidates if c.name == "LP-drift"), None)
+        if lp is None:
+            continue
+        checked += 1
+        s = max(lp.shaper.design["stretches"]) - 1.0
+        assert s >= min(cal.shift, 0.15) - 1e-12
+        steps = np.append(np.arange(0.0, s, 0.0025), s)
+        lam = np.concatenate([1.0 - steps, 1.0 + steps])
+        ours = _stretched(lp.shaper, cal.spectra, klipper.TEST_DAMPINGS, lam)
+        ref = _stretched(cal.reference.shaper, cal.spectra, klipper.TEST_DAMPINGS, lam)
+        assert np.all(ours <= ref + VIBRATION_SLACK + 1e-9), cal.source
+        assert lp.vibration <= cal.allowance + 1e-12
+        # the last impulse is a real one (eq. 1 measures from it; module docstring)
+        assert lp.shaper.amplitudes[-1] >= 0.05 - 1e-9
+    assert checked >= 3
+
+
 def test_cross_validated_on_the_sessions_repeats(session):
     """Chosen on one repeat, judged on the others minutes apart: the recommendation's median
     and worst remaining vibration stay within Klipper's printed pick's + 0.1 pp on the same
@@ -271,8 +295,15 @@ def test_sessions_group_repeats_within_an_hour():
     rows = {row["file"]: row for row in ROWS}
     rep = repeatability(names, rows, {n: float(rows[n]["mzv_hz"]) for n in names})
     # the figures documented for the drift floor, and the floor above the typical spread
-    from inputshaping.calibrate.pipeline import REPEATABILITY
+    from inputshaping.calibrate.pipeline import DRIFT, REPEATABILITY
+    from inputshaping.reproduce.calibrate import pair_drift
 
+    moved = pair_drift(names, rows)
+    assert (moved["session"]["n"], moved["days"]["n"]) == (120, 804)
+    days, same = moved["days"], moved["session"]
+    assert (round(100 * days["median"]), round(100 * days["p75"])) == (6, 11)
+    assert (round(100 * same["median"]), round(100 * same["p75"])) == (6, 10)
+    assert days["median"] < DRIFT < days["p75"]
     mzv = rep["klipper_mzv"]
     assert mzv["n"] == 38
     assert (round(100 * mzv["median"], 1), round(100 * mzv["p75"], 1),
@@ -316,7 +347,7 @@ def test_firmware_restrictions(session):
     assert marlin.n_impulses == 2
     assert "marlin" in marlin.firmware
     with pytest.raises(ish.ParameterError, match="firmware"):
-        cal.for_firmware("prusa")
+        cal.for_firmware("bambu")
 
 
 def test_paste_lines_for_each_firmware(session):
@@ -328,7 +359,7 @@ def test_paste_lines_for_each_firmware(session):
     assert f"shaper_freq_x: {rec['frequency']:.1f}" in lines
     assert lines[-2:] == ["[printer]", f"max_accel: {int(k.recommended.max_accel // 100 * 100)}"]
     assert cal.for_firmware("rrf").paste().splitlines()[1].startswith('M593 P"custom"')
-    assert "M593 F" in cal.for_firmware("marlin").paste()
+    assert "M593 X F" in cal.for_firmware("marlin").paste()  # this axis only (X flag)
 
 
 def test_save_writes_report_json_and_snippets(session, tmp_path):
@@ -402,7 +433,7 @@ def test_identify_cli_json_keys(capsys):
 @pytest.mark.parametrize("argv", [
     ["calibrate", "missing.csv"],
     ["calibrate", "{bad}"],
-    ["calibrate", "{good}", "--firmware", "prusa"],
+    ["calibrate", "{good}", "--firmware", "bambu"],
     ["calibrate", "{good}", "-o", "{bad}"],  # a file where the output folder goes
     ["identify", "{bad}"],
     ["identify", "{good}", "--axis", "w"],

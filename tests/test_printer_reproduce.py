@@ -9,11 +9,12 @@ def test_demo_writes_its_files_and_claims(tmp_path, monkeypatch):
     monkeypatch.setattr(printer, "SEEDS", 3)
     monkeypatch.setattr(printer, "TABLE_SEEDS", 1)
     monkeypatch.setattr(printer, "BELT_SEEDS", 2)
+    monkeypatch.setattr(printer, "WORKERS", 1)
     printer.run(tmp_path)
     for name in ("variation.json", "table.json", "variation.png", "firmware_prusa.txt",
                  "firmware_marlin.txt", "firmware_klipper.txt", "shaped_z.gcode",
                  "gcode_summary.txt", "belts.json", "belts.png", "belts_same.png",
-                 "claims.json", "report.md"):
+                 "claims.json", "report.md", "studies.txt"):
         assert (tmp_path / name).is_file(), name
     assert len(list((tmp_path / "points").glob("*.csv"))) == 5
     assert (tmp_path / "firmware_prusa.txt").read_text().startswith("M593 Y T1 F")
@@ -24,3 +25,23 @@ def test_demo_writes_its_files_and_claims(tmp_path, monkeypatch):
     claims = json.loads((tmp_path / "claims.json").read_text())
     assert len(claims) == 6
     assert all(c["status"] in {"met", "MISSED", "holds", "reported"} for c in claims)
+
+
+def test_studies_do_not_depend_on_the_executor_and_intervals_are_clopper_pearson():
+    from concurrent.futures import ThreadPoolExecutor
+
+    import numpy as np
+    from scipy import stats
+
+    from inputshaping.reproduce import printer_claims as study
+
+    alone = study.fit_study(3)
+    with ThreadPoolExecutor(2) as pool:
+        pooled = study.fit_study(3, pool)
+        assert study.cells_study(2, pool) == study.cells_study(2)
+    assert np.array_equal(alone.model, pooled.model)
+    assert np.array_equal(alone.covered, pooled.covered)
+    assert len(alone.lines()) == 3 + len(study.POINTS) + 1
+    for hits, n in ((0, 20), (7, 200), (190, 200), (20, 20)):
+        ci = stats.binomtest(hits, n).proportion_ci(0.95, method="exact")
+        assert np.allclose(study.rate_interval(hits, n), (ci.low, ci.high))

@@ -331,6 +331,14 @@ class SosShaper(Kind):
         y = np.array(self._step)
         return np.arange(y.size) / self.fs, y, float(self.dc_gain)
 
+    def points(self, reach: float = 0.0) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(gains, times): the sampled impulse response, the increments of :meth:`staircase`.
+
+        What sums over impulses read (Klipper's smoothing); `reach` is ignored here.
+        """
+        t, y, _ = self.staircase()
+        return np.diff(y, prepend=0.0), t
+
     @functools.cached_property
     def _step(self) -> NDArray[np.float64]:
         # the shaped unit step settled to 1e-9, computed once (the shaper is immutable)
@@ -432,9 +440,13 @@ class SosShaper(Kind):
     def _label(self) -> str:
         return f"filter {self.name!r}" if self.name else "the filter"
 
-    def settle_window(self, tolerance: float) -> int:
-        """Samples for the slowest pole's envelope to shrink by `tolerance`, in (0, 1)."""
-        tol = check.fraction("tolerance", tolerance)
+    @renamed_keywords(tolerance="settle_tolerance")
+    def settle_window(self, settle_tolerance: float) -> int:
+        """Samples for the slowest pole's envelope to shrink by `settle_tolerance`, in (0, 1).
+
+        (``tolerance``: the deprecated spelling.)
+        """
+        tol = check.fraction("settle_tolerance", settle_tolerance)
         r = self.max_pole_radius
         if r >= 1.0:
             raise UnstableFilterError(f"{self._label()} is unstable (largest pole radius "
