@@ -151,3 +151,16 @@ def test_turned_labels_are_measured_as_turned(fig):
     assert problems(fig) == []
     small.set_position((0.5 * (extent.x0 + extent.x1), 0.5 * (extent.y0 + extent.y1)))
     assert any("annotation 'x'" in p for p in problems(fig))
+
+
+def test_the_identified_modes_plot_passes():
+    """``identify -o`` draws this figure; make demo does not, so it is checked here."""
+    import inputshaping as ish
+    from inputshaping.printer.synthetic import synthetic_resonances
+
+    modes = ish.identify(synthetic_resonances([(50.0, 0.05)], seed=1), modes=1)
+    ax = modes.plot()
+    ax.figure.tight_layout()
+    assert ax.get_title().startswith("identified: 50.")
+    assert problems(ax.figure) == []
+    plt.close(ax.figure)
