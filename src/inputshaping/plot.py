@@ -346,6 +346,9 @@ def crane_response(response: Any, ax: Any = None, *, kind: str = "swing",
     kind = check.choice("kind", kind, ("swing", "position", "path"))
     r = response
     ax = axes(ax)
+    if not ax.get_title():  # a caller's own title stays
+        ax.set_title({"swing": "Payload swing", "position": "Trolley and payload position",
+                      "path": "Payload path seen from above"}[kind])
     label = kwargs.pop("label", "")
     prefix = f"{label} " if label else ""
     if kind == "swing":
@@ -408,6 +411,8 @@ def shaped_move(move: Any, ax: Any = None, **kwargs: Any) -> Any:
     list of matplotlib.lines.Line2D
     """
     ax = axes(ax)
+    if not ax.get_title():
+        ax.set_title("Velocity command and shaped profile")
     lines = ax.plot(np.arange(move.original.size) / move.fs, move.original, color="0.4",
                     ls="--", label="command")
     kwargs.setdefault("label", f"shaped ({move.shaper_name})" if move.shaper_name
