@@ -163,8 +163,8 @@ def _label_problems(ax: Any) -> list[str]:
 
 def _title_problems(fig: Any, axes: list[Any]) -> list[str]:
     titles = []
-    if getattr(fig, "_suptitle", None) is not None and fig._suptitle.get_text():
-        titles.append(fig._suptitle.get_text())
+    if fig.get_suptitle():
+        titles.append(fig.get_suptitle())
     for ax in axes:
         titles += [t for t in (ax.get_title(loc) for loc in ("center", "left", "right")) if t]
     if not titles:
