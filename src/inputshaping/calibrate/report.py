@@ -39,7 +39,7 @@ _GLOSSARY = [
      "0.15 and over the files"),
     ("allowance", "Klipper's pick's vibration + 0.1 percentage point: no candidate above it "
      "is recommended"),
-    ("drift ±%", "shift_tolerance: how far the resonance may move (the spectrum stretched in "
+    ("drift ± [%]", "shift_tolerance: how far the resonance may move (the spectrum stretched in "
      "frequency by up to this fraction either way) with the vibration still within the "
      "allowance; the recommendation never holds less than Klipper's pick"),
     ("vib. if drifted", "the worst vibration when the resonance moves by the expected drift "
@@ -58,12 +58,12 @@ _GLOSSARY = [
     ("LP-drift", "the least-smoothing LP that vibrates no more than Klipper's pick (+ 0.1 pp) "
      "wherever the resonance may move within ±drift (below), and within the allowance "
      "wherever Klipper's pick is"),
-    ("vs Klipper if moved pp", "drift_excess: the most the candidate vibrates above Klipper's "
+    ("vs Klipper if moved [pp]", "drift_excess: the most the candidate vibrates above Klipper's "
      "pick on the spectrum stretched by up to ±drift (percentage points); the recommendation "
      "is at most 0.1"),
-    ("band %", "width of the band around the main mode where V <= 5 % at its damping, in % of "
+    ("band [%]", "width of the band around the main mode where V <= 5 % at its damping, in % of "
      "its frequency"),
-    ("box worst %", "the worst V (eq. 1) over the identified box of each mode"),
+    ("box worst [%]", "the worst V (eq. 1) over the identified box of each mode"),
 ]
 
 
@@ -204,15 +204,15 @@ def _report(cal: Any) -> str:
               "the resonance moved between measurements of one axis on the shared data).", ""]
     if len(cal.sources) > 1:
         lines += ["One shaper for all files (the worst of them counts):", "",
-                  "| file | vibration % (recommended) | vibration % (Klipper's pick) |",
+                  "| file | vibration [%] (recommended) | vibration [%] (Klipper's pick) |",
                   "|---|---|---|"]
         lines += [f"| {Path(s).name} | {_pct(v)} | {_pct(kv)} |" for s, v, kv in
                   zip(cal.sources, r.per_measurement, k.per_measurement, strict=True)]
         lines.append("")
     lines += [f"Allowance: {_pct(cal.allowance)} %.", "",
-              "| candidate | vibration % | vib. if drifted % | drift ±% | vs Klipper if moved "
-              "pp | max_accel | smoothing mm | score | duration ms | impulses | band % | "
-              "box worst % | firmware |", "|" + "---|" * 13]
+              "| candidate | vibration [%] | vib. if drifted [%] | drift ± [%] | vs Klipper if "
+              "moved [pp] | max_accel [mm/s²] | smoothing [mm] | score [-] | duration [ms] | "
+              "impulses [-] | band [%] | box worst [%] | firmware |", "|" + "---|" * 13]
     for c in cal.candidates:
         mark = " (recommended)" if c is r else ""
         mark += " (Klipper's pick)" if c is k else ""
