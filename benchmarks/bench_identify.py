@@ -6,7 +6,9 @@ through two damped modes is written once; then, in the same run and best of a fe
 - baseline: ``numpy.loadtxt`` of the file, ``scipy.signal.welch`` of the three axes;
 - ours: ``read_accelerometer`` (strict: header, finite values, uniform time checked; Klipper's
   fixed ``%.6f`` rows through the vectorized fixed-format path), Klipper's Welch keeping every
-  segment, and ``identify`` with its 200-resample bootstrap.
+  segment, and ``identify`` (its intervals from the segments' noise).
+
+CPU time, best of a few warm runs on both sides.
 
 Targets (issues 11, 21): reading no slower than loadtxt (ratio <= 1); ``identify`` of the file,
 reading included, no slower than loadtxt + welch of the same file (ratio <= 1).
@@ -23,15 +25,16 @@ import inputshaping as ish
 from inputshaping import _pulse_test as pt
 
 FS = 3200.0
-REPEATS = 3
+REPEATS = 5
 
 
 def best(fn):
+    """Best of REPEATS CPU times (the machine is shared: wall time measures the neighbours)."""
     times = []
     for _ in range(REPEATS):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         out = fn()
-        times.append(time.perf_counter() - t0)
+        times.append(time.process_time() - t0)
     return min(times), out
 
 
@@ -60,16 +63,21 @@ def main():
         t_welch, psd = best(data.welch)
         t_id, modes = best(lambda: ish.identify(psd, band=(10.0, 130.0)))
         t_all, _ = best(lambda: ish.identify(path, band=(10.0, 130.0)))
+        resonance = Path(__file__).parent.parent / "tests" / "data" / "klipper-voron" / (
+            "resonances_x_20220919_172212.csv")
+        t_res, _ = best(lambda: ish.identify(resonance))
     print(f"file: {size:.1f} MB, {a.size} rows x 4 columns")
     print(f"numpy.loadtxt           {t_lt:7.3f} s")
     print(f"scipy.signal.welch      {t_sw:7.3f} s")
     print(f"read_accelerometer      {t_read:7.3f} s   ratio to loadtxt {t_read / t_lt:5.2f}"
           "  (target <= 1)")
     print(f"Klipper Welch (segments){t_welch:7.3f} s   ratio to scipy   {t_welch / t_sw:5.2f}")
-    print(f"identify (bootstrap)    {t_id:7.3f} s")
+    print(f"identify (a WelchPSD)   {t_id:7.3f} s")
     ratio = t_all / (t_lt + t_sw)
     print(f"whole path from file    {t_all:7.3f} s   ratio to loadtxt+welch {ratio:5.2f}  "
           f"(target <= 1: {'met' if ratio <= 1 else 'NOT met'})")
+    print(f"identify of a Klipper resonance CSV {t_res:7.3f} s  (target < 0.3 s: "
+          f"{'met' if t_res < 0.3 else 'NOT met'})")
     for m in modes.modes:
         print(f"  mode {m.frequency:7.3f} Hz [{m.frequency_interval[0]:.3f}, "
               f"{m.frequency_interval[1]:.3f}]  damping {m.damping:.4f} "

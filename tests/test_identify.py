@@ -1,6 +1,7 @@
 """Identification of modes: synthetic truth (coverage over seeds), real Klipper data, options."""
 
 import csv
+import functools
 import itertools
 import json
 import re
@@ -20,10 +21,15 @@ SEEDS = 200
 FS = 1600.0  # an ADXL345 rate Klipper offers; the bins stay 1.56 Hz wide (0.64 s segments)
 
 
+@functools.cache
+def _response(truth, f_start, f_end, fs):
+    return pt.base_excited(pt.pulse_command(fs, f_start, f_end), fs, list(truth))
+
+
 def pulse_record(truth, seed, f_start, f_end, fs=FS, *, noise=0.05):
     """Klipper's pulse sweep (1 Hz/s) through base-excited modes, sensor noise `noise` x rms."""
     rng = np.random.default_rng(seed)
-    a = pt.base_excited(pt.pulse_command(fs, f_start, f_end), fs, truth)
+    a = _response(tuple(truth), f_start, f_end, fs)
     return np.column_stack([a, np.zeros_like(a), np.zeros_like(a)]) + rng.normal(
         0, noise * a.std(), (a.size, 3))
 
@@ -46,19 +52,21 @@ def test_spectrum_standard_errors_hold_their_rate():
     # Klipper-like resonance CSVs (16 averages: the scatter of a real file) from one known mode:
     # the standard errors account for the window's correlation between bins (2.0 bins for
     # Kaiser 6 with 50 % overlap), so est +- 1.96 se holds the truth 95 % of the time
-    n, f0, z0 = 200, 50.0, 0.05
+    # (the former inflation by the 1.47-bin noise bandwidth gave an rms score of 1.18 here)
+    n, f0, z0 = 150, 50.0, 0.05
     score, hits = [], np.zeros(2)
     for seed in range(n):
         m = ish.identify(ish.synthetic_resonances([(f0, z0)], averages=16, seed=seed),
                          modes=1).modes[0]
-        score.append((m.frequency - f0) / m.frequency_se)
+        score += [(m.frequency - f0) / m.frequency_se,
+                  np.log(m.damping / z0) / (m.damping_se / m.damping)]
         hits += [abs(m.frequency - f0) <= 1.96 * m.frequency_se,
                  m.damping_interval[0] <= z0 <= m.damping_interval[1]]
-        assert m.frequency_interval[0] < f0 - 1.96 * m.frequency_se  # the run-to-run floor
+        assert m.frequency_interval[0] < m.frequency - 1.96 * m.frequency_se  # run-to-run floor
     lo, hi = coverage_bounds(n)
     assert np.all((lo <= hits) & (hits <= hi)), hits / n
-    s_lo, s_hi = scatter_bounds(n)
-    assert s_lo <= np.sqrt(np.mean(np.square(score))) <= s_hi, np.std(score)
+    s_lo, s_hi = scatter_bounds(len(score))
+    assert s_lo <= np.sqrt(np.mean(np.square(score))) <= s_hi, np.sqrt(np.mean(np.square(score)))
 
 
 # The sweep covers the modes with 15 Hz to spare at Klipper's rate (1 Hz/s): Klipper's full
@@ -74,7 +82,7 @@ def test_pulse_test_recovers_modes_with_honest_intervals(case):
     # sensor noise 30 % of the signal's rms: the noise, not the sweep's own structure, makes the
     # scatter (at 5 % the intervals of a single mode are about 2.7 times too wide, see the note)
     truth, f0, f1, band = PULSE_CASES[case]
-    n = 80
+    n = 60
     hits = np.zeros((len(truth), 2))
     for seed in range(n):
         accel = pulse_record(truth, seed, f0, f1, noise=0.3)

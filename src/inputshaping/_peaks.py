@@ -23,6 +23,9 @@ Welch's chi-squared scatter roughly the same on every bin). Parameters: log c, p
 
 from __future__ import annotations
 
+import math
+from typing import Any
+
 import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import least_squares
@@ -166,21 +169,45 @@ def _peaks_part(theta: NDArray[np.float64], f: NDArray[np.float64]) -> NDArray[n
     faster than complex division. A density is even in F, so the kernel's offsets below 0 Hz
     read it at |F|.
     """
-    lead = theta[..., None, :]
+    n_modes = (theta.shape[-1] - N_GLOBAL) // PER_MODE
     log_f = np.log(np.maximum(np.abs(f), 1e-9) / F_REF)
-    re = np.ones(theta.shape[:-1] + f.shape)
-    im = np.zeros_like(re)
-    for k in range((theta.shape[-1] - N_GLOBAL) // PER_MODE):
-        j = N_GLOBAL + PER_MODE * k
-        r = f * np.exp(-lead[..., j])
-        r2 = r * r
-        a = 1.0 - r2
-        c = 2.0 * np.exp(lead[..., j + 1]) * r
-        g = lead[..., j + 2] * r2 / (a * a + c * c)
-        re += g * a
-        im -= g * c
+    modes = theta[..., N_GLOBAL:N_GLOBAL + PER_MODE * n_modes].reshape(
+        (*theta.shape[:-1], n_modes, PER_MODE))[..., None]  # (..., M, 3, 1)
+    r = f * np.exp(-modes[..., 0, :])  # (..., M, n)
+    r2 = r * r
+    a = 1.0 - r2
+    c = 2.0 * np.exp(modes[..., 1, :]) * r
+    g = modes[..., 2, :] * r2 / (a * a + c * c)
+    re = 1.0 + np.einsum("...mn,...mn->...n", g, a)
+    im = np.einsum("...mn,...mn->...n", g, c)
     with np.errstate(over="ignore"):
-        return np.exp(lead[..., 0] + lead[..., 1] * log_f) * (re * re + im * im)
+        return np.exp(theta[..., :1] + theta[..., 1:2] * log_f) * (re * re + im * im)
+
+
+def _fine(f: NDArray[np.float64], smear: tuple[NDArray, NDArray]) -> tuple[NDArray, Any]:
+    """Where to evaluate a density to smear it onto `f`, and the smearing of those values.
+
+    Bins equally spaced by a whole number of the kernel's steps (a Welch PSD) share their
+    points: one grid of ``per_bin * (n - 1) + offsets`` points, each bin a strided window of
+    it; otherwise (bins rounded to 0.1 Hz, as Klipper writes them) every bin has its own points.
+    """
+    offsets, weights = smear
+    step = offsets[1] - offsets[0]
+    gaps = np.diff(f)
+    per = round(float(gaps[0] / step)) if f.size > 1 else 0
+    if per >= 1 and np.allclose(gaps, per * step, rtol=1e-12, atol=0.0):
+        grid = f[0] + offsets[0] + step * np.arange(per * (f.size - 1) + offsets.size)
+
+        def combine(d: NDArray) -> NDArray:
+            win = np.lib.stride_tricks.sliding_window_view(d, offsets.size, axis=-1)
+            return win[..., ::per, :] @ weights
+
+        return grid, combine
+
+    def each(d: NDArray) -> NDArray:
+        return d.reshape((*d.shape[:-1], f.size, offsets.size)) @ weights
+
+    return (f[:, None] + offsets).ravel(), each
 
 
 def log_model(theta: NDArray[np.float64], f: NDArray[np.float64],
@@ -194,9 +221,8 @@ def log_model(theta: NDArray[np.float64], f: NDArray[np.float64],
     if smear is None:
         dens = _peaks_part(theta, f)
     else:
-        offsets, weights = smear
-        fine = _peaks_part(theta, (f[:, None] + offsets).ravel())
-        dens = fine.reshape((*fine.shape[:-1], f.size, offsets.size)) @ weights
+        grid, combine = _fine(f, smear)
+        dens = combine(_peaks_part(theta, grid))
     with np.errstate(over="ignore"):
         return np.log(dens + floor)
 
@@ -252,8 +278,11 @@ def fit(f: NDArray[np.float64], logp: NDArray[np.float64], n_modes: int,
     """Least-squares fit of `n_modes` peaks to the log PSD; returns the parameter vector."""
     lo, hi = _bounds(n_modes, band)
     x0 = np.clip(theta0, lo + 1e-9, hi - 1e-9)
+    # tolerances 1e-6: the parameters move by ~1 % of their standard errors after that; a fit
+    # that has not converged in 60 steps is a poor start (the other start of its order wins)
     res = least_squares(lambda th: log_model(th, f, smear) - logp, x0, bounds=(lo, hi),
-                        jac=lambda th: jacobian(th, f, smear), x_scale="jac", max_nfev=200)
+                        jac=lambda th: jacobian(th, f, smear), x_scale="jac", max_nfev=60,
+                        ftol=1e-6, xtol=1e-6)
     return res.x
 
 
@@ -322,14 +351,41 @@ def fit_orders(f: NDArray[np.float64], logp: NDArray[np.float64], max_modes: int
     return out
 
 
-def jacobian(theta: NDArray[np.float64], f: NDArray[np.float64], smear=None, h: float = 1e-6
+def jacobian(theta: NDArray[np.float64], f: NDArray[np.float64], smear=None
              ) -> NDArray[np.float64]:
-    """Forward-difference Jacobian of :func:`log_model`: rows (..., P) -> (..., n, P)."""
+    """Jacobian of :func:`log_model` for one parameter vector, shape (n, P), in closed form.
+
+    With ``g_k = b_k r² / (1 - r² + 2j zeta_k r)`` and ``Z = 1 + sum_k g_k``, the density is
+    ``E |Z|²``, ``E = c (F / 50)^p``; ``d|Z|² = 2 Re(conj(Z) dZ)`` with ``dg/dlog f_k = -2 b r²
+    (1 + j zeta r) / den²``, ``dg/dlog zeta_k = -2j zeta b r³ / den²``, ``dg/db = r² / den``;
+    each derivative is smeared by the kernel like the density, then divided by the model.
+    """
     theta = np.asarray(theta, dtype=float)
-    base = log_model(theta, f, smear)
-    steps = np.eye(theta.shape[-1]) * h
-    shifted = log_model(theta[..., None, :] + steps, f, smear)  # (..., P, n)
-    return np.swapaxes(shifted - base[..., None, :], -1, -2) / h
+    grid, combine = (f, None) if smear is None else _fine(f, smear)
+    log_f = np.log(np.maximum(np.abs(grid), 1e-9) / F_REF)
+    modes = theta[N_GLOBAL:].reshape(-1, PER_MODE)
+    zeta = np.exp(modes[:, 1:2])
+    b = modes[:, 2:3]
+    r = grid * np.exp(-modes[:, :1])  # (M, n)
+    r2 = r * r
+    inv = 1.0 / ((1.0 - r2) + 2j * zeta * r)
+    g = r2 * inv
+    z = 1.0 + (b * g).sum(axis=0)
+    bgi = b * g * inv
+    parts = np.stack([-2.0 * bgi * (1.0 + 1j * zeta * r), -2j * zeta * r * bgi, g], axis=1)
+    with np.errstate(over="ignore"):
+        e = np.exp(theta[0] + theta[1] * log_f)
+    d = np.empty((theta.size, grid.size))
+    d[0] = e * (z.real**2 + z.imag**2)
+    d[1] = d[0] * log_f
+    d[2] = 0.0
+    d[N_GLOBAL:] = 2.0 * e * (np.conj(z) * parts.reshape(-1, grid.size)).real
+    if combine is not None:
+        d = combine(d)
+    floor = math.exp(theta[2])
+    total = d[0] + floor
+    d[2] = floor
+    return (d / total).T
 
 
 def refit_batch(theta: NDArray[np.float64], f: NDArray[np.float64], logp: NDArray[np.float64],
