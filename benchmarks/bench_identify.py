@@ -61,8 +61,8 @@ def main():
         t_sw, _ = best(lambda: baseline_welch(rows))
         t_read, data = best(lambda: ish.read_accelerometer(path))
         t_welch, psd = best(data.welch)
-        t_id, modes = best(lambda: ish.identify(psd, band=(10.0, 130.0)))
-        t_all, _ = best(lambda: ish.identify(path, band=(10.0, 130.0)))
+        t_id, modes = best(lambda: ish.identify(psd, frequency_range=(10.0, 130.0)))
+        t_all, _ = best(lambda: ish.identify(path, frequency_range=(10.0, 130.0)))
         resonance = Path(__file__).parent.parent / "tests" / "data" / "klipper-voron" / (
             "resonances_x_20220919_172212.csv")
         t_res, _ = best(lambda: ish.identify(resonance))

@@ -264,7 +264,8 @@ def test_cli_design_and_sensitivity(tmp_path, capsys):
     assert printed == json.loads(out.read_text())
     assert main(["sensitivity", str(out), "--vtol", "0.11", "--json"]) == 0
     metrics = json.loads(capsys.readouterr().out)
-    assert metrics["duration"] is None
+    assert metrics["duration"] == ish.load(out).duration  # its step settled to 1e-9
+    assert metrics["duration"] > 1.0
     assert metrics["band_frequency"]["low"] <= 0.38
     assert metrics["band_frequency"]["high"] >= 4.2
 
@@ -281,6 +282,32 @@ def test_cheby2_bad_input_is_one_line_exit_2(argv, capsys):
     err = capsys.readouterr().err
     assert err.count("\n") == 1
     assert "error" in err
+
+
+
+def test_band_edges_that_read_as_old_multiples_warn_with_the_unit(capsys):
+    """--band-low/--band-high are Hz; the old x f values (0.2-1, 1-3) missing the mode warn."""
+    argv = ["design", "iir", "--frequency", "10", "--fs", "200", "--json"]
+    assert main([*argv, "--band-low", "0.8", "--band-high", "1.25"]) == 0
+    out = capsys.readouterr()
+    err = out.err.strip().splitlines()
+    assert len(err) == 1
+    assert "are in Hz" in err[0]
+    assert "--band-low 8 --band-high 12.5" in err[0]
+    # read in Hz as documented, not silently rescaled
+    assert np.array_equal(np.array(json.loads(out.out)["sos"]),
+                          ish.iir_bandstop(4, (0.8, 1.25), 200.0, family="butter",
+                                           attenuation_db=20.0, ripple_db=1.0).sos)
+    for edges in (["--band-low", "8", "--band-high", "12.5"],    # Hz around the mode
+                  ["--band-low", "0.5", "--band-high", "20"]):  # 20 is no old multiple
+        assert main([*argv, *edges]) == 0
+        assert capsys.readouterr().err == ""
+    # a refused band is still one line, the note joined to the error
+    assert main([*argv, "--band-high", "1.5"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert "band[0] must be < band[1]" in err
+    assert "--band-high 15" in err
 
 
 # --- eq. (14) of the crane paper ---------------------------------------------------------
@@ -812,3 +839,36 @@ def test_numerical_warnings_are_one_line(run, monkeypatch):
     assert code == 0
     assert err == ("inputshaping: warning: numerical: overflow encountered in multiply "
                    "(and 1 other kind)\n")
+
+
+def test_help_imports_no_numpy_and_lists_every_verb():
+    heavy = "('numpy', 'scipy', 'inputshaping.designs')"
+    proc = subprocess.run([sys.executable, "-c", "import sys, inputshaping.cli as c; "
+                           "code = c.main(['--help']); "
+                           f"print(sorted(m for m in {heavy} if m in sys.modules), code)"],
+                          capture_output=True, text=True, check=True)
+    assert proc.stdout.rstrip().endswith("[] 0")
+    for verb in ("design", "crane", "calibrate-variation", "reproduce"):
+        assert f"    {verb}" in proc.stdout
+
+
+@pytest.mark.parametrize("words", [
+    ["design", "zv", "--frequency", "4", "--json"],
+    ["design", "cheby2", "--band", "1", "2", "--attenuation-db", "20", "--order", "4",
+     "--fs", "100"],
+    ["crane", "--rope-length", "0.8", "--distance", "1.2"],
+    ["gcode-schedule", "p.gcode", "--table", "t.json", "--by", "z", "--firmware", "rrf"],
+    ["reproduce", "all", "-o", "x"],
+])
+def test_the_parser_built_for_a_command_line_reads_it_like_the_full_parser(words):
+    # main builds only the verb (and design) the command line names
+    lazy = build_parser(words)
+    assert vars(lazy.parse_args(words)) == vars(build_parser().parse_args(words))
+    others = [p for name, p in _subparsers(lazy).choices.items() if name != words[0]]
+    assert all(len(p._actions) == 1 for p in others)  # -h alone
+
+
+def test_a_misspelled_verb_still_gets_its_suggestion(run):
+    code, _, err = run("desing", "zv")
+    assert code == 2
+    assert "did you mean 'design'?" in err

@@ -56,8 +56,8 @@ from inputshaping import _validation as check
 from inputshaping.protocol import AnyShaper, is_filter, is_smoother
 from inputshaping.shaper import Shaper
 
-__all__ = ["FIRMWARES", "FirmwareFit", "fit_firmware", "klipper_ei", "klipper_mzv",
-           "pulse_budget"]
+__all__ = ["FIRMWARES", "Family", "FirmwareFit", "at_frequency", "families", "fit_firmware",
+           "klipper_ei", "klipper_mzv", "lines_as_is", "pulse_budget", "runs_as_is"]
 
 FIRMWARES = ("klipper", "kalico", "rrf", "marlin", "prusa", "c")
 KALICO_MAX_PULSES = 5
@@ -111,7 +111,8 @@ class FirmwareFit:
 
 # --- costs --------------------------------------------------------------------------------
 
-def _max_accel(shaper: Any) -> float:
+def max_accel_of(shaper: Any) -> float:
+    """Klipper's max_accel of any shaper (NaN for an IIR filter, which it does not rate)."""
     from inputshaping.calibrate.klipper import kernel_max_accel, max_accel
 
     if is_smoother(shaper):
@@ -129,18 +130,18 @@ class _Cost:
     """The cost of a shaper: worst V over the box, or Klipper's R on the spectrum."""
 
     def __init__(self, box: tuple[Any, Any] | None, spectrum: tuple[Any, Any] | None) -> None:
-        from inputshaping.smoother_box import _box
+        from inputshaping.smoother_box import checked_box
 
-        self.box = None if box is None else _box(*box)
+        self.box = None if box is None else checked_box(*box)
         if spectrum is not None:
             try:
                 f, p = spectrum
             except (TypeError, ValueError):
                 raise check.ParameterError(
                     "spectrum must be a pair (frequency, psd) of 1-D arrays") from None
-            from inputshaping.calibrate.klipper import _spectrum
+            from inputshaping.calibrate.klipper import checked_spectrum
 
-            self.spectrum = _spectrum(f, p)
+            self.spectrum = checked_spectrum(f, p)
         else:
             self.spectrum = None
         self.metric = ("Klipper remaining vibration" if self.spectrum is not None
@@ -282,44 +283,40 @@ def klipper_ei(frequency: float, damping: float, v_tol: float = 0.05) -> Shaper:
 
 
 @dataclass(frozen=True)
-class _Family:
-    """A firmware's family: its 1 Hz design at a damping, and its config lines (f, z)."""
+class Family:
+    """A firmware's family: ``unit(damping)``, its 1 Hz design, and ``lines(f, damping)``."""
 
     label: str
     unit: Callable[[float], Any]
     lines: Callable[[float, float], tuple[str, ...]]
 
 
-def _at(unit: Any, frequency: float) -> Any:
-    """A 1 Hz design moved to `frequency` (every family here scales with 1 / f)."""
-    from inputshaping.smoother import Smoother
-
-    if isinstance(unit, Smoother):
-        return Smoother(unit.coefficients, unit.smooth_time / frequency, name=unit.name)
-    return Shaper(unit.amplitudes, unit.times / frequency, name=unit.name)
+def at_frequency(unit: Any, frequency: float) -> Any:
+    """A 1 Hz design (a Shaper or Smoother) moved to `frequency` in Hz: its times over f."""
+    return unit.time_scaled(1.0 / check.frequency(frequency))
 
 
 def _f(x: float) -> str:
     return f"{x:.6g}"
 
 
-def _klipper_families(axis: str) -> list[_Family]:
+def _klipper_families(axis: str) -> list[Family]:
     from inputshaping.calibrate.klipper import FAMILIES, klipper_shaper
 
-    def named(name: str) -> _Family:
-        return _Family(name, lambda z: klipper_shaper(name, 1.0, z), lambda f, z: (
+    def named(name: str) -> Family:
+        return Family(name, lambda z: klipper_shaper(name, 1.0, z), lambda f, z: (
             f"shaper_type_{axis}: {name}", f"shaper_freq_{axis}: {f:.2f}",
             f"damping_ratio_{axis}: {z:.4f}"))
 
-    def mzv(n: int, t: float) -> _Family:
+    def mzv(n: int, t: float) -> Family:
         spec = f"mzv(n={n}, t={t:g})"
-        return _Family(spec, lambda z: klipper_mzv(1.0, z, n, t), lambda f, z: (
+        return Family(spec, lambda z: klipper_mzv(1.0, z, n, t), lambda f, z: (
             f"shaper_type_{axis}: {spec}", f"shaper_freq_{axis}: {f:.2f}",
             f"damping_ratio_{axis}: {z:.4f}"))
 
-    def ei_v(v: float) -> _Family:
+    def ei_v(v: float) -> Family:
         spec = f"ei(v_tol={v:g})"
-        return _Family(spec, lambda z: klipper_ei(1.0, z, v), lambda f, z: (
+        return Family(spec, lambda z: klipper_ei(1.0, z, v), lambda f, z: (
             f"shaper_type_{axis}: {spec}", f"shaper_freq_{axis}: {f:.2f}",
             f"damping_ratio_{axis}: {z:.4f}"))
 
@@ -330,7 +327,7 @@ def _klipper_families(axis: str) -> list[_Family]:
     return out
 
 
-def _marlin_families(axis: str) -> list[_Family]:
+def _marlin_families(axis: str) -> list[Family]:
     from inputshaping.impulse import ei, mzv, zv_n
 
     def line(code: int, q: float | None) -> Callable[[float, float], tuple[str, ...]]:
@@ -339,37 +336,56 @@ def _marlin_families(axis: str) -> list[_Family]:
             return (f"M493 S1 {axis.upper()} C{code} A{f:.2f} I{max(z, 0.01):.4f}{vt} D0",)
         return lines
 
-    fams = [_Family(MARLIN_TYPES[n], lambda z, n=n: zv_n(1.0, max(z, 0.01), n), line(n, None))
+    fams = [Family(MARLIN_TYPES[n], lambda z, n=n: zv_n(1.0, max(z, 0.01), n), line(n, None))
             for n in (1, 2, 3, 4)]
     for code, humps in ((5, 1), (6, 2), (7, 3)):
         for q in (0.05, 0.1):
-            fams.append(_Family(f"{MARLIN_TYPES[code]} Q{q:g}",
+            fams.append(Family(f"{MARLIN_TYPES[code]} Q{q:g}",
                                 lambda z, h=humps, q=q: ei(1.0, max(z, 0.01), q, h),
                                 line(code, q)))
-    fams.append(_Family("MZV", lambda z: mzv(1.0, max(z, 0.01)), line(8, None)))
-    fams.append(_Family("ZV (legacy M593)", lambda z: zv_n(1.0, z, 1), lambda f, z: (
+    fams.append(Family("MZV", lambda z: mzv(1.0, max(z, 0.01)), line(8, None)))
+    fams.append(Family("ZV (legacy M593)", lambda z: zv_n(1.0, z, 1), lambda f, z: (
         f"M593 {axis.upper()} F{f:.2f} D{z:.4f}",)))
     return fams
 
 
-def _prusa_families(axis: str) -> list[_Family]:
+def _prusa_families(axis: str) -> list[Family]:
     from inputshaping.calibrate.klipper import klipper_shaper
 
-    return [_Family(name, lambda z, name=name: klipper_shaper(name, 1.0, z),
+    return [Family(name, lambda z, name=name: klipper_shaper(name, 1.0, z),
                     lambda f, z, code=code: (
                         f"M593 {axis.upper()} T{code} F{f:.2f} D{z:.4f} R20",))
             for code, name in PRUSA_TYPES.items()]
 
 
-def _kalico_families(axis: str) -> list[_Family]:
+def _kalico_families(axis: str) -> list[Family]:
     from inputshaping.smoother import KALICO_SMOOTHERS, smoother
 
-    return [_Family(name, lambda _z, name=name: smoother(name, 1.0), lambda f, _z, name=name: (
+    return [Family(name, lambda _z, name=name: smoother(name, 1.0), lambda f, _z, name=name: (
         f"shaper_type_{axis}: {name}", f"smoother_freq_{axis}: {f:.2f}"))
             for name in KALICO_SMOOTHERS]
 
 
-def _placed(family: _Family, cost: _Cost, f_lo: float, f_hi: float, z: float
+def families(firmware: str, axis: str = "x") -> list[Family]:
+    """The named families `firmware` runs, each a 1 Hz design with its lines (f, damping).
+
+    Parameters
+    ----------
+    firmware : str
+        One of :data:`FIRMWARES` (``"rrf"`` and ``"c"`` have none: they run custom shapers).
+    axis : str, optional
+        The axis the lines set.
+
+    Returns
+    -------
+    list of Family
+    """
+    build = {"klipper": _klipper_families, "kalico": _kalico_families,
+             "marlin": _marlin_families, "prusa": _prusa_families}.get(firmware)
+    return [] if build is None else build(axis)
+
+
+def _placed(family: Family, cost: _Cost, f_lo: float, f_hi: float, z: float
             ) -> list[tuple[float, float, Any, tuple[str, ...]]]:
     """(cost, duration, shaper, lines) of the family at every scanned frequency."""
     try:
@@ -378,7 +394,7 @@ def _placed(family: _Family, cost: _Cost, f_lo: float, f_hi: float, z: float
         return []
     out = []
     for f in np.geomspace(0.5 * f_lo, 1.5 * f_hi, _SCAN):
-        s = _at(unit, float(f))
+        s = at_frequency(unit, float(f))
         out.append((cost(s, fast=True), _duration(s), s, family.lines(float(f), z)))
     return out
 
@@ -398,14 +414,19 @@ def _choose(options: Sequence[tuple[float, float, Any, tuple[str, ...]]], cost: 
 
 def pulse_budget(frequency_range: Any, damping_range: Any = (0.0, 0.0), vtol: float = 0.05,
                  pulses: int = 5, *, max_duration: float | None = None,
-                 min_amplitude: float = 0.0, n_times: int = 48) -> Shaper:
-    """The shortest shaper of at most `pulses` non-negative impulses keeping V <= vtol on a box.
+                 min_amplitude: float = 0.0, n_times: int = 48,
+                 negative: bool = False, time_limit: float = 20.0) -> Shaper:
+    """The shortest shaper of at most `pulses` impulses keeping V <= vtol on a box.
 
     A mixed-integer linear program (scipy.optimize.milp, HiGHS) at each duration T, impulses
     on ``n_times + 1`` grid times over [0, T] with a binary per time (at most `pulses` on,
     each on impulse >= `min_amplitude`), ``V (eq. 1)`` inside a 16-gon of radius vtol at the
     box's grid points; a bisection on T (relative 1e-3), then a dense check (the tolerance
-    tightens until it passes).
+    tightens until it passes). With `negative`, each time has a positive and a negative part
+    with a binary each (at most one on, ``|a| >= min_amplitude``), and every partial sum of
+    the impulses is kept in [0, 1], as :func:`inputshaping.robust` with ``negative=True``:
+    the shaped command never leaves the range of the unshaped one (Kalico's custom shaper
+    takes negative amplitudes).
 
     Parameters
     ----------
@@ -418,9 +439,16 @@ def pulse_budget(frequency_range: Any, damping_range: Any = (0.0, 0.0), vtol: fl
     max_duration : float, optional
         Longest duration searched (s); default 4 periods of the lowest frequency.
     min_amplitude : float, optional
-        Smallest amplitude of an impulse that is on (Kalico's 0.001), in [0, 1 / pulses].
+        Smallest amplitude (magnitude) of an impulse that is on (Kalico's 0.001), in
+        [0, 1 / pulses].
     n_times : int, optional
         Grid intervals, 16 to 200.
+    negative : bool, optional
+        Allow negative impulses (partial sums in [0, 1]).
+    time_limit : float, optional
+        Seconds one program may take, > 0: any impulses it found by then meet the program (it
+        has no objective); one that found none counts as infeasible, so the result still
+        meets the box but may be longer than the shortest.
 
     Returns
     -------
@@ -439,9 +467,9 @@ def pulse_budget(frequency_range: Any, damping_range: Any = (0.0, 0.0), vtol: fl
     >>> s.n_impulses <= 3, s.design["max_residual"] <= 0.05
     (True, True)
     """
-    from inputshaping.smoother_box import _box, worst_vibration
+    from inputshaping.smoother_box import checked_box, worst_vibration
 
-    box = _box(frequency_range, damping_range)
+    box = checked_box(frequency_range, damping_range)
     vt = check.fraction("vtol", vtol)
     if vt < 1e-3:
         raise check.ParameterError(f"vtol must be in [0.001, 1), got {vt:g}")
@@ -452,6 +480,8 @@ def pulse_budget(frequency_range: Any, damping_range: Any = (0.0, 0.0), vtol: fl
         raise check.ParameterError(f"min_amplitude must be in [0, {1 / n_max:g}], got {a_min:g}")
     (f_lo, f_hi), (z_lo, z_hi) = box
     t_max = 4.0 / f_lo if max_duration is None else check.positive("max_duration", max_duration)
+    signs = (1.0, -1.0) if negative else (1.0,)
+    limit = check.positive("time_limit", time_limit)
 
     def solve(duration: float, target: float) -> NDArray[np.float64] | None:
         nf = 1 if f_hi == f_lo else min(200, max(16, math.ceil(6 * duration * (f_hi - f_lo))))
@@ -463,27 +493,35 @@ def pulse_budget(frequency_range: Any, damping_range: Any = (0.0, 0.0), vtol: fl
         theta = 2 * math.pi * np.arange(_POLYGON) / _POLYGON
         rows = (np.cos(theta)[:, None, None] * e.real
                 + np.sin(theta)[:, None, None] * e.imag).reshape(-1, t.size)
-        n = t.size
-        eye = np.eye(n)
-        # variables: amplitudes (n), binaries (n)
+        n, k = t.size, len(signs)
+        # variables: the amplitude parts (k blocks of n; a = a+ - a-), then their binaries
+        part = np.hstack([sign * np.eye(n) for sign in signs])              # a from the parts
+        eye, none = np.eye(k * n), np.zeros((k * n, k * n))
         constraints = [
-            optimize.LinearConstraint(np.hstack([rows, np.zeros_like(rows)]), -np.inf,
-                                      target * math.cos(math.pi / _POLYGON)),
-            optimize.LinearConstraint(np.concatenate([np.ones(n), np.zeros(n)])[None, :], 1, 1),
-            optimize.LinearConstraint(np.concatenate([np.zeros(n), np.ones(n)])[None, :], 0,
-                                      n_max),
+            optimize.LinearConstraint(np.hstack([rows @ part, np.zeros((rows.shape[0], k * n))]),
+                                      -np.inf, target * math.cos(math.pi / _POLYGON)),
+            optimize.LinearConstraint(np.concatenate([np.ones(n) @ part, np.zeros(k * n)])[None],
+                                      1, 1),
+            optimize.LinearConstraint(np.concatenate([np.zeros(k * n), np.ones(k * n)])[None],
+                                      0, n_max),
             optimize.LinearConstraint(np.hstack([eye, -eye]), -np.inf, 0),          # a <= y
             optimize.LinearConstraint(np.hstack([eye, -a_min * eye]), 0, np.inf),   # a >= a_min y
         ]
-        lower = np.zeros(2 * n)
-        lower[n - 1] = lower[2 * n - 1] = max(a_min, 1e-4)   # the last impulse sits at T
-        res = optimize.milp(np.zeros(2 * n), constraints=constraints,
-                            integrality=np.concatenate([np.zeros(n), np.ones(n)]),
-                            bounds=optimize.Bounds(lower, np.ones(2 * n)),
-                            options={"time_limit": 20.0})
-        if res.status != 0 or res.x is None:
+        if negative:  # one sign per time; every partial sum in [0, 1]
+            constraints += [
+                optimize.LinearConstraint(np.hstack([none[:n], np.eye(n), np.eye(n)]), 0, 1),
+                optimize.LinearConstraint(np.hstack([np.tril(np.ones((n, n))) @ part,
+                                                     np.zeros((n, k * n))]), 0, 1)]
+        lower = np.zeros(2 * k * n)
+        lower[n - 1] = lower[k * n + n - 1] = max(a_min, 1e-4)   # the last impulse sits at T
+        res = optimize.milp(np.zeros(2 * k * n), constraints=constraints,
+                            integrality=np.concatenate([np.zeros(k * n), np.ones(k * n)]),
+                            bounds=optimize.Bounds(lower, np.ones(2 * k * n)),
+                            options={"time_limit": limit})
+        if res.x is None or res.status not in {0, 1}:  # 1: out of time with impulses found
             return None
-        a = np.where(res.x[n:] > 0.5, res.x[:n], 0.0)
+        on = res.x[k * n:] > 0.5
+        a = part @ np.where(on, res.x[:k * n], 0.0)
         return np.stack([a, t])
 
     target = vt
@@ -505,14 +543,15 @@ def pulse_budget(frequency_range: Any, damping_range: Any = (0.0, 0.0), vtol: fl
             else:
                 t_hi, best = mid, found
         a, t = best
-        keep = a > 0
+        keep = a != 0
         shaper = Shaper(a[keep], t[keep])
         worst, where = worst_vibration(shaper, *box)
         if worst <= vt:
-            return Shaper(shaper.amplitudes, shaper.times, name=f"BUDGET{n_max}", design={
-                "type": "pulse_budget", "pulses": n_max, "frequency_range": box[0],
-                "damping_range": box[1], "vtol": vt, "max_residual": worst,
-                "worst_point": where})
+            return Shaper(shaper.amplitudes, shaper.times,
+                          name=f"BUDGET{n_max}" + ("-neg" if negative else ""), design={
+                              "type": "pulse_budget", "pulses": n_max, "negative": bool(negative),
+                              "frequency_range": box[0], "damping_range": box[1], "vtol": vt,
+                              "max_residual": worst, "worst_point": where})
         target *= min(0.999, vt / worst)
     raise check.DesignError(f"the {n_max}-impulse program did not pass the dense check "
                             f"(worst V {worst:.4g} > {vt:g})")
@@ -520,7 +559,22 @@ def pulse_budget(frequency_range: Any, damping_range: Any = (0.0, 0.0), vtol: fl
 
 # --- the fit ------------------------------------------------------------------------------
 
-def _runs_as_is(shaper: Any, firmware: str) -> bool:
+def runs_as_is(shaper: Any, firmware: str) -> bool:
+    """Whether `firmware` runs `shaper` unchanged (custom shapers and smoothers, the C library).
+
+    Parameters
+    ----------
+    shaper : any shaper
+        The shaper.
+    firmware : str
+        One of :data:`FIRMWARES`.
+
+    Returns
+    -------
+    bool
+        ``"c"``: always; ``"kalico"``: a smoother of at most 12 coefficients, or at most 5
+        pulses within 0.2 s, each ``|a| >= 0.001``; ``"rrf"``: 2 to 5 non-negative impulses.
+    """
     if firmware == "c":
         return True
     if firmware == "kalico" and is_smoother(shaper):
@@ -535,7 +589,22 @@ def _runs_as_is(shaper: Any, firmware: str) -> bool:
     return False
 
 
-def _lines_as_is(shaper: Any, firmware: str, axis: str) -> tuple[str, ...]:
+def lines_as_is(shaper: Any, firmware: str, axis: str) -> tuple[str, ...]:
+    """The lines that run `shaper` unchanged on `firmware` (see :func:`runs_as_is`).
+
+    Parameters
+    ----------
+    shaper : any shaper
+        A shaper the firmware runs as it is.
+    firmware : {"c", "rrf", "kalico"}
+        The firmware.
+    axis : str
+        The axis the lines set.
+
+    Returns
+    -------
+    tuple of str
+    """
     if firmware == "c":
         return ("# runs as it is: inputshaping export SHAPER.json --format c-header --fs <rate>",)
     if firmware == "rrf":
@@ -551,7 +620,8 @@ def _lines_as_is(shaper: Any, firmware: str, axis: str) -> tuple[str, ...]:
             f"shaper_t_{axis}: " + ", ".join(f"{t:.6f}" for t in shaper.times))
 
 
-def _box_of(shaper: Any) -> tuple[Any, Any] | None:
+def design_box(shaper: Any) -> tuple[Any, Any] | None:
+    """The box a shaper was designed for, from its design details (None if it names none)."""
     d = getattr(shaper, "design", {}) or {}
     if "frequency_range" in d and "damping_range" in d:
         return tuple(d["frequency_range"]), tuple(d["damping_range"])
@@ -606,7 +676,7 @@ def fit_firmware(shaper: AnyShaper, firmware: str, box: Any = None,
     target = check.choice("firmware", firmware, FIRMWARES)
     ax = check.choice("axis", axis, ("x", "y", "z"))
     vt = check.fraction("vtol", vtol)
-    box = box if box is not None or spectrum is not None else _box_of(shaper)
+    box = box if box is not None or spectrum is not None else design_box(shaper)
     if box is None and spectrum is None:
         raise check.ParameterError(
             "box (frequency_range, damping_range) or spectrum is required: the shaper's "
@@ -615,21 +685,18 @@ def fit_firmware(shaper: AnyShaper, firmware: str, box: Any = None,
     before = cost(shaper)
     allowed = max(before, vt) * (1 + 1e-9)
     note = ""
-    if _runs_as_is(shaper, target):
-        chosen, lines, after = shaper, _lines_as_is(shaper, target, ax), before
+    if runs_as_is(shaper, target):
+        chosen, lines, after = shaper, lines_as_is(shaper, target, ax), before
         note = f"{target} runs the shaper as it is"
     else:
         f_lo, f_hi, z = cost.centre()
-        families = {"klipper": _klipper_families, "kalico": _kalico_families,
-                    "marlin": _marlin_families, "prusa": _prusa_families,
-                    "rrf": lambda _a: []}[target](ax)
-        options = [o for fam in families for o in _placed(fam, cost, f_lo, f_hi, z)]
+        options = [o for fam in families(target, ax) for o in _placed(fam, cost, f_lo, f_hi, z)]
         if target in ("kalico", "rrf") and cost.box is not None:
             budget = KALICO_MAX_PULSES if target == "kalico" else RRF_MAX_PULSES
             try:
                 s = pulse_budget(*cost.box, vt, budget, min_amplitude=KALICO_MIN_AMPLITUDE,
                                  max_duration=KALICO_MAX_DURATION if target == "kalico" else None)
-                options.append((cost(s, fast=True), s.duration, s, _lines_as_is(s, target, ax)))
+                options.append((cost(s, fast=True), s.duration, s, lines_as_is(s, target, ax)))
             except check.DesignError as exc:
                 note = f"no {budget}-impulse shaper: {exc}; "
         if not options:
@@ -641,5 +708,5 @@ def fit_firmware(shaper: AnyShaper, firmware: str, box: Any = None,
                  f"no {target} shaper reaches {allowed:.4g}; the one of least {cost.metric}")
     costs = {"metric": cost.metric, "before": before, "after": after,
              "duration_before": _duration(shaper), "duration_after": _duration(chosen),
-             "max_accel_before": _max_accel(shaper), "max_accel_after": _max_accel(chosen)}
+             "max_accel_before": max_accel_of(shaper), "max_accel_after": max_accel_of(chosen)}
     return FirmwareFit(target, chosen, shaper, tuple(lines), costs, note)

@@ -26,10 +26,10 @@ from numpy.typing import NDArray
 
 from inputshaping import _validation as check
 from inputshaping.protocol import AnyShaper
-from inputshaping.response import StepCosts, step_costs, step_staircase
+from inputshaping.response import StepCosts, step_costs
 from inputshaping.sensitivity import Band, residual_vibration, resolve_definition, robust_band
 
-__all__ = ["GRID", "Box", "Judgement", "KlipperMetrics", "Worst", "judge"]
+__all__ = ["GRID", "Box", "Judgement", "KlipperMetrics", "Worst", "judge", "klipper_metrics"]
 
 #: points per side of a box's grid (frequency x damping); a side of zero width has one
 GRID = 61
@@ -267,7 +267,24 @@ class KlipperMetrics:
     damping: float
 
 
-def _klipper(shaper: AnyShaper, spectrum: Any, definition: str) -> KlipperMetrics:
+def klipper_metrics(shaper: AnyShaper, spectrum: Any, definition: str = "auto"
+                    ) -> KlipperMetrics:
+    """Klipper's metrics of any shaper on a measured spectrum (what :func:`judge` reports).
+
+    Parameters
+    ----------
+    shaper : any shaper
+        Its V (``definition``) weights the spectrum; smoothing and max_accel are taken of the
+        increments of its shaped unit step (its impulse response).
+    spectrum : (array_like, array_like)
+        ``(frequency, psd)``: frequencies >= 0 in Hz, psd >= 0 and not all 0, one length >= 2.
+    definition : {"auto", "eq1", "ratio"}
+        See :func:`~inputshaping.residual_vibration`.
+
+    Returns
+    -------
+    KlipperMetrics
+    """
     from inputshaping.calibrate import klipper
 
     try:
@@ -292,15 +309,10 @@ def _klipper(shaper: AnyShaper, spectrum: Any, definition: str) -> KlipperMetric
         r = float(np.maximum(shaped - threshold, 0.0).sum() / total)
         if r > best[0]:
             best = (r, z, shaped)
-    impulses = _impulses(shaper)
+    impulses = shaper.points()  # a smoother's: the integral form (its kernel's points)
     return KlipperMetrics(best[0], klipper.smoothing(impulses), klipper.max_accel(impulses),
                           f, p, best[2], best[1])
 
-
-def _impulses(shaper: AnyShaper) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """(amplitudes, times): the increments of the shaped unit step (an IIR's impulse response)."""
-    t, v, _ = step_staircase(shaper)
-    return np.diff(v, prepend=0.0), t
 
 
 def _reason(band: Band, vibration: float, vtol: float) -> str:
@@ -462,7 +474,7 @@ def judge(shaper: AnyShaper, mode: tuple[float, float], box: Box | None = None,
         _reason(bands[1], v0, vt), box, box.worst(shaper, definition=definition),
         box.area(shaper, vt, definition=definition), step_costs(shaper),
         tuple(float(v) for v in higher),
-        None if spectrum is None else _klipper(shaper, spectrum, definition))
+        None if spectrum is None else klipper_metrics(shaper, spectrum, definition))
 
 
 

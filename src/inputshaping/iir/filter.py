@@ -21,7 +21,7 @@ from scipy import signal
 from inputshaping import _validation as check
 from inputshaping._deprecation import renamed_keywords
 from inputshaping.protocol import check_rate
-from inputshaping.shaper import Frozen, design_mapping, frozen
+from inputshaping.shaper import Kind, design_mapping, frozen
 
 __all__ = ["FrequencyResponse", "SosShaper", "UnstableFilterError", "UnstableFilterWarning"]
 
@@ -131,7 +131,7 @@ class FrequencyResponse:
 
 
 @dataclass(frozen=True, eq=False, repr=False)
-class SosShaper(Frozen):
+class SosShaper(Kind):
     """An IIR command filter in second-order sections.
 
     Parameters
@@ -286,6 +286,8 @@ class SosShaper(Frozen):
 
     #: the residual definitions this kind has: |H(p)| only (a filter has no last impulse)
     definitions: ClassVar[tuple[str, ...]] = ("ratio",)
+    #: not a finite impulse response: the shaped command only settles (to a tolerance)
+    fir: ClassVar[bool] = False
 
     def vibration(self, frequency: ArrayLike, damping: ArrayLike = 0.0, *,
                   definition: str = "auto") -> NDArray[np.float64]:
@@ -305,6 +307,22 @@ class SosShaper(Frozen):
         check_rate(self.fs, fs)
         return self
 
+    def c_parts(self, macro: str, max_delay: int = 0) -> tuple[str, str, list[str]]:
+        """The sections' C header parts: :func:`~inputshaping.export.sections_c_parts`."""
+        from inputshaping.export import sections_c_parts
+
+        return sections_c_parts(self, macro, max_delay)
+
+    def stream_engine(self, dtype: Any, backend: str, **options: Any) -> tuple[str, Any]:
+        """The sections' streaming engine for :class:`~inputshaping.StreamShaper`.
+
+        See :func:`~inputshaping.stream.shaper.sections_engine` (`dtype`, `backend` and the
+        stream's `options`).
+        """
+        from inputshaping.stream.shaper import sections_engine
+
+        return sections_engine(self, dtype, backend, **options)
+
     def staircase(self) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
         """The shaped unit step sampled and held, run until it settles to 1e-9.
 
@@ -312,6 +330,14 @@ class SosShaper(Frozen):
         """
         y = np.array(self._step)
         return np.arange(y.size) / self.fs, y, float(self.dc_gain)
+
+    def points(self, reach: float = 0.0) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(gains, times): the sampled impulse response, the increments of :meth:`staircase`.
+
+        What sums over impulses read (Klipper's smoothing); `reach` is ignored here.
+        """
+        t, y, _ = self.staircase()
+        return np.diff(y, prepend=0.0), t
 
     @functools.cached_property
     def _step(self) -> NDArray[np.float64]:
@@ -414,9 +440,13 @@ class SosShaper(Frozen):
     def _label(self) -> str:
         return f"filter {self.name!r}" if self.name else "the filter"
 
-    def settle_window(self, tolerance: float) -> int:
-        """Samples for the slowest pole's envelope to shrink by `tolerance`, in (0, 1)."""
-        tol = check.fraction("tolerance", tolerance)
+    @renamed_keywords(tolerance="settle_tolerance")
+    def settle_window(self, settle_tolerance: float) -> int:
+        """Samples for the slowest pole's envelope to shrink by `settle_tolerance`, in (0, 1).
+
+        (``tolerance``: the deprecated spelling.)
+        """
+        tol = check.fraction("settle_tolerance", settle_tolerance)
         r = self.max_pole_radius
         if r >= 1.0:
             raise UnstableFilterError(f"{self._label()} is unstable (largest pole radius "

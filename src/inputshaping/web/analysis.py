@@ -41,6 +41,8 @@ BAND_MAX_SCALE = 4.0
 SETTLE_BAND = 0.01
 # a crane move is sampled at least this many times per swing period
 SAMPLES_PER_SWING = 20
+# points of a smoother's kernel w(t) drawn in place of stems
+KERNEL_POINTS = 201
 # designs kept in memory (the robust and IIR-for-a-box designs take a second or more)
 DESIGN_CACHE = 128
 
@@ -299,7 +301,8 @@ def _summary(shaper: AnyShaper, ctx: Context, response: Mapping[str, Any],
     return {
         "name": shaper.name,
         "n_impulses": shaper.n_impulses if is_impulse(shaper) else None,
-        "duration": shaper.duration if is_impulse(shaper) else None,
+        "duration": shaper.duration,  # an IIR filter's: its step settled to 1e-9
+        "kernel_degree": getattr(shaper, "degree", None),  # a smoother's polynomial
         "residual_nominal": float(sensitivity.residual_vibration(
             shaper, ctx.frequency, ctx.damping, definition=definition)),
         "band_frequency": _band(shaper, ctx, "frequency", definition),
@@ -326,6 +329,10 @@ def _note(shaper: AnyShaper, final: float) -> str:
 
 
 def _shape_picture(shaper: AnyShaper, frequencies: NDArray[np.float64]) -> dict[str, Any]:
+    kernel = getattr(shaper, "kernel", None)  # a smoother's w(t) [1/s], in place of stems
+    if kernel is not None:
+        t = np.linspace(0.0, shaper.duration, KERNEL_POINTS)
+        return {"kernel": {"times": floats(t), "values": floats(kernel(t))}}
     if is_impulse(shaper):
         return {"impulses": {"times": floats(shaper.times),
                              "amplitudes": floats(shaper.amplitudes)}}
