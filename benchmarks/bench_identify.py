@@ -11,7 +11,8 @@ through two damped modes is written once; then, in the same run and best of a fe
 CPU time, best of a few warm runs on both sides.
 
 Targets (issues 11, 21): reading no slower than loadtxt (ratio <= 1); ``identify`` of the file,
-reading included, no slower than loadtxt + welch of the same file (ratio <= 1).
+reading included, no slower than loadtxt + welch of the same file (ratio <= 1); ``identify`` of a
+Klipper resonance CSV (one of the shared files) under 0.3 s, as calibrate needs it.
 """
 
 import tempfile
