@@ -1,7 +1,8 @@
 """The printer workbench's statistical claims, measured over seeded synthetic cases.
 
-Run alone: ``python -m inputshaping.reproduce.printer_claims [--seeds 200] [--belts 400]``
-prints every rate with its 95 % Clopper-Pearson interval; :mod:`.printer` writes the same
+Run alone: ``python -m inputshaping.reproduce.printer_claims [--seeds 200] [--belts 400]
+[--cells 12] [--workers 2] [--averages 16]`` prints every rate with its 95 % Clopper-Pearson
+interval; :mod:`.printer` writes the same
 numbers into out/printer/claims.json.
 
 - Fit: the bed-slinger truth of :mod:`.printer` measured at 0, 400 and 800 g (one synthetic
@@ -20,6 +21,7 @@ The synthetic truth has no run-to-run drift: the fits and tests weigh the spectr
 from __future__ import annotations
 
 import argparse
+import functools
 import math
 from concurrent.futures import Executor
 from dataclasses import dataclass
@@ -120,14 +122,14 @@ class FitStudy:
         return out
 
 
-def _fit_rows(seeds: range) -> NDArray[np.float64]:
+def _fit_rows(seeds: range, averages: int = 16) -> NDArray[np.float64]:
     """(seeds, 5, points): identified, se, model, low, high."""
     values = np.array(POINTS)
     f_true = truth(values)
     rows = []
     for seed in seeds:
-        modes = {float(m): identify(synthetic_resonances([(float(f), DAMPING)],
-                                                         seed=3 * seed + k, **FAST), **OPTIONS)
+        modes = {float(m): identify(synthetic_resonances(
+            [(float(f), DAMPING)], seed=3 * seed + k, averages=averages, **FAST), **OPTIONS)
                  for k, (m, f) in enumerate(zip(values, f_true, strict=True))}
         var = calibrate_variation(modes, "bed_mass_g", form="mass", run_to_run=False)
         lo, hi = var.band(values)
@@ -147,7 +149,8 @@ def _mapped(fn: Any, n: int, executor: Executor | None) -> list[Any]:
     return list(map(fn, chunks) if executor is None else executor.map(fn, chunks))
 
 
-def fit_study(seeds: int = 200, executor: Executor | None = None) -> FitStudy:
+def fit_study(seeds: int = 200, executor: Executor | None = None, *, averages: int = 16
+              ) -> FitStudy:
     """Identify and fit `seeds` seeded synthetic variations (module docstring).
 
     Parameters
@@ -156,12 +159,15 @@ def fit_study(seeds: int = 200, executor: Executor | None = None) -> FitStudy:
         Number of seeded cases.
     executor : concurrent.futures.Executor, optional
         Runs chunks of seeds (default in process); the results do not depend on it.
+    averages : int, optional
+        Welch averages of the synthetic CSVs (the noise; 16 a typical Klipper file).
 
     Returns
     -------
     FitStudy
     """
-    r = np.concatenate(_mapped(_fit_rows, seeds, executor))
+    r = np.concatenate(_mapped(functools.partial(_fit_rows, averages=averages), seeds,
+                               executor))
     return FitStudy(np.broadcast_to(truth(np.array(POINTS)), r[:, 0].shape),
                     *(r[:, i] for i in range(5)))
 
@@ -228,10 +234,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--belts", type=int, default=400)
     p.add_argument("--cells", type=int, default=0)
     p.add_argument("--workers", type=int, default=1, help="processes (default 1: in process)")
+    p.add_argument("--averages", type=int, default=16,
+                   help="Welch averages of the fit study's CSVs (default 16; the noise)")
     args = p.parse_args(argv)
     with pool(args.workers) as executor:
         if args.seeds:
-            print("\n".join(fit_study(args.seeds, executor).lines()), flush=True)
+            fits = fit_study(args.seeds, executor, averages=args.averages)
+            print("\n".join(fits.lines()), flush=True)
         if args.belts:
             print("\n".join(belt_lines(*belt_study(args.belts, executor))), flush=True)
         if args.cells:
