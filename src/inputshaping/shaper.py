@@ -131,6 +131,13 @@ class Impulses(Kind):
 
         return impulse_grid(self, frequencies, dampings, definition)
 
+    def points(self, reach: float = 0.0) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(amplitudes, times): the weighted points sums over impulses read (Klipper's formulas).
+
+        A smoother answers with its kernel's quadrature points; `reach` is ignored here.
+        """
+        return self.amplitudes, self.times
+
     def staircase(self) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
         """The shaped unit step: (step times in s, value held from each, final value)."""
         c = np.cumsum(self.amplitudes)
@@ -226,6 +233,11 @@ class Shaper(Impulses):
     def sampled(self, fs: float, method: str = "split") -> DigitalShaper:
         """The shaper on the sample grid of rate `fs` (:func:`discretize`)."""
         return discretize(self, fs, method)
+
+    def time_scaled(self, factor: float) -> Shaper:
+        """The same shape with every time multiplied by `factor` (> 0): 1 / factor in frequency."""
+        return Shaper(self.amplitudes, self.times * check.positive("factor", factor),
+                      name=self.name)
 
     @property
     def sampling(self) -> str:

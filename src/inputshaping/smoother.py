@@ -256,6 +256,30 @@ class Smoother(Kind):
             weights = np.concatenate([w * s, w * (self.smooth_time - s)])
         return weights * self.kernel(t), t
 
+    def points(self, reach: float = 0.0) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The kernel as the weighted points sums over impulses read: their integral form.
+
+        :meth:`quadrature` split at the centroid (where Klipper's smoothing has a kink), plus
+        the end T with weight 0, so eq. (1), referred to the last point, sees the kernel from
+        T as :meth:`vibration` does.
+
+        Parameters
+        ----------
+        reach : float, optional
+            The largest ``|a|`` of exponentials ``exp(a t / T)`` integrated exactly.
+
+        Returns
+        -------
+        (weights, times) : numpy.ndarray
+        """
+        w, t = self.quadrature(split=self.centroid, reach=reach)
+        return np.append(w, 0.0), np.append(t, self.smooth_time)
+
+    def time_scaled(self, factor: float) -> Smoother:
+        """The same kernel over ``factor`` times the smoothing time (> 0)."""
+        return Smoother(self.coefficients, self.smooth_time * check.positive("factor", factor),
+                        name=self.name)
+
     def vibration(self, frequency: ArrayLike, damping: ArrayLike = 0.0, *,
                   definition: str = "auto") -> NDArray[np.float64]:
         """Residual vibration V of the kernel on 2nd-order modes (module docstring).
