@@ -277,6 +277,12 @@ def test_prusa_by_mass_sets_its_weight_adjustment_once_and_sends_m74():
     _, _, by_x, _ = run("prusaslicer", "mass", "prusa", axis="x")
     assert all(i.text.startswith("M593 X T1 F") for i in by_x.inserted)
     assert by_x.firmware_note == ""
+    # a frequency rising with the mass has no Prusa weight adjustment (A < 0): per cell, said
+    rising = ish.schedule((0.0, 0.12), lambda m: 40 + 50 * m, (0.0, 0.1), design="zvd", cells=3)
+    s = schedule_gcode(DATA / "prusaslicer.gcode", io.BytesIO(), rising, "mass", "prusa",
+                       variable="bed_mass_g")
+    assert all(i.text.startswith("M593 Y T1 F") for i in s.inserted)
+    assert "falling with the mass" in s.firmware_note
 
 
 def test_cells_that_are_not_zvd_are_fitted_to_the_firmware_and_checked():

@@ -377,11 +377,15 @@ class _Enter:
         self.table, self.by = table, by
         self.weight = None
         self.worst: list[float] = []
+        why = ""
         if fw == "prusa" and by == "mass" and axis == "y" and _all_zvd(table):
-            self.weight = prusa_weight(table)
+            try:
+                self.weight = prusa_weight(table)
+            except check.ParameterError as exc:
+                why = f"{exc}: a command per cell instead"
         self.commands, fitted = cell_commands(table, fw, axis)
         worst = [v for v in fitted if v is not None]
-        self.note = "" if not worst else (
+        self.note = why if not worst else (
             f"{len(worst)} cells fitted to {fw}'s shapers: worst V {100 * max(worst):.2f} % over "
             f"their boxes (vtol {100 * table.vtol:g} %: "
             f"{'holds' if max(worst) <= table.vtol * (1 + 1e-9) else 'MISSED'})")
