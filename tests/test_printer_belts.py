@@ -11,7 +11,7 @@ from inputshaping.cli import main
 
 # small spectra (20-85 Hz) keep the many identifications fast
 SPECTRUM = {"max_frequency": 90.0, "averages": 16}
-OPTIONS = {"modes": 1, "band": (20.0, 85.0)}
+OPTIONS = {"modes": 1, "frequency_range": (20.0, 85.0)}
 N_SEEDS = 60
 
 

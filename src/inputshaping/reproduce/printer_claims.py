@@ -41,9 +41,9 @@ F0, MOVING_MASS, DAMPING = 30.0, 905.0, 0.05
 POINTS = (0.0, 400.0, 800.0)
 # small spectra for the many seeded cases (the mode sits well inside)
 FAST = {"max_frequency": 70.0}
-OPTIONS = {"modes": 1, "band": (10.0, 60.0)}
+OPTIONS = {"modes": 1, "frequency_range": (10.0, 60.0)}
 BELT_SPECTRUM = {"max_frequency": 90.0, "averages": 16}
-BELT_OPTIONS = {"modes": 1, "band": (20.0, 85.0)}
+BELT_OPTIONS = {"modes": 1, "frequency_range": (20.0, 85.0)}
 # seeds per task of an executor
 _CHUNK = 10
 
