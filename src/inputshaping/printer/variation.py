@@ -468,7 +468,7 @@ def calibrate_variation(points: Any, variable: str = "bed_mass_g", form: str = "
         The frequency model (module docstring); ``"auto"`` picks by AIC.
     options : mapping, optional
         Keyword arguments of :func:`~inputshaping.identify` for every point (``modes``,
-        ``band``, ``axis``, ...).
+        ``frequency_range``, ``axis``, ...).
     run_to_run : bool, optional
         Keep identify's run-to-run repeatability in each point's standard error (default: the
         points are separate measurements); False weighs the spectral noise only
