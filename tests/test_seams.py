@@ -26,7 +26,7 @@ KIND_PREDICATES = {"is_impulse", "is_filter", "is_smoother"}
 # names a shaper goes by, for a table looked up by its kind tag (``TABLE[shaper.kind]``)
 SHAPER_NAMES = {"shaper", "sampled", "s", "unit", "base"}
 # kind tests still outside KIND_MODULES (see kind_tests): at most this many
-MAX_KIND_TESTS = 14
+MAX_KIND_TESTS = 13
 
 
 def _modules(package=PACKAGE):

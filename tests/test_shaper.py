@@ -178,3 +178,16 @@ def test_a_rate_that_puts_every_impulse_on_one_sample_is_refused(fs, method):
     with pytest.raises(ish.ParameterError, match=r"fs = .* puts every impulse on one sample"):
         ish.discretize(ish.zvd(4.0), fs, method)
     assert ish.discretize(ish.zvd(4.0), 8.0).n_impulses > 1  # coarse but still shaping
+
+
+def test_at_moves_a_1hz_form_to_a_frequency():
+    unit = ish.zvd(1.0, 0.05)
+    moved = unit.at(40.0, "zvd40")
+    np.testing.assert_array_equal(moved.times, unit.times / 40.0)
+    np.testing.assert_allclose(moved.amplitudes, unit.amplitudes, rtol=1e-15)  # renormalized
+    assert moved.name == "zvd40"
+    assert dict(moved.design) == {}
+    assert np.allclose(moved.times, ish.zvd(40.0, 0.05).times, rtol=1e-12)
+    sm = ish.smoother("smooth_zv", 1.0).at(40.0)
+    assert sm.smooth_time == ish.smoother("smooth_zv", 1.0).smooth_time / 40.0
+    assert sm.name == "smooth_zv"

@@ -347,7 +347,9 @@ def load(path: str | os.PathLike[str]) -> Any:
 
 def _rrf_impulses(shaper: AnyShaper) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """(cumulative amplitudes, times) of the impulses RRF would run, or a one-line refusal."""
-    n = require_shaper(shaper, "rrf_command").n_impulses
+    if not callable(getattr(shaper, "staircase", None)):
+        raise TypeError(f"rrf_command takes a shaper, got {type(shaper).__name__}")
+    n = shaper.n_impulses
     if n is None:
         raise check.ParameterError(
             f"the rrf format takes impulse shapers only; {type(shaper).__name__} "

@@ -293,11 +293,7 @@ class _Family:
 
 def _at(unit: Any, frequency: float) -> Any:
     """A 1 Hz design moved to `frequency` (every family here scales with 1 / f)."""
-    from inputshaping.smoother import Smoother
-
-    if isinstance(unit, Smoother):
-        return Smoother(unit.coefficients, unit.smooth_time / frequency, name=unit.name)
-    return Shaper(unit.amplitudes, unit.times / frequency, name=unit.name)
+    return unit.at(frequency)
 
 
 def _f(x: float) -> str:

@@ -353,10 +353,6 @@ class _Verifier:
         return float(pts[i, 2]), (float(pts[i, 0]), float(pts[i, 1])), pts
 
 
-def _scaled(base: Shaper, frequency: float, name: str) -> Shaper:
-    return Shaper(base.amplitudes, base.times / frequency, name=name)
-
-
 def _place(base: Shaper, verifier: _Verifier, scan_grid: tuple[NDArray[np.float64], ...],
            vtol: float) -> tuple[float, float]:
     """Place a 1 Hz design on one box: returns (design frequency, worst V in the box).
@@ -384,7 +380,7 @@ def _place(base: Shaper, verifier: _Verifier, scan_grid: tuple[NDArray[np.float6
         return float(worst(check_grid, x)[0])
 
     def exact(x: float) -> float:
-        return verifier.worst(_scaled(base, x, ""))[0]
+        return verifier.worst(base.at(x, ""))[0]
 
     scan = worst(scan_grid, f_d)
     i = int(np.argmin(scan))
@@ -423,7 +419,7 @@ def _candidates(verifiers: Sequence[_Verifier], joint: _Verifier,
             continue
         placed = [_place(bases[z], ver, scan, vtol)
                   for z, ver, scan in zip(z_design, verifiers, scans, strict=True)]
-        parts = [_scaled(bases[z], fd, name) for z, (fd, _) in zip(z_design, placed, strict=True)]
+        parts = [bases[z].at(fd, name) for z, (fd, _) in zip(z_design, placed, strict=True)]
         shaper = convolve(*parts) if len(parts) > 1 else parts[0]
         shaper = Shaper(shaper.amplitudes, shaper.times, name=name, design={
             "type": "placed", "family": name, "frequencies": tuple(p[0] for p in placed),

@@ -239,6 +239,14 @@ class Shaper(Impulses):
         """Number of impulses."""
         return int(self.amplitudes.size)
 
+    def at(self, frequency: float, name: str | None = None) -> Shaper:
+        """The shaper, a 1 Hz form, at `frequency` (Hz): its times divided by it.
+
+        `name` replaces the shaper's own; the design is left behind.
+        """
+        return Shaper(self.amplitudes, self.times / frequency,
+                      name=self.name if name is None else name)
+
     def __matmul__(self, other: Shaper) -> Shaper:
         if not isinstance(other, Shaper):
             return NotImplemented

@@ -178,6 +178,14 @@ class Smoother(Kind):
         return (f"From a kernel of smoothing time {self.duration:.6g} s: each tap is the kernel "
                 "integrated against the linear interpolation's hat at its sample.")
 
+    def at(self, frequency: float, name: str | None = None) -> Smoother:
+        """The kernel, a 1 Hz one, at `frequency` (Hz): its smoothing time divided by it.
+
+        `name` replaces the kernel's own; the design is left behind.
+        """
+        return Smoother(self.coefficients, self.smooth_time / frequency,
+                        name=self.name if name is None else name)
+
     @property
     def degree(self) -> int:
         """Degree of the kernel's polynomial."""

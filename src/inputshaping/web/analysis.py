@@ -20,7 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 from inputshaping import _validation as check
 from inputshaping import schema, sensitivity
 from inputshaping.judge import GRID, Box
-from inputshaping.protocol import AnyShaper, is_filter, is_impulse, is_smoother
+from inputshaping.protocol import AnyShaper, is_impulse, is_smoother
 from inputshaping.response import settling_time, step_costs, time_to_settle
 from inputshaping.systems import SecondOrder
 from inputshaping.web.catalog import KINDS, Context, Kind, params
@@ -300,8 +300,8 @@ def _summary(shaper: AnyShaper, ctx: Context, response: Mapping[str, Any],
     costs = step_costs(shaper)
     return {
         "name": shaper.name,
-        "n_impulses": shaper.n_impulses if is_impulse(shaper) else None,
-        "duration": None if is_filter(shaper) else shaper.duration,
+        "n_impulses": shaper.n_impulses,  # None for a filter or a kernel
+        "duration": shaper.duration if shaper.fir else None,  # an IIR's only settles
         "kernel_degree": shaper.degree if is_smoother(shaper) else None,
         "residual_nominal": float(sensitivity.residual_vibration(
             shaper, ctx.frequency, ctx.damping, definition=definition)),
