@@ -355,8 +355,7 @@ def _rrf_impulses(shaper: AnyShaper) -> tuple[NDArray[np.float64], NDArray[np.fl
             f"the rrf format takes impulse shapers only; {type(shaper).__name__} "
             f"{shaper.name or ''} has no impulses (an IIR (SOS) shaper or a kernel)")
     t, held, final = shaper.staircase()
-    if np.any(np.diff(held, prepend=0.0) < 0) or not np.isclose(final, 1.0, rtol=0,
-                                                                  atol=1e-9):
+    if np.any(np.diff(held, prepend=0.0) < 0) or not abs(final - 1.0) <= 1e-9:
         raise check.ParameterError("the rrf format needs non-negative impulses (gains) "
                                    "summing to 1")
     if not 2 <= n <= RRF_MAX_IMPULSES:
