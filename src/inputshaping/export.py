@@ -347,14 +347,15 @@ def load(path: str | os.PathLike[str]) -> Any:
 
 def _rrf_impulses(shaper: AnyShaper) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """(cumulative amplitudes, times) of the impulses RRF would run, or a one-line refusal."""
-    n = require_shaper(shaper, "rrf_command").n_impulses
+    if not callable(getattr(shaper, "staircase", None)):
+        raise TypeError(f"rrf_command takes a shaper, got {type(shaper).__name__}")
+    n = shaper.n_impulses
     if n is None:
         raise check.ParameterError(
             f"the rrf format takes impulse shapers only; {type(shaper).__name__} "
             f"{shaper.name or ''} has no impulses (an IIR (SOS) shaper or a kernel)")
     t, held, final = shaper.staircase()
-    if np.any(np.diff(held, prepend=0.0) < 0) or not np.isclose(final, 1.0, rtol=0,
-                                                                  atol=1e-9):
+    if np.any(np.diff(held, prepend=0.0) < 0) or not abs(final - 1.0) <= 1e-9:
         raise check.ParameterError("the rrf format needs non-negative impulses (gains) "
                                    "summing to 1")
     if not 2 <= n <= RRF_MAX_IMPULSES:

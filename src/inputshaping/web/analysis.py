@@ -300,7 +300,7 @@ def _summary(shaper: AnyShaper, ctx: Context, response: Mapping[str, Any],
     costs = step_costs(shaper)
     return {
         "name": shaper.name,
-        "n_impulses": shaper.n_impulses if is_impulse(shaper) else None,
+        "n_impulses": shaper.n_impulses,  # None for a filter or a kernel
         "duration": shaper.duration,  # an IIR filter's: its step settled to 1e-9
         "kernel_degree": getattr(shaper, "degree", None),  # a smoother's polynomial
         "residual_nominal": float(sensitivity.residual_vibration(
