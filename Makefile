@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test test-python test-schema lint bench clean browser screenshot
+.PHONY: demo test test-full test-python test-schema lint bench clean browser screenshot
 .PHONY: test-c test-c-release test-c-sanitize fuzz vectors-check vectors c-tools
 .PHONY: test-c-drift test-c-install test-c-header test-c-arm arm-tools
 
@@ -12,6 +12,8 @@ STAMP := $(VENV)/.installed
 C_SOURCES := $(wildcard c/include/*.h c/src/*.c src/inputshaping/_kernels/*.[ch]) CMakeLists.txt src/inputshaping/_cffi_build.py
 BUILD := build
 FUZZ_SECONDS ?= 45
+# parallel jobs of the C builds and of CTest
+C_JOBS ?= 2
 
 $(STAMP): pyproject.toml $(C_SOURCES)
 	$(PYTHON) -m venv $(VENV)
@@ -27,12 +29,17 @@ lint: $(STAMP)
 	$(VENV)/bin/ruff check src tests benchmarks examples
 
 # pytest on both cores (pytest-xdist; tests sharing the Dask cluster or the browser run in one
-# group, see tests/conftest.py), then the 15 slowest tests
+# group, see tests/conftest.py; one BLAS thread per worker), then the 15 slowest tests
 PYTEST_WORKERS ?= 2
+PYTEST_FULL ?=
 test-python: $(STAMP)
-	$(PY) -m pytest -q -n $(PYTEST_WORKERS) --dist loadgroup --durations=15
+	$(PY) -m pytest -q -n $(PYTEST_WORKERS) --dist loadgroup --durations=15 $(PYTEST_FULL)
 
 test: lint browser test-python test-schema test-c
+
+# everything `make test` runs, the statistical tests over all their seeds (tests/sampling.py)
+test-full:
+	$(MAKE) --no-print-directory test PYTEST_FULL=--full
 
 # schemathesis, every check, over the schema a live designer serves (bounded: about 2 minutes)
 test-schema: $(STAMP)
@@ -74,11 +81,11 @@ test-c-install: c-tools
 	rm -rf $(C_INSTALL)
 	cmake -G "Unix Makefiles" -S c -B $(C_INSTALL)/build -DCMAKE_BUILD_TYPE=Release \
 		-DISHAPE_TESTS=OFF -DCMAKE_INSTALL_LIBDIR=lib >/dev/null
-	cmake --build $(C_INSTALL)/build -- -s --no-print-directory
+	cmake --build $(C_INSTALL)/build -j $(C_JOBS) -- -s --no-print-directory
 	cmake --install $(C_INSTALL)/build --prefix $(C_INSTALL)/prefix >/dev/null
 	cmake -G "Unix Makefiles" -S c/tests/consumer -B $(C_INSTALL)/consumer \
 		-DCMAKE_PREFIX_PATH=$(C_INSTALL)/prefix >/dev/null
-	cmake --build $(C_INSTALL)/consumer -- -s --no-print-directory
+	cmake --build $(C_INSTALL)/consumer -j $(C_JOBS) -- -s --no-print-directory
 	$(C_INSTALL)/consumer/consumer
 	cc -std=c99 -Wall -Wextra -pedantic -Werror c/tests/consumer/main.c \
 		$$(PKG_CONFIG_PATH=$(C_INSTALL)/prefix/lib/pkgconfig pkg-config --cflags --libs ishape) \
@@ -135,22 +142,25 @@ arm-tools:
 
 test-c-release: c-tools
 	CC=gcc cmake -G "Unix Makefiles" -S c -B $(BUILD)/c-release -DCMAKE_BUILD_TYPE=Release -DISHAPE_TESTS=ON >/dev/null
-	cmake --build $(BUILD)/c-release -- -s --no-print-directory
-	ctest --test-dir $(BUILD)/c-release -V
+	cmake --build $(BUILD)/c-release -j $(C_JOBS) -- -s --no-print-directory
+	ctest --test-dir $(BUILD)/c-release -V -j $(C_JOBS)
 
 test-c-sanitize: c-tools
 	CC=clang cmake -G "Unix Makefiles" -S c -B $(BUILD)/c-sanitize -DCMAKE_BUILD_TYPE=Debug -DISHAPE_TESTS=ON \
 		-DISHAPE_SANITIZE=ON >/dev/null
-	cmake --build $(BUILD)/c-sanitize -- -s --no-print-directory
-	ctest --test-dir $(BUILD)/c-sanitize -V
+	cmake --build $(BUILD)/c-sanitize -j $(C_JOBS) -- -s --no-print-directory
+	ctest --test-dir $(BUILD)/c-sanitize -V -j $(C_JOBS)
 
+# -timeout is wall time per input: a 3-byte input that takes 0.6 s of CPU took 14 s at load 15
+# and failed the run at 10 s; 60 s still catches a hang
+FUZZ_TIMEOUT ?= 60
 fuzz: c-tools
 	CC=clang cmake -G "Unix Makefiles" -S c -B $(BUILD)/c-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DISHAPE_TESTS=OFF \
 		-DISHAPE_FUZZ=ON >/dev/null
-	cmake --build $(BUILD)/c-fuzz -- -s --no-print-directory
+	cmake --build $(BUILD)/c-fuzz -j $(C_JOBS) -- -s --no-print-directory
 	mkdir -p $(BUILD)/c-fuzz/corpus
 	@echo "fuzzing init/reset/step/process for $(FUZZ_SECONDS) s"
-	@$(BUILD)/c-fuzz/fuzz_ishape -max_total_time=$(FUZZ_SECONDS) -timeout=10 \
+	@$(BUILD)/c-fuzz/fuzz_ishape -max_total_time=$(FUZZ_SECONDS) -timeout=$(FUZZ_TIMEOUT) \
 		-rss_limit_mb=2048 $(BUILD)/c-fuzz/corpus >$(BUILD)/c-fuzz/fuzz.log 2>&1 \
 		|| { tail -40 $(BUILD)/c-fuzz/fuzz.log; echo "fuzzing found a crash"; exit 1; }
 	@tail -1 $(BUILD)/c-fuzz/fuzz.log
