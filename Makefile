@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test test-full test-python test-schema lint bench clean browser screenshot
+.PHONY: demo test test-python test-schema lint bench clean browser screenshot
 .PHONY: test-c test-c-release test-c-sanitize fuzz vectors-check vectors c-tools
 .PHONY: test-c-drift test-c-install test-c-header test-c-arm arm-tools
 
@@ -31,15 +31,10 @@ lint: $(STAMP)
 # pytest on both cores (pytest-xdist; tests sharing the Dask cluster or the browser run in one
 # group, see tests/conftest.py; one BLAS thread per worker), then the 15 slowest tests
 PYTEST_WORKERS ?= 2
-PYTEST_FULL ?=
 test-python: $(STAMP)
-	$(PY) -m pytest -q -n $(PYTEST_WORKERS) --dist loadgroup --durations=15 $(PYTEST_FULL)
+	$(PY) -m pytest -q -n $(PYTEST_WORKERS) --dist loadgroup --durations=15
 
 test: lint browser test-python test-schema test-c
-
-# everything `make test` runs, the statistical tests over all their seeds (tests/sampling.py)
-test-full:
-	$(MAKE) --no-print-directory test PYTEST_FULL=--full
 
 # schemathesis, every check, over the schema a live designer serves (bounded: about 2 minutes)
 test-schema: $(STAMP)

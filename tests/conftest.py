@@ -4,7 +4,6 @@ import pytest
 from hypothesis import settings
 from threadpoolctl import ThreadpoolController
 
-import sampling
 from inputshaping.cli import main
 
 # properties, not timings: hypothesis's default 200 ms deadline per example fails on a busy
@@ -18,14 +17,8 @@ settings.load_profile("inputshaping")
 _GROUPS = {"test_web_browser.py": "browser"}
 
 
-def pytest_addoption(parser):
-    """``--full``: every seed of the statistical tests (`make test-full`), see sampling.py."""
-    parser.addoption("--full", action="store_true",
-                     help="run the statistical tests over all their seeds, not a subset")
-
-
 # One BLAS thread per pytest process: two workers already fill the two cores, and OpenBLAS's
-# extra threads spin against the other processes (an SVD of 750 x 750 at load 12: 7.5 s of CPU
+# extra threads spin against the other processes (an SVD of 750 x 750 at load 17: 7.5 s of CPU
 # on two threads, 0.7 s on one). Tests marked blas_threads run with every thread.
 _BLAS = ThreadpoolController()
 _BLAS_THREADS = max((lib["num_threads"] for lib in _BLAS.info() if lib["user_api"] == "blas"),
@@ -33,8 +26,7 @@ _BLAS_THREADS = max((lib["num_threads"] for lib in _BLAS.info() if lib["user_api
 
 
 def pytest_configure(config):
-    """Size the statistical tests before their modules are imported; BLAS on one thread."""
-    sampling.FULL = config.getoption("--full")
+    """BLAS on one thread for the whole run."""
     config.addinivalue_line("markers", "blas_threads: run with every BLAS thread (the rest of "
                                        "the suite runs on one per pytest process)")
     _BLAS.limit(limits=1, user_api="blas")

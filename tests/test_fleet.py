@@ -39,10 +39,13 @@ def test_identify_each_options_and_repeats():
 
 
 def test_calibrate_each_same_bits_serial_pool_cluster(cluster):
-    kw = {"robust": False, "per_file": [{"reference": ("mzv", 50.0)}, {}]}
+    # one test damping (Klipper's 0.1) instead of three: the same code on every executor at a
+    # third of the cost (8 calibrations: 2.6 s of CPU each instead of 7.8 at load 19)
+    kw = {"robust": False, "dampings": (0.1,), "per_file": [{"reference": ("mzv", 50.0)}, {}]}
     ref = ish.calibrate_each(FILES[:2], **kw)
-    identical(ref[0], ish.calibrate(FILES[0], reference=("mzv", 50.0), robust=False))
-    identical(ref[1], ish.calibrate(FILES[1], robust=False))
+    identical(ref[0], ish.calibrate(FILES[0], reference=("mzv", 50.0), robust=False,
+                                    dampings=(0.1,)))
+    identical(ref[1], ish.calibrate(FILES[1], robust=False, dampings=(0.1,)))
     identical(ref, ish.calibrate_each(FILES[:2], workers=2, **kw))
     identical(ref, ish.calibrate_each(FILES[:2], executor=cluster[1], chunk=2, **kw))
 
