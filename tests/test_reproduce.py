@@ -104,6 +104,7 @@ def _fast_printer(monkeypatch, tmp_path):
     monkeypatch.setattr(printer, "SEEDS", 3)
     monkeypatch.setattr(printer, "TABLE_SEEDS", 1)
     monkeypatch.setattr(printer, "BELT_SEEDS", 2)
+    monkeypatch.setattr(printer, "WORKERS", 1)
 
 
 FAST = {"overview": _coarse_surfaces, "park2002": _fast_park2002, "noh1999": _fast_noh1999,
