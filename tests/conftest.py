@@ -1,6 +1,7 @@
 """Helpers shared by the test modules."""
 
 import pytest
+import scipy.linalg  # noqa: F401  (loads numpy's and scipy's BLAS, for the controller to find)
 from hypothesis import settings
 from threadpoolctl import ThreadpoolController
 
