@@ -79,7 +79,7 @@ def test_a_bad_option_value_fails_every_file_at_once():
     assert [r.error for r in got] == ["ParameterError: modes must be in 1..6, got 9"] * 2
     assert calls == [(1, 2), (2, 2)]
     with pytest.raises(ish.ParameterError, match="firmware must be"):
-        ish.calibrate_each(FILES[:2], firmware="prusa", errors="raise")
+        ish.calibrate_each(FILES[:2], firmware="cura", errors="raise")
 
 
 @pytest.mark.parametrize(("kw", "error", "match"), [
