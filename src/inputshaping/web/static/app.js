@@ -250,14 +250,14 @@ function drawShapes(data) {
   const y2 = { title: { text: "kernel w(t) [1/s]" }, overlaying: "y", side: "right",
                rangemode: "tozero", showgrid: false };
   Plotly.react("plot-shape", impulses, { ...LAYOUT, xaxis: { title: { text: "time [s]" } },
-                                          yaxis: { title: { text: "amplitude" } },
+                                          yaxis: { title: { text: "impulse amplitude [-]" } },
                                           ...(kernels ? { yaxis2: y2 } : {}),
                                           margin: { ...LAYOUT.margin, r: kernels ? 55 : 15 } },
                CONFIG);
   $("card-frf").classList.toggle("hidden", frf.length === 0);
   if (frf.length) {
     Plotly.react("plot-frf", frf, { ...LAYOUT, xaxis: { title: { text: "frequency [Hz]" } },
-                                    yaxis: { title: { text: "|H|" }, type: "log" } }, CONFIG);
+                                    yaxis: { title: { text: "|H| [-]" }, type: "log" } }, CONFIG);
   }
 }
 
@@ -274,7 +274,7 @@ function drawCurves(data) {
     ...LAYOUT, xaxis: { title: { text: "frequency [Hz]" } }, yaxis }, CONFIG);
   Plotly.react("plot-diagonal", [...traces("diagonal_curve", data.scale),
     ...references(data.scale, tol, [flo / fn, fhi / fn], 1)], {
-    ...LAYOUT, xaxis: { title: { text: "scale s" } }, yaxis }, CONFIG);
+    ...LAYOUT, xaxis: { title: { text: "scale s [-]" } }, yaxis }, CONFIG);
 }
 
 // the tolerance, the box and the nominal mode as traces (plotly's shapes have no legend
@@ -306,7 +306,7 @@ function drawSurface(data) {
       margin: { l: 0, r: 0, t: 0, b: 0 },
       legend: { x: 0, y: 1, xanchor: "left", yanchor: "top" },
       scene: { xaxis: { title: { text: "frequency [Hz]" } },
-               yaxis: { title: { text: "damping" } },
+               yaxis: { title: { text: "damping ratio [-]" } },
                zaxis: { title: { text: "V [%]" }, range: [0, 100] } } }, CONFIG);
     return;
   }
@@ -321,7 +321,7 @@ function drawSurface(data) {
       line: { color: "#ff0", width: 2 }, name: "box", hoverinfo: "skip", meta: "reference" },
   ], { ...LAYOUT,
        xaxis: { title: { text: "frequency [Hz]" } },
-       yaxis: { title: { text: "damping" } } }, CONFIG);
+       yaxis: { title: { text: "damping ratio [-]" } } }, CONFIG);
 }
 
 function drawResponse(data) {
@@ -333,7 +333,7 @@ function drawResponse(data) {
     x: r.time, y: r.output.map((v) => (v === null ? null : scale * v)), mode: "lines",
     name: r.name, line: { color: i === 0 ? "#999" : COLORS[(i - 1) % COLORS.length] } }));
   Plotly.react("plot-response", traces, { ...LAYOUT, xaxis: { title: { text: "time [s]" } },
-    yaxis: { title: { text: crane ? "swing θx [deg]" : "output" } } }, CONFIG);
+    yaxis: { title: { text: crane ? "swing θx [deg]" : "response to a unit step [-]" } } }, CONFIG);
 }
 
 // one number format in the table: fixed point, a number of decimals set by the unit
