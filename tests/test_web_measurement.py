@@ -11,6 +11,7 @@ from fastapi.testclient import TestClient
 import inputshaping as ish
 from inputshaping import _pulse_test as pt
 from inputshaping.calibrate import klipper
+from inputshaping.judge import klipper_metrics
 from inputshaping.measurements import read_resonances
 from inputshaping.web import create_app, measurement
 
@@ -101,16 +102,29 @@ def test_shaped_spectra_and_klipper_metrics(client, good):
     for row, shaper in zip(out["shapers"][:2], (zv, ish.ei(fn, zn, 0.05)), strict=True):
         shaped = np.array(row["psd"])
         assert np.all(shaped <= psd * (1 + 1e-12))  # non-negative impulses only remove energy
-        # independent check: PSD times V^2 by an explicit sum over the impulses (eq. 1)
+        # independent check: PSD times V at the answered test damping by an explicit sum over
+        # the impulses (eq. 1), and the judge's shaped_psd in the same convention
+        zs = row["damping"]
+        assert zs in klipper.TEST_DAMPINGS
         w = 2 * np.pi * f[:, None]
         t, a = shaper.times, shaper.amplitudes
-        h = (a * np.exp(-zn * w * (t[-1] - t)) * np.exp(1j * w * np.sqrt(1 - zn**2) * t)).sum(1)
-        assert shaped == pytest.approx(psd * np.abs(h) ** 2, rel=1e-9, abs=1e-9 * psd.max())
+        h = (a * np.exp(-zs * w * (t[-1] - t)) * np.exp(1j * w * np.sqrt(1 - zs**2) * t)).sum(1)
+        assert shaped == pytest.approx(psd * np.abs(h), rel=1e-9, abs=1e-9 * psd.max())
+        k = klipper_metrics(shaper, _spectrum(good))
+        assert k.damping == zs
+        norm = _spectrum(good)[1]
+        ok = norm > 1e-9 * norm.max()
+        np.testing.assert_allclose(shaped[ok] / psd[ok], k.shaped_psd[ok] / norm[ok], rtol=1e-9)
         want = klipper.remaining_vibration(shaper, *_spectrum(good))
         assert row["vibration"] == pytest.approx(want, rel=1e-9)
         assert row["max_accel"] == pytest.approx(klipper.max_accel(shaper), rel=1e-9)
-    i = int(np.argmin(np.abs(f - fn)))  # ZV removes its own mode: the peak bin drops
-    assert out["shapers"][0]["psd"][i] < 0.05 * psd[i]
+    # ZV removes most of its own mode: at the peak bin what is left is V(fn, z*), z* the test
+    # damping of the largest remaining vibration (not the mode's damping)
+    i = int(np.argmin(np.abs(f - fn)))
+    first = out["shapers"][0]
+    left = first["psd"][i] / psd[i]
+    assert left == pytest.approx(float(ish.residual_vibration(zv, f[i], first["damping"])))
+    assert left < 0.2
     iir = out["shapers"][2]
     assert iir["vibration"] is None
     assert len(iir["psd"]) == f.size

@@ -24,13 +24,13 @@
     so a client that sends headers and no body frees its slot within ``guard.READ_GRACE`` s.
 ``POST /api/measurement/shaped``
     JSON: the shapers as for ``/api/design`` plus the ``spectrum`` the first call answered.
-    For each shaper: the PSD after shaping, ``psd * V(f, damping)**2`` with V the residual
-    vibration (:func:`inputshaping.residual_vibration`, definition ``"auto"``: eq. (1) for
-    impulse shapers, as Klipper's estimate; |H| for IIR) at the system's damping (Klipper's
-    graph draws an "after shaper" PSD from its shaper's response likewise; a PSD is a power,
-    hence V squared) and, for impulse
-    shapers, Klipper's metrics on the normalized spectrum (remaining vibration, smoothing,
-    max_accel: :mod:`inputshaping.calibrate.klipper`).
+    For each shaper: the PSD after shaping in the judge's one convention
+    (:class:`inputshaping.judge.KlipperMetrics` ``shaped_psd``): ``V(f, z*) * psd``, V the
+    residual vibration (:func:`inputshaping.residual_vibration`, definition ``"auto"``: eq. (1)
+    for a finite response, as Klipper's estimate; |H| for IIR, which has no damping) at z*, the
+    test damping of the largest remaining vibration (answered as ``damping``; the system's
+    damping for IIR), and for a finite response Klipper's metrics on the normalized spectrum
+    (remaining vibration, smoothing, max_accel: :func:`inputshaping.judge.klipper_metrics`).
 
 The upload cap is 32 MiB: a Klipper resonance CSV is about 6 kB, a raw accelerometer record of
 ``TEST_RESONANCES`` (3 axes at 3200 Hz, about 130 s) 10 to 20 MB. Nothing is written to disk.
@@ -234,9 +234,10 @@ def shaped_job(data: dict[str, Any]) -> dict[str, Any]:
     Returns
     -------
     dict
-        ``frequency`` and, per shaper, ``name``, ``psd`` (after shaping), ``vibration``,
-        ``smoothing``, ``max_accel`` (:func:`~inputshaping.judge.klipper_metrics` on the
-        normalized spectrum; None for an IIR shaper, which Klipper does not run).
+        ``frequency`` and, per shaper, ``name``, ``psd`` (after shaping, V·PSD at ``damping``),
+        ``damping``, ``vibration``, ``smoothing``, ``max_accel``
+        (:func:`~inputshaping.judge.klipper_metrics` on the normalized spectrum; None for an
+        IIR shaper, which Klipper does not run).
     """
     from inputshaping.judge import klipper_metrics
     from inputshaping.sensitivity import residual_vibration
@@ -249,13 +250,13 @@ def shaped_job(data: dict[str, Any]) -> dict[str, Any]:
     shapers = analysis.design(ctx, specs(body.shapers))
     out = []
     for s in shapers:
-        v = residual_vibration(s, f, body.system.damping)
-        row: dict[str, Any] = {"name": s.name, "psd": (psd * v**2).tolist(),
+        row: dict[str, Any] = {"name": s.name, "damping": body.system.damping,
                                "vibration": None, "smoothing": None, "max_accel": None}
         if s.fir:  # Klipper rates finite impulse responses (the judge's numbers)
             k = klipper_metrics(s, (f, normalized))
-            row.update(vibration=k.remaining_vibration, smoothing=k.smoothing,
-                       max_accel=k.max_accel)
+            row.update(damping=k.damping, vibration=k.remaining_vibration,
+                       smoothing=k.smoothing, max_accel=k.max_accel)
+        row["psd"] = (psd * residual_vibration(s, f, row["damping"])).tolist()
         out.append(row)
     # an overflowing fit or metric is null, never NaN (which JSON cannot carry: a 500)
     return schema.jsonable({"frequency": f.tolist(), "shapers": out})  # type: ignore[no-any-return]
