@@ -412,6 +412,52 @@ def _choose(options: Sequence[tuple[float, float, Any, tuple[str, ...]]], cost: 
 
 # --- the pulse budget ---------------------------------------------------------------------
 
+def _budget_program(duration: float, target: float, box: Any, *, nt: int, n_max: int,
+                    a_min: float, negative: bool, limit: float) -> NDArray[np.float64] | None:
+    """One program of :func:`pulse_budget`: (amplitudes, times) at `duration`, or None."""
+    (f_lo, f_hi), (z_lo, z_hi) = box
+    signs = (1.0, -1.0) if negative else (1.0,)
+    nf = 1 if f_hi == f_lo else min(200, max(16, math.ceil(6 * duration * (f_hi - f_lo))))
+    f, z = np.meshgrid(np.linspace(f_lo, f_hi, nf),
+                       np.linspace(z_lo, z_hi, 1 if z_hi == z_lo else 3), indexing="ij")
+    p = 2 * math.pi * f.ravel() * (-z.ravel() + 1j * np.sqrt(1 - z.ravel() ** 2))
+    t = np.linspace(0.0, duration, nt + 1)
+    e = np.exp(np.multiply.outer(p, duration - t))                        # (K, N)
+    theta = 2 * math.pi * np.arange(_POLYGON) / _POLYGON
+    rows = (np.cos(theta)[:, None, None] * e.real
+            + np.sin(theta)[:, None, None] * e.imag).reshape(-1, t.size)
+    n, k = t.size, len(signs)
+    # variables: the amplitude parts (k blocks of n; a = a+ - a-), then their binaries
+    part = np.hstack([sign * np.eye(n) for sign in signs])              # a from the parts
+    eye, none = np.eye(k * n), np.zeros((k * n, k * n))
+    constraints = [
+        optimize.LinearConstraint(np.hstack([rows @ part, np.zeros((rows.shape[0], k * n))]),
+                                  -np.inf, target * math.cos(math.pi / _POLYGON)),
+        optimize.LinearConstraint(np.concatenate([np.ones(n) @ part, np.zeros(k * n)])[None],
+                                  1, 1),
+        optimize.LinearConstraint(np.concatenate([np.zeros(k * n), np.ones(k * n)])[None],
+                                  0, n_max),
+        optimize.LinearConstraint(np.hstack([eye, -eye]), -np.inf, 0),          # a <= y
+        optimize.LinearConstraint(np.hstack([eye, -a_min * eye]), 0, np.inf),   # a >= a_min y
+    ]
+    if negative:  # one sign per time; every partial sum in [0, 1]
+        constraints += [
+            optimize.LinearConstraint(np.hstack([none[:n], np.eye(n), np.eye(n)]), 0, 1),
+            optimize.LinearConstraint(np.hstack([np.tril(np.ones((n, n))) @ part,
+                                                 np.zeros((n, k * n))]), 0, 1)]
+    lower = np.zeros(2 * k * n)
+    lower[n - 1] = lower[k * n + n - 1] = max(a_min, 1e-4)   # the last impulse sits at T
+    res = optimize.milp(np.zeros(2 * k * n), constraints=constraints,
+                        integrality=np.concatenate([np.zeros(k * n), np.ones(k * n)]),
+                        bounds=optimize.Bounds(lower, np.ones(2 * k * n)),
+                        options={"time_limit": limit})
+    if res.x is None or res.status not in {0, 1}:  # 1: out of time with impulses found
+        return None
+    on = res.x[k * n:] > 0.5
+    a = part @ np.where(on, res.x[:k * n], 0.0)
+    return np.stack([a, t])
+
+
 def pulse_budget(frequency_range: Any, damping_range: Any = (0.0, 0.0), vtol: float = 0.05,
                  pulses: int = 5, *, max_duration: float | None = None,
                  min_amplitude: float = 0.0, n_times: int = 48,
@@ -480,49 +526,12 @@ def pulse_budget(frequency_range: Any, damping_range: Any = (0.0, 0.0), vtol: fl
         raise check.ParameterError(f"min_amplitude must be in [0, {1 / n_max:g}], got {a_min:g}")
     (f_lo, f_hi), (z_lo, z_hi) = box
     t_max = 4.0 / f_lo if max_duration is None else check.positive("max_duration", max_duration)
-    signs = (1.0, -1.0) if negative else (1.0,)
     limit = check.positive("time_limit", time_limit)
 
     def solve(duration: float, target: float) -> NDArray[np.float64] | None:
-        nf = 1 if f_hi == f_lo else min(200, max(16, math.ceil(6 * duration * (f_hi - f_lo))))
-        f, z = np.meshgrid(np.linspace(f_lo, f_hi, nf),
-                           np.linspace(z_lo, z_hi, 1 if z_hi == z_lo else 3), indexing="ij")
-        p = 2 * math.pi * f.ravel() * (-z.ravel() + 1j * np.sqrt(1 - z.ravel() ** 2))
-        t = np.linspace(0.0, duration, nt + 1)
-        e = np.exp(np.multiply.outer(p, duration - t))                        # (K, N)
-        theta = 2 * math.pi * np.arange(_POLYGON) / _POLYGON
-        rows = (np.cos(theta)[:, None, None] * e.real
-                + np.sin(theta)[:, None, None] * e.imag).reshape(-1, t.size)
-        n, k = t.size, len(signs)
-        # variables: the amplitude parts (k blocks of n; a = a+ - a-), then their binaries
-        part = np.hstack([sign * np.eye(n) for sign in signs])              # a from the parts
-        eye, none = np.eye(k * n), np.zeros((k * n, k * n))
-        constraints = [
-            optimize.LinearConstraint(np.hstack([rows @ part, np.zeros((rows.shape[0], k * n))]),
-                                      -np.inf, target * math.cos(math.pi / _POLYGON)),
-            optimize.LinearConstraint(np.concatenate([np.ones(n) @ part, np.zeros(k * n)])[None],
-                                      1, 1),
-            optimize.LinearConstraint(np.concatenate([np.zeros(k * n), np.ones(k * n)])[None],
-                                      0, n_max),
-            optimize.LinearConstraint(np.hstack([eye, -eye]), -np.inf, 0),          # a <= y
-            optimize.LinearConstraint(np.hstack([eye, -a_min * eye]), 0, np.inf),   # a >= a_min y
-        ]
-        if negative:  # one sign per time; every partial sum in [0, 1]
-            constraints += [
-                optimize.LinearConstraint(np.hstack([none[:n], np.eye(n), np.eye(n)]), 0, 1),
-                optimize.LinearConstraint(np.hstack([np.tril(np.ones((n, n))) @ part,
-                                                     np.zeros((n, k * n))]), 0, 1)]
-        lower = np.zeros(2 * k * n)
-        lower[n - 1] = lower[k * n + n - 1] = max(a_min, 1e-4)   # the last impulse sits at T
-        res = optimize.milp(np.zeros(2 * k * n), constraints=constraints,
-                            integrality=np.concatenate([np.zeros(k * n), np.ones(k * n)]),
-                            bounds=optimize.Bounds(lower, np.ones(2 * k * n)),
-                            options={"time_limit": limit})
-        if res.x is None or res.status not in {0, 1}:  # 1: out of time with impulses found
-            return None
-        on = res.x[k * n:] > 0.5
-        a = part @ np.where(on, res.x[:k * n], 0.0)
-        return np.stack([a, t])
+        return _budget_program(duration, target, box, nt=nt, n_max=n_max, a_min=a_min,
+                               negative=negative, limit=limit)
+
 
     target = vt
     for _ in range(4):
