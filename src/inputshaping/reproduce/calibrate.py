@@ -163,9 +163,7 @@ def repeatability(names: Sequence[str], rows: Mapping[str, Mapping[str, str]],
                 f = np.array([freq[n] for n in s])
                 dev += list(np.abs(f / np.median(f) - 1.0))
         d = np.array(dev)
-        out[key] = {"n": int(d.size), "median": float(np.median(d)),
-                    "p75": float(np.percentile(d, 75)), "p90": float(np.percentile(d, 90)),
-                    "max": float(d.max())}
+        out[key] = {**_spread(d), "max": float(d.max())}
     return out
 
 
@@ -190,9 +188,14 @@ def pair_drift(names: Sequence[str], rows: Mapping[str, Mapping[str, str]]
     for kind, ps in pairs(names).items():
         d = np.array([abs(float(rows[b]["mzv_hz"]) / float(rows[a]["mzv_hz"]) - 1.0)
                       for a, b in ps])
-        out[kind] = {"n": int(d.size), "median": float(np.median(d)),
-                     "p75": float(np.percentile(d, 75)), "p90": float(np.percentile(d, 90))}
+        out[kind] = _spread(d)
     return out
+
+
+def _spread(d: np.ndarray) -> dict[str, Any]:
+    """``n`` and the median, 75th and 90th percentile of the deviations `d`."""
+    return {"n": int(d.size), "median": float(np.median(d)),
+            "p75": float(np.percentile(d, 75)), "p90": float(np.percentile(d, 90))}
 
 
 def _workers() -> int | None:
