@@ -269,11 +269,43 @@ def _together(names: Sequence[str], folder: Path, printed: Mapping[str, tuple[st
     return out
 
 
-def run(out: Path) -> None:
-    """Cross-validate every file into ``out`` (table, claims, report, one example)."""
+def _oracle_claims(study: Mapping[str, Any]) -> list[Claim]:
+    """The oracle bound of :mod:`.calibrate_oracle` against the +10 % goal, and the policies."""
+    rows = {(r["pairs"], r["family"]): r for r in study["oracle_rows"]}
+    out = []
+    for kind, words in (("session", "same session"), ("days", "days apart")):
+        r = rows[(kind, "either family (pairs with the LP run)")]
+        k = rows[(kind, "Klipper's types, any frequency")]
+        out.append(Claim(
+            f"+10 % max_accel reachable at all ({words}): the oracle (sees the judge file; "
+            "Klipper's types at any frequency or the LP fitted to both files, vibration <= "
+            "Klipper's pick + 0.1 pp on the fitted and the judged file) reaches a median >= "
+            "1.10 x Klipper's pick and >= 1.05 x on >= 80 % of pairs",
+            [1.10, "80 %"], [round(r["median"], 3), f"{100 * r['share_105']:.0f} %"], ">=",
+            r["median"] >= 1.10 and r["share_105"] >= 0.8,
+            f"{r['n']} pairs with the LP run; Klipper's types alone on all {k['n']} pairs: "
+            f"median {k['median']:.3f}, {100 * k['share_105']:.0f} % >= 1.05 x",
+            kind="finding"))
+    for r in study["loso"]:
+        if "leave-one-session-out" in r["policy"]:
+            out.append(Claim(
+                f"policy '{r['policy']}': own-file max_accel median / >= 1.05 x, judged on "
+                "held-out sessions", "-", [round(r["ratio_median"], 3),
+                                           f"{100 * r['ratio_105']:.0f} %"], REPORTED, True,
+                f"within Klipper's pick + 0.1 pp (median, p90, both pair kinds): "
+                f"{'yes' if r['clean'] else 'no'}; folds chose {r['chosen']}", kind="finding"))
+    return out
+
+
+def run(out: Path, *, quick: bool = False) -> None:
+    """Cross-validate every file into ``out`` (table, claims, report, one example).
+
+    ``quick``: the oracle study on a coarse grid and one LP pair (:mod:`.calibrate_oracle`).
+    """
     from inputshaping.calibrate import klipper
     from inputshaping.fleet import calibrate_each
     from inputshaping.measurements import read_resonances
+    from inputshaping.reproduce import calibrate_oracle
 
     folder = data_folder()
     if folder is None:
@@ -308,9 +340,13 @@ def run(out: Path) -> None:
     moved = pair_drift(names, rows)
     write_text(out / "table.md", "\n".join(lines) + "\n")
     together = _together(names, folder, printed, spectra)
+    study = calibrate_oracle.study(names, printed, spectra, quick=quick, workers=_workers())
+    oracle_lines = calibrate_oracle.lines(study)
+    write_text(out / "oracle.md", "\n".join(oracle_lines) + "\n")
     write_text(out / "table.json", json.dumps(jsonable(
         {"cross_validation": table, "repeatability": rep, "pair_drift": moved,
-         "together": together}), indent=2)
+         "together": together, "oracle": {k: study[k] for k in (
+             "step", "oracle_rows", "loso")}}), indent=2)
         + "\n")
     (out / "example").mkdir(exist_ok=True)
     cals[_EXAMPLE].save(out / "example")
@@ -361,6 +397,7 @@ def run(out: Path) -> None:
               REPORTED, True, f"{moved['days']['n']} pairs days apart; same session "
               f"{100 * moved['session']['median']:.1f} / {100 * moved['session']['p75']:.1f}",
               kind="finding", unit="%"),
+        *_oracle_claims(study),
     ]
     tl = ["| session | ours | worst [%] | max_accel [mm/s²] | worst [%] of Klipper's picks "
           "(worst, best) | Klipper on them together | worst [%] | max_accel [mm/s²] |",
@@ -378,4 +415,7 @@ def run(out: Path) -> None:
            f"(klipper_calibrate_shaper.tsv, revision 84104bb) on the same pairs. Data: "
            f"{folder.name}/ ({n} files).",
            "", *lines, "", "Sessions calibrated together (one shaper for all repeats):", "",
-           *tl])
+           *tl, "", "How far +10 % max_accel is reachable (oracle.md; "
+           "inputshaping.reproduce.calibrate_oracle): the oracle sees the judge file; the "
+           "policies below it chose their parameter on the other sessions (grid step "
+           f"{100 * study['step']:.1f} %).", "", *oracle_lines])
