@@ -8,9 +8,11 @@ Klipper's remaining vibration on the other files of the same axis**: those of th
 (repeats less than an hour apart) and those measured on other days. Klipper's printed pick for
 the file is judged on the same pairs. Also: Klipper's pick replayed (:mod:`..calibrate.klipper`),
 the run-to-run repeatability behind :data:`~inputshaping.calibrate.pipeline.REPEATABILITY`,
-each session's repeats calibrated together, and the own-file max_accel ratio. Writes
-``table.md`` / ``table.json``, ``claims.json``, ``report.md`` and one file's full calibration
-output in ``example/``.
+each session's repeats calibrated together, the own-file max_accel ratio, and how far +10 %
+max_accel is reachable at all (:mod:`.calibrate_oracle`: an oracle that sees the judge file,
+and policies chosen leave-one-session-out). Writes ``table.md`` / ``table.json``,
+``oracle.md``, ``claims.json``, ``report.md`` and one file's full calibration output in
+``example/``.
 """
 
 from __future__ import annotations

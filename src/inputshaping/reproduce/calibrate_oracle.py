@@ -11,10 +11,11 @@ Oracle
     judge file B, so no policy choosing from the same family does better on that pair. Two
     families: (a) Klipper's five auto-tuned types at any frequency (damping_ratio 0.1, a
     geometric grid of 15 to 200 Hz, plus the pick itself), exact up to the grid's step;
-    (b) the LP shapers of :func:`inputshaping.calibrate.spectral.spectrum_shaper` fitted to A
-    and B together (a lower bound of that family: the program holds ONE target on both, the
-    smaller allowance, and is a local search; every result is checked with the exact metrics
-    against both allowances). The ratio is the shaper's max_accel over the pick's.
+    (b) the LP shaper of :func:`inputshaping.calibrate.spectral.spectrum_shaper` fitted to A
+    and B together, started from (a)'s shaper (a lower bound of that family: the program holds
+    ONE target on both, the smaller allowance, and is a local search from the start's duration;
+    every result is checked with the exact metrics against both allowances; ratio 0 where the
+    program finds none). The ratio is the shaper's max_accel over the pick's.
 Realistic policies (no judge file seen), chosen by leave-one-session-out
     ``drift``: Klipper's types at any frequency, the largest max_accel vibrating at most the
     pick's + 0.1 pp on every copy of A stretched in frequency by up to ``s`` (the pick's own
@@ -51,7 +52,7 @@ LOW, HIGH = 15.0, 200.0
 DRIFTS = (0.0, 0.005, 0.01, 0.015, 0.02, 0.03, 0.04, 0.05, 0.075, 0.10, 0.15)
 RAISES = (0.0, 0.005, 0.01, 0.02, 0.03, 0.05, 0.075, 0.10)
 #: every how many-th days-apart pair the LP oracle is run on (all same-session pairs are)
-LP_DAYS_EVERY = 12
+LP_DAYS_EVERY = 24
 
 Spectrum = tuple[NDArray[np.float64], NDArray[np.float64]]
 
@@ -135,21 +136,17 @@ def best(family: Family, ok: NDArray[np.bool_]) -> tuple[float, str, float]:
     return float(accel[k, i]), family.types[k], float(family.frequency[i])
 
 
-def _lp(job: tuple[Spectrum, Spectrum, float, float, Any, float]) -> float:
-    """max_accel of the best LP found for one pair within both allowances (0 if none)."""
+def _lp(job: tuple[Spectrum, Spectrum, float, float, Any]) -> float:
+    """max_accel of the LP found for one pair within both allowances (0 if none)."""
     from inputshaping.calibrate.spectral import spectrum_shaper
 
-    spec_a, spec_b, allow_a, allow_b, start, period = job
-    out = 0.0
-    target = min(allow_a, allow_b)
-    for kw in ({"start": start}, {}):
-        lp = spectrum_shaper(None, None, target, period, spectra=[spec_a, spec_b], **kw)
-        if lp is None:
-            continue
-        if (klipper.remaining_vibration(lp, *spec_a) <= allow_a + 1e-12
-                and klipper.remaining_vibration(lp, *spec_b) <= allow_b + 1e-12):
-            out = max(out, klipper.max_accel(lp))
-    return out
+    spec_a, spec_b, allow_a, allow_b, start = job
+    lp = spectrum_shaper(None, None, min(allow_a, allow_b), 1.0, spectra=[spec_a, spec_b],
+                         start=start)
+    if lp is None or klipper.remaining_vibration(lp, *spec_a) > allow_a + 1e-12 or (
+            klipper.remaining_vibration(lp, *spec_b) > allow_b + 1e-12):
+        return 0.0
+    return klipper.max_accel(lp)
 
 
 def _map(fn: Any, jobs: list[Any], workers: int | None) -> list[Any]:
@@ -207,8 +204,7 @@ def oracle(names: Sequence[str], printed: Mapping[str, tuple[str, float]],
                          "frequency": freq, "lp": math.nan})
             if kind == "session" or i % LP_DAYS_EVERY == 0:
                 start = klipper.klipper_shaper(name, freq) if acc > accel[a] else picks[a]
-                jobs.append((spectra[a], spectra[b], allow[(a, a)], allow[(a, b)], start,
-                             1.0 / printed[a][1]))
+                jobs.append((spectra[a], spectra[b], allow[(a, a)], allow[(a, b)], start))
                 where.append((kind, len(rows) - 1))
         out[kind] = rows
     if lp_pairs is not None:
