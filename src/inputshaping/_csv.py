@@ -110,6 +110,16 @@ def parse_rows(path: Path, data: bytes, ncols: int, first_line: int, *,
     Klipper's ``shapers:``, may hold anything); every row must still have `ncols` fields.
     """
     where = str(path)
+    if usecols is None:  # Klipper's raw CSVs, several times faster than loadtxt
+        start = 0
+        for _ in range(first_line - 1):
+            start = data.find(b"\n", start) + 1
+        if start:  # the body as it is when it ends in one line end (Klipper's), else trimmed
+            ends_clean = data[-1:] == b"\n" and data[-2:-1] not in (b"\n", b"\r", b" ", b"\t")
+            rows = fixed_rows(data if ends_clean else data.rstrip(b" \t\r\n") + b"\n", ncols,
+                              start)
+            if rows is not None:
+                return rows
     text = data.rstrip(b" \t\r\n")
     lines = text.count(b"\n") + 1 - (first_line - 1)
     if lines < 1:
@@ -122,13 +132,6 @@ def parse_rows(path: Path, data: bytes, ncols: int, first_line: int, *,
             body = _columns(body, ncols, usecols, where, first_line)
         strict_rows(body, width, where, first_line)
 
-    if usecols is None:  # Klipper's raw CSVs, 10 times faster than loadtxt
-        start = 0
-        for _ in range(first_line - 1):
-            start = text.find(b"\n", start) + 1
-        rows = fixed_rows(text[start:] + b"\n", ncols) if start else None
-        if rows is not None:
-            return rows
     try:
         rows = np.loadtxt(io.BytesIO(data) if in_memory else path, delimiter=",", dtype=float,
                           ndmin=2, comments=None, skiprows=first_line - 1, encoding="utf-8",
@@ -155,19 +158,42 @@ def parse_rows(path: Path, data: bytes, ncols: int, first_line: int, *,
 
 
 _MAX_INT_DIGITS = 9  # with up to 6 decimals the integer N = value * 10^d stays below 2^53
+_PAD = 16  # bytes before a body's first field that an 8-byte load ending in it may touch
 
 
-def fixed_rows(body: bytes, ncols: int) -> NDArray[np.float64] | None:
-    r"""Rows of a body written with one ``%.Nf`` format (Klipper's raw CSVs), or None.
+def _digits(words: NDArray[np.uint64], keep: NDArray[np.uint64] | np.uint64
+            ) -> NDArray[np.uint64]:
+    """The integer of the top `keep` bytes of each little-endian 8-byte word, all ASCII digits.
+
+    The masked bytes become leading zeros; three multiply-shift steps combine the digit bytes
+    pairwise (the first byte in memory is the most significant digit): 8 digits in 6 passes.
+    """
+    v = words & keep
+    v -= np.uint64(0x3030303030303030) & keep
+    v = v * np.uint64(10) + (v >> np.uint64(8))
+    v &= np.uint64(0x00FF00FF00FF00FF)
+    v = v * np.uint64(100) + (v >> np.uint64(16))
+    v &= np.uint64(0x0000FFFF0000FFFF)
+    v = v * np.uint64(10000) + (v >> np.uint64(32))
+    v &= np.uint64(0xFFFFFFFF)
+    return v
+
+
+def fixed_rows(data: bytes, ncols: int, start: int = 0) -> NDArray[np.float64] | None:
+    r"""Rows of ``data[start:]`` written with one ``%.Nf`` format (Klipper's raw CSVs), or None.
 
     Every field must be ``[-]digits.digits`` with the same number of decimals N <= 6 and at most
-    9 integer digits, every line `ncols` fields, ``\n`` line ends. A field's value is the exact
-    integer of its digits divided by 10^N: one correctly rounded division, equal to what
+    9 integer digits, every line `ncols` fields, each ending in ``\n``. A field's value is the
+    exact integer of its digits divided by 10^N: one correctly rounded division, equal to what
     strtod (and so loadtxt) gives. Anything else returns None (the general reader takes it),
     so this path is only ever a faster way to the same numbers. Only whole-array comparisons
-    and counts touch every byte; the gathers run over the fields.
+    and counts touch every byte; the digits are read as 8-byte words ending at each field's
+    separator and decimal point (:func:`_digits`), so the work per field is a few word passes.
     """
-    b = np.frombuffer(body, dtype=np.uint8)
+    if start < _PAD:  # room for the words that end in the first field
+        data, start = bytes(_PAD) + data[start:], _PAD
+    buf = np.frombuffer(data, dtype=np.uint8)
+    b = buf[start:]
     if not b.size or b[-1] != 10:
         return None
     newline = b == 10
@@ -179,26 +205,30 @@ def fixed_rows(body: bytes, ncols: int) -> NDArray[np.float64] | None:
     nfields = sep.size
     if nfields != n_rows * ncols or not newline[sep[ncols - 1::ncols]].all():
         return None
-    start = np.empty(nfields, dtype=np.int64)
-    start[0] = 0
-    start[1:] = sep[:-1] + 1
+    first = np.empty(nfields, dtype=np.int64)
+    first[0] = 0
+    first[1:] = sep[:-1] + 1
     n_dec = int(sep[0] - 1 - np.argmax(b[:sep[0]] == 46)) if 46 in b[:sep[0]] else -1
     dots = sep - n_dec - 1
     if not 0 <= n_dec <= 6 or np.count_nonzero(b == 46) != nfields or np.any(
-            dots <= start) or not (b[dots] == 46).all():
+            dots <= first) or not (b[dots] == 46).all():
         return None
-    neg = b[start] == 45
-    n_int = dots - start - neg
+    neg = b[first] == 45
+    n_int = dots - first - neg
     if (np.count_nonzero(b == 45) != np.count_nonzero(neg) or np.any(n_int < 1)
             or np.any(n_int > _MAX_INT_DIGITS)):
         return None  # a sign inside the digits, or no or too many integer digits
-    value = np.zeros(nfields, dtype=np.int64)
-    for k in range(1, n_dec + 1):  # decimals: fixed positions before each separator
-        value += (b[sep - k].astype(np.int64) - 48) * 10 ** (k - 1)
-    for k in range(1, int(n_int.max()) + 1):  # integer digits: right to left from the dot
-        has = n_int >= k
-        value += np.where(has, b[np.where(has, dots - k, dots)].astype(np.int64) - 48,
-                          0) * 10 ** (n_dec + k - 1)
+    # every byte as the first of an 8-byte word (unaligned loads); a word ending at position p
+    # starts at p - 8, inside the padding for the first field
+    words = np.ndarray((buf.size - 7,), dtype="<u8", buffer=buf, strides=(1,))
+    decimals = (1 << 64) - (1 << (64 - 8 * n_dec)) if n_dec else 0  # the top n_dec bytes
+    value = _digits(words[sep + (start - 8)], np.uint64(decimals))
+    low = np.minimum(n_int, 8).astype(np.uint64)  # integer digits in the word before the dot
+    ints = _digits(words[dots + (start - 8)],
+                   ~((np.uint64(1) << (np.uint64(64) - np.uint64(8) * low)) - np.uint64(1)))
+    ninth = np.flatnonzero(n_int > 8)
+    ints[ninth] += (b[dots[ninth] - 9] - np.uint64(48)) * np.uint64(10**8)
+    value += ints * np.uint64(10**n_dec)
     out = value / 10.0**n_dec
     out[neg] = -out[neg]
     return out.reshape(-1, ncols)

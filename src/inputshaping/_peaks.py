@@ -23,8 +23,9 @@ Welch's chi-squared scatter roughly the same on every bin). Parameters: log c, p
 
 from __future__ import annotations
 
+import functools
 import math
-from typing import Any
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -42,11 +43,19 @@ GAIN_MAX = 3.0
 def kernel(bin_width: float, nperseg: int = 1024, beta: float = 6.0, per_bin: int = 4,
            half_bins: int = 3) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Offsets (Hz) and weights (summing to 1) of a Kaiser window's spectral kernel |W|²."""
+    x, weight = _kernel_in_bins(int(nperseg), float(beta), int(per_bin), int(half_bins))
+    return x * bin_width, weight.copy()
+
+
+@functools.lru_cache(maxsize=16)
+def _kernel_in_bins(nperseg: int, beta: float, per_bin: int, half_bins: int
+                    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """:func:`kernel` with offsets in bins: built once per window (12 ms for 2048 samples)."""
     w = np.kaiser(nperseg, beta)
     x = np.arange(-half_bins * per_bin, half_bins * per_bin + 1) / per_bin  # in bins
     resp = np.exp(-2j * np.pi * np.outer(x, np.arange(nperseg)) / nperseg) @ w
     weight = np.abs(resp) ** 2
-    return x * bin_width, weight / weight.sum()
+    return x, weight / weight.sum()
 
 
 def bin_correlation(nperseg: int = 1024, beta: float = 6.0, lags: int = 4) -> NDArray[np.float64]:
@@ -162,15 +171,15 @@ def model_covariance(J: NDArray[np.float64], resid: NDArray[np.float64],
     return max(inflate, 1.0) * (A @ noise @ A.T), inflate
 
 
-def _peaks_part(theta: NDArray[np.float64], f: NDArray[np.float64]) -> NDArray[np.float64]:
+def _peaks_part(theta: NDArray[np.float64], pts: _Points) -> NDArray[np.float64]:
     """The density without its floor, ``c (F / 50)^p |1 + sum_k ...|²``: rows (..., P) -> (..., n).
 
     In real arithmetic (``b r² / D = b r² conj(D) / |D|²``), which numpy runs several times
     faster than complex division. A density is even in F, so the kernel's offsets below 0 Hz
     read it at |F|.
     """
+    f = pts.at
     n_modes = (theta.shape[-1] - N_GLOBAL) // PER_MODE
-    log_f = np.log(np.maximum(np.abs(f), 1e-9) / F_REF)
     modes = theta[..., N_GLOBAL:N_GLOBAL + PER_MODE * n_modes].reshape(
         (*theta.shape[:-1], n_modes, PER_MODE))[..., None]  # (..., M, 3, 1)
     r = f * np.exp(-modes[..., 0, :])  # (..., M, n)
@@ -181,33 +190,65 @@ def _peaks_part(theta: NDArray[np.float64], f: NDArray[np.float64]) -> NDArray[n
     re = 1.0 + np.einsum("...mn,...mn->...n", g, a)
     im = np.einsum("...mn,...mn->...n", g, c)
     with np.errstate(over="ignore"):
-        return np.exp(theta[..., :1] + theta[..., 1:2] * log_f) * (re * re + im * im)
+        return np.exp(theta[..., :1] + theta[..., 1:2] * pts.log_f) * (re * re + im * im)
 
 
-def _fine(f: NDArray[np.float64], smear: tuple[NDArray, NDArray]) -> tuple[NDArray, Any]:
-    """Where to evaluate a density to smear it onto `f`, and the smearing of those values.
+class _Points(NamedTuple):
+    """Where a density is evaluated to be smeared onto the bins, and how (see :func:`_points`)."""
+
+    at: NDArray[np.float64]
+    log_f: NDArray[np.float64]  # log(|at| / F_REF)
+    bins: int
+    hop: int  # points between the windows of consecutive bins
+    weights: NDArray[np.float64] | None  # None: no smearing, the points are the bins
+
+    def smear(self, d: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Densities on the points (..., n_points) -> smeared onto the bins (..., n)."""
+        if self.weights is None:
+            return d
+        d = np.ascontiguousarray(d)
+        step = d.strides[-1]
+        win = np.lib.stride_tricks.as_strided(
+            d, (*d.shape[:-1], self.bins, self.weights.size),
+            (*d.strides[:-1], self.hop * step, step), writeable=False)
+        return win @ self.weights
+
+
+def _points(f: NDArray[np.float64], smear: tuple[NDArray, NDArray] | None) -> _Points:
+    """The evaluation points of a density on bins `f` smeared by `smear` (a :func:`kernel`).
 
     Bins equally spaced by a whole number of the kernel's steps (a Welch PSD) share their
     points: one grid of ``per_bin * (n - 1) + offsets`` points, each bin a strided window of
     it; otherwise (bins rounded to 0.1 Hz, as Klipper writes them) every bin has its own points.
+    A fit evaluates the model hundreds of times on the same bins: the points are built once.
     """
-    offsets, weights = smear
-    step = offsets[1] - offsets[0]
-    gaps = np.diff(f)
-    per = round(float(gaps[0] / step)) if f.size > 1 else 0
-    if per >= 1 and np.allclose(gaps, per * step, rtol=1e-12, atol=0.0):
-        grid = f[0] + offsets[0] + step * np.arange(per * (f.size - 1) + offsets.size)
+    f = np.ascontiguousarray(f, dtype=float)
+    if smear is None:
+        return _cached_points(f.tobytes(), None, None)
+    offsets, weights = (np.ascontiguousarray(v, dtype=float) for v in smear)
+    return _cached_points(f.tobytes(), offsets.tobytes(), weights.tobytes())
 
-        def combine(d: NDArray) -> NDArray:
-            win = np.lib.stride_tricks.sliding_window_view(d, offsets.size, axis=-1)
-            return win[..., ::per, :] @ weights
 
-        return grid, combine
-
-    def each(d: NDArray) -> NDArray:
-        return d.reshape((*d.shape[:-1], f.size, offsets.size)) @ weights
-
-    return (f[:, None] + offsets).ravel(), each
+@functools.lru_cache(maxsize=8)
+def _cached_points(f_bytes: bytes, offsets_bytes: bytes | None, weights_bytes: bytes | None
+                   ) -> _Points:
+    f = np.frombuffer(f_bytes)
+    if offsets_bytes is None or weights_bytes is None:
+        at, hop, weights = f, 1, None
+    else:
+        offsets, weights = np.frombuffer(offsets_bytes), np.frombuffer(weights_bytes)
+        step = offsets[1] - offsets[0]
+        gaps = np.diff(f)
+        per = round(float(gaps[0] / step)) if f.size > 1 else 0
+        if per >= 1 and np.allclose(gaps, per * step, rtol=1e-12, atol=0.0):
+            at = f[0] + offsets[0] + step * np.arange(per * (f.size - 1) + offsets.size)
+            hop = per
+        else:
+            at, hop = (f[:, None] + offsets).ravel(), offsets.size
+    log_f = np.log(np.maximum(np.abs(at), 1e-9) / F_REF)
+    for a in (at, log_f):
+        a.flags.writeable = False
+    return _Points(at, log_f, f.size, hop, weights)
 
 
 def log_model(theta: NDArray[np.float64], f: NDArray[np.float64],
@@ -218,11 +259,8 @@ def log_model(theta: NDArray[np.float64], f: NDArray[np.float64],
     """
     theta = np.asarray(theta, dtype=float)
     floor = np.exp(theta[..., 2:3])
-    if smear is None:
-        dens = _peaks_part(theta, f)
-    else:
-        grid, combine = _fine(f, smear)
-        dens = combine(_peaks_part(theta, grid))
+    pts = _points(f, smear)
+    dens = pts.smear(_peaks_part(theta, pts))
     with np.errstate(over="ignore"):
         return np.log(dens + floor)
 
@@ -361,8 +399,8 @@ def jacobian(theta: NDArray[np.float64], f: NDArray[np.float64], smear=None
     each derivative is smeared by the kernel like the density, then divided by the model.
     """
     theta = np.asarray(theta, dtype=float)
-    grid, combine = (f, None) if smear is None else _fine(f, smear)
-    log_f = np.log(np.maximum(np.abs(grid), 1e-9) / F_REF)
+    pts = _points(f, smear)
+    grid, log_f = pts.at, pts.log_f
     modes = theta[N_GLOBAL:].reshape(-1, PER_MODE)
     zeta = np.exp(modes[:, 1:2])
     b = modes[:, 2:3]
@@ -380,8 +418,7 @@ def jacobian(theta: NDArray[np.float64], f: NDArray[np.float64], smear=None
     d[1] = d[0] * log_f
     d[2] = 0.0
     d[N_GLOBAL:] = 2.0 * e * (np.conj(z) * parts.reshape(-1, grid.size)).real
-    if combine is not None:
-        d = combine(d)
+    d = pts.smear(d)
     floor = math.exp(theta[2])
     total = d[0] + floor
     d[2] = floor
