@@ -305,3 +305,21 @@ def test_fixed_format_rows_equal_loadtxt_bit_for_bit():
                   b"1.0,,\n", b"1e3,2.0\n", b"1.0,2.0\r\n", b"1.0,1234567890.0\n", b".5,1.0\n",
                   b"1.0,2.0,3.0\n"):
         assert _csv.fixed_rows(other, 2) is None, other
+
+
+def test_fixed_format_rows_read_in_blocks_equal_one_block(monkeypatch):
+    import io
+
+    rng = np.random.default_rng(6)
+    x = rng.normal(0, 3e3, (500, 4))
+    buf = io.StringIO()
+    np.savetxt(buf, x, fmt="%.6f", delimiter=",")
+    body = buf.getvalue().encode()
+    whole = _csv.fixed_rows(body, 4)
+    monkeypatch.setattr(_csv, "_BLOCK", 100)  # about two lines a block: 250 blocks
+    np.testing.assert_array_equal(_csv.fixed_rows(body, 4), whole)
+    np.testing.assert_array_equal(_csv.fixed_rows(b"#header\n" + body, 4, start=8), whole)
+    lines = body.splitlines(keepends=True)
+    # a fault in a late block, or another number of decimals there, is not read as fixed format
+    for bad in (b"1.000000,2.000000,3.000000,4.00000x\n", b"1.000,2.000,3.000,4.000\n"):
+        assert _csv.fixed_rows(b"".join([*lines[:-3], bad, *lines[-2:]]), 4) is None, bad

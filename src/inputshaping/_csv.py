@@ -159,6 +159,7 @@ def parse_rows(path: Path, data: bytes, ncols: int, first_line: int, *,
 
 _MAX_INT_DIGITS = 9  # with up to 6 decimals the integer N = value * 10^d stays below 2^53
 _PAD = 16  # bytes before a body's first field that an 8-byte load ending in it may touch
+_BLOCK = 2**20  # bytes of lines :func:`fixed_rows` reads at once
 
 
 def _digits(words: NDArray[np.uint64], keep: NDArray[np.uint64] | np.uint64
@@ -186,29 +187,51 @@ def fixed_rows(data: bytes, ncols: int, start: int = 0) -> NDArray[np.float64] |
     9 integer digits, every line `ncols` fields, each ending in ``\n``. A field's value is the
     exact integer of its digits divided by 10^N: one correctly rounded division, equal to what
     strtod (and so loadtxt) gives. Anything else returns None (the general reader takes it),
-    so this path is only ever a faster way to the same numbers. Only whole-array comparisons
-    and counts touch every byte; the digits are read as 8-byte words ending at each field's
-    separator and decimal point (:func:`_digits`), so the work per field is a few word passes.
+    so this path is only ever a faster way to the same numbers. The body is read in blocks of
+    whole lines (:data:`_BLOCK` bytes), so the temporaries stay a few times a block whatever
+    the file's size.
     """
     if start < _PAD:  # room for the words that end in the first field
         data, start = bytes(_PAD) + data[start:], _PAD
-    buf = np.frombuffer(data, dtype=np.uint8)
-    b = buf[start:]
-    if not b.size or b[-1] != 10:
+    if len(data) == start or not data.endswith(b"\n"):
         return None
+    buf = np.frombuffer(data, dtype=np.uint8)
+    # every byte as the first of an 8-byte word (unaligned loads)
+    words = np.ndarray((buf.size - 7,), dtype="<u8", buffer=buf, strides=(1,))
+    blocks, n_dec, lo = [], None, start
+    while lo < buf.size:
+        hi = data.find(b"\n", min(lo + _BLOCK, buf.size - 1)) + 1
+        block = _fixed_block(buf, words, lo, hi, ncols=ncols, n_dec=n_dec)
+        if block is None:
+            return None
+        n_dec = block[1]
+        blocks.append(block[0])
+        lo = hi
+    return np.concatenate(blocks).reshape(-1, ncols)
+
+
+def _fixed_block(buf: NDArray[np.uint8], words: NDArray[np.uint64], lo: int, hi: int, *,
+                 ncols: int, n_dec: int | None) -> tuple[NDArray[np.float64], int] | None:
+    """The values of the whole lines ``buf[lo:hi]`` and their decimals, or None (see above).
+
+    Only whole-array comparisons and counts touch every byte; the digits are read as the
+    8-byte words ending at each field's separator and decimal point (:func:`_digits`).
+    """
+    b = buf[lo:hi]
     newline = b == 10
     n_rows = int(np.count_nonzero(newline))
-    # bytes allowed: \n , - . 0-9 (44..57 but not "/")
+    # bytes allowed: \n , - . 0-9 (44..57 but not "/"); then only the separators are <= 44
     if (np.count_nonzero((b < 44) | (b > 57)) != n_rows or np.count_nonzero(b == 47)):
         return None
-    sep = np.flatnonzero(newline | (b == 44))
+    sep = np.flatnonzero(b <= 44)
     nfields = sep.size
     if nfields != n_rows * ncols or not newline[sep[ncols - 1::ncols]].all():
         return None
     first = np.empty(nfields, dtype=np.int64)
     first[0] = 0
     first[1:] = sep[:-1] + 1
-    n_dec = int(sep[0] - 1 - np.argmax(b[:sep[0]] == 46)) if 46 in b[:sep[0]] else -1
+    if n_dec is None:
+        n_dec = int(sep[0] - 1 - np.argmax(b[:sep[0]] == 46)) if 46 in b[:sep[0]] else -1
     dots = sep - n_dec - 1
     if not 0 <= n_dec <= 6 or np.count_nonzero(b == 46) != nfields or np.any(
             dots <= first) or not (b[dots] == 46).all():
@@ -218,20 +241,17 @@ def fixed_rows(data: bytes, ncols: int, start: int = 0) -> NDArray[np.float64] |
     if (np.count_nonzero(b == 45) != np.count_nonzero(neg) or np.any(n_int < 1)
             or np.any(n_int > _MAX_INT_DIGITS)):
         return None  # a sign inside the digits, or no or too many integer digits
-    # every byte as the first of an 8-byte word (unaligned loads); a word ending at position p
-    # starts at p - 8, inside the padding for the first field
-    words = np.ndarray((buf.size - 7,), dtype="<u8", buffer=buf, strides=(1,))
     decimals = (1 << 64) - (1 << (64 - 8 * n_dec)) if n_dec else 0  # the top n_dec bytes
-    value = _digits(words[sep + (start - 8)], np.uint64(decimals))
+    value = _digits(words[sep + (lo - 8)], np.uint64(decimals))
     low = np.minimum(n_int, 8).astype(np.uint64)  # integer digits in the word before the dot
-    ints = _digits(words[dots + (start - 8)],
+    ints = _digits(words[dots + (lo - 8)],
                    ~((np.uint64(1) << (np.uint64(64) - np.uint64(8) * low)) - np.uint64(1)))
     ninth = np.flatnonzero(n_int > 8)
     ints[ninth] += (b[dots[ninth] - 9] - np.uint64(48)) * np.uint64(10**8)
     value += ints * np.uint64(10**n_dec)
     out = value / 10.0**n_dec
-    out[neg] = -out[neg]
-    return out.reshape(-1, ncols)
+    np.negative(out, out=out, where=neg)
+    return out, n_dec
 
 
 def _columns(body: bytes, ncols: int, usecols: Sequence[int], where: str, first_line: int
