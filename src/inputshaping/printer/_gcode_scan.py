@@ -24,6 +24,7 @@ from inputshaping import _validation as check
 LONGEST = 19
 #: bytes of newlines after a block: a number read from inside it ends inside
 PAD = LONGEST + 2
+_POW10 = 10.0 ** np.arange(LONGEST + 1)
 _NL, _SEMI, _SPACE, _TAB, _DOT, _MINUS, _PLUS = 10, 59, 32, 9, 46, 45, 43
 # command kinds
 MOVE, G90, G91, G92, M82, M83 = 0, 1, 2, 3, 4, 5
@@ -33,40 +34,42 @@ def numbers(a: NDArray[np.uint8], begin: NDArray[np.int64]) -> NDArray[np.float6
     """The numbers starting at `begin` in `a` (nan where no digit), as ``float()`` reads them.
 
     A number is an optional sign, digits and at most one point; it ends at the first other
-    character (a second point ends it too, as strtod reads). Its digits are gathered one
-    column at a time for the numbers still being read (Horner's rule on an integer mantissa,
-    at most 18 digits), and the mantissa divided by a power of ten: one correctly rounded
-    division for up to 15 digits.
+    character (a second point ends it too, as strtod reads). The numbers are read one column
+    at a time, all together: Horner's rule on an integer mantissa (at most 18 digits), masked
+    where a number has ended (no gathering of the ones still going), then the mantissa divided
+    by a power of ten: one correctly rounded division for up to 15 digits.
     """
     c = a[begin]
     neg = c == _MINUS
     at = begin + (neg | (c == _PLUS))
     n = begin.size
     mantissa = np.zeros(n, dtype=np.int64)
-    decimals = np.zeros(n, dtype=np.int64)
-    digits = np.zeros(n, dtype=np.int64)
+    decimals = np.zeros(n, dtype=np.int8)
+    digits = np.zeros(n, dtype=np.int8)
     point = np.zeros(n, dtype=bool)
-    live = np.arange(n)
+    going = np.ones(n, dtype=bool)
+    digit = np.empty(n, dtype=bool)
     for _ in range(LONGEST + 1):
-        c = a[at[live]]
+        c = a[at]
         d = c - np.uint8(48)
-        is_digit = d <= 9
-        is_point = (c == _DOT) & ~point[live]
-        going = is_digit | is_point
-        live, d, is_digit, is_point = live[going], d[going], is_digit[going], is_point[going]
-        if live.size == 0:
+        np.less_equal(d, 9, out=digit)
+        dot = c == _DOT
+        dot &= ~point
+        going &= digit | dot
+        if not going.any():
             break
-        k = live[is_digit]
-        mantissa[k] = mantissa[k] * 10 + d[is_digit]
-        decimals[k] += point[k]
-        digits[k] += 1
-        point[live[is_point]] = True
-        at[live] += 1
+        digit &= going
+        np.multiply(mantissa, 10, out=mantissa, where=digit)
+        np.add(mantissa, d, out=mantissa, where=digit)
+        digits += digit
+        decimals += digit & point
+        point |= dot & going
+        at += 1
     else:
         raise check.ParameterError(f"G-code: a number longer than {LONGEST} characters")
     if np.any(digits > 18):
         raise check.ParameterError("G-code: a number of more than 18 digits")
-    value = mantissa / 10.0 ** decimals
+    value = mantissa / _POW10[decimals]
     value[digits == 0] = np.nan
     return np.where(neg, -value, value)
 
@@ -139,6 +142,26 @@ def first_hit(hits: NDArray[np.int64], begin: NDArray[np.int64], stop: NDArray[n
     first = np.ones(line.size, dtype=bool)
     first[1:] = line[1:] != line[:-1]
     out[line[first]] = hits[first]
+    return out
+
+
+def first_numbers(a: NDArray[np.uint8], hits: list[NDArray[np.int64]], begin: NDArray[np.int64],
+                  stop: NDArray[np.int64]) -> list[NDArray[np.float64]]:
+    """Per line, the number after the first of each letter's positions `hits` (nan if none).
+
+    All the letters' numbers are read by one call of :func:`numbers` (its cost is mostly per
+    column, whatever the count).
+    """
+    at = [first_hit(h, begin, stop) for h in hits]
+    found = [p >= 0 for p in at]
+    parsed = numbers(a, np.concatenate([p[k] for p, k in zip(at, found, strict=True)]) + 1)
+    out, used = [], 0
+    for k in found:
+        w = np.full(begin.size, np.nan)
+        count = int(np.count_nonzero(k))
+        w[k] = parsed[used:used + count]
+        used += count
+        out.append(w)
     return out
 
 

@@ -219,10 +219,11 @@ class _State:
 
 
 def _scan(scan: bytes, size: int, st: _State, g_per_mm: float, by: str
-          ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
-    """Lines (0-based) and byte starts of a block's extruding moves, and the variable at each.
+          ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64], int]:
+    """Lines (0-based) and byte starts of a block's extruding moves, the variable at each.
 
-    `scan` is the block (`size` bytes) with one newline before it and PAD after it.
+    `scan` is the block (`size` bytes) with one newline before it and PAD after it; the
+    block's line count comes last.
     """
     a = np.frombuffer(scan, dtype=np.uint8)
     starts, ends, first = gs.lines(a, size)
@@ -230,29 +231,29 @@ def _scan(scan: bytes, size: int, st: _State, g_per_mm: float, by: str
     ev = np.flatnonzero(kind >= 0)
     none = np.empty(0, dtype=np.int64)
     if ev.size == 0:
-        return none, none, np.empty(0)
-    kind, f = kind[ev], first[ev]
-    stop = gs.code_ends(a, f, ends[ev])
-    move, g92 = kind == gs.MOVE, kind == gs.G92
-    begin = f + 2
-
-    def word(hits: NDArray[np.int64], parse: bool = True) -> NDArray[np.float64]:
-        p = gs.first_hit(hits, begin, stop)
-        found = p >= 0
-        w = np.full(ev.size, np.nan)
-        w[found] = gs.numbers(a, p[found] + 1) if parse else 1.0
-        return w
-
+        return none, none, np.empty(0), starts.size
+    kind, begin = kind[ev], first[ev] + 2
+    stop = gs.code_ends(a, begin - 2, ends[ev])
     lower = a | np.uint8(32)
-    e_word = word(gs.letters(lower, "e"))
-    z_word = word(gs.letters(lower, "z")) if by == "z" else np.full(ev.size, np.nan)
+    hits = [gs.letters(lower, "e")] + ([gs.letters(lower, "z")] if by == "z" else [])
+    e_word, *z = gs.first_numbers(a, hits, begin, stop)
+    z_word = z[0] if z else np.full(ev.size, np.nan)
+    g92 = kind == gs.G92
     bare = g92 & np.isnan(e_word) & np.isnan(z_word)
     if bare.any():
-        bare &= np.isnan(word(gs.letters(lower, "xyz"), parse=False))
+        bare[bare] = gs.first_hit(gs.letters(lower, "xyz"), begin[bare], stop[bare]) < 0
     # G92 with no axis sets every axis to 0 (Klipper's rule)
     e_word[bare] = 0.0
     z_word[bare] = 0.0
-    n = ev.size
+    has_e, has_z = np.isfinite(e_word), np.isfinite(z_word)
+    # a move with neither E nor Z changes nothing followed here: only the others are kept
+    keep = has_e | has_z | (kind != gs.MOVE)
+    if not keep.all():
+        ev, kind, begin, stop, g92, e_word, z_word, has_e, has_z = (
+            x[keep] for x in (ev, kind, begin, stop, g92, e_word, z_word, has_e, has_z))
+        if ev.size == 0:
+            return none, none, np.empty(0), starts.size
+    move, n = kind == gs.MOVE, ev.size
 
     def mode(on: int, off: int, start: bool) -> NDArray[np.bool_]:
         if not switches:
@@ -261,10 +262,9 @@ def _scan(scan: bytes, size: int, st: _State, g_per_mm: float, by: str
         idx = np.maximum.accumulate(np.where(set_at >= 0, np.arange(n), -1))
         return np.where(idx >= 0, set_at[np.maximum(idx, 0)] == 1, start)
 
-    switches = bool(np.any((kind != gs.MOVE) & (kind != gs.G92)))
+    switches = bool(np.any(~move & ~g92))
     rel = mode(gs.G91, gs.G90, st.relative)
     m83 = mode(gs.M83, gs.M82, st.e_relative)
-    has_e, has_z = np.isfinite(e_word), np.isfinite(z_word)
     e_pos = _positions(has_e, e_word, move & ~(rel | m83), g92, st.e)
     z_pos = _positions(has_z, z_word, move & ~rel, g92, st.z)
     prev = np.concatenate([[st.e], e_pos[:-1]])
@@ -273,9 +273,8 @@ def _scan(scan: bytes, size: int, st: _State, g_per_mm: float, by: str
     laid = np.maximum.accumulate(np.maximum(pushed, st.laid))
     laid_before = np.concatenate([[st.laid], laid[:-1]])
     extruding = move & (laid > laid_before)
-    if by == "z":  # a layer's move has X or Y: looked up for the extruding moves only
-        k = np.flatnonzero(extruding)
-        extruding[k[gs.first_hit(gs.letters(a, "xy"), begin[k], stop[k]) < 0]] = False
+    if by == "z":
+        _layer_moves(a, extruding, z_pos, begin, stop)
         values = z_pos[extruding]
     else:
         values = laid_before[extruding] * g_per_mm
@@ -283,7 +282,28 @@ def _scan(scan: bytes, size: int, st: _State, g_per_mm: float, by: str
     st.e, st.z = float(e_pos[-1]), float(z_pos[-1])
     st.pushed, st.laid = float(pushed[-1]), float(laid[-1])
     line = ev[extruding]
-    return line, starts[line] - 1, values
+    return line, starts[line] - 1, values, starts.size
+
+
+def _layer_moves(a: NDArray[np.uint8], extruding: NDArray[np.bool_], z: NDArray[np.float64],
+                 begin: NDArray[np.int64], stop: NDArray[np.int64]) -> None:
+    """Keep (in place) the extruding moves with X or Y: the moves of a layer.
+
+    Only where the height changes between extruding moves (and at the block's first) can
+    a move without X or Y change what is inserted: within a run of one height the cells are
+    the same, so its first move decides. Those are looked up; if all have X or Y, so may the
+    rest without changing the output, else every extruding move is looked up.
+    """
+    k = np.flatnonzero(extruding)
+    if k.size == 0:
+        return
+    heads = np.ones(k.size, dtype=bool)
+    heads[1:] = z[k[1:]] != z[k[:-1]]
+    xy = gs.letters(a, "xy")
+    h = k[heads]
+    if np.all(gs.first_hit(xy, begin[h], stop[h]) >= 0):
+        return
+    extruding[k[gs.first_hit(xy, begin[k], stop[k]) < 0]] = False
 
 
 def _positions(has: NDArray[np.bool_], word: NDArray[np.float64], absolute_move: NDArray,
@@ -464,8 +484,8 @@ def _run(src: IO[bytes], dst: IO[bytes], table: Any, enter: _Enter, *, by: str, 
         first_nl = buf.find(b"\n", 0, cut) if newline is None else -1
         if first_nl >= 0:
             newline = b"\r\n" if first_nl and buf[first_nl - 1] == 13 else b"\n"
-        line_idx, offsets, values = _scan(b"".join((b"\n", part, _PAD)), cut, st, g_per_mm,
-                                          by)
+        line_idx, offsets, values, count = _scan(b"".join((b"\n", part, _PAD)), cut, st,
+                                                 g_per_mm, by)
         cells = np.searchsorted(inner, np.clip(values, lo, hi), side="right")
         prev = np.concatenate([[st.cell], cells[:-1]])
         change = np.flatnonzero(cells != prev)
@@ -486,11 +506,9 @@ def _run(src: IO[bytes], dst: IO[bytes], table: Any, enter: _Enter, *, by: str, 
                 dst.write(text.encode("utf-8") + (newline or b"\n"))
             at = pos
         dst.write(part[at:])
-        lines += buf.count(b"\n", 0, cut)
+        lines += count
         size += cut
         if eof:
-            if cut and buf[-1] != 10:
-                lines += 1
             break
     return GcodeSummary(by, fw, lines, size, tuple(inserted), st.last_value, st.held,
                         (lo, hi), enter.note)
