@@ -195,14 +195,11 @@ def load_table(data: Any) -> tuple[Any, str]:
 def _track(anchor: NDArray[np.bool_], value: NDArray[np.float64], start: float
            ) -> NDArray[np.float64]:
     """Positions after each event: an anchor sets `value`, any other event adds it."""
-    n = anchor.size
-    add = np.where(anchor, 0.0, value)
-    csum = np.cumsum(add)
-    idx = np.where(anchor, np.arange(n), -1)
-    last = np.maximum.accumulate(idx) if n else idx
-    base = np.where(last >= 0, value[np.maximum(last, 0)], start)
-    before = np.where(last >= 0, csum[np.maximum(last, 0)], 0.0)
-    return base + csum - before
+    csum = np.cumsum(np.where(anchor, 0.0, value))
+    last = np.maximum.accumulate(np.where(anchor, np.arange(anchor.size), -1))
+    # after the last anchor: its value plus what was added since
+    offset = np.append(value - csum, start)
+    return csum + offset[last]
 
 
 @dataclass
@@ -266,44 +263,46 @@ def _scan(scan: bytes, size: int, st: _State, g_per_mm: float, by: str
     rel = mode(gs.G91, gs.G90, st.relative)
     m83 = mode(gs.M83, gs.M82, st.e_relative)
     e_pos = _positions(has_e, e_word, move & ~(rel | m83), g92, st.e)
-    z_pos = _positions(has_z, z_word, move & ~rel, g92, st.z)
     prev = np.concatenate([[st.e], e_pos[:-1]])
     step = np.where(move & has_e, e_pos - prev, 0.0)
     pushed = st.pushed + np.cumsum(step)
     laid = np.maximum.accumulate(np.maximum(pushed, st.laid))
     laid_before = np.concatenate([[st.laid], laid[:-1]])
     extruding = move & (laid > laid_before)
+    # Z is followed over the events that name it only, and read where it is wanted
+    zi = np.flatnonzero(has_z)
+    z_pos = np.append(_positions(has_z[zi], z_word[zi], (move & ~rel)[zi], g92[zi], st.z),
+                      st.z)
     if by == "z":
-        _layer_moves(a, extruding, z_pos, begin, stop)
-        values = z_pos[extruding]
+        k = np.flatnonzero(extruding)
+        z_at = z_pos[np.searchsorted(zi, k, side="right") - 1]
+        layer = _layer_moves(a, z_at, begin[k], stop[k])
+        extruding[k[~layer]] = False
+        values = z_at[layer]
     else:
         values = laid_before[extruding] * g_per_mm
     st.relative, st.e_relative = bool(rel[-1]), bool(m83[-1])
-    st.e, st.z = float(e_pos[-1]), float(z_pos[-1])
+    st.e, st.z = float(e_pos[-1]), float(z_pos[-2 if zi.size else -1])
     st.pushed, st.laid = float(pushed[-1]), float(laid[-1])
     line = ev[extruding]
     return line, starts[line] - 1, values, starts.size
 
 
-def _layer_moves(a: NDArray[np.uint8], extruding: NDArray[np.bool_], z: NDArray[np.float64],
-                 begin: NDArray[np.int64], stop: NDArray[np.int64]) -> None:
-    """Keep (in place) the extruding moves with X or Y: the moves of a layer.
+def _layer_moves(a: NDArray[np.uint8], z: NDArray[np.float64], begin: NDArray[np.int64],
+                 stop: NDArray[np.int64]) -> NDArray[np.bool_]:
+    """Which of the extruding moves (at heights `z`) have X or Y: the moves of a layer.
 
     Only where the height changes between extruding moves (and at the block's first) can
     a move without X or Y change what is inserted: within a run of one height the cells are
     the same, so its first move decides. Those are looked up; if all have X or Y, so may the
     rest without changing the output, else every extruding move is looked up.
     """
-    k = np.flatnonzero(extruding)
-    if k.size == 0:
-        return
-    heads = np.ones(k.size, dtype=bool)
-    heads[1:] = z[k[1:]] != z[k[:-1]]
+    heads = np.ones(z.size, dtype=bool)
+    heads[1:] = z[1:] != z[:-1]
     xy = gs.letters(a, "xy")
-    h = k[heads]
-    if np.all(gs.first_hit(xy, begin[h], stop[h]) >= 0):
-        return
-    extruding[k[gs.first_hit(xy, begin[k], stop[k]) < 0]] = False
+    if np.all(gs.first_hit(xy, begin[heads], stop[heads]) >= 0):
+        return np.ones(z.size, dtype=bool)
+    return gs.first_hit(xy, begin, stop) >= 0
 
 
 def _positions(has: NDArray[np.bool_], word: NDArray[np.float64], absolute_move: NDArray,
