@@ -15,6 +15,7 @@ from inputshaping.cli import main
 from inputshaping.printer import _gcode_scan
 from inputshaping.printer.firmware import prusa_weight
 from inputshaping.printer.gcode import load_table, schedule_gcode
+from inputshaping.printer.sample_print import write_print
 
 DATA = Path(__file__).parent / "data" / "gcode"
 SAMPLES = ("prusaslicer", "orcaslicer", "cura")
@@ -142,21 +143,6 @@ def test_values_past_the_table_are_held_and_said():
     assert summary.inserted[-1].cell == 2
 
 
-def big_print(path, megabytes):
-    lines = (DATA / "prusaslicer.gcode").read_text().splitlines(keepends=True)
-    start = next(i for i, s in enumerate(lines) if s.startswith(";LAYER_CHANGE"))
-    end = next(i for i, s in enumerate(lines) if s.startswith("M73 P0 R0")) + 1
-    body, z, size = "".join(lines[start:end]), 0.2, 0
-    with path.open("w") as fh:
-        fh.write("".join(lines[:start]))
-        while size < megabytes * 1e6:
-            layer = body.replace("Z.6 ", f"Z{z + 0.4:.2f} ").replace("Z.2 F", f"Z{z:.2f} F")
-            fh.write(layer)
-            size += len(layer)
-            z += 0.2
-    return z
-
-
 def peak_memory(src, table, block):
     tracemalloc.start()
     try:
@@ -169,8 +155,8 @@ def peak_memory(src, table, block):
 
 def test_streams_in_bounded_memory_and_blocks_do_not_change_the_output(tmp_path):
     small_file, big_file = tmp_path / "small.gcode", tmp_path / "big.gcode"
-    big_print(small_file, 1)
-    top = big_print(big_file, 4)
+    write_print(small_file, 1)
+    top = write_print(big_file, 4)
     table = ish.schedule((0.0, top), lambda v: 45 - 10 * v / top, (0.0, 0.1), design="zvd",
                          cells=6)
     peaks = [peak_memory(f, table, 1 << 16) for f in (small_file, big_file)]
