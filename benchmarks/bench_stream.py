@@ -36,7 +36,7 @@ import numpy as np
 from scipy import signal
 
 import inputshaping as ish
-from inputshaping.stream import StreamShaper
+from inputshaping.stream import StreamShaper, binding
 
 N = 10_000_000
 ROUNDS = 5
@@ -115,6 +115,7 @@ def digital(x: np.ndarray) -> None:
     c = times["C backend, out= (float64)"] / N * 256
     print(f"  a stream of 256-sample blocks (float64, out=): {t * 1e6:.1f} us per call, of which "
           f"{c * 1e6:.2f} us is the shaping at the one-call rate")
+    per_call(cv, x)
     hz = _cpu_hz()
     if hz:
         for dtype, size in (("float64", 8), ("float32", 4)):
@@ -123,6 +124,70 @@ def digital(x: np.ndarray) -> None:
             print(f"  {dtype}: {cycles:.2f} cycles per sample at the nominal {hz / 1e9:.2f} GHz, "
                   f"{cycles / cv.n_impulses:.3f} per tap; the loads' bound {bound:.2f} cycles "
                   "per sample")
+
+
+def bare_digital(cv: ish.DigitalShaper, dtype: str, block: int) -> Callable[..., None]:
+    """ishape_digital_process_* called through cffi on pointers made once, as C would call it."""
+    module = binding.load()[0]
+    ffi, lib, suffix = module.ffi, module.lib, binding.SUFFIX[dtype]
+    delays = np.asarray(cv.delays, dtype=np.uint32)
+    gains = np.asarray(cv.gains, dtype=dtype)
+    buffer = np.zeros(cv.max_delay + block, dtype=dtype)
+    s = ffi.new(f"ishape_digital_{suffix} *")
+    status = getattr(lib, f"ishape_digital_init_{suffix}")(
+        s, binding.pointer(ffi, delays), binding.pointer(ffi, gains), delays.size,
+        binding.pointer(ffi, buffer), buffer.size)
+    assert status == 0
+    process = getattr(lib, f"ishape_digital_process_{suffix}")
+
+    def run(xp: object, yp: object, n: int, _keep: object = (delays, gains, buffer)) -> None:
+        process(s, xp, yp, n)
+    return run
+
+
+def per_call(cv: ish.DigitalShaper, x: np.ndarray) -> None:
+    """What StreamShaper.process(x, out=y) costs over the bare C call, by block size.
+
+    The Python path validates each call (type, dtype, shape, contiguity, out) and checks every
+    sample finite (the C library's process_checked, one extra pass over the block); fitted as
+    a + b n over the bare call, it reaches the goal rate R only for n >= a / (1/R - 1/C - b),
+    C the bare rate, and never if b >= 1/R - 1/C.
+    """
+    print("\n  StreamShaper.process(x, out=y) against the bare C call (best per call, CPU time):")
+    for dtype, target in (("float64", 300e6), ("float32", 500e6)):
+        fit = {}
+        for n in (256, 4096, 65536, 1 << 20):
+            xs = np.ascontiguousarray(x[:n], dtype=dtype)
+            ys = np.empty_like(xs)
+            s = StreamShaper(cv, backend="c", dtype=dtype, block=4096)
+            bare, ffi = bare_digital(cv, dtype, 4096), binding.load()[0].ffi
+            xp, yp = binding.pointer(ffi, xs), binding.pointer(ffi, ys)
+            calls = max(1, (1 << 21) // n)
+
+            def py(s: StreamShaper = s, xs: np.ndarray = xs, ys: np.ndarray = ys,
+                   calls: int = calls) -> None:
+                for _ in range(calls):
+                    s.process(xs, out=ys)
+
+            def c(bare: Callable[..., None] = bare, xp: object = xp, yp: object = yp,
+                  n: int = n, calls: int = calls) -> None:
+                for _ in range(calls):
+                    bare(xp, yp, n)
+
+            t = race({"python": py, "c": c}, rounds=7)
+            tp, tc = t["python"] / calls, t["c"] / calls
+            fit[n] = (tp, tc)
+            print(f"    {dtype} {n:8d} samples: {tp * 1e6:9.2f} us ({n / tp / 1e6:6.1f} M/s), "
+                  f"bare C {tc * 1e6:9.2f} us ({n / tc / 1e6:6.1f} M/s): +{(tp - tc) * 1e6:.2f} us "
+                  f"per call, {'meets' if n / tp >= target else 'below'} {target / 1e6:g} M/s")
+        (p0, c0), (p1, c1) = fit[256], fit[1 << 20]
+        b = ((p1 - c1) - (p0 - c0)) / ((1 << 20) - 256)
+        a = (p0 - c0) - b * 256
+        room = 1 / target - c1 / (1 << 20) - b
+        where = f"n >= {a / room:.0f} samples" if room > 0 else "no block size at this load"
+        print(f"    {dtype} bound: +{a * 1e6:.2f} us per call + {b * 1e9:.3f} ns per sample "
+              f"(the finite check) over bare C at {(1 << 20) / c1 / 1e6:.0f} M/s: "
+              f"{target / 1e6:g} M/s needs {where}")
 
 
 def sos(x: np.ndarray) -> None:

@@ -323,6 +323,25 @@ def test_process_checked_reports_nonfinite_input_and_keeps_the_state(backend, na
     assert np.array_equal(checked.process(COMMAND), twin.process(COMMAND))
 
 
+@pytest.mark.parametrize("channels", [None, 3])
+@pytest.mark.parametrize("backend", ["python", "c"])
+@pytest.mark.parametrize("name", ["zv", "cheby2"])
+def test_process_refuses_nonfinite_input_before_touching_anything(backend, name, channels):
+    x = COMMAND if channels is None else np.repeat(COMMAND[:, None], channels, axis=1)
+    s = StreamShaper(shapers()[name], FS, backend=backend, channels=channels)
+    twin = StreamShaper(shapers()[name], FS, backend=backend, channels=channels)
+    assert np.array_equal(s.process(x[:500]), twin.process(x[:500]))
+    bad = x[500:].copy()
+    bad[-1] = np.inf
+    y = np.full_like(bad, 7.0)
+    for out in (y, bad, None):
+        with pytest.raises(ish.ParameterError, match="x must contain only finite numbers"):
+            s.process(bad, out=out)
+    assert np.all(y == 7.0)
+    assert np.all(np.isinf(bad[-1]))
+    assert np.array_equal(s.process(x[500:]), twin.process(x[500:]))
+
+
 @pytest.mark.parametrize("backend", ["python", "c"])
 def test_process_checked_reports_overflow(backend):
     growing = StreamShaper(SosShaper([1.0, 0.0, 0.0, 1.0, -2.0, 0.0], FS), backend=backend,
@@ -330,6 +349,8 @@ def test_process_checked_reports_overflow(backend):
     y = np.empty(2000)
     assert growing.process_checked(np.r_[1.0, np.zeros(1999)], y) is ish.StreamStatus.OVERFLOW
     assert not np.isfinite(y[-1])
+    growing.reset(0.0)
+    assert not np.isfinite(growing.process(np.r_[1.0, np.zeros(1999)])[-1])    # no error
     growing.reset(0.0)
     assert growing.process_checked(np.ones(4), y[:4]) is ish.StreamStatus.OK
     f32 = StreamShaper(ish.DigitalShaper([0, 1], [0.75, 0.75], FS), backend=backend,

@@ -90,6 +90,10 @@ class StreamStatus(enum.IntEnum):
     OVERFLOW = -9
 
 
+# the status of each C code, looked up without the enum's call (1 us, a short block's cost)
+_STATUS = {int(status): status for status in StreamStatus}
+
+
 class BackendWarning(UserWarning):
     """``backend="auto"`` could not load the C extension and runs the Python reference."""
 
@@ -115,21 +119,30 @@ def _check_shape(a: NDArray[Any], channels: int | None) -> None:
 
 
 def _samples(x: ArrayLike, dtype: np.dtype[Any], channels: int | None = None) -> NDArray[Any]:
-    """A contiguous array of finite samples in `dtype` (no copy when it already is one)."""
+    """`x` as a contiguous array in `dtype` (no copy when it already is one).
+
+    A conversion from another dtype checks that every sample is finite (and within float32's
+    range for float32); an array already in `dtype` is checked by :func:`_require_finite` or
+    by the C library's ``process_checked``.
+    """
     a = np.asarray(x)
     _check_shape(a, channels)
-    if a.dtype != dtype:
-        a = check.finite_array("x", a)
-        if dtype == np.float32 and a.size and np.max(np.abs(a)) > _F32_MAX:
-            raise check.ParameterError(f"x must be within +-{_F32_MAX:.6g} in float32")
-        return np.ascontiguousarray(a, dtype=dtype)
+    if a.dtype == dtype:
+        return np.ascontiguousarray(a)
+    a = check.finite_array("x", a)
+    if dtype == np.float32 and a.size and np.max(np.abs(a)) > _F32_MAX:
+        raise check.ParameterError(f"x must be within +-{_F32_MAX:.6g} in float32")
+    return np.ascontiguousarray(a, dtype=dtype)
+
+
+def _require_finite(a: NDArray[Any]) -> None:
+    """Raise unless every sample of `a` is finite."""
     # a finite sum proves every sample finite (NaN and inf propagate); only an overflowing
     # sum needs the element-wise check
     with np.errstate(over="ignore", invalid="ignore"):
         total = a.sum()
     if not np.isfinite(total) and not np.all(np.isfinite(a)):
         raise check.ParameterError("x must contain only finite numbers")
-    return np.ascontiguousarray(a)
 
 
 class _PythonDigital:
@@ -211,6 +224,7 @@ class _CFilter:
         module = binding.load()[0]
         self._ffi, lib = module.ffi, module.lib
         suffix = binding.SUFFIX[dtype]
+        self._array = f"{binding.CTYPE[dtype]}[]"
         self._keep = coefficients
         self._channels = channels
         self._state = np.zeros((channels, state_len), dtype=dtype)
@@ -236,21 +250,21 @@ class _CFilter:
     def step(self, x: float) -> float:
         return float(self._step(self._s, x))
 
-    def process(self, x: NDArray[Any], out: NDArray[Any] | None) -> NDArray[Any]:
-        y = np.empty_like(x) if out is None else out
-        xs, ys = binding.pointer(self._ffi, x), binding.pointer(self._ffi, y)
+    def process(self, x: NDArray[Any], out: NDArray[Any]) -> None:
+        """Shape `x` (contiguous, finite, in the dtype) into `out` (checked by the caller)."""
+        xs, ys = self._ffi.from_buffer(self._array, x), self._ffi.from_buffer(self._array, out)
         if x.ndim == 2:
             self._multi(self._s, self._channels, xs, ys, x.shape[0])
         else:
             self._process(self._s, xs, ys, x.size)
-        return y
 
     def state_finite(self) -> bool:
         return bool(np.all(np.isfinite(self._state)))
 
     def process_checked(self, x: NDArray[Any], out: NDArray[Any]) -> int:
-        return int(self._checked(self._s, binding.pointer(self._ffi, x),
-                                 binding.pointer(self._ffi, out), x.size))
+        """The C library's ``process_checked`` of one channel: its status code."""
+        return int(self._checked(self._s, self._ffi.from_buffer(self._array, x),
+                                 self._ffi.from_buffer(self._array, out), x.size))
 
 
 def _as_filter(shaper: AnyShaper, fs: float | None, method: str) -> Any:
@@ -373,6 +387,10 @@ class StreamShaper:
         self._kind, self._impl = self._filter.stream_engine(
             self._dtype, backend, channels=self._channels, block=block,
             allow_unstable=allow_unstable)
+        # what process() compares a block with, once per call: the trailing shape of x, and
+        # whether the C library checks the samples (one channel: its process_checked)
+        self._shape = () if self._channels is None else (self._channels,)
+        self._c_checks = backend == "c" and self._channels is None
 
     @property
     def backend(self) -> str:
@@ -422,6 +440,11 @@ class StreamShaper:
             return self._impl.step(value)
         return float(self._impl.process(np.array([value], dtype=self._dtype))[0])
 
+    def _ready(self, x: Any) -> bool:
+        """Whether `x` is already a contiguous array of the dtype and shape (used as it is)."""
+        return (type(x) is np.ndarray and x.dtype == self._dtype and x.shape[1:] == self._shape
+                and x.ndim == len(self._shape) + 1 and x.flags.c_contiguous)
+
     def _check_out(self, out: Any, samples: NDArray[Any]) -> None:
         if not (isinstance(out, np.ndarray) and out.dtype == self._dtype
                 and out.shape == samples.shape and out.flags.c_contiguous
@@ -429,7 +452,7 @@ class StreamShaper:
             raise check.ParameterError(
                 f"out must be a writable contiguous {self._dtype} array of shape "
                 f"{samples.shape}")
-        if (np.may_share_memory(out, samples) and samples.size
+        if (out is not samples and np.may_share_memory(out, samples) and samples.size
                 and out.ctypes.data != samples.ctypes.data):
             raise check.ParameterError("out must be x itself or not overlap it")
 
@@ -452,13 +475,22 @@ class StreamShaper:
         numpy.ndarray
             The shaped block (`out` when given).
         """
-        samples = _samples(x, self._dtype, self._channels)
+        samples = x if self._ready(x) else _samples(x, self._dtype, self._channels)
         if out is not None:
             self._check_out(out, samples)
         if samples.size == 0:
             return samples if out is None else out
+        if self._c_checks:
+            y = np.empty(samples.shape, self._dtype) if out is None else out
+            # NONFINITE leaves state and y untouched; OVERFLOW is IEEE arithmetic, as process
+            if _STATUS[self._impl.process_checked(samples, y)] is StreamStatus.NONFINITE:
+                raise check.ParameterError("x must contain only finite numbers")
+            return y
+        _require_finite(samples)
         if self._backend == "c":
-            return self._impl.process(samples, out)
+            y = np.empty(samples.shape, self._dtype) if out is None else out
+            self._impl.process(samples, y)
+            return y
         y = self._impl.process(samples)
         if out is None:
             return y
@@ -495,13 +527,16 @@ class StreamShaper:
         >>> s.process_checked(np.array([1.0, np.nan, 1.0]), y).name
         'NONFINITE'
         """
-        a = np.asarray(x)
-        _check_shape(a, self._channels)
-        with np.errstate(over="ignore", invalid="ignore"):   # out of float32 range: inf
-            samples = np.ascontiguousarray(a, dtype=self._dtype)
+        if self._ready(x):
+            samples = x
+        else:
+            a = np.asarray(x)
+            _check_shape(a, self._channels)
+            with np.errstate(over="ignore", invalid="ignore"):   # out of float32 range: inf
+                samples = np.ascontiguousarray(a, dtype=self._dtype)
         self._check_out(out, samples)
-        if self._backend == "c" and self._channels is None:
-            return StreamStatus(self._impl.process_checked(samples, out))
+        if self._c_checks:
+            return _STATUS[self._impl.process_checked(samples, out)]
         if not np.all(np.isfinite(samples)):
             return StreamStatus.NONFINITE
         if samples.size and self._backend == "c":
