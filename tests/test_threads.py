@@ -1,5 +1,7 @@
 """Small linear algebra runs on one BLAS thread (issue 14, item 16)."""
 
+import threading
+
 import numpy as np
 import pytest
 from threadpoolctl import threadpool_info
@@ -30,3 +32,23 @@ def test_residual_vibration_is_the_same_on_one_thread():
     with _threads.small_blas(1):
         one = ish.residual_vibration(s, f, 0.02)
     np.testing.assert_allclose(ish.residual_vibration(s, f, 0.02), one, rtol=0, atol=1e-15)
+
+
+def test_one_thread_holds_until_the_last_holder_leaves():
+    before = blas_threads()
+    seen = []
+
+    def hold():
+        with _threads.one_blas_thread():
+            seen.append(blas_threads())
+
+    with _threads.one_blas_thread():
+        t = threading.Thread(target=hold)
+        t.start()
+        t.join()
+        assert seen == [{1}]
+        assert blas_threads() <= {1}        # the thread left; this holder still holds it
+        with _threads.small_blas(10):
+            assert blas_threads() <= {1}
+        assert blas_threads() <= {1}
+    assert blas_threads() == before

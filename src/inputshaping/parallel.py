@@ -27,16 +27,15 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import copyreg
-import functools
 import io
 import math
 import pickle
-import threading
 from collections.abc import Callable, Iterator
 from types import MappingProxyType
 from typing import Any
 
 from inputshaping import _validation as check
+from inputshaping._threads import one_blas_thread
 
 # most chunks one call submits: beyond this the scheduler's bookkeeping outweighs the work
 MAX_CHUNKS = 100_000
@@ -179,38 +178,15 @@ def map_chunks(fn: Callable[..., Any], n: int, *, chunk: int, args: ChunkArgs = 
             pool.shutdown(wait=True, cancel_futures=True)
 
 
-@functools.cache
-def _controller() -> Any:
-    from threadpoolctl import ThreadpoolController
-
-    return ThreadpoolController()
-
-
 class _OneBlasThread:
     """`fn` run with one BLAS thread (module docstring); picklable when `fn` is."""
-
-    # chunks running at once in this process (threads of one executor) share the setting:
-    # the first one in limits it, the last one out restores it
-    _lock = threading.Lock()
-    _running = 0
-    _restore: Any = None
 
     def __init__(self, fn: Callable[..., Any]) -> None:
         self.fn = fn
 
     def __call__(self, *args: Any) -> Any:
-        cls = type(self)
-        with cls._lock:
-            if cls._running == 0:
-                cls._restore = _controller().limit(limits=1, user_api="blas")
-            cls._running += 1
-        try:
+        with one_blas_thread():
             return self.fn(*args)
-        finally:
-            with cls._lock:
-                cls._running -= 1
-                if cls._running == 0:
-                    cls._restore.restore_original_limits()
 
 
 def _serial(fn: Callable[..., Any], calls: list[tuple[Any, ...]],
