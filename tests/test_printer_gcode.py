@@ -15,6 +15,7 @@ from inputshaping.cli import main
 from inputshaping.printer import _gcode_scan
 from inputshaping.printer.firmware import prusa_weight
 from inputshaping.printer.gcode import load_table, schedule_gcode
+from inputshaping.printer.sample_print import write_print
 
 DATA = Path(__file__).parent / "data" / "gcode"
 SAMPLES = ("prusaslicer", "orcaslicer", "cura")
@@ -142,21 +143,6 @@ def test_values_past_the_table_are_held_and_said():
     assert summary.inserted[-1].cell == 2
 
 
-def big_print(path, megabytes):
-    lines = (DATA / "prusaslicer.gcode").read_text().splitlines(keepends=True)
-    start = next(i for i, s in enumerate(lines) if s.startswith(";LAYER_CHANGE"))
-    end = next(i for i, s in enumerate(lines) if s.startswith("M73 P0 R0")) + 1
-    body, z, size = "".join(lines[start:end]), 0.2, 0
-    with path.open("w") as fh:
-        fh.write("".join(lines[:start]))
-        while size < megabytes * 1e6:
-            layer = body.replace("Z.6 ", f"Z{z + 0.4:.2f} ").replace("Z.2 F", f"Z{z:.2f} F")
-            fh.write(layer)
-            size += len(layer)
-            z += 0.2
-    return z
-
-
 def peak_memory(src, table, block):
     tracemalloc.start()
     try:
@@ -169,8 +155,8 @@ def peak_memory(src, table, block):
 
 def test_streams_in_bounded_memory_and_blocks_do_not_change_the_output(tmp_path):
     small_file, big_file = tmp_path / "small.gcode", tmp_path / "big.gcode"
-    big_print(small_file, 1)
-    top = big_print(big_file, 4)
+    write_print(small_file, 1)
+    top = write_print(big_file, 4)
     table = ish.schedule((0.0, top), lambda v: 45 - 10 * v / top, (0.0, 0.1), design="zvd",
                          cells=6)
     peaks = [peak_memory(f, table, 1 << 16) for f in (small_file, big_file)]
@@ -253,6 +239,21 @@ def test_lowercase_words_and_a_bare_g92_are_read():
     m = io.BytesIO()
     s = schedule_gcode(io.BytesIO(g), m, mass_table(), "mass", "klipper", variable="bed_mass_g")
     assert s.final == pytest.approx((5 + 2 + 2) * G_PER_MM)
+
+
+def test_extruding_moves_without_x_or_y_never_start_a_layer():
+    # a purge (E only) and a Z move that extrudes, each first at a new height, then moves
+    # without X or Y inside a layer: only the moves with X or Y count (module docstring)
+    g = (b"G90\nM83\nG1 Z0.2\nG1 X1 E1\nG1 E1\nG1 Z0.8 E1\nG1 E1\nG1 X2 E1\nG1 E1\n"
+         b"G1 Z1.2\nG1 E2\nG1 Y3 E1\n")
+    for block in (1 << 16, 1 << 20):
+        out = io.BytesIO()
+        s = schedule_gcode(io.BytesIO(g), out, z_table(), "z", "klipper", variable="z_mm",
+                           block_size=block)
+        want = reference(g, "z", z_table())
+        assert [(i.line, i.cell) for i in s.inserted] == [(a, c) for a, _, c in want]
+        assert [i.line for i in s.inserted] == [4, 8, 12]
+        assert s.final == pytest.approx(1.2)
 
 
 def test_prusa_by_mass_sets_its_weight_adjustment_once_and_sends_m74():
