@@ -273,21 +273,23 @@ def _together(names: Sequence[str], folder: Path, printed: Mapping[str, tuple[st
 
 def _oracle_claims(study: Mapping[str, Any]) -> list[Claim]:
     """The oracle bound of :mod:`.calibrate_oracle` against the +10 % goal, and the policies."""
+    from inputshaping.reproduce import calibrate_oracle
+
     rows = {(r["pairs"], r["family"]): r for r in study["oracle_rows"]}
     out = []
     for kind, words in (("session", "same session"), ("days", "days apart")):
-        r = rows[(kind, "either family (pairs with the LP run)")]
-        k = rows[(kind, "Klipper's types, any frequency")]
+        r = rows[(kind, calibrate_oracle.EITHER)]
+        k = rows[(kind, calibrate_oracle.TYPES_OWN)]
         out.append(Claim(
             f"+10 % max_accel reachable at all ({words}): the oracle (sees the judge file; "
-            "Klipper's types at any frequency or the LP fitted to both files, vibration <= "
-            "Klipper's pick + 0.1 pp on the fitted and the judged file) reaches a median >= "
-            "1.10 x Klipper's pick and >= 1.05 x on >= 80 % of pairs",
+            "Klipper's types at any frequency, A's own LP or the LP fitted to both files, "
+            "vibration <= Klipper's pick + 0.1 pp on the fitted and the judged file) reaches "
+            "a median >= 1.10 x Klipper's pick and >= 1.05 x on >= 80 % of pairs",
             [1.10, "80 %"], [round(r["median"], 3), f"{100 * r['share_105']:.0f} %"], ">=",
             r["median"] >= 1.10 and r["share_105"] >= 0.8,
-            f"{r['n']} pairs with the LP run; Klipper's types alone on all {k['n']} pairs: "
-            f"median {k['median']:.3f}, {100 * k['share_105']:.0f} % >= 1.05 x",
-            kind="finding"))
+            f"{r['n']} pairs with the LP for both files run; Klipper's types or A's own LP on "
+            f"all {k['n']} pairs: median {k['median']:.3f}, {100 * k['share_105']:.0f} % >= "
+            "1.05 x", kind="finding"))
     for r in study["loso"]:
         if "leave-one-session-out" in r["policy"]:
             out.append(Claim(

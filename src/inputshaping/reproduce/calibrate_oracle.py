@@ -11,8 +11,10 @@ Oracle
     judge file B, so no policy choosing from the same family does better on that pair. Two
     families: (a) Klipper's five auto-tuned types at any frequency (damping_ratio 0.1, a
     geometric grid of 15 to 200 Hz, plus the pick itself), exact up to the grid's step;
-    (b) the LP shaper of :func:`inputshaping.calibrate.spectral.spectrum_shaper` fitted to A
-    and B together, started from (a)'s shaper (a lower bound of that family: the program holds
+    (b) the LP shaper calibrate designs for A alone (its ``LP`` candidate: A's allowance,
+    where it happens to hold on B), and (c) the LP shaper of
+    :func:`inputshaping.calibrate.spectral.spectrum_shaper` fitted to A and B together,
+    started from (a)'s shaper (a lower bound of that family: the program holds
     ONE target on both, the smaller allowance, and is a local search from the start's duration;
     every result is checked with the exact metrics against both allowances; ratio 0 where the
     program finds none). The ratio is the shaper's max_accel over the pick's.
@@ -53,6 +55,10 @@ DRIFTS = (0.0, 0.005, 0.01, 0.015, 0.02, 0.03, 0.04, 0.05, 0.075, 0.10, 0.15)
 RAISES = (0.0, 0.005, 0.01, 0.02, 0.03, 0.05, 0.075, 0.10)
 #: every how many-th days-apart pair the LP oracle is run on (all same-session pairs are)
 LP_DAYS_EVERY = 24
+
+#: the oracle rows of the claims: every pair, and the pairs with the LP program for both files
+TYPES_OWN = "Klipper's types, or A's own LP where it holds on B"
+EITHER = "any of the three (pairs with the LP run)"
 
 Spectrum = tuple[NDArray[np.float64], NDArray[np.float64]]
 
@@ -149,6 +155,14 @@ def _lp(job: tuple[Spectrum, Spectrum, float, float, Any]) -> float:
     return klipper.max_accel(lp)
 
 
+def _own_lp(job: tuple[Spectrum, float, float]) -> Any:
+    """The LP calibrate designs for one file alone (its ``LP`` candidate), or None."""
+    from inputshaping.calibrate.spectral import spectrum_shaper
+
+    spectrum, target, period = job
+    return spectrum_shaper(None, None, target, period, spectra=[spectrum])
+
+
 def _map(fn: Any, jobs: list[Any], workers: int | None) -> list[Any]:
     if workers and workers > 1 and len(jobs) > 1:
         with ProcessPoolExecutor(workers) as pool:
@@ -181,8 +195,10 @@ def oracle(names: Sequence[str], printed: Mapping[str, tuple[str, float]],
     -------
     dict
         ``{"session": [...], "days": [...]}``, one row per pair: ``a``, ``b``, ``klipper``
-        (the type oracle's ratio), ``type``, ``frequency``, ``lp`` (the LP oracle's ratio, nan
-        where not run) and ``both`` (the larger); ``"files"``: per file, the type oracle
+        (the type oracle's ratio), ``type``, ``frequency``, ``lp`` (the LP fitted to both
+        files, nan where not run), ``lp_own`` (A's own LP where it holds on B, else 0),
+        ``types_own`` (the larger of ``klipper`` and ``lp_own``) and ``both`` (the largest);
+        ``"files"``: per file, A's own LP's ratio on A (``lp_own_file``) and the type oracle
         holding on A alone (``own_file``), on A and every other file of its axis at once
         (``all_files``), and on A's session (``session_files``).
     """
@@ -201,19 +217,31 @@ def oracle(names: Sequence[str], printed: Mapping[str, tuple[str, float]],
             # the pick itself always qualifies (the grid may step over its frequency)
             acc = max(acc, accel[a])
             rows.append({"a": a, "b": b, "klipper": acc / accel[a], "type": name,
-                         "frequency": freq, "lp": math.nan})
+                         "frequency": freq, "lp": math.nan, "lp_own": math.nan})
             if kind == "session" or i % LP_DAYS_EVERY == 0:
                 start = klipper.klipper_shaper(name, freq) if acc > accel[a] else picks[a]
                 jobs.append((spectra[a], spectra[b], allow[(a, a)], allow[(a, b)], start))
                 where.append((kind, len(rows) - 1))
         out[kind] = rows
+    own_files = list(names)
     if lp_pairs is not None:
-        jobs, where = jobs[:lp_pairs], where[:lp_pairs]
+        jobs, where, own_files = jobs[:lp_pairs], where[:lp_pairs], own_files[:lp_pairs]
     for (kind, i), acc in zip(where, _map(_lp, jobs, workers), strict=True):
         out[kind][i]["lp"] = acc / accel[out[kind][i]["a"]]
+    # calibrate's own LP for A (target as calibrate sets it, durations from Klipper's MZV fit)
+    own = dict(zip(own_files, _map(_own_lp, [(
+        spectra[n], allow[(n, n)] - 0.01 * SLACK,
+        1.0 / klipper.fit_family("mzv", *spectra[n]).frequency) for n in own_files], workers),
+        strict=True))
     for rows in (out["session"], out["days"]):
         for r in rows:
-            r["both"] = max(r["klipper"], 1.0 if math.isnan(r["lp"]) else r["lp"])
+            lp = own.get(r["a"], False)
+            if lp is not False:
+                holds = lp is not None and klipper.remaining_vibration(
+                    lp, *spectra[r["b"]]) <= allow[(r["a"], r["b"])] + 1e-12
+                r["lp_own"] = klipper.max_accel(lp) / accel[r["a"]] if holds else 0.0
+            r["types_own"] = max(r["klipper"], np.nan_to_num(r["lp_own"]))
+            r["both"] = max(r["types_own"], np.nan_to_num(r["lp"]))
     group = {n: k for k, s in enumerate(sessions(names)) for n in s}
     files = []
     for a in names:
@@ -226,6 +254,8 @@ def oracle(names: Sequence[str], printed: Mapping[str, tuple[str, float]],
             for b in judged:
                 ok &= vib[b] <= allow[(a, b)]
             row[key] = max(best(family, ok)[0], accel[a]) / accel[a] if judged else math.nan
+        lp = own.get(a)
+        row["lp_own_file"] = math.nan if lp is None else klipper.max_accel(lp) / accel[a]
         files.append(row)
     out["files"] = files
     return out
@@ -246,14 +276,16 @@ def oracle_rows(result: Mapping[str, Any]) -> list[dict[str, Any]]:
         lp_run = [r for r in ps if not math.isnan(r["lp"])]
         for label, values in (
                 ("Klipper's types, any frequency", [r["klipper"] for r in ps]),
+                (TYPES_OWN, [r["types_own"] for r in ps]),
                 ("Klipper's types (pairs with the LP run)", [r["klipper"] for r in lp_run]),
-                ("LP (fitted to A and B)", [r["lp"] for r in lp_run]),
-                ("either family (pairs with the LP run)", [r["both"] for r in lp_run])):
+                ("LP fitted to A and B", [r["lp"] for r in lp_run]),
+                (EITHER, [r["both"] for r in lp_run])):
             med, share, n = _median_share(values)
             rows.append({"pairs": kind, "family": label, "n": n, "median": med,
                          "share_105": share})
     for key, label in (("own_file", "Klipper's types, clean on A only (fitted file: not a "
                                     "gain)"),
+                       ("lp_own_file", "A's own LP on A (fitted file: not a gain)"),
                        ("session_files", "Klipper's types, clean on A's whole session"),
                        ("all_files", "Klipper's types, clean on every other file of A's axis")):
         med, share, n = _median_share([r[key] for r in result["files"]])
