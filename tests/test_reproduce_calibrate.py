@@ -147,16 +147,34 @@ def test_the_policies_start_from_klippers_pick(real):
     family = co.Family(co.QUICK_STEP)
     vib = family.of(spectra)
     names = list(FILES)
-    raised = co._policy_choices("raise", names, printed, spectra, family=family, vib=vib)
+    raised = co._policy_choices("raise", names, printed, spectra, family=family, vib=vib,
+                                own_lp={})
     assert raised[0.0] == {n: printed[n] for n in names}
-    drift = co._policy_choices("drift", names, printed, spectra, family=family, vib=vib)
+    drift = co._policy_choices("drift", names, printed, spectra, family=family, vib=vib,
+                               own_lp={})
     for s, chosen in drift.items():
         for n in names:
             # the choice holds the pick's vibration + 0.1 pp on A's own spectrum
             assert klipper.remaining_vibration(klipper.klipper_shaper(*chosen[n]),
                                                *spectra[n]) <= klipper.remaining_vibration(
                 klipper.klipper_shaper(*printed[n]), *spectra[n]) + co.SLACK + 1e-12, s
-    result = co.loso(names, printed, spectra, family=family)
+    n = FILES[0]
+    pick = klipper.klipper_shaper(*printed[n])
+    lp = co._own_lp((spectra[n], klipper.remaining_vibration(pick, *spectra[n]) + 0.99 * co.SLACK,
+                     1.0 / klipper.fit_family("mzv", *spectra[n]).frequency))
+    with_lp = co._policy_choices("drift+LP", names, printed, spectra, family=family, vib=vib,
+                                 own_lp={n: lp})
+    for s, chosen in with_lp.items():
+        if chosen[n] == ("LP", n):
+            # taken only where it holds the drift condition: the pick's + 0.1 pp over +-s
+            m = family.steps(s)
+            assert np.all(co.pick_stretched(lp, spectra[n], family, m)
+                          <= co.pick_stretched(pick, spectra[n], family, m) + co.SLACK)
+            assert klipper.max_accel(lp) > klipper.max_accel(pick)
+        else:
+            assert chosen[n] == drift[s][n]
+    result = co.loso(names, printed, spectra, family=family, own_lp={n: lp})
+    assert set(result) == {"drift", "raise", "drift+LP"}
     ps = {k: len(v) for k, v in pairs(names).items()}
     for d in result.values():
         assert len(d["session"]) == ps["session"]

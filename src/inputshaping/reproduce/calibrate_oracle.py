@@ -22,7 +22,9 @@ Realistic policies (no judge file seen), chosen by leave-one-session-out
     ``drift``: Klipper's types at any frequency, the largest max_accel vibrating at most the
     pick's + 0.1 pp on every copy of A stretched in frequency by up to ``s`` (the pick's own
     vibration on the same copy as the reference); ``raise``: the pick's type at its frequency
-    raised by up to ``k``, the largest raise still within the pick + 0.1 pp on A. For each
+    raised by up to ``k``, the largest raise still within the pick + 0.1 pp on A;
+    ``drift+LP``: ``drift``, or calibrate's own LP for A (b) where it has more max_accel and
+    holds the same condition. For each
     session left out, the parameter is the one of the largest median own-file ratio among those
     that kept the other sessions' pairs within Klipper's pick + 0.1 pp (median and p90, same
     session and days apart) and every other file clean; it is judged only on pairs whose fitted
@@ -258,6 +260,7 @@ def oracle(names: Sequence[str], printed: Mapping[str, tuple[str, float]],
         row["lp_own_file"] = math.nan if lp is None else klipper.max_accel(lp) / accel[a]
         files.append(row)
     out["files"] = files
+    out["own_lp"] = own
     return out
 
 
@@ -296,19 +299,24 @@ def oracle_rows(result: Mapping[str, Any]) -> list[dict[str, Any]]:
 
 def _policy_choices(kind: str, names: Sequence[str], printed: Mapping[str, tuple[str, float]],
                     spectra: Mapping[str, Spectrum], *, family: Family,
-                    vib: Mapping[str, NDArray[np.float64]]
-                    ) -> dict[float, dict[str, tuple[str, float]]]:
-    """{parameter: {file: (type, frequency)}} of one realistic policy (module docstring)."""
-    out: dict[float, dict[str, tuple[str, float]]] = {}
+                    vib: Mapping[str, NDArray[np.float64]], own_lp: Mapping[str, Any]
+                    ) -> dict[float, dict[str, Any]]:
+    """{parameter: {file: (type, frequency) or ("LP", file)}} of a realistic policy."""
+    out: dict[float, dict[str, Any]] = {}
     picks = {n: klipper.klipper_shaper(*printed[n]) for n in names}
-    if kind == "drift":
+    if kind in ("drift", "drift+LP"):
         for s in DRIFTS:
             m = family.steps(s)
             chosen = {}
             for n in names:
-                ok = held(vib[n], pick_stretched(picks[n], spectra[n], family, m))
-                acc, name, freq = best(family, ok)
+                ref = pick_stretched(picks[n], spectra[n], family, m)
+                acc, name, freq = best(family, held(vib[n], ref))
                 chosen[n] = (name, freq) if acc > klipper.max_accel(picks[n]) else printed[n]
+                lp = own_lp.get(n)
+                if kind == "drift+LP" and lp is not None and klipper.max_accel(lp) > max(
+                        acc, klipper.max_accel(picks[n])) and np.all(
+                        pick_stretched(lp, spectra[n], family, m) <= ref + SLACK):
+                    chosen[n] = ("LP", n)
             out[s] = chosen
         return out
     raised = {}
@@ -326,13 +334,17 @@ def _policy_choices(kind: str, names: Sequence[str], printed: Mapping[str, tuple
 class _Judge:
     """Klipper's remaining vibration of (type, frequency) shapers on files, memoized."""
 
-    def __init__(self, spectra: Mapping[str, Spectrum]):
-        self.spectra, self.memo = spectra, {}
+    def __init__(self, spectra: Mapping[str, Spectrum], own_lp: Mapping[str, Any]):
+        self.spectra, self.own_lp, self.memo = spectra, own_lp, {}
 
-    def __call__(self, shaper: tuple[str, float], file: str) -> float:
+    def shaper(self, key: tuple[str, Any]) -> Any:
+        """The shaper of a key: ``(type, frequency)`` or ``("LP", file)`` (that file's LP)."""
+        return self.own_lp[key[1]] if key[0] == "LP" else klipper.klipper_shaper(*key)
+
+    def __call__(self, shaper: tuple[str, Any], file: str) -> float:
         key = (shaper, file)
         if key not in self.memo:
-            self.memo[key] = klipper.remaining_vibration(klipper.klipper_shaper(*shaper),
+            self.memo[key] = klipper.remaining_vibration(self.shaper(shaper),
                                                          *self.spectra[file])
         return self.memo[key]
 
@@ -345,7 +357,7 @@ class _Judge:
             sel = [(a, b) for a, b in pp if a in files]
             out[kind] = [self(chosen[a], b) for a, b in sel]
             out[f"{kind}_klipper"] = [self(printed[a], b) for a, b in sel]
-        out["ratio"] = [klipper.max_accel(klipper.klipper_shaper(*chosen[n]))
+        out["ratio"] = [klipper.max_accel(self.shaper(chosen[n]))
                         / klipper.max_accel(klipper.klipper_shaper(*printed[n])) for n in files]
         out["own_ok"] = [self(chosen[n], n) <= self(printed[n], n) + SLACK for n in files]
         return out
@@ -363,8 +375,12 @@ def _clean(j: Mapping[str, Any]) -> bool:
 
 
 def loso(names: Sequence[str], printed: Mapping[str, tuple[str, float]],
-         spectra: Mapping[str, Spectrum], *, family: Family) -> dict[str, Any]:
-    """Both realistic policies, each parameter chosen leaving the judged session out.
+         spectra: Mapping[str, Spectrum], *, family: Family,
+         own_lp: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The realistic policies, each parameter chosen leaving the judged session out.
+
+    ``own_lp``: calibrate's LP of each file (:func:`oracle`'s ``own_lp``); with it, the
+    ``drift+LP`` policy also takes that LP where it holds the drift condition and is faster.
 
     Returns
     -------
@@ -376,10 +392,12 @@ def loso(names: Sequence[str], printed: Mapping[str, tuple[str, float]],
     """
     vib = family.of({n: spectra[n] for n in names})
     ps = pairs(list(names))
-    judge = _Judge(spectra)
+    own = dict(own_lp or {})
+    judge = _Judge(spectra, own)
     out = {}
-    for kind in ("drift", "raise"):
-        choices = _policy_choices(kind, names, printed, spectra, family=family, vib=vib)
+    for kind in ("drift", "raise", *(("drift+LP",) if own else ())):
+        choices = _policy_choices(kind, names, printed, spectra, family=family, vib=vib,
+                                  own_lp=own)
 
         def fit(train: Sequence[str], choices: Mapping[float, Any] = choices) -> float:
             tp = {k: [(a, b) for a, b in v if b in train] for k, v in ps.items()}
@@ -449,7 +467,8 @@ def study(names: Sequence[str], printed: Mapping[str, tuple[str, float]],
     orc = oracle(names, printed, spectra, family=family, lp_pairs=1 if quick else None,
                  workers=workers)
     return {"step": family.step, "oracle": orc, "oracle_rows": oracle_rows(orc),
-            "loso": loso_rows(loso(names, printed, spectra, family=family))}
+            "loso": loso_rows(loso(names, printed, spectra, family=family,
+                                   own_lp=orc.pop("own_lp")))}
 
 
 def lines(result: Mapping[str, Any]) -> list[str]:
