@@ -134,6 +134,10 @@ def test_quick_study_on_three_real_files(real):
     for row in out["loso"]:
         assert 0.0 <= row["own_clean"] <= 1.0
         assert row["ratio_median"] >= 1.0 - 1e-12
+    agg = out["oracle_rows"][-1]
+    assert agg["pairs"] == "files"
+    assert agg["taken"] <= 1                               # quick: one file has its LP
+    assert agg["median"] >= 1.0
     claims = _oracle_claims(out)
     assert any("+10 % max_accel reachable" in c.claim for c in claims)
     assert {c.kind for c in claims} == {"finding"}

@@ -466,9 +466,48 @@ def study(names: Sequence[str], printed: Mapping[str, tuple[str, float]],
     family = Family(QUICK_STEP if quick else STEP)
     orc = oracle(names, printed, spectra, family=family, lp_pairs=1 if quick else None,
                  workers=workers)
-    return {"step": family.step, "oracle": orc, "oracle_rows": oracle_rows(orc),
-            "loso": loso_rows(loso(names, printed, spectra, family=family,
-                                   own_lp=orc.pop("own_lp")))}
+    own = orc.pop("own_lp")
+    rows = oracle_rows(orc)
+    rows.append(aggregate(names, printed, spectra, own))
+    return {"step": family.step, "oracle": orc, "oracle_rows": rows,
+            "loso": loso_rows(loso(names, printed, spectra, family=family, own_lp=own))}
+
+
+def aggregate(names: Sequence[str], printed: Mapping[str, tuple[str, float]],
+              spectra: Mapping[str, Spectrum], own_lp: Mapping[str, Any]) -> dict[str, Any]:
+    """The goal's own rule, seen by an oracle: which files may take their own LP.
+
+    Files take calibrate's LP for them (the others Klipper's pick), greedily by decreasing
+    max_accel ratio (then, again, by increasing harm: what the LP adds to the pick's vibration
+    on the files judged), while the median and p90 over the same-session and the days-apart
+    pairs stay within Klipper's pick's + 0.1 pp (the issue's rule, looser than pair by pair);
+    the better of the two. A feasible choice seen with every judge file: a lower bound of that
+    oracle (a row of :func:`oracle_rows`, pair kind ``"files"``).
+    """
+    judge = _Judge(spectra, own_lp)
+    ps = pairs(list(names))
+    lp = {n: own_lp[n] for n in names if own_lp.get(n) is not None}
+    gain = {n: klipper.max_accel(lp[n]) / klipper.max_accel(klipper.klipper_shaper(*printed[n]))
+            for n in lp}
+    # what a file's LP adds to the pick's vibration on the files judged against it
+    harm = {n: sum(max(judge(("LP", n), b) - judge(printed[n], b), 0.0)
+                   for kind in ps.values() for a, b in kind if a == n) for n in lp}
+
+    def chosen(files: set[str]) -> dict[str, Any]:
+        return {n: ("LP", n) if n in files else printed[n] for n in names}
+
+    found = []
+    for key in (lambda n: -gain[n], lambda n: harm[n]):
+        taken: set[str] = set()
+        for n in sorted((n for n in lp if gain[n] > 1.0), key=key):
+            if _clean(judge.judged(chosen(taken | {n}), names, ps, printed)):
+                taken.add(n)
+        found.append((*_median_share([gain[n] if n in taken else 1.0 for n in names]),
+                      len(taken)))
+    med, share, count, taken_n = max(found)
+    return {"pairs": "files", "family": "A's own LP on the files an oracle lets take it, median "
+            "and p90 rule (greedy)", "n": count, "median": med, "share_105": share,
+            "taken": taken_n}
 
 
 def lines(result: Mapping[str, Any]) -> list[str]:
