@@ -5,12 +5,17 @@ Klipper's own fit (each of its six types on the 0.2 Hz grid, one shaper and one 
 at a time, as its script walks the grid), i.e. what a user runs today. Timed: ``calibrate``
 with its defaults (every candidate: Klipper's fits, our designs, robust(), LP, LP-drift) and
 with ``robust=False``, each warm, best of N CPU times (``time.process_time``: on a shared
-2-core machine wall time moves with the load, CPU time much less). Also the cost of the first
-call in a fresh process (imports included) over a warm call. Targets (issue 21 item 4):
-<= 1 s per file, <= 0.5 s for the first call's extra cost.
+2-core machine wall time moves with the load, CPU time much less), on five representative
+files; then ``calibrate`` once on each of the 44 shared files (median and max). Also the cost
+of the first call in a fresh process (imports included) over a warm call, beside the import
+of ``numpy, scipy.signal`` alone (what any scipy program pays), both in fresh interpreters that
+write their bytecode (as an installed package has it). Targets (issue 21 item 4): <= 1 s per
+file, <= 0.5 s for the first call's extra cost. ``benchmarks/calibrate_picks.py`` checks that
+the recommendations did not change.
 """
 
 import os
+import statistics
 import subprocess
 import sys
 import time
@@ -74,14 +79,27 @@ print(t1 - t0, time.process_time() - t1)
 """
 
 
-def first_call(path):
-    """(first call with imports, warm call) CPU seconds in a fresh interpreter, best of 2."""
-    runs = []
-    for _ in range(2):
-        out = subprocess.run([sys.executable, "-c", _FIRST, str(path)], capture_output=True,
-                             text=True, check=True).stdout.split()
-        runs.append((float(out[0]), float(out[1])))
-    return min(runs, key=lambda r: r[0] - r[1])
+_IMPORT = """import time
+t0 = time.process_time()
+import numpy, scipy.signal
+print(time.process_time() - t0)
+"""
+ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+
+
+def _child(code, *args):
+    return [float(x) for x in subprocess.run([sys.executable, "-c", code, *args],
+                                             capture_output=True, text=True, check=True,
+                                             env=ENV).stdout.split()]
+
+
+def first_call(path, repeat=3):
+    """(first call with imports, warm call, import numpy + scipy.signal) CPU s, best of 3."""
+    _child(_FIRST, str(path))  # writes the bytecode
+    runs = [_child(_FIRST, str(path)) for _ in range(repeat)]
+    base = min(_child(_IMPORT)[0] for _ in range(repeat))
+    first, warm = min(runs, key=lambda r: r[0] - r[1])
+    return first, warm, base
 
 
 def main():
@@ -100,13 +118,23 @@ def main():
         rec = cal.recommended
         print(f"| {name} | {t_base:.3f} | {t_cal:.3f} | {t_cal / t_base:.2f} x | "
               f"{t_fast:.3f} | {t_fast / t_base:.2f} x | {rec.name} |")
-    print(f"slowest calibrate {worst:.3f} s per file; target <= {TARGET:g} s: "
-          f"{'met' if worst <= TARGET else 'NOT met'}")
-    first, warm = first_call(DATA / FILES[0])
+    print(f"slowest of these calibrate {worst:.3f} s per file")
+    every = []
+    for path in sorted(DATA.glob("resonances_*.csv")):
+        t0 = time.process_time()
+        calibrate(path)
+        every.append(time.process_time() - t0)
+    med, top = statistics.median(every), max(every)
+    print(f"calibrate on each of the {len(every)} shared files, once: median {med:.3f} s, "
+          f"max {top:.3f} s per file; target <= {TARGET:g} s: median "
+          f"{'met' if med <= TARGET else 'NOT met'}, max {'met' if top <= TARGET else 'NOT met'}")
+    first, warm, base = first_call(DATA / FILES[0])
     extra = first - warm
     print(f"first call in a fresh process (imports included) {first:.3f} s, warm {warm:.3f} s:"
-          f" extra {extra:.3f} s; target <= {FIRST_TARGET:g} s: "
-          f"{'met' if extra <= FIRST_TARGET else 'NOT met'}")
+          f" extra {extra:.3f} s; import numpy, scipy.signal alone {base:.3f} s, so "
+          f"{extra - base:+.3f} s beyond it; target <= {FIRST_TARGET:g} s: "
+          f"{'met' if extra <= FIRST_TARGET else 'NOT met'} on the extra, "
+          f"{'met' if extra - base <= FIRST_TARGET else 'NOT met'} beyond the scipy import")
     return 0
 
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import inputshaping as ish
-from inputshaping.calibrate import klipper
+from inputshaping.calibrate import klipper, spectral
 from inputshaping.calibrate.spectral import spectrum_shaper
 from inputshaping.cli import main
 from inputshaping.measurements import read_resonances
@@ -177,6 +177,56 @@ def test_lp_shaper_meets_its_target_on_a_real_spectrum():
     # an impossible target (no shaper of at most 1.6 periods removes everything) is None
     assert spectrum_shaper(f, p, 0.0, 0.05 / peak) is None
 
+
+
+def _whole_program(blocks, t, centre):
+    """The least-second-moment program with every polygon row, solved by linprog (reference)."""
+    from scipy import optimize
+
+    n_t = t.size
+    rows = np.concatenate([r.transpose(0, 2, 1, 3).reshape(-1, n_t) for r, _, _, _ in blocks])
+    n_m = blocks[0][0].shape[1]
+    n_u = rows.shape[0] // n_m
+    a_ub = np.hstack([rows, -np.repeat(np.eye(n_u), n_m, axis=0)])
+    b_ub = np.concatenate([np.full(r.shape[0] * r.shape[2] * n_m, c) for r, c, _, _ in blocks])
+    sums, limits, first = [], [], 0
+    for r, _, total, target in blocks:
+        for _ in range(r.shape[0]):
+            row = np.zeros(n_t + n_u)
+            row[n_t + first:n_t + first + r.shape[2]] = 1.0
+            sums.append(row)
+            limits.append(target * total)
+            first += r.shape[2]
+    cost = np.concatenate([(t - centre) ** 2 / t[-1] ** 2, np.zeros(n_u)])
+    bounds = [(0.0, None)] * (n_t - 1) + [(spectral._LAST, None)] + [(0.0, None)] * n_u
+    res = optimize.linprog(cost, A_ub=np.vstack([a_ub, *sums]),
+                           b_ub=np.concatenate([b_ub, limits]),
+                           A_eq=np.concatenate([np.ones(n_t), np.zeros(n_u)])[None, :],
+                           b_eq=[1.0], bounds=bounds, method="highs")
+    return res.fun if res.status == 0 else None
+
+
+@pytest.mark.parametrize(("target", "periods"), [(0.002, 1.2), (0.02, 0.8), (0.0, 0.3)])
+def test_lp_active_set_reaches_the_whole_programs_optimum(target, periods):
+    data = read_resonances(DATA / ROWS[30]["file"])
+    f, p = klipper.checked_spectrum(data.frequency, data.spectrum)
+    peak = f[np.argmax(np.where(f > 10, p, 0))]
+    problem = spectral._Problem([(f, p)], klipper.TEST_DAMPINGS, (0.98, 1.0, 1.02), target)
+    t = np.linspace(0.0, periods / peak, spectral._N_TIMES + 1)
+    blocks = problem.blocks(t)
+    a = spectral._solve(blocks, t=t, centre=0.5 * t[-1])
+    whole = _whole_program(blocks, t, 0.5 * t[-1])
+    if target == 0.0:
+        assert a is None
+        assert whole is None
+        return
+    assert a is not None
+    assert whole is not None
+    assert np.sum(a * (t - 0.5 * t[-1]) ** 2) / t[-1] ** 2 == pytest.approx(whole, rel=1e-6)
+    # every polygon row holds (the slack of each bin is the smallest that meets its rows)
+    for rows, c, total, r in blocks:
+        bound = np.maximum(np.einsum("dmkn,n->dmk", rows, a).max(axis=1) - c, 0.0)
+        assert np.all(bound.sum(axis=1) <= r * total * (1 + 1e-6) + 1e-9)
 
 # one session of repeats minutes apart (X axis, 2022-04-30) and a file of the same axis months
 # later: chosen on one file, judged by Klipper's metrics on the others

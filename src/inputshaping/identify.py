@@ -34,7 +34,9 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import stats
+
+# quantiles from scipy.special: scipy.stats would add ~0.7 s to the first import
+from scipy import special
 
 from inputshaping import _decay, _peaks, measurements
 from inputshaping import _validation as check
@@ -282,11 +284,11 @@ def _intervals(m: Mode, confidence: float, native: float
         q = 100 * np.array([(1 - confidence) / 2, (1 + confidence) / 2])
         f_lo, f_hi = _contain(*np.percentile(m.samples[:, 0], q), m.frequency)
         z_lo, z_hi = np.percentile(m.samples[:, 1], q)
-        drift = stats.norm.ppf((1 + confidence) / 2) * REPEATABILITY * m.frequency
+        drift = special.ndtri((1 + confidence) / 2) * REPEATABILITY * m.frequency
         f_lo = m.frequency - math.hypot(m.frequency - f_lo, drift)
         f_hi = m.frequency + math.hypot(f_hi - m.frequency, drift)
     else:
-        k = stats.norm.ppf((1 + confidence) / 2) / stats.norm.ppf((1 + native) / 2)
+        k = special.ndtri((1 + confidence) / 2) / special.ndtri((1 + native) / 2)
         f_lo = m.frequency - k * (m.frequency - m.frequency_interval[0])
         f_hi = m.frequency + k * (m.frequency_interval[1] - m.frequency)
         z_lo = m.damping - k * (m.damping - m.damping_interval[0])
@@ -540,7 +542,7 @@ def _identify_spectrum(m: Measurement, orders: list[int], column: str,
     resid = _peaks.log_model(theta, fb, smear) - logp
     rms = float(np.sqrt(np.mean(resid**2)))
     alpha = (1 - confidence) / 2
-    zq = stats.norm.ppf(1 - alpha)
+    zq = special.ndtri(1 - alpha)
     est = theta[_peaks.N_GLOBAL:].reshape(n, 3)[:, :2]
     samples = None
     if segments is not None and bootstrap is None:
@@ -568,7 +570,7 @@ def _identify_spectrum(m: Measurement, orders: list[int], column: str,
         rho = _peaks.bin_correlation(nperseg)
         cov, dof = _peaks.fit_covariance(_peaks.jacobian(theta, fb, smear), resid, rho)
         se_log = np.sqrt(np.maximum(np.diag(cov), 0.0))[_peaks.N_GLOBAL:].reshape(n, 3)[:, :2]
-        tq = stats.t.ppf(1 - alpha, dof)
+        tq = special.stdtrit(dof, 1 - alpha)
         with np.errstate(over="ignore"):
             lo_q, hi_q = np.exp(est - tq * se_log), np.exp(est + tq * se_log)
         uncertainty = (f"fit covariance of the log-PSD residuals (no raw data: no bootstrap), "
@@ -632,7 +634,7 @@ def _identify_decay(ts: TimeSeries, orders: list[int], confidence: float, signal
         raise ParameterError(f"{source}: no damped oscillation found in signal {signal}")
     _, theta, cov, rms = min(fits, key=lambda x: x[0])
     n = (theta.size - 1) // 4
-    zq = stats.t.ppf((1 + confidence) / 2, max(y.size - theta.size, 1))
+    zq = special.stdtrit(max(y.size - theta.size, 1), (1 + confidence) / 2)
     pars = theta[1:].reshape(n, 4)
     se = np.sqrt(np.maximum(np.diag(cov), 0))[1:].reshape(n, 4)
     fk, zk = pars[:, 0], pars[:, 1]
@@ -707,10 +709,10 @@ def pool(results: list[Modes]) -> Modes:
             sem = float(np.sqrt(1 / np.sum(w)))
             chi2 = float(np.sum(w * (x - mean) ** 2))
             dof = x.size - 1
-            q = stats.norm.ppf((1 + confidence) / 2)
-            if chi2 > stats.chi2.ppf(0.95, dof):
+            q = special.ndtri((1 + confidence) / 2)
+            if chi2 > special.chdtri(dof, 0.05):
                 sem *= math.sqrt(chi2 / dof)
-                q = stats.t.ppf((1 + confidence) / 2, dof)
+                q = special.stdtrit(dof, (1 + confidence) / 2)
                 widened = True
                 notes.append(f"{name} near {mode.frequency:.1f} Hz: repeats disagree "
                              f"(chi2 {chi2:.1f} on {dof} dof), standard error widened "

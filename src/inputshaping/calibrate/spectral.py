@@ -33,7 +33,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import optimize, sparse
+from scipy import sparse
 
 from inputshaping.calibrate import klipper
 from inputshaping.shaper import Shaper
@@ -44,6 +44,8 @@ _POLYGON = 12
 _N_TIMES = 48
 _LAST = 0.05
 _DROP = 1e-7
+# a polygon row violated by more than this joins the program (its active set)
+_FEASIBLE = 1e-9
 # the stretch factors a result is checked on; durations tried from a starting shaper,
 # relative to its own
 _CHECK_STEP = 0.0025
@@ -101,46 +103,43 @@ class _Problem:
         return klipper.worst_remaining(a, lam[:, None] * t[None, :], self.spectra, self.dampings)
 
 
+def _polygon_rows(poly: NDArray[np.float64], g: NDArray[np.intp], d: NDArray[np.intp],
+                  n_t: int) -> tuple[NDArray[np.int32], NDArray[np.int32], NDArray[np.float64]]:
+    """Row-wise (starts, indices, values) of the polygon rows ``(g, d)``: psd Re(.) - u_g."""
+    n = g.size
+    index = np.empty((n, n_t + 1), dtype=np.int32)
+    index[:, :n_t] = np.arange(n_t)
+    index[:, n_t] = n_t + g
+    value = np.empty((n, n_t + 1))
+    value[:, :n_t] = poly[g, d]
+    value[:, n_t] = -1.0
+    return (np.arange(n, dtype=np.int32) * (n_t + 1)), index.ravel(), value.ravel()
+
+
 def _solve(blocks: Sequence[tuple[NDArray[np.float64], float, float, float]], *,
            t: NDArray[np.float64], centre: float, accel: float | None = None
            ) -> NDArray[np.float64] | None:
     """Solve one program: amplitudes meeting each block's R <= target, or None if infeasible.
 
     Without `accel` the cost is the second moment about `centre`; with it, Klipper's smoothing
-    at that acceleration with the mean time held at `centre`.
+    at that acceleration with the mean time held at `centre`. The polygon rows are generated
+    as needed: the program is solved with one direction per bin, then each bin's most
+    violated row is added and the program solved again from the last basis (HiGHS' dual
+    simplex), until no row is violated: the optimum of the whole program.
     """
+    from scipy.optimize._highspy import _core as highs
+
     n_t = t.size
-    a_rows, u_rows, b_ub = [], [], []
-    sums, sum_b = [], []
-    n_u = 0
-    for rows, threshold, total, target in blocks:
-        n_d, n_m, n_k, _ = rows.shape
-        # psd Re(.) - u <= c   for each (damping, direction, bin)
-        u_index = n_u + np.repeat(np.arange(n_d * n_k).reshape(n_d, 1, n_k), n_m, axis=1).ravel()
-        a_rows.append(rows.reshape(-1, n_t))
-        u_rows.append(u_index)
-        b_ub.append(np.full(u_index.size, threshold))
-        # sum_k u_dk <= target * total   for each damping
-        sums.append(n_u + np.arange(n_d * n_k).reshape(n_d, n_k))
-        sum_b.append(np.full(n_d, target * total))
-        n_u += n_d * n_k
-    u_index = np.concatenate(u_rows)
-    a_u = sparse.csr_matrix((-np.ones(u_index.size), (np.arange(u_index.size), u_index)),
-                            shape=(u_index.size, n_u))
-    blocks_ub = [sparse.hstack([sparse.csr_matrix(np.vstack(a_rows)), a_u,
-                                sparse.csr_matrix((u_index.size, 1))])]
-    # one row per (block, damping): the sum of its bins' slack variables
-    sum_rows = np.concatenate([np.repeat(np.arange(x.shape[0]), x.shape[1]) + sum(
-        y.shape[0] for y in sums[:i]) for i, x in enumerate(sums)])
-    n_sums = sum(x.shape[0] for x in sums)
-    s_u = sparse.csr_matrix((np.ones(sum_rows.size), (sum_rows, np.concatenate(
-        [x.ravel() for x in sums]))), shape=(n_sums, n_u))
-    blocks_ub.append(sparse.hstack([sparse.csr_matrix((n_sums, n_t)), s_u,
-                                    sparse.csr_matrix((n_sums, 1))]))
-    b_ub += sum_b
-    eq_rows = [np.concatenate([np.ones(n_t), np.zeros(n_u + 1)])]
-    eq_b = [1.0]
-    cost = np.zeros(n_t + n_u + 1)
+    # polygon rows grouped per (block, damping, bin): psd Re(.) - u <= c
+    poly = np.concatenate([rows.transpose(0, 2, 1, 3).reshape(-1, rows.shape[1], n_t)
+                           for rows, _, _, _ in blocks])                 # (G, M, N)
+    threshold = np.concatenate([np.full(rows.shape[0] * rows.shape[2], c)
+                                for rows, c, _, _ in blocks])
+    n_u = poly.shape[0]
+    n_var = n_t + n_u + 1
+    dense = [np.concatenate([np.ones(n_t), np.zeros(n_u + 1)])]    # amplitudes sum to 1
+    lower, upper = [1.0], [1.0]
+    cost = np.zeros(n_var)
     if accel is None:
         cost[:n_t] = (t - centre) ** 2 / t[-1] ** 2
     else:
@@ -148,23 +147,55 @@ def _solve(blocks: Sequence[tuple[NDArray[np.float64], float, float, float]], *,
         # offset_90 + offset_180 bounded by the variable s, which is minimized
         dt = t - centre
         late = dt >= 0
-        off90 = math.sqrt(2.0) * late * (klipper.SCV + 0.5 * accel * dt) * dt
-        off180 = 0.5 * accel * dt**2
-        blocks_ub.append(sparse.csr_matrix(np.vstack([
-            np.concatenate([off90, np.zeros(n_u), [-1.0]]),
-            np.concatenate([off180, np.zeros(n_u), [-1.0]])])))
-        b_ub.append(np.zeros(2))
-        eq_rows.append(np.concatenate([t, np.zeros(n_u + 1)]))
-        eq_b.append(centre)
+        dense += [np.concatenate([t, np.zeros(n_u + 1)]),
+                  np.concatenate([math.sqrt(2.0) * late * (klipper.SCV + 0.5 * accel * dt) * dt,
+                                  np.zeros(n_u), [-1.0]]),
+                  np.concatenate([0.5 * accel * dt**2, np.zeros(n_u), [-1.0]])]
+        lower += [centre, -np.inf, -np.inf]
+        upper += [centre, 0.0, 0.0]
         cost[-1] = 1.0
-    bounds = ([(0.0, None)] * (n_t - 1) + [(_LAST, None)] + [(0.0, None)] * n_u
-              + [(0.0, None)])
-    res = optimize.linprog(cost, A_ub=sparse.vstack(blocks_ub).tocsr(),
-                           b_ub=np.concatenate(b_ub), A_eq=np.vstack(eq_rows), b_eq=eq_b,
-                           bounds=bounds, method="highs")
-    if res.status != 0:
-        return None
-    return np.clip(res.x[:n_t], 0.0, None)
+    # one row per (block, damping): the sum of its bins' slack variables <= target x total
+    n_d = [rows.shape[0] for rows, _, _, _ in blocks]
+    n_k = np.repeat([rows.shape[2] for rows, _, _, _ in blocks], n_d)
+    sums = np.zeros((n_k.size, n_var))
+    sums[np.repeat(np.arange(n_k.size), n_k), n_t + np.arange(n_u)] = 1.0
+    fixed = sparse.csr_matrix(np.vstack([*dense, sums]))
+    lower += [-np.inf] * n_k.size
+    upper += list(np.repeat([target * total for _, _, total, target in blocks], n_d))
+    program = highs._Highs()
+    program.setOptionValue("output_flag", False)
+    program.setOptionValue("presolve", "off")
+    lp = highs.HighsLp()
+    lp.num_col_, lp.num_row_ = n_var, fixed.shape[0]
+    lp.col_cost_ = cost
+    col_lower = np.zeros(n_var)
+    col_lower[n_t - 1] = _LAST
+    lp.col_lower_ = col_lower
+    lp.col_upper_ = np.full(n_var, np.inf)
+    lp.row_lower_, lp.row_upper_ = np.asarray(lower), np.asarray(upper)
+    lp.a_matrix_.format_ = highs.MatrixFormat.kRowwise
+    lp.a_matrix_.num_col_, lp.a_matrix_.num_row_ = n_var, fixed.shape[0]
+    lp.a_matrix_.start_, lp.a_matrix_.index_ = fixed.indptr, fixed.indices
+    lp.a_matrix_.value_ = fixed.data
+    program.passModel(lp)
+    active = np.zeros(poly.shape[:2], dtype=bool)
+    g, d = np.arange(n_u), np.zeros(n_u, dtype=np.intp)
+    while True:
+        active[g, d] = True
+        starts, index, value = _polygon_rows(poly, g, d, n_t)
+        program.addRows(g.size, np.full(g.size, -np.inf), threshold[g], index.size, starts,
+                        index, value)
+        program.run()
+        if program.getModelStatus() != highs.HighsModelStatus.kOptimal:
+            return None
+        x = np.asarray(program.getSolution().col_value)
+        a, u = x[:n_t], x[n_t:n_t + n_u]
+        excess = poly @ a - (u + threshold)[:, None]
+        worst = np.argmax(excess, axis=1)
+        add = (excess[np.arange(n_u), worst] > _FEASIBLE) & ~active[np.arange(n_u), worst]
+        if not add.any():
+            return np.clip(a, 0.0, None)
+        g, d = np.flatnonzero(add), worst[add]
 
 
 def _point(a: NDArray[np.float64], t: NDArray[np.float64]) -> tuple[float, float]:
