@@ -291,7 +291,8 @@ def test_shift_tolerance_is_the_largest_drift_within_the_allowance(session):
 def test_lp_drift_is_as_clean_as_klippers_pick_on_every_stretch(session):
     """LP-drift vibrates no more than Klipper's pick (+ the slack) wherever the resonance may
     move within its design drift, and within the allowance where Klipper's pick is."""
-    from inputshaping.calibrate.pipeline import VIBRATION_SLACK, _stretched
+    from inputshaping.calibrate.drift import stretched
+    from inputshaping.calibrate.policy import VIBRATION_SLACK
 
     checked = 0
     for cal in session.values():
@@ -303,8 +304,8 @@ def test_lp_drift_is_as_clean_as_klippers_pick_on_every_stretch(session):
         assert s >= min(cal.shift, 0.15) - 1e-12
         steps = np.append(np.arange(0.0, s, 0.0025), s)
         lam = np.concatenate([1.0 - steps, 1.0 + steps])
-        ours = _stretched(lp.shaper, cal.spectra, klipper.TEST_DAMPINGS, lam)
-        ref = _stretched(cal.reference.shaper, cal.spectra, klipper.TEST_DAMPINGS, lam)
+        ours = stretched(lp.shaper, cal.spectra, klipper.TEST_DAMPINGS, lam)
+        ref = stretched(cal.reference.shaper, cal.spectra, klipper.TEST_DAMPINGS, lam)
         assert np.all(ours <= ref + VIBRATION_SLACK + 1e-9), cal.source
         assert lp.vibration <= cal.allowance + 1e-12
         # the last impulse is a real one (eq. 1 measures from it; module docstring)

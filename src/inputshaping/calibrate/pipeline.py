@@ -8,14 +8,7 @@ firmware. A shaper that is better only on the measurement it was fitted to is wo
 printer's next one, so every candidate is also rated on drift.
 
 Drift
-    ``shift_tolerance`` of a candidate: the largest ``s`` such that its remaining vibration
-    stays within the allowance (Klipper's pick's remaining vibration + 0.1 percentage point)
-    on every copy of the spectra stretched in frequency by a factor in ``[1 - s, 1 + s]``
-    (the resonance moved by up to ``s``), over the test dampings; searched up to 20 % on
-    0.25 % steps. The expected drift ``shift`` is the identified main mode's frequency
-    interval (half width, relative) floored by :data:`REPEATABILITY`, the run-to-run spread
-    measured on the shared repeats; ``drift_vibration`` is the worst remaining vibration over
-    ``[1 - shift, 1 + shift]``.
+    :mod:`.drift`: ``shift_tolerance``, the expected drift ``shift`` and ``drift_vibration``.
 
 Candidates
     Klipper's types fitted by Klipper's rule (revision ``klipper_rule``) at damping 0.1
@@ -31,20 +24,9 @@ Candidates
     resonance may move, it vibrates no more than Klipper's pick would.
 
 Policy (``firmware=``)
-    The reference is Klipper's own pick (its rule replayed, or ``reference=`` when the user
-    has Klipper's printed choice). The next measurement is predicted by stretching the spectra:
-    ``drift_excess`` is how much more than Klipper's pick a candidate vibrates on any copy
-    stretched by up to ``drift`` (:data:`DRIFT`, or ``shift`` or Klipper's pick's
-    ``shift_tolerance`` when larger; at most 15 %). Among the candidates the firmware accepts
-    whose remaining vibration is at most the allowance, whose ``shift_tolerance`` is at least
-    the reference's and whose ``drift_excess`` is at most 0.1 pp: ``"klipper"`` takes the least
-    Klipper score, every other target the largest max_accel. The reference itself qualifies
-    when the firmware accepts it, so the recommendation is never worse than Klipper's pick on
-    remaining vibration, drift and max_accel at once. ``aggressive=True`` drops both drift
-    conditions: the shaper is then fitted
-    to these measurements only (``fastest`` is that choice in every calibration). When no
-    accepted candidate is clean enough (Marlin's ZV only), the cleanest is recommended and the
-    note says so.
+    :mod:`.policy`: the reference is Klipper's own pick; among the candidates the firmware
+    accepts that are as clean and hold as much drift, the largest max_accel (for Klipper the
+    least score).
 
 Firmware
     ``"klipper"``: its named types with any frequency and damping_ratio; ``"rrf"``: custom
@@ -60,7 +42,6 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -69,395 +50,25 @@ from numpy.typing import NDArray
 
 from inputshaping import _validation as check
 from inputshaping.calibrate import firmwares, klipper
+from inputshaping.calibrate.drift import (
+    DRIFT,
+    REPEATABILITY,
+    SHIFT_LP,
+    shift_tolerance,
+    stretched,
+)
+from inputshaping.calibrate.policy import FIRMWARE, VIBRATION_SLACK, choose
+from inputshaping.calibrate.rating import Rater
+from inputshaping.calibrate.result import Calibration, Rated
 from inputshaping.calibrate.spectral import spectrum_shaper
-from inputshaping.shaper import Shaper
 
-__all__ = ["REPEATABILITY", "Calibration", "Rated", "calibrate", "choose", "fallback_box",
-           "shift_tolerance"]
+__all__ = ["DRIFT", "REPEATABILITY", "VIBRATION_SLACK", "Calibration", "Rated", "calibrate",
+           "choose", "fallback_box", "shift_tolerance"]
 
-FIRMWARE = firmwares.FIRMWARES
-# the policy's tolerance on remaining vibration above Klipper's pick (0.1 percentage point)
-VIBRATION_SLACK = 0.001
-#: Run-to-run repeatability of a resonance frequency (relative), the floor of the expected drift.
-#: Measured on the shared Voron repeats (``reproduce calibrate``, "repeatability"): over the 38
-#: repeats of sessions of one axis (files < 1 h apart), |f / session median - 1| of Klipper's
-#: fitted MZV frequency has median 0.6 %, 75th percentile 3.0 %, 90th 8.6 % (the multi-peaked
-#: December 2021 sessions; without them 0.4 / 0.9 / 3.4 %). 1.5 %: above the typical spread
-#: and the clean sessions' 75th percentile; the identified interval widens it where the data
-#: say so.
-REPEATABILITY = 0.015
-#: The drift (relative) over which the recommendation must vibrate no more than Klipper's pick,
-#: and LP-drift's design drift floor. Measured on the shared files: between two measurements of
-#: one axis, Klipper's fitted MZV frequency moves by 6 % at the median and 11 % at the 75th
-#: percentile days apart (median 6 %, p75 10 % within a session, December 2021 included).
-#: Of the drifts 0, 3, 6 and 10 % only 10 % kept LP-drift within Klipper's pick's + 0.1 pp on
-#: every cross-validated column (``reproduce calibrate``); leaving each session out in turn,
-#: the other sessions chose 10 % in 6 of 18 folds and no drift design at all in 12.
-DRIFT = 0.10
-_SHIFT_MAX = 0.2
-_SHIFT_STEP = 0.0025
-# the largest drift LP-drift is designed for
-_SHIFT_LP = 0.15
 _VTOL = 0.05
 
 
-@dataclass(frozen=True, eq=False)
-class Rated:
-    """One candidate with Klipper's metrics and ours.
-
-    Attributes
-    ----------
-    name : str
-        ``klipper:<type>`` (damping 0.1), ``klipper:<type>@z`` (identified damping), ``MZV``,
-        ``EI``, ``EI2``, ``CV``, ``CV2``, ``ROBUST``, ``LP``, ``LP-drift``.
-    shaper : Shaper
-        The shaper.
-    vibration : float
-        Klipper's remaining vibration (fraction, worst over the test dampings and the
-        measurements).
-    smoothing : float
-        Klipper's smoothing at 5000 mm/s² and scv 5 (mm).
-    max_accel : float
-        Klipper's suggested max_accel (mm/s², smoothing 0.12 mm).
-    score : float
-        Klipper's score (lower is better).
-    duration : float
-        Shaper duration (s).
-    n_impulses : int
-        Number of impulses.
-    firmware : tuple of str
-        The targets that accept it.
-    band_width : float
-        Width of the band around the main mode where V <= 5 % (eq. 1, fixed damping), relative
-        to the main frequency.
-    box_worst : float
-        Worst V (eq. 1) over the identified box(es) of the modes (nan without a box).
-    klipper : dict or None
-        ``shaper_type``, ``frequency``, ``damping`` when Klipper can run it.
-    shift_tolerance : float
-        Largest relative drift of the spectra it holds the allowance over (module docstring).
-    drift_vibration : float
-        Worst remaining vibration (fraction) over the expected drift ``Calibration.shift``.
-    per_measurement : tuple of float
-        Remaining vibration (fraction) on each measurement, in the order of
-        ``Calibration.sources``.
-    drift_excess : float
-        Largest excess of its remaining vibration over Klipper's pick's (fraction) on the
-        spectra stretched by a factor in ``[1 - d, 1 + d]``, ``d = Calibration.drift``: the
-        policy's prediction of the next measurement (module docstring).
-    """
-
-    name: str
-    shaper: Shaper
-    vibration: float
-    smoothing: float
-    max_accel: float
-    score: float
-    duration: float
-    n_impulses: int
-    firmware: tuple[str, ...]
-    band_width: float
-    box_worst: float
-    klipper: dict[str, Any] | None = None
-    shift_tolerance: float = math.nan
-    drift_vibration: float = math.nan
-    per_measurement: tuple[float, ...] = ()
-    drift_excess: float = math.nan
-
-    def to_dict(self) -> dict[str, Any]:
-        """The candidate in the CLI's JSON (the shaper in the shaper JSON schema)."""
-        from inputshaping import schema
-
-        return {"name": self.name, "shaper": schema.to_dict(self.shaper),
-                "vibration": self.vibration, "smoothing": self.smoothing,
-                "max_accel": self.max_accel, "duration": self.duration,
-                "score": self.score, "n_impulses": self.n_impulses,
-                "firmware": list(self.firmware), "band_width": self.band_width,
-                "box_worst": self.box_worst, "klipper": self.klipper,
-                "shift_tolerance": self.shift_tolerance,
-                "drift_vibration": self.drift_vibration, "drift_excess": self.drift_excess}
-
-
-@dataclass(frozen=True, eq=False)
-class Calibration:
-    """Candidates for measured spectra, Klipper's pick and the recommendation.
-
-    Attributes
-    ----------
-    recommended : Rated
-        The choice of the policy for `firmware` (module docstring).
-    candidates : tuple of Rated
-        Every candidate, by decreasing max_accel.
-    reference : Rated
-        Klipper's pick, rated the same way.
-    firmware : str
-        The target.
-    frequency, psd : ndarray
-        The first measurement's spectrum (Hz; Klipper-normalized PSD, bins up to 200 Hz).
-    modes : Modes or None
-        The identified modes (None if identification failed; see `note`).
-    boxes : tuple
-        The frequency x damping boxes used (robust and box_worst).
-    axis : str
-        ``"x"``, ``"y"`` or ``"z"`` for the firmware snippets.
-    source : str
-        What was read (the first file).
-    note : str
-        How the recommendation compares with Klipper's pick, and any fallback, in words.
-    fastest : Rated or None
-        The largest max_accel within the allowance on these measurements, drift ignored
-        (what ``aggressive=True`` recommends).
-    sources : tuple of str
-        Every measurement read.
-    spectra : tuple of (ndarray, ndarray)
-        Every measurement's spectrum.
-    shift : float
-        Expected drift of the resonance (relative, module docstring).
-    klipper_rule : str
-        The revision of Klipper's rule replayed for the reference.
-    aggressive : bool
-        Whether the drift condition was dropped.
-    drift : float
-        The drift (relative) the recommendation is held to Klipper's pick over
-        (``drift_excess``; module docstring).
-    """
-
-    recommended: Rated
-    candidates: tuple[Rated, ...]
-    reference: Rated
-    firmware: str
-    frequency: NDArray[np.float64]
-    psd: NDArray[np.float64]
-    modes: Any
-    boxes: tuple[Any, ...]
-    axis: str
-    source: str
-    note: str = field(default="")
-    fastest: Rated | None = None
-    sources: tuple[str, ...] = ()
-    spectra: tuple[Any, ...] = ()
-    shift: float = REPEATABILITY
-    klipper_rule: str = "2025"
-    aggressive: bool = False
-    drift: float = DRIFT
-
-    @property
-    def allowance(self) -> float:
-        """Remaining vibration allowed: Klipper's pick's + 0.1 percentage point (fraction)."""
-        return self.reference.vibration + VIBRATION_SLACK
-
-    @property
-    def per_measurement(self) -> list[dict[str, Any]]:
-        """The recommendation on each measurement: ``[{source, vibration, max_accel}]``."""
-        r = self.recommended
-        return [{"source": s, "vibration": v, "max_accel": r.max_accel}
-                for s, v in zip(self.sources, r.per_measurement, strict=True)]
-
-    def for_firmware(self, firmware: str, *, aggressive: bool | None = None) -> Calibration:
-        """The same candidates with the recommendation for another firmware.
-
-        Parameters
-        ----------
-        firmware : {"any", "c", "klipper", "kalico", "rrf", "marlin", "prusa"}
-            The target.
-        aggressive : bool, optional
-            Drop the drift condition (default: as this calibration).
-
-        Returns
-        -------
-        Calibration
-        """
-        fw = check.choice("firmware", firmware, FIRMWARE)
-        agg = self.aggressive if aggressive is None else bool(aggressive)
-        pick, note = choose(self.candidates, self.reference, fw, aggressive=agg)
-        fast, _ = choose(self.candidates, self.reference, fw, aggressive=True)
-        return replace(self, recommended=pick, firmware=fw, note=note, fastest=fast,
-                       aggressive=agg)
-
-    def to_dict(self) -> dict[str, Any]:
-        """The CLI's ``calibrate --json``: ``recommended``, ``candidates`` and context."""
-        rec = self.recommended.to_dict()
-        rec["per_measurement"] = self.per_measurement
-        return {"recommended": rec,
-                "fastest": None if self.fastest is None else self.fastest.to_dict(),
-                "candidates": [c.to_dict() for c in self.candidates],
-                "reference": self.reference.to_dict(), "firmware": self.firmware,
-                "klipper_rule": self.klipper_rule, "aggressive": self.aggressive,
-                "shift": self.shift, "drift": self.drift, "allowance": self.allowance,
-                "axis": self.axis, "source": self.source, "sources": list(self.sources),
-                "note": self.note, "paste": self.paste()}
-
-    def paste(self) -> str:
-        """The exact lines to put into the firmware's configuration (see :mod:`.report`)."""
-        from inputshaping.calibrate.report import paste
-
-        return paste(self)
-
-    def save(self, folder: str | os.PathLike[str], *, fs: float = 1000.0) -> list[Path]:
-        """Write figures, ``report.md``, the shaper JSON and firmware snippets into `folder`.
-
-        Parameters
-        ----------
-        folder : path
-            An existing folder.
-        fs : float, optional
-            Sampling rate of the C header (Hz), > 0.
-
-        Returns
-        -------
-        list of Path
-            The files written.
-        """
-        from inputshaping.calibrate.report import save
-
-        return save(self, folder, fs=fs)
-
-
-def choose(candidates: Sequence[Rated], reference: Rated, firmware: str, *,
-           aggressive: bool = False) -> tuple[Rated, str]:
-    """Apply the documented policy (module docstring): returns (choice, summary).
-
-    Parameters
-    ----------
-    candidates : sequence of Rated
-        The rated candidates.
-    reference : Rated
-        Klipper's pick.
-    firmware : {"any", "c", "klipper", "kalico", "rrf", "marlin", "prusa"}
-        The target.
-    aggressive : bool, optional
-        Drop the conditions ``shift_tolerance >= reference.shift_tolerance`` and
-        ``drift_excess <= 0.1 pp``.
-
-    Returns
-    -------
-    (Rated, str)
-    """
-    fw = check.choice("firmware", firmware, FIRMWARE)
-    accepted = [c for c in candidates if fw in c.firmware]
-    if not accepted:
-        raise check.DesignError(f"no candidate can run on firmware {fw!r}")
-    clean = [c for c in accepted if c.vibration <= reference.vibration + VIBRATION_SLACK]
-    if not aggressive and math.isfinite(reference.shift_tolerance):
-        clean = [c for c in clean if c.shift_tolerance >= reference.shift_tolerance
-                 and not c.drift_excess > VIBRATION_SLACK]
-    if not clean:
-        pick = min(accepted, key=lambda c: c.vibration)
-        return pick, (f"no {fw} shaper is as clean as Klipper's pick {reference.name}; the "
-                      f"cleanest, {pick.name}, leaves {100 * pick.vibration:.2f} % against "
-                      f"{100 * reference.vibration:.2f} %")
-    if fw == "klipper":
-        pick = min(clean, key=lambda c: c.score)
-    else:
-        pick = max(clean, key=lambda c: c.max_accel)
-    drift = "" if aggressive else (
-        f", holds over a drift of ±{100 * pick.shift_tolerance:.1f} % (Klipper's pick "
-        f"±{100 * reference.shift_tolerance:.1f} %) and vibrates at most "
-        f"{100 * max(pick.drift_excess, 0.0):.2f} pp more than Klipper's pick if the "
-        "resonance moves")
-    return pick, (f"{pick.name}: vibration {100 * pick.vibration:.2f} % (Klipper's pick "
-                  f"{reference.name}: {100 * reference.vibration:.2f} %), max_accel "
-                  f"{pick.max_accel:.0f} mm/s² ({pick.max_accel / reference.max_accel:.2f} x)"
-                  + drift + ("; aggressive: fitted to these measurements only, drift ignored"
-                             if aggressive else ""))
-
-
-def _stretched(shaper: Shaper, spectra: Sequence[Any], dampings: Sequence[float],
-               factors: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Worst remaining vibration over the spectra moved by each factor.
-
-    Eq. (1) depends on frequency and time through their product only, so the shaper's times
-    are stretched instead of the spectra.
-    """
-    a, t = firmwares.parts(shaper)
-    return klipper.worst_remaining(a, factors[:, None] * t[None, :], spectra, dampings)
-
-
-def shift_tolerance(shaper: Shaper, spectra: Sequence[Any], allowance: float,
-                    dampings: Sequence[float] = klipper.TEST_DAMPINGS) -> float:
-    """The largest drift ``s`` over which a shaper holds a remaining-vibration allowance.
-
-    Parameters
-    ----------
-    shaper : Shaper
-        An impulse shaper.
-    spectra : sequence of (ndarray, ndarray)
-        Klipper-normalized spectra (bins up to 200 Hz).
-    allowance : float
-        Remaining vibration allowed (fraction).
-    dampings : sequence of float, optional
-        Test dampings.
-
-    Returns
-    -------
-    float
-        ``s`` in [0, 0.2] on 0.25 % steps: the remaining vibration stays <= `allowance` for
-        every stretch factor in ``[1 - s, 1 + s]`` (0 if it fails on the spectra as measured).
-    """
-    s = np.arange(0.0, _SHIFT_MAX + _SHIFT_STEP / 2, _SHIFT_STEP)
-    factors = np.concatenate([1.0 - s, 1.0 + s[1:]])
-    r = _stretched(shaper, spectra, dampings, factors)
-    worst = np.maximum(r[:s.size], np.concatenate([r[:1], r[s.size:]]))
-    bad = np.flatnonzero(worst > allowance)
-    if not bad.size:
-        return float(s[-1])
-    return float(s[bad[0] - 1]) if bad[0] > 0 else 0.0
-
-
-class _Rater:
-    """Rates shapers on the spectra with Klipper's metrics and our robustness metrics."""
-
-    def __init__(self, spectra: Sequence[Any], dampings: Sequence[float],
-                 main: tuple[float, float], boxes: Sequence[Any], shift: float):
-        self.spectra, self.dampings = list(spectra), tuple(dampings)
-        self.main, self.boxes, self.shift = main, tuple(boxes), shift
-        self.allowance = math.nan
-        self.factors = self.reference_drift = np.zeros(0)
-
-    def __call__(self, name: str, shaper: Shaper, kl: dict[str, Any] | None = None) -> Rated:
-        a, t = firmwares.parts(shaper)
-        each = tuple(float(klipper.worst_remaining(a, t, [sp], self.dampings))
-                     for sp in self.spectra)
-        vib = max(each)
-        smooth = firmwares.smoothing(shaper)
-        f0, z0 = self.main
-        width = _band_width(shaper, f0, z0)
-        worst = math.nan
-        if self.boxes:
-            worst = max(b.worst(shaper, definition="eq1").vibration for b in self.boxes)
-        drift = float(_stretched(shaper, self.spectra, self.dampings,
-                                 1.0 + self.shift * np.linspace(-1.0, 1.0, 9)).max())
-        tol = excess = math.nan
-        if math.isfinite(self.allowance):
-            tol = shift_tolerance(shaper, self.spectra, self.allowance, self.dampings)
-            excess = self.excess(shaper)
-        named = firmwares.renamed(shaper, name)
-        return Rated(name, named, vib, smooth, firmwares.max_accel(shaper),
-                     klipper.score(vib, smooth), shaper.duration,
-                     getattr(shaper, "n_impulses", 0),
-                     firmwares.accepted(named, kl is not None), width, worst, kl, tol, drift, each,
-                     excess)
-
-    def with_tolerance(self, r: Rated) -> Rated:
-        """`r` with its shift_tolerance and drift_excess now that the reference is known."""
-        return replace(r, shift_tolerance=shift_tolerance(r.shaper, self.spectra,
-                                                          self.allowance, self.dampings),
-                       drift_excess=self.excess(r.shaper))
-
-    def excess(self, shaper: Shaper) -> float:
-        """Largest excess of the remaining vibration over the reference's within the drift."""
-        ours = _stretched(shaper, self.spectra, self.dampings, self.factors)
-        return float((ours - self.reference_drift).max())
-
-    def reference_set(self, ref: Rated, drift: float) -> None:
-        """Fix the reference: the allowance, the drift and its vibration over the drift."""
-        self.allowance = ref.vibration + VIBRATION_SLACK
-        self.factors = 1.0 + drift * np.linspace(-1.0, 1.0, 17)
-        self.reference_drift = _stretched(ref.shaper, self.spectra, self.dampings,
-                                          self.factors)
-
-
-def _as_clean_as(ref: Rated, rate: _Rater, target: float
+def _as_clean_as(ref: Rated, rate: Rater, target: float
                  ) -> Callable[[NDArray[np.float64]], NDArray[np.float64]]:
     """LP-drift's allowance at each stretch factor of the spectra.
 
@@ -465,28 +76,11 @@ def _as_clean_as(ref: Rated, rate: _Rater, target: float
     `target` within the reference's own shift_tolerance.
     """
     def allowed(factors: NDArray[np.float64]) -> NDArray[np.float64]:
-        own = _stretched(ref.shaper, rate.spectra, rate.dampings, factors) + (
+        own = stretched(ref.shaper, rate.spectra, rate.dampings, factors) + (
             target - ref.vibration)
         near = np.abs(factors - 1.0) <= ref.shift_tolerance + 1e-12
         return np.where(near, np.minimum(own, target), own)
     return allowed
-
-
-def _band_width(shaper: Shaper, frequency: float, damping: float) -> float:
-    """Relative width of the contiguous band around `frequency` where V <= 5 % (eq. 1)."""
-    from inputshaping.sensitivity import residual_vibration
-
-    r = np.linspace(0.2, 3.0, 1401)
-    ok = residual_vibration(shaper, r * frequency, damping, definition="eq1") <= _VTOL
-    i = int(np.argmin(np.abs(r - 1.0)))
-    if not ok[i]:
-        return 0.0
-    bad = np.flatnonzero(~ok)
-    lo = bad[bad < i]
-    hi = bad[bad > i]
-    r_lo = r[lo[-1] + 1] if lo.size else r[0]
-    r_hi = r[hi[0] - 1] if hi.size else r[-1]
-    return float(r_hi - r_lo)
 
 
 def axis_of(source: Any) -> str | None:
@@ -655,7 +249,7 @@ def calibrate(measurement: Any, firmware: str = "any", *,
     spectra, sources, data, ax = _measurements(measurement, axis)
     modes, main, boxes, width, note = _modes(data, spectra)
     shift = max(width, REPEATABILITY)
-    rate = _Rater(spectra, zs, main, boxes, shift)
+    rate = Rater(spectra, zs, main, boxes, shift)
 
     pick = klipper.klipper_pick(spectra, rule=rule, dampings=zs)
     fits = [*pick.fits, *klipper.klipper_pick(spectra, rule=rule, dampings=zs,
@@ -680,7 +274,7 @@ def calibrate(measurement: Any, firmware: str = "any", *,
     # the reference's own shift_tolerance sets the drift; then every candidate is rated on it
     rate.allowance = ref.vibration + VIBRATION_SLACK
     ref_tol = shift_tolerance(ref.shaper, spectra, rate.allowance, zs)
-    drift = min(max(shift, ref_tol, DRIFT), _SHIFT_LP)
+    drift = min(max(shift, ref_tol, DRIFT), SHIFT_LP)
     rate.reference_set(ref, drift)
     rated = [rate.with_tolerance(r) for r in rated]
     ref = next(r for r in rated if r.name == ref.name)
@@ -711,7 +305,7 @@ _OURS = (("MZV", "mzv", {}), ("EI", "ei", {"humps": 1}), ("EI2", "ei", {"humps":
          ("CV", "cv", {"humps": 1}), ("CV2", "cv", {"humps": 2}))
 
 
-def _ours(rate: _Rater, main: tuple[float, float], boxes: Sequence[Any],
+def _ours(rate: Rater, main: tuple[float, float], boxes: Sequence[Any],
           use_robust: bool) -> tuple[list[Rated], list[str]]:
     """Our registry designs for the main mode and its box; the reasons of those refused."""
     from inputshaping.designs import DESIGNS, Context, params

@@ -13,6 +13,14 @@ result's mean time and max_accel and the program solved again (a first pass mini
 second moment about the grid's middle finds the durations when no starting shaper is given).
 Every result is scored with the exact metrics; the caller keeps the best.
 
+Few of the polygon rows bind at the optimum (about 35 of 3600 in a drift program), so each
+program is solved on an active set: one direction per bin and damping first, then each bin's
+most violated direction added and the program re-solved from the last basis, until no row of
+the whole program is violated (by more than 1e-9) - the whole program's optimum, at a tenth
+of its rows. HiGHS is driven through scipy's own binding (``scipy.optimize._highspy``, the
+one ``linprog`` uses since scipy 1.15.1), because ``linprog`` can neither add rows to a solved
+program nor skip its presolve, which costs more than the solve on these small programs.
+
 The last impulse carries at least 5 %: eq. (1) measures the vibration against an impulse at
 the shaper's LAST time, so a negligible trailing impulse lowers Klipper's remaining vibration
 by ``exp(-z w dt)`` without changing the motion (a 0.1 % impulse 5 ms late takes 15 % off at
