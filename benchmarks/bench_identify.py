@@ -8,7 +8,8 @@ through two damped modes is written once; then, in the same run and best of a fe
   fixed ``%.6f`` rows through the vectorized fixed-format path), Klipper's Welch keeping every
   segment, and ``identify`` (its intervals from the segments' noise).
 
-CPU time, best of a few warm runs on both sides.
+CPU time, best of a few warm runs on both sides. Then the peak memory (tracemalloc: numpy's
+arrays included) of ``identify`` of the file, against the file's size and loadtxt's peak.
 
 Targets (issues 11, 21): reading no slower than loadtxt (ratio <= 1); ``identify`` of the file,
 reading included, no slower than loadtxt + welch of the same file (ratio <= 1); ``identify`` of a
@@ -17,6 +18,7 @@ Klipper resonance CSV (one of the shared files) under 0.3 s, as calibrate needs 
 
 import tempfile
 import time
+import tracemalloc
 from pathlib import Path
 
 import numpy as np
@@ -37,6 +39,16 @@ def best(fn):
         out = fn()
         times.append(time.process_time() - t0)
     return min(times), out
+
+
+def peak(fn):
+    """Peak traced memory of a call, bytes."""
+    tracemalloc.start()
+    try:
+        fn()
+        return tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
 
 
 def main():
@@ -67,6 +79,8 @@ def main():
         resonance = Path(__file__).parent.parent / "tests" / "data" / "klipper-voron" / (
             "resonances_x_20220919_172212.csv")
         t_res, _ = best(lambda: ish.identify(resonance))
+        peak_id = peak(lambda: ish.identify(path, frequency_range=(10.0, 130.0)))
+        peak_lt = peak(baseline_read)
     print(f"file: {size:.1f} MB, {a.size} rows x 4 columns")
     print(f"numpy.loadtxt           {t_lt:7.3f} s")
     print(f"scipy.signal.welch      {t_sw:7.3f} s")
@@ -79,6 +93,8 @@ def main():
           f"(target <= 1: {'met' if ratio <= 1 else 'NOT met'})")
     print(f"identify of a Klipper resonance CSV {t_res:7.3f} s  (target < 0.3 s: "
           f"{'met' if t_res < 0.3 else 'NOT met'})")
+    print(f"peak memory of identify  {peak_id / 1e6:5.1f} MB  ({peak_id / 1e6 / size:.1f} x the "
+          f"file; numpy.loadtxt alone {peak_lt / 1e6:.1f} MB)")
     for m in modes.modes:
         print(f"  mode {m.frequency:7.3f} Hz [{m.frequency_interval[0]:.3f}, "
               f"{m.frequency_interval[1]:.3f}]  damping {m.damping:.4f} "

@@ -159,7 +159,7 @@ def parse_rows(path: Path, data: bytes, ncols: int, first_line: int, *,
 
 _MAX_INT_DIGITS = 9  # with up to 6 decimals the integer N = value * 10^d stays below 2^53
 _PAD = 16  # bytes before a body's first field that an 8-byte load ending in it may touch
-_BLOCK = 2**20  # bytes of lines :func:`fixed_rows` reads at once
+_BLOCK = 2**18  # bytes of lines :func:`fixed_rows` reads at once
 
 
 def _digits(words: NDArray[np.uint64], keep: NDArray[np.uint64] | np.uint64
@@ -188,8 +188,8 @@ def fixed_rows(data: bytes, ncols: int, start: int = 0) -> NDArray[np.float64] |
     exact integer of its digits divided by 10^N: one correctly rounded division, equal to what
     strtod (and so loadtxt) gives. Anything else returns None (the general reader takes it),
     so this path is only ever a faster way to the same numbers. The body is read in blocks of
-    whole lines (:data:`_BLOCK` bytes), so the temporaries stay a few times a block whatever
-    the file's size.
+    whole lines (:data:`_BLOCK` bytes) into one output array: the temporaries stay a few times
+    a block whatever the file's size.
     """
     if start < _PAD:  # room for the words that end in the first field
         data, start = bytes(_PAD) + data[start:], _PAD
@@ -198,24 +198,29 @@ def fixed_rows(data: bytes, ncols: int, start: int = 0) -> NDArray[np.float64] |
     buf = np.frombuffer(data, dtype=np.uint8)
     # every byte as the first of an 8-byte word (unaligned loads)
     words = np.ndarray((buf.size - 7,), dtype="<u8", buffer=buf, strides=(1,))
-    blocks, n_dec, lo = [], None, start
+    bounds, lo = [], start
     while lo < buf.size:
         hi = data.find(b"\n", min(lo + _BLOCK, buf.size - 1)) + 1
-        block = _fixed_block(buf, words, lo, hi, ncols=ncols, n_dec=n_dec)
-        if block is None:
-            return None
-        n_dec = block[1]
-        blocks.append(block[0])
+        bounds.append((lo, hi, int(np.count_nonzero(buf[lo:hi] == 10)) * ncols))
         lo = hi
-    return np.concatenate(blocks).reshape(-1, ncols)
+    out = np.empty(sum(n for _, _, n in bounds))
+    n_dec, at = None, 0
+    for lo, hi, n in bounds:
+        n_dec = _fixed_block(buf, words, lo, hi, out=out[at:at + n], ncols=ncols, n_dec=n_dec)
+        if n_dec is None:
+            return None
+        at += n
+    return out.reshape(-1, ncols)
 
 
 def _fixed_block(buf: NDArray[np.uint8], words: NDArray[np.uint64], lo: int, hi: int, *,
-                 ncols: int, n_dec: int | None) -> tuple[NDArray[np.float64], int] | None:
-    """The values of the whole lines ``buf[lo:hi]`` and their decimals, or None (see above).
+                 out: NDArray[np.float64], ncols: int, n_dec: int | None) -> int | None:
+    """Parse the whole lines ``buf[lo:hi]`` into `out` (one value per field); their decimals.
 
-    Only whole-array comparisons and counts touch every byte; the digits are read as the
-    8-byte words ending at each field's separator and decimal point (:func:`_digits`).
+    None when the lines are not in the fixed format (of `n_dec` decimals, when given) or do not
+    hold ``out.size`` fields. Only whole-array comparisons and counts touch every byte; the
+    digits are read as the 8-byte words ending at each field's separator and decimal point
+    (:func:`_digits`).
     """
     b = buf[lo:hi]
     newline = b == 10
@@ -225,7 +230,7 @@ def _fixed_block(buf: NDArray[np.uint8], words: NDArray[np.uint64], lo: int, hi:
         return None
     sep = np.flatnonzero(b <= 44)
     nfields = sep.size
-    if nfields != n_rows * ncols or not newline[sep[ncols - 1::ncols]].all():
+    if nfields != out.size or nfields != n_rows * ncols or not newline[sep[ncols - 1::ncols]].all():
         return None
     first = np.empty(nfields, dtype=np.int64)
     first[0] = 0
@@ -249,9 +254,9 @@ def _fixed_block(buf: NDArray[np.uint8], words: NDArray[np.uint64], lo: int, hi:
     ninth = np.flatnonzero(n_int > 8)
     ints[ninth] += (b[dots[ninth] - 9] - np.uint64(48)) * np.uint64(10**8)
     value += ints * np.uint64(10**n_dec)
-    out = value / 10.0**n_dec
+    np.divide(value, 10.0**n_dec, out=out)
     np.negative(out, out=out, where=neg)
-    return out, n_dec
+    return n_dec
 
 
 def _columns(body: bytes, ncols: int, usecols: Sequence[int], where: str, first_line: int

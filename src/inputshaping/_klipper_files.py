@@ -376,7 +376,7 @@ def raw_file(p: Path, data: bytes, in_memory: bool = False) -> AccelerometerData
         raise ParameterError(f"{p}: sampled at {fs:.4g} Hz, outside the {lo:.0f} Hz to "
                              f"{hi / 1000:.0f} kHz of the accelerometers Klipper reads"
                              f"{_unit_hint(fs)}")
-    peak = float(np.max(np.abs(rows[:, 1:])))
+    peak = max(-float(rows[:, 1:].min()), float(rows[:, 1:].max()))  # no |rows| temporary
     if peak > MAX_ACCEL:
         raise ParameterError(f"{p}: accelerations reach {peak:.3g} mm/s², beyond the "
                              f"{MAX_ACCEL:.0e} mm/s² (1000 g) an accelerometer reads")

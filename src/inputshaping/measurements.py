@@ -188,7 +188,9 @@ def _from_file(p: Path, source: str, axis: str | None) -> list[Measurement]:
     head = split_header(p, data)
     named = _axis(source, axis_from_name(p), axis)
     if tuple(head) == RAW_HEADER:
-        return [_from_raw(source, p, raw_file(p, data).welch(), named)]
+        raw = raw_file(p, data)
+        del data  # the file's bytes are not needed by the Welch: a large file's peak memory
+        return [_from_raw(source, p, raw.welch(), named)]
     if head[:1] != ["freq"]:
         raise ParameterError(f"{p}, line 1: not a Klipper CSV: the header must start with freq "
                              f"(a spectrum) or be #{','.join(RAW_HEADER)} (raw accelerometer), "
