@@ -8,14 +8,18 @@ through two damped modes is written once; then, in the same run and best of a fe
   fixed ``%.6f`` rows through the vectorized fixed-format path), Klipper's Welch keeping every
   segment, and ``identify`` (its intervals from the segments' noise).
 
-CPU time, best of a few warm runs on both sides. Then the peak memory (tracemalloc: numpy's
-arrays included) of ``identify`` of the file, against the file's size and loadtxt's peak.
+CPU time, best of a few warm runs on both sides; the first call in a fresh process (imports
+included) beside a process that only imports numpy and scipy.optimize. Then the peak memory
+(tracemalloc: numpy's arrays included) of ``identify`` of the file, against the file's size and
+loadtxt's peak.
 
 Targets (issues 11, 21): reading no slower than loadtxt (ratio <= 1); ``identify`` of the file,
 reading included, no slower than loadtxt + welch of the same file (ratio <= 1); ``identify`` of a
 Klipper resonance CSV (one of the shared files) under 0.3 s, as calibrate needs it.
 """
 
+import subprocess
+import sys
 import tempfile
 import time
 import tracemalloc
@@ -39,6 +43,13 @@ def best(fn):
         out = fn()
         times.append(time.process_time() - t0)
     return min(times), out
+
+
+def child_cpu(code):
+    """CPU seconds of `code` in a fresh interpreter, best of 3 (its start not counted)."""
+    script = f"import time\nt0 = time.process_time()\n{code}\nprint(time.process_time() - t0)"
+    return min(float(subprocess.run([sys.executable, "-c", script], capture_output=True,
+                                    text=True, check=True).stdout) for _ in range(3))
 
 
 def peak(fn):
@@ -79,6 +90,8 @@ def main():
         resonance = Path(__file__).parent.parent / "tests" / "data" / "klipper-voron" / (
             "resonances_x_20220919_172212.csv")
         t_res, _ = best(lambda: ish.identify(resonance))
+        t_cold = child_cpu(f"import inputshaping as ish\nish.identify({str(resonance)!r})")
+        t_floor = child_cpu("import numpy, scipy.optimize")
         peak_id = peak(lambda: ish.identify(path, frequency_range=(10.0, 130.0)))
         peak_lt = peak(baseline_read)
     print(f"file: {size:.1f} MB, {a.size} rows x 4 columns")
@@ -93,6 +106,8 @@ def main():
           f"(target <= 1: {'met' if ratio <= 1 else 'NOT met'})")
     print(f"identify of a Klipper resonance CSV {t_res:7.3f} s  (target < 0.3 s: "
           f"{'met' if t_res < 0.3 else 'NOT met'})")
+    print(f"first identify of it in a fresh process {t_cold:6.3f} s  (importing numpy and "
+          f"scipy.optimize alone {t_floor:.3f} s)")
     print(f"peak memory of identify  {peak_id / 1e6:5.1f} MB  ({peak_id / 1e6 / size:.1f} x the "
           f"file; numpy.loadtxt alone {peak_lt / 1e6:.1f} MB)")
     for m in modes.modes:

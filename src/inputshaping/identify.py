@@ -30,11 +30,11 @@ import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import stats
+from scipy import special
 
 from inputshaping import _decay, _peaks, measurements
 from inputshaping import _validation as check
@@ -49,7 +49,9 @@ from inputshaping.measurements import (
     WelchPSD,
     read_timeseries,
 )
-from inputshaping.robust import Box
+
+if TYPE_CHECKING:
+    from inputshaping.judge import Box
 
 QUALITIES = ("clean peak", "overlapping peaks", "damping not resolved", "no resolvable peak")
 #: Most PSD bins inside the fit band that identify fits (bins above the band are dropped first).
@@ -60,6 +62,21 @@ MAX_FIT_BINS = 4096
 #: whose peak wandered over two hours, gives 7.7 %). Added in quadrature to every spectrum
 #: frequency interval, which thus covers the frequency a repeat measurement will show.
 REPEATABILITY = 0.025
+
+
+def _norm_ppf(q: float) -> float:
+    """Standard normal quantile (``scipy.stats.norm.ppf``; scipy.special imports in a tenth)."""
+    return float(special.ndtri(q))
+
+
+def _t_ppf(q: float, dof: float) -> float:
+    """Student t quantile on `dof` degrees of freedom (``scipy.stats.t.ppf``)."""
+    return float(special.stdtrit(dof, q))
+
+
+def _chi2_ppf(q: float, dof: float) -> float:
+    """Chi-squared quantile on `dof` degrees of freedom (``scipy.stats.chi2.ppf``)."""
+    return float(2.0 * special.gammaincinv(dof / 2.0, q))
 
 
 def run_to_run_se(frequency: float) -> float:
@@ -232,6 +249,8 @@ class Modes:
             The intervals as ranges (an unresolved damping spans 0 to its bound); no box for a
             mode flagged ``"no resolvable peak"`` (empty when the data shows no peak).
         """
+        from inputshaping.judge import Box
+
         c = check.fraction("confidence", confidence)
         return [Box((max(lo, 0.0), hi), (max(zl, 0.0), min(zh, MAX_DAMPING)))
                 for (lo, hi), (zl, zh) in (_intervals(m, c, self.confidence) for m in self.modes
@@ -282,11 +301,11 @@ def _intervals(m: Mode, confidence: float, native: float
         q = 100 * np.array([(1 - confidence) / 2, (1 + confidence) / 2])
         f_lo, f_hi = _contain(*np.percentile(m.samples[:, 0], q), m.frequency)
         z_lo, z_hi = np.percentile(m.samples[:, 1], q)
-        drift = stats.norm.ppf((1 + confidence) / 2) * REPEATABILITY * m.frequency
+        drift = _norm_ppf((1 + confidence) / 2) * REPEATABILITY * m.frequency
         f_lo = m.frequency - math.hypot(m.frequency - f_lo, drift)
         f_hi = m.frequency + math.hypot(f_hi - m.frequency, drift)
     else:
-        k = stats.norm.ppf((1 + confidence) / 2) / stats.norm.ppf((1 + native) / 2)
+        k = _norm_ppf((1 + confidence) / 2) / _norm_ppf((1 + native) / 2)
         f_lo = m.frequency - k * (m.frequency - m.frequency_interval[0])
         f_hi = m.frequency + k * (m.frequency_interval[1] - m.frequency)
         z_lo = m.damping - k * (m.damping - m.damping_interval[0])
@@ -540,7 +559,7 @@ def _identify_spectrum(m: Measurement, orders: list[int], column: str,
     resid = _peaks.log_model(theta, fb, smear) - logp
     rms = float(np.sqrt(np.mean(resid**2)))
     alpha = (1 - confidence) / 2
-    zq = stats.norm.ppf(1 - alpha)
+    zq = _norm_ppf(1 - alpha)
     est = theta[_peaks.N_GLOBAL:].reshape(n, 3)[:, :2]
     samples = None
     if segments is not None and bootstrap is None:
@@ -568,7 +587,7 @@ def _identify_spectrum(m: Measurement, orders: list[int], column: str,
         rho = _peaks.bin_correlation(nperseg)
         cov, dof = _peaks.fit_covariance(_peaks.jacobian(theta, fb, smear), resid, rho)
         se_log = np.sqrt(np.maximum(np.diag(cov), 0.0))[_peaks.N_GLOBAL:].reshape(n, 3)[:, :2]
-        tq = stats.t.ppf(1 - alpha, dof)
+        tq = _t_ppf(1 - alpha, dof)
         with np.errstate(over="ignore"):
             lo_q, hi_q = np.exp(est - tq * se_log), np.exp(est + tq * se_log)
         uncertainty = (f"fit covariance of the log-PSD residuals (no raw data: no bootstrap), "
@@ -632,7 +651,7 @@ def _identify_decay(ts: TimeSeries, orders: list[int], confidence: float, signal
         raise ParameterError(f"{source}: no damped oscillation found in signal {signal}")
     _, theta, cov, rms = min(fits, key=lambda x: x[0])
     n = (theta.size - 1) // 4
-    zq = stats.t.ppf((1 + confidence) / 2, max(y.size - theta.size, 1))
+    zq = _t_ppf((1 + confidence) / 2, max(y.size - theta.size, 1))
     pars = theta[1:].reshape(n, 4)
     se = np.sqrt(np.maximum(np.diag(cov), 0))[1:].reshape(n, 4)
     fk, zk = pars[:, 0], pars[:, 1]
@@ -707,10 +726,10 @@ def pool(results: list[Modes]) -> Modes:
             sem = float(np.sqrt(1 / np.sum(w)))
             chi2 = float(np.sum(w * (x - mean) ** 2))
             dof = x.size - 1
-            q = stats.norm.ppf((1 + confidence) / 2)
-            if chi2 > stats.chi2.ppf(0.95, dof):
+            q = _norm_ppf((1 + confidence) / 2)
+            if chi2 > _chi2_ppf(0.95, dof):
                 sem *= math.sqrt(chi2 / dof)
-                q = stats.t.ppf((1 + confidence) / 2, dof)
+                q = _t_ppf((1 + confidence) / 2, dof)
                 widened = True
                 notes.append(f"{name} near {mode.frequency:.1f} Hz: repeats disagree "
                              f"(chi2 {chi2:.1f} on {dof} dof), standard error widened "
