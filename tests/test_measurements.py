@@ -7,7 +7,7 @@ import pytest
 import scipy.signal
 
 import inputshaping as ish
-from inputshaping import _csv
+from inputshaping import _csv, _klipper_files
 from inputshaping import measurements as m
 from inputshaping._csv import strict_rows
 
@@ -220,6 +220,21 @@ def test_read_accelerometer_and_welch_equal_scipy(tmp_path):
     np.testing.assert_allclose(w.psd, p_ref, rtol=1e-10)
     np.testing.assert_allclose(w.spectrum, ish.klipper_normalize(w.frequency, p_ref.sum(0)),
                                rtol=1e-10)
+
+
+def test_welch_in_chunks_equals_one_chunk_and_scipy(monkeypatch):
+    rng = np.random.default_rng(2)
+    fs = 200.0  # 128-sample segments: 30 of them in 2000 samples
+    x = rng.normal(0, 50, (3, 2000)) + np.array([[0.0], [5.0], [9810.0]])
+    whole = m.welch(x, fs)
+    monkeypatch.setattr(_klipper_files, "WELCH_CHUNK", 3 * 128 + 5)  # 3 segments a chunk
+    chunked = m.welch(x, fs)
+    np.testing.assert_array_equal(chunked.segments, whole.segments)
+    used = 64 * 31
+    _, ref = scipy.signal.welch(x[:, :used], fs, window=np.kaiser(128, 6.0), nperseg=128,
+                                noverlap=64)
+    assert whole.segments.shape == (30, 3, 65)
+    np.testing.assert_allclose(chunked.psd, ref, rtol=1e-10)
 
 
 BAD_RAW = [
