@@ -410,14 +410,17 @@ def jacobian(theta: NDArray[np.float64], f: NDArray[np.float64], smear=None
     g = r2 * inv
     z = 1.0 + (b * g).sum(axis=0)
     bgi = b * g * inv
-    parts = np.stack([-2.0 * bgi * (1.0 + 1j * zeta * r), -2j * zeta * r * bgi, g], axis=1)
     with np.errstate(over="ignore"):
         e = np.exp(theta[0] + theta[1] * log_f)
     d = np.empty((theta.size, grid.size))
     d[0] = e * (z.real**2 + z.imag**2)
     d[1] = d[0] * log_f
     d[2] = 0.0
-    d[N_GLOBAL:] = 2.0 * e * (np.conj(z) * parts.reshape(-1, grid.size)).real
+    cz, two_e = np.conj(z), 2.0 * e
+    per_mode = d[N_GLOBAL:].reshape(-1, PER_MODE, grid.size)  # rows written in place
+    per_mode[:, 0] = two_e * (cz * (-2.0 * bgi * (1.0 + 1j * zeta * r))).real
+    per_mode[:, 1] = two_e * (cz * (-2j * zeta * r * bgi)).real
+    per_mode[:, 2] = two_e * (cz * g).real
     d = pts.smear(d)
     floor = math.exp(theta[2])
     total = d[0] + floor
