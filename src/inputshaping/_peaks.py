@@ -208,9 +208,9 @@ class _Points(NamedTuple):
             return d
         d = np.ascontiguousarray(d)
         step = d.strides[-1]
-        win = np.lib.stride_tricks.as_strided(
-            d, (*d.shape[:-1], self.bins, self.weights.size),
-            (*d.strides[:-1], self.hop * step, step), writeable=False)
+        # the windows as a strided view (the ndarray constructor: as_strided costs 30 us a call)
+        win = np.ndarray((*d.shape[:-1], self.bins, self.weights.size), dtype=d.dtype,
+                         buffer=d, strides=(*d.strides[:-1], self.hop * step, step))
         return win @ self.weights
 
 
