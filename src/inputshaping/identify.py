@@ -30,7 +30,7 @@ import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -51,7 +51,9 @@ from inputshaping.measurements import (
     WelchPSD,
     read_timeseries,
 )
-from inputshaping.robust import Box
+
+if TYPE_CHECKING:
+    from inputshaping.judge import Box
 
 QUALITIES = ("clean peak", "overlapping peaks", "damping not resolved", "no resolvable peak")
 #: Most PSD bins inside the fit band that identify fits (bins above the band are dropped first).
@@ -234,6 +236,8 @@ class Modes:
             The intervals as ranges (an unresolved damping spans 0 to its bound); no box for a
             mode flagged ``"no resolvable peak"`` (empty when the data shows no peak).
         """
+        from inputshaping.judge import Box
+
         c = check.fraction("confidence", confidence)
         return [Box((max(lo, 0.0), hi), (max(zl, 0.0), min(zh, MAX_DAMPING)))
                 for (lo, hi), (zl, zh) in (_intervals(m, c, self.confidence) for m in self.modes
