@@ -233,3 +233,32 @@ def test_fit_se_adds_identifys_run_to_run_term_only_when_asked():
     # the run-to-run interval identify reports is the same widening
     lo, hi = mode.frequency_interval
     assert hi - lo == pytest.approx(2 * 1.959964 * fit_se(mode), rel=0.05)
+
+
+def test_the_two_prusa_lines_are_one_fit_and_meet_as_the_cells_shrink():
+    """calibrate-variation's line follows the model, gcode-schedule's the cells' entries."""
+    def line(text):
+        f, a, m = (float(x) for x in re.search(
+            r"M593 Y T1 F([\d.]+) D[\d.]+ A(-[\d.]+) M([\d.]+)", text).groups())
+        return lambda v: f + a * np.asarray(v) / m
+
+    straight = ish.calibrate_variation(draws(3, model=lambda m: 45.0 - 0.02 * np.asarray(m)),
+                                       "bed_mass_g", form="linear")
+    grid = np.linspace(0.0, 800.0, 81)
+    model_line = line(firmware.variation_lines(straight, "prusa")[0])
+    w = firmware.prusa_line(grid, straight.frequency(grid), 800.0, damping=0.05,
+                            damping_range=(0.04, 0.06))
+    assert line(w.line)(grid) == pytest.approx(model_line(grid), abs=1e-9)
+    assert np.max(np.abs(model_line(grid) / straight.frequency(grid) - 1)) < 1e-4
+    gaps = []
+    for cells in (4, 8, 16):
+        table = straight.schedule(0.05, cells=cells)
+        cell_line = line(firmware.prusa_weight(table).line)
+        # it runs each cell's own frequency where the cell is entered (the M74 there)
+        for c in table.cells:
+            assert cell_line(c.low) == pytest.approx(firmware.zvd_parameters(c.shaper)[0],
+                                                     abs=0.1)
+        gaps.append(np.max(np.abs(cell_line(grid) / model_line(grid) - 1)))
+    # below the model by about half a cell: the two meet as the cells shrink
+    assert gaps[0] > 1.6 * gaps[1] > 2.56 * gaps[2]
+    assert gaps[2] < 0.02

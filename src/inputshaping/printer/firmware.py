@@ -24,6 +24,15 @@ Facts from each firmware's documentation and G-code handlers:
 Marlin's and Prusa's knobs are straight lines: the lines below are the least-squares line of the
 model over the range, and they report the worst residual vibration of a ZVD following that line
 over the model's band (not guaranteed: a curved model is only approximated).
+
+Prusa's line comes two ways, from one fit (:func:`prusa_line`) on different points, because the
+firmware follows the mass only as often as the print sends ``M74``: ``calibrate-variation``
+(:func:`variation_lines`) assumes a print that sends its mass continually, so its line is the
+model's least-squares line; ``gcode-schedule --firmware prusa --by mass``
+(:func:`prusa_weight`) sends ``M74`` only where a cell is entered, the frequency then held for
+the whole cell, so its line goes through each cell's entry mass and the cell's own ZVD
+frequency (a cell's frequency covers the cell's band: it sits below the model at the entry,
+so that line runs below the model's by up to about half a cell).
 """
 
 from __future__ import annotations
@@ -37,7 +46,7 @@ import numpy as np
 from inputshaping import _validation as check
 
 __all__ = ["FIRMWARE", "VARIABLES", "PrusaWeight", "cell_command", "cell_commands",
-           "prusa_weight", "table_lines", "variation_lines", "zvd_parameters"]
+           "prusa_line", "prusa_weight", "table_lines", "variation_lines", "zvd_parameters"]
 
 FIRMWARE = ("klipper", "kalico", "rrf", "marlin", "prusa")
 #: the variables the firmware knobs and the G-code post-processor follow: name -> what
@@ -213,7 +222,7 @@ class PrusaWeight:
     damping_range : (float, float)
         The table's damping ratios (the check's).
     vtol : float
-        The table's tolerance.
+        The table's tolerance (nan when the line follows a model, not a table).
     """
 
     frequency: float
@@ -245,13 +254,61 @@ class PrusaWeight:
                    for z in np.linspace(*self.damping_range, 5))
 
 
+def prusa_line(masses: Any, frequencies: Any, mass_limit: float, *, damping: float,
+               damping_range: tuple[float, float], vtol: float = math.nan) -> PrusaWeight:
+    """Prusa's weight adjustment through target (mass, frequency) points.
+
+    The one fit both Prusa outputs use: F and A are the least-squares line F + A W / M through
+    the points, M the mass limit; what the points are says when the print sends ``M74``
+    (:func:`prusa_weight`: at each cell's entry; :func:`variation_lines`: continually).
+
+    Parameters
+    ----------
+    masses, frequencies : array_like
+        The points (g, Hz), at least one.
+    mass_limit : float
+        M (g), > 0.
+    damping : float
+        The ZVD's damping ratio D.
+    damping_range : (float, float)
+        The damping ratios the result's checks cover.
+    vtol : float
+        The tolerance the checks are judged by (nan: none).
+
+    Returns
+    -------
+    PrusaWeight
+        Rounded as its line prints it (the checks are of what the firmware is sent).
+
+    Raises
+    ------
+    ParameterError
+        When M is not > 0, the points start below 0 g, or the frequency does not fall with
+        the mass (Prusa's A must be < 0).
+    """
+    v = np.asarray(masses, dtype=float)
+    f = np.asarray(frequencies, dtype=float)
+    if not mass_limit > 0 or v.min() < 0:
+        raise check.ParameterError(f"Prusa's weight adjustment needs grams >= 0 up to a mass "
+                                   f"limit > 0, got [{v.min():g}, {mass_limit:g}]")
+    slope, f0 = np.polyfit(v, f, 1) if v.size > 1 else (0.0, f[0])
+    if not slope < 0:
+        raise check.ParameterError(
+            "Prusa's weight adjustment needs a frequency falling with the mass (A < 0); got "
+            f"{slope:.3g} Hz/g")
+    return PrusaWeight(round(float(f0), 3), round(float(slope * mass_limit), 3),
+                       round(float(mass_limit), 1), round(float(damping), 4),
+                       (float(damping_range[0]), float(damping_range[1])), float(vtol))
+
+
 def prusa_weight(table: Any) -> PrusaWeight:
     """Prusa's weight adjustment that follows a table of ZVD cells over ``bed_mass_g``.
 
-    ``M74 W`` is sent as each cell is entered, with the grams laid; the line F + A W / M is
-    the least-squares line through (each cell's lower mass, its ZVD's frequency), so the
-    firmware runs each cell's frequency where the cell starts (exactly for a straight model).
-    What each cell then gets is checked by :meth:`PrusaWeight.worst` over its box.
+    ``M74 W`` is sent as each cell is entered, with the grams laid, and the firmware's
+    frequency then stays until the next cell: so the line (:func:`prusa_line`) goes through
+    (each cell's lower mass, its ZVD's frequency), and the firmware runs each cell's own
+    frequency where the cell starts (exactly when those points are on a line). What each cell
+    then gets is checked by :meth:`PrusaWeight.worst` over its box.
 
     Parameters
     ----------
@@ -268,21 +325,10 @@ def prusa_weight(table: Any) -> PrusaWeight:
         When the cells are not ZVD, the table starts below 0 g, or the frequency does not
         fall with the mass (Prusa's A must be < 0).
     """
-    lo, hi = table.variable_range
     fz = np.array([zvd_parameters(c.shaper) for c in table.cells])
-    edges = np.array([c.low for c in table.cells])
-    if lo < 0 or not hi > 0:
-        raise check.ParameterError(f"Prusa's weight adjustment needs a table over grams >= 0, "
-                                   f"got [{lo:g}, {hi:g}]")
-    slope, f0 = np.polyfit(edges, fz[:, 0], 1) if edges.size > 1 else (0.0, fz[0, 0])
-    if not slope < 0:
-        raise check.ParameterError(
-            "Prusa's weight adjustment needs a frequency falling with the mass (A < 0); the "
-            f"table's cells rise or stay ({slope:.3g} Hz/g)")
-    # rounded as the line prints them: the check is of what the firmware is sent
-    return PrusaWeight(round(float(f0), 3), round(float(slope * hi), 3), round(float(hi), 1),
-                       round(float(np.mean(fz[:, 1])), 4),
-                       tuple(map(float, table.damping_range)), float(table.vtol))
+    return prusa_line([c.low for c in table.cells], fz[:, 0], table.variable_range[1],
+                      damping=float(np.mean(fz[:, 1])), damping_range=table.damping_range,
+                      vtol=table.vtol)
 
 
 def _line_fit(variation: Any, lo: float, hi: float) -> tuple[float, float]:
@@ -356,17 +402,15 @@ def variation_lines(variation: Any, firmware: str, *, table: Any = None, axis: s
     if fw == "prusa":
         if what != "mass" or ax != "y":
             raise check.ParameterError("Prusa's weight adjustment follows bed_mass_g on Y only")
-        f0, slope = _line_fit(variation, lo, hi)
-        delta = slope * hi
-        if not (delta < 0 and hi > 0 and f0 > 0):
-            raise check.ParameterError(
-                f"Prusa's weight adjustment needs a frequency falling with mass up to a mass "
-                f"limit > 0 (A < 0), got a slope of {slope:.3g} Hz/g up to {hi:g} g")
-        worst = _line_worst(variation, f0, slope, lo, hi, damping=z)
-        return [f"M593 Y T1 F{f0:.3f} D{z:.4f} A{delta:.3f} M{hi:.0f}",
+        # the print sends its mass continually: the line follows the model itself
+        v = np.linspace(lo, hi, 201)
+        w = prusa_line(v, variation.frequency(v), hi, damping=z,
+                       damping_range=variation.damping_range)
+        worst = _line_worst(variation, w.frequency, w.delta / w.mass_limit, lo, hi, damping=z)
+        return [w.line,
                 "; then the print sends M74 W<grams now on the bed> as it grows: the Y "
-                f"frequency is F + A W / M, {f0:.2f} Hz at 0 g to {f0 + delta:.2f} Hz at "
-                f"{hi:g} g",
+                f"frequency is F + A W / M, {w.frequency:.2f} Hz at 0 g to "
+                f"{w.frequency + w.delta:.2f} Hz at {hi:g} g",
                 f"; this line's ZVD leaves V <= {100 * worst:.2f} % over the model's "
                 f"{100 * variation.confidence:g} % band ({lo:g}..{hi:g} g)"]
     base, slope = _line_fit(variation, lo, hi)
