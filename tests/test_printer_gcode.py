@@ -245,7 +245,7 @@ def test_extruding_moves_without_x_or_y_never_start_a_layer():
     # a purge (E only) and a Z move that extrudes, each first at a new height, then moves
     # without X or Y inside a layer: only the moves with X or Y count (module docstring)
     g = (b"G90\nM83\nG1 Z0.2\nG1 X1 E1\nG1 E1\nG1 Z0.8 E1\nG1 E1\nG1 X2 E1\nG1 E1\n"
-         b"G1 Z1.2\nG1 E2\nG1 Y3 E1\n")
+         b"G1 Z1.2\nG1 E2\nG1 Y3 E1\nG1 Z1.25\nG1" + b" " * 80 + b"X4 E1 ; a long line\n")
     for block in (1 << 16, 1 << 20):
         out = io.BytesIO()
         s = schedule_gcode(io.BytesIO(g), out, z_table(), "z", "klipper", variable="z_mm",
@@ -253,7 +253,7 @@ def test_extruding_moves_without_x_or_y_never_start_a_layer():
         want = reference(g, "z", z_table())
         assert [(i.line, i.cell) for i in s.inserted] == [(a, c) for a, _, c in want]
         assert [i.line for i in s.inserted] == [4, 8, 12]
-        assert s.final == pytest.approx(1.2)
+        assert s.final == pytest.approx(1.25)
 
 
 def test_prusa_by_mass_sets_its_weight_adjustment_once_and_sends_m74():

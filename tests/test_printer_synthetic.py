@@ -1,10 +1,14 @@
 """The synthetic Klipper resonance generator: the truth the printer tools are tested on."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 import inputshaping as ish
-from inputshaping.printer.synthetic import synthetic_resonances
+from inputshaping.printer.synthetic import AVERAGES, log_scatter, synthetic_resonances
+
+VORON = Path(__file__).parent / "data" / "klipper-voron"
 
 
 def test_file_and_memory_agree_and_read_as_klipper(tmp_path):
@@ -26,13 +30,14 @@ def test_seeded_and_noise_has_mean_one():
     c = synthetic_resonances([(50.0, 0.05)], seed=2)
     assert np.array_equal(a.psd_x, b.psd_x)
     assert not np.array_equal(a.psd_x, c.psd_x)
-    # the expectation: many averages give the smooth density; 16 scatter around it with mean 1
+    # the expectation: many averages give the smooth density; the default's scatter around it
+    # has mean 1
     smooth = synthetic_resonances([(50.0, 0.05)], averages=4096, seed=0).psd_x
     ratio = np.array([synthetic_resonances([(50.0, 0.05)], seed=s).psd_x for s in range(40)])
     ratio = ratio[:, 5:] / smooth[5:]
     assert abs(ratio.mean() - 1.0) < 0.02
-    # the scatter of a mean of 16 chi-squared(2) / 2 periodograms: sd 1 / 4
-    assert 0.2 < ratio.std() < 0.3
+    # the scatter of a mean of AVERAGES chi-squared(2) / 2 periodograms: sd 1 / sqrt(AVERAGES)
+    assert ratio.std() == pytest.approx(AVERAGES ** -0.5, rel=0.15)
 
 
 def test_peak_where_the_mode_is_and_on_the_axis_tested():
@@ -68,3 +73,18 @@ def test_bad_inputs_are_named(kwargs, match):
 def test_unknown_mode_key_is_a_type_error():
     with pytest.raises(TypeError, match="unrecognized"):
         synthetic_resonances([{"frequency": 50.0, "damping": 0.05, "mass": 1}])
+
+
+def test_the_default_noise_is_a_real_klipper_files():
+    """Around the peak, the default scatters about identify's fit as the shared files do."""
+    files = sorted(VORON.glob("resonances_*.csv"))[::5]
+    real = np.median([log_scatter(ish.identify(p)) for p in files])
+
+    def made(averages):
+        return np.median([log_scatter(ish.identify(synthetic_resonances(
+            [(f, z)], averages=averages, seed=s))) for s in range(4)
+            for f, z in ((46.0, 0.1), (65.0, 0.07))])
+
+    assert 0.8 < made(AVERAGES) / real < 1.25
+    # the former default (16) scatters half as much again as a real file
+    assert made(16) > 1.4 * real

@@ -171,8 +171,14 @@ def letters(a: NDArray[np.uint8], which: str) -> NDArray[np.int64]:
     ``"xy"`` is looked for in the block `a`; a letter (``"e"``, ``"z"``) and ``"xyz"`` in
     ``a | 32``, the block in lower case.
     """
-    if which == "xy":  # X, Y, x, y and nothing else have all the bits of 0x58 within 0x79
-        return np.flatnonzero((a | np.uint8(0x21)) == 0x79)
+    if which == "xy":
+        return np.flatnonzero(is_xy(a))
     if which == "xyz":
         return np.flatnonzero((a - np.uint8(ord("x"))) < 3)
     return np.flatnonzero(a == ord(which))
+
+
+def is_xy(c: NDArray[np.uint8]) -> NDArray[np.bool_]:
+    """Whether each byte is X, Y, x or y."""
+    # those four and nothing else have all the bits of 0x58 within 0x79
+    return (c | np.uint8(0x21)) == 0x79

@@ -65,6 +65,8 @@ _BLOCK = 1 << 18
 # a longer line is refused (the memory bound holds for any input)
 _LONGEST_LINE = 1 << 24
 _PAD = b"\n" * gs.PAD
+# bytes of a layer's first move read for its X or Y (a longer one is looked up in the block)
+_HEAD_WINDOW = 64
 
 
 @dataclass(frozen=True)
@@ -299,8 +301,14 @@ def _layer_moves(a: NDArray[np.uint8], z: NDArray[np.float64], begin: NDArray[np
     """
     heads = np.ones(z.size, dtype=bool)
     heads[1:] = z[1:] != z[:-1]
+    b, span = begin[heads], stop[heads] - begin[heads]
+    if span.size and span.max() <= _HEAD_WINDOW:  # the few heads: their bytes read directly
+        window = a[np.minimum(b[:, None] + np.arange(_HEAD_WINDOW), a.size - 1)]
+        inside = np.arange(_HEAD_WINDOW) < span[:, None]
+        if np.all((gs.is_xy(window) & inside).any(axis=1)):
+            return np.ones(z.size, dtype=bool)
     xy = gs.letters(a, "xy")
-    if np.all(gs.first_hit(xy, begin[heads], stop[heads]) >= 0):
+    if np.all(gs.first_hit(xy, b, b + span) >= 0):
         return np.ones(z.size, dtype=bool)
     return gs.first_hit(xy, begin, stop) >= 0
 

@@ -2,7 +2,7 @@
 
 Each layer is what PrusaSlicer writes for a 40 mm square part with relative E: the layer
 comments, ``G92 E0``, a retraction, a Z-hop (lift 0.4 mm, travel, lower), the prime, three
-perimeters and a zigzag infill (its direction alternating by layer) with a wipe. The heights
+perimeters and one zigzag of infill (its direction alternating by layer), a wipe. The heights
 rise by `height` per layer, whatever the file's size (a 500 MB file is a very tall part), so a
 table over ``(0, top)`` is crossed at every cell boundary. Both the benchmark
 (``benchmarks/bench_gcode.py``) and the tests write their large prints with it.
@@ -41,13 +41,15 @@ def _layer(flip: bool) -> str:
         side = hi - lo
         for x, y in ((hi, lo), (hi, hi), (lo, hi), (lo, lo)):
             out.append(_move(x, y, side))
-    out.append(";TYPE:Internal infill\n;WIDTH:0.45\nG1 F4800\n")
     lo, hi = 81.45, 118.55
+    out.append(f"G1 X{lo:.3f} Y{lo:.3f} F9000\n;TYPE:Internal infill\n;WIDTH:0.45\nG1 F4800\n")
+    # one zigzag: each row, then a short extrusion to the next
     rows = [lo + 0.45 * j for j in range(int((hi - lo) / 0.45) + 1)]
     for j, r in enumerate(rows):
         a, b = (lo, hi) if j % 2 == 0 else (hi, lo)
         start, end = ((a, r), (b, r)) if flip else ((r, a), (r, b))
-        out.append(f"G1 X{start[0]:.3f} Y{start[1]:.3f} F9000\nG1 F4800\n")
+        if j:
+            out.append(_move(*start, 0.45))
         out.append(_move(*end, hi - lo))
     out.append(";WIPE_START\nG1 F8640\nG1 X100 Y80.1 E-.4\n;WIPE_END\nM73 P0 R0\n")
     return "".join(out)

@@ -14,7 +14,14 @@ Each segment is white Gaussian noise of length 1024 through a Kaiser window (bet
 its periodogram, normalized to mean 1, has the window's correlation between neighbouring bins
 and the chi-squared scatter of one segment; the mean over `averages` segments multiplies E.
 A swept test excites each frequency in a few segments only, so `averages` is the *effective*
-number of segments per bin (the scatter of a real Klipper file is that of 5 to 30 averages).
+number of segments per bin. Its default, 40, is what real Klipper files show: around the main
+peak (within 30 % of its frequency) the standard deviation of log(PSD / identify's fit) is
+0.115 in the median of the 44 shared Voron files (``tests/data/klipper-voron``: quartiles
+0.091 and 0.161, the 2022 sessions 0.094; a model misfit counts in it too, so the real noise is
+if anything smaller), and the generator gives the same statistic, measured the same way
+(:func:`log_scatter`, identify with its default options), at 40 to 48 averages (0.120 at 40,
+0.112 at 48, 0.135 at 32, 0.192 at 16; medians of 60 seeded spectra of one mode at 46 Hz,
+damping 0.1, and 65 Hz, 0.07). The median absolute deviation says 36.
 The axis tested carries the modes; the two others carry ``cross`` times the response plus the
 floor (their own noise). Values are written as Klipper writes them (frequency to 0.1 Hz, the
 densities with 4 significant digits) at frequencies ``k * bin_width`` rounded to 0.1 Hz, and
@@ -35,7 +42,7 @@ from inputshaping import _peaks
 from inputshaping import _validation as check
 from inputshaping.measurements import RESONANCE_HEADER, ResonanceData, parse_klipper
 
-__all__ = ["synthetic_resonances"]
+__all__ = ["AVERAGES", "log_scatter", "synthetic_resonances"]
 
 _NPERSEG = 1024
 _KAISER_BETA = 6.0
@@ -43,6 +50,8 @@ _AXES = ("x", "y", "z")
 # most modes and averages a generator call accepts (bounds every allocation)
 _MAX_MODES = 6
 _MAX_AVERAGES = 4096
+#: Welch averages of a real Klipper file's bins around its peak (module docstring)
+AVERAGES = 40
 
 
 def _modes(modes: Any) -> NDArray[np.float64]:
@@ -89,7 +98,7 @@ def _welch_noise(rng: np.random.Generator, averages: int, n_bins: int) -> NDArra
 
 
 def synthetic_resonances(modes: Any, *, axis: str = "x", level: float = 1e4,
-                         slope: float = 2.0, floor: float = 50.0, averages: int = 16,
+                         slope: float = 2.0, floor: float = 50.0, averages: int = AVERAGES,
                          cross: float = 0.05, bin_width: float = 1.5625,
                          max_frequency: float = 200.0, seed: int = 0,
                          path: str | os.PathLike[str] | None = None) -> ResonanceData:
@@ -109,7 +118,8 @@ def synthetic_resonances(modes: Any, *, axis: str = "x", level: float = 1e4,
     floor : float
         White sensor floor added to every axis, (mm/s²)²/Hz, > 0.
     averages : int
-        Effective number of Welch segments averaged per bin (1..4096): the noise.
+        Effective number of Welch segments averaged per bin (1..4096): the noise (default
+        :data:`AVERAGES`, a real Klipper file's).
     cross : float
         Fraction of the response seen on the two other axes, in [0, 1].
     bin_width : float
@@ -189,3 +199,32 @@ def _csv(f: NDArray[np.float64], psd: NDArray[np.float64]) -> str:
     lines += [f"{fi:.1f}," + ",".join(f"{v:.3e}" for v in row) for fi, row in zip(f, cols.T,
                                                                                 strict=True)]
     return "\n".join(lines) + "\n"
+
+
+def log_scatter(modes: Any, around: float = 0.3) -> float:
+    """Scatter of a spectrum about its fit near the main peak: std of log(PSD / fit).
+
+    The statistic :data:`AVERAGES` is set by (module docstring).
+
+    Parameters
+    ----------
+    modes : Modes
+        What :func:`~inputshaping.identify` fitted to a spectrum.
+    around : float
+        The bins within ``around`` times the main mode's frequency of it are used, in (0, 1).
+
+    Returns
+    -------
+    float
+        The standard deviation of the bins' log ratio to the fitted density.
+    """
+    around = check.finite("around", around)
+    if not 0.0 < around < 1.0:
+        raise check.ParameterError(f"around must be in (0, 1), got {around:g}")
+    if modes.method != "spectrum" or not modes.modes:
+        raise check.ParameterError("log_scatter needs a spectrum identification with a mode")
+    f0 = modes.main.frequency
+    near = np.abs(modes.x - f0) <= around * f0
+    if np.count_nonzero(near) < 3:
+        raise check.ParameterError(f"fewer than 3 bins within {around:g} x {f0:.4g} Hz")
+    return float(np.std(np.log(modes.y[near] / modes.fitted[near])))

@@ -1,7 +1,7 @@
 """The printer workbench's statistical claims, measured over seeded synthetic cases.
 
 Run alone: ``python -m inputshaping.reproduce.printer_claims [--seeds 200] [--belts 400]
-[--cells 12] [--workers 2] [--averages 16]`` prints every rate with its 95 % Clopper-Pearson
+[--cells 12] [--workers 2] [--averages 40]`` prints every rate with its 95 % Clopper-Pearson
 interval; :mod:`.printer` writes the same
 numbers into out/printer/claims.json.
 
@@ -33,7 +33,7 @@ from scipy import stats
 
 from inputshaping.identify import identify
 from inputshaping.printer.belts import compare_belts
-from inputshaping.printer.synthetic import synthetic_resonances
+from inputshaping.printer.synthetic import AVERAGES, synthetic_resonances
 from inputshaping.printer.variation import calibrate_variation, fit_se
 from inputshaping.sensitivity import residual_vibration
 
@@ -122,7 +122,7 @@ class FitStudy:
         return out
 
 
-def _fit_rows(seeds: range, averages: int = 16) -> NDArray[np.float64]:
+def _fit_rows(seeds: range, averages: int = AVERAGES) -> NDArray[np.float64]:
     """(seeds, 5, points): identified, se, model, low, high."""
     values = np.array(POINTS)
     f_true = truth(values)
@@ -149,7 +149,7 @@ def _mapped(fn: Any, n: int, executor: Executor | None) -> list[Any]:
     return list(map(fn, chunks) if executor is None else executor.map(fn, chunks))
 
 
-def fit_study(seeds: int = 200, executor: Executor | None = None, *, averages: int = 16
+def fit_study(seeds: int = 200, executor: Executor | None = None, *, averages: int = AVERAGES
               ) -> FitStudy:
     """Identify and fit `seeds` seeded synthetic variations (module docstring).
 
@@ -160,7 +160,8 @@ def fit_study(seeds: int = 200, executor: Executor | None = None, *, averages: i
     executor : concurrent.futures.Executor, optional
         Runs chunks of seeds (default in process); the results do not depend on it.
     averages : int, optional
-        Welch averages of the synthetic CSVs (the noise; 16 a typical Klipper file).
+        Welch averages of the synthetic CSVs (the noise; default a real Klipper file's,
+        :data:`~inputshaping.printer.synthetic.AVERAGES`).
 
     Returns
     -------
@@ -234,8 +235,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--belts", type=int, default=400)
     p.add_argument("--cells", type=int, default=0)
     p.add_argument("--workers", type=int, default=1, help="processes (default 1: in process)")
-    p.add_argument("--averages", type=int, default=16,
-                   help="Welch averages of the fit study's CSVs (default 16; the noise)")
+    p.add_argument("--averages", type=int, default=AVERAGES,
+                   help=f"Welch averages of the fit study's CSVs (default {AVERAGES}: a real "
+                   "Klipper file's noise)")
     args = p.parse_args(argv)
     with pool(args.workers) as executor:
         if args.seeds:
