@@ -14,14 +14,19 @@ Each segment is white Gaussian noise of length 1024 through a Kaiser window (bet
 its periodogram, normalized to mean 1, has the window's correlation between neighbouring bins
 and the chi-squared scatter of one segment; the mean over `averages` segments multiplies E.
 A swept test excites each frequency in a few segments only, so `averages` is the *effective*
-number of segments per bin. Its default, 40, is what real Klipper files show: around the main
+number of segments per bin (Klipper's test sweeps 5 to 135 Hz at 1 Hz/s; its Welch segments
+are 0.5 s of samples rounded up to a power of two, 2048 at about 3200 Hz, so 1.56 Hz bins,
+half-overlapping: some 400 segments, of which a bin's window, +-3.4 Hz wide, sees the sweep
+in about 20). Its default, 40, is what real Klipper files show: around the main
 peak (within 30 % of its frequency) the standard deviation of log(PSD / identify's fit) is
-0.115 in the median of the 44 shared Voron files (``tests/data/klipper-voron``: quartiles
-0.091 and 0.161, the 2022 sessions 0.094; a model misfit counts in it too, so the real noise is
-if anything smaller), and the generator gives the same statistic, measured the same way
-(:func:`log_scatter`, identify with its default options), at 40 to 48 averages (0.120 at 40,
-0.112 at 48, 0.135 at 32, 0.192 at 16; medians of 60 seeded spectra of one mode at 46 Hz,
-damping 0.1, and 65 Hz, 0.07). The median absolute deviation says 36.
+0.115 in the median of the 44 shared Voron files (``tests/data/klipper-voron``; quartiles
+0.091 and 0.142; a model misfit counts in it too, so the real noise is if anything smaller),
+and the generator gives the same statistic, measured the same way (:func:`log_scatter`,
+identify with its default options), at 40 to 48 averages (0.120 at 40, 0.112 at 48, 0.135 at
+32, 0.192 at 16: medians of 60 seeded spectra of one mode, at 46 Hz with damping 0.1 and at
+65 Hz with 0.07). The median absolute deviation says 36. The axes differ: the Y files (peaks
+near 46 Hz) scatter 0.135, about 30 averages at 46 Hz; the X files (near 65 Hz) 0.092, more
+than 64 (0.107 at 64).
 The axis tested carries the modes; the two others carry ``cross`` times the response plus the
 floor (their own noise). Values are written as Klipper writes them (frequency to 0.1 Hz, the
 densities with 4 significant digits) at frequencies ``k * bin_width`` rounded to 0.1 Hz, and
