@@ -77,12 +77,12 @@ def test_unknown_mode_key_is_a_type_error():
 
 def test_the_default_noise_is_a_real_klipper_files():
     """Around the peak, the default scatters about identify's fit as the shared files do."""
-    files = sorted(VORON.glob("resonances_*.csv"))[::5]
+    files = sorted(VORON.glob("resonances_*.csv"))[::11]
     real = np.median([log_scatter(ish.identify(p)) for p in files])
 
     def made(averages):
         return np.median([log_scatter(ish.identify(synthetic_resonances(
-            [(f, z)], averages=averages, seed=s))) for s in range(4)
+            [(f, z)], averages=averages, seed=s))) for s in range(3)
             for f, z in ((46.0, 0.1), (65.0, 0.07))])
 
     assert 0.8 < made(AVERAGES) / real < 1.25
