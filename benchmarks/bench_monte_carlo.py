@@ -15,8 +15,10 @@ process's and each worker's (``psutil``, read before and after the run). Printed
   any per-worker extra work are in it; the other processes' turns are not) - the goal >= 1.7x
   is read on it, and on the wall clock when the load average is below 1;
 - the per-chunk overhead: CPU time of the study cut into chunks (256 scenarios and more)
-  against one chunk of all of them, in process and through a 1-worker pool (this process and
-  the worker), in % and in ms per chunk; goal <= 5 % from 256 scenarios on. A mode study runs
+  against one chunk of all of them, in process and through a 2-worker pool (this process and
+  the workers), in % and in ms per chunk; goal <= 5 % from 256 scenarios on. The pool's floor
+  is the CPU time of tasks that compute nothing, as many as the smallest chunks make: a
+  chunk cannot cost less over one big chunk, whatever it computes. A mode study runs
   whole 4096-scenario blocks (its V is evaluated block by block), so its chunk is rounded up
   to them: the row says so. One chunk of everything is not always the fastest (a crane chunk
   of 4096 scenarios holds 160 MB of states): a negative overhead says so.
@@ -71,6 +73,12 @@ def timed(fn: Callable[[], Any], pool: cf.ProcessPoolExecutor | None = None
     out = fn()
     wall, cpu = time.perf_counter() - w0, time.process_time() - c0
     return wall, cpu, [b - a for a, b in zip(k0, cpu_of(pids), strict=True)], out
+
+
+def cpu_cost(fn: Callable[[], Any], pool: cf.ProcessPoolExecutor) -> float:
+    """CPU seconds of one call, this process's and the workers'."""
+    _, cpu, workers, _ = timed(fn, pool)
+    return cpu + sum(workers)
 
 
 def start(pool: cf.ProcessPoolExecutor, workers: int, warm: Callable[[], Any]) -> None:
@@ -129,13 +137,17 @@ def overhead(run: Callable[..., Any], n: int, asked: tuple[int, ...]) -> None:
     ref = run(n=n, chunk=n)
     sizes = {c: chunk_size(ref.system, c, n) for c in asked if c < n}
     runs = sorted({n, *sizes.values()}, reverse=True)
-    with cf.ProcessPoolExecutor(1) as pool:
-        start(pool, 1, lambda: run(n=max(n // 64, 64), executor=pool))
+    smallest = min(sizes.values())
+    with cf.ProcessPoolExecutor(2) as pool:
+        start(pool, 2, lambda: run(n=max(n // 64, 64), executor=pool))
         rows: dict[str, tuple[Callable[[], Any], Any]] = {}
         for c in runs:
             rows[f"chunk {c} here"] = (lambda c=c: run(n=n, chunk=c), None)
             rows[f"chunk {c} pool"] = (lambda c=c: run(n=n, chunk=c, executor=pool), pool)
         best = race(rows, ref)
+        # the pool's own cost of a task: chunks that compute nothing (divmod(start, stop))
+        floor = min(cpu_cost(lambda: ish.map_chunks(divmod, n, chunk=smallest,
+                                                    executor=pool), pool) for _ in range(3))
     for where in ("here", "pool"):
         one = best[f"chunk {n} {where}"]
         base = one[1] + sum(one[2])
@@ -143,10 +155,17 @@ def overhead(run: Callable[..., Any], n: int, asked: tuple[int, ...]) -> None:
             row = best[f"chunk {runs_as} {where}"]
             extra = row[1] + sum(row[2]) - base
             note = "" if runs_as == c else f" (runs as chunks of {runs_as}: whole blocks)"
-            print(f"  chunks of {c:>5} {'in process' if where == 'here' else 'on 1 worker':<11}"
+            print(f"  chunks of {c:>5} {'in process' if where == 'here' else 'on 2 workers':<12}"
                   f" {extra / base * 100:+6.1f} % CPU time against one chunk, "
                   f"{extra / (-(-n // runs_as) - 1) * 1e3:+.2f} ms per chunk{note} "
                   f"(goal <= 5 %: {'met' if extra <= 0.05 * base else 'MISSED'})")
+    tasks = -(-n // smallest)
+    per_task = floor / tasks
+    compute = (best[f"chunk {n} here"][1]) / n
+    print(f"  the pool's floor: a task computing nothing costs {per_task * 1e3:.2f} ms CPU "
+          f"(parent + workers), {per_task / (compute * smallest) * 100:.0f} % of a "
+          f"{smallest}-scenario chunk's compute; <= 5 % needs chunks of >= "
+          f"{per_task / (0.05 * compute):.0f} scenarios")
 
 
 def main() -> None:

@@ -77,6 +77,19 @@ def test_mode_given_samples_on_a_dask_cluster(cluster):
     np.testing.assert_array_equal(ref.table["frequency"], f)
 
 
+def test_a_setup_pickles_once_and_unpickles_once_per_process():
+    setup = ish.monte_carlo(ish.zvd(4.0, 0.03), plant=MODE_PLANT, n=10, seed=3)._setup
+    data = pickle.dumps(setup)
+    assert pickle.dumps(setup) == data
+    got = pickle.loads(data)
+    assert pickle.loads(data) is got        # the second chunk of a study reuses the first's
+    assert got is not setup
+    from inputshaping.study.montecarlo import _mode_chunk
+
+    same_table = _mode_chunk(0, 10, got), _mode_chunk(0, 10, setup)
+    assert all(np.array_equal(same_table[0][k], same_table[1][k]) for k in same_table[1])
+
+
 def test_draws_follow_their_distributions():
     n = 40_000
     plant = {"frequency": ("normal", 4.0, 0.5, 3.5, 5.0), "damping": ("uniform", 0.0, 0.1)}

@@ -153,7 +153,8 @@ def map_chunks(fn: Callable[..., Any], n: int, *, chunk: int, args: ChunkArgs = 
 
     fn = _OneBlasThread(fn)
     if pool is None and workers is None:
-        return list(_serial(fn, [call(a, b) for a, b in ranges], progress))
+        with one_blas_thread():     # set once for all the chunks, not per chunk
+            return list(_serial(fn, [call(a, b) for a, b in ranges], progress))
     owned = pool is None
     if owned or isinstance(pool, cf.ProcessPoolExecutor):
         # a pool whose feeder thread fails to pickle a task can hang instead of raising:

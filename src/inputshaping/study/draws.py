@@ -120,11 +120,13 @@ def uniforms(seed: int, name: str, start: int, stop: int) -> NDArray[np.float64]
     """Uniform numbers in (0, 1) of scenarios ``start .. stop - 1`` (module docstring)."""
     key = zlib.crc32(name.encode())
     first, last = start // BLOCK, (stop - 1) // BLOCK
-    parts = [np.random.Generator(np.random.PCG64(
-        np.random.SeedSequence(seed, spawn_key=(b, key)))).random(BLOCK)
-        for b in range(first, last + 1)]
+    u = np.empty((last + 1 - first) * BLOCK)
+    for i, b in enumerate(range(first, last + 1)):
+        np.random.Generator(np.random.PCG64(np.random.SeedSequence(seed, spawn_key=(b, key)))
+                            ).random(out=u[i * BLOCK:(i + 1) * BLOCK])
     # random() gives k / 2**53 with k in [0, 2**53): the half step keeps 0 out, for the normal
-    return np.concatenate(parts)[start - first * BLOCK:stop - first * BLOCK] + 2.0 ** -54
+    u += 2.0 ** -54
+    return u[start - first * BLOCK:stop - first * BLOCK]
 
 
 def draw(d: Distribution, seed: int, name: str, start: int, stop: int) -> NDArray[np.float64]:
@@ -136,7 +138,9 @@ def draw(d: Distribution, seed: int, name: str, start: int, stop: int) -> NDArra
         return d.samples.copy()
     u = uniforms(seed, name, start, stop)
     if d.kind == "uniform":
-        return d.low + (d.high - d.low) * u
+        u *= d.high - d.low    # in place: d.low + (d.high - d.low) * u, the same roundings
+        u += d.low
+        return u
     from scipy.special import ndtr, ndtri
 
     a, b = ndtr((d.low - d.mean) / d.std), ndtr((d.high - d.mean) / d.std)

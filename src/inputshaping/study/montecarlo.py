@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+import pickle
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
@@ -39,7 +40,13 @@ _UNITS = {"residual_vibration": "", "payload_overshoot": " [m]", "settle_time": 
 
 @dataclass(frozen=True)
 class _Setup:
-    """Everything a chunk needs, picklable (sent to the workers)."""
+    """Everything a chunk needs, picklable (sent to the workers).
+
+    It pickles once (the bytes are kept) and a process unpickles each distinct setup once
+    (:func:`_received`): every chunk of a study carries the same setup, and unpickling the
+    shaper and the distributions for each of them cost more than a 4096-scenario chunk's
+    draws.
+    """
 
     system: str
     seed: int
@@ -50,6 +57,14 @@ class _Setup:
     velocity: NDArray[np.float64] | None = None
     options: dict[str, Any] = field(default_factory=dict)
 
+    def __reduce__(self) -> tuple[Any, tuple[bytes]]:
+        payload = self.__dict__.get("_payload")
+        if payload is None:
+            payload = pickle.dumps(tuple(getattr(self, f.name) for f in fields(self)),
+                                   protocol=pickle.HIGHEST_PROTOCOL)
+            object.__setattr__(self, "_payload", payload)
+        return (_received, (payload,))
+
     def restrict(self, start: int, stop: int) -> tuple[_Setup]:
         """The setup of one chunk: given samples cut to its scenarios."""
         if all(d.samples is None for d in self.dists.values()):
@@ -59,6 +74,23 @@ class _Setup:
         cut = {k: d.restrict(start, stop) for k, d in self.dists.items()}
         return (_Setup(self.system, self.seed, self.n, cut, self.shaper, self.crane,
                        self.velocity, self.options),)
+
+
+# the setups this process has unpickled, by their bytes: a worker receives the same one for
+# every chunk of a study (a few kept: a study with given samples sends each chunk its own)
+_RECEIVED: dict[bytes, _Setup] = {}
+_RECEIVED_MAX = 8
+
+
+def _received(payload: bytes) -> _Setup:
+    """The setup pickled as `payload`, unpickled once per process."""
+    setup = _RECEIVED.get(payload)
+    if setup is None:
+        if len(_RECEIVED) >= _RECEIVED_MAX:
+            _RECEIVED.clear()
+        setup = _RECEIVED[payload] = _Setup(*pickle.loads(payload))
+        object.__setattr__(setup, "_payload", payload)
+    return setup
 
 
 def chunk_size(system: str, chunk: int | None, n: int) -> int:
@@ -87,14 +119,13 @@ def _mode_chunk(start: int, stop: int, setup: _Setup) -> dict[str, NDArray[np.fl
     # so the same scenario must always be computed as part of the same array
     lo, hi = _aligned(start, stop, setup.n)
     p = _parameters(setup, lo, hi)
-    parts = []
+    v = np.empty(hi - lo)
     for a in range(0, hi - lo, draws.BLOCK):
         f = p["frequency"][a:a + draws.BLOCK]
         z = p["damping"][a:a + draws.BLOCK] if "damping" in p else 0.0
-        parts.append(residual_vibration(setup.shaper, f, z, **setup.options))
+        v[a:a + draws.BLOCK] = residual_vibration(setup.shaper, f, z, **setup.options)
     cut = slice(start - lo, stop - lo)
-    return {**{k: v[cut] for k, v in p.items()},
-            "residual_vibration": np.concatenate(parts)[cut]}
+    return {**{k: c[cut] for k, c in p.items()}, "residual_vibration": v[cut]}
 
 
 def _aligned(start: int, stop: int, n: int) -> tuple[int, int]:
