@@ -18,7 +18,11 @@ process's and each worker's (``psutil``, read before and after the run). Printed
   against one chunk of all of them, in process and through a 2-worker pool (this process and
   the workers), in % and in ms per chunk; goal <= 5 % from 256 scenarios on. The pool's floor
   is the CPU time of tasks that compute nothing, as many as the smallest chunks make: a
-  chunk cannot cost less over one big chunk, whatever it computes. A mode study runs
+  chunk cannot cost less over one big chunk, whatever it computes. In process, what a
+  one-block mode chunk still costs is mostly cache: its draws (a Generator per block and
+  parameter) run between two V evaluations, which then start cold (V of a 4096 block with a
+  Generator made between blocks: +80-100 us of ~900 us, with 64 KB touched: +20 us), where
+  one big chunk draws everything first. A mode study runs
   whole 4096-scenario blocks (its V is evaluated block by block), so its chunk is rounded up
   to them: the row says so. One chunk of everything is not always the fastest (a crane chunk
   of 4096 scenarios holds 160 MB of states): a negative overhead says so.
