@@ -14,6 +14,8 @@ BUILD := build
 FUZZ_SECONDS ?= 45
 # parallel jobs of the C builds and of CTest
 C_JOBS ?= 2
+# a build started by a parallel make takes its jobs from make's jobserver (the "+" on its line)
+C_BUILD_JOBS = $(if $(findstring jobserver,$(MAKEFLAGS)),,-j $(C_JOBS))
 
 $(STAMP): pyproject.toml $(C_SOURCES)
 	$(PYTHON) -m venv $(VENV)
@@ -57,30 +59,33 @@ C_TOOLS_FOUND = command -v cmake >/dev/null && command -v g++ >/dev/null && \
 	clang -fsanitize=fuzzer -x c - -o $(BUILD)/.fuzzer-check 2>/dev/null
 ARM_TOOLS_FOUND = command -v arm-none-eabi-gcc >/dev/null && echo '\#include <math.h>' | \
 	arm-none-eabi-gcc -x c -fsyntax-only - 2>/dev/null
-# run the steps $(1) if their tools $(2) are there (or will be installed, or CI asks), else skip
-RUN_OR_SKIP = if [ -n "$$CI" ] || [ "$(INSTALL_TOOLS)" = yes ] || { $(3); }; then \
-	$(MAKE) --no-print-directory $(1) || exit 1; \
+# add the steps $(1) to $$steps if their tools $(2) are there (or are installed now by the target
+# $(4), or CI asks: then a missing tool fails the run), else skip them loudly
+ADD_OR_SKIP = if [ -n "$$CI" ] || [ "$(INSTALL_TOOLS)" = yes ] || { $(3); }; then \
+	$(MAKE) --no-print-directory $(4) || exit 1; steps="$$steps $(1)"; \
 	else echo "*** SKIPPED $(1): $(2) missing (make INSTALL_TOOLS=yes, as root, installs it)" >&2; fi
-test-c: test-c-drift vectors-check
+# the tools are installed first, one apt-get at a time; then the steps run C_JOBS at a time (each
+# in its own build folder; the fuzzer's fixed FUZZ_SECONDS overlap the builds), every step's
+# output printed in one piece when it ends
+test-c:
 	@mkdir -p $(BUILD)
-	@$(call RUN_OR_SKIP,$(C_STEPS),cmake / g++ / pkg-config / clang with libFuzzer,$(C_TOOLS_FOUND))
-	@$(call RUN_OR_SKIP,test-c-arm,arm-none-eabi-gcc with newlib,$(ARM_TOOLS_FOUND))
+	@steps="test-c-drift vectors-check"; \
+	$(call ADD_OR_SKIP,$(C_STEPS),cmake / g++ / pkg-config / clang with libFuzzer,$(C_TOOLS_FOUND),c-tools); \
+	$(call ADD_OR_SKIP,test-c-arm,arm-none-eabi-gcc with newlib,$(ARM_TOOLS_FOUND),arm-tools); \
+	$(MAKE) --no-print-directory -j $(C_JOBS) --output-sync=target $$steps
 
 test-c-drift:
 	sh c/tools/check_drift.sh
 
-# install to a fresh prefix, then build c/tests/consumer with find_package(ishape) and with
-# pkg-config, and run both
+# install the release build (the library CTest checked) to a fresh prefix, then build
+# c/tests/consumer with find_package(ishape) and with pkg-config, and run both
 C_INSTALL := $(abspath $(BUILD))/c-install
-test-c-install: c-tools
+test-c-install: test-c-release
 	rm -rf $(C_INSTALL)
-	cmake -G "Unix Makefiles" -S c -B $(C_INSTALL)/build -DCMAKE_BUILD_TYPE=Release \
-		-DISHAPE_TESTS=OFF -DCMAKE_INSTALL_LIBDIR=lib >/dev/null
-	cmake --build $(C_INSTALL)/build -j $(C_JOBS) -- -s --no-print-directory
-	cmake --install $(C_INSTALL)/build --prefix $(C_INSTALL)/prefix >/dev/null
+	cmake --install $(BUILD)/c-release --prefix $(C_INSTALL)/prefix >/dev/null
 	cmake -G "Unix Makefiles" -S c/tests/consumer -B $(C_INSTALL)/consumer \
 		-DCMAKE_PREFIX_PATH=$(C_INSTALL)/prefix >/dev/null
-	cmake --build $(C_INSTALL)/consumer -j $(C_JOBS) -- -s --no-print-directory
+	+cmake --build $(C_INSTALL)/consumer $(C_BUILD_JOBS) -- -s --no-print-directory
 	$(C_INSTALL)/consumer/consumer
 	cc -std=c99 -Wall -Wextra -pedantic -Werror c/tests/consumer/main.c \
 		$$(PKG_CONFIG_PATH=$(C_INSTALL)/prefix/lib/pkgconfig pkg-config --cflags --libs ishape) \
@@ -136,14 +141,15 @@ arm-tools:
 	else echo "arm-none-eabi-gcc (with newlib) is missing (make INSTALL_TOOLS=yes, as root, installs it)" >&2; exit 1; fi
 
 test-c-release: c-tools
-	CC=gcc cmake -G "Unix Makefiles" -S c -B $(BUILD)/c-release -DCMAKE_BUILD_TYPE=Release -DISHAPE_TESTS=ON >/dev/null
-	cmake --build $(BUILD)/c-release -j $(C_JOBS) -- -s --no-print-directory
+	CC=gcc cmake -G "Unix Makefiles" -S c -B $(BUILD)/c-release -DCMAKE_BUILD_TYPE=Release -DISHAPE_TESTS=ON \
+		-DCMAKE_INSTALL_LIBDIR=lib >/dev/null
+	+cmake --build $(BUILD)/c-release $(C_BUILD_JOBS) -- -s --no-print-directory
 	ctest --test-dir $(BUILD)/c-release -V -j $(C_JOBS)
 
 test-c-sanitize: c-tools
 	CC=clang cmake -G "Unix Makefiles" -S c -B $(BUILD)/c-sanitize -DCMAKE_BUILD_TYPE=Debug -DISHAPE_TESTS=ON \
 		-DISHAPE_SANITIZE=ON >/dev/null
-	cmake --build $(BUILD)/c-sanitize -j $(C_JOBS) -- -s --no-print-directory
+	+cmake --build $(BUILD)/c-sanitize $(C_BUILD_JOBS) -- -s --no-print-directory
 	ctest --test-dir $(BUILD)/c-sanitize -V -j $(C_JOBS)
 
 # -timeout is wall time per input: a 3-byte input that takes 0.6 s of CPU took 14 s at load 15
@@ -152,10 +158,11 @@ FUZZ_TIMEOUT ?= 60
 fuzz: c-tools
 	CC=clang cmake -G "Unix Makefiles" -S c -B $(BUILD)/c-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DISHAPE_TESTS=OFF \
 		-DISHAPE_FUZZ=ON >/dev/null
-	cmake --build $(BUILD)/c-fuzz -j $(C_JOBS) -- -s --no-print-directory
+	+cmake --build $(BUILD)/c-fuzz $(C_BUILD_JOBS) -- -s --no-print-directory
 	mkdir -p $(BUILD)/c-fuzz/corpus
 	@echo "fuzzing init/reset/step/process for $(FUZZ_SECONDS) s"
 	@$(BUILD)/c-fuzz/fuzz_ishape -max_total_time=$(FUZZ_SECONDS) -timeout=$(FUZZ_TIMEOUT) \
+		-artifact_prefix=$(BUILD)/c-fuzz/ \
 		-rss_limit_mb=2048 $(BUILD)/c-fuzz/corpus >$(BUILD)/c-fuzz/fuzz.log 2>&1 \
 		|| { tail -40 $(BUILD)/c-fuzz/fuzz.log; echo "fuzzing found a crash"; exit 1; }
 	@tail -1 $(BUILD)/c-fuzz/fuzz.log

@@ -14,7 +14,8 @@ settings.load_profile("inputshaping")
 
 # `make test-python` runs pytest on both cores (pytest-xdist, --dist loadgroup). Tests that share
 # a heavy resource run on one worker, one after another: the Dask cluster (two worker processes
-# of its own; one per pytest worker would put four on two cores) and the headless browser.
+# of its own; one per pytest worker would put four on two cores), the headless browser, and each
+# reproduction (run once, by the worker that runs the tests looking at it).
 _GROUPS = {"test_web_browser.py": "browser"}
 
 
@@ -30,6 +31,8 @@ def pytest_configure(config):
     """BLAS on one thread for the whole run."""
     config.addinivalue_line("markers", "blas_threads: run with every BLAS thread (the rest of "
                                        "the suite runs on one per pytest process)")
+    config.addinivalue_line("markers", "reproduction(name): the test looks at the session's one "
+                                       "run of reproduction `name` (fixture `reproduction`)")
     _BLAS.limit(limits=1, user_api="blas")
 
 
@@ -46,8 +49,9 @@ def _blas_threads(request):
 def pytest_collection_modifyitems(items):
     """Put the tests of a shared resource in one xdist group."""
     for item in items:
+        paper = item.get_closest_marker("reproduction")
         group = "cluster" if "cluster" in getattr(item, "fixturenames", ()) else \
-            _GROUPS.get(item.path.name)
+            f"reproduction-{paper.args[0]}" if paper is not None else _GROUPS.get(item.path.name)
         if group is not None:
             item.add_marker(pytest.mark.xdist_group(group))
 
@@ -64,12 +68,53 @@ def run(capsys):
     return run_cli
 
 
-@pytest.fixture(scope="session")
-def cluster():
-    """A 2-worker Dask LocalCluster and its client, shared by the tests of every module."""
-    from distributed import Client, LocalCluster
+_CLUSTER = []
 
-    # two single-thread worker processes: processes, so that a worker can be killed
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=":0") as lc, Client(lc) as client:
-        yield lc, client
+
+@pytest.fixture
+def cluster():
+    """A 2-worker Dask LocalCluster and its client, shared by the tests of every module.
+
+    Started by the first test that asks, closed after the last of a run of such tests (one run
+    under xdist: they form one group): idle, the cluster costs about 5 s of CPU a minute.
+    """
+    if not _CLUSTER:
+        from distributed import Client, LocalCluster
+
+        # two single-thread worker processes: processes, so that a worker can be killed
+        lc = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                          dashboard_address=":0")
+        _CLUSTER.extend([lc, Client(lc)])
+    return tuple(_CLUSTER)
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_runtest_teardown(item, nextitem):
+    """Close the cluster when the next test does not use it (after the test's own teardown)."""
+    if _CLUSTER and "cluster" not in getattr(nextitem, "fixturenames", ()):
+        lc, client = _CLUSTER
+        _CLUSTER.clear()
+        client.close()
+        lc.close()
+
+
+@pytest.fixture(scope="session")
+def _reproductions():
+    return {}
+
+
+@pytest.fixture
+def reproduction(request, _reproductions, tmp_path_factory):
+    """The session's one run of the reproduction named by the test's ``reproduction`` mark."""
+    import reproductions
+
+    name = request.node.get_closest_marker("reproduction").args[0]
+    if name not in _reproductions:
+        try:
+            _reproductions[name] = reproductions.run(name, tmp_path_factory.mktemp(name))
+        except Exception as exc:  # every test of the paper fails with it, the run is not redone
+            _reproductions[name] = exc
+    got = _reproductions[name]
+    if isinstance(got, Exception):
+        raise got
+    return got

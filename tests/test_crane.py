@@ -332,12 +332,13 @@ def test_cli_crane_bad_input(argv, capsys):
     assert "\n" not in err
 
 
-def test_reproduction_noh1999(tmp_path):
-    from inputshaping.reproduce import PAPERS, noh1999
+@pytest.mark.reproduction("noh1999")
+def test_reproduction_noh1999(reproduction):
+    from inputshaping.reproduce import PAPERS
 
     assert PAPERS["noh1999"] == ".noh1999"
-    claims = noh1999.run(tmp_path)
-    saved = json.loads((tmp_path / "claims.json").read_text())
+    folder, claims = reproduction.folder, reproduction.claims
+    saved = json.loads((folder / "claims.json").read_text())
     assert len(saved) == len(claims)
     assert any("eq. (14)" in c["claim"] for c in saved)          # the filter's rows merged
     ratio = next(c for c in claims if c.claim.startswith("... and at most 10 %"))
@@ -346,11 +347,11 @@ def test_reproduction_noh1999(tmp_path):
     assert next(c for c in claims if c.claim.startswith("Asymmetric")).holds
     assert next(c for c in claims if c.claim.startswith("Robust to rope length")).holds
     assert next(c for c in claims if c.claim.startswith("Batch RK4")).ours < 1e-6
-    rows = json.loads((tmp_path / "table.json").read_text())
+    rows = json.loads((folder / "table.json").read_text())
     assert {r["shaper"] for r in rows} == {"unshaped", "Cheby2", "ZV", "ZVD", "EI", "CV"}
     for name in ("fig4_command.png", "fig5a_x.png", "fig8b_y.png", "sweep_rope_length.png",
                  "report.md", "filter/fig3_frf.png"):
-        assert (tmp_path / name).exists()
+        assert (folder / name).exists()
 
 
 @pytest.mark.parametrize("model", ["nonlinear", "linear"])

@@ -323,13 +323,15 @@ def test_cli_crane_double_bad_input(argv, capsys, tmp_path):
     assert not out.exists()
 
 
-def test_reproduction_double_pendulum(tmp_path):
-    from inputshaping.reproduce import PAPERS, double_pendulum, selected
+@pytest.mark.reproduction("double_pendulum")
+def test_reproduction_double_pendulum(reproduction):
+    from inputshaping.reproduce import PAPERS, selected
 
     assert "double_pendulum" in selected("all")
     assert PAPERS["double_pendulum"] == ".double_pendulum"
-    claims = {c.claim: c for c in double_pendulum.run(tmp_path)}
-    rows = json.loads((tmp_path / "table.json").read_text())["rows"]
+    folder = reproduction.folder
+    claims = {c.claim: c for c in reproduction.claims}
+    rows = json.loads((folder / "table.json").read_text())["rows"]
     single = [r for r in rows if not r["two_mode"]]
     double = [r for r in rows if r["two_mode"]]
     assert len(single) == 3
@@ -347,4 +349,4 @@ def test_reproduction_double_pendulum(tmp_path):
     for r in rows:
         assert r["distance_error"] < 1e-6
     for name in ("claims.json", "report.md", "swing.png", "modes.png"):
-        assert (tmp_path / name).stat().st_size > 500
+        assert (folder / name).stat().st_size > 500

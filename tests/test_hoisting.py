@@ -8,22 +8,17 @@ from inputshaping.cli import main
 from inputshaping.reproduce import PAPERS, hoisting
 
 
-@pytest.fixture(scope="module")
-def report(tmp_path_factory):
-    out = tmp_path_factory.mktemp("hoisting")
-    mp = pytest.MonkeyPatch()
-    mp.setattr(hoisting, "SPEEDS", (0.6,))  # one speed keeps the test fast
-    try:
-        claims = hoisting.run(out)
-    finally:
-        mp.undo()
-    return out, claims
+@pytest.fixture
+def report(reproduction):
+    """The session's one run, at one speed (tests/reproductions.py): folder and claims."""
+    return reproduction.folder, reproduction.claims
 
 
 def test_registered():
     assert PAPERS["hoisting"] == ".hoisting"
 
 
+@pytest.mark.reproduction("hoisting")
 def test_files_and_claims(report):
     out, claims = report
     for name in ("claims.json", "report.md", "table.md", "table.json", "residual_impulse.png",
@@ -38,6 +33,7 @@ def test_files_and_claims(report):
     assert [c["status"] for c in stored] == [c.status for c in claims]
 
 
+@pytest.mark.reproduction("hoisting")
 def test_rows_are_consistent(report):
     out, _ = report
     rows = json.loads((out / "table.json").read_text())

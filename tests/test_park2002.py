@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 
 import inputshaping as ish
-from inputshaping.cli import main
 from inputshaping.reproduce import PAPERS, park2002
 
 FIGURES = ["fig01_sensitivity_existing.png", "fig02_surface_ZV.png", "fig02_surface_ZVD.png",
@@ -15,14 +14,13 @@ FIGURES = ["fig01_sensitivity_existing.png", "fig02_surface_ZV.png", "fig02_surf
            "box_robust.png"]
 
 
-@pytest.fixture(scope="module")
-def folder(tmp_path_factory):
-    out = tmp_path_factory.mktemp("repro")
-    assert main(["reproduce", "park2002", "--out", str(out)]) == 0
-    return out / "park2002"
+@pytest.fixture
+def folder(reproduction):
+    """What ``inputshaping reproduce park2002`` wrote (the session's one run)."""
+    return reproduction.folder
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def claims(folder):
     return json.loads((folder / "claims.json").read_text())
 
@@ -31,11 +29,13 @@ def test_registered():
     assert PAPERS["park2002"] == ".park2002"
 
 
+@pytest.mark.reproduction("park2002")
 def test_figures_written(folder):
     for name in FIGURES:
         assert (folder / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
 
 
+@pytest.mark.reproduction("park2002")
 def test_claims_table_complete(folder, claims):
     assert len(claims) >= 10
     for c in claims:
@@ -57,6 +57,7 @@ def _find(claims, text):
     return next(c for c in claims if text in c["claim"])
 
 
+@pytest.mark.reproduction("park2002")
 def test_claim_values_come_from_the_designs(claims):
     low = _find(claims, "low ZV design point")
     comp = ish.cv(4.0, 0.03, 1, 0.05).design["components"][0]

@@ -2,27 +2,24 @@
 
 import json
 
-from inputshaping.reproduce import printer
+import pytest
 
 
-def test_demo_writes_its_files_and_claims(tmp_path, monkeypatch):
-    monkeypatch.setattr(printer, "SEEDS", 3)
-    monkeypatch.setattr(printer, "TABLE_SEEDS", 1)
-    monkeypatch.setattr(printer, "BELT_SEEDS", 2)
-    monkeypatch.setattr(printer, "WORKERS", 1)
-    printer.run(tmp_path)
+@pytest.mark.reproduction("printer")
+def test_demo_writes_its_files_and_claims(reproduction):
+    folder = reproduction.folder  # the session's one run, on 3 seeds (tests/reproductions.py)
     for name in ("variation.json", "table.json", "variation.png", "firmware_prusa.txt",
                  "firmware_marlin.txt", "firmware_klipper.txt", "shaped_z.gcode",
                  "gcode_summary.txt", "belts.json", "belts.png", "belts_same.png",
                  "claims.json", "report.md", "studies.txt"):
-        assert (tmp_path / name).is_file(), name
-    assert len(list((tmp_path / "points").glob("*.csv"))) == 5
-    assert (tmp_path / "firmware_prusa.txt").read_text().startswith("M593 Y T1 F")
-    assert "M493 D2" in (tmp_path / "firmware_marlin.txt").read_text()
-    assert (tmp_path / "shaped_z.gcode").read_text().count("SET_INPUT_SHAPER") == 4
-    table = json.loads((tmp_path / "table.json").read_text())
+        assert (folder / name).is_file(), name
+    assert len(list((folder / "points").glob("*.csv"))) == 5
+    assert (folder / "firmware_prusa.txt").read_text().startswith("M593 Y T1 F")
+    assert "M493 D2" in (folder / "firmware_marlin.txt").read_text()
+    assert (folder / "shaped_z.gcode").read_text().count("SET_INPUT_SHAPER") == 4
+    table = json.loads((folder / "table.json").read_text())
     assert table["variable"] == "bed_mass_g"
-    claims = json.loads((tmp_path / "claims.json").read_text())
+    claims = json.loads((folder / "claims.json").read_text())
     assert len(claims) == 6
     assert all(c["status"] in {"met", "MISSED", "holds", "reported"} for c in claims)
 

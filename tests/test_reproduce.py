@@ -1,137 +1,23 @@
 """Every figure and table ``make demo`` writes, checked.
 
-Each reproduction runs whole, on small inputs (fewer seeds, shorter simulations, coarser
-surfaces, a few of the measurement files), so the figures and tables are the demo's own code
-drawn from less data. Every figure goes through ``Figure.savefig``, where the figure checker
-(:mod:`inputshaping._figcheck`) looks at it; every numeric table column must name its unit in
-``[...]`` (``[-]``: dimensionless); no file holds a path of the machine it ran on.
+Each reproduction runs whole, once per session (tests/reproductions.py: as in the demo, or on
+small inputs), shared with the paper's own tests. Every figure goes through ``Figure.savefig``,
+where the figure checker (:mod:`inputshaping._figcheck`) looks at it; every numeric table column
+must name its unit in ``[...]`` (``[-]``: dimensionless); no file holds a path of the machine it
+ran on.
 """
 
-import csv
-import functools
 import re
-import shutil
 from pathlib import Path
 
-import matplotlib
 import pytest
 
-matplotlib.use("Agg")
-from matplotlib.figure import Figure
-
-from inputshaping import _figcheck, reproduce
-from inputshaping import sensitivity as sens
-
-DATA = Path(__file__).parent / "data" / "klipper-voron"
-# the calibrate demo's example file, a repeat of it in the same session and one from another day
-FILES = ("resonances_x_20220919_172212.csv", "resonances_x_20220919_173141.csv",
-         "resonances_x_20211217_070942.csv")
+import reproductions
+from inputshaping import reproduce
 
 
-def _coarse_surfaces(monkeypatch, tmp_path=None):
-    real = sens.sensitivity_surface
-    monkeypatch.setattr(sens, "sensitivity_surface",
-                        lambda shaper, f, z, *a, **k: real(shaper, f[::4], z[::4], *a, **k))
-
-
-def _short_batches(module, monkeypatch, seconds):
-    real = module.simulate_crane_batch
-    monkeypatch.setattr(module, "simulate_crane_batch",
-                        functools.partial(real, duration=seconds))
-
-
-def _fast_park2002(monkeypatch, tmp_path):
-    from inputshaping.reproduce import park2002
-
-    _coarse_surfaces(monkeypatch, tmp_path)
-    monkeypatch.setattr(park2002, "FS", 500.0)
-    monkeypatch.setattr(park2002, "SCALES", park2002.SCALES[::8])
-
-
-def _fast_noh1999(monkeypatch, tmp_path):
-    from inputshaping.reproduce import noh1999, noh1999_filter
-
-    monkeypatch.setattr(noh1999, "DURATION", 14.0)
-    monkeypatch.setattr(noh1999_filter, "consistent_rates",
-                        functools.partial(noh1999_filter.consistent_rates, n=200))
-
-
-def _fast_hoisting(monkeypatch, tmp_path):
-    from inputshaping.reproduce import hoisting
-
-    monkeypatch.setattr(hoisting, "SPEEDS", (0.6,))
-
-
-def _few_files(monkeypatch, tmp_path):
-    from inputshaping.reproduce import calibrate
-
-    folder = tmp_path / "klipper-voron"
-    folder.mkdir()
-    with (DATA / "klipper_calibrate_shaper.tsv").open() as fh:
-        rows = list(csv.reader(fh, delimiter="\t"))
-    with (folder / "klipper_calibrate_shaper.tsv").open("w", newline="") as fh:
-        csv.writer(fh, delimiter="\t").writerows([rows[0], *(r for r in rows if r[0] in FILES)])
-    for name in FILES:
-        shutil.copy(DATA / name, folder / name)
-    monkeypatch.setattr(calibrate, "data_folder", lambda: folder)
-
-
-def _fast_calibrate(monkeypatch, tmp_path):
-    from inputshaping.reproduce import calibrate
-
-    _few_files(monkeypatch, tmp_path)
-    monkeypatch.setattr(calibrate, "_workers", lambda: None)  # in this process
-
-
-def _fast_families(monkeypatch, tmp_path):
-    from inputshaping import smoother_box
-
-    _few_files(monkeypatch, tmp_path)
-    real = smoother_box.place_smoother
-    monkeypatch.setattr(smoother_box, "place_smoother", lambda name, *a, **k: real(
-        name, *a, **k) if name in ("smooth_zv", "smooth_ei") else None)  # 2 of Kalico's 6
-
-
-def _fast_double_pendulum(monkeypatch, tmp_path):
-    from inputshaping.reproduce import double_pendulum
-
-    _short_batches(double_pendulum.ish, monkeypatch, 12.0)
-
-
-def _fast_printer(monkeypatch, tmp_path):
-    from inputshaping.reproduce import printer
-
-    monkeypatch.setattr(printer, "SEEDS", 3)
-    monkeypatch.setattr(printer, "TABLE_SEEDS", 1)
-    monkeypatch.setattr(printer, "BELT_SEEDS", 2)
-    monkeypatch.setattr(printer, "WORKERS", 1)
-
-
-FAST = {"overview": _coarse_surfaces, "park2002": _fast_park2002, "noh1999": _fast_noh1999,
-        "hoisting": _fast_hoisting, "calibrate": _fast_calibrate,
-        "double_pendulum": _fast_double_pendulum, "families": _fast_families,
-        "printer": _fast_printer}
-
-
-def test_every_reproduction_has_a_fast_mode():
-    assert set(FAST) == set(reproduce.PAPERS)
-
-
-@pytest.fixture
-def checked(monkeypatch):
-    """Figure problems by saved file (``write_with`` saves to ``.<name>.<random>.<suffix>``)."""
-    found = {}
-    real = Figure.savefig
-
-    def savefig(fig, fname, *args, **kwargs):
-        path = Path(fname)
-        name = re.sub(r"^\.(.+)\.[^.]+(\.[^.]+)$", r"\1", path.name)
-        found[(path.parent / name).resolve()] = _figcheck.problems(fig)
-        # the check has drawn the figure: the file itself at low resolution, drawn once
-        return real(fig, fname, *args, **{**kwargs, "dpi": 20, "bbox_inches": None})
-
-    monkeypatch.setattr(Figure, "savefig", savefig)
-    return found
+def test_every_reproduction_has_its_test_settings():
+    assert set(reproductions.SETTINGS) == set(reproduce.PAPERS)
 
 
 def _cells(line):
@@ -189,12 +75,11 @@ def test_table_check_flags_a_numeric_column_without_unit():
     assert table_problems("a\tb\nx\t1.0\n", sep="\t") != []
 
 
-@pytest.mark.parametrize("name", list(reproduce.PAPERS))
-def test_demo_figures_and_tables(name, tmp_path, monkeypatch, checked):
-    FAST[name](monkeypatch, tmp_path)
-    out = tmp_path / "out"
-    reproduce.run(name, out)
-    folder = out / name
+@pytest.mark.parametrize("name", [pytest.param(name, marks=pytest.mark.reproduction(name))
+                                  for name in reproduce.PAPERS])
+def test_demo_figures_and_tables(name, reproduction):
+    folder = reproduction.folder
+    checked = reproduction.figures
     figures = {p.resolve() for p in folder.rglob("*.png")}
     assert figures, "no figure written"
     assert figures == set(checked), "a figure was written without going through savefig"
@@ -206,7 +91,7 @@ def test_demo_figures_and_tables(name, tmp_path, monkeypatch, checked):
             continue
         text = path.read_text()
         rel = path.relative_to(folder)
-        for where in (str(tmp_path), str(Path.home()), str(Path(__file__).parents[1])):
+        for where in (str(reproduction.root), str(Path.home()), str(Path(__file__).parents[1])):
             if where in text:
                 problems.append(f"{rel}: holds the machine's path {where}")
         if path.suffix in (".md", ".tsv"):
