@@ -49,7 +49,8 @@ def scatter_bounds(n, tail=0.001):
 
 
 def test_spectrum_standard_errors_hold_their_rate():
-    # Klipper-like resonance CSVs (16 averages: the scatter of a real file) from one known mode:
+    # Klipper-like resonance CSVs from one known mode at 16 averages (noisier than a real file,
+    # ~40: printer.synthetic.AVERAGES):
     # the standard errors account for the window's correlation between bins (2.0 bins for
     # Kaiser 6 with 50 % overlap), so est +- 1.96 se holds the truth 95 % of the time
     # (the former inflation by the 1.47-bin noise bandwidth gave an rms score of 1.18 here)
