@@ -17,9 +17,9 @@ Few of the polygon rows bind at the optimum (about 35 of 3600 in a drift program
 program is solved on an active set: one direction per bin and damping first, then each bin's
 most violated direction added and the program re-solved from the last basis, until no row of
 the whole program is violated (by more than 1e-9) - the whole program's optimum, at a tenth
-of its rows. HiGHS is driven through scipy's own binding (``scipy.optimize._highspy``, the
-one ``linprog`` uses since scipy 1.15.1), because ``linprog`` can neither add rows to a solved
-program nor skip its presolve, which costs more than the solve on these small programs.
+of its rows. HiGHS is driven through the HiGHS project's own Python binding, ``highspy``
+(scipy's ``linprog`` vendors the same one), because ``linprog`` can neither add rows to a
+solved program nor skip its presolve, which costs more than the solve on these small programs.
 
 The last impulse carries at least 5 %: eq. (1) measures the vibration against an impulse at
 the shaper's LAST time, so a negligible trailing impulse lowers Klipper's remaining vibration
@@ -135,7 +135,7 @@ def _solve(blocks: Sequence[tuple[NDArray[np.float64], float, float, float]], *,
     violated row is added and the program solved again from the last basis (HiGHS' dual
     simplex), until no row is violated: the optimum of the whole program.
     """
-    from scipy.optimize._highspy import _core as highs
+    import highspy as highs
 
     n_t = t.size
     # polygon rows grouped per (block, damping, bin): psd Re(.) - u <= c
@@ -170,7 +170,7 @@ def _solve(blocks: Sequence[tuple[NDArray[np.float64], float, float, float]], *,
     fixed = sparse.csr_matrix(np.vstack([*dense, sums]))
     lower += [-np.inf] * n_k.size
     upper += list(np.repeat([target * total for _, _, total, target in blocks], n_d))
-    program = highs._Highs()
+    program = highs.Highs()
     program.setOptionValue("output_flag", False)
     program.setOptionValue("presolve", "off")
     lp = highs.HighsLp()
