@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test test-python test-schema lint bench clean browser screenshot
+.PHONY: demo test test-full test-python test-schema lint bench clean browser screenshot
 .PHONY: test-c test-c-release test-c-sanitize fuzz vectors-check vectors c-tools
 .PHONY: test-c-drift test-c-install test-c-header test-c-arm arm-tools
 
@@ -38,7 +38,13 @@ test-python: $(STAMP)
 
 test: lint browser test-python test-schema test-c
 
-# schemathesis, every check, over the schema a live designer serves (bounded: about 2 minutes)
+# everything at full size: the tests that run a seeded part under `make test` (tests/sizes.py)
+# run all of it, and schemathesis its FULL_EXAMPLES per operation
+test-full:
+	ISH_TEST_FULL=1 $(MAKE) --no-print-directory test
+
+# schemathesis, every check, over the schema a live designer serves (bounded by its number of
+# cases per operation, tests/run_schemathesis.py)
 test-schema: $(STAMP)
 	$(PY) tests/run_schemathesis.py
 

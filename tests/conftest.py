@@ -47,13 +47,20 @@ def _blas_threads(request):
 
 
 def pytest_collection_modifyitems(items):
-    """Put the tests of a shared resource in one xdist group."""
+    """Put the tests of a shared resource in one xdist group; the long groups go first.
+
+    A group runs on one worker from start to end: started last, the browser's minutes or a
+    reproduction would leave the other worker idle at the end of the run.
+    """
+    groups = {}
     for item in items:
         paper = item.get_closest_marker("reproduction")
         group = "cluster" if "cluster" in getattr(item, "fixturenames", ()) else \
             f"reproduction-{paper.args[0]}" if paper is not None else _GROUPS.get(item.path.name)
         if group is not None:
             item.add_marker(pytest.mark.xdist_group(group))
+            groups[item.nodeid] = group
+    items.sort(key=lambda item: groups.get(item.nodeid) in (None, "cluster"))
 
 
 @pytest.fixture

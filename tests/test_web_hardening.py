@@ -24,6 +24,7 @@ from inputshaping import _validation as check
 from inputshaping.iir import iir_bandstop
 from inputshaping.web import app as web_app
 from inputshaping.web import catalog, compute, create_app, guard, models, running
+from sizes import FULL
 
 LOCAL = "http://localhost"
 # a pure-Python computation (signals are handled between its bytecodes) of many CPU seconds
@@ -132,10 +133,17 @@ EXTREMES = [{"frequency": f} for f in (5e-324, 1e-310, 2.2e-308, 1e-300, 1e100)]
 
 @pytest.mark.parametrize("system", EXTREMES, ids=[json.dumps(s) for s in EXTREMES])
 def test_every_kind_at_extreme_systems_is_never_500(client, system):
-    for kind in catalog.KINDS:
-        no_500(client.post("/api/design", json={"system": system, "shapers": [{"kind": kind}]}))
-        no_500(client.post("/api/export", json={"system": system, "shaper": {"kind": kind},
-                                                "format": "rrf"}))
+    # make test: each kind through one of design and export, in turn from one system to the
+    # next (every kind meets both endpoints over the systems; each endpoint designs it anew);
+    # make test-full: both for every kind at every system
+    turn = EXTREMES.index(system)
+    for i, kind in enumerate(catalog.KINDS):
+        if FULL or (i + turn) % 2 == 0:
+            no_500(client.post("/api/design", json={"system": system,
+                                                    "shapers": [{"kind": kind}]}))
+        if FULL or (i + turn) % 2 == 1:
+            no_500(client.post("/api/export", json={"system": system, "shaper": {"kind": kind},
+                                                    "format": "rrf"}))
     no_500(client.post("/api/analyze", json={"system": system, "shapers": [{"kind": "zvd"}]}))
 
 
