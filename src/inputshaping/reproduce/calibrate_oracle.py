@@ -11,15 +11,20 @@ Oracle
     judge file B, so no policy choosing from the same family does better on that pair. Two
     families: (a) Klipper's five auto-tuned types at any frequency (damping_ratio 0.1, a
     geometric grid of 15 to 200 Hz, plus the pick itself), exact up to the grid's step;
-    (b) the LP shapers of :func:`inputshaping.calibrate.spectral.spectrum_shaper` fitted to A
-    and B together (a lower bound of that family: the program holds ONE target on both, the
-    smaller allowance, and is a local search; every result is checked with the exact metrics
-    against both allowances). The ratio is the shaper's max_accel over the pick's.
+    (b) the LP shaper calibrate designs for A alone (its ``LP`` candidate: A's allowance,
+    where it happens to hold on B), and (c) the LP shaper of
+    :func:`inputshaping.calibrate.spectral.spectrum_shaper` fitted to A and B together,
+    started from (a)'s shaper (a lower bound of that family: the program holds
+    ONE target on both, the smaller allowance, and is a local search from the start's duration;
+    every result is checked with the exact metrics against both allowances; ratio 0 where the
+    program finds none). The ratio is the shaper's max_accel over the pick's.
 Realistic policies (no judge file seen), chosen by leave-one-session-out
     ``drift``: Klipper's types at any frequency, the largest max_accel vibrating at most the
     pick's + 0.1 pp on every copy of A stretched in frequency by up to ``s`` (the pick's own
     vibration on the same copy as the reference); ``raise``: the pick's type at its frequency
-    raised by up to ``k``, the largest raise still within the pick + 0.1 pp on A. For each
+    raised by up to ``k``, the largest raise still within the pick + 0.1 pp on A;
+    ``drift+LP``: ``drift``, or calibrate's own LP for A (b) where it has more max_accel and
+    holds the same condition. For each
     session left out, the parameter is the one of the largest median own-file ratio among those
     that kept the other sessions' pairs within Klipper's pick + 0.1 pp (median and p90, same
     session and days apart) and every other file clean; it is judged only on pairs whose fitted
@@ -51,7 +56,11 @@ LOW, HIGH = 15.0, 200.0
 DRIFTS = (0.0, 0.005, 0.01, 0.015, 0.02, 0.03, 0.04, 0.05, 0.075, 0.10, 0.15)
 RAISES = (0.0, 0.005, 0.01, 0.02, 0.03, 0.05, 0.075, 0.10)
 #: every how many-th days-apart pair the LP oracle is run on (all same-session pairs are)
-LP_DAYS_EVERY = 12
+LP_DAYS_EVERY = 24
+
+#: the oracle rows of the claims: every pair, and the pairs with the LP program for both files
+TYPES_OWN = "Klipper's types, or A's own LP where it holds on B"
+EITHER = "any of the three (pairs with the LP run)"
 
 Spectrum = tuple[NDArray[np.float64], NDArray[np.float64]]
 
@@ -135,21 +144,25 @@ def best(family: Family, ok: NDArray[np.bool_]) -> tuple[float, str, float]:
     return float(accel[k, i]), family.types[k], float(family.frequency[i])
 
 
-def _lp(job: tuple[Spectrum, Spectrum, float, float, Any, float]) -> float:
-    """max_accel of the best LP found for one pair within both allowances (0 if none)."""
+def _lp(job: tuple[Spectrum, Spectrum, float, float, Any]) -> float:
+    """max_accel of the LP found for one pair within both allowances (0 if none)."""
     from inputshaping.calibrate.spectral import spectrum_shaper
 
-    spec_a, spec_b, allow_a, allow_b, start, period = job
-    out = 0.0
-    target = min(allow_a, allow_b)
-    for kw in ({"start": start}, {}):
-        lp = spectrum_shaper(None, None, target, period, spectra=[spec_a, spec_b], **kw)
-        if lp is None:
-            continue
-        if (klipper.remaining_vibration(lp, *spec_a) <= allow_a + 1e-12
-                and klipper.remaining_vibration(lp, *spec_b) <= allow_b + 1e-12):
-            out = max(out, klipper.max_accel(lp))
-    return out
+    spec_a, spec_b, allow_a, allow_b, start = job
+    lp = spectrum_shaper(None, None, min(allow_a, allow_b), 1.0, spectra=[spec_a, spec_b],
+                         start=start)
+    if lp is None or klipper.remaining_vibration(lp, *spec_a) > allow_a + 1e-12 or (
+            klipper.remaining_vibration(lp, *spec_b) > allow_b + 1e-12):
+        return 0.0
+    return klipper.max_accel(lp)
+
+
+def _own_lp(job: tuple[Spectrum, float, float]) -> Any:
+    """The LP calibrate designs for one file alone (its ``LP`` candidate), or None."""
+    from inputshaping.calibrate.spectral import spectrum_shaper
+
+    spectrum, target, period = job
+    return spectrum_shaper(None, None, target, period, spectra=[spectrum])
 
 
 def _map(fn: Any, jobs: list[Any], workers: int | None) -> list[Any]:
@@ -184,8 +197,10 @@ def oracle(names: Sequence[str], printed: Mapping[str, tuple[str, float]],
     -------
     dict
         ``{"session": [...], "days": [...]}``, one row per pair: ``a``, ``b``, ``klipper``
-        (the type oracle's ratio), ``type``, ``frequency``, ``lp`` (the LP oracle's ratio, nan
-        where not run) and ``both`` (the larger); ``"files"``: per file, the type oracle
+        (the type oracle's ratio), ``type``, ``frequency``, ``lp`` (the LP fitted to both
+        files, nan where not run), ``lp_own`` (A's own LP where it holds on B, else 0),
+        ``types_own`` (the larger of ``klipper`` and ``lp_own``) and ``both`` (the largest);
+        ``"files"``: per file, A's own LP's ratio on A (``lp_own_file``) and the type oracle
         holding on A alone (``own_file``), on A and every other file of its axis at once
         (``all_files``), and on A's session (``session_files``).
     """
@@ -204,20 +219,31 @@ def oracle(names: Sequence[str], printed: Mapping[str, tuple[str, float]],
             # the pick itself always qualifies (the grid may step over its frequency)
             acc = max(acc, accel[a])
             rows.append({"a": a, "b": b, "klipper": acc / accel[a], "type": name,
-                         "frequency": freq, "lp": math.nan})
+                         "frequency": freq, "lp": math.nan, "lp_own": math.nan})
             if kind == "session" or i % LP_DAYS_EVERY == 0:
                 start = klipper.klipper_shaper(name, freq) if acc > accel[a] else picks[a]
-                jobs.append((spectra[a], spectra[b], allow[(a, a)], allow[(a, b)], start,
-                             1.0 / printed[a][1]))
+                jobs.append((spectra[a], spectra[b], allow[(a, a)], allow[(a, b)], start))
                 where.append((kind, len(rows) - 1))
         out[kind] = rows
+    own_files = list(names)
     if lp_pairs is not None:
-        jobs, where = jobs[:lp_pairs], where[:lp_pairs]
+        jobs, where, own_files = jobs[:lp_pairs], where[:lp_pairs], own_files[:lp_pairs]
     for (kind, i), acc in zip(where, _map(_lp, jobs, workers), strict=True):
         out[kind][i]["lp"] = acc / accel[out[kind][i]["a"]]
+    # calibrate's own LP for A (target as calibrate sets it, durations from Klipper's MZV fit)
+    own = dict(zip(own_files, _map(_own_lp, [(
+        spectra[n], allow[(n, n)] - 0.01 * SLACK,
+        1.0 / klipper.fit_family("mzv", *spectra[n]).frequency) for n in own_files], workers),
+        strict=True))
     for rows in (out["session"], out["days"]):
         for r in rows:
-            r["both"] = max(r["klipper"], 1.0 if math.isnan(r["lp"]) else r["lp"])
+            lp = own.get(r["a"], False)
+            if lp is not False:
+                holds = lp is not None and klipper.remaining_vibration(
+                    lp, *spectra[r["b"]]) <= allow[(r["a"], r["b"])] + 1e-12
+                r["lp_own"] = klipper.max_accel(lp) / accel[r["a"]] if holds else 0.0
+            r["types_own"] = max(r["klipper"], np.nan_to_num(r["lp_own"]))
+            r["both"] = max(r["types_own"], np.nan_to_num(r["lp"]))
     group = {n: k for k, s in enumerate(sessions(names)) for n in s}
     files = []
     for a in names:
@@ -230,8 +256,11 @@ def oracle(names: Sequence[str], printed: Mapping[str, tuple[str, float]],
             for b in judged:
                 ok &= vib[b] <= allow[(a, b)]
             row[key] = max(best(family, ok)[0], accel[a]) / accel[a] if judged else math.nan
+        lp = own.get(a)
+        row["lp_own_file"] = math.nan if lp is None else klipper.max_accel(lp) / accel[a]
         files.append(row)
     out["files"] = files
+    out["own_lp"] = own
     return out
 
 
@@ -250,14 +279,16 @@ def oracle_rows(result: Mapping[str, Any]) -> list[dict[str, Any]]:
         lp_run = [r for r in ps if not math.isnan(r["lp"])]
         for label, values in (
                 ("Klipper's types, any frequency", [r["klipper"] for r in ps]),
+                (TYPES_OWN, [r["types_own"] for r in ps]),
                 ("Klipper's types (pairs with the LP run)", [r["klipper"] for r in lp_run]),
-                ("LP (fitted to A and B)", [r["lp"] for r in lp_run]),
-                ("either family (pairs with the LP run)", [r["both"] for r in lp_run])):
+                ("LP fitted to A and B", [r["lp"] for r in lp_run]),
+                (EITHER, [r["both"] for r in lp_run])):
             med, share, n = _median_share(values)
             rows.append({"pairs": kind, "family": label, "n": n, "median": med,
                          "share_105": share})
     for key, label in (("own_file", "Klipper's types, clean on A only (fitted file: not a "
                                     "gain)"),
+                       ("lp_own_file", "A's own LP on A (fitted file: not a gain)"),
                        ("session_files", "Klipper's types, clean on A's whole session"),
                        ("all_files", "Klipper's types, clean on every other file of A's axis")):
         med, share, n = _median_share([r[key] for r in result["files"]])
@@ -268,19 +299,24 @@ def oracle_rows(result: Mapping[str, Any]) -> list[dict[str, Any]]:
 
 def _policy_choices(kind: str, names: Sequence[str], printed: Mapping[str, tuple[str, float]],
                     spectra: Mapping[str, Spectrum], *, family: Family,
-                    vib: Mapping[str, NDArray[np.float64]]
-                    ) -> dict[float, dict[str, tuple[str, float]]]:
-    """{parameter: {file: (type, frequency)}} of one realistic policy (module docstring)."""
-    out: dict[float, dict[str, tuple[str, float]]] = {}
+                    vib: Mapping[str, NDArray[np.float64]], own_lp: Mapping[str, Any]
+                    ) -> dict[float, dict[str, Any]]:
+    """{parameter: {file: (type, frequency) or ("LP", file)}} of a realistic policy."""
+    out: dict[float, dict[str, Any]] = {}
     picks = {n: klipper.klipper_shaper(*printed[n]) for n in names}
-    if kind == "drift":
+    if kind in ("drift", "drift+LP"):
         for s in DRIFTS:
             m = family.steps(s)
             chosen = {}
             for n in names:
-                ok = held(vib[n], pick_stretched(picks[n], spectra[n], family, m))
-                acc, name, freq = best(family, ok)
+                ref = pick_stretched(picks[n], spectra[n], family, m)
+                acc, name, freq = best(family, held(vib[n], ref))
                 chosen[n] = (name, freq) if acc > klipper.max_accel(picks[n]) else printed[n]
+                lp = own_lp.get(n)
+                if kind == "drift+LP" and lp is not None and klipper.max_accel(lp) > max(
+                        acc, klipper.max_accel(picks[n])) and np.all(
+                        pick_stretched(lp, spectra[n], family, m) <= ref + SLACK):
+                    chosen[n] = ("LP", n)
             out[s] = chosen
         return out
     raised = {}
@@ -298,13 +334,17 @@ def _policy_choices(kind: str, names: Sequence[str], printed: Mapping[str, tuple
 class _Judge:
     """Klipper's remaining vibration of (type, frequency) shapers on files, memoized."""
 
-    def __init__(self, spectra: Mapping[str, Spectrum]):
-        self.spectra, self.memo = spectra, {}
+    def __init__(self, spectra: Mapping[str, Spectrum], own_lp: Mapping[str, Any]):
+        self.spectra, self.own_lp, self.memo = spectra, own_lp, {}
 
-    def __call__(self, shaper: tuple[str, float], file: str) -> float:
+    def shaper(self, key: tuple[str, Any]) -> Any:
+        """The shaper of a key: ``(type, frequency)`` or ``("LP", file)`` (that file's LP)."""
+        return self.own_lp[key[1]] if key[0] == "LP" else klipper.klipper_shaper(*key)
+
+    def __call__(self, shaper: tuple[str, Any], file: str) -> float:
         key = (shaper, file)
         if key not in self.memo:
-            self.memo[key] = klipper.remaining_vibration(klipper.klipper_shaper(*shaper),
+            self.memo[key] = klipper.remaining_vibration(self.shaper(shaper),
                                                          *self.spectra[file])
         return self.memo[key]
 
@@ -317,7 +357,7 @@ class _Judge:
             sel = [(a, b) for a, b in pp if a in files]
             out[kind] = [self(chosen[a], b) for a, b in sel]
             out[f"{kind}_klipper"] = [self(printed[a], b) for a, b in sel]
-        out["ratio"] = [klipper.max_accel(klipper.klipper_shaper(*chosen[n]))
+        out["ratio"] = [klipper.max_accel(self.shaper(chosen[n]))
                         / klipper.max_accel(klipper.klipper_shaper(*printed[n])) for n in files]
         out["own_ok"] = [self(chosen[n], n) <= self(printed[n], n) + SLACK for n in files]
         return out
@@ -335,8 +375,12 @@ def _clean(j: Mapping[str, Any]) -> bool:
 
 
 def loso(names: Sequence[str], printed: Mapping[str, tuple[str, float]],
-         spectra: Mapping[str, Spectrum], *, family: Family) -> dict[str, Any]:
-    """Both realistic policies, each parameter chosen leaving the judged session out.
+         spectra: Mapping[str, Spectrum], *, family: Family,
+         own_lp: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The realistic policies, each parameter chosen leaving the judged session out.
+
+    ``own_lp``: calibrate's LP of each file (:func:`oracle`'s ``own_lp``); with it, the
+    ``drift+LP`` policy also takes that LP where it holds the drift condition and is faster.
 
     Returns
     -------
@@ -348,10 +392,12 @@ def loso(names: Sequence[str], printed: Mapping[str, tuple[str, float]],
     """
     vib = family.of({n: spectra[n] for n in names})
     ps = pairs(list(names))
-    judge = _Judge(spectra)
+    own = dict(own_lp or {})
+    judge = _Judge(spectra, own)
     out = {}
-    for kind in ("drift", "raise"):
-        choices = _policy_choices(kind, names, printed, spectra, family=family, vib=vib)
+    for kind in ("drift", "raise", *(("drift+LP",) if own else ())):
+        choices = _policy_choices(kind, names, printed, spectra, family=family, vib=vib,
+                                  own_lp=own)
 
         def fit(train: Sequence[str], choices: Mapping[float, Any] = choices) -> float:
             tp = {k: [(a, b) for a, b in v if b in train] for k, v in ps.items()}
@@ -420,8 +466,48 @@ def study(names: Sequence[str], printed: Mapping[str, tuple[str, float]],
     family = Family(QUICK_STEP if quick else STEP)
     orc = oracle(names, printed, spectra, family=family, lp_pairs=1 if quick else None,
                  workers=workers)
-    return {"step": family.step, "oracle": orc, "oracle_rows": oracle_rows(orc),
-            "loso": loso_rows(loso(names, printed, spectra, family=family))}
+    own = orc.pop("own_lp")
+    rows = oracle_rows(orc)
+    rows.append(aggregate(names, printed, spectra, own))
+    return {"step": family.step, "oracle": orc, "oracle_rows": rows,
+            "loso": loso_rows(loso(names, printed, spectra, family=family, own_lp=own))}
+
+
+def aggregate(names: Sequence[str], printed: Mapping[str, tuple[str, float]],
+              spectra: Mapping[str, Spectrum], own_lp: Mapping[str, Any]) -> dict[str, Any]:
+    """The goal's own rule, seen by an oracle: which files may take their own LP.
+
+    Files take calibrate's LP for them (the others Klipper's pick), greedily by decreasing
+    max_accel ratio (then, again, by increasing harm: what the LP adds to the pick's vibration
+    on the files judged), while the median and p90 over the same-session and the days-apart
+    pairs stay within Klipper's pick's + 0.1 pp (the issue's rule, looser than pair by pair);
+    the better of the two. A feasible choice seen with every judge file: a lower bound of that
+    oracle (a row of :func:`oracle_rows`, pair kind ``"files"``).
+    """
+    judge = _Judge(spectra, own_lp)
+    ps = pairs(list(names))
+    lp = {n: own_lp[n] for n in names if own_lp.get(n) is not None}
+    gain = {n: klipper.max_accel(lp[n]) / klipper.max_accel(klipper.klipper_shaper(*printed[n]))
+            for n in lp}
+    # what a file's LP adds to the pick's vibration on the files judged against it
+    harm = {n: sum(max(judge(("LP", n), b) - judge(printed[n], b), 0.0)
+                   for kind in ps.values() for a, b in kind if a == n) for n in lp}
+
+    def chosen(files: set[str]) -> dict[str, Any]:
+        return {n: ("LP", n) if n in files else printed[n] for n in names}
+
+    found = []
+    for key in (lambda n: -gain[n], lambda n: harm[n]):
+        taken: set[str] = set()
+        for n in sorted((n for n in lp if gain[n] > 1.0), key=key):
+            if _clean(judge.judged(chosen(taken | {n}), names, ps, printed)):
+                taken.add(n)
+        found.append((*_median_share([gain[n] if n in taken else 1.0 for n in names]),
+                      len(taken)))
+    med, share, count, taken_n = max(found)
+    return {"pairs": "files", "family": "A's own LP on the files an oracle lets take it, median "
+            "and p90 rule (greedy)", "n": count, "median": med, "share_105": share,
+            "taken": taken_n}
 
 
 def lines(result: Mapping[str, Any]) -> list[str]:
