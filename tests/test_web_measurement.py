@@ -423,3 +423,12 @@ def test_a_form_upload_is_read_as_its_file(client, good):
                             b"x\r\n--xyz--\r\n")
     assert "no file part" in refused(r)
     assert "--data-binary" in refused(r)
+
+
+def test_a_carriage_return_inside_the_header_is_refused(client):
+    # found by schemathesis: csv.reader raised on a bare \r in the first line (a 500)
+    body = "\x84a;f\r\xfe?*\xc7A".encode()
+    message = refused(upload(client, body, "cr.csv"))
+    assert "line 1" in message
+    r = upload(client, b"freq,psd_x\r0,1\r1,2\r", "mac.csv")
+    assert r.status_code == 422, r.text

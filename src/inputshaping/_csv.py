@@ -77,7 +77,11 @@ def split_header(p: Path, data: bytes) -> list[str]:
         text = head.decode("utf-8").strip()
     except UnicodeDecodeError:
         raise ParameterError(f"{p}, line 1: not a text header") from None
-    return [c.strip() for c in next(csv.reader([text.lstrip("#")]), [])]
+    try:
+        names = next(csv.reader([text.lstrip("#")]), [])
+    except csv.Error as e:  # e.g. a bare carriage return inside the line (no \n line ends)
+        raise ParameterError(f"{p}, line 1: not a CSV header ({e})") from None
+    return [c.strip() for c in names]
 
 
 def check_time(p: Path, time: NDArray[np.float64], first_line: int, unit: str = "line") -> None:
