@@ -70,6 +70,8 @@ def _fast_calibrate(monkeypatch, tmp_path):
 
     _few_files(monkeypatch, tmp_path)
     monkeypatch.setattr(calibrate, "_workers", lambda: None)  # in this process
+    # the oracle study on its coarse grid and one LP pair (its parts: test_reproduce_calibrate.py)
+    monkeypatch.setattr(calibrate, "run", functools.partial(calibrate.run, quick=True))
 
 
 def _fast_families(monkeypatch, tmp_path):
