@@ -5,9 +5,11 @@ assignment that minimizes the total relative frequency gap, a pair allowed only 
 `pair_tolerance` (relative). For each pair:
 
 - frequency difference ``f_b - f_a`` with standard error ``sqrt(se_a² + se_b²)`` (the two
-  measurements are independent) and its interval; *significant* when the interval excludes 0
-  (a two-sided test at ``1 - confidence``: two repeats of the same belt are flagged at that
-  rate, 5 % by default);
+  measurements are independent) and its interval with the t quantile on the Welch-Satterthwaite
+  dof of the two standard errors (each mode's dof is the one of identify's own interval: a
+  spectrum fit's residual scale rests on about 25 effective dof, and the normal quantile
+  flagged 5.6 % of repeats instead of 5 %); the run-to-run term, when kept, is a known variance
+  (infinite dof);
 - amplitude ratio of the peaks in dB, ``10 log10(level_b / level_a)``, each level the mean
   measured PSD over the bins within the peak's half-power width (at least the nearest bin),
   with a standard error of each level's log equal to its fit's log-PSD residual ``s`` (one
@@ -16,9 +18,13 @@ assignment that minimizes the total relative frequency gap, a pair allowed only 
   synthetic repeats the spread of the log level is ``s`` within 5 %). An approximation whose
   coverage is measured in the tests, not assumed.
 
-Modes without a partner are listed as unpaired. The verdict says in words whether any pair's
-frequency differs significantly (Shake&Tune's similarity percentage has no uncertainty: this
-is the test it lacks).
+The 5 % (``1 - confidence``) is per comparison, not per pair: with ``k`` pairs, each pair's
+intervals are Bonferroni-simultaneous (at ``1 - (1 - confidence) / k``), a pair is *significant*
+when its frequency interval excludes 0, and two repeats of the same belt are flagged (any pair
+significant: :attr:`BeltComparison.differ`) at most at ``1 - confidence``. With one pair the
+interval is the plain one. Modes without a partner are listed as unpaired. The verdict says in
+words whether any pair's frequency differs significantly (Shake&Tune's similarity percentage has
+no uncertainty: this is the test it lacks).
 """
 
 from __future__ import annotations
@@ -29,7 +35,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy import optimize, stats
+from scipy import optimize, special
 
 from inputshaping import _validation as check
 
@@ -48,13 +54,20 @@ class BeltPair:
     frequency_difference_se : float
         Its standard error.
     frequency_difference_interval : (float, float)
-        Its interval at the comparison's confidence.
+        Its interval: t quantile on :attr:`frequency_difference_dof`, at the comparison's
+        confidence made simultaneous over its ``k`` pairs (``1 - (1 - confidence) / k``).
     amplitude_ratio_db, amplitude_ratio_db_se : float
         Peak height of B over A in dB, and its (approximate) standard error.
     amplitude_ratio_db_interval : (float, float)
-        Its interval.
+        Its interval (normal quantile, same simultaneous level).
     significant : bool
-        Whether the frequency interval excludes 0.
+        Whether the frequency interval excludes 0 (the comparison's false-flag rate, over all
+        its pairs, is at most ``1 - confidence``).
+    frequency_difference_dof : float
+        Welch-Satterthwaite degrees of freedom of the standard error (inf: known variance).
+    p_value : float
+        Two-sided p-value of the frequency difference for this pair alone (not adjusted: the
+        pair is significant when ``k * p_value < 1 - confidence``).
     """
 
     a: Any
@@ -66,6 +79,8 @@ class BeltPair:
     amplitude_ratio_db_se: float
     amplitude_ratio_db_interval: tuple[float, float]
     significant: bool
+    frequency_difference_dof: float = math.inf
+    p_value: float = math.nan
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready pair.
@@ -73,12 +88,18 @@ class BeltPair:
         Returns
         -------
         dict
-            ``{"a", "b", "frequency_difference", "frequency_difference_interval",
-            "significant", "amplitude_ratio_db", "amplitude_ratio_db_interval"}``.
+            ``{"a", "b", "frequency_difference", "frequency_difference_se",
+            "frequency_difference_dof", "frequency_difference_interval", "p_value",
+            "significant", "amplitude_ratio_db", "amplitude_ratio_db_interval"}`` (an
+            infinite dof as None).
         """
         return {"a": self.a.to_dict(), "b": self.b.to_dict(),
                 "frequency_difference": self.frequency_difference,
                 "frequency_difference_se": self.frequency_difference_se,
+                "frequency_difference_dof": (self.frequency_difference_dof
+                                             if math.isfinite(self.frequency_difference_dof)
+                                             else None),
+                "p_value": self.p_value,
                 "frequency_difference_interval": list(self.frequency_difference_interval),
                 "significant": self.significant,
                 "amplitude_ratio_db": self.amplitude_ratio_db,
@@ -98,7 +119,8 @@ class BeltComparison:
     unpaired : tuple of (str, Mode)
         Modes without a partner, with their belt (``"a"`` or ``"b"``).
     confidence : float
-        Confidence of the intervals and the test.
+        Confidence of the comparison: its false-flag rate (:attr:`differ` on two repeats of
+        one belt) is at most ``1 - confidence``, over all its pairs.
     verdict : str
         The result in words.
     """
@@ -112,7 +134,7 @@ class BeltComparison:
 
     @property
     def differ(self) -> bool:
-        """Whether any pair's frequencies differ significantly."""
+        """Whether any pair's frequencies differ significantly (family-wise at the confidence)."""
         return any(p.significant for p in self.pairs)
 
     def to_dict(self) -> dict[str, Any]:
@@ -157,6 +179,32 @@ def _peak(modes: Any, mode: Any) -> tuple[float, float]:
     return float(np.mean(y[near])), mode.residual
 
 
+def _se_parts(mode: Any, native: float, run_to_run: bool) -> tuple[float, float, float]:
+    """A mode's statistical frequency SE, its effective dof, and its run-to-run SE (or 0).
+
+    The dof is read from identify's own interval (at its confidence `native`): its statistical
+    half-width over the standard error is the quantile identify used, ``t`` on the fit's dof
+    (raw data: normal, infinite dof). A spectrum mode's interval is on the log scale and holds
+    the run-to-run term in quadrature, which is taken out first.
+    """
+    from inputshaping.identify import run_to_run_se
+    from inputshaping.printer.variation import fit_se
+
+    f, se, hi = mode.frequency, float(mode.frequency_se), mode.frequency_interval[1]
+    drift = math.sqrt(max(fit_se(mode, run_to_run)**2 - se * se, 0.0))
+    p = (1 + native) / 2
+    if not (se > 0 and math.isfinite(hi)):
+        return se, math.inf, drift
+    if mode.method == "spectrum":
+        half = math.sqrt(max((hi - f) ** 2 - (special.ndtri(p) * run_to_run_se(f)) ** 2, 0.0))
+        q = math.log1p(half / f) / (se / f)
+    else:
+        q = (hi - f) / se
+    if q <= special.ndtri(p) * (1 + 1e-9):
+        return se, math.inf, drift
+    return se, float(special.stdtridf(p, q)), drift
+
+
 def compare_belts(a: Any, b: Any, *, confidence: float = 0.95, pair_tolerance: float = 0.1,
                   options: Mapping[str, Any] | None = None,
                   run_to_run: bool = True) -> BeltComparison:
@@ -169,7 +217,9 @@ def compare_belts(a: Any, b: Any, *, confidence: float = 0.95, pair_tolerance: f
         :mod:`inputshaping.measurements` returns, a list of repeats, or identified
         :class:`~inputshaping.Modes`).
     confidence : float, optional
-        Confidence of the intervals, in (0, 1); the test flags at ``1 - confidence``.
+        Confidence of the comparison, in (0, 1): two repeats of one belt are flagged at most at
+        ``1 - confidence`` per comparison (each of ``k`` pairs tested at
+        ``(1 - confidence) / k``).
     pair_tolerance : float, optional
         Largest relative frequency gap of a pair, in (0, 1).
     options : mapping, optional
@@ -195,7 +245,6 @@ def compare_belts(a: Any, b: Any, *, confidence: float = 0.95, pair_tolerance: f
     True
     """
     from inputshaping.identify import Modes, identify
-    from inputshaping.printer.variation import fit_se
 
     c = check.fraction("confidence", confidence)
     tol = check.fraction("pair_tolerance", pair_tolerance)
@@ -208,24 +257,32 @@ def compare_belts(a: Any, b: Any, *, confidence: float = 0.95, pair_tolerance: f
     rows, cols = optimize.linear_sum_assignment(cost)
     keep = cost[rows, cols] < 1e6
     rows, cols = rows[keep], cols[keep]
-    q = float(stats.norm.ppf((1 + c) / 2))
+    level = 1 - (1 - c) / max(rows.size, 1)
+    zq = float(special.ndtri((1 + level) / 2))
     pairs = []
     for i, j in sorted(zip(rows, cols, strict=True), key=lambda ij: fa[ij[0]]):
         m_a, m_b = ma.modes[i], mb.modes[j]
         d = m_b.frequency - m_a.frequency
-        se = math.hypot(fit_se(m_a, run_to_run), fit_se(m_b, run_to_run))
+        parts = [_se_parts(m, ms.confidence, run_to_run) for m, ms in ((m_a, ma), (m_b, mb))]
+        se = math.sqrt(sum(s * s + r * r for s, _, r in parts))
+        ws = sum(s**4 / nu for s, nu, _ in parts if math.isfinite(nu))
+        dof = se**4 / ws if ws > 0 else math.inf
+        tq = float(special.stdtrit(dof, (1 + level) / 2)) if math.isfinite(dof) else zq
+        p = float(2 * special.stdtr(dof, -abs(d) / se)) if math.isfinite(dof) and se > 0 \
+            else float(2 * special.ndtr(-abs(d) / se)) if se > 0 else 0.0
         (ha, sa), (hb, sb) = _peak(ma, m_a), _peak(mb, m_b)
         db = 10 * math.log10(hb / ha)
         se_db = 10 / math.log(10) * math.hypot(sa, sb)
-        pairs.append(BeltPair(m_a, m_b, d, se, (d - q * se, d + q * se), db, se_db,
-                              (db - q * se_db, db + q * se_db), abs(d) > q * se))
+        pairs.append(BeltPair(m_a, m_b, d, se, (d - tq * se, d + tq * se), db, se_db,
+                              (db - zq * se_db, db + zq * se_db), abs(d) > tq * se, dof, p))
     unpaired = tuple([("a", ma.modes[i]) for i in range(fa.size) if i not in set(rows)]
                      + [("b", mb.modes[j]) for j in range(fb.size) if j not in set(cols)])
     return BeltComparison(ma, mb, tuple(pairs), unpaired, c, _verdict(pairs, unpaired, c))
 
 
 def _verdict(pairs: list[BeltPair], unpaired: tuple, confidence: float) -> str:
-    level = f"{100 * confidence:g} %"
+    level = f"{100 * confidence:g} %" + (f" over its {len(pairs)} pairs (Bonferroni)"
+                                         if len(pairs) > 1 else "")
     if not pairs:
         return "no peak of one belt has a partner on the other: the belts' spectra differ"
     flagged = [p for p in pairs if p.significant]

@@ -1,9 +1,9 @@
 """The printer workbench's statistical claims, measured over seeded synthetic cases.
 
-Run alone: ``python -m inputshaping.reproduce.printer_claims [--seeds 200] [--belts 400]
-[--cells 12] [--workers 2] [--averages 40]`` prints every rate with its 95 % Clopper-Pearson
-interval; :mod:`.printer` writes the same
-numbers into out/printer/claims.json.
+Run alone: ``python -m inputshaping.reproduce.printer_claims [--seeds 200] [--belts 1000]
+[--cells 12] [--workers 2] [--averages 40] [--belt-averages 40 16]`` prints every rate with its
+95 % Clopper-Pearson interval; :mod:`.printer` writes the same numbers into
+out/printer/claims.json.
 
 - Fit: the bed-slinger truth of :mod:`.printer` measured at 0, 400 and 800 g (one synthetic
   CSV each, identify with one mode), the mass form fitted. Per point: identify's error and
@@ -11,7 +11,9 @@ numbers into out/printer/claims.json.
   standard error right), the model's error and whether its 95 % interval covers the truth.
   The three intervals of one fit are correlated, so each point's coverage (one per seed,
   independent) carries its own binomial interval.
-- Belts: independent pairs (50 vs 52 Hz, and 50 vs 50 Hz), each belt its own seed.
+- Belts: independent pairs (50 vs 52 Hz, and 50 vs 50 Hz), each belt its own seed, one mode
+  fitted (one pair per comparison: the false-flag rate per comparison is the per-pair rate).
+  The 5 % claimed is :func:`~inputshaping.compare_belts`' rate per comparison.
 - Cells: seeds whose every cell holds vtol over the true model's frequencies.
 
 The synthetic truth has no run-to-run drift: the fits and tests weigh the spectral noise only
@@ -42,7 +44,7 @@ POINTS = (0.0, 400.0, 800.0)
 # small spectra for the many seeded cases (the mode sits well inside)
 FAST = {"max_frequency": 70.0}
 OPTIONS = {"modes": 1, "frequency_range": (10.0, 60.0)}
-BELT_SPECTRUM = {"max_frequency": 90.0, "averages": 16}
+BELT_SPECTRUM = {"max_frequency": 90.0}
 BELT_OPTIONS = {"modes": 1, "frequency_range": (20.0, 85.0)}
 # seeds per task of an executor
 _CHUNK = 10
@@ -173,24 +175,26 @@ def fit_study(seeds: int = 200, executor: Executor | None = None, *, averages: i
                     *(r[:, i] for i in range(5)))
 
 
-def _belt_flags(seeds: range) -> NDArray[np.bool_]:
+def _belt_flags(seeds: range, averages: int = AVERAGES) -> NDArray[np.bool_]:
     out = []
     for s in seeds:
         a, b, c = (identify(synthetic_resonances([(f, DAMPING)], seed=base + s,
-                                                 **BELT_SPECTRUM), **BELT_OPTIONS)
+                                                 averages=averages, **BELT_SPECTRUM),
+                            **BELT_OPTIONS)
                    for f, base in ((50.0, 10_000), (52.0, 20_000), (50.0, 30_000)))
         out.append((compare_belts(a, b, run_to_run=False).differ,
                     compare_belts(a, c, run_to_run=False).differ))
     return np.array(out, dtype=bool).reshape(len(seeds), 2)
 
 
-def belt_study(seeds: int = 400, executor: Executor | None = None
+def belt_study(seeds: int = 1000, executor: Executor | None = None, averages: int = AVERAGES
                ) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
     """Flags of `seeds` independent pairs: 50 vs 52 Hz, and 50 vs 50 Hz.
 
-    `executor` as in :func:`fit_study`.
+    `executor` as in :func:`fit_study`; `averages` the Welch averages of every synthetic CSV.
     """
-    flags = np.concatenate(_mapped(_belt_flags, seeds, executor))
+    flags = np.concatenate(_mapped(functools.partial(_belt_flags, averages=averages), seeds,
+                                   executor))
     return flags[:, 0], flags[:, 1]
 
 
@@ -218,13 +222,15 @@ def cells_hold(seed: int, vtol: float = 0.05) -> bool:
     return True
 
 
-def belt_lines(apart: NDArray[np.bool_], same: NDArray[np.bool_]) -> list[str]:
-    """The belt study in words, with intervals."""
+def belt_lines(apart: NDArray[np.bool_], same: NDArray[np.bool_], averages: int = AVERAGES
+               ) -> list[str]:
+    """The belt study in words, with intervals (per comparison, at `averages`)."""
     out = []
     for name, flags in (("2 Hz at 50 Hz flagged", apart), ("same belt flagged (false)", same)):
         lo, hi = rate_interval(int(flags.sum()), flags.size)
         out.append(f"belts: {name}: {100 * flags.mean():.1f} % [{100 * lo:.1f}, "
-                   f"{100 * hi:.1f}] over {flags.size} independent pairs")
+                   f"{100 * hi:.1f}] over {flags.size} independent pairs at {averages} "
+                   "averages")
     return out
 
 
@@ -232,7 +238,10 @@ def main(argv: list[str] | None = None) -> int:
     """Print the studies (``--seeds`` fits, ``--belts`` pairs, ``--cells`` tables)."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--seeds", type=int, default=200)
-    p.add_argument("--belts", type=int, default=400)
+    p.add_argument("--belts", type=int, default=1000)
+    p.add_argument("--belt-averages", type=int, nargs="+", default=[AVERAGES],
+                   help=f"Welch averages of the belt study's CSVs, one study each (default "
+                   f"{AVERAGES})")
     p.add_argument("--cells", type=int, default=0)
     p.add_argument("--workers", type=int, default=1, help="processes (default 1: in process)")
     p.add_argument("--averages", type=int, default=AVERAGES,
@@ -243,8 +252,9 @@ def main(argv: list[str] | None = None) -> int:
         if args.seeds:
             fits = fit_study(args.seeds, executor, averages=args.averages)
             print("\n".join(fits.lines()), flush=True)
-        if args.belts:
-            print("\n".join(belt_lines(*belt_study(args.belts, executor))), flush=True)
+        for averages in args.belt_averages if args.belts else ():
+            flags = belt_study(args.belts, executor, averages=averages)
+            print("\n".join(belt_lines(*flags, averages=averages)), flush=True)
         if args.cells:
             held = sum(cells_study(args.cells, executor))
             print(f"cells: {held}/{args.cells} seeds hold vtol over the true model")
