@@ -7,9 +7,10 @@ assignment that minimizes the total relative frequency gap, a pair allowed only 
 - frequency difference ``f_b - f_a`` with standard error ``sqrt(se_a² + se_b²)`` (the two
   measurements are independent) and its interval with the t quantile on the Welch-Satterthwaite
   dof of the two standard errors (each mode's dof is the one of identify's own interval: a
-  spectrum fit's residual scale rests on about 25 effective dof, and the normal quantile
-  flagged 5.6 % of repeats instead of 5 %); the run-to-run term, when kept, is a known variance
-  (infinite dof);
+  spectrum fit's residual scale rests on about 25 effective dof, a difference on about 50, where
+  the normal quantile's nominal 5 % is 5.6 %; on 1000 seeded pairs of repeats at 40 averages it
+  flagged 5.8 %, the t quantile 5.0 % [3.7, 6.5]); the run-to-run term, when kept, is a known
+  variance (infinite dof);
 - amplitude ratio of the peaks in dB, ``10 log10(level_b / level_a)``, each level the mean
   measured PSD over the bins within the peak's half-power width (at least the nearest bin),
   with a standard error of each level's log equal to its fit's log-PSD residual ``s`` (one
