@@ -301,6 +301,19 @@ def _oracle_claims(study: Mapping[str, Any]) -> list[Claim]:
     return out
 
 
+def _together_lines(together: list[dict]) -> list[str]:
+    """The markdown table of the sessions calibrated together (one shaper for all repeats)."""
+    tl = ["| session | ours | worst [%] | max_accel [mm/s²] | worst [%] of Klipper's picks "
+          "(worst, best) | Klipper on them together | worst [%] | max_accel [mm/s²] |",
+          "|" + "---|" * 8]
+    tl += [f"| {t['files'][0][:-11]}… ({len(t['files'])}) | {t['ours']} | "
+           f"{100 * t['ours_worst']:.2f} | {t['ours_max_accel']:.0f} | "
+           f"{100 * t['klipper_picks_worst']:.2f}, {100 * t['klipper_picks_best']:.2f} | "
+           f"{t['klipper_together']} | {100 * t['klipper_together_worst']:.2f} | "
+           f"{t['klipper_together_max_accel']:.0f} |" for t in together]
+    return tl
+
+
 def run(out: Path, *, quick: bool = False) -> None:
     """Cross-validate every file into ``out`` (table, claims, report, one example).
 
@@ -403,14 +416,7 @@ def run(out: Path, *, quick: bool = False) -> None:
               kind="finding", unit="%"),
         *_oracle_claims(study),
     ]
-    tl = ["| session | ours | worst [%] | max_accel [mm/s²] | worst [%] of Klipper's picks "
-          "(worst, best) | Klipper on them together | worst [%] | max_accel [mm/s²] |",
-          "|" + "---|" * 8]
-    tl += [f"| {t['files'][0][:-11]}… ({len(t['files'])}) | {t['ours']} | "
-           f"{100 * t['ours_worst']:.2f} | {t['ours_max_accel']:.0f} | "
-           f"{100 * t['klipper_picks_worst']:.2f}, {100 * t['klipper_picks_best']:.2f} | "
-           f"{t['klipper_together']} | {100 * t['klipper_together_worst']:.2f} | "
-           f"{t['klipper_together_max_accel']:.0f} |" for t in together]
+    tl = _together_lines(together)
     write(out, "Calibration cross-validated on real measurements against Klipper", claims,
           ["Chosen on one file, judged by Klipper's metrics (remaining vibration over the "
            "normalized PSD above max/20, worst over dampings 0.075/0.1/0.15; max_accel for "
