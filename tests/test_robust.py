@@ -293,3 +293,41 @@ def test_robust_definitions_agree_undamped():
 def test_robust_bad_definition():
     with pytest.raises(ish.ParameterError, match="definition"):
         ish.robust((3.0, 7.0), definition="auto")
+
+
+@pytest.mark.parametrize("negative", [False, True])
+def test_robust_lp_matches_scipy_linprog(negative):
+    # robust's programs go through highspy with presolve off: the same optimum as linprog's
+    import importlib
+
+    from scipy.optimize import linprog
+
+    robust = importlib.import_module("inputshaping.robust")
+    f, z = np.meshgrid(np.linspace(3.0, 7.0, 9), [0.01, 0.06], indexing="ij")
+    poles = robust._poles(f.ravel(), z.ravel())
+    duration, n = 0.3, 40
+    gamma, t, a = robust._lp(poles, duration, n, "eq1", negative)
+    e = robust._terms(poles, t, duration, "eq1")
+    theta = 2 * math.pi * np.arange(robust._POLYGON) / robust._POLYGON
+    rows = (np.cos(theta)[:, None, None] * e.real
+            + np.sin(theta)[:, None, None] * e.imag).reshape(-1, t.size)
+    a_ub = np.hstack([rows, np.full((rows.shape[0], 1), -math.cos(math.pi / robust._POLYGON))])
+    b_ub = np.zeros(rows.shape[0])
+    bounds = [(None if negative else 0.0, None)] * (t.size - 1) + [(robust._LAST_IMPULSE, None),
+                                                                  (0.0, None)]
+    if negative:
+        partial = np.hstack([np.tril(np.ones((t.size, t.size))), np.zeros((t.size, 1))])
+        a_ub = np.vstack([a_ub, partial, -partial])
+        b_ub = np.concatenate([b_ub, np.ones(t.size), np.zeros(t.size)])
+    ref = linprog(np.r_[np.zeros(t.size), 1.0], A_ub=a_ub, b_ub=b_ub,
+                  A_eq=np.r_[np.ones(t.size), 0.0][None, :], b_eq=[1.0], bounds=bounds,
+                  method="highs")
+    assert ref.status == 0
+    assert gamma == pytest.approx(ref.fun, rel=1e-6, abs=1e-9)
+    assert a.sum() == pytest.approx(1.0)
+    # the amplitudes found meet every row of the program with the bound found
+    bound = gamma * math.cos(math.pi / robust._POLYGON)
+    assert (a_ub[:rows.shape[0], :-1] @ a).max() <= bound + 1e-7
+    if negative:
+        assert np.all(np.cumsum(a) >= -1e-12)
+        assert np.all(np.cumsum(a) <= 1 + 1e-12)

@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import optimize
 
+from inputshaping import _lp as highs
 from inputshaping import _validation as check
 from inputshaping.cv import cv
 from inputshaping.designs import robust_candidates
@@ -203,23 +204,26 @@ def _lp(poles: NDArray[np.complex128], duration: float, n_times: int, definition
     theta = 2 * math.pi * np.arange(_POLYGON) / _POLYGON
     rows = (np.cos(theta)[:, None, None] * e.real + np.sin(theta)[:, None, None] * e.imag)
     rows = rows.reshape(-1, t.size)
-    a_ub = np.hstack([rows, np.full((rows.shape[0], 1), -math.cos(math.pi / _POLYGON))])
-    a_eq = np.concatenate([np.ones(t.size), [0.0]])[None, :]
-    c = np.zeros(t.size + 1)
-    c[-1] = 1.0
-    bounds = [(0.0, None)] * (t.size - 1) + [(_LAST_IMPULSE, None), (0.0, None)]
-    b_ub = np.zeros(a_ub.shape[0])
+    a = np.vstack([np.hstack([rows, np.full((rows.shape[0], 1), -math.cos(math.pi / _POLYGON))]),
+                   np.concatenate([np.ones(t.size), [0.0]])[None, :]])        # ..., sum = 1
+    lower = np.full(a.shape[0], -np.inf)
+    upper = np.zeros(a.shape[0])
+    lower[-1] = upper[-1] = 1.0
+    cost = np.zeros(t.size + 1)
+    cost[-1] = 1.0
+    col_lower = np.zeros(t.size + 1)
+    col_lower[t.size - 1] = _LAST_IMPULSE
     if negative:
-        partial = np.hstack([np.tril(np.ones((t.size, t.size))), np.zeros((t.size, 1))])
-        a_ub = np.vstack([a_ub, partial, -partial])
-        b_ub = np.concatenate([b_ub, np.ones(t.size), np.zeros(t.size)])
-        bounds[:t.size - 1] = [(None, None)] * (t.size - 1)
-    res = optimize.linprog(c, A_ub=a_ub, b_ub=b_ub, A_eq=a_eq, b_eq=[1.0],
-                           bounds=bounds, method="highs")
-    if res.status != 0:
+        col_lower[:t.size - 1] = -np.inf
+        # every partial sum within [0, 1]
+        a = np.vstack([a, np.hstack([np.tril(np.ones((t.size, t.size))), np.zeros((t.size, 1))])])
+        lower = np.concatenate([lower, np.zeros(t.size)])
+        upper = np.concatenate([upper, np.ones(t.size)])
+    x = highs.solve(highs.program(cost, (col_lower, np.full(t.size + 1, np.inf)),
+                                  highs.sparse_rows(a), (lower, upper)))
+    if x is None:
         return math.inf, t, np.zeros(t.size)
-    return float(res.x[-1]), t, _within(res.x[:-1]) if negative else np.clip(res.x[:-1], 0.0,
-                                                                              None)
+    return float(x[-1]), t, _within(x[:-1]) if negative else np.clip(x[:-1], 0.0, None)
 
 
 def _within(a: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -17,9 +17,8 @@ Few of the polygon rows bind at the optimum (about 35 of 3600 in a drift program
 program is solved on an active set: one direction per bin and damping first, then each bin's
 most violated direction added and the program re-solved from the last basis, until no row of
 the whole program is violated (by more than 1e-9) - the whole program's optimum, at a tenth
-of its rows. HiGHS is driven through the HiGHS project's own Python binding, ``highspy``
-(scipy's ``linprog`` vendors the same one), because ``linprog`` can neither add rows to a
-solved program nor skip its presolve, which costs more than the solve on these small programs.
+of its rows. HiGHS is driven through :mod:`inputshaping._lp` (the HiGHS project's own binding,
+presolve off), which can add rows to a solved program.
 
 The last impulse carries at least 5 %: eq. (1) measures the vibration against an impulse at
 the shaper's LAST time, so a negligible trailing impulse lowers Klipper's remaining vibration
@@ -41,8 +40,8 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import sparse
 
+from inputshaping import _lp as highs
 from inputshaping.calibrate import klipper
 from inputshaping.shaper import Shaper
 
@@ -135,8 +134,6 @@ def _solve(blocks: Sequence[tuple[NDArray[np.float64], float, float, float]], *,
     violated row is added and the program solved again from the last basis (HiGHS' dual
     simplex), until no row is violated: the optimum of the whole program.
     """
-    import highspy as highs
-
     n_t = t.size
     # polygon rows grouped per (block, damping, bin): psd Re(.) - u <= c
     poly = np.concatenate([rows.transpose(0, 2, 1, 3).reshape(-1, rows.shape[1], n_t)
@@ -167,25 +164,13 @@ def _solve(blocks: Sequence[tuple[NDArray[np.float64], float, float, float]], *,
     n_k = np.repeat([rows.shape[2] for rows, _, _, _ in blocks], n_d)
     sums = np.zeros((n_k.size, n_var))
     sums[np.repeat(np.arange(n_k.size), n_k), n_t + np.arange(n_u)] = 1.0
-    fixed = sparse.csr_matrix(np.vstack([*dense, sums]))
+    fixed = np.vstack([*dense, sums])
     lower += [-np.inf] * n_k.size
     upper += list(np.repeat([target * total for _, _, total, target in blocks], n_d))
-    program = highs.Highs()
-    program.setOptionValue("output_flag", False)
-    program.setOptionValue("presolve", "off")
-    lp = highs.HighsLp()
-    lp.num_col_, lp.num_row_ = n_var, fixed.shape[0]
-    lp.col_cost_ = cost
     col_lower = np.zeros(n_var)
     col_lower[n_t - 1] = _LAST
-    lp.col_lower_ = col_lower
-    lp.col_upper_ = np.full(n_var, np.inf)
-    lp.row_lower_, lp.row_upper_ = np.asarray(lower), np.asarray(upper)
-    lp.a_matrix_.format_ = highs.MatrixFormat.kRowwise
-    lp.a_matrix_.num_col_, lp.a_matrix_.num_row_ = n_var, fixed.shape[0]
-    lp.a_matrix_.start_, lp.a_matrix_.index_ = fixed.indptr, fixed.indices
-    lp.a_matrix_.value_ = fixed.data
-    program.passModel(lp)
+    program = highs.program(cost, (col_lower, np.full(n_var, np.inf)), highs.sparse_rows(fixed),
+                            (np.asarray(lower), np.asarray(upper)))
     active = np.zeros(poly.shape[:2], dtype=bool)
     g, d = np.arange(n_u), np.zeros(n_u, dtype=np.intp)
     while True:
@@ -193,10 +178,9 @@ def _solve(blocks: Sequence[tuple[NDArray[np.float64], float, float, float]], *,
         starts, index, value = _polygon_rows(poly, g, d, n_t)
         program.addRows(g.size, np.full(g.size, -np.inf), threshold[g], index.size, starts,
                         index, value)
-        program.run()
-        if program.getModelStatus() != highs.HighsModelStatus.kOptimal:
+        x = highs.solve(program)
+        if x is None:
             return None
-        x = np.asarray(program.getSolution().col_value)
         a, u = x[:n_t], x[n_t:n_t + n_u]
         excess = poly @ a - (u + threshold)[:, None]
         worst = np.argmax(excess, axis=1)
