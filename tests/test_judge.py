@@ -182,3 +182,34 @@ def test_designer_sensitivity_verb_and_judge_agree_on_the_worst_v(tmp_path, caps
         verb = json.loads(capsys.readouterr().out)
         assert verb["worst_in_box"]["vibration"] == judged.worst.vibration
         assert verb["robust_area_box"] == judged.area
+
+
+@pytest.mark.parametrize("definition", ["auto", "ratio"])
+def test_worst_each_is_box_worst_for_every_kind(definition):
+    # the stacked evaluation gives every shaper's Box.worst, a filter and a smoother included
+    shapers = [make() for make in SHAPERS.values()] + [ish.zv(5.0), ish.smoother("smooth_zv", 5.0)]
+    boxes = [Box((3.0, 5.0), (0.0, 0.1)), Box((4.5, 4.5), (0.02, 0.2)), Box((2.0, 9.0))]
+    if definition == "ratio":
+        shapers = shapers[:-1]
+    got = importlib.import_module("inputshaping.judge").worst_each(shapers, boxes,
+                                                                   definition=definition)
+    want = [[b.worst(s, definition=definition).vibration for b in boxes] for s in shapers]
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=0)
+
+
+def test_stacked_vibration_is_each_shapers_own():
+    from inputshaping.sensitivity import stacked_vibration
+
+    shapers = [ish.zvd(4.0, 0.05), ish.ei(6.0, 0.1, 0.05, humps=2), ish.zv(3.0)]
+    rng = np.random.default_rng(3)
+    owner = rng.integers(0, 3, (40, 5))
+    f, z = rng.uniform(0.0, 20.0, (40, 5)), rng.uniform(0.0, 0.5, (40, 1))
+    for definition in ("eq1", "ratio"):
+        got = stacked_vibration(shapers, owner, f, z, definition)
+        want = np.choose(owner, [ish.residual_vibration(s, f, z, definition=definition)
+                                 for s in shapers])
+        np.testing.assert_allclose(got, want, rtol=1e-13, atol=1e-15)
+    with pytest.raises(ish.ParameterError, match="owner"):
+        stacked_vibration(shapers, 3, 4.0, 0.0)
+    with pytest.raises(TypeError, match="impulse shapers"):
+        stacked_vibration([SHAPERS["iir"]()], 0, 4.0, 0.0)

@@ -17,7 +17,7 @@ higher mode), and on a measured spectrum Klipper's metrics with the shaped PSD.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -27,9 +27,16 @@ from numpy.typing import NDArray
 from inputshaping import _validation as check
 from inputshaping.protocol import AnyShaper
 from inputshaping.response import StepCosts, step_costs
-from inputshaping.sensitivity import Band, residual_vibration, resolve_definition, robust_band
+from inputshaping.sensitivity import (
+    Band,
+    residual_vibration,
+    resolve_definition,
+    robust_band,
+    stacked_vibration,
+)
 
-__all__ = ["GRID", "Box", "Judgement", "KlipperMetrics", "Worst", "judge", "klipper_metrics"]
+__all__ = ["GRID", "Box", "Judgement", "KlipperMetrics", "Worst", "judge", "klipper_metrics",
+           "worst_each"]
 
 #: points per side of a box's grid (frequency x damping); a side of zero width has one
 GRID = 61
@@ -194,6 +201,74 @@ def refined_maxima(vibration: Vibration, box: Box, size: tuple[int, int],
         refined by :func:`_refine`.
     """
     f, z, v = grid
+    idx = _grid_maxima(box, size, v)
+    return np.vstack([np.column_stack([f[idx], z[idx], v[idx]]),
+                      _refine(vibration, _cell(box, size), f[idx], z[idx])])
+
+
+def worst_each(shapers: Sequence[AnyShaper], boxes: Sequence[Box], *,
+               definition: str = "auto") -> NDArray[np.float64]:
+    """The worst V of every shaper in every box, impulse shapers in one stacked evaluation.
+
+    The numbers of :meth:`Box.worst` (to rounding): the same grids, maxima and refinement,
+    with every impulse shaper's grid and each round of the refinement evaluated in one call of
+    :func:`~inputshaping.sensitivity.stacked_vibration`; any other kind by :meth:`Box.worst`.
+
+    Parameters
+    ----------
+    shapers : sequence of Shaper, DigitalShaper, SosShaper or Smoother
+        Any shapers.
+    boxes : sequence of Box
+        The boxes.
+    definition : {"auto", "eq1", "ratio"}
+        See :func:`~inputshaping.residual_vibration`.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(len(shapers), len(boxes))``.
+    """
+    from inputshaping.shaper import Impulses
+
+    out = np.empty((len(shapers), len(boxes)))
+    stack = [i for i, s in enumerate(shapers) if isinstance(s, Impulses)]
+    for i, s in enumerate(shapers):
+        if i not in stack:
+            out[i] = [b.worst(s, definition=definition).vibration for b in boxes]
+    if not stack or not boxes:
+        return out
+    imp = [shapers[i] for i in stack]
+    pairs = [(c, box) for c in range(len(imp)) for box in boxes]
+    sizes = [box.grid_for(imp[c]) for c, box in pairs]
+    grids = [box.grid(*size) for (_, box), size in zip(pairs, sizes, strict=True)]
+    counts = [g[0].size for g in grids]
+    owner = np.repeat([c for c, _ in pairs], counts)
+    v = np.split(stacked_vibration(imp, owner, np.concatenate([g[0] for g in grids]),
+                                   np.concatenate([g[1] for g in grids]), definition),
+                 np.cumsum(counts)[:-1])
+    idx = [_grid_maxima(box, size, vk)
+           for (_, box), size, vk in zip(pairs, sizes, v, strict=True)]
+    pair = np.repeat(np.arange(len(pairs)), [i.size for i in idx])
+    cells = np.array([np.concatenate(_cell(box, size))
+                      for (_, box), size in zip(pairs, sizes, strict=True)])[pair]
+    f0 = np.concatenate([g[0][i] for g, i in zip(grids, idx, strict=True)])
+    z0 = np.concatenate([g[1][i] for g, i in zip(grids, idx, strict=True)])
+    at = np.array([c for c, _ in pairs])[pair]
+
+    def vib(ff: NDArray[np.float64], zz: NDArray[np.float64]) -> NDArray[np.float64]:
+        return stacked_vibration(imp, at.reshape(at.shape + (1,) * (ff.ndim - 1)), ff, zz,
+                                 definition)
+
+    refined = _refine(vib, (cells[:, 0:2], cells[:, 2:4], cells[:, 4:6]), f0, z0)[:, 2]
+    worst = np.full(len(pairs), -np.inf)
+    np.maximum.at(worst, pair, np.maximum(refined, np.concatenate(
+        [vk[i] for vk, i in zip(v, idx, strict=True)])))
+    out[stack] = worst.reshape(len(imp), len(boxes))
+    return out
+
+
+def _grid_maxima(box: Box, size: tuple[int, int], v: NDArray[np.float64]) -> NDArray[np.intp]:
+    """Flat indices of the grid's largest local maxima: above 0.8 of the largest, at most 48."""
     grid = v.reshape(box._count(size[0], 0), box._count(size[1], 1))
     padded = np.pad(grid, 1, constant_values=-np.inf)
     peak = np.ones(grid.shape, dtype=bool)
@@ -203,23 +278,28 @@ def refined_maxima(vibration: Vibration, box: Box, size: tuple[int, int],
                 shifted = padded[1 + di:1 + di + grid.shape[0], 1 + dj:1 + dj + grid.shape[1]]
                 peak &= grid >= shifted
     idx = np.flatnonzero(peak.ravel() & (v >= _REFINE_ABOVE * v.max()))
-    idx = idx[np.argsort(v[idx])[::-1][:_REFINED_MAXIMA]]
-    return np.vstack([np.column_stack([f[idx], z[idx], v[idx]]),
-                      _refine(vibration, box, size, f[idx], z[idx])])
+    return idx[np.argsort(v[idx])[::-1][:_REFINED_MAXIMA]]
 
 
-def _refine(vibration: Vibration, box: Box, size: tuple[int, int], f0: NDArray[np.float64],
-            z0: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Maximize V near each grid point, all at once: a bounded pattern search.
-
-    A 7 x 7 stencil spanning one grid cell each way is evaluated around every point in one
-    call; the best stencil point becomes the centre and the stencil shrinks threefold, so
-    the maximum stays inside it. 14 rounds reach 2e-7 of a cell.
-    """
+def _cell(box: Box, size: tuple[int, int]) -> tuple[NDArray[np.float64], ...]:
+    """(lowest, highest, grid step) of a box's (frequency, damping) for a grid of `size`."""
     (f_lo, f_hi), (z_lo, z_hi) = box.frequency_range, box.damping_range
     step = np.array([(f_hi - f_lo) / max(size[0] - 1, 1),
                      (z_hi - z_lo) / max(size[1] - 1, 1)])
-    lo, hi = np.array([f_lo, z_lo]), np.array([f_hi, z_hi])
+    return np.array([f_lo, z_lo]), np.array([f_hi, z_hi]), step
+
+
+def _refine(vibration: Vibration, cell: tuple[NDArray[np.float64], ...],
+            f0: NDArray[np.float64], z0: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Maximize V near each grid point, all at once: a bounded pattern search.
+
+    A 7 x 7 stencil spanning one grid cell each way is evaluated around every point in one
+    call; the best stencil point becomes the centre and the stencil shrinks threefold, so the
+    maximum stays inside it. 14 rounds reach 2e-7 of a cell. `cell` is (lowest, highest,
+    grid step) of (frequency, damping), as :func:`_cell` gives: (2,) each for every point, or
+    (points, 2) each.
+    """
+    lo, hi, step = (np.reshape(x, (-1, 1, 2)) for x in cell)
     u = np.linspace(-1.0, 1.0, 7)
     stencil = np.stack(np.meshgrid(u, u, indexing="ij"), axis=-1).reshape(-1, 2)
     centre = np.column_stack([f0, z0])

@@ -20,6 +20,7 @@ at ``exp(p / fs)``).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -44,10 +45,13 @@ __all__ = [
     "robust_band",
     "sensitivity_curve",
     "sensitivity_surface",
+    "stacked_vibration",
 ]
 
 # complex elements evaluated at once: bounds memory to ~64 MB whatever the grid size
 _CHUNK = 1 << 22
+# stacked_vibration gathers each point's impulses too: smaller pieces stay in cache
+_STACK_CHUNK = 1 << 16
 # grid points of a surface computed as one block of damping columns. Every call, serial or
 # chunked over an executor, computes the same blocks: BLAS rounds a row of a product
 # differently with the size of the array around it, so a column must always be computed as
@@ -217,6 +221,69 @@ def impulse_vibration(shaper: AnyShaper, frequency: ArrayLike, damping: ArrayLik
     kind = resolve_definition(shaper, definition)
     f, z = mode_grid(frequency, damping)
     return _impulse_vibration(shaper, 2.0 * math.pi * f, z, kind)
+
+
+def stacked_vibration(shapers: Sequence[AnyShaper], owner: ArrayLike, frequency: ArrayLike,
+                      damping: ArrayLike, definition: str = "auto") -> NDArray[np.float64]:
+    """V of many impulse shapers in one evaluation: each mode against its own shaper.
+
+    The same V as :func:`impulse_vibration` of ``shapers[owner]`` at each point (to rounding),
+    without a call per shaper: the points of shapers with the same impulse count are summed
+    together.
+
+    Parameters
+    ----------
+    shapers : sequence of Shaper or DigitalShaper
+        Impulse shapers (at least one).
+    owner : array_like of int
+        For each mode, the index of its shaper in `shapers`; broadcast against `frequency` and
+        `damping`.
+    frequency, damping : array_like
+        Mode frequencies in Hz (>= 0) and damping ratios in [0, 1).
+    definition : {"auto", "eq1", "ratio"}
+        The residual definition, as for :func:`residual_vibration`.
+
+    Returns
+    -------
+    numpy.ndarray
+        V of each mode; `owner`, `frequency` and `damping` broadcast together give its shape.
+    """
+    if not shapers:
+        raise check.ParameterError("shapers must hold at least one shaper")
+    if not all(hasattr(s, "times") for s in shapers):
+        raise TypeError("stacked_vibration takes impulse shapers (amplitudes and times)")
+    ratio = np.array([resolve_definition(s, definition) == "ratio" for s in shapers])
+    f, z = mode_grid(frequency, damping)
+    o = np.asarray(owner)
+    if o.dtype.kind not in "iu" or np.any((o < 0) | (o >= len(shapers))):
+        raise check.ParameterError(f"owner must hold indices in [0, {len(shapers)})")
+    try:
+        o, f, z = np.broadcast_arrays(o, f, z)
+    except ValueError:
+        raise check.ParameterError("owner must broadcast against frequency and damping") from None
+    amplitudes = [_amplitudes(s) for s in shapers]
+    times = [np.asarray(s.times, dtype=float) for s in shapers]
+    counts = np.array([a.size for a in amplitudes])
+    w, o = 2.0 * math.pi * f.ravel(), o.ravel()
+    p = poles(w, z.ravel())
+    h = np.empty(p.size, dtype=complex)
+    for n in np.unique(counts[o]):
+        same = np.flatnonzero(counts == n)
+        a = np.stack([amplitudes[i] for i in same])
+        tau = np.stack([times[i][-1] - times[i] for i in same])
+        row = np.zeros(len(shapers), dtype=np.intp)
+        row[same] = np.arange(same.size)
+        pts = np.flatnonzero(counts[o] == n)
+        step = max(1, _STACK_CHUNK // int(n))
+        for lo in range(0, pts.size, step):
+            k = pts[lo:lo + step]
+            r = row[o[k]]
+            h[k] = np.einsum("ij,ij->i", np.exp(p[k, None] * tau[r]), a[r])
+    total = np.array([abs(a.sum()) for a in amplitudes])
+    last = np.array([t[-1] for t in times])
+    v = np.abs(h) / total[o]
+    v = np.where(ratio[o], v * np.exp(z.ravel() * w * last[o]), v)
+    return v.reshape(f.shape)
 
 
 def impulse_grid(shaper: AnyShaper, frequencies: ArrayLike, dampings: ArrayLike,

@@ -290,6 +290,8 @@ def calibrate(measurement: Any, firmware: str = "any", *,
                          spectra=spectra, name="LP-drift", start=ref.shaper)
     if lp is not None:
         rated.append(rate("LP-drift", lp))
+    rated = rate.with_box_worst(rated)
+    ref = next(r for r in rated if r.name == ref.name)
     rated.sort(key=lambda c: -c.max_accel)
     pick_r, summary = choose(rated, ref, fw, aggressive=aggressive)
     fast, _ = choose(rated, ref, fw, aggressive=True)

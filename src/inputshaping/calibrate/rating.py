@@ -2,7 +2,8 @@
 
 :class:`Rater` holds the spectra, the test dampings, the identified main mode and boxes, and
 (once Klipper's pick is known) the allowance and the drift the policy compares against; calling
-it makes a :class:`~.result.Rated`.
+it makes a :class:`~.result.Rated`. The worst V in the boxes (only reported) is filled in for
+all candidates at once (:meth:`Rater.with_box_worst`, one stacked evaluation).
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from inputshaping.calibrate import firmwares, klipper
 from inputshaping.calibrate.drift import shift_tolerance, stretched
 from inputshaping.calibrate.policy import VIBRATION_SLACK
 from inputshaping.calibrate.result import Rated
+from inputshaping.judge import worst_each
 from inputshaping.shaper import Shaper
 
 _VTOL = 0.05
@@ -42,9 +44,6 @@ class Rater:
         smooth = firmwares.smoothing(shaper)
         f0, z0 = self.main
         width = _band_width(shaper, f0, z0)
-        worst = math.nan
-        if self.boxes:
-            worst = max(b.worst(shaper, definition="eq1").vibration for b in self.boxes)
         drift = float(stretched(shaper, self.spectra, self.dampings,
                                  1.0 + self.shift * np.linspace(-1.0, 1.0, 9)).max())
         tol = excess = math.nan
@@ -55,14 +54,21 @@ class Rater:
         return Rated(name, named, vib, smooth, firmwares.max_accel(shaper),
                      klipper.score(vib, smooth), shaper.duration,
                      getattr(shaper, "n_impulses", 0),
-                     firmwares.accepted(named, kl is not None), width, worst, kl, tol, drift, each,
-                     excess)
+                     firmwares.accepted(named, kl is not None), width, math.nan, kl, tol, drift,
+                     each, excess)
 
     def with_tolerance(self, r: Rated) -> Rated:
         """`r` with its shift_tolerance and drift_excess now that the reference is known."""
         return replace(r, shift_tolerance=shift_tolerance(r.shaper, self.spectra,
                                                           self.allowance, self.dampings),
                        drift_excess=self.excess(r.shaper))
+
+    def with_box_worst(self, rated: Sequence[Rated]) -> list[Rated]:
+        """`rated` with their box_worst: every candidate in every box in one evaluation."""
+        if not self.boxes:
+            return list(rated)
+        worst = worst_each([r.shaper for r in rated], self.boxes, definition="eq1").max(axis=1)
+        return [replace(r, box_worst=float(w)) for r, w in zip(rated, worst, strict=True)]
 
     def excess(self, shaper: Shaper) -> float:
         """Largest excess of the remaining vibration over the reference's within the drift."""
