@@ -519,3 +519,28 @@ def test_a_spectrum_at_extreme_scale_calibrates_like_the_original(tmp_path, scal
     assert b.recommended.name == a.recommended.name
     assert b.recommended.duration == pytest.approx(a.recommended.duration, rel=1e-3)
     assert b.recommended.max_accel == pytest.approx(a.recommended.max_accel, rel=1e-3)
+
+
+@pytest.mark.parametrize("negative", [False, True])
+def test_stretched_remaining_by_blocks_is_the_direct_sum(negative):
+    # the block sums (factors on an even grid) give the direct sum's numbers, the off-grid
+    # factors (a drift's ends) and a short list included, on two spectra at once
+    from inputshaping.calibrate.drift import stretched_remaining
+
+    spectra = [klipper.checked_spectrum(d.frequency, d.spectrum)
+               for d in (read_resonances(DATA / "resonances_x_20211217_084132.csv"),
+                         read_resonances(DATA / "resonances_y_20220919_172429.csv"))]
+    rng = np.random.default_rng(7)
+    s = np.arange(0.0, 0.2 + 1e-9, 0.0025)
+    for n in (2, 5, 30):
+        a = rng.uniform(0.05, 1.0, n)
+        if negative:
+            a[1:-1:2] *= -0.3
+        t = np.concatenate([[0.0], np.sort(rng.uniform(0.0, 0.05, n - 1))])
+        for factors in (np.concatenate([1 - s, 1 + s[1:]]),
+                        np.concatenate([1 - s[:37], 1 + s[:37], [0.9063, 1.0937]]),
+                        1 + 0.04 * np.linspace(-1, 1, 9)):
+            direct = klipper.worst_remaining(a, factors[:, None] * t, spectra,
+                                             klipper.TEST_DAMPINGS)
+            got = stretched_remaining(a, t, spectra, klipper.TEST_DAMPINGS, factors)
+            np.testing.assert_allclose(got, direct, rtol=1e-12, atol=1e-15)

@@ -15,11 +15,12 @@ factor ``l`` is judged by stretching the shaper's times by ``l`` instead.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from inputshaping.calibrate import firmwares, klipper
 from inputshaping.shaper import Shaper
@@ -53,10 +54,68 @@ def stretched(shaper: Shaper, spectra: Sequence[Any], dampings: Sequence[float],
     """Worst remaining vibration over the spectra moved by each factor.
 
     Eq. (1) depends on frequency and time through their product only, so the shaper's times
-    are stretched instead of the spectra.
+    are stretched instead of the spectra (:func:`stretched_remaining`).
     """
     a, t = firmwares.parts(shaper)
-    return klipper.worst_remaining(a, factors[:, None] * t[None, :], spectra, dampings)
+    return stretched_remaining(a, t, spectra, dampings, factors)
+
+
+def stretched_remaining(a: NDArray[np.float64], t: NDArray[np.float64], spectra: Sequence[Any],
+                        dampings: Sequence[float], factors: ArrayLike) -> NDArray[np.float64]:
+    """Klipper's worst remaining vibration of impulses a, t with their times stretched.
+
+    The numbers of ``klipper.worst_remaining(a, factors[:, None] * t, spectra, dampings)`` (to
+    rounding). Factors on an even grid ``l0 + k h`` (all but a few, as the drift checks have
+    them) are summed by blocks: with ``q = w (-z (t_n - t) + j sqrt(1 - z²) t)`` and
+    ``k = m J + r``, ``exp((l0 + k h) q) = exp((l0 + m J h) q) exp(r h q)``, so about
+    ``2 sqrt(k_max)`` exponentials per bin and impulse serve every factor, and the sums over
+    the impulses are one complex matrix product per bin; other factors directly.
+
+    Parameters
+    ----------
+    a, t : ndarray
+        Amplitudes and times (s) of the impulses, 1-D.
+    spectra : sequence of (ndarray, ndarray)
+        Klipper-normalized spectra (bins up to 200 Hz).
+    dampings : sequence of float
+        Test dampings.
+    factors : array_like
+        The stretch factors (> 0), 1-D.
+
+    Returns
+    -------
+    ndarray
+        The worst remaining vibration at each factor.
+    """
+    factors = np.asarray(factors, dtype=float)
+    out = np.empty(factors.size)
+    on, k, low, step = _grid(factors)
+    if not on.all():
+        out[~on] = klipper.worst_remaining(a, factors[~on, None] * t[None, :], spectra, dampings)
+    if not on.any():
+        return out
+    k = k[on]
+    n_block = max(1, math.isqrt(int(k.max())) + 1)                     # J
+    n_start = int(k.max()) // n_block + 1                               # M
+    starts = low + np.arange(n_start) * n_block * step
+    offsets = np.arange(n_block) * step
+    tau = t[-1] - t
+    worst = np.zeros(k.size)
+    for f, p in spectra:
+        threshold = p.max() / klipper.VIBRATION_REDUCTION
+        # bins at or below the threshold add nothing when V <= 1 (non-negative impulses)
+        above = p > threshold if np.all(a >= 0) else np.ones(p.shape, dtype=bool)
+        total = np.maximum(p - threshold, 0.0).sum()
+        w = 2.0 * math.pi * f[above]
+        for z in dampings:
+            q = w[:, None] * (-z * tau + 1j * math.sqrt(1.0 - z * z) * t)        # (K, n)
+            first = np.exp(starts[None, :, None] * q[:, None, :]) * a             # (K, M, n)
+            then = np.exp(offsets[None, :, None] * q[:, None, :])                 # (K, J, n)
+            v = np.abs(first @ then.transpose(0, 2, 1)).reshape(w.size, -1)[:, k] / a.sum()
+            worst = np.maximum(worst, np.maximum(v * p[above][:, None] - threshold, 0.0)
+                               .sum(axis=0) / total)
+    out[on] = worst
+    return out
 
 
 def shift_tolerance(shaper: Shaper, spectra: Sequence[Any], allowance: float,
@@ -88,3 +147,22 @@ def shift_tolerance(shaper: Shaper, spectra: Sequence[Any], allowance: float,
     if not bad.size:
         return float(s[-1])
     return float(s[bad[0] - 1]) if bad[0] > 0 else 0.0
+
+
+def _grid(factors: NDArray[np.float64]
+          ) -> tuple[NDArray[np.bool_], NDArray[np.intp], float, float]:
+    """(on the grid, index k, l0, h) of factors ``l0 + k h`` (within 1e-9 h).
+
+    The grid's step is the median gap and it passes through the median factor, so a few
+    factors off it (the ends of a drift) do not move it. Fewer than 16 distinct factors are
+    left to the direct sum (no grid).
+    """
+    u = np.unique(factors)
+    if u.size < 16:
+        return np.zeros(factors.size, dtype=bool), np.zeros(factors.size, dtype=np.intp), 0.0, 0.0
+    step, middle = float(np.median(np.diff(u))), float(u[u.size // 2])
+    x = (factors - middle) / step
+    k = np.rint(x)
+    on = np.abs(x - k) <= 1e-9
+    low = k[on].min()
+    return on, (k - low).astype(np.intp), middle + low * step, step

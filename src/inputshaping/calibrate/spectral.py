@@ -43,6 +43,7 @@ from numpy.typing import NDArray
 
 from inputshaping import _lp as highs
 from inputshaping.calibrate import klipper
+from inputshaping.calibrate.drift import stretched_remaining
 from inputshaping.shaper import Shaper
 
 # polygon sides of the |H| bound, grid points per duration, smallest last impulse (module
@@ -106,8 +107,7 @@ class _Problem:
 
     def each(self, a: NDArray[np.float64], t: NDArray[np.float64]) -> NDArray[np.float64]:
         """Exact worst remaining vibration over the spectra and dampings, per stretch."""
-        lam = np.asarray(self.stretches)
-        return klipper.worst_remaining(a, lam[:, None] * t[None, :], self.spectra, self.dampings)
+        return stretched_remaining(a, t, self.spectra, self.dampings, self.stretches)
 
 
 def _polygon_rows(poly: NDArray[np.float64], g: NDArray[np.intp], d: NDArray[np.intp],
