@@ -216,13 +216,20 @@ def test_lp_active_set_reaches_the_whole_programs_optimum(target, periods):
     blocks = problem.blocks(t)
     a = spectral._solve(blocks, t=t, centre=0.5 * t[-1])
     whole = _whole_program(blocks, t, 0.5 * t[-1])
+    # started from the directions of a program on a longer grid: the same optimum
+    seed = {}
+    spectral._solve(problem.blocks(t * 1.1), t=t * 1.1, centre=0.55 * t[-1], seed=seed)
+    seeded = spectral._solve(blocks, t=t, centre=0.5 * t[-1], seed=seed)
     if target == 0.0:
         assert a is None
         assert whole is None
+        assert seeded is None
         return
     assert a is not None
     assert whole is not None
+    assert seed, "the longer program was feasible and left its directions"
     assert np.sum(a * (t - 0.5 * t[-1]) ** 2) / t[-1] ** 2 == pytest.approx(whole, rel=1e-6)
+    assert np.sum(seeded * (t - 0.5 * t[-1]) ** 2) / t[-1] ** 2 == pytest.approx(whole, rel=1e-6)
     # every polygon row holds (the slack of each bin is the smallest that meets its rows)
     for rows, c, total, r in blocks:
         bound = np.maximum(np.einsum("dmkn,n->dmk", rows, a).max(axis=1) - c, 0.0)

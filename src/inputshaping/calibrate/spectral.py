@@ -17,7 +17,9 @@ Few of the polygon rows bind at the optimum (about 35 of 3600 in a drift program
 program is solved on an active set: one direction per bin and damping first, then each bin's
 most violated direction added and the program re-solved from the last basis, until no row of
 the whole program is violated (by more than 1e-9) - the whole program's optimum, at a tenth
-of its rows. HiGHS is driven through :mod:`inputshaping._lp` (the HiGHS project's own binding,
+of its rows. The first direction of each bin is the one its residual took in the last
+program of the same shape (or, for LP-drift's first, the starting shaper's): half the
+simplex iterations of starting every bin at direction 0, the same optimum (to 1e-7). HiGHS is driven through :mod:`inputshaping._lp` (the HiGHS project's own binding,
 presolve off), which can add rows to a solved program.
 
 The last impulse carries at least 5 %: eq. (1) measures the vibration against an impulse at
@@ -123,8 +125,16 @@ def _polygon_rows(poly: NDArray[np.float64], g: NDArray[np.intp], d: NDArray[np.
     return (np.arange(n, dtype=np.int32) * (n_t + 1)), index.ravel(), value.ravel()
 
 
+def _grouped(blocks: Sequence[tuple[NDArray[np.float64], float, float, float]]
+             ) -> NDArray[np.float64]:
+    """The polygon rows grouped per (block, damping, bin): (groups, directions, times)."""
+    return np.concatenate([rows.transpose(0, 2, 1, 3).reshape(-1, rows.shape[1], rows.shape[3])
+                           for rows, _, _, _ in blocks])
+
+
 def _solve(blocks: Sequence[tuple[NDArray[np.float64], float, float, float]], *,
-           t: NDArray[np.float64], centre: float, accel: float | None = None
+           t: NDArray[np.float64], centre: float, accel: float | None = None,
+           seed: dict[tuple[int, ...], NDArray[np.intp]] | None = None
            ) -> NDArray[np.float64] | None:
     """Solve one program: amplitudes meeting each block's R <= target, or None if infeasible.
 
@@ -136,8 +146,7 @@ def _solve(blocks: Sequence[tuple[NDArray[np.float64], float, float, float]], *,
     """
     n_t = t.size
     # polygon rows grouped per (block, damping, bin): psd Re(.) - u <= c
-    poly = np.concatenate([rows.transpose(0, 2, 1, 3).reshape(-1, rows.shape[1], n_t)
-                           for rows, _, _, _ in blocks])                 # (G, M, N)
+    poly = _grouped(blocks)                                              # (G, M, N)
     threshold = np.concatenate([np.full(rows.shape[0] * rows.shape[2], c)
                                 for rows, c, _, _ in blocks])
     n_u = poly.shape[0]
@@ -173,6 +182,8 @@ def _solve(blocks: Sequence[tuple[NDArray[np.float64], float, float, float]], *,
                             (np.asarray(lower), np.asarray(upper)))
     active = np.zeros(poly.shape[:2], dtype=bool)
     g, d = np.arange(n_u), np.zeros(n_u, dtype=np.intp)
+    if seed is not None and poly.shape[:2] in seed:
+        d = seed[poly.shape[:2]]
     while True:
         active[g, d] = True
         starts, index, value = _polygon_rows(poly, g, d, n_t)
@@ -186,6 +197,8 @@ def _solve(blocks: Sequence[tuple[NDArray[np.float64], float, float, float]], *,
         worst = np.argmax(excess, axis=1)
         add = (excess[np.arange(n_u), worst] > _FEASIBLE) & ~active[np.arange(n_u), worst]
         if not add.any():
+            if seed is not None:
+                seed[poly.shape[:2]] = np.argmax(poly @ a, axis=1)
             return np.clip(a, 0.0, None)
         g, d = np.flatnonzero(add), worst[add]
 
@@ -266,15 +279,17 @@ def spectrum_shaper(frequency: NDArray[np.float64] | None, psd: NDArray[np.float
     scale = np.linspace(0.6, 1.6 * (1.0 + shift), 5)
     found: list[tuple[float, float, NDArray[np.float64], NDArray[np.float64]]] = []
 
+    seed: dict[tuple[int, ...], NDArray[np.intp]] = {}
+
     def attempt(duration: float, refine: tuple[float, float] | None) -> None:
         t = np.linspace(0.0, duration, _N_TIMES + 1)
         held = problem
         for _ in range(3):
             blocks = held.blocks(t)
             if refine is None:
-                a = _solve(blocks, t=t, centre=0.5 * duration)
+                a = _solve(blocks, t=t, centre=0.5 * duration, seed=seed)
             else:
-                a = _solve(blocks, t=t, centre=refine[0], accel=refine[1])
+                a = _solve(blocks, t=t, centre=refine[0], accel=refine[1], seed=seed)
             if a is None:
                 return
             excess = verify.each(a, t) - allowed
@@ -286,6 +301,9 @@ def spectrum_shaper(frequency: NDArray[np.float64] | None, psd: NDArray[np.float
 
     if start is not None:
         point = _point(start.amplitudes, start.times)
+        # the first program starts from the directions of the starting shaper's residuals
+        poly = _grouped(problem.blocks(start.times))
+        seed[poly.shape[:2]] = np.argmax(poly @ start.amplitudes, axis=1)
         for d in _AROUND:
             attempt(d * start.duration, point)
         if not found:
