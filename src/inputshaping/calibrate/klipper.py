@@ -194,12 +194,16 @@ def klipper_shaper(name: str, frequency: float, damping: float = DAMPING) -> Sha
 
 def batch_vibration(a: NDArray[np.float64], t: NDArray[np.float64], f: NDArray[np.float64],
                z: float) -> NDArray[np.float64]:
-    """V of eq. (1) for impulses a, t of shape (..., n) at bin frequencies f: (..., bins)."""
-    w = 2.0 * math.pi * f[:, None]
-    tau = (t[..., -1:] - t)[..., None, :]
-    weighted = a[..., None, :] * np.exp(-z * w * tau)
-    phase = w * math.sqrt(1.0 - z * z) * t[..., None, :]
-    c = (weighted * np.cos(phase)).sum(axis=-1)
+    """V of eq. (1) for impulses a, t of shape (..., n) at bin frequencies f: (..., bins).
+
+    ``|sum_i a_i exp(p (t_n - t_i))|`` with p the mode's pole: the same modulus as that of the
+    residual measured from the first impulse, and the last impulse's term is ``a_n`` itself, so
+    only n - 1 terms need transcendentals.
+    """
+    x = 2.0 * math.pi * f[:, None] * (t[..., -1:] - t)[..., None, :-1]     # w (t_n - t_i)
+    weighted = a[..., None, :-1] * np.exp(-z * x)
+    phase = math.sqrt(1.0 - z * z) * x
+    c = a[..., -1:] + (weighted * np.cos(phase)).sum(axis=-1)
     s = (weighted * np.sin(phase)).sum(axis=-1)
     return np.hypot(c, s) / a.sum(axis=-1)[..., None]
 
