@@ -16,6 +16,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 Rows = tuple[NDArray[np.int32], NDArray[np.int32], NDArray[np.float64]]
+# a polygon row violated by more than this joins the program (its active set)
+_FEASIBLE = 1e-9
 Bounds = tuple[NDArray[np.float64], NDArray[np.float64]]
 
 
@@ -71,3 +73,61 @@ def solve(h: Any) -> NDArray[np.float64] | None:
     if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
         return None
     return np.asarray(h.getSolution().col_value)
+
+
+def polygon(h: Any, poly: NDArray[np.float64], bound: tuple[NDArray[np.intp], float], *,
+            upper: NDArray[np.float64], first: NDArray[np.intp] | None = None
+            ) -> tuple[NDArray[np.float64], NDArray[np.intp]] | None:
+    """Solve `h` with the polygon rows of every group, adding only the rows that bind.
+
+    Row ``(g, m)`` is ``poly[g, m] @ x[:N] + coefficient x[column[g]] <= upper[g]`` (N =
+    ``poly.shape[2]``): the M directions of a polygon bound on one complex residual. Few bind
+    at the optimum, so `h` is solved with one direction per group (`first`, default 0), then
+    each group's most violated row is added and `h` solved again from its last basis (dual
+    simplex), until no row is violated by more than 1e-9: the optimum of the whole program.
+
+    Parameters
+    ----------
+    h : highspy.Highs
+        The program without its polygon rows (:func:`program`).
+    poly : ndarray
+        ``(G, M, N)`` coefficients of the rows on the first N variables.
+    bound : (ndarray of int, float)
+        ``column``, ``(G,)``: the variable each group's rows bound (a slack, or a common
+        bound), and ``coefficient``, its coefficient in every row.
+    upper : ndarray
+        ``(G,)`` the right-hand side of each group's rows.
+    first : ndarray of int, optional
+        ``(G,)`` the direction each group starts with.
+
+    Returns
+    -------
+    (ndarray, ndarray of int) or None
+        The optimal x and each group's direction at it (``argmax_m poly[g, m] @ x[:N]``, a good
+        `first` for a neighbouring program); None if no optimum is found (infeasible).
+    """
+    column, coefficient = bound
+    n_g, _, n = poly.shape
+    groups = np.arange(n_g)
+    active = np.zeros(poly.shape[:2], dtype=bool)
+    g, d = groups, np.zeros(n_g, dtype=np.intp) if first is None else first
+    while True:
+        active[g, d] = True
+        index = np.empty((g.size, n + 1), dtype=np.int32)
+        index[:, :n] = np.arange(n)
+        index[:, n] = column[g]
+        value = np.empty((g.size, n + 1))
+        value[:, :n] = poly[g, d]
+        value[:, n] = coefficient
+        h.addRows(g.size, np.full(g.size, -np.inf), upper[g], index.size,
+                  np.arange(g.size, dtype=np.int32) * (n + 1), index.ravel(), value.ravel())
+        x = solve(h)
+        if x is None:
+            return None
+        along = poly @ x[:n]
+        excess = along + (coefficient * x[column] - upper)[:, None]
+        worst = np.argmax(excess, axis=1)
+        add = (excess[groups, worst] > _FEASIBLE) & ~active[groups, worst]
+        if not add.any():
+            return x, np.argmax(along, axis=1)
+        g, d = np.flatnonzero(add), worst[add]

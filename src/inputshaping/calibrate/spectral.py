@@ -14,13 +14,13 @@ second moment about the grid's middle finds the durations when no starting shape
 Every result is scored with the exact metrics; the caller keeps the best.
 
 Few of the polygon rows bind at the optimum (about 35 of 3600 in a drift program), so each
-program is solved on an active set: one direction per bin and damping first, then each bin's
-most violated direction added and the program re-solved from the last basis, until no row of
-the whole program is violated (by more than 1e-9) - the whole program's optimum, at a tenth
-of its rows. The first direction of each bin is the one its residual took in the last
-program of the same shape (or, for LP-drift's first, the starting shaper's): half the
-simplex iterations of starting every bin at direction 0, the same optimum (to 1e-7). HiGHS is driven through :mod:`inputshaping._lp` (the HiGHS project's own binding,
-presolve off), which can add rows to a solved program.
+program is solved on an active set (:func:`inputshaping._lp.polygon`, HiGHS through its own
+binding, presolve off): one direction per bin and damping first, then each bin's most
+violated direction added and the program re-solved from the last basis, until no row of the
+whole program is violated (by more than 1e-9) - the whole program's optimum, at a tenth of
+its rows. The first direction of each bin is the one its residual took in the last program
+of the same shape (or, for LP-drift's first, the starting shaper's): half the simplex
+iterations of starting every bin at direction 0, the same optimum (to 1e-7).
 
 The last impulse carries at least 5 %: eq. (1) measures the vibration against an impulse at
 the shaper's LAST time, so a negligible trailing impulse lowers Klipper's remaining vibration
@@ -54,8 +54,6 @@ _POLYGON = 12
 _N_TIMES = 48
 _LAST = 0.05
 _DROP = 1e-7
-# a polygon row violated by more than this joins the program (its active set)
-_FEASIBLE = 1e-9
 # the stretch factors a result is checked on; durations tried from a starting shaper,
 # relative to its own
 _CHECK_STEP = 0.0025
@@ -112,19 +110,6 @@ class _Problem:
         return stretched_remaining(a, t, self.spectra, self.dampings, self.stretches)
 
 
-def _polygon_rows(poly: NDArray[np.float64], g: NDArray[np.intp], d: NDArray[np.intp],
-                  n_t: int) -> tuple[NDArray[np.int32], NDArray[np.int32], NDArray[np.float64]]:
-    """Row-wise (starts, indices, values) of the polygon rows ``(g, d)``: psd Re(.) - u_g."""
-    n = g.size
-    index = np.empty((n, n_t + 1), dtype=np.int32)
-    index[:, :n_t] = np.arange(n_t)
-    index[:, n_t] = n_t + g
-    value = np.empty((n, n_t + 1))
-    value[:, :n_t] = poly[g, d]
-    value[:, n_t] = -1.0
-    return (np.arange(n, dtype=np.int32) * (n_t + 1)), index.ravel(), value.ravel()
-
-
 def _grouped(blocks: Sequence[tuple[NDArray[np.float64], float, float, float]]
              ) -> NDArray[np.float64]:
     """The polygon rows grouped per (block, damping, bin): (groups, directions, times)."""
@@ -140,9 +125,9 @@ def _solve(blocks: Sequence[tuple[NDArray[np.float64], float, float, float]], *,
 
     Without `accel` the cost is the second moment about `centre`; with it, Klipper's smoothing
     at that acceleration with the mean time held at `centre`. The polygon rows are generated
-    as needed: the program is solved with one direction per bin, then each bin's most
-    violated row is added and the program solved again from the last basis (HiGHS' dual
-    simplex), until no row is violated: the optimum of the whole program.
+    as needed (:func:`inputshaping._lp.polygon`): the optimum of the whole program. `seed`
+    holds, per program shape, each bin's direction at the last optimum: the next program of
+    that shape starts from them.
     """
     n_t = t.size
     # polygon rows grouped per (block, damping, bin): psd Re(.) - u <= c
@@ -180,27 +165,15 @@ def _solve(blocks: Sequence[tuple[NDArray[np.float64], float, float, float]], *,
     col_lower[n_t - 1] = _LAST
     program = highs.program(cost, (col_lower, np.full(n_var, np.inf)), highs.sparse_rows(fixed),
                             (np.asarray(lower), np.asarray(upper)))
-    active = np.zeros(poly.shape[:2], dtype=bool)
-    g, d = np.arange(n_u), np.zeros(n_u, dtype=np.intp)
-    if seed is not None and poly.shape[:2] in seed:
-        d = seed[poly.shape[:2]]
-    while True:
-        active[g, d] = True
-        starts, index, value = _polygon_rows(poly, g, d, n_t)
-        program.addRows(g.size, np.full(g.size, -np.inf), threshold[g], index.size, starts,
-                        index, value)
-        x = highs.solve(program)
-        if x is None:
-            return None
-        a, u = x[:n_t], x[n_t:n_t + n_u]
-        excess = poly @ a - (u + threshold)[:, None]
-        worst = np.argmax(excess, axis=1)
-        add = (excess[np.arange(n_u), worst] > _FEASIBLE) & ~active[np.arange(n_u), worst]
-        if not add.any():
-            if seed is not None:
-                seed[poly.shape[:2]] = np.argmax(poly @ a, axis=1)
-            return np.clip(a, 0.0, None)
-        g, d = np.flatnonzero(add), worst[add]
+    first = None if seed is None else seed.get(poly.shape[:2])
+    solved = highs.polygon(program, poly, (n_t + np.arange(n_u), -1.0), upper=threshold,
+                           first=first)
+    if solved is None:
+        return None
+    x, directions = solved
+    if seed is not None:
+        seed[poly.shape[:2]] = directions
+    return np.clip(x[:n_t], 0.0, None)
 
 
 def _point(a: NDArray[np.float64], t: NDArray[np.float64]) -> tuple[float, float]:
