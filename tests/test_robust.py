@@ -324,6 +324,13 @@ def test_robust_lp_matches_scipy_linprog(negative):
                   method="highs")
     assert ref.status == 0
     assert gamma == pytest.approx(ref.fun, rel=1e-6, abs=1e-9)
+    # the polygon rows join as they bind; started from a longer program's directions, the
+    # same optimum
+    seed = {}
+    robust._lp(poles, 1.2 * duration, n, "eq1", negative, seed=seed)
+    assert seed
+    seeded, _, _ = robust._lp(poles, duration, n, "eq1", negative, seed=seed)
+    assert seeded == pytest.approx(ref.fun, rel=1e-6, abs=1e-9)
     assert a.sum() == pytest.approx(1.0)
     # the amplitudes found meet every row of the program with the bound found
     bound = gamma * math.cos(math.pi / robust._POLYGON)

@@ -191,24 +191,24 @@ def _poles(f: NDArray[np.float64], z: NDArray[np.float64]) -> NDArray[np.complex
 
 
 def _lp(poles: NDArray[np.complex128], duration: float, n_times: int, definition: str,
-        negative: bool = False) -> tuple[float, NDArray[np.float64], NDArray[np.float64]]:
+        negative: bool = False, *, seed: dict[tuple[int, ...], NDArray[np.intp]] | None = None
+        ) -> tuple[float, NDArray[np.float64], NDArray[np.float64]]:
     """Smallest polygon bound gamma >= V (`definition`) over the poles, impulses on a time grid.
 
     Variables: the grid amplitudes and gamma; minimize gamma subject to
     ``Re(exp(-j theta_m) H(p_k)) <= gamma cos(pi / M)`` for M directions (a regular M-gon
     inside the circle |H| = gamma), the amplitudes summing to one; with `negative`, the
-    amplitudes may be negative with every partial sum within [0, 1].
+    amplitudes may be negative with every partial sum within [0, 1]. The polygon rows join as
+    they bind (:func:`inputshaping._lp.polygon`), each pole starting at the direction its
+    residual took in the last program of the same size in `seed` (updated).
     """
     t = np.linspace(0.0, duration, n_times + 1)
     e = _terms(poles, t, duration, definition)                                # (K, N + 1)
     theta = 2 * math.pi * np.arange(_POLYGON) / _POLYGON
-    rows = (np.cos(theta)[:, None, None] * e.real + np.sin(theta)[:, None, None] * e.imag)
-    rows = rows.reshape(-1, t.size)
-    a = np.vstack([np.hstack([rows, np.full((rows.shape[0], 1), -math.cos(math.pi / _POLYGON))]),
-                   np.concatenate([np.ones(t.size), [0.0]])[None, :]])        # ..., sum = 1
-    lower = np.full(a.shape[0], -np.inf)
-    upper = np.zeros(a.shape[0])
-    lower[-1] = upper[-1] = 1.0
+    poly = (np.cos(theta)[None, :, None] * e.real[:, None, :]
+            + np.sin(theta)[None, :, None] * e.imag[:, None, :])               # (K, M, N + 1)
+    a = np.concatenate([np.ones(t.size), [0.0]])[None, :]                      # sum = 1
+    lower, upper = np.ones(1), np.ones(1)
     cost = np.zeros(t.size + 1)
     cost[-1] = 1.0
     col_lower = np.zeros(t.size + 1)
@@ -219,10 +219,17 @@ def _lp(poles: NDArray[np.complex128], duration: float, n_times: int, definition
         a = np.vstack([a, np.hstack([np.tril(np.ones((t.size, t.size))), np.zeros((t.size, 1))])])
         lower = np.concatenate([lower, np.zeros(t.size)])
         upper = np.concatenate([upper, np.ones(t.size)])
-    x = highs.solve(highs.program(cost, (col_lower, np.full(t.size + 1, np.inf)),
-                                  highs.sparse_rows(a), (lower, upper)))
-    if x is None:
+    program = highs.program(cost, (col_lower, np.full(t.size + 1, np.inf)), highs.sparse_rows(a),
+                            (lower, upper))
+    key = poly.shape[:2]
+    gamma = (np.full(poles.size, t.size), -math.cos(math.pi / _POLYGON))
+    solved = highs.polygon(program, poly, gamma, upper=np.zeros(poles.size),
+                           first=None if seed is None else seed.get(key))
+    if solved is None:
         return math.inf, t, np.zeros(t.size)
+    x, directions = solved
+    if seed is not None:
+        seed[key] = directions
     return float(x[-1]), t, _within(x[:-1]) if negative else np.clip(x[:-1], 0.0, None)
 
 
@@ -468,10 +475,15 @@ class _Problem:
         return _poles(np.concatenate([g[0] for g in grids]),
                       np.concatenate([g[1] for g in grids]))
 
-    def lp(self, duration: float) -> tuple[float, NDArray[np.float64], NDArray[np.float64]]:
-        """The linear program of one duration: (largest |H| / vtol reached, times, amplitudes)."""
+    def lp(self, duration: float, seed: dict[tuple[int, ...], NDArray[np.intp]] | None = None
+           ) -> tuple[float, NDArray[np.float64], NDArray[np.float64]]:
+        """The linear program of one duration: (largest |H| / vtol reached, times, amplitudes).
+
+        `seed`: the directions of the last program of each size (see :func:`_lp`).
+        """
         n = int(min(2000, max(self.n_times, math.ceil(12 * duration * self.f_max))))
-        return _lp(self.poles(duration), duration, n, self.definition, self.negative)
+        return _lp(self.poles(duration), duration, n, self.definition, self.negative,
+                   seed=seed)
 
     def dense(self, duration: float) -> tuple[tuple[int, int], ...]:
         """The check grid of each box: `check_factor` times the optimization grid."""
@@ -522,12 +534,13 @@ def _shortest_lp(p: _Problem) -> tuple[bool, float, NDArray[np.float64], NDArray
     feasible within ``t_max``, the program closest to vtol.
     """
     v = p.vtol
+    seed: dict[tuple[int, ...], NDArray[np.intp]] = {}
     t_lo, t_hi = 0.0, min(0.5 / p.f_max, p.t_max)
-    gamma, grid_t, amp = p.lp(t_hi)
+    gamma, grid_t, amp = p.lp(t_hi, seed)
     best = (gamma, t_hi, grid_t, amp)
     while gamma > v and t_hi < p.t_max:
         t_lo, t_hi = t_hi, min(2.0 * t_hi, p.t_max)
-        gamma, grid_t, amp = p.lp(t_hi)
+        gamma, grid_t, amp = p.lp(t_hi, seed)
         if gamma < best[0]:
             best = (gamma, t_hi, grid_t, amp)
     feasible = gamma <= v
@@ -535,7 +548,7 @@ def _shortest_lp(p: _Problem) -> tuple[bool, float, NDArray[np.float64], NDArray
         best = (gamma, t_hi, grid_t, amp)
         while t_hi - t_lo > 1e-2 * t_hi:
             mid = 0.5 * (t_lo + t_hi)
-            g_mid, t_mid, a_mid = p.lp(mid)
+            g_mid, t_mid, a_mid = p.lp(mid, seed)
             if g_mid <= v:
                 t_hi, best = mid, (g_mid, mid, t_mid, a_mid)
             else:
@@ -646,11 +659,12 @@ def robust(frequency_range: Any, damping_range: Any = (0.0, 0.0), vtol: float = 
     With impulse times on a grid of ``n_times + 1`` points over a duration T, ``|H| <= vtol``
     at every point of the box grid is a set of linear constraints on the amplitudes (|H|
     inside a regular polygon inscribed in the circle |H| = vtol), so each T is a linear program
-    (HiGHS); bisection on T finds the shortest feasible one. The solution is polished (runs of
-    neighbouring impulses merged, amplitudes and times refined by SLSQP with the exact
-    ``|H|^2 <= vtol^2``), then checked on the denser grid, whose largest local maxima are
-    refined by a bounded local search (so a peak between grid points is not missed); points
-    where the check fails join the constraints and the polish repeats.
+    (HiGHS, its polygon rows added as they bind); bisection on T finds the shortest feasible
+    one. The solution is polished (runs of neighbouring impulses merged, amplitudes and times
+    refined by SLSQP with the exact ``|H|^2 <= vtol^2``), then checked on the denser grid,
+    whose largest local maxima are refined by a bounded local search (so a peak between grid
+    points is not missed); points where the check fails join the constraints and the polish
+    repeats.
 
     Examples
     --------
