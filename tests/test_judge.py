@@ -213,3 +213,22 @@ def test_stacked_vibration_is_each_shapers_own():
         stacked_vibration(shapers, 3, 4.0, 0.0)
     with pytest.raises(TypeError, match="impulse shapers"):
         stacked_vibration([SHAPERS["iir"]()], 0, 4.0, 0.0)
+
+
+def test_stacked_grid_is_each_shapers_own_grid():
+    from inputshaping.sensitivity import stacked_grid
+
+    shapers = [ish.zvd(4.0, 0.05), ish.ei(6.0, 0.1, 0.05, humps=2), ish.zv(3.0)]
+    owner = [0, 1, 2, 1, 0]
+    freqs = [np.linspace(2.0, 6.0, 61), np.linspace(5.0, 7.0, 61), np.linspace(1.0, 9.0, 7),
+             np.array([4.0]), np.array([1.0, 2.5, 6.0])]       # the last one uneven
+    damps = [np.linspace(0.0, 0.1, 61), np.linspace(0.05, 0.2, 5), np.array([0.3]),
+             np.linspace(0.0, 0.5, 4), np.array([0.0, 0.1])]
+    for definition in ("eq1", "ratio"):
+        got = stacked_grid(shapers, owner, freqs, damps, definition)
+        for j, o in enumerate(owner):
+            want = ish.residual_vibration(shapers[o], freqs[j][:, None], damps[j][None, :],
+                                          definition=definition)
+            np.testing.assert_allclose(got[j], want, rtol=1e-12, atol=1e-15)
+    with pytest.raises(ish.ParameterError, match="one entry per grid"):
+        stacked_grid(shapers, [0], freqs, damps)

@@ -32,6 +32,7 @@ from inputshaping.sensitivity import (
     residual_vibration,
     resolve_definition,
     robust_band,
+    stacked_grid,
     stacked_vibration,
 )
 
@@ -211,8 +212,10 @@ def worst_each(shapers: Sequence[AnyShaper], boxes: Sequence[Box], *,
     """The worst V of every shaper in every box, impulse shapers in one stacked evaluation.
 
     The numbers of :meth:`Box.worst` (to rounding): the same grids, maxima and refinement,
-    with every impulse shaper's grid and each round of the refinement evaluated in one call of
-    :func:`~inputshaping.sensitivity.stacked_vibration`; any other kind by :meth:`Box.worst`.
+    with every impulse shaper's grids evaluated together by blocks
+    (:func:`~inputshaping.sensitivity.stacked_grid`) and each round of the refinement in one
+    call of :func:`~inputshaping.sensitivity.stacked_vibration`; any other kind by
+    :meth:`Box.worst`.
 
     Parameters
     ----------
@@ -241,11 +244,11 @@ def worst_each(shapers: Sequence[AnyShaper], boxes: Sequence[Box], *,
     pairs = [(c, box) for c in range(len(imp)) for box in boxes]
     sizes = [box.grid_for(imp[c]) for c, box in pairs]
     grids = [box.grid(*size) for (_, box), size in zip(pairs, sizes, strict=True)]
-    counts = [g[0].size for g in grids]
-    owner = np.repeat([c for c, _ in pairs], counts)
-    v = np.split(stacked_vibration(imp, owner, np.concatenate([g[0] for g in grids]),
-                                   np.concatenate([g[1] for g in grids]), definition),
-                 np.cumsum(counts)[:-1])
+    sides = [(np.linspace(*box.frequency_range, box._count(size[0], 0)),
+              np.linspace(*box.damping_range, box._count(size[1], 1)))
+             for (_, box), size in zip(pairs, sizes, strict=True)]
+    v = [vk.ravel() for vk in stacked_grid(imp, [c for c, _ in pairs], [f for f, _ in sides],
+                                           [z for _, z in sides], definition)]
     idx = [_grid_maxima(box, size, vk)
            for (_, box), size, vk in zip(pairs, sizes, v, strict=True)]
     pair = np.repeat(np.arange(len(pairs)), [i.size for i in idx])

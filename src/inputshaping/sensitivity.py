@@ -45,6 +45,7 @@ __all__ = [
     "robust_band",
     "sensitivity_curve",
     "sensitivity_surface",
+    "stacked_grid",
     "stacked_vibration",
 ]
 
@@ -248,15 +249,8 @@ def stacked_vibration(shapers: Sequence[AnyShaper], owner: ArrayLike, frequency:
     numpy.ndarray
         V of each mode; `owner`, `frequency` and `damping` broadcast together give its shape.
     """
-    if not shapers:
-        raise check.ParameterError("shapers must hold at least one shaper")
-    if not all(hasattr(s, "times") for s in shapers):
-        raise TypeError("stacked_vibration takes impulse shapers (amplitudes and times)")
-    ratio = np.array([resolve_definition(s, definition) == "ratio" for s in shapers])
+    o, ratio = _stacked(shapers, owner, definition)
     f, z = mode_grid(frequency, damping)
-    o = np.asarray(owner)
-    if o.dtype.kind not in "iu" or np.any((o < 0) | (o >= len(shapers))):
-        raise check.ParameterError(f"owner must hold indices in [0, {len(shapers)})")
     try:
         o, f, z = np.broadcast_arrays(o, f, z)
     except ValueError:
@@ -284,6 +278,96 @@ def stacked_vibration(shapers: Sequence[AnyShaper], owner: ArrayLike, frequency:
     v = np.abs(h) / total[o]
     v = np.where(ratio[o], v * np.exp(z.ravel() * w * last[o]), v)
     return v.reshape(f.shape)
+
+
+def _stacked(shapers: Sequence[AnyShaper], owner: ArrayLike, definition: str
+             ) -> tuple[NDArray[np.intp], NDArray[np.bool_]]:
+    """The checked owner indices, and which shapers are held to the ratio definition."""
+    if not shapers:
+        raise check.ParameterError("shapers must hold at least one shaper")
+    if not all(hasattr(s, "times") for s in shapers):
+        raise TypeError("stacked evaluations take impulse shapers (amplitudes and times)")
+    ratio = np.array([resolve_definition(s, definition) == "ratio" for s in shapers])
+    o = np.asarray(owner)
+    if o.dtype.kind not in "iu" or np.any((o < 0) | (o >= len(shapers))):
+        raise check.ParameterError(f"owner must hold indices in [0, {len(shapers)})")
+    return o, ratio
+
+
+def stacked_grid(shapers: Sequence[AnyShaper], owner: Sequence[int],
+                 frequencies: Sequence[ArrayLike], dampings: Sequence[ArrayLike],
+                 definition: str = "auto") -> list[NDArray[np.float64]]:
+    """V of impulse shapers, each on its own grid, the grids of one size summed together.
+
+    Grid j is ``frequencies[j] x dampings[j]`` for ``shapers[owner[j]]``. An evenly spaced
+    frequency grid is summed by blocks as in :func:`impulse_grid` (with frequency index
+    ``a = m K + k``, ``exp(p_a tau) = exp(p_mK tau) exp(p_k tau)``: a multiply-add per point
+    and impulse instead of three transcendentals), all the grids of one impulse count and one
+    size in one complex matrix product; any other grid by :func:`stacked_vibration`.
+
+    Parameters
+    ----------
+    shapers : sequence of Shaper or DigitalShaper
+        Impulse shapers.
+    owner : sequence of int
+        The shaper of each grid (an index into `shapers`).
+    frequencies, dampings : sequence of array_like
+        1-D each, one per grid: frequencies in Hz (>= 0), damping ratios in [0, 1).
+    definition : {"auto", "eq1", "ratio"}
+        The residual definition, as for :func:`residual_vibration`.
+
+    Returns
+    -------
+    list of numpy.ndarray
+        V of grid j, of shape ``(frequencies[j], dampings[j])``.
+    """
+    if not (len(owner) == len(frequencies) == len(dampings)):
+        raise check.ParameterError("owner, frequencies and dampings must hold one entry per grid")
+    own, ratio = _stacked(shapers, np.asarray(owner, dtype=int), definition)
+    grids = [_grid_inputs(check.finite_array("frequencies", f, ndim=1),
+                          check.finite_array("dampings", z, ndim=1))
+             for f, z in zip(frequencies, dampings, strict=True)]
+    out: list[NDArray[np.float64]] = [np.empty(0)] * len(grids)
+    even = [j for j, (f, _) in enumerate(grids) if f.size == 1 or _even(f)]
+    for j in sorted(set(range(len(grids))) - set(even)):
+        f, z = grids[j]
+        out[j] = stacked_vibration(shapers, own[j], f[:, None], z[None, :], definition)
+    if not even:
+        return out
+    amplitudes = [_amplitudes(s) for s in shapers]
+    times = [np.asarray(s.times, dtype=float) for s in shapers]
+    sizes: dict[tuple[int, ...], list[int]] = {}
+    for j in even:
+        sizes.setdefault((amplitudes[own[j]].size, *(g.size for g in grids[j])), []).append(j)
+    for (_, n_f, _), group in sizes.items():
+        a = np.stack([amplitudes[own[j]] for j in group])                     # (G, n)
+        tau = np.stack([times[own[j]][-1] - times[own[j]] for j in group])
+        f = np.stack([grids[j][0] for j in group])                               # (G, F)
+        z = np.stack([grids[j][1] for j in group])                               # (G, Z)
+        w0 = 2 * math.pi * f[:, 0]
+        dw = 2 * math.pi * (f[:, -1] - f[:, 0]) / max(n_f - 1, 1)
+        k_block = max(1, math.isqrt(n_f))
+        m_block = -(-n_f // k_block)
+        c = (-z + 1j * np.sqrt(1.0 - z**2))[:, :, None, None]                    # (G, Z, 1, 1)
+        start = (w0[:, None] + np.arange(m_block) * k_block * dw[:, None])       # (G, M)
+        step = np.arange(k_block) * dw[:, None]                                  # (G, K)
+        starts = np.exp(c * (start[:, None, :, None] * tau[:, None, None, :]))
+        starts *= a[:, None, None, :]                                            # (G, Z, M, n)
+        steps = np.exp(c * (step[:, None, None, :] * tau[:, None, :, None]))     # (G, Z, n, K)
+        h = np.abs(starts @ steps).reshape(len(group), z.shape[1], -1)[:, :, :n_f]
+        v = h.transpose(0, 2, 1) / np.abs(a.sum(axis=1))[:, None, None]           # (G, F, Z)
+        for i, j in enumerate(group):
+            if ratio[own[j]]:
+                v[i] *= np.exp(np.multiply.outer(2 * math.pi * f[i], z[i]) * times[own[j]][-1])
+            out[j] = v[i]
+    return out
+
+
+def _even(f: NDArray[np.float64]) -> bool:
+    """Whether an increasing grid is evenly spaced (to 1e-9 of its step)."""
+    d = np.diff(f)
+    step = (f[-1] - f[0]) / (f.size - 1)
+    return bool(step > 0 and np.all(np.abs(d - step) <= 1e-9 * step))
 
 
 def impulse_grid(shaper: AnyShaper, frequencies: ArrayLike, dampings: ArrayLike,
@@ -319,14 +403,10 @@ def impulse_grid(shaper: AnyShaper, frequencies: ArrayLike, dampings: ArrayLike,
 
 
 def _uniform_step(f: NDArray[np.float64]) -> float | None:
-    """The spacing of an increasing uniform grid, or None."""
-    if f.size < 64:
+    """The spacing of an increasing uniform grid of 64 points or more, or None."""
+    if f.size < 64 or not _even(f):
         return None
-    d = np.diff(f)
-    step = (f[-1] - f[0]) / (f.size - 1)
-    if step > 0 and np.all(np.abs(d - step) <= 1e-9 * step):
-        return float(step)
-    return None
+    return float((f[-1] - f[0]) / (f.size - 1))
 
 
 def _surface_uniform(shaper: AnyShaper, f: NDArray[np.float64], df: float,
