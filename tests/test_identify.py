@@ -151,6 +151,11 @@ def test_free_decay_recovers_modes_with_honest_intervals(case):
         y = y + rng.normal(0, 0.02, n)
         got = ish.identify(TimeSeries(None, t, y[:, None], ("angle",), fs), max_modes=2)
         assert len(got.modes) == len(truth), (seed, got.criterion)
+        # t intervals on the fit's residual dof: samples minus the 4 k + 1 parameters
+        m = got.modes[0]
+        assert m.frequency_dof == n - 4 * len(truth) - 1
+        assert (m.frequency_interval[1] - m.frequency) / m.frequency_se == pytest.approx(
+            stats.t.ppf(0.975, m.frequency_dof), rel=1e-9)
         for k, (f, z, _) in enumerate(truth):
             m = got.modes[k]
             assert abs(m.frequency / f - 1) < 0.005
@@ -190,6 +195,9 @@ def test_clean_real_files_match_klippers_zv_frequency():
         got = ish.identify(DATA / r["file"])
         errors.append(got.main.frequency / float(r["zv_hz"]) - 1)
         assert "fit covariance" in got.uncertainty
+        # the dof it hands over (Mode.frequency_dof) is the one it states in words
+        stated = int(re.search(r"t quantile on (\d+) dof", got.uncertainty).group(1))
+        assert round(got.main.frequency_dof) == stated
     assert np.max(np.abs(errors)) < 0.03, np.round(errors, 3)
 
 
@@ -218,6 +226,11 @@ def test_same_day_repeats_agree_or_are_widened():
         m = min(pooled.modes, key=lambda x: abs(x.frequency - mains[0].frequency))
         lo, hi = m.frequency_interval
         assert lo < m.frequency < hi
+        # the interval's quantile is t on frequency_dof (repeats - 1 when widened), else normal
+        q = (stats.t.ppf(0.975, m.frequency_dof) if np.isfinite(m.frequency_dof)
+             else stats.norm.ppf(0.975))
+        assert (hi - m.frequency) / m.frequency_se == pytest.approx(q, rel=1e-9)
+        assert m.frequency_dof in (np.inf, len(files) - 1)
         assert "run-to-run sd" in pooled.note
     assert agreed + widened >= 10
     # fitted on these pairs (REPEATABILITY); held out one session at a time it covered 33 of 36

@@ -57,7 +57,10 @@ def test_the_quantile_is_t_on_the_dof_of_identify_s_two_fits(same_belt):
     # identify's intervals use t on the fit's effective dof (about 25 here): the difference's
     # interval must use t on their Welch-Satterthwaite dof, not the normal quantile
     a, b = same_belt[0], same_belt[1]
-    nu = [float(re.search(r"t quantile on (\d+) dof", m.uncertainty).group(1)) for m in (a, b)]
+    nu = [m.modes[0].frequency_dof for m in (a, b)]
+    # the dof identify states in words is the one it hands over
+    assert [round(v) for v in nu] == [int(re.search(r"t quantile on (\d+) dof", m.uncertainty)
+                                          .group(1)) for m in (a, b)]
     (pair,) = ish.compare_belts(a, b, run_to_run=False).pairs
     sa, sb = a.modes[0].frequency_se, b.modes[0].frequency_se
     ws = (sa**2 + sb**2) ** 2 / (sa**4 / nu[0] + sb**4 / nu[1])
@@ -92,7 +95,8 @@ def _belt(freqs, rng, se=0.3, dof=25.0):
                           frequency_interval=(f - math.hypot(f - lo, drift),
                                               f + math.hypot(hi - f, drift)),
                           damping_interval=(0.04, 0.06), amplitude=1.0, residual=0.2,
-                          method="spectrum", quality="clean peak", cross_check=0.05))
+                          method="spectrum", quality="clean peak", cross_check=0.05,
+                          frequency_dof=dof))
     return Modes(modes=tuple(modes), method="spectrum", uncertainty="simulated",
                  confidence=0.95, criterion={}, x=X, y=np.ones_like(X), fitted=np.ones_like(X),
                  sources=("simulated",))

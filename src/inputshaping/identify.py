@@ -124,6 +124,10 @@ class Mode:
     samples : ndarray or None
         Bootstrap draws of (frequency, damping), shape ``(B, 2)``, when the intervals come from
         a bootstrap (used to give boxes at other confidences); None otherwise.
+    frequency_dof : float
+        Degrees of freedom of the t quantile that scales `frequency_se` in
+        `frequency_interval`; inf where the quantile is the normal one (raw data, pooled repeats
+        that agree) or the interval comes from bootstrap percentiles.
     """
 
     frequency: float
@@ -138,6 +142,7 @@ class Mode:
     quality: str
     cross_check: float
     samples: NDArray[np.float64] | None = field(default=None, repr=False)
+    frequency_dof: float = math.inf
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able fields (nan becomes None).
@@ -145,8 +150,8 @@ class Mode:
         Returns
         -------
         dict
-            frequency, damping, their standard errors and intervals, amplitude, residual,
-            method, quality, cross_check.
+            frequency, damping, their standard errors and intervals, frequency_dof (None for
+            inf), amplitude, residual, method, quality, cross_check.
         """
 
         def num(x: float) -> float | None:
@@ -154,6 +159,7 @@ class Mode:
 
         return {"frequency": num(self.frequency), "damping": num(self.damping),
                 "frequency_se": num(self.frequency_se), "damping_se": num(self.damping_se),
+                "frequency_dof": num(self.frequency_dof),
                 "frequency_interval": [num(v) for v in self.frequency_interval],
                 "damping_interval": [num(v) for v in self.damping_interval],
                 "amplitude": num(self.amplitude), "residual": num(self.residual),
@@ -548,7 +554,7 @@ def _identify_spectrum(m: Measurement, orders: list[int], column: str,
     alpha = (1 - confidence) / 2
     zq = special.ndtri(1 - alpha)
     est = theta[_peaks.N_GLOBAL:].reshape(n, 3)[:, :2]
-    samples = None
+    samples, dof = None, math.inf
     if segments is not None and bootstrap is None:
         axes = slice(None) if column == "all" else slice(_AXES[column], _AXES[column] + 1)
         noise = _peaks.welch_log_covariance(m.welch.segments[:, axes][..., sel], nperseg)
@@ -608,7 +614,8 @@ def _identify_spectrum(m: Measurement, orders: list[int], column: str,
                         damping_se=float(zk[k] * se_log[k, 1]), frequency_interval=f_int,
                         damping_interval=z_int, amplitude=float(bk[k]), residual=rms,
                         method="spectrum", quality=q, cross_check=float(hp),
-                        samples=None if samples is None else samples[:, k]))
+                        samples=None if samples is None else samples[:, k],
+                        frequency_dof=float(dof)))
     return Modes(modes=tuple(out), method="spectrum", uncertainty=uncertainty,
                  confidence=confidence, criterion=criterion, x=fb, y=psd[sel],
                  fitted=scale * np.exp(_peaks.log_model(theta, fb, smear)), sources=(source,),
@@ -638,7 +645,8 @@ def _identify_decay(ts: TimeSeries, orders: list[int], confidence: float, signal
         raise ParameterError(f"{source}: no damped oscillation found in signal {signal}")
     _, theta, cov, rms = min(fits, key=lambda x: x[0])
     n = (theta.size - 1) // 4
-    zq = special.stdtrit(max(y.size - theta.size, 1), (1 + confidence) / 2)
+    dof = max(y.size - theta.size, 1)
+    zq = special.stdtrit(dof, (1 + confidence) / 2)
     pars = theta[1:].reshape(n, 4)
     se = np.sqrt(np.maximum(np.diag(cov), 0))[1:].reshape(n, 4)
     fk, zk = pars[:, 0], pars[:, 1]
@@ -660,7 +668,8 @@ def _identify_decay(ts: TimeSeries, orders: list[int], confidence: float, signal
                         frequency_interval=(float(fk[k] - zq * se[k, 0]),
                                             float(fk[k] + zq * se[k, 0])),
                         damping_interval=z_int, amplitude=float(amp[k]), residual=rms,
-                        method="timeseries", quality=quality[k], cross_check=float(ld)))
+                        method="timeseries", quality=quality[k], cross_check=float(ld),
+                        frequency_dof=float(dof)))
     order = np.argsort(fk)
     return Modes(modes=tuple(out[i] for i in order), method="timeseries",
                  uncertainty="least-squares covariance s² (J^T J)^-1 of the damped-sinusoid fit "
@@ -705,7 +714,8 @@ def pool(results: list[Modes]) -> Modes:
             se = np.array([getattr(m, name + "_se") for m in match])
             ok = np.isfinite(x) & (se > 0)
             if ok.sum() < 2:
-                vals[name] = (float("nan"), float("nan"), (0.0, float("nan")), float("nan"))
+                vals[name] = (float("nan"), float("nan"), (0.0, float("nan")), float("nan"),
+                              math.inf)
                 continue
             x, se = x[ok], se[ok]
             w = 1 / se**2
@@ -713,17 +723,17 @@ def pool(results: list[Modes]) -> Modes:
             sem = float(np.sqrt(1 / np.sum(w)))
             chi2 = float(np.sum(w * (x - mean) ** 2))
             dof = x.size - 1
-            q = special.ndtri((1 + confidence) / 2)
+            q, q_dof = special.ndtri((1 + confidence) / 2), math.inf
             if chi2 > special.chdtri(dof, 0.05):
                 sem *= math.sqrt(chi2 / dof)
-                q = special.stdtrit(dof, (1 + confidence) / 2)
+                q, q_dof = special.stdtrit(dof, (1 + confidence) / 2), float(dof)
                 widened = True
                 notes.append(f"{name} near {mode.frequency:.1f} Hz: repeats disagree "
                              f"(chi2 {chi2:.1f} on {dof} dof), standard error widened "
                              f"x{math.sqrt(chi2 / dof):.2f}")
             spread = float(np.std(x, ddof=1))
             # a damping ratio and a frequency are positive: the interval stops at 0
-            vals[name] = (mean, sem, (max(mean - q * sem, 0.0), mean + q * sem), spread)
+            vals[name] = (mean, sem, (max(mean - q * sem, 0.0), mean + q * sem), spread, q_dof)
         notes.append(f"mode near {mode.frequency:.1f} Hz: run-to-run sd {vals['frequency'][3]:.3g}"
                      f" Hz in frequency, {vals['damping'][3]:.3g} in damping over {nrep} files")
         qual = ("no resolvable peak" if any(m.quality == "no resolvable peak" for m in match)
@@ -738,7 +748,8 @@ def pool(results: list[Modes]) -> Modes:
                            residual=float(np.mean([m.residual for m in match])),
                            method="pooled", quality=qual,
                            cross_check=float(np.nanmean([m.cross_check for m in match]))
-                           if any(np.isfinite(m.cross_check) for m in match) else float("nan")))
+                           if any(np.isfinite(m.cross_check) for m in match) else float("nan"),
+                           frequency_dof=vals["frequency"][4]))
     empty = np.empty(0)
     return Modes(modes=tuple(pooled), method="pooled",
                  uncertainty=f"inverse-variance pooling of {nrep} repeats "

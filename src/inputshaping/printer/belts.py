@@ -180,30 +180,17 @@ def _peak(modes: Any, mode: Any) -> tuple[float, float]:
     return float(np.mean(y[near])), mode.residual
 
 
-def _se_parts(mode: Any, native: float, run_to_run: bool) -> tuple[float, float, float]:
-    """A mode's statistical frequency SE, its effective dof, and its run-to-run SE (or 0).
+def _se_parts(mode: Any, run_to_run: bool) -> tuple[float, float, float]:
+    """A mode's statistical frequency SE, the dof of its t quantile, and its run-to-run SE (or 0).
 
-    The dof is read from identify's own interval (at its confidence `native`): its statistical
-    half-width over the standard error is the quantile identify used, ``t`` on the fit's dof
-    (raw data: normal, infinite dof). A spectrum mode's interval is on the log scale and holds
-    the run-to-run term in quadrature, which is taken out first.
+    The dof is identify's own (``Mode.frequency_dof``: the spectrum fit's effective dof, inf for
+    a normal quantile); the run-to-run term is a known variance (no dof).
     """
-    from inputshaping.identify import run_to_run_se
     from inputshaping.printer.variation import fit_se
 
-    f, se, hi = mode.frequency, float(mode.frequency_se), mode.frequency_interval[1]
+    se = float(mode.frequency_se)
     drift = math.sqrt(max(fit_se(mode, run_to_run)**2 - se * se, 0.0))
-    p = (1 + native) / 2
-    if not (se > 0 and math.isfinite(hi)):
-        return se, math.inf, drift
-    if mode.method == "spectrum":
-        half = math.sqrt(max((hi - f) ** 2 - (special.ndtri(p) * run_to_run_se(f)) ** 2, 0.0))
-        q = math.log1p(half / f) / (se / f)
-    else:
-        q = (hi - f) / se
-    if q <= special.ndtri(p) * (1 + 1e-9):
-        return se, math.inf, drift
-    return se, float(special.stdtridf(p, q)), drift
+    return se, float(mode.frequency_dof), drift
 
 
 def compare_belts(a: Any, b: Any, *, confidence: float = 0.95, pair_tolerance: float = 0.1,
@@ -264,7 +251,7 @@ def compare_belts(a: Any, b: Any, *, confidence: float = 0.95, pair_tolerance: f
     for i, j in sorted(zip(rows, cols, strict=True), key=lambda ij: fa[ij[0]]):
         m_a, m_b = ma.modes[i], mb.modes[j]
         d = m_b.frequency - m_a.frequency
-        parts = [_se_parts(m, ms.confidence, run_to_run) for m, ms in ((m_a, ma), (m_b, mb))]
+        parts = [_se_parts(m, run_to_run) for m in (m_a, m_b)]
         se = math.sqrt(sum(s * s + r * r for s, _, r in parts))
         ws = sum(s**4 / nu for s, nu, _ in parts if math.isfinite(nu))
         dof = se**4 / ws if ws > 0 else math.inf
