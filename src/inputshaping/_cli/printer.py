@@ -148,7 +148,9 @@ def belts_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("a", metavar="A.csv", help="belt A's Klipper resonance CSV")
     p.add_argument("b", metavar="B.csv", help="belt B's Klipper resonance CSV")
     p.add_argument("--modes", type=int, help="modes fitted per belt (default by BIC, 1-3)")
-    p.add_argument("--confidence", type=float, default=0.95, help="of the intervals (0.95)")
+    p.add_argument("--confidence", type=float, default=0.95,
+                   help="of each comparison (0.95): one belt measured twice is flagged at most "
+                   "at 1 - confidence, Bonferroni over the paired peaks")
     p.add_argument("--spectral-only", action="store_true",
                    help="test against the spectral noise only, without identify's run-to-run "
                    "repeatability (synthetic data, or back-to-back runs with nothing changed)")
