@@ -67,9 +67,10 @@ def stretched_remaining(a: NDArray[np.float64], t: NDArray[np.float64], spectra:
     The numbers of ``klipper.worst_remaining(a, factors[:, None] * t, spectra, dampings)`` (to
     rounding). Factors on an even grid ``l0 + k h`` (all but a few, as the drift checks have
     them) are summed by blocks: with ``q = w (-z (t_n - t) + j sqrt(1 - z²) t)`` and
-    ``k = m J + r``, ``exp((l0 + k h) q) = exp((l0 + m J h) q) exp(r h q)``, so about
-    ``2 sqrt(k_max)`` exponentials per bin and impulse serve every factor, and the sums over
-    the impulses are one complex matrix product per bin; other factors directly.
+    ``k = m J + r``, ``exp((l0 + k h) q) = exp(l0 q) exp(J h q)^m exp(h q)^r`` (powers by
+    repeated products, at most ``sqrt(k_max)`` of them): three exponentials per bin and
+    impulse serve every factor, and the sums over the impulses are one complex matrix product
+    per bin; other factors directly.
 
     Parameters
     ----------
@@ -97,8 +98,6 @@ def stretched_remaining(a: NDArray[np.float64], t: NDArray[np.float64], spectra:
     k = k[on]
     n_block = max(1, math.isqrt(int(k.max())) + 1)                     # J
     n_start = int(k.max()) // n_block + 1                               # M
-    starts = low + np.arange(n_start) * n_block * step
-    offsets = np.arange(n_block) * step
     tau = t[-1] - t
     worst = np.zeros(k.size)
     for f, p in spectra:
@@ -109,8 +108,8 @@ def stretched_remaining(a: NDArray[np.float64], t: NDArray[np.float64], spectra:
         w = 2.0 * math.pi * f[above]
         for z in dampings:
             q = w[:, None] * (-z * tau + 1j * math.sqrt(1.0 - z * z) * t)        # (K, n)
-            first = np.exp(starts[None, :, None] * q[:, None, :]) * a             # (K, M, n)
-            then = np.exp(offsets[None, :, None] * q[:, None, :])                 # (K, J, n)
+            first = _powers(np.exp(low * q) * a, np.exp(n_block * step * q), n_start)
+            then = _powers(np.ones_like(q), np.exp(step * q), n_block)
             v = np.abs(first @ then.transpose(0, 2, 1)).reshape(w.size, -1)[:, k] / a.sum()
             worst = np.maximum(worst, np.maximum(v * p[above][:, None] - threshold, 0.0)
                                .sum(axis=0) / total)
@@ -149,16 +148,26 @@ def shift_tolerance(shaper: Shaper, spectra: Sequence[Any], allowance: float,
     return float(s[bad[0] - 1]) if bad[0] > 0 else 0.0
 
 
+def _powers(first: NDArray[np.complex128], ratio: NDArray[np.complex128], n: int
+            ) -> NDArray[np.complex128]:
+    """``first ratio^m`` for m < n, shape (K, n, impulses): at most a dozen products each."""
+    out = np.empty((first.shape[0], n, first.shape[1]), dtype=complex)
+    out[:, 0] = first
+    for m in range(1, n):
+        out[:, m] = out[:, m - 1] * ratio
+    return out
+
+
 def _grid(factors: NDArray[np.float64]
           ) -> tuple[NDArray[np.bool_], NDArray[np.intp], float, float]:
     """(on the grid, index k, l0, h) of factors ``l0 + k h`` (within 1e-9 h).
 
     The grid's step is the median gap and it passes through the median factor, so a few
-    factors off it (the ends of a drift) do not move it. Fewer than 16 distinct factors are
+    factors off it (the ends of a drift) do not move it. Fewer than 5 distinct factors are
     left to the direct sum (no grid).
     """
     u = np.unique(factors)
-    if u.size < 16:
+    if u.size < 5:
         return np.zeros(factors.size, dtype=bool), np.zeros(factors.size, dtype=np.intp), 0.0, 0.0
     step, middle = float(np.median(np.diff(u))), float(u[u.size // 2])
     x = (factors - middle) / step
