@@ -195,6 +195,9 @@ void ishape_digital_process_f32(ishape_digital_f32 *s, const float *x, float *y,
  * ISHAPE_ERR_COUNT (an instance whose init failed; x copied to y), ISHAPE_ERR_NONFINITE (a NaN
  * or infinite x[j]: nothing done, history and y unchanged), ISHAPE_ERR_OVERFLOW (done, but an
  * output overflowed to infinity; the history holds only finite inputs) or ISHAPE_OK.
+ * A block of n <= buffer_len - delays[n_taps - 1] samples (the block the buffer was sized for)
+ * is read once: the inputs are checked while they are copied into the buffer, and the outputs
+ * computed after. A longer block is checked whole first, then processed (x read twice).
  */
 ishape_status ishape_digital_process_checked_f64(ishape_digital_f64 *s, const double *x,
                                                  double *y, size_t n);

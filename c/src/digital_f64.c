@@ -161,6 +161,22 @@ static void rebase(ishape_digital_f64 *s)
     s->pos = h;
 }
 
+/* y[0..c) from the inputs buffer[pos - h .. pos + c), already in place, tap group by group. */
+static void outputs(const ishape_digital_f64 *s, ishape_internal_strips_f64 run, uint32_t pos,
+                    double *y, size_t c)
+{
+    uint32_t k;
+    for (k = 0u; k < s->n_taps; k += GROUP) {
+        const uint32_t nt = s->n_taps - k < GROUP ? s->n_taps - k : GROUP;
+        const double *b[GROUP];
+        uint32_t i;
+        for (i = 0u; i < nt; ++i) {
+            b[i] = s->buffer + (pos - s->delays[k + i]);
+        }
+        run(y, b, s->gains + k, nt, c, k > 0u);
+    }
+}
+
 void ishape_digital_process_f64(ishape_digital_f64 *s, const double *x, double *y, size_t n)
 {
     uint32_t len, h;
@@ -187,7 +203,7 @@ void ishape_digital_process_f64(ishape_digital_f64 *s, const double *x, double *
     run = pick();
     while (n > 0u) {
         size_t c = n < BLOCK_MAX ? n : BLOCK_MAX;
-        uint32_t pos, k;
+        uint32_t pos;
         /* the pass reads buffer[pos - h .. pos + c): contiguous once rebased */
         if (s->pos < h || c > (size_t)(len - s->pos)) {
             rebase(s);
@@ -198,15 +214,7 @@ void ishape_digital_process_f64(ishape_digital_f64 *s, const double *x, double *
         }
         /* copy the inputs first: with y == x they are overwritten below */
         memcpy(s->buffer + pos, x, c * sizeof *x);
-        for (k = 0u; k < s->n_taps; k += GROUP) {
-            const uint32_t nt = s->n_taps - k < GROUP ? s->n_taps - k : GROUP;
-            const double *b[GROUP];
-            uint32_t i;
-            for (i = 0u; i < nt; ++i) {
-                b[i] = s->buffer + (pos - s->delays[k + i]);
-            }
-            run(y, b, s->gains + k, nt, c, k > 0u);
-        }
+        outputs(s, run, pos, y, c);
         s->pos = pos + (uint32_t)c == len ? 0u : pos + (uint32_t)c;
         x += c;
         y += c;
@@ -214,26 +222,81 @@ void ishape_digital_process_f64(ishape_digital_f64 *s, const double *x, double *
     }
 }
 
+/* dst[0..n) = src[0..n); 1 when src holds a NaN or an infinity (x * 0 is NaN exactly for
+ * those; eight independent sums vectorize), so the copy checks the inputs in the same pass. */
+static int copy_nonfinite(double *dst, const double *src, size_t n)
+{
+    double acc[8] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
+    size_t j = 0u;
+    uint32_t l;
+    for (; j + 8u <= n; j += 8u) {
+        for (l = 0u; l < 8u; ++l) {
+            dst[j + l] = src[j + l];
+            acc[l] = acc[l] + src[j + l] * 0.0;
+        }
+    }
+    for (; j < n; ++j) {
+        dst[j] = src[j];
+        acc[0] = acc[0] + src[j] * 0.0;
+    }
+    for (l = 1u; l < 8u; ++l) {
+        acc[0] = acc[0] + acc[l];
+    }
+    return acc[0] != acc[0];
+}
+
 ishape_status ishape_digital_process_checked_f64(ishape_digital_f64 *s, const double *x,
                                                  double *y, size_t n)
 {
     int over = 0;
+    uint32_t h, pos;
+    ishape_internal_strips_f64 run;
     if (s == NULL || (n > 0u && (x == NULL || y == NULL))) {
         return ISHAPE_ERR_NULL;
     }
-    if (ishape_internal_nonfinite_f64(x, n)) {
-        return ISHAPE_ERR_NONFINITE;
-    }
     if (s->n_taps == 0u) {
+        if (ishape_internal_nonfinite_f64(x, n)) {
+            return ISHAPE_ERR_NONFINITE;
+        }
         ishape_digital_process_f64(s, x, y, n);
         return ISHAPE_ERR_COUNT;
     }
-    /* the outputs are checked block by block, while they are in the cache */
+    h = s->delays[s->n_taps - 1u];
+    if (n == 0u) {
+        return ISHAPE_OK;
+    }
+    if (n > (size_t)(s->buffer_len - h) || s->buffer_len - h < BLOCK_MIN) {
+        /* more inputs than the room after the history: all are checked before the first is
+         * used (x is read twice), then the outputs block by block, while in the cache */
+        if (ishape_internal_nonfinite_f64(x, n)) {
+            return ISHAPE_ERR_NONFINITE;
+        }
+        while (n > 0u) {
+            const size_t c = n < BLOCK_MAX ? n : BLOCK_MAX;
+            ishape_digital_process_f64(s, x, y, c);
+            over |= ishape_internal_nonfinite_f64(y, c);
+            x += c;
+            y += c;
+            n -= c;
+        }
+        return over ? ISHAPE_ERR_OVERFLOW : ISHAPE_OK;
+    }
+    /* one pass over x: every input is copied after the history and checked on the way; a
+     * refused block leaves pos, hence the history, as it was (rebase moves it, same inputs) */
+    if (s->pos < h || n > (size_t)(s->buffer_len - s->pos)) {
+        rebase(s);
+    }
+    pos = s->pos;
+    if (copy_nonfinite(s->buffer + pos, x, n)) {
+        return ISHAPE_ERR_NONFINITE;
+    }
+    run = pick();
+    s->pos = pos + (uint32_t)n == s->buffer_len ? 0u : pos + (uint32_t)n;
     while (n > 0u) {
         const size_t c = n < BLOCK_MAX ? n : BLOCK_MAX;
-        ishape_digital_process_f64(s, x, y, c);
+        outputs(s, run, pos, y, c);
         over |= ishape_internal_nonfinite_f64(y, c);
-        x += c;
+        pos += (uint32_t)c;
         y += c;
         n -= c;
     }

@@ -318,6 +318,71 @@ static void test_checked(void)
           "failed digital init: says so", w);
 }
 
+/* Input j of block i of test_checked_blocks: integers, so float32 holds them exactly. */
+static double block_sample(size_t i, size_t j, size_t n)
+{
+    return j + 1u == n ? 1.5 : (double)((i * 31u + j * 7u) % 23u) - 11.0;
+}
+
+/* process_checked in calls shorter and longer than the room after the history (one pass over x,
+ * or two), in place or not: equal to step() bit for bit; a NaN or an infinity anywhere, even in
+ * the last sample, leaves y and the history as they were. Both precisions. */
+static void test_checked_blocks(void)
+{
+    static const uint32_t d[3] = {0u, 3u, 7u};
+    static const double g[3] = {0.3, 0.5, 0.2};
+    static const float g32[3] = {0.3f, 0.5f, 0.2f};
+    static const size_t cuts[] = {5u, 64u, 1u, 65u, 63u, 200u, 17u, 64u, 300u, 0u, 40u};
+    double buf[7 + 64], ref_buf[8], x[300], y[300];
+    float buf32[7 + 64], ref32[8], x32[300], y32[300];
+    ishape_digital_f64 s, ref;
+    ishape_digital_f32 s32, r32;
+    size_t i, j;
+    unsigned differ = 0u, touched = 0u, refused = 0u;
+    const char *w = "process_checked blocks";
+    check(ishape_digital_init_f64(&s, d, g, 3u, buf, 7u + 64u) == ISHAPE_OK &&
+              ishape_digital_init_f64(&ref, d, g, 3u, ref_buf, 8u) == ISHAPE_OK &&
+              ishape_digital_init_f32(&s32, d, g32, 3u, buf32, 7u + 64u) == ISHAPE_OK &&
+              ishape_digital_init_f32(&r32, d, g32, 3u, ref32, 8u) == ISHAPE_OK, "init", w);
+    for (i = 0u; i < sizeof cuts / sizeof cuts[0]; ++i) {
+        const size_t n = cuts[i];
+        double *out = i % 2u ? x : y; /* odd blocks in place */
+        float *out32 = i % 2u ? x32 : y32;
+        for (j = 0u; j < n; ++j) {
+            x[j] = block_sample(i, j, n);
+            x32[j] = (float)x[j];
+            y[j] = 9.0;
+            y32[j] = 9.0f;
+        }
+        if (n > 0u) { /* refused with the bad sample last, then the same block, finite */
+            x[n - 1u] = NAN;
+            x32[n - 1u] = INFINITY;
+            refused += ishape_digital_process_checked_f64(&s, x, out, n) ==
+                           ISHAPE_ERR_NONFINITE &&
+                       ishape_digital_process_checked_f32(&s32, x32, out32, n) ==
+                           ISHAPE_ERR_NONFINITE;
+            for (j = 0u; j + 1u < n; ++j) {
+                touched += out[j] != (out == x ? block_sample(i, j, n) : 9.0);
+                touched += out32[j] != (out32 == x32 ? (float)block_sample(i, j, n) : 9.0f);
+            }
+            x[n - 1u] = 1.5;
+            x32[n - 1u] = 1.5f;
+        } else {
+            ++refused;
+        }
+        differ += ishape_digital_process_checked_f64(&s, x, out, n) != ISHAPE_OK;
+        differ += ishape_digital_process_checked_f32(&s32, x32, out32, n) != ISHAPE_OK;
+        for (j = 0u; j < n; ++j) {
+            const double v = block_sample(i, j, n);
+            differ += !same_bits64(out[j], ishape_digital_step_f64(&ref, v));
+            differ += !same_bits32(out32[j], ishape_digital_step_f32(&r32, (float)v));
+        }
+    }
+    check(refused == sizeof cuts / sizeof cuts[0], "every block with a bad sample refused", w);
+    check(touched == 0u, "a refused block leaves y (and x, in place) unchanged", w);
+    check(differ == 0u, "checked calls equal step() bit for bit, before and after refusals", w);
+}
+
 /* process() in any split, in place or not, mixed with step() or not, equals step() bit for
  * bit: 4 taps, and 40 (two groups of taps per pass), in buffers from the smallest (step() alone)
  * to longer than a pass, shorter and longer than the history. */
@@ -643,6 +708,7 @@ int main(int argc, char **argv)
     test_unstable();
     test_flush();
     test_checked();
+    test_checked_blocks();
     for (i = 1; i < argc; ++i) {
         test_vector(argv[i]);
     }
