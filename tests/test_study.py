@@ -64,7 +64,7 @@ def test_mode_chunks_are_whole_blocks():
     mc = ish.monte_carlo(ish.zvd(4.0, 0.03), plant=MODE_PLANT, n=9001, seed=3, chunk=333,
                          progress=lambda done, total: calls.append((done, total)))
     assert mc.chunk == 4096
-    assert calls == [(1, 3), (2, 3), (3, 3)]
+    assert calls == [(3, 3)]            # the three chunks run as one task (TASK_LEAST)
     assert ish.monte_carlo(ish.zv(4.0), plant=MODE_PLANT, n=100, seed=3, chunk=5000).chunk == 100
 
 
@@ -286,7 +286,7 @@ def test_a_killed_worker_does_not_change_the_numbers(cluster):
             os.kill(pid, signal.SIGKILL)
 
     got = crane_study(n=2400, chunk=100, executor=client, progress=progress)
-    assert killed == [1]
+    assert len(killed) == 1 and killed[0] < 24      # mid-study: after the first task's chunks
     same(ref, got)
     client.wait_for_workers(2, timeout=60)
     assert pid not in client.run(os.getpid).values()  # it did die, and was replaced

@@ -29,6 +29,7 @@ import concurrent.futures as cf
 import copyreg
 import io
 import math
+import os
 import pickle
 from collections.abc import Callable, Iterator
 from types import MappingProxyType
@@ -39,6 +40,8 @@ from inputshaping._threads import one_blas_thread
 
 # most chunks one call submits: beyond this the scheduler's bookkeeping outweighs the work
 MAX_CHUNKS = 100_000
+# tasks per worker a caller that groups its chunks aims at: enough to balance the load
+TASKS_PER_WORKER = 4
 
 
 def chunk_ranges(n: int, chunk: int) -> list[tuple[int, int]]:
@@ -93,12 +96,42 @@ def resolve_executor(executor: Any) -> Any:
         f"{type(executor).__name__}")
 
 
+def worker_count(executor: Any = None, workers: int | None = None) -> int:
+    """How many calls `executor` (or `workers`, as in :func:`map_chunks`) runs at once.
+
+    Parameters
+    ----------
+    executor : Executor, distributed.Client or None
+        What the user handed in: None is this process (1), a Dask client counts its workers'
+        threads, a ``concurrent.futures`` pool its workers; any other executor counts as
+        ``os.cpu_count()``.
+    workers : int, optional
+        A local pool's size (then `executor` is None).
+
+    Returns
+    -------
+    int
+        At least 1.
+    """
+    if workers is not None:
+        return max(1, int(workers))
+    if executor is None:
+        return 1
+    client = getattr(executor, "_client", executor)     # a Dask client or its executor
+    nthreads = getattr(client, "nthreads", None)
+    if callable(nthreads):
+        return max(1, sum(nthreads().values()))
+    count = getattr(executor, "_max_workers", None)
+    return count if isinstance(count, int) and count >= 1 else (os.cpu_count() or 1)
+
+
 ChunkArgs = tuple[Any, ...] | Callable[[int, int], tuple[Any, ...]]
 
 
 def map_chunks(fn: Callable[..., Any], n: int, *, chunk: int, args: ChunkArgs = (),
                executor: Any = None, workers: int | None = None,
-               progress: Callable[[int, int], None] | None = None) -> list[Any]:
+               progress: Callable[[int, int], None] | None = None,
+               count: Callable[[int, int], int] | None = None) -> list[Any]:
     """Call `fn` on every chunk of ``range(n)``; the results in index order.
 
     Parameters
@@ -120,6 +153,9 @@ def map_chunks(fn: Callable[..., Any], n: int, *, chunk: int, args: ChunkArgs = 
         Run on a local process pool of this many processes (not with `executor`).
     progress : callable, optional
         ``progress(done, total)`` after each completed chunk, in completion order.
+    count : callable, optional
+        ``count(start, stop)``: what a completed chunk adds to `done` (default 1), for a
+        caller whose calls each run several of its own units.
 
     Returns
     -------
@@ -151,10 +187,11 @@ def map_chunks(fn: Callable[..., Any], n: int, *, chunk: int, args: ChunkArgs = 
     def call(a: int, b: int) -> tuple[Any, ...]:
         return (a, b, *(args(a, b) if callable(args) else args))
 
+    weights = [1 if count is None else count(a, b) for a, b in ranges]
     fn = _OneBlasThread(fn)
     if pool is None and workers is None:
         with one_blas_thread():     # set once for all the chunks, not per chunk
-            return list(_serial(fn, [call(a, b) for a, b in ranges], progress))
+            return list(_serial(fn, [call(a, b) for a, b in ranges], weights, progress))
     owned = pool is None
     if owned or isinstance(pool, cf.ProcessPoolExecutor):
         # a pool whose feeder thread fails to pickle a task can hang instead of raising:
@@ -165,10 +202,13 @@ def map_chunks(fn: Callable[..., Any], n: int, *, chunk: int, args: ChunkArgs = 
     futures: list[cf.Future[Any]] = []
     try:
         futures = [pool.submit(fn, *call(a, b)) for a, b in ranges]
-        for done, future in enumerate(cf.as_completed(futures), 1):
+        weight = dict(zip(futures, weights, strict=True))
+        done, total = 0, sum(weights)
+        for future in cf.as_completed(futures):
             future.result()  # a failed chunk stops the whole map at once
+            done += weight[future]
             if progress is not None:
-                progress(done, len(ranges))
+                progress(done, total)
         return [f.result() for f in futures]
     except BaseException:
         for f in futures:
@@ -190,12 +230,14 @@ class _OneBlasThread:
             return self.fn(*args)
 
 
-def _serial(fn: Callable[..., Any], calls: list[tuple[Any, ...]],
+def _serial(fn: Callable[..., Any], calls: list[tuple[Any, ...]], weights: list[int],
             progress: Callable[[int, int], None] | None) -> Iterator[Any]:
-    for done, call in enumerate(calls, 1):
+    done, total = 0, sum(weights)
+    for call, weight in zip(calls, weights, strict=True):
         yield fn(*call)
+        done += weight
         if progress is not None:
-            progress(done, len(calls))
+            progress(done, total)
 
 
 class _Portable:

@@ -11,11 +11,14 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from inputshaping import _validation as check
-from inputshaping.parallel import map_chunks
+from inputshaping.parallel import TASKS_PER_WORKER, map_chunks, worker_count
 from inputshaping.study import draws
 
-# scenarios per task: a mode evaluates whole 4096-blocks, a crane chunk holds its states
+# scenarios per chunk: a mode evaluates whole 4096-blocks, a crane chunk holds its states
 DEFAULT_CHUNK = {"mode": 65_536, "crane": 512}
+# the fewest scenarios a task runs, whatever its chunks: a mode's V of 32 blocks is ~30 ms,
+# a hundred times a process pool's cost of a task (0.2-0.4 ms CPU)
+TASK_LEAST = {"mode": 32 * draws.BLOCK, "crane": 1}
 MAX_SCENARIOS = 20_000_000  # the table holds ~12 float64 columns: 2 GB at this size
 
 # parameter -> (low, high, closed_low): the range a drawn value must stay in
@@ -107,11 +110,31 @@ def chunk_size(system: str, chunk: int | None, n: int) -> int:
     return min(chunk, n)
 
 
+def task_size(system: str, chunk: int, n: int, executor: Any = None,
+              workers: int | None = None) -> int:
+    """Scenarios per task of a study cut into chunks of `chunk`: a multiple of `chunk`.
+
+    A task runs whole chunks, about ``TASKS_PER_WORKER`` tasks per worker of the executor (one
+    in this process), and at least ``TASK_LEAST[system]`` scenarios, so that the executor's
+    own cost of a task stays a small part of it whatever the chunk. The numbers depend on
+    neither.
+    """
+    chunks = -(-n // chunk)
+    tasks = min(chunks, TASKS_PER_WORKER * worker_count(executor, workers))
+    per = max(-(-chunks // tasks), -(-TASK_LEAST[system] // chunk))
+    return min(per * chunk, n)
+
+
 def _parameters(setup: _Setup, start: int, stop: int) -> dict[str, NDArray[np.float64]]:
     return {k: draws.draw(d, setup.seed, k, start, stop) for k, d in setup.dists.items()}
 
 
 def _mode_chunk(start: int, stop: int, setup: _Setup) -> dict[str, NDArray[np.float64]]:
+    """Scenarios ``start .. stop - 1`` of a mode study: one chunk, or a task of many.
+
+    Every parameter is drawn for the whole range first (block by block, each block from its
+    own stream), then V is evaluated block by block.
+    """
     from inputshaping.sensitivity import residual_vibration
 
     # V is evaluated on whole blocks of draws.BLOCK scenarios and then cut: the BLAS product
@@ -133,10 +156,22 @@ def _aligned(start: int, stop: int, n: int) -> tuple[int, int]:
     return start // draws.BLOCK * draws.BLOCK, min(-(-stop // draws.BLOCK) * draws.BLOCK, n)
 
 
-def _crane_chunk(start: int, stop: int, setup: _Setup) -> dict[str, NDArray[np.float64]]:
+def _crane_task(start: int, stop: int, setup: _Setup, chunk: int
+                ) -> dict[str, NDArray[np.float64]]:
+    """Scenarios ``start .. stop - 1`` of a crane study: drawn at once, simulated by chunks."""
+    p = _parameters(setup, start, stop)
+    parts = [_crane_chunk(a - start, min(a + chunk, stop) - start, setup, p)
+             for a in range(start, stop, chunk)]
+    return parts[0] if len(parts) == 1 else {k: np.concatenate([q[k] for q in parts])
+                                             for k in parts[0]}
+
+
+def _crane_chunk(start: int, stop: int, setup: _Setup, drawn: dict[str, NDArray[np.float64]]
+                 ) -> dict[str, NDArray[np.float64]]:
+    """Rows ``start .. stop - 1`` of the parameters `drawn`, simulated in one batch."""
     from inputshaping.crane import Crane2D, simulate_crane_batch
 
-    p = _parameters(setup, start, stop)
+    p = {k: v[start:stop] for k, v in drawn.items()}
     base = setup.crane
     drawn = [k for k in _CRANE_FIELDS if k in p]
     cranes: Any = base
@@ -405,11 +440,13 @@ def monte_carlo(shaper_or_move: Any, *, plant: dict[str, Any], n: int, seed: int
     workers : int, optional
         Run on a local process pool of this many processes instead.
     chunk : int, optional
-        Scenarios per task (default 65536 for a mode, 512 for a crane); a mode's is rounded up
-        to whole blocks of 4096 scenarios, on which its V is evaluated. The numbers do not
-        depend on it.
+        Scenarios per chunk (default 65536 for a mode, 512 for a crane): a crane's chunk is
+        simulated in one batch (its states are in memory together); a mode's is rounded up to
+        whole blocks of 4096 scenarios, on which its V is evaluated. Each task sent to the
+        executor runs several whole chunks (:func:`task_size`: about four tasks per worker, a
+        mode's at least 131072 scenarios). The numbers depend on neither.
     progress : callable, optional
-        ``progress(done, total)`` after each completed chunk.
+        ``progress(done, total)`` in chunks, after each completed task.
     **options
         For a mode: ``definition`` of :func:`~inputshaping.residual_vibration`. For a crane:
         ``model``, ``drive``, ``settle_tolerance``, ``substeps``, ``duration``, ``kp``, ``kd``,
@@ -461,9 +498,16 @@ def monte_carlo(shaper_or_move: Any, *, plant: dict[str, Any], n: int, seed: int
         # one chunk holds (chunk, 8, samples) float64 states: bound it before any worker runs
         samples = math.floor(setup.options["duration"] * fs + 1e-9) + 1
         check.sample_count(chunk * 8 * samples, f"one chunk ({chunk} scenarios) of the study")
-    fn = _mode_chunk if system == "mode" else _crane_chunk
-    parts = map_chunks(fn, n, chunk=chunk, args=setup.restrict, executor=executor,
-                       workers=workers, progress=progress)
+    # each task runs whole chunks; progress counts the chunks
+    task = task_size(system, chunk, n, executor, workers)
+    if system == "mode":
+        fn, args = _mode_chunk, setup.restrict
+    else:
+        def args(a: int, b: int) -> tuple[Any, ...]:
+            return (*setup.restrict(a, b), chunk)
+        fn = _crane_task
+    parts = map_chunks(fn, n, chunk=task, args=args, executor=executor, workers=workers,
+                       progress=progress, count=lambda a, b: -(-(b - a) // chunk))
     table = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
     names = tuple(dists)
     return MonteCarlo(table, names, tuple(k for k in table if k not in dists), system, n,
