@@ -16,16 +16,14 @@ process's and each worker's (``psutil``, read before and after the run). Printed
   is read on it, and on the wall clock when the load average is below 1;
 - the per-chunk overhead: CPU time of the study cut into chunks (256 scenarios and more)
   against one chunk of all of them, in process and through a 2-worker pool (this process and
-  the workers), in % and in ms per chunk; goal <= 5 % from 256 scenarios on. The pool's floor
-  is the CPU time of tasks that compute nothing, as many as the smallest chunks make: a
-  chunk cannot cost less over one big chunk, whatever it computes. In process, what a
-  one-block mode chunk still costs is mostly cache: its draws (a Generator per block and
-  parameter) run between two V evaluations, which then start cold (V of a 4096 block with a
-  Generator made between blocks: +80-100 us of ~900 us, with 64 KB touched: +20 us), where
-  one big chunk draws everything first. A mode study runs
-  whole 4096-scenario blocks (its V is evaluated block by block), so its chunk is rounded up
-  to them: the row says so. One chunk of everything is not always the fastest (a crane chunk
-  of 4096 scenarios holds 160 MB of states): a negative overhead says so.
+  the workers), in % and in ms per chunk; goal <= 5 % from 256 scenarios on. A task runs
+  several whole chunks (``montecarlo.task_size``: about four tasks per worker, a mode's at
+  least 32 blocks), drawing them at once, so a small chunk no longer pays a task: the pool's
+  floor (the CPU time of tasks that compute nothing, as many as the smallest chunks' run
+  makes) is printed per task and against a task's compute. A mode study runs whole
+  4096-scenario blocks (its V is evaluated block by block), so its chunk is rounded up to
+  them: the row says so. One chunk of everything is not always the fastest (a crane chunk of
+  4096 scenarios holds 160 MB of states): a negative overhead says so.
 """
 
 from __future__ import annotations
@@ -41,7 +39,7 @@ import numpy as np
 import psutil
 
 import inputshaping as ish
-from inputshaping.study.montecarlo import chunk_size
+from inputshaping.study.montecarlo import chunk_size, task_size
 
 FS = 100.0
 ROUNDS = 5
@@ -149,9 +147,11 @@ def overhead(run: Callable[..., Any], n: int, asked: tuple[int, ...]) -> None:
             rows[f"chunk {c} here"] = (lambda c=c: run(n=n, chunk=c), None)
             rows[f"chunk {c} pool"] = (lambda c=c: run(n=n, chunk=c, executor=pool), pool)
         best = race(rows, ref)
-        # the pool's own cost of a task: chunks that compute nothing (divmod(start, stop))
-        floor = min(cpu_cost(lambda: ish.map_chunks(divmod, n, chunk=smallest,
-                                                    executor=pool), pool) for _ in range(3))
+        # the pool's own cost of a task: as many tasks as the smallest chunks' run sends,
+        # computing nothing (divmod(start, stop))
+        task = task_size(ref.system, smallest, n, pool)
+        floor = min(cpu_cost(lambda: ish.map_chunks(divmod, n, chunk=task, executor=pool),
+                             pool) for _ in range(3))
     for where in ("here", "pool"):
         one = best[f"chunk {n} {where}"]
         base = one[1] + sum(one[2])
@@ -163,13 +163,13 @@ def overhead(run: Callable[..., Any], n: int, asked: tuple[int, ...]) -> None:
                   f" {extra / base * 100:+6.1f} % CPU time against one chunk, "
                   f"{extra / (-(-n // runs_as) - 1) * 1e3:+.2f} ms per chunk{note} "
                   f"(goal <= 5 %: {'met' if extra <= 0.05 * base else 'MISSED'})")
-    tasks = -(-n // smallest)
+    tasks = -(-n // task)
     per_task = floor / tasks
     compute = (best[f"chunk {n} here"][1]) / n
     print(f"  the pool's floor: a task computing nothing costs {per_task * 1e3:.2f} ms CPU "
-          f"(parent + workers), {per_task / (compute * smallest) * 100:.0f} % of a "
-          f"{smallest}-scenario chunk's compute; <= 5 % needs chunks of >= "
-          f"{per_task / (0.05 * compute):.0f} scenarios")
+          f"(parent + workers); chunks of {smallest} run as {tasks} tasks of {task} "
+          f"scenarios, the floor {per_task / (compute * task) * 100:.1f} % of a task's compute "
+          f"(a task per chunk: {per_task / (compute * smallest) * 100:.0f} %)")
 
 
 def main() -> None:

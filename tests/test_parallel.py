@@ -15,3 +15,34 @@ def test_chunks_in_index_order_whatever_the_chunk():
     for chunk in (1, 3, 10):
         parts = parallel.map_chunks(lambda a, b: list(range(a, b)), 10, chunk=chunk)
         assert [i for part in parts for i in part] == list(range(10))
+
+
+def test_worker_count_of_each_executor():
+    import concurrent.futures as cf
+
+    assert parallel.worker_count() == 1
+    assert parallel.worker_count(workers=3) == 3
+    with cf.ThreadPoolExecutor(5) as pool:
+        assert parallel.worker_count(pool) == 5
+
+
+def test_progress_counts_what_each_chunk_says():
+    calls = []
+    parallel.map_chunks(divmod, 10, chunk=4, progress=lambda d, t: calls.append((d, t)),
+                        count=lambda a, b: b - a)
+    assert calls == [(4, 10), (8, 10), (10, 10)]
+
+
+def test_study_tasks_are_whole_chunks_about_four_per_worker():
+    from inputshaping.study.montecarlo import task_size
+
+    assert task_size("crane", 50, 600) == 150             # 12 chunks, 4 tasks here
+    assert task_size("crane", 50, 600, workers=2) == 100  # 8 tasks on two workers
+    assert task_size("crane", 50, 120, workers=8) == 50   # never less than a chunk
+    assert task_size("mode", 4096, 2**21, workers=2) == 2**18
+    assert task_size("mode", 4096, 2**18, workers=8) == 2**17   # at least 32 blocks
+    assert task_size("mode", 4096, 9001) == 9001          # at most the study
+    calls = []
+    ish.monte_carlo(ish.zv(4.0), plant={"frequency": ("uniform", 3.0, 5.0)}, n=4096 * 40,
+                    seed=0, chunk=4096, progress=lambda d, t: calls.append((d, t)))
+    assert calls == [(32, 40), (40, 40)]

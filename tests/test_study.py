@@ -286,7 +286,8 @@ def test_a_killed_worker_does_not_change_the_numbers(cluster):
             os.kill(pid, signal.SIGKILL)
 
     got = crane_study(n=2400, chunk=100, executor=client, progress=progress)
-    assert len(killed) == 1 and killed[0] < 24      # mid-study: after the first task's chunks
+    assert len(killed) == 1
+    assert killed[0] < 24       # mid-study: after the first task's chunks
     same(ref, got)
     client.wait_for_workers(2, timeout=60)
     assert pid not in client.run(os.getpid).values()  # it did die, and was replaced

@@ -30,7 +30,13 @@ __all__ = ["last_moving", "period_samples", "swing_metrics"]
 
 # the command has ended once its speed stays below this fraction of its peak
 END_FRACTION = 1e-3
-_CHUNK = 128  # samples per block of the metrics pass (the blocks stay in cache)
+_CHUNK = 128  # samples per block of the metrics pass at most (the blocks stay in cache)
+# bytes of one (samples, batch) temporary of a block at most: below malloc's mmap threshold
+# (128 KiB), so the temporaries are reused heap memory, not fresh pages. Where the threshold is
+# fixed and freed memory trimmed at once (MALLOC_TRIM_THRESHOLD_ set, as Dask's nanny does
+# for its workers), 256-sample blocks of a 256-scenario batch mapped and faulted ~50 MB per
+# call: 2.5x the CPU time of the whole simulation
+_BLOCK_BYTES = 65_536
 
 
 def last_moving(speed: NDArray[np.float64]) -> NDArray[np.int64]:
@@ -119,8 +125,9 @@ def swing_metrics(t: NDArray[np.float64], last: NDArray[np.int64],
     ux, uy = target[:, 0] / np.where(dist > 0, dist, 1.0), target[:, 1] / np.where(dist > 0,
                                                                                  dist, 1.0)
     tol2 = tol * tol  # squared distances against tol^2: no square root per sample
-    for c0 in range(0, n, _CHUNK):
-        blk = states[c0:c0 + _CHUNK]
+    block = max(8, min(_CHUNK, _BLOCK_BYTES // (8 * bsz)))
+    for c0 in range(0, n, block):
+        blk = states[c0:c0 + block]
         index = np.arange(c0 + 1, c0 + blk.shape[0] + 1)[:, None]
         during = (index <= last + 1)[:, None, :]
         abs_th = np.abs(blk[:, 2:2 + k])
@@ -128,7 +135,7 @@ def swing_metrics(t: NDArray[np.float64], last: NDArray[np.int64],
         np.maximum(max_during, (abs_th * during).max(axis=0), out=max_during)
         np.maximum(residual, (abs_th * ~during).max(axis=0), out=residual)
         np.maximum(free, (abs_th * (index > n - hold)[:, None, :]).max(axis=0), out=free)
-        px, py = payload(blk[:, 0:2], blk[:, 2:2 + k], rope[c0:c0 + _CHUNK])
+        px, py = payload(blk[:, 0:2], blk[:, 2:2 + k], rope[c0:c0 + block])
         dx, dy = px - target[:, 0], py - target[:, 1]
         np.maximum(overshoot, (dx * ux + dy * uy).max(axis=0), out=overshoot)
         np.maximum(out_payload, (index * (dx * dx + dy * dy > tol2)).max(axis=0), out=out_payload)
