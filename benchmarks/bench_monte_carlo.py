@@ -22,7 +22,9 @@ process's and each worker's (``psutil``, read before and after the run). Printed
   floor (the CPU time of tasks that compute nothing, as many as the smallest chunks' run
   makes) is printed per task and against a task's compute. A mode study runs whole
   4096-scenario blocks (its V is evaluated block by block), so its chunk is rounded up to
-  them: the row says so. One chunk of everything is not always the fastest (a crane chunk of
+  them: the row says so, and how many tasks ran. A worker's CPU time is counted in clock
+  ticks of 10 ms (psutil), so a pool row of a 0.3 s run reads +-4 %; rows that run the same
+  tasks differ only by noise. One chunk of everything is not always the fastest (a crane chunk of
   4096 scenarios holds 160 MB of states): a negative overhead says so.
 """
 
@@ -159,6 +161,8 @@ def overhead(run: Callable[..., Any], n: int, asked: tuple[int, ...]) -> None:
             row = best[f"chunk {runs_as} {where}"]
             extra = row[1] + sum(row[2]) - base
             note = "" if runs_as == c else f" (runs as chunks of {runs_as}: whole blocks)"
+            tasks = -(-n // task_size(ref.system, runs_as, n, pool if where == "pool" else None))
+            note += f", {tasks} task{'s' * (tasks > 1)}"
             print(f"  chunks of {c:>5} {'in process' if where == 'here' else 'on 2 workers':<12}"
                   f" {extra / base * 100:+6.1f} % CPU time against one chunk, "
                   f"{extra / (-(-n // runs_as) - 1) * 1e3:+.2f} ms per chunk{note} "
