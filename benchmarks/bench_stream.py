@@ -149,7 +149,9 @@ def per_call(cv: ish.DigitalShaper, x: np.ndarray) -> None:
     """What StreamShaper.process(x, out=y) costs over the bare C call, by block size.
 
     The Python path validates each call (type, dtype, shape, contiguity, out) and checks every
-    sample finite (the C library's process_checked, one extra pass over the block); fitted as
+    sample finite (the C library's process_checked: while it copies the inputs into its
+    buffer for a block of up to the buffer's 4096, in a pass of its own before a longer
+    one, so the 65536 and 1 M rows read x twice); fitted as
     a + b n over the bare call, it reaches the goal rate R only for n >= a / (1/R - 1/C - b),
     C the bare rate, and never if b >= 1/R - 1/C.
     """
