@@ -8,8 +8,9 @@ Printed, all timed in this run:
 
 - scenarios/s in this process (the baseline: the same chunks, no scheduler);
 - scenarios/s on a Dask ``LocalCluster`` of 1 and of 2 single-thread worker processes, and
-  the 1 -> 2 scaling (target >= 1.7x: two workers can use at most the two cores, which the
-  other developers on this machine share);
+  the CPU time per scenario of a worker (all its threads) against this process's (what the
+  load does not change), and the 1 -> 2 scaling (target >= 1.7x: two workers can use at most
+  the two cores, which the other developers on this machine share);
 - the scheduling overhead per chunk on one worker: the run's wall time minus the compute time
   the worker reports for its tasks (Dask's task stream, the same run, so the same load), per
   chunk and as a fraction of a chunk's compute (target < 5 %), for several chunk sizes;
@@ -65,15 +66,22 @@ def on_cluster(workers, n, chunk, ref, runs):
         study(min(n, 4 * chunk), chunk, ex, 2)  # warm-up: imports in every worker
         timed = []
         for _ in range(runs):
+            cpu0 = sum(client.run(time.process_time).values())
             with get_task_stream(client) as ts:
                 dt, mc = study(n, chunk, ex)
+            cpu = sum(client.run(time.process_time).values()) - cpu0
             compute = sum(s["stop"] - s["start"] for task in ts.data
                           for s in task["startstops"] if s["action"] == "compute")
-            timed.append((dt, compute))
+            timed.append((dt, compute, cpu))
             assert all(np.array_equal(mc.table[k], ref.table[k]) for k in ref.table)
         rss = max(client.run(peak_rss_mb).values())
-    dt, compute = min(timed)
+    dt, compute, cpu = min(timed)
+    WORKER_CPU[workers] = min(t[2] for t in timed) / n
     return dt, compute, rss
+
+
+# CPU seconds per scenario of the workers (all their threads), by worker count
+WORKER_CPU = {}
 
 
 def timed_surface(runs, shaper, f, z, executor=None):
@@ -126,13 +134,19 @@ def main():
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores; n = {a.n}, "
           f"chunk = {a.chunk} ({-(-a.n // a.chunk)} chunks)")
     study(4 * a.chunk, a.chunk)  # warm-up
+    c0 = time.process_time()
     t_here, ref = best(a.runs, a.n, a.chunk)
+    cpu_here = (time.process_time() - c0) / a.runs / a.n
     t1, _, rss1 = on_cluster(1, a.n, a.chunk, ref, a.runs)
     t2, _, rss2 = on_cluster(2, a.n, a.chunk, ref, a.runs)
     print(f"in process      {a.n / t_here:9.0f} scenarios/s ({t_here:.1f} s)")
     print(f"Dask, 1 worker  {a.n / t1:9.0f} scenarios/s per worker ({t1:.1f} s)")
     print(f"Dask, 2 workers {a.n / t2 / 2:9.0f} scenarios/s per worker ({t2:.1f} s); "
           f"1 -> 2 workers: {t1 / t2:.2f}x (target >= 1.7x)")
+    print(f"CPU per scenario (load-independent): in process {cpu_here * 1e3:.3f} ms, on a Dask "
+          f"worker {WORKER_CPU[1] * 1e3:.3f} ms ({WORKER_CPU[1] / cpu_here:.2f}x; the worker's "
+          "MALLOC_TRIM_THRESHOLD_=65536 made every temporary > 128 KB fresh pages: see "
+          "crane/metrics.py)")
     samples = round(ref._setup.options["duration"] * FS) + 1
     print(f"peak memory of a worker process: {rss1:.0f} MB (1 worker), {rss2:.0f} MB (2); "
           f"one chunk's states: {a.chunk * 8 * samples * 8 / 1e6:.0f} MB; the table in the "
