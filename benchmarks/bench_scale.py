@@ -144,9 +144,9 @@ def main():
     print(f"Dask, 2 workers {a.n / t2 / 2:9.0f} scenarios/s per worker ({t2:.1f} s); "
           f"1 -> 2 workers: {t1 / t2:.2f}x (target >= 1.7x)")
     print(f"CPU per scenario (load-independent): in process {cpu_here * 1e3:.3f} ms, on a Dask "
-          f"worker {WORKER_CPU[1] * 1e3:.3f} ms ({WORKER_CPU[1] / cpu_here:.2f}x; the worker's "
-          "MALLOC_TRIM_THRESHOLD_=65536 made every temporary > 128 KB fresh pages: see "
-          "crane/metrics.py)")
+          f"worker {WORKER_CPU[1] * 1e3:.3f} ms ({WORKER_CPU[1] / cpu_here:.2f}x, its event "
+          "loop included; a worker runs with Dask's MALLOC_TRIM_THRESHOLD_=65536, so every "
+          "temporary above 128 KB is fresh pages: crane/metrics.py keeps its own below)")
     samples = round(ref._setup.options["duration"] * FS) + 1
     print(f"peak memory of a worker process: {rss1:.0f} MB (1 worker), {rss2:.0f} MB (2); "
           f"one chunk's states: {a.chunk * 8 * samples * 8 / 1e6:.0f} MB; the table in the "
