@@ -31,11 +31,11 @@ __all__ = ["last_moving", "period_samples", "swing_metrics"]
 # the command has ended once its speed stays below this fraction of its peak
 END_FRACTION = 1e-3
 _CHUNK = 128  # samples per block of the metrics pass at most (the blocks stay in cache)
-# bytes of one (samples, batch) temporary of a block at most: below malloc's mmap threshold
-# (128 KiB), so the temporaries are reused heap memory, not fresh pages. Where the threshold is
-# fixed and freed memory trimmed at once (MALLOC_TRIM_THRESHOLD_ set, as Dask's nanny does
-# for its workers), 256-sample blocks of a 256-scenario batch mapped and faulted ~50 MB per
-# call: 2.5x the CPU time of the whole simulation
+# bytes of one (samples, angles, batch) temporary of a block at most: below malloc's mmap
+# threshold (128 KiB), so the temporaries are reused heap memory, not fresh pages. Where the
+# threshold is fixed and freed memory trimmed at once (MALLOC_TRIM_THRESHOLD_ set, as Dask's
+# nanny does for its workers), 128-sample blocks of a 256-scenario batch mapped and faulted
+# ~50 MB per call: 2.5x the CPU time of the whole simulation
 _BLOCK_BYTES = 65_536
 
 
@@ -125,7 +125,7 @@ def swing_metrics(t: NDArray[np.float64], last: NDArray[np.int64],
     ux, uy = target[:, 0] / np.where(dist > 0, dist, 1.0), target[:, 1] / np.where(dist > 0,
                                                                                  dist, 1.0)
     tol2 = tol * tol  # squared distances against tol^2: no square root per sample
-    block = max(8, min(_CHUNK, _BLOCK_BYTES // (8 * bsz)))
+    block = max(8, min(_CHUNK, _BLOCK_BYTES // (8 * k * bsz)))
     for c0 in range(0, n, block):
         blk = states[c0:c0 + block]
         index = np.arange(c0 + 1, c0 + blk.shape[0] + 1)[:, None]
