@@ -3,7 +3,8 @@
  * x0) and arbitrary inputs for init (with and without the stability check), reset, step,
  * process and process_checked of all four filters. Invalid parameters must give a status code;
  * a valid instance must give the same bits from process (in place, in blocks) as from step, and
- * process_checked a documented status. The scheduled tables (digital and SOS) and the
+ * process_checked a documented status (a digital shaper's: a refused block left as it was, the
+ * accepted ones the bits of step). The scheduled tables (digital and SOS) and the
  * time-varying shaper get arbitrary tables, edges and tolerances, arbitrary scheduling inputs
  * and delays (NaN, infinities, out of range): a status for bad parameters, process in place in
  * blocks equal to step, a documented status from process. The multi-channel SOS call must give
@@ -64,6 +65,65 @@ static int same32(float a, float b)
     return memcmp(&a, &b, sizeof a) == 0 || (a != a && b != b);
 }
 
+/* process_checked in blocks, in place, against step() on a twin: a block holding a non-finite
+ * input is refused and left as it was (y and the history), an accepted one equals step() over
+ * the accepted blocks, and OK means every output is finite. */
+static void checked_f64(ishape_digital_f64 *s, ishape_digital_f64 *ref, const double *x,
+                        double *y, uint32_t n, uint32_t block)
+{
+    uint32_t k, j;
+    memcpy(y, x, n * sizeof *y);
+    for (k = 0u; k < n; k += block) {
+        const uint32_t m = n - k < block ? n - k : block;
+        int finite = 1, outputs = 1;
+        ishape_status st;
+        for (j = k; j < k + m; ++j) {
+            finite &= x[j] - x[j] == 0.0;
+        }
+        st = ishape_digital_process_checked_f64(s, y + k, y + k, m);
+        for (j = k; j < k + m; ++j) {
+            if (!finite ? memcmp(&y[j], &x[j], sizeof y[j]) != 0
+                        : !same64(ishape_digital_step_f64(ref, x[j]), y[j])) {
+                abort();
+            }
+            outputs &= y[j] - y[j] == 0.0;
+        }
+        if (finite ? (st != ISHAPE_OK && st != ISHAPE_ERR_OVERFLOW) ||
+                         (st == ISHAPE_OK) != outputs
+                   : st != ISHAPE_ERR_NONFINITE) {
+            abort();
+        }
+    }
+}
+
+static void checked_f32(ishape_digital_f32 *s, ishape_digital_f32 *ref, const float *x,
+                        float *y, uint32_t n, uint32_t block)
+{
+    uint32_t k, j;
+    memcpy(y, x, n * sizeof *y);
+    for (k = 0u; k < n; k += block) {
+        const uint32_t m = n - k < block ? n - k : block;
+        int finite = 1, outputs = 1;
+        ishape_status st;
+        for (j = k; j < k + m; ++j) {
+            finite &= x[j] - x[j] == 0.0f;
+        }
+        st = ishape_digital_process_checked_f32(s, y + k, y + k, m);
+        for (j = k; j < k + m; ++j) {
+            if (!finite ? memcmp(&y[j], &x[j], sizeof y[j]) != 0
+                        : !same32(ishape_digital_step_f32(ref, x[j]), y[j])) {
+                abort();
+            }
+            outputs &= y[j] - y[j] == 0.0f;
+        }
+        if (finite ? (st != ISHAPE_OK && st != ISHAPE_ERR_OVERFLOW) ||
+                         (st == ISHAPE_OK) != outputs
+                   : st != ISHAPE_ERR_NONFINITE) {
+            abort();
+        }
+    }
+}
+
 static void fuzz_digital(bytes *b, int single)
 {
     uint32_t delays[MAX_TAPS];
@@ -71,10 +131,12 @@ static void fuzz_digital(bytes *b, int single)
     float g32[MAX_TAPS];
     static double buf64[2][MAX_LEN];
     static float buf32[2][MAX_LEN];
+    static double chk64[2][MAX_LEN];
+    static float chk32[2][MAX_LEN];
     double x64[MAX_N], y64[MAX_N];
     float x32[MAX_N], y32[MAX_N];
-    ishape_digital_f64 a, c;
-    ishape_digital_f32 a32, c32;
+    ishape_digital_f64 a, c, d, r;
+    ishape_digital_f32 a32, c32, d32, r32;
     const uint32_t n_taps = take_u32(b, 1u) % (MAX_TAPS + 1u);
     const uint32_t stride = take_u32(b, 1u) & 1u;
     uint32_t len, n, k, block;
@@ -112,6 +174,13 @@ static void fuzz_digital(bytes *b, int single)
                 abort();
             }
         }
+        if (st1 == ISHAPE_OK &&
+            ishape_digital_init_f64(&d, delays, g64, n_taps, chk64[0], len) == ISHAPE_OK &&
+            ishape_digital_init_f64(&r, delays, g64, n_taps, chk64[1], len) == ISHAPE_OK &&
+            ishape_digital_reset_f64(&d, x0) == ISHAPE_OK &&
+            ishape_digital_reset_f64(&r, x0) == ISHAPE_OK) {
+            checked_f64(&d, &r, x64, y64, n, block);
+        }
     } else {
         st1 = ishape_digital_init_f32(&a32, delays, g32, n_taps, buf32[0], len);
         st2 = ishape_digital_init_f32(&c32, delays, g32, n_taps, buf32[1], len);
@@ -129,6 +198,13 @@ static void fuzz_digital(bytes *b, int single)
             if (!same32(ishape_digital_step_f32(&a32, x32[k]), y32[k])) {
                 abort();
             }
+        }
+        if (st1 == ISHAPE_OK &&
+            ishape_digital_init_f32(&d32, delays, g32, n_taps, chk32[0], len) == ISHAPE_OK &&
+            ishape_digital_init_f32(&r32, delays, g32, n_taps, chk32[1], len) == ISHAPE_OK &&
+            ishape_digital_reset_f32(&d32, (float)x0) == ISHAPE_OK &&
+            ishape_digital_reset_f32(&r32, (float)x0) == ISHAPE_OK) {
+            checked_f32(&d32, &r32, x32, y32, n, block);
         }
     }
 }
