@@ -452,7 +452,10 @@ class StreamShaper:
             raise check.ParameterError(
                 f"out must be a writable contiguous {self._dtype} array of shape "
                 f"{samples.shape}")
-        if (out is not samples and np.may_share_memory(out, samples) and samples.size
+        # two arrays that each own their memory cannot overlap: np.may_share_memory (~0.7 us)
+        # is asked only about views
+        if (out is not samples and not (out.flags.owndata and samples.flags.owndata)
+                and np.may_share_memory(out, samples) and samples.size
                 and out.ctypes.data != samples.ctypes.data):
             raise check.ParameterError("out must be x itself or not overlap it")
 
