@@ -42,6 +42,9 @@ def test_study_tasks_are_whole_chunks_about_four_per_worker():
     assert task_size("mode", 4096, 2**21, workers=2) == 2**18
     assert task_size("mode", 4096, 2**18, workers=8) == 2**17   # at least 32 blocks
     assert task_size("mode", 4096, 9001) == 9001          # at most the study
+    assert task_size("crane", 512, 10**6) == 8192         # at most 16 chunks of 512
+    assert task_size("mode", 65536, 2 * 10**7) == 2**20   # at most 256 blocks
+    assert task_size("crane", 10_000, 10**6) == 10_000    # but never less than a chunk
     calls = []
     ish.monte_carlo(ish.zv(4.0), plant={"frequency": ("uniform", 3.0, 5.0)}, n=4096 * 40,
                     seed=0, chunk=4096, progress=lambda d, t: calls.append((d, t)))

@@ -19,6 +19,9 @@ DEFAULT_CHUNK = {"mode": 65_536, "crane": 512}
 # the fewest scenarios a task runs, whatever its chunks: a mode's V of 32 blocks is ~30 ms,
 # a hundred times a process pool's cost of a task (0.2-0.4 ms CPU)
 TASK_LEAST = {"mode": 32 * draws.BLOCK, "crane": 1}
+# the most, so that a task's memory stays bounded and progress keeps coming: ~0.3 s of V
+# (~100 MB of draws and temporaries), ~1.5 s of crane simulation
+TASK_MOST = {"mode": 256 * draws.BLOCK, "crane": 8192}
 MAX_SCENARIOS = 20_000_000  # the table holds ~12 float64 columns: 2 GB at this size
 
 # parameter -> (low, high, closed_low): the range a drawn value must stay in
@@ -115,13 +118,14 @@ def task_size(system: str, chunk: int, n: int, executor: Any = None,
     """Scenarios per task of a study cut into chunks of `chunk`: a multiple of `chunk`.
 
     A task runs whole chunks, about ``TASKS_PER_WORKER`` tasks per worker of the executor (one
-    in this process), and at least ``TASK_LEAST[system]`` scenarios, so that the executor's
-    own cost of a task stays a small part of it whatever the chunk. The numbers depend on
-    neither.
+    in this process), at most ``TASK_MOST[system]`` scenarios (but one chunk) and at least
+    ``TASK_LEAST[system]``, so that the executor's own cost of a task stays a small part of it
+    whatever the chunk. The numbers depend on neither.
     """
     chunks = -(-n // chunk)
     tasks = min(chunks, TASKS_PER_WORKER * worker_count(executor, workers))
-    per = max(-(-chunks // tasks), -(-TASK_LEAST[system] // chunk))
+    per = min(-(-chunks // tasks), max(1, TASK_MOST[system] // chunk))
+    per = max(per, -(-TASK_LEAST[system] // chunk))
     return min(per * chunk, n)
 
 
@@ -444,7 +448,8 @@ def monte_carlo(shaper_or_move: Any, *, plant: dict[str, Any], n: int, seed: int
         simulated in one batch (its states are in memory together); a mode's is rounded up to
         whole blocks of 4096 scenarios, on which its V is evaluated. Each task sent to the
         executor runs several whole chunks (:func:`task_size`: about four tasks per worker, a
-        mode's at least 131072 scenarios). The numbers depend on neither.
+        mode's of 131072 to 1048576 scenarios, a crane's of at most 8192). The numbers depend
+        on neither.
     progress : callable, optional
         ``progress(done, total)`` in chunks, after each completed task.
     **options
