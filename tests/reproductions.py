@@ -20,10 +20,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib
+import numpy as np
 import pytest
 
 matplotlib.use("Agg")
 from matplotlib.figure import Figure
+from PIL import Image
 
 from inputshaping import _figcheck, reproduce
 from inputshaping import sensitivity as sens
@@ -115,8 +117,12 @@ def _checking_savefig(monkeypatch, found):
         path = Path(fname)
         name = re.sub(r"^\.(.+)\.[^.]+(\.[^.]+)$", r"\1", path.name)
         found[(path.parent / name).resolve()] = _figcheck.problems(fig)
-        # the check has drawn the figure: the file itself at low resolution, drawn once
-        return real(fig, fname, *args, **{**kwargs, "dpi": 20, "bbox_inches": None})
+        if kwargs.get("format", path.suffix[1:]) != "png":
+            return real(fig, fname, *args, **{**kwargs, "dpi": 20, "bbox_inches": None})
+        # the check has drawn the figure: the file is that drawing, not drawn again
+        Image.fromarray(np.asarray(fig.canvas.buffer_rgba())).save(
+            fname, format="png", compress_level=1)
+        return None
 
     monkeypatch.setattr(Figure, "savefig", savefig)
 

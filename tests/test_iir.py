@@ -1,3 +1,4 @@
+import itertools
 import json
 import math
 
@@ -338,6 +339,11 @@ def test_eq14_search_pieces():
     assert m._matches(98.0, False, "cheby2")
     assert not m._matches(100.0, True, "cheby2")
     np.testing.assert_allclose(np.round(m.coefficients(98.9, True), 1), m.PRINTED)
+    for fs, prewarp in itertools.product((9.0, 98.5, 100.0, 1000.0), (True, False)):
+        # the search's polynomials from the roots are the design's, to the last few places
+        want = ish.cheby2_bandstop(4, 20.0, (0.38, 4.2), fs, prewarp=prewarp).ba()
+        np.testing.assert_allclose(np.concatenate(m._design(fs, prewarp)),
+                                   np.concatenate(want), rtol=0, atol=1e-13)
     printed = m.analyse_printed()
     assert not printed["stable"]
     assert printed["dc_gain"] == pytest.approx(1.0)

@@ -191,6 +191,21 @@ def cheby2_bandstop(order: int, attenuation_db: float, band: tuple[float, float]
     a_db = check_attenuation(attenuation_db)
     lo, hi = check_band(band, fs)
     k = 2.0 * fs if bilinear_k is None else check.positive("bilinear_k", bilinear_k)
+    sos = signal.zpk2sos(*digital_zpk(n, a_db, (lo, hi), fs, prewarp=prewarp, k=k))
+    design = {"family": "cheby2", "order": n, "attenuation_db": a_db, "band": [lo, hi],
+              "prewarp": bool(prewarp), "bilinear_k": k, "frequency": math.sqrt(lo * hi),
+              "damping": 0.0}
+    return SosShaper(sos, fs, name=f"Cheby2-BS{n}", design=design)
+
+
+def digital_zpk(n: int, a_db: float, band: tuple[float, float], fs: float, *, prewarp: bool,
+                k: float) -> tuple[NDArray[np.complex128], NDArray[np.complex128], float]:
+    """Zeros, poles (in z) and gain of :func:`cheby2_bandstop`, its inputs already checked.
+
+    Without the second-order sections: a search over many designs (the crane paper's sampling
+    rate) reads the polynomials from the roots at a tenth of the cost.
+    """
+    lo, hi = band
     z_lp, p_lp, k_lp = cheby2_prototype(n // 2, a_db)
     if prewarp:
         w1, w2 = k * math.tan(math.pi * lo / fs), k * math.tan(math.pi * hi / fs)
@@ -206,11 +221,7 @@ def cheby2_bandstop(order: int, attenuation_db: float, band: tuple[float, float]
     p_d = (k + p_bs) / (k - p_bs)
     # a product of ratios, which does not overflow at high orders or rates
     k_d = k_bs * float(np.real(np.prod((k - z_bs) / (k - p_bs))))
-    sos = signal.zpk2sos(z_d, p_d, k_d)
-    design = {"family": "cheby2", "order": n, "attenuation_db": a_db, "band": [lo, hi],
-              "prewarp": bool(prewarp), "bilinear_k": k, "frequency": math.sqrt(lo * hi),
-              "damping": 0.0}
-    return SosShaper(sos, fs, name=f"Cheby2-BS{n}", design=design)
+    return z_d, p_d, k_d
 
 
 def iir_bandstop(order: int, band: tuple[float, float], fs: float, *, family: str = "cheby2",

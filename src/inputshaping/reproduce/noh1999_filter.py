@@ -29,6 +29,7 @@ from scipy import optimize
 from inputshaping import plot
 from inputshaping._files import write_text
 from inputshaping.iir import SosShaper, cheby2_bandstop, quantize
+from inputshaping.iir.bandstop import digital_zpk
 from inputshaping.reproduce._claims import REPORTED, Claim
 from inputshaping.response import step_costs
 from inputshaping.schema import jsonable
@@ -54,8 +55,7 @@ def _all_pole(fs: float, prewarp: bool) -> tuple[NDArray[np.float64], NDArray[np
 
     The band-stop substitution then puts all four zeros at the band centre ``+-j w0``.
     """
-    exact = cheby2_bandstop(ORDER, ATTENUATION_DB, BAND, fs, prewarp=prewarp)
-    a = exact.ba()[1]
+    a = _design(fs, prewarp)[1]
     k = 2 * fs
     w = [k * math.tan(math.pi * f / fs) if prewarp else 2 * math.pi * f for f in BAND]
     w0 = math.sqrt(w[0] * w[1])
@@ -65,12 +65,20 @@ def _all_pole(fs: float, prewarp: bool) -> tuple[NDArray[np.float64], NDArray[np
     return num, a
 
 
+def _design(fs: float, prewarp: bool) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``(b, a)`` of :func:`cheby2_bandstop` at rate `fs`, multiplied out from its roots.
+
+    The search designs thousands of filters: from the roots, without the second-order sections
+    and back, each costs a tenth; the coefficients agree with ``cheby2_bandstop(...).ba()`` to
+    a few units of the last place (tests/test_iir.py).
+    """
+    z, p, k = digital_zpk(ORDER, ATTENUATION_DB, BAND, fs, prewarp=prewarp, k=2.0 * fs)
+    return k * np.real(np.poly(z)), np.real(np.poly(p))
+
+
 def coefficients(fs: float, prewarp: bool, reading: str = "cheby2") -> NDArray[np.float64]:
     """The nine non-trivial coefficients ``b0..b4, a1..a4`` of the design at rate `fs`."""
-    if reading == "all-pole":
-        b, a = _all_pole(fs, prewarp)
-    else:
-        b, a = cheby2_bandstop(ORDER, ATTENUATION_DB, BAND, fs, prewarp=prewarp).ba()
+    b, a = _all_pole(fs, prewarp) if reading == "all-pole" else _design(fs, prewarp)
     return np.concatenate([b, a[1:]])
 
 
