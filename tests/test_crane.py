@@ -66,6 +66,7 @@ def _random_states(rng, n):
     return s
 
 
+@pytest.mark.xdist_group("sympy-crane")  # one worker derives the model once
 def test_hand_written_equations_equal_sympy(sympy_model):
     mass_fn, rest_fn, _ = sympy_model
     rng = np.random.default_rng(1)
@@ -82,6 +83,7 @@ def test_hand_written_equations_equal_sympy(sympy_model):
         assert np.allclose(got, want, rtol=1e-12, atol=1e-12 * np.abs(want).max())
 
 
+@pytest.mark.xdist_group("sympy-crane")  # one worker derives the model once
 def test_kinematic_swing_satisfies_sympy_angle_equations(sympy_model):
     _, _, eom_fn = sympy_model
     rng = np.random.default_rng(2)

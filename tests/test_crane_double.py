@@ -69,6 +69,7 @@ def _params(c):
             c.gravity)
 
 
+@pytest.mark.xdist_group("sympy-double-pendulum")  # one worker derives the model once
 def test_equations_equal_sympy_with_hoisting_and_forces(sympy_model):
     mass_fn, rest_fn = sympy_model
     rng = np.random.default_rng(3)
@@ -120,6 +121,7 @@ def test_linearization_is_the_derivative_of_the_nonlinear_model():
                            rtol=1e-6, atol=1e-6)
 
 
+@pytest.mark.xdist_group("sympy-double-pendulum")  # one worker derives the model once
 def test_natural_frequencies_equal_sympy_linearization(sympy_model):
     mass_fn, rest_fn = sympy_model
     rng = np.random.default_rng(6)

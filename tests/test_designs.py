@@ -1,6 +1,7 @@
 """The one registry of designs feeds the CLI, the designer's catalog, robust(), study files,
 schedule(design=), time_varying(form=) and the figures' names."""
 
+import dataclasses
 import json
 import re
 import warnings
@@ -74,20 +75,33 @@ def _study_entry(d):
     return {**entry, "fs": 50.0} if d.needs_fs else entry
 
 
-def test_every_front_end_accepts_the_registry_names(tmp_path):
+def test_every_front_end_accepts_the_registry_names(tmp_path, monkeypatch):
     names = designs.names()
     assert list(catalog.KINDS) == list(cli.design_verbs()) == list(names)
-    # a study file names any registry design, and builds what the registry builds
+    # a study file names any registry design, and builds what the registry builds: its
+    # subject is what the registry's builder returned, for the entry's context and parameters
+    built = {}
+
+    def recording(d):
+        def build(context, params):
+            built[d.name] = (context, params, d.build(context, params))
+            return built[d.name][2]
+        return dataclasses.replace(d, build=build)
+
+    monkeypatch.setattr(designs, "DESIGNS", {k: recording(d) for k, d in designs.DESIGNS.items()})
     study = tmp_path / "study.json"
     entries = [_study_entry(d) for d in designs.DESIGNS.values()]
     study.write_text(json.dumps({"n": 4, "plant": {"frequency": 4.0, "damping": 0.03},
                                  "shapers": entries}))
     cases = study_spec.read(study).cases
     assert [c.shaper for c in cases] == list(names)
+    full = designs.Context(4.0, 0.03, (3.5, 4.5), (0.0, 0.05), 0.1)
     for case, d in zip(cases, designs.DESIGNS.values(), strict=True):
-        assert type(case.subject).__name__ == type(d.build(
-            designs.Context(4.0, 0.03, (3.5, 4.5), (0.0, 0.05), 0.1),
-            designs.params(d, {"fs": 50.0} if d.needs_fs else {}, 4.0))).__name__
+        context, params, shaper = built[d.name]
+        assert case.subject is shaper
+        assert all(getattr(context, u) == getattr(full, u) for u in d.uses), d.name
+        assert params == designs.params(d, {"fs": 50.0} if d.needs_fs else {}, 4.0), d.name
+    monkeypatch.undo()
     study.write_text(json.dumps({"n": 4, "plant": {}, "shapers": [
         {"name": "x", "design": "nonsense", "frequency": 4.0}]}))
     with pytest.raises(ish.ParameterError, match="iir_box"):
