@@ -76,6 +76,10 @@ def run(capsys):
 
 
 _CLUSTER = []
+_QUIET_DASK = {"distributed.worker.profile.enabled": False,
+               "distributed.admin.system-monitor.interval": "5s",
+               "distributed.admin.tick.interval": "1s",
+               "distributed.worker.memory.monitor-interval": "1s"}
 
 
 @pytest.fixture
@@ -86,8 +90,12 @@ def cluster():
     under xdist: they form one group): idle, the cluster costs about 5 s of CPU a minute.
     """
     if not _CLUSTER:
+        import dask
         from distributed import Client, LocalCluster
 
+        # the monitors sample every 10-500 ms: idle, the cluster spent ~9 s of CPU a minute
+        # (scheduler, nannies and workers); at these intervals ~1 s. Nothing here reads them.
+        dask.config.set(_QUIET_DASK)
         # two single-thread worker processes: processes, so that a worker can be killed
         lc = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                           dashboard_address=":0")
