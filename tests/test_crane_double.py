@@ -13,6 +13,7 @@ from inputshaping.crane import (
     Crane2D,
     DoublePendulumCrane,
     Hoist,
+    batch,
     simulate_crane,
     simulate_crane_batch,
 )
@@ -261,6 +262,27 @@ def test_batch_by_chunks_is_bit_identical():
     assert whole.substeps == parts.substeps
     for key, value in whole.metrics.items():
         assert np.array_equal(value, parts.metrics[key]), key
+
+
+@pytest.mark.parametrize("hoisting", [False, True])
+def test_compiled_kernel_equals_numpy_path(hoisting, monkeypatch):
+    """The C kernel of the double pendulum gives full_rk4's states and metrics."""
+    rng = np.random.default_rng(8 + hoisting)
+    cranes = [_random_crane(rng) for _ in range(5)]
+    vx = [trapezoidal_velocity(d, 0.4, 0.5, FS) for d in rng.uniform(0.2, 1.0, 5)]
+    vy = [trapezoidal_velocity(d, 0.3, 0.6, FS) for d in rng.uniform(0.2, 1.0, 5)]
+    hoists = [None, *(Hoist(c.rope_length, x, 0.2, 1.5)
+                      for c, x in zip(cranes[1:], rng.uniform(0.2, 2.0, 4), strict=True))]
+    kwargs = {"rope": hoists if hoisting else None, "duration": 3.0,
+              "initial_swing": rng.uniform(-0.3, 0.3, (5, 4))}
+    assert hasattr(batch.compiled_kernel().lib, "crane_rk4_double")
+    fast = simulate_crane_batch(cranes, vx, vy, FS, **kwargs)
+    monkeypatch.setattr(batch, "compiled_kernel", lambda: None)
+    ref = simulate_crane_batch(cranes, vx, vy, FS, **kwargs)
+    assert np.abs(ref.states[:, ANGLES]).max() > 0.2   # real swings
+    assert np.allclose(fast.states, ref.states, rtol=0.0, atol=1e-12)
+    for name, value in ref.metrics.items():
+        assert np.allclose(fast.metrics[name], value, rtol=0.0, atol=1e-12), name
 
 
 def test_default_run_length_follows_the_slow_mode():

@@ -122,6 +122,8 @@ ishape_status ishape_tv_process_f32(ishape_tv_f32 *s, const float *x, const floa
 void crane_rk4_kinematic(double *out, const double *vel, const double *y0, size_t n,
     size_t nb, double fs, unsigned substeps, int linear, int hoisting, const double *g,
     const double *rope);
+void crane_rk4_double(double *out, const double *acc, size_t n, size_t nb, double fs,
+    unsigned substeps, int hoisting, const double *par, const double *rope);
 """
 
 MODULE = "inputshaping._ishape_c"

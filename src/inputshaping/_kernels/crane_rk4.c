@@ -27,6 +27,8 @@
  */
 #include "crane_rk4.h"
 
+#include <math.h>
+
 #define BLOCK 8
 #define NS 8
 
@@ -206,6 +208,200 @@ void crane_rk4_kinematic(double *out, const double *vel, const double *y0, size_
                 row[3 * nb] = y[1][i];
                 row[6 * nb] = y[2][i];
                 row[7 * nb] = y[3][i];
+            }
+        }
+    }
+}
+
+/* The double pendulum (hook and payload) under the kinematic drive: the compiled twin of
+ * full_rk4 of inputshaping.crane.batch with DoublePendulumDynamics (nonlinear model), the same
+ * operations in the same order except the 4 x 4 solve (Gaussian elimination with partial
+ * pivoting here, LAPACK's LU there: they differ in the last bits).
+ *
+ * Layout (C order, nb scenarios): out (n, 12, nb) the time-major states (x, y, a1, b1, a2, b2,
+ * x', y', a1', b1', a2', b2'): row 0 and the trolley rows (the command) are set by the caller,
+ * the kernel writes the eight swing rows of samples 1..n-1; acc (n - 1, 2, nb) the trolley
+ * acceleration of each sample interval; par (4, nb) rows hook mass, payload mass, rigging
+ * length, gravity; rope (4, nb) the hoists as for crane_rk4_kinematic (only l0 read without
+ * hoisting). */
+
+typedef struct {
+    double m1, m2, l2, g, l0, l1, t0, dur;
+    int hoisting;
+} double_lane;
+
+/* (l, l', l'') of the rope at time t: ropes.quintic's operations. */
+static void double_rope(const double_lane *p, double t, double r[3])
+{
+    double s, d, s2;
+    if (!p->hoisting) {
+        r[0] = p->l0;
+        r[1] = 0.0;
+        r[2] = 0.0;
+        return;
+    }
+    s = (t - p->t0) / p->dur;
+    s = s < 0.0 ? 0.0 : (s > 1.0 ? 1.0 : s);
+    d = p->l1 - p->l0;
+    s2 = s * s;
+    r[0] = p->l0 + d * s2 * s * (10.0 - 15.0 * s + 6.0 * s2);
+    r[1] = d * 30.0 * s2 * ((1.0 - s) * (1.0 - s)) / p->dur;
+    r[2] = d * 60.0 * s * (1.0 - s) * (1.0 - 2.0 * s) / (p->dur * p->dur);
+}
+
+/* Solve the 4 x 4 system m x = b in place (x in b); partial pivoting. */
+static void solve4(double m[4][4], double b[4])
+{
+    int c, r, q, best;
+    for (c = 0; c < 4; ++c) {
+        best = c;
+        for (r = c + 1; r < 4; ++r) {
+            if (fabs(m[r][c]) > fabs(m[best][c])) {
+                best = r;
+            }
+        }
+        if (best != c) {
+            double t;
+            for (q = 0; q < 4; ++q) {
+                t = m[c][q];
+                m[c][q] = m[best][q];
+                m[best][q] = t;
+            }
+            t = b[c];
+            b[c] = b[best];
+            b[best] = t;
+        }
+        for (r = c + 1; r < 4; ++r) {
+            const double f = m[r][c] / m[c][c];
+            for (q = c + 1; q < 4; ++q) {
+                m[r][q] = m[r][q] - f * m[c][q];
+            }
+            b[r] = b[r] - f * b[c];
+        }
+    }
+    for (c = 3; c >= 0; --c) {
+        double acc = b[c];
+        for (q = c + 1; q < 4; ++q) {
+            acc = acc - m[c][q] * b[q];
+        }
+        b[c] = acc / m[c][c];
+    }
+}
+
+/* k = f(y) of the swing states y = (a1, b1, a2, b2, a1', b1', a2', b2') at trolley
+ * accelerations (ax, ay) and rope r: DoublePendulumDynamics._system, then its 4 x 4 solve. */
+static void double_rhs(double k[8], const double y[8], const double_lane *p, double ax,
+                       double ay, const double r[3])
+{
+    const double sa1 = sin(y[0]), ca1 = cos(y[0]), sb1 = sin(y[1]), cb1 = cos(y[1]);
+    const double sa2 = sin(y[2]), ca2 = cos(y[2]), sb2 = sin(y[3]), cb2 = cos(y[3]);
+    const double wa1 = y[4], wb1 = y[5], wa2 = y[6], wb2 = y[7];
+    const double l1 = r[0], dl1 = r[1], ddl1 = r[2];
+    const double m1 = p->m1, m2 = p->m2, l2 = p->l2, mt = m1 + m2;
+    const double e1[3] = {sa1 * cb1, sb1, -ca1 * cb1};
+    const double ea1[3] = {ca1 * cb1, 0.0, sa1 * cb1}, eb1[3] = {-sa1 * sb1, cb1, ca1 * sb1};
+    const double ea2[3] = {ca2 * cb2, 0.0, sa2 * cb2}, eb2[3] = {-sa2 * sb2, cb2, ca2 * sb2};
+    const double w21 = wa1 * wa1 + wb1 * wb1, x1 = 2.0 * wa1 * wb1;
+    const double w22 = wa2 * wa2 + wb2 * wb2, x2 = 2.0 * wa2 * wb2;
+    const double h1[3] = {-sa1 * cb1 * w21 - ca1 * sb1 * x1, -sb1 * wb1 * wb1,
+                          ca1 * cb1 * w21 - sa1 * sb1 * x1};
+    const double h2[3] = {-sa2 * cb2 * w22 - ca2 * sb2 * x2, -sb2 * wb2 * wb2,
+                          ca2 * cb2 * w22 - sa2 * sb2 * x2};
+    const double c12 = m2 * l1 * l2;
+    double d1[3], d2[3], f[3], rhs[4], m[4][4], col0[4], col1[4];
+    int q;
+    for (q = 0; q < 3; ++q) {
+        d1[q] = ddl1 * e1[q] + 2.0 * dl1 * (ea1[q] * wa1 + eb1[q] * wb1) + l1 * h1[q];
+    }
+    d1[2] = d1[2] + p->g;
+    for (q = 0; q < 3; ++q) {
+        d2[q] = d1[q] + l2 * h2[q];
+        f[q] = m1 * d1[q] + m2 * d2[q];
+    }
+    rhs[0] = -l1 * (ea1[0] * f[0] + ea1[2] * f[2]);
+    rhs[1] = -l1 * (eb1[0] * f[0] + eb1[1] * f[1] + eb1[2] * f[2]);
+    rhs[2] = -m2 * l2 * (ea2[0] * d2[0] + ea2[2] * d2[2]);
+    rhs[3] = -m2 * l2 * (eb2[0] * d2[0] + eb2[1] * d2[1] + eb2[2] * d2[2]);
+    col0[0] = mt * l1 * ea1[0];
+    col0[1] = mt * l1 * eb1[0];
+    col0[2] = m2 * l2 * ea2[0];
+    col0[3] = m2 * l2 * eb2[0];
+    col1[0] = 0.0;
+    col1[1] = mt * l1 * eb1[1];
+    col1[2] = 0.0;
+    col1[3] = m2 * l2 * eb2[1];
+    m[0][0] = mt * l1 * l1 * (ea1[0] * ea1[0] + ea1[2] * ea1[2]);
+    m[1][1] = mt * l1 * l1;
+    m[2][2] = m2 * l2 * l2 * (ea2[0] * ea2[0] + ea2[2] * ea2[2]);
+    m[3][3] = m2 * l2 * l2;
+    m[0][1] = m[1][0] = 0.0;
+    m[2][3] = m[3][2] = 0.0;
+    m[0][2] = m[2][0] = c12 * (ea1[0] * ea2[0] + ea1[2] * ea2[2]);
+    m[0][3] = m[3][0] = c12 * (ea1[0] * eb2[0] + ea1[2] * eb2[2]);
+    m[1][2] = m[2][1] = c12 * (eb1[0] * ea2[0] + eb1[2] * ea2[2]);
+    m[1][3] = m[3][1] = c12 * (eb1[0] * eb2[0] + eb1[1] * eb2[1] + eb1[2] * eb2[2]);
+    for (q = 0; q < 4; ++q) {
+        rhs[q] = rhs[q] - col0[q] * ax - col1[q] * ay;
+    }
+    solve4(m, rhs);
+    k[0] = wa1;
+    k[1] = wb1;
+    k[2] = wa2;
+    k[3] = wb2;
+    for (q = 0; q < 4; ++q) {
+        k[4 + q] = rhs[q];
+    }
+}
+
+void crane_rk4_double(double *out, const double *acc, size_t n, size_t nb, double fs,
+                      unsigned substeps, int hoisting, const double *par, const double *rope)
+{
+    const double h = 1.0 / (fs * (double)substeps), half = 0.5 * h, sixth = h / 6.0;
+    static const size_t rows[8] = {2, 3, 4, 5, 8, 9, 10, 11};
+    size_t b, k, r;
+    for (b = 0; b < nb; ++b) {
+        double y[8], s[8], k1[8], k2[8], k3[8], k4[8], r0[3], rm[3], r1[3];
+        double_lane p;
+        unsigned j;
+        p.m1 = par[b];
+        p.m2 = par[nb + b];
+        p.l2 = par[2 * nb + b];
+        p.g = par[3 * nb + b];
+        p.l0 = rope[b];
+        p.hoisting = hoisting;
+        p.l1 = hoisting ? rope[nb + b] : p.l0;
+        p.t0 = hoisting ? rope[2 * nb + b] : 0.0;
+        p.dur = hoisting ? rope[3 * nb + b] : 1.0;
+        for (r = 0; r < 8; ++r) {
+            y[r] = out[rows[r] * nb + b];
+        }
+        for (k = 0; k + 1 < n; ++k) {
+            const double ax = acc[(2 * k) * nb + b], ay = acc[(2 * k + 1) * nb + b];
+            const double t0 = (double)k / fs;
+            for (j = 0; j < substeps; ++j) {
+                const double tt = t0 + (double)j * h;
+                double_rope(&p, tt, r0);
+                double_rope(&p, tt + half, rm);
+                double_rope(&p, tt + h, r1);
+                double_rhs(k1, y, &p, ax, ay, r0);
+                for (r = 0; r < 8; ++r) {
+                    s[r] = y[r] + half * k1[r];
+                }
+                double_rhs(k2, s, &p, ax, ay, rm);
+                for (r = 0; r < 8; ++r) {
+                    s[r] = y[r] + half * k2[r];
+                }
+                double_rhs(k3, s, &p, ax, ay, rm);
+                for (r = 0; r < 8; ++r) {
+                    s[r] = y[r] + h * k3[r];
+                }
+                double_rhs(k4, s, &p, ax, ay, r1);
+                for (r = 0; r < 8; ++r) {
+                    y[r] = y[r] + sixth * (k1[r] + 2.0 * k2[r] + 2.0 * k3[r] + k4[r]);
+                }
+            }
+            for (r = 0; r < 8; ++r) {
+                out[((k + 1) * 12 + rows[r]) * nb + b] = y[r];
             }
         }
     }

@@ -1,4 +1,4 @@
-/* The batch crane swing integrator of inputshaping.crane.batch (kinematic drive), compiled into
+/* The batch crane swing integrators of inputshaping.crane.batch (kinematic drive), compiled into
  * the Python extension inputshaping._ishape_c; not part of the firmware library in c/ (hence
  * the crane_rk4_ prefix, not ishape_). */
 #ifndef INPUTSHAPING_CRANE_RK4_H
@@ -9,5 +9,7 @@
 void crane_rk4_kinematic(double *out, const double *vel, const double *y0, size_t n,
                             size_t nb, double fs, unsigned substeps, int linear, int hoisting,
                             const double *g, const double *rope);
+void crane_rk4_double(double *out, const double *acc, size_t n, size_t nb, double fs,
+                      unsigned substeps, int hoisting, const double *par, const double *rope);
 
 #endif

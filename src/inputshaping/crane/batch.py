@@ -4,7 +4,8 @@ All scenarios share one time grid. The kinematic drive (the trolley follows its 
 integrates only the swing, in a lean form of the equations (divided by the rope length, the
 sines and cosines carried as states) that runs in C when the extension is built
 (``_kernels/crane_rk4.c``) and in numpy otherwise, with the same arithmetic. The force drive
-integrates the model's :class:`~inputshaping.crane.model.CraneDynamics` on ``(B,)`` arrays.
+integrates the model's :class:`~inputshaping.crane.model.CraneDynamics` on ``(B,)`` arrays; the
+double pendulum under the kinematic drive (nonlinear model) runs in C too, else in numpy.
 """
 
 from __future__ import annotations
@@ -246,6 +247,44 @@ def kinematic_compiled(ext: Any, out: NDArray[np.float64], vrows: NDArray[np.flo
     ext.lib.crane_rk4_kinematic(buf(out, require_writable=True), buf(arrays[0]),
                                 buf(arrays[1]), n, bsz, fs, substeps, int(linear),
                                 int(hoisting), buf(arrays[2]), buf(arrays[3]))
+
+
+def double_compiled(ext: Any, out: NDArray[np.float64], acc: NDArray[np.float64], fs: float,
+                    *, substeps: int, dyn: Any, rope: NDArray[np.float64],
+                    hoisting: bool) -> None:
+    """Fill the swing rows of the double pendulum's states ``(n, 12, B)`` in C.
+
+    What :func:`full_rk4` does for :class:`~inputshaping.crane.double.DoublePendulumDynamics`
+    under the kinematic drive and the nonlinear model, with the same operations in the same
+    order except the 4 x 4 solve (``_kernels/crane_rk4.c``: elimination with partial pivoting,
+    numpy's is LAPACK's LU); the states agree to rounding (tests/test_crane_double.py).
+
+    Parameters
+    ----------
+    ext : module
+        The extension (:func:`compiled_kernel`).
+    out : numpy.ndarray
+        ``(n, 12, B)`` states: row 0 and the trolley rows set, the swing rows filled.
+    acc : numpy.ndarray
+        ``(n - 1, 2, B)`` trolley accelerations of the sample intervals.
+    fs : float
+        Sampling rate in Hz.
+    substeps : int
+        RK4 steps per sample interval.
+    dyn : DoublePendulumDynamics
+        The cranes' equations (their masses, rigging lengths and gravity).
+    rope : numpy.ndarray
+        ``(4, B)`` hoist rows l0, l1, start time and duration.
+    hoisting : bool
+        Whether any rope length changes.
+    """
+    n, _, bsz = out.shape
+    par = np.array([np.broadcast_to(v, (bsz,)) for v in (dyn.hook_mass, dyn.payload_mass,
+                                                          dyn.rigging_length, dyn.gravity)])
+    buf = functools.partial(ext.ffi.from_buffer, "double[]")
+    arrays = [np.ascontiguousarray(a, dtype=np.float64) for a in (acc, par, rope)]
+    ext.lib.crane_rk4_double(buf(out, require_writable=True), buf(arrays[0]), n, bsz, fs,
+                             substeps, int(hoisting), buf(arrays[1]), buf(arrays[2]))
 
 
 @dataclass(frozen=True)
@@ -498,7 +537,8 @@ def _integrate(inp: BatchInputs, vrows: NDArray[np.float64], fs: float, *, subst
     """The states ``(n, 4 + 2 n_angles, B)``, the target positions and the commands.
 
     The path: the C kernel (kinematic drive of the single pendulum, when built), its numpy
-    twin :func:`kinematic_rk4`, or :func:`full_rk4` (servo drive, double pendulum). Returns
+    twin :func:`kinematic_rk4`, the double pendulum's C kernel (:func:`double_compiled`:
+    kinematic drive, nonlinear model), or :func:`full_rk4` (servo drive, double pendulum). Returns
     ``(out, target, position, velocity)``; the commands are None on the C path.
     """
     na, bsz, n = inp.n_angles, inp.size, vrows.shape[-1]
@@ -528,6 +568,12 @@ def _integrate(inp: BatchInputs, vrows: NDArray[np.float64], fs: float, *, subst
         # the trolley is known exactly; only the swing is integrated (a lean loop: speed)
         kinematic_rk4(out, acc, fs, substeps=substeps, g=g, length=l0,
                       hoist=ropes if hoisting else None, model=model)
+        return out, target, pos, v
+    ext = compiled_kernel() if drive == "kinematic" and model == "nonlinear" else None
+    if ext is not None and hasattr(ext.lib, "crane_rk4_double"):
+        # full_rk4 of the double pendulum in C (the trolley rows are the command already)
+        double_compiled(ext, out, acc, fs, substeps=substeps, dyn=dyn, rope=np.stack(ropes),
+                        hoisting=hoisting)
         return out, target, pos, v
     pos, v = pos.copy(), v.copy()  # the commands; out gets the states
     if drive == "force":
