@@ -124,6 +124,9 @@ void crane_rk4_kinematic(double *out, const double *vel, const double *y0, size_
     const double *rope);
 void crane_rk4_double(double *out, const double *acc, size_t n, size_t nb, double fs,
     unsigned substeps, int hoisting, const double *par, const double *rope);
+void crane_rk4_force(double *out, const double *pos, const double *vel, const double *acc,
+    size_t n, size_t nb, double fs, unsigned substeps, int hoisting, const double *par,
+    const double *gains, const double *rope);
 """
 
 MODULE = "inputshaping._ishape_c"

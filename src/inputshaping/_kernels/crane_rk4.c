@@ -226,12 +226,28 @@ void crane_rk4_kinematic(double *out, const double *vel, const double *y0, size_
  * hoisting). */
 
 typedef struct {
-    double m1, m2, l2, g, l0, l1, t0, dur;
+    double l0, l1, t0, dur;
     int hoisting;
+} hoist_lane;
+
+typedef struct {
+    double m1, m2, l2, g;
 } double_lane;
 
+/* One lane's hoist from the (4, nb) rows of rope (only l0 read without hoisting). */
+static hoist_lane hoist_of(const double *rope, size_t nb, size_t b, int hoisting)
+{
+    hoist_lane p;
+    p.hoisting = hoisting;
+    p.l0 = rope[b];
+    p.l1 = hoisting ? rope[nb + b] : p.l0;
+    p.t0 = hoisting ? rope[2 * nb + b] : 0.0;
+    p.dur = hoisting ? rope[3 * nb + b] : 1.0;
+    return p;
+}
+
 /* (l, l', l'') of the rope at time t: ropes.quintic's operations. */
-static void double_rope(const double_lane *p, double t, double r[3])
+static void rope_at(const hoist_lane *p, double t, double r[3])
 {
     double s, d, s2;
     if (!p->hoisting) {
@@ -361,17 +377,13 @@ void crane_rk4_double(double *out, const double *acc, size_t n, size_t nb, doubl
     size_t b, k, r;
     for (b = 0; b < nb; ++b) {
         double y[8], s[8], k1[8], k2[8], k3[8], k4[8], r0[3], rm[3], r1[3];
+        const hoist_lane hoist = hoist_of(rope, nb, b, hoisting);
         double_lane p;
         unsigned j;
         p.m1 = par[b];
         p.m2 = par[nb + b];
         p.l2 = par[2 * nb + b];
         p.g = par[3 * nb + b];
-        p.l0 = rope[b];
-        p.hoisting = hoisting;
-        p.l1 = hoisting ? rope[nb + b] : p.l0;
-        p.t0 = hoisting ? rope[2 * nb + b] : 0.0;
-        p.dur = hoisting ? rope[3 * nb + b] : 1.0;
         for (r = 0; r < 8; ++r) {
             y[r] = out[rows[r] * nb + b];
         }
@@ -380,9 +392,9 @@ void crane_rk4_double(double *out, const double *acc, size_t n, size_t nb, doubl
             const double t0 = (double)k / fs;
             for (j = 0; j < substeps; ++j) {
                 const double tt = t0 + (double)j * h;
-                double_rope(&p, tt, r0);
-                double_rope(&p, tt + half, rm);
-                double_rope(&p, tt + h, r1);
+                rope_at(&hoist, tt, r0);
+                rope_at(&hoist, tt + half, rm);
+                rope_at(&hoist, tt + h, r1);
                 double_rhs(k1, y, &p, ax, ay, r0);
                 for (r = 0; r < 8; ++r) {
                     s[r] = y[r] + half * k1[r];
@@ -402,6 +414,106 @@ void crane_rk4_double(double *out, const double *acc, size_t n, size_t nb, doubl
             }
             for (r = 0; r < 8; ++r) {
                 out[((k + 1) * 12 + rows[r]) * nb + b] = y[r];
+            }
+        }
+    }
+}
+
+/* The single pendulum under the servo (force) drive: the compiled twin of full_rk4 with
+ * CraneDynamics (nonlinear model), the same operations in the same order.
+ *
+ * Layout (C order, nb scenarios): out (n, 8, nb) the time-major states (x, y, thx, thy, x', y',
+ * thx', thy'), row 0 set by the caller, the kernel writes samples 1..n-1; pos, vel (n, 2, nb)
+ * and acc (n - 1, 2, nb) the commanded trolley position, velocity and acceleration; par (4, nb)
+ * rows trolley masses X and Y, payload mass, gravity; gains (4, nb) rows kp X, kp Y, kd X, kd Y;
+ * rope (4, nb) the hoists as above. */
+
+typedef struct {
+    double mx, my, m, g, kpx, kpy, kdx, kdy;
+} force_lane;
+
+/* k = f(s) at time tau into sample interval k: full_rhs with CraneDynamics's two methods. */
+static void force_rhs(double k[8], const double s[8], const force_lane *p, const double c[6],
+                      double tau, const double r[3])
+{
+    const double thx = s[2], thy = s[3], wx = s[6], wy = s[7];
+    const double l = r[0], dl = r[1], ddl = r[2], g = p->g, m = p->m;
+    const double sx = sin(thx), cx = cos(thx), sy = sin(thy), cy = cos(thy);
+    /* c: commanded position, velocity and acceleration of X and Y at the interval's start */
+    const double xc = c[0] + c[2] * tau + 0.5 * c[4] * tau * tau;
+    const double yc = c[1] + c[3] * tau + 0.5 * c[5] * tau * tau;
+    const double vxc = c[2] + c[4] * tau, vyc = c[3] + c[5] * tau;
+    const double fx = p->kpx * (xc - s[0]) + p->kdx * (vxc - s[4]);
+    const double fy = p->kpy * (yc - s[1]) + p->kdy * (vyc - s[5]);
+    const double ex = sx * cy, ey = sy;
+    const double cc = ddl - l * (cy * cy * wx * wx + wy * wy) - g * cx * cy;
+    const double bx = fx - m * ex * cc, by = fy - m * ey * cc;
+    const double a11 = p->mx + m * ex * ex, a22 = p->my + m * ey * ey, a12 = m * ex * ey;
+    const double det = a11 * a22 - a12 * a12;
+    const double ax = (a22 * bx - a12 * by) / det, ay = (a11 * by - a12 * bx) / det;
+    k[0] = s[4];
+    k[1] = s[5];
+    k[2] = wx;
+    k[3] = wy;
+    k[4] = ax;
+    k[5] = ay;
+    k[6] = -(cx * ax + g * sx - 2.0 * l * sy * wx * wy + 2.0 * dl * cy * wx) / (l * cy);
+    k[7] = -(cy * ay - sx * sy * ax + g * cx * sy + l * sy * cy * wx * wx + 2.0 * dl * wy) / l;
+}
+
+void crane_rk4_force(double *out, const double *pos, const double *vel, const double *acc,
+                     size_t n, size_t nb, double fs, unsigned substeps, int hoisting,
+                     const double *par, const double *gains, const double *rope)
+{
+    const double h = 1.0 / (fs * (double)substeps), half = 0.5 * h, sixth = h / 6.0;
+    size_t b, k, r;
+    for (b = 0; b < nb; ++b) {
+        double y[8], s[8], k1[8], k2[8], k3[8], k4[8], r0[3], rm[3], r1[3], c[6];
+        const hoist_lane hoist = hoist_of(rope, nb, b, hoisting);
+        force_lane p;
+        unsigned j;
+        p.mx = par[b];
+        p.my = par[nb + b];
+        p.m = par[2 * nb + b];
+        p.g = par[3 * nb + b];
+        p.kpx = gains[b];
+        p.kpy = gains[nb + b];
+        p.kdx = gains[2 * nb + b];
+        p.kdy = gains[3 * nb + b];
+        for (r = 0; r < 8; ++r) {
+            y[r] = out[r * nb + b];
+        }
+        for (k = 0; k + 1 < n; ++k) {
+            const double t0 = (double)k / fs;
+            for (r = 0; r < 2; ++r) {
+                c[r] = pos[(2 * k + r) * nb + b];
+                c[2 + r] = vel[(2 * k + r) * nb + b];
+                c[4 + r] = acc[(2 * k + r) * nb + b];
+            }
+            for (j = 0; j < substeps; ++j) {
+                const double tt = t0 + (double)j * h;
+                rope_at(&hoist, tt, r0);
+                rope_at(&hoist, tt + half, rm);
+                rope_at(&hoist, tt + h, r1);
+                force_rhs(k1, y, &p, c, tt - t0, r0);
+                for (r = 0; r < 8; ++r) {
+                    s[r] = y[r] + half * k1[r];
+                }
+                force_rhs(k2, s, &p, c, tt + half - t0, rm);
+                for (r = 0; r < 8; ++r) {
+                    s[r] = y[r] + half * k2[r];
+                }
+                force_rhs(k3, s, &p, c, tt + half - t0, rm);
+                for (r = 0; r < 8; ++r) {
+                    s[r] = y[r] + h * k3[r];
+                }
+                force_rhs(k4, s, &p, c, tt + h - t0, r1);
+                for (r = 0; r < 8; ++r) {
+                    y[r] = y[r] + sixth * (k1[r] + 2.0 * k2[r] + 2.0 * k3[r] + k4[r]);
+                }
+            }
+            for (r = 0; r < 8; ++r) {
+                out[((k + 1) * 8 + r) * nb + b] = y[r];
             }
         }
     }

@@ -5,7 +5,7 @@ integrates only the swing, in a lean form of the equations (divided by the rope 
 sines and cosines carried as states) that runs in C when the extension is built
 (``_kernels/crane_rk4.c``) and in numpy otherwise, with the same arithmetic. The force drive
 integrates the model's :class:`~inputshaping.crane.model.CraneDynamics` on ``(B,)`` arrays; the
-double pendulum under the kinematic drive (nonlinear model) runs in C too, else in numpy.
+nonlinear model of the force drive and of the double pendulum (kinematic drive) runs in C too.
 """
 
 from __future__ import annotations
@@ -287,6 +287,49 @@ def double_compiled(ext: Any, out: NDArray[np.float64], acc: NDArray[np.float64]
                              substeps, int(hoisting), buf(arrays[1]), buf(arrays[2]))
 
 
+def force_compiled(ext: Any, out: NDArray[np.float64], command: tuple[Any, ...], fs: float,
+                   *, substeps: int, dyn: Any, gains: tuple[Any, Any],
+                   rope: NDArray[np.float64], hoisting: bool) -> None:
+    """Fill the states ``(n, 8, B)`` of the single pendulum under the servo drive in C.
+
+    What :func:`full_rk4` does for :class:`~inputshaping.crane.model.CraneDynamics` under the
+    force drive and the nonlinear model, with the same operations in the same order
+    (``_kernels/crane_rk4.c``; tests/test_crane.py compares the two).
+
+    Parameters
+    ----------
+    ext : module
+        The extension (:func:`compiled_kernel`).
+    out : numpy.ndarray
+        ``(n, 8, B)`` states, row 0 set.
+    command : tuple of numpy.ndarray
+        ``(position, velocity, acceleration)``, ``(n, 2, B)`` each (acceleration
+        ``(n - 1, 2, B)``).
+    fs : float
+        Sampling rate in Hz.
+    substeps : int
+        RK4 steps per sample interval.
+    dyn : CraneDynamics
+        The cranes' equations (their masses and gravity).
+    gains : tuple
+        ``(kp, kd)`` rows of the servo, per axis.
+    rope : numpy.ndarray
+        ``(4, B)`` hoist rows l0, l1, start time and duration.
+    hoisting : bool
+        Whether any rope length changes.
+    """
+    n, _, bsz = out.shape
+    kpa, kda = gains
+    rows = [np.broadcast_to(v, (bsz,)) for v in (
+        dyn.trolley_mass_x, dyn.trolley_mass_y, dyn.payload_mass, dyn.gravity,
+        kpa[0], kpa[1], kda[0], kda[1])]
+    buf = functools.partial(ext.ffi.from_buffer, "double[]")
+    arrays = [np.ascontiguousarray(a, dtype=np.float64)
+              for a in (*command, np.array(rows[:4]), np.array(rows[4:]), rope)]
+    ext.lib.crane_rk4_force(buf(out, require_writable=True), *(buf(a) for a in arrays[:3]), n,
+                            bsz, fs, substeps, int(hoisting), *(buf(a) for a in arrays[3:]))
+
+
 @dataclass(frozen=True)
 class BatchInputs:
     """The checked scenarios of a batch: one crane, hoist and swing per scenario.
@@ -538,7 +581,8 @@ def _integrate(inp: BatchInputs, vrows: NDArray[np.float64], fs: float, *, subst
 
     The path: the C kernel (kinematic drive of the single pendulum, when built), its numpy
     twin :func:`kinematic_rk4`, the double pendulum's C kernel (:func:`double_compiled`:
-    kinematic drive, nonlinear model), or :func:`full_rk4` (servo drive, double pendulum). Returns
+    kinematic drive, nonlinear model), the force drive's (:func:`force_compiled`: single
+    pendulum, nonlinear model), or :func:`full_rk4` (the others). Returns
     ``(out, target, position, velocity)``; the commands are None on the C path.
     """
     na, bsz, n = inp.n_angles, inp.size, vrows.shape[-1]
@@ -578,6 +622,11 @@ def _integrate(inp: BatchInputs, vrows: NDArray[np.float64], fs: float, *, subst
     pos, v = pos.copy(), v.copy()  # the commands; out gets the states
     if drive == "force":
         out[0, 0:2], out[0, 2 + na:4 + na] = 0.0, 0.0
+        ext = compiled_kernel() if inp.lean and model == "nonlinear" else None
+        if ext is not None and hasattr(ext.lib, "crane_rk4_force"):
+            force_compiled(ext, out, (pos, v, acc), fs, substeps=substeps, dyn=dyn,
+                           gains=gains, rope=np.stack(ropes), hoisting=hoisting)
+            return out, target, pos, v
     full_rk4(out, (pos, v, acc), fs, substeps=substeps, dyn=dyn,
              rope=ropes if hoisting else (l0,), model=model, drive=drive, gains=gains,
              n_angles=na)
