@@ -265,6 +265,25 @@ static void rope_at(const hoist_lane *p, double t, double r[3])
     r[2] = d * 60.0 * s * (1.0 - s) * (1.0 - 2.0 * s) / (p->dur * p->dur);
 }
 
+/* dst = y + a * k over 8 states (an RK4 stage's argument). */
+static void stage8(double dst[8], const double y[8], double a, const double k[8])
+{
+    int r;
+    for (r = 0; r < 8; ++r) {
+        dst[r] = y[r] + a * k[r];
+    }
+}
+
+/* y = y + sixth * (k1 + 2 k2 + 2 k3 + k4) over 8 states (full_rk4's order). */
+static void combine8(double y[8], double sixth, const double k1[8], const double k2[8],
+                     const double k3[8], const double k4[8])
+{
+    int r;
+    for (r = 0; r < 8; ++r) {
+        y[r] = y[r] + sixth * (k1[r] + 2.0 * k2[r] + 2.0 * k3[r] + k4[r]);
+    }
+}
+
 /* Solve the 4 x 4 system m x = b in place (x in b); partial pivoting. */
 static void solve4(double m[4][4], double b[4])
 {
@@ -396,21 +415,13 @@ void crane_rk4_double(double *out, const double *acc, size_t n, size_t nb, doubl
                 rope_at(&hoist, tt + half, rm);
                 rope_at(&hoist, tt + h, r1);
                 double_rhs(k1, y, &p, ax, ay, r0);
-                for (r = 0; r < 8; ++r) {
-                    s[r] = y[r] + half * k1[r];
-                }
+                stage8(s, y, half, k1);
                 double_rhs(k2, s, &p, ax, ay, rm);
-                for (r = 0; r < 8; ++r) {
-                    s[r] = y[r] + half * k2[r];
-                }
+                stage8(s, y, half, k2);
                 double_rhs(k3, s, &p, ax, ay, rm);
-                for (r = 0; r < 8; ++r) {
-                    s[r] = y[r] + h * k3[r];
-                }
+                stage8(s, y, h, k3);
                 double_rhs(k4, s, &p, ax, ay, r1);
-                for (r = 0; r < 8; ++r) {
-                    y[r] = y[r] + sixth * (k1[r] + 2.0 * k2[r] + 2.0 * k3[r] + k4[r]);
-                }
+                combine8(y, sixth, k1, k2, k3, k4);
             }
             for (r = 0; r < 8; ++r) {
                 out[((k + 1) * 12 + rows[r]) * nb + b] = y[r];
@@ -496,21 +507,13 @@ void crane_rk4_force(double *out, const double *pos, const double *vel, const do
                 rope_at(&hoist, tt + half, rm);
                 rope_at(&hoist, tt + h, r1);
                 force_rhs(k1, y, &p, c, tt - t0, r0);
-                for (r = 0; r < 8; ++r) {
-                    s[r] = y[r] + half * k1[r];
-                }
+                stage8(s, y, half, k1);
                 force_rhs(k2, s, &p, c, tt + half - t0, rm);
-                for (r = 0; r < 8; ++r) {
-                    s[r] = y[r] + half * k2[r];
-                }
+                stage8(s, y, half, k2);
                 force_rhs(k3, s, &p, c, tt + half - t0, rm);
-                for (r = 0; r < 8; ++r) {
-                    s[r] = y[r] + h * k3[r];
-                }
+                stage8(s, y, h, k3);
                 force_rhs(k4, s, &p, c, tt + h - t0, r1);
-                for (r = 0; r < 8; ++r) {
-                    y[r] = y[r] + sixth * (k1[r] + 2.0 * k2[r] + 2.0 * k3[r] + k4[r]);
-                }
+                combine8(y, sixth, k1, k2, k3, k4);
             }
             for (r = 0; r < 8; ++r) {
                 out[((k + 1) * 8 + r) * nb + b] = y[r];
