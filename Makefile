@@ -12,6 +12,11 @@ STAMP := $(VENV)/.installed
 C_SOURCES := $(wildcard c/include/*.h c/src/*.c src/inputshaping/_kernels/*.[ch]) CMakeLists.txt src/inputshaping/_cffi_build.py
 BUILD := build
 FUZZ_SECONDS ?= 45
+# Bytecode is kept, under build/pycache, even where PYTHONDONTWRITEBYTECODE is set (some containers
+# set it): without it every interpreter of `make test` recompiles the package, and every pytest
+# process rewrites and compiles each test module again (collection 16 s of CPU -> 8 s per process)
+export PYTHONPYCACHEPREFIX := $(abspath $(BUILD))/pycache
+unexport PYTHONDONTWRITEBYTECODE
 # parallel jobs of the C builds and of CTest
 C_JOBS ?= 2
 # a build started by a parallel make takes its jobs from make's jobserver (the "+" on its line)
@@ -32,9 +37,10 @@ lint: $(STAMP)
 
 # pytest on both cores (pytest-xdist; tests sharing the Dask cluster or the browser run in one
 # group, see tests/conftest.py; one BLAS thread per worker), then the 15 slowest tests
+# (schemathesis's pytest plugin is not loaded: no test uses it, and it costs 2 s per process)
 PYTEST_WORKERS ?= 2
 test-python: $(STAMP)
-	$(PY) -m pytest -q -n $(PYTEST_WORKERS) --dist loadgroup --durations=15
+	$(PY) -m pytest -q -p no:schemathesis -n $(PYTEST_WORKERS) --dist loadgroup --durations=15
 
 test: lint browser test-python test-schema test-c
 
