@@ -53,6 +53,34 @@ def model(theta: NDArray[np.float64], t: NDArray[np.float64]) -> NDArray[np.floa
     return y
 
 
+def jacobian(theta: NDArray[np.float64], t: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Derivatives of :func:`model` by each parameter, shape ``(t.size, theta.size)``.
+
+    Exact for the model as written, including its folding of f and zeta to ``|f|`` and
+    ``min(|zeta|, 0.99)`` (zero derivative where zeta is clipped).
+    """
+    jac = np.empty((t.size, theta.size))
+    jac[:, 0] = 1.0
+    for k in range((theta.size - 1) // 4):
+        f_raw, z_raw, a, b = theta[1 + 4 * k: 5 + 4 * k]
+        f, z = abs(f_raw), min(abs(z_raw), 0.99)
+        w = 2 * np.pi * f
+        q = np.sqrt(max(1 - z * z, 1e-12))
+        phase = w * q * t
+        with np.errstate(over="ignore"):
+            env = np.exp(-z * w * t)
+        ec, es = env * np.cos(phase), env * np.sin(phase)
+        g = a * ec + b * es  # the mode's contribution
+        dg = b * ec - a * es  # its derivative by the phase
+        # d/df: the envelope's rate -z w t and the phase w q t both scale with f
+        jac[:, 1 + 4 * k] = np.sign(f_raw) * 2 * np.pi * t * (q * dg - z * g)
+        # d/dzeta: envelope rate -w t, phase w t dq/dzeta = -w t zeta / q
+        dz = -w * t * (g + z / q * dg) if abs(z_raw) < 0.99 else np.zeros_like(t)
+        jac[:, 2 + 4 * k] = np.sign(z_raw) * dz
+        jac[:, 3 + 4 * k], jac[:, 4 + 4 * k] = ec, es
+    return jac
+
+
 def fit(t: NDArray[np.float64], y: NDArray[np.float64], fs: float, n_modes: int,
         basis: tuple[NDArray[np.float64], int]
         ) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
@@ -84,8 +112,10 @@ def fit(t: NDArray[np.float64], y: NDArray[np.float64], fs: float, n_modes: int,
     for k in range(n_modes):
         theta0 += [f0[k], z0[k], lin[1 + 2 * k], lin[2 + 2 * k]]
     # MINPACK's Levenberg-Marquardt: unbounded (the pencil start is close), and free of the
-    # dense SVD per step that makes the bounded solver slow on long records
-    res = least_squares(lambda th: model(th, t) - y, theta0, method="lm", x_scale="jac")
+    # dense SVD per step that makes the bounded solver slow on long records; the exact Jacobian
+    # costs about two model evaluations where finite differences cost one per parameter
+    res = least_squares(lambda th: model(th, t) - y, theta0, jac=lambda th: jacobian(th, t),
+                        method="lm", x_scale="jac")
     res.x[1::4], res.x[2::4] = np.abs(res.x[1::4]), np.abs(res.x[2::4])
     r = res.fun
     dof = max(y.size - res.x.size, 1)

@@ -238,9 +238,9 @@ class SosShaper(Kind):
         """All poles in the z-plane (two per section)."""
         return _section_roots(self.sos[:, 3:])
 
-    @property
+    @functools.cached_property
     def max_pole_radius(self) -> float:
-        """The largest pole modulus: < 1 for a stable filter."""
+        """The largest pole modulus: < 1 for a stable filter (computed once, asked often)."""
         return float(np.max(np.abs(self.poles)))
 
     @property
