@@ -13,6 +13,7 @@ import pytest
 from scipy import stats
 
 import inputshaping as ish
+from inputshaping import _decay
 from inputshaping import _pulse_test as pt
 from inputshaping.measurements import Measurement, TimeSeries, welch
 
@@ -163,6 +164,20 @@ def test_free_decay_recovers_modes_with_honest_intervals(case):
         assert abs(np.median(log_dec)) < 0.03
         assert np.max(np.abs(log_dec)) < 0.3
     assert np.all(coverage >= 0.90), coverage
+
+
+def test_free_decay_jacobian_is_the_model_derivative():
+    # the fit's exact Jacobian against central differences, a negative f and zeta (the solver
+    # may step through zero) and a clipped zeta (> 0.99: no derivative) included
+    t = np.arange(1500) / 100.0
+    for values in ([0.1, 3.0, 0.02, 1.0, 0.5], [0.1, -3.0, -0.02, 1.0, 0.5, 7.5, 0.03, 0.6, -0.2],
+                   [0.1, 3.0, 1.2, 1.0, 0.5]):
+        theta = np.array(values)
+        h = 1e-6 * np.maximum(np.abs(theta), 1e-3)
+        numeric = np.column_stack([(_decay.model(theta + d, t) - _decay.model(theta - d, t))
+                                   / (2 * e) for d, e in zip(np.diag(h), h, strict=True)])
+        exact = _decay.jacobian(theta, t)
+        assert np.max(np.abs(exact - numeric)) < 1e-7 * np.max(np.abs(exact))
 
 
 def test_unresolved_damping_is_a_bound():
