@@ -11,7 +11,11 @@ STAMP := $(VENV)/.installed
 # the C library and its cffi binding are built by pip (scikit-build-core): rebuild on a change
 C_SOURCES := $(wildcard c/include/*.h c/src/*.c src/inputshaping/_kernels/*.[ch]) CMakeLists.txt src/inputshaping/_cffi_build.py
 BUILD := build
-FUZZ_SECONDS ?= 45
+# libFuzzer's time on the main target (its corpus in build/c-fuzz/corpus is kept: each run goes
+# on from the last; 4000 inputs/s, 46 000 in 11 s) and the runs of the large-buffer target (each
+# input fills 2^26 floats: ~1.5 s of CPU); more under make test-full
+FUZZ_SECONDS ?= $(if $(filter 1,$(ISH_TEST_FULL)),120,20)
+FUZZ_LARGE_RUNS ?= $(if $(filter 1,$(ISH_TEST_FULL)),32,8)
 # Bytecode is kept, under build/pycache, even where PYTHONDONTWRITEBYTECODE is set (some containers
 # set it): without it every interpreter of `make test` recompiles the package, and every pytest
 # process rewrites and compiles each test module again (collection 16 s of CPU -> 8 s per process)
@@ -178,6 +182,13 @@ fuzz: c-tools
 		-rss_limit_mb=2048 $(BUILD)/c-fuzz/corpus >$(BUILD)/c-fuzz/fuzz.log 2>&1 \
 		|| { tail -40 $(BUILD)/c-fuzz/fuzz.log; echo "fuzzing found a crash"; exit 1; }
 	@tail -1 $(BUILD)/c-fuzz/fuzz.log
+	@echo "fuzzing float32 time-varying delays on 2^24 and 2^26 samples: $(FUZZ_LARGE_RUNS) inputs"
+	@rm -rf $(BUILD)/c-fuzz/corpus-large && mkdir $(BUILD)/c-fuzz/corpus-large
+	@$(BUILD)/c-fuzz/fuzz_ishape_large -runs=$(FUZZ_LARGE_RUNS) -timeout=$(FUZZ_TIMEOUT) \
+		-artifact_prefix=$(BUILD)/c-fuzz/ -rss_limit_mb=2048 $(BUILD)/c-fuzz/corpus-large \
+		>$(BUILD)/c-fuzz/fuzz-large.log 2>&1 \
+		|| { tail -40 $(BUILD)/c-fuzz/fuzz-large.log; echo "fuzzing found a crash"; exit 1; }
+	@tail -1 $(BUILD)/c-fuzz/fuzz-large.log
 
 vectors-check: $(STAMP)
 	$(PY) tests/vectors/generate.py --check

@@ -78,11 +78,15 @@ if(ISHAPE_FUZZ)
   if(NOT CMAKE_C_COMPILER_ID MATCHES "Clang")
     message(FATAL_ERROR "ISHAPE_FUZZ needs clang (libFuzzer)")
   endif()
-  add_executable(fuzz_ishape fuzz/fuzz_ishape.c)
-  target_link_libraries(fuzz_ishape PRIVATE ishape)
-  target_compile_options(fuzz_ishape PRIVATE -fsanitize=fuzzer,address,undefined
+  # fuzz_ishape_large: the float32 time-varying delays on 2^24- and 2^26-sample buffers alone
+  foreach(_fuzz fuzz_ishape fuzz_ishape_large)
+    add_executable(${_fuzz} fuzz/fuzz_ishape.c)
+    target_link_libraries(${_fuzz} PRIVATE ishape)
+    target_compile_options(${_fuzz} PRIVATE -fsanitize=fuzzer,address,undefined
                                              -fno-sanitize-recover=all)
-  target_link_options(fuzz_ishape PRIVATE -fsanitize=fuzzer,address,undefined)
+    target_link_options(${_fuzz} PRIVATE -fsanitize=fuzzer,address,undefined)
+  endforeach()
+  target_compile_definitions(fuzz_ishape_large PRIVATE ISHAPE_FUZZ_LARGE)
   target_compile_options(ishape PRIVATE -fsanitize=fuzzer-no-link,address,undefined
                                        -fno-sanitize-recover=all)
 endif()

@@ -428,19 +428,26 @@ static void fuzz_tv_large(bytes *b)
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
+#ifdef ISHAPE_FUZZ_LARGE
+/* The large buffers are their own target (fuzz_ishape_large): an input fills 2^24 or 2^26 floats
+ * twice, about 3 s of instrumented CPU, so among the others (1 in 64 inputs) they took the whole
+ * time budget, and replaying the corpus's large inputs at start took all of it (68 runs in 45 s). */
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+{
+    bytes b;
+    b.p = data;
+    b.left = size;
+    fuzz_tv_large(&b);
+    return 0;
+}
+#else
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     bytes b;
     uint32_t which;
     b.p = data;
     b.left = size;
-    /* 1 input in 64 runs the large buffers: filling 2^26 floats is slow */
-    which = take_u32(&b, 1u) % 64u;
-    if (which == 63u) {
-        fuzz_tv_large(&b);
-        return 0;
-    }
-    which %= 7u;
+    which = take_u32(&b, 1u) % 7u;
     if (which < 2u) {
         fuzz_digital(&b, (int)which);
     } else if (which < 4u) {
@@ -454,3 +461,4 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     }
     return 0;
 }
+#endif
