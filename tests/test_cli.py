@@ -114,14 +114,15 @@ def test_console_script_exit_status(tmp_path):
     assert proc.stderr.strip() == "inputshaping: error: frequency must be > 0, got 0"
 
 
-def test_examples_run():
-    from pathlib import Path
+def test_examples_run(capsys, monkeypatch):
+    # each as `python examples/<name>.py` runs it: as __main__, in a fresh namespace, with its
+    # own argv; in this process (an interpreter per example repeated only the imports, ~2 s each)
+    import runpy
 
     for script in sorted((Path(__file__).parents[1] / "examples").glob("*.py")):
-        proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
-                              check=False, timeout=120)
-        assert proc.returncode == 0, f"{script.name}: {proc.stderr}"
-        assert proc.stdout.strip()
+        monkeypatch.setattr(sys, "argv", [str(script)])
+        runpy.run_path(str(script), run_name="__main__")
+        assert capsys.readouterr().out.strip(), f"{script.name} prints nothing"
 
 
 def test_written_files_have_normal_permissions(tmp_path):

@@ -65,9 +65,10 @@ def test_a_failing_file_keeps_its_place(tmp_path):
     assert got[2].to_dict() == {"source": str(bad), "error": got[2].error}
     with pytest.raises(ish.ParameterError, match="cannot read"):
         ish.identify_each(paths, errors="raise")
-    # a per-file option the file's own call refuses fails that file alone
-    cal = ish.calibrate_each(FILES[:2], robust=False, per_file=[{"reference": ("bogus", 50.0)},
-                                                               {}])
+    # a per-file option the file's own call refuses fails that file alone (one test damping:
+    # the other file only has to calibrate)
+    cal = ish.calibrate_each(FILES[:2], robust=False, dampings=(0.1,),
+                             per_file=[{"reference": ("bogus", 50.0)}, {}])
     assert isinstance(cal[0], ish.Failed)
     assert "name must be one of" in cal[0].error
     assert isinstance(cal[1], ish.Calibration)
