@@ -113,19 +113,7 @@ test-c-install: test-c-release
 C_HEADER := $(BUILD)/c-header
 test-c-header: $(STAMP) c-tools
 	rm -rf $(C_HEADER) && mkdir -p $(C_HEADER)
-	$(VENV)/bin/inputshaping design cv --frequency 4 --damping 0.03 --humps 3 -o $(C_HEADER)/cv.json >/dev/null
-	$(VENV)/bin/inputshaping export $(C_HEADER)/cv.json --format c-header --fs 1000 --name dg \
-		-o $(C_HEADER)/dg.h >/dev/null
-	$(PY) -c "import inputshaping as ish, inputshaping.export as e; print(e.c_header(ish.cheby2_bandstop(4, 20.0, \
-		(0.38, 4.2), fs=100.0), name='so'), end='')" >$(C_HEADER)/so.h
-	$(VENV)/bin/inputshaping schedule --variable-range 0.4 1.0 --pendulum --design zvd --cells 4 \
-		-o $(C_HEADER)/tb.json >/dev/null
-	$(VENV)/bin/inputshaping export $(C_HEADER)/tb.json --format c-header --fs 100 --name tb \
-		-o $(C_HEADER)/tb.h >/dev/null
-	$(VENV)/bin/inputshaping schedule --variable-range 0.4 1.0 --pendulum --design cheby2 \
-		--cells 3 --fs 100 -o $(C_HEADER)/ti.json >/dev/null
-	$(VENV)/bin/inputshaping export $(C_HEADER)/ti.json --format c-header --name ti \
-		-o $(C_HEADER)/ti.h >/dev/null
+	$(PY) tests/c_headers.py $(C_HEADER) >/dev/null
 	gcc -std=c99 -pedantic -Wall -Wextra -Werror -ffp-contract=off -Ic/include -I$(C_HEADER) \
 		c/tests/header_consumer.c c/src/*.c -o $(C_HEADER)/consumer-c99
 	$(C_HEADER)/consumer-c99
