@@ -24,6 +24,9 @@ sync_api = pytest.importorskip("playwright.sync_api",
 from inputshaping.web import running  # noqa: E402
 
 TIMEOUT = 20_000  # ms
+# a page's first answer: Chromium, plotly.js and the server's compute worker (which imports the
+# library) all start cold; at load 10 this took over 20 s
+FIRST_ANSWER = 60_000  # ms
 
 
 @pytest.fixture(scope="module")
@@ -54,7 +57,7 @@ def page(context, url):
     errors = []
     pg.on("pageerror", lambda e: errors.append(str(e)))
     pg.goto(url)
-    pg.wait_for_function("Number(document.body.dataset.updates) >= 1", timeout=TIMEOUT)
+    pg.wait_for_function("Number(document.body.dataset.updates) >= 1", timeout=FIRST_ANSWER)
     yield pg
     pg.close()
     assert errors == []

@@ -151,19 +151,24 @@ class _Process:
         self.process = context.Process(target=_worker, args=(child, memory, cpu), daemon=True)
         self.process.start()
         child.close()
+        # held while a thread waits on the pipe: a cancelled request's wait goes on in its
+        # thread, and closing the pipe under it would let it read the next pipe given that fd
+        self._reading = threading.Lock()
 
     def kill(self) -> None:
         self.process.kill()
         self.process.join(5)
-        self.conn.close()
+        with self._reading:  # the dead worker's end is closed: a waiting thread sees EOF
+            self.conn.close()
 
     def wait(self, deadline: float) -> tuple[Any, ...]:
         """The job's outcome; ``("died", code)`` if the worker ended or ran past `deadline`."""
-        try:
-            if self.conn.poll(max(0.0, deadline - time.monotonic())):
-                return tuple(self.conn.recv())
-        except (EOFError, OSError):
-            pass
+        with self._reading:
+            try:
+                if self.conn.poll(max(0.0, deadline - time.monotonic())):
+                    return tuple(self.conn.recv())
+            except (EOFError, OSError):
+                pass
         return ("died", self.process.exitcode)
 
 
