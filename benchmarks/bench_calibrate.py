@@ -7,11 +7,14 @@ with its defaults (every candidate: Klipper's fits, our designs, robust(), LP, L
 with ``robust=False``, each warm, best of N CPU times (``time.process_time``: on a shared
 2-core machine wall time moves with the load, CPU time much less), on five representative
 files; then ``calibrate`` once on each of the 44 shared files (median and max). Also the cost
-of the first call in a fresh process (imports included) over a warm call, beside the import
-of ``numpy, scipy.signal`` alone (what any scipy program pays), both in fresh interpreters that
-write their bytecode (as an installed package has it). Targets (issue 21 item 4): <= 1 s per
-file, <= 0.5 s for the first call's extra cost. ``benchmarks/calibrate_picks.py`` checks that
-the recommendations did not change.
+of the first call in a fresh process (imports included) over a warm call, beside the imports it
+cannot avoid: ``numpy`` and ``scipy.optimize`` (``identify`` fits its peaks with
+``scipy.optimize.least_squares``; scipy.optimize brings scipy's array-API layer, which loads
+numpy.testing, numpy.f2py and unittest) and, for comparison, ``numpy, scipy.signal`` (what
+any scipy.signal program pays), all in fresh interpreters that write their bytecode (as an
+installed package has it). Targets (issue 21 item 4): <= 1 s per file, <= 0.5 s for the
+first call's extra cost; each row says whether it is met. ``benchmarks/calibrate_picks.py``
+checks that the recommendations did not change.
 """
 
 import os
@@ -79,9 +82,9 @@ print(t1 - t0, time.process_time() - t1)
 """
 
 
-_IMPORT = """import time
+_IMPORT = """import sys, time
 t0 = time.process_time()
-import numpy, scipy.signal
+exec("import " + sys.argv[1])
 print(time.process_time() - t0)
 """
 ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
@@ -93,21 +96,28 @@ def _child(code, *args):
                                              env=ENV).stdout.split()]
 
 
+IMPORTS = ("numpy", "numpy, scipy.optimize", "numpy, scipy.signal")
+
+
 def first_call(path, repeat=3):
-    """(first call with imports, warm call, import numpy + scipy.signal) CPU s, best of 3."""
+    """(first call with imports, warm call, {modules: their import}) CPU s, best of 3."""
     _child(_FIRST, str(path))  # writes the bytecode
     runs = [_child(_FIRST, str(path)) for _ in range(repeat)]
-    base = min(_child(_IMPORT)[0] for _ in range(repeat))
+    base = {m: min(_child(_IMPORT, m)[0] for _ in range(repeat)) for m in IMPORTS}
     first, warm = min(runs, key=lambda r: r[0] - r[1])
     return first, warm, base
+
+
+def _met(value, target):
+    return f"<= {target:g} s {'met' if value <= target else 'NOT met'}"
 
 
 def main():
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores; CPU seconds, "
           f"best of {REPEAT}")
-    print("| file | Klipper-style loop | calibrate | ratio | robust=False | ratio | "
+    print("| file | Klipper-style loop | calibrate | ratio | goal | robust=False | ratio | "
           "recommended |")
-    print("|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|")
     worst = 0.0
     for name in FILES:
         data = read_resonances(DATA / name)
@@ -117,24 +127,24 @@ def main():
         worst = max(worst, t_cal)
         rec = cal.recommended
         print(f"| {name} | {t_base:.3f} | {t_cal:.3f} | {t_cal / t_base:.2f} x | "
-              f"{t_fast:.3f} | {t_fast / t_base:.2f} x | {rec.name} |")
-    print(f"slowest of these calibrate {worst:.3f} s per file")
+              f"{_met(t_cal, TARGET)} | {t_fast:.3f} | {t_fast / t_base:.2f} x | {rec.name} |")
+    print(f"slowest of these calibrate {worst:.3f} s per file ({_met(worst, TARGET)})")
     every = []
     for path in sorted(DATA.glob("resonances_*.csv")):
         t0 = time.process_time()
         calibrate(path)
         every.append(time.process_time() - t0)
     med, top = statistics.median(every), max(every)
-    print(f"calibrate on each of the {len(every)} shared files, once: median {med:.3f} s, "
-          f"max {top:.3f} s per file; target <= {TARGET:g} s: median "
-          f"{'met' if med <= TARGET else 'NOT met'}, max {'met' if top <= TARGET else 'NOT met'}")
+    print(f"calibrate on each of the {len(every)} shared files, once (warm): median {med:.3f} s "
+          f"({_met(med, TARGET)}), max {top:.3f} s ({_met(top, TARGET)}) per file")
     first, warm, base = first_call(DATA / FILES[0])
     extra = first - warm
-    print(f"first call in a fresh process (imports included) {first:.3f} s, warm {warm:.3f} s:"
-          f" extra {extra:.3f} s; import numpy, scipy.signal alone {base:.3f} s, so "
-          f"{extra - base:+.3f} s beyond it; target <= {FIRST_TARGET:g} s: "
-          f"{'met' if extra <= FIRST_TARGET else 'NOT met'} on the extra, "
-          f"{'met' if extra - base <= FIRST_TARGET else 'NOT met'} beyond the scipy import")
+    floor = base["numpy, scipy.optimize"]
+    print(f"first call in a fresh process (imports included) {first:.3f} s, warm {warm:.3f} s: "
+          f"extra {extra:.3f} s ({_met(extra, FIRST_TARGET)}); of it the imports no calibrate "
+          f"avoids: numpy {base['numpy']:.3f} s, numpy + scipy.optimize {floor:.3f} s "
+          f"({_met(floor, FIRST_TARGET)} alone), so {extra - floor:+.3f} s beyond them; "
+          f"import numpy, scipy.signal {base['numpy, scipy.signal']:.3f} s")
     return 0
 
 

@@ -551,3 +551,15 @@ def test_stretched_remaining_by_blocks_is_the_direct_sum(negative):
                                              klipper.TEST_DAMPINGS)
             got = stretched_remaining(a, t, spectra, klipper.TEST_DAMPINGS, factors)
             np.testing.assert_allclose(got, direct, rtol=1e-12, atol=1e-15)
+
+
+def test_reaching_calibrate_imports_no_scipy():
+    # scipy (its array-API layer alone is ~0.4 s) loads only when a calibration needs it
+    import subprocess
+    import sys
+
+    code = ("import sys, inputshaping as ish; ish.calibrate; "
+            "print(sorted(m for m in sys.modules if m.split('.')[0] in ('scipy', 'highspy')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip() == "[]"
