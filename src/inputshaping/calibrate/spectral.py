@@ -119,15 +119,16 @@ def _grouped(blocks: Sequence[tuple[NDArray[np.float64], float, float, float]]
 
 def _solve(blocks: Sequence[tuple[NDArray[np.float64], float, float, float]], *,
            t: NDArray[np.float64], centre: float, accel: float | None = None,
-           seed: dict[tuple[int, ...], NDArray[np.intp]] | None = None
-           ) -> NDArray[np.float64] | None:
+           seed: dict[tuple[int, ...], NDArray[np.intp]] | None = None,
+           guess: NDArray[np.float64] | None = None) -> NDArray[np.float64] | None:
     """Solve one program: amplitudes meeting each block's R <= target, or None if infeasible.
 
     Without `accel` the cost is the second moment about `centre`; with it, Klipper's smoothing
     at that acceleration with the mean time held at `centre`. The polygon rows are generated
     as needed (:func:`inputshaping._lp.polygon`): the optimum of the whole program. `seed`
     holds, per program shape, each bin's direction at the last optimum: the next program of
-    that shape starts from them.
+    that shape starts from them; `guess` (amplitudes on the same grid, e.g. the optimum before
+    a stretch was added) starts each bin at its residual's direction there instead.
     """
     n_t = t.size
     # polygon rows grouped per (block, damping, bin): psd Re(.) - u <= c
@@ -166,6 +167,8 @@ def _solve(blocks: Sequence[tuple[NDArray[np.float64], float, float, float]], *,
     program = highs.program(cost, (col_lower, np.full(n_var, np.inf)), highs.sparse_rows(fixed),
                             (np.asarray(lower), np.asarray(upper)))
     first = None if seed is None else seed.get(poly.shape[:2])
+    if guess is not None:
+        first = np.argmax(poly @ guess, axis=1)
     solved = highs.polygon(program, poly, (n_t + np.arange(n_u), -1.0), upper=threshold,
                            first=first)
     if solved is None:
@@ -256,13 +259,13 @@ def spectrum_shaper(frequency: NDArray[np.float64] | None, psd: NDArray[np.float
 
     def attempt(duration: float, refine: tuple[float, float] | None) -> None:
         t = np.linspace(0.0, duration, _N_TIMES + 1)
-        held = problem
+        held, a = problem, None
         for _ in range(3):
             blocks = held.blocks(t)
             if refine is None:
-                a = _solve(blocks, t=t, centre=0.5 * duration, seed=seed)
+                a = _solve(blocks, t=t, centre=0.5 * duration, seed=seed, guess=a)
             else:
-                a = _solve(blocks, t=t, centre=refine[0], accel=refine[1], seed=seed)
+                a = _solve(blocks, t=t, centre=refine[0], accel=refine[1], seed=seed, guess=a)
             if a is None:
                 return
             excess = verify.each(a, t) - allowed
