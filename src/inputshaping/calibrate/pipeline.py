@@ -218,7 +218,8 @@ def calibrate(measurement: Any, firmware: str = "any", *,
         (``resonances_<axis>_``, ``calibration_data_<axis>_``). Files whose names do not say
         it need `axis`; files of different axes are refused. Arrays default to x.
     robust : bool, optional
-        Include :func:`inputshaping.robust` for the box (about 0.5 s CPU).
+        Include :func:`inputshaping.robust` for the box (about 0.06 s CPU on the shared
+        files' boxes, median).
     klipper_rule : {"2025", "2021"}, optional
         Revision of Klipper's choice rule replayed for the reference (:mod:`.klipper`).
     aggressive : bool, optional
