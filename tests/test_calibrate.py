@@ -546,7 +546,9 @@ def test_stretched_remaining_by_blocks_is_the_direct_sum(negative):
         t = np.concatenate([[0.0], np.sort(rng.uniform(0.0, 0.05, n - 1))])
         for factors in (np.concatenate([1 - s, 1 + s[1:]]),
                         np.concatenate([1 - s[:37], 1 + s[:37], [0.9063, 1.0937]]),
-                        1 + 0.04 * np.linspace(-1, 1, 9)):
+                        1 + 0.04 * np.linspace(-1, 1, 9),
+                        # a fine step far from the rest: summed directly (its span is huge)
+                        np.concatenate([1 + np.arange(8) * 1e-12, [1.5, 2.0]])):
             direct = klipper.worst_remaining(a, factors[:, None] * t, spectra,
                                              klipper.TEST_DAMPINGS)
             got = stretched_remaining(a, t, spectra, klipper.TEST_DAMPINGS, factors)

@@ -164,7 +164,8 @@ def _grid(factors: NDArray[np.float64]
 
     The grid's step is the median gap and it passes through the median factor, so a few
     factors off it (the ends of a drift) do not move it. Fewer than 5 distinct factors are
-    left to the direct sum (no grid).
+    left to the direct sum (no grid), and so is a grid whose span holds more than four times
+    as many steps as it has factors (memory and time grow with the span).
     """
     u = np.unique(factors)
     if u.size < 5:
@@ -173,5 +174,8 @@ def _grid(factors: NDArray[np.float64]
     x = (factors - middle) / step
     k = np.rint(x)
     on = np.abs(x - k) <= 1e-9
-    low = k[on].min()
+    low, high = k[on].min(), k[on].max()
+    if high - low + 1 > 4 * np.count_nonzero(on) + 16:
+        # a sparse grid (a few factors far apart on a fine step) gains nothing
+        return np.zeros(factors.size, dtype=bool), np.zeros(factors.size, dtype=np.intp), 0.0, 0.0
     return on, (k - low).astype(np.intp), middle + low * step, step
