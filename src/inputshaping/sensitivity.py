@@ -339,7 +339,13 @@ def stacked_grid(shapers: Sequence[AnyShaper], owner: Sequence[int],
     sizes: dict[tuple[int, ...], list[int]] = {}
     for j in even:
         sizes.setdefault((amplitudes[own[j]].size, *(g.size for g in grids[j])), []).append(j)
-    for (_, n_f, _), group in sizes.items():
+    pieces = []
+    for (n, n_f, n_z), group in sizes.items():
+        # grids at once: the blocks of a piece hold at most _CHUNK complex numbers
+        per_grid = n_z * n * (2 * math.isqrt(n_f) + 2)
+        step = max(1, _CHUNK // per_grid)
+        pieces += [(n_f, group[lo:lo + step]) for lo in range(0, len(group), step)]
+    for n_f, group in pieces:
         a = np.stack([amplitudes[own[j]] for j in group])                     # (G, n)
         tau = np.stack([times[own[j]][-1] - times[own[j]] for j in group])
         f = np.stack([grids[j][0] for j in group])                               # (G, F)
