@@ -687,37 +687,60 @@ def test_crane_text_and_json_agree_in_units(run, folder):
     assert report["move"]["distance_m"] == pytest.approx(1.2)
 
 
+DISK_ARGV = [["sensitivity", "{shaper}", "-o", "{disk}/deep/p.png"],
+             ["crane", "--rope-length", "0.8", "--distance", "1", "-o", "{disk}/deep/crane"],
+             ["design", "zvd", "--frequency", "4", "-o", "{disk}/z.json"]]
+# one interpreter runs the three command lines of a disk (an interpreter each repeated ~2 s of
+# imports): each line's exit status and stderr as JSON on stdout (its own stdout dropped)
+_DISK_DRIVER = """
+import contextlib, io, json, sys
+from inputshaping.cli import main
+out = []
+for argv in json.loads(sys.argv[1]):
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        out.append((main(argv), err.getvalue()))
+print(json.dumps(out))
+"""
+
+
 @pytest.mark.parametrize("disk", ["full", "read-only"])
-@pytest.mark.parametrize("argv", [["sensitivity", "{shaper}", "-o", "{disk}/deep/p.png"],
-                                  ["crane", "--rope-length", "0.8", "--distance", "1",
-                                   "-o", "{disk}/deep/crane"],
-                                  ["design", "zvd", "--frequency", "4", "-o", "{disk}/z.json"]])
-def test_a_real_full_or_read_only_disk_is_one_line_exit_2(tmp_path, disk, argv):
-    """A 16 KiB tmpfs (full after the first PNG) or a read-only one, in a private mount."""
+def test_a_real_full_or_read_only_disk_is_one_line_exit_2(tmp_path, disk):
+    """A 16 KiB tmpfs per command line (full after the first PNG) or a read-only one, mounted
+    in a private mount namespace; each line: exit 2, one line naming the reason, nothing left."""
     import shutil
 
     if shutil.which("unshare") is None:
         pytest.skip("needs unshare(1) to mount a private tmpfs")
-    mount = tmp_path / "disk"
-    mount.mkdir()
     shaper = tmp_path / "zvd.json"
     ish.save(ish.zvd(4.0), shaper)
-    ro = f"mount -o remount,ro {mount} || exit 77; " if disk == "read-only" else ""
-    if disk == "full" and argv[0] == "design":
-        ro = f"head -c 16384 /dev/zero > {mount}/filler 2>/dev/null; "  # no room at all
-    cli = shlex.join([sys.executable, "-m", "inputshaping.cli",
-                      *[a.format(shaper=shaper, disk=mount) for a in argv]])
-    script = (f"mount -t tmpfs -o size=16k tmpfs {mount} || exit 77; {ro}{cli}; rc=$?; "
-              f"ls -A {mount} | grep -v '^filler$' >&2; exit $rc")
-    proc = subprocess.run(["unshare", "-m", "sh", "-c", script], capture_output=True,
-                          text=True, check=False, timeout=120)
+    mounts = [tmp_path / f"disk{k}" for k in range(len(DISK_ARGV))]
+    script, argvs = "", []
+    for mount, argv in zip(mounts, DISK_ARGV, strict=True):
+        mount.mkdir()
+        script += f"mount -t tmpfs -o size=16k tmpfs {mount} || exit 77; "
+        if disk == "read-only":
+            script += f"mount -o remount,ro {mount} || exit 77; "
+        elif argv[0] == "design":  # no room at all
+            script += f"head -c 16384 /dev/zero > {mount}/filler 2>/dev/null; "
+        argvs.append([a.format(shaper=shaper, disk=mount) for a in argv])
+    cli = shlex.join([sys.executable, "-c", _DISK_DRIVER, json.dumps(argvs)])
+    # then what is left on each disk, a line each ("k:" and the names)
+    listing = "; ".join(f"echo {k}: $(ls -A {m} | grep -v '^filler$')"
+                        for k, m in enumerate(mounts))
+    proc = subprocess.run(["unshare", "-m", "sh", "-c", f"{script}{cli} || exit $?; {listing}"],
+                          capture_output=True, text=True, check=False, timeout=180)
     if proc.returncode == 77:
         pytest.skip("cannot mount a tmpfs here (not root, or no mount namespace)")
-    assert proc.returncode == 2, proc.stderr
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1, proc.stderr  # the error line, and nothing left on the disk
+    assert (proc.returncode, proc.stderr) == (0, ""), proc.stderr
     reason = "No space left on device" if disk == "full" else "Read-only file system"
-    assert reason in lines[0]
+    results, *left = proc.stdout.strip().splitlines()
+    for k, (argv, (code, err)) in enumerate(zip(DISK_ARGV, json.loads(results), strict=True)):
+        assert code == 2, (argv, err)
+        lines = err.strip().splitlines()
+        assert len(lines) == 1, (argv, err)
+        assert reason in lines[0], (argv, err)
+        assert left[k] == f"{k}:", (argv, left)  # nothing left on its disk
 
 
 HOSTILE_NUMBERS = ["1e-310", "5e-324", "1e300", "nan", "inf", "-1", "0", "1e10"]
