@@ -18,7 +18,8 @@ FUZZ_SECONDS ?= $(if $(filter 1,$(ISH_TEST_FULL)),120,20)
 FUZZ_LARGE_RUNS ?= $(if $(filter 1,$(ISH_TEST_FULL)),32,8)
 # Bytecode is kept, under build/pycache, even where PYTHONDONTWRITEBYTECODE is set (some containers
 # set it): without it every interpreter of `make test` recompiles the package, and every pytest
-# process rewrites and compiles each test module again (collection 16 s of CPU -> 8 s per process)
+# process rewrites and compiles each test module again (collection 16 s of CPU -> 8 s per process).
+# pip installs without it: the packages' bytecode belongs beside them, for runs outside make
 export PYTHONPYCACHEPREFIX := $(abspath $(BUILD))/pycache
 unexport PYTHONDONTWRITEBYTECODE
 # parallel jobs of the C builds and of CTest
@@ -27,9 +28,9 @@ C_JOBS ?= 2
 C_BUILD_JOBS = $(if $(findstring jobserver,$(MAKEFLAGS)),,-j $(C_JOBS))
 
 $(STAMP): pyproject.toml $(C_SOURCES)
-	$(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[test]'
+	env -u PYTHONPYCACHEPREFIX $(PYTHON) -m venv $(VENV)
+	env -u PYTHONPYCACHEPREFIX $(PY) -m pip install --quiet --upgrade pip
+	env -u PYTHONPYCACHEPREFIX $(PY) -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
 demo: $(STAMP)
