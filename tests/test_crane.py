@@ -45,13 +45,13 @@ def sympy_model():
     qs = sp.symbols("x y thx thy")
     qd = sp.symbols("vx vy wx wy")
     qdd = sp.symbols("ax ay tx ty")
-    subs = {}
-    for qi, s1, s2 in zip(q, qd, qdd, strict=True):
-        subs[qi.diff(t, 2)] = s2
-        subs[qi.diff(t)] = s1
-    subs2 = {lf.diff(t, 2): ddL, lf.diff(t): dL}
-    eom = [sp.expand(e.subs(subs).subs(subs2)) for e in eom]
-    eom = [e.subs(dict(zip(q, qs, strict=True))).subs(lf, L) for e in eom]
+    # functions of t to plain symbols, each derivative whole (xreplace matches a node before
+    # its parts, and is exact; subs's algebraic matching costs seconds)
+    names = {lf.diff(t, 2): ddL, lf.diff(t): dL, lf: L}
+    for qi, s0, s1, s2 in zip(q, qs, qd, qdd, strict=True):
+        names |= {qi.diff(t, 2): s2, qi.diff(t): s1, qi: s0}
+    eom = [sp.expand(e.xreplace(names)) for e in eom]
+    assert not any(e.has(t) for e in eom)   # every function of t was replaced
     mass = sp.Matrix([[e.diff(a) for a in qdd] for e in eom])
     rest = sp.Matrix([e.subs(dict.fromkeys(qdd, 0)) for e in eom])
     args = (*qs, *qd, mx, my, m, g, fx, fy, L, dL, ddL)

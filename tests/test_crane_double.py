@@ -48,12 +48,13 @@ def sympy_model():
            for qi, f in zip(q, [fx, fy, 0, 0, 0, 0], strict=True)]
     qs, qd = sp.symbols("x y a1 b1 a2 b2"), sp.symbols("vx vy wa1 wb1 wa2 wb2")
     qdd = sp.symbols("ax ay ta1 tb1 ta2 tb2")
-    subs = {}
-    for qi, s1, s2 in zip(q, qd, qdd, strict=True):
-        subs[qi.diff(t, 2)] = s2
-        subs[qi.diff(t)] = s1
-    eom = [ex.subs(subs).subs({lf.diff(t, 2): ddl, lf.diff(t): dl}) for ex in eom]
-    eom = [ex.subs(dict(zip(q, qs, strict=True))).subs(lf, big_l) for ex in eom]
+    # functions of t to plain symbols, each derivative whole (xreplace matches a node before
+    # its parts, and is exact: subs's algebraic matching took 4 s here)
+    names = {lf.diff(t, 2): ddl, lf.diff(t): dl, lf: big_l}
+    for qi, s0, s1, s2 in zip(q, qs, qd, qdd, strict=True):
+        names |= {qi.diff(t, 2): s2, qi.diff(t): s1, qi: s0}
+    eom = [ex.xreplace(names) for ex in eom]
+    assert not any(ex.has(t) for ex in eom)   # every function of t was replaced
     mass = sp.Matrix([[ex.diff(a) for a in qdd] for ex in eom])
     rest = sp.Matrix([ex.subs(dict.fromkeys(qdd, 0)) for ex in eom])
     args = (*qs, *qd, mx, my, m1, m2, l2, g, fx, fy, big_l, dl, ddl)
