@@ -512,9 +512,8 @@ def full_rhs(tt: float, s: NDArray[np.float64], k: int, *, fs: float,
         vc = v[k] + acc[k] * tau
         fx = kpa[0] * (xc[0] - s[0]) + kda[0] * (vc[0] - s[2 + na])
         fy = kpa[1] * (xc[1] - s[1]) + kda[1] * (vc[1] - s[3 + na])
-        ax, ay = dyn.trolley_acceleration(model, swing, (fx, fy), r)
-    else:
-        ax, ay = acc[k]
+        return np.stack([*s[2 + na:], *dyn.drive_accelerations(model, swing, (fx, fy), r)])
+    ax, ay = acc[k]
     return np.stack([*s[2 + na:], ax, ay, *dyn.swing_acceleration(model, swing, (ax, ay), r)])
 
 

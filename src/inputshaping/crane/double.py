@@ -453,11 +453,7 @@ class DoublePendulumDynamics:
         """
         if model == "linear":
             return self._linear(swing, trolley_acc, rope)
-        mass, rhs = self._system(swing, rope)
-        ax, ay = (np.asarray(v, dtype=float) for v in trolley_acc)
-        b = rhs[..., 2:] - mass[..., 2:, 0] * ax[..., None] - mass[..., 2:, 1] * ay[..., None]
-        acc = np.linalg.solve(mass[..., 2:, 2:], b[..., None])[..., 0]
-        return tuple(_like(acc[..., k], swing[0]) for k in range(4))
+        return _swing_solve(self._system(swing, rope), trolley_acc, swing[0])
 
     def trolley_acceleration(self, model: str, swing: tuple[Any, ...], force: tuple[Any, Any],
                              rope: tuple[Any, ...]) -> tuple[Any, Any]:
@@ -483,12 +479,58 @@ class DoublePendulumDynamics:
         if model == "linear":
             mt = self.hook_mass + self.payload_mass
             return fx / (self.trolley_mass_x + mt), fy / (self.trolley_mass_y + mt)
-        mass, rhs = self._system(swing, rope)
-        rhs = rhs.copy()
-        rhs[..., 0] += fx
-        rhs[..., 1] += fy
-        acc = np.linalg.solve(mass, rhs[..., None])[..., 0]
-        return _like(acc[..., 0], swing[0]), _like(acc[..., 1], swing[0])
+        return _trolley_solve(self._system(swing, rope), force, swing[0])
+
+    def drive_accelerations(self, model: str, swing: tuple[Any, ...], force: tuple[Any, Any],
+                            rope: tuple[Any, ...]) -> tuple[Any, ...]:
+        """Trolley then angle accelerations under drive forces, from one mass matrix.
+
+        :meth:`trolley_acceleration`, then :meth:`swing_acceleration` at those trolley
+        accelerations (the same numbers), building the system once.
+
+        Parameters
+        ----------
+        model : {"nonlinear", "linear"}
+            The equations (not checked).
+        swing : tuple
+            ``(a1, b1, a2, b2, a1', b1', a2', b2')``.
+        force : tuple
+            ``(fx, fy)`` in N.
+        rope : tuple
+            ``(l1, l1', l1'')``.
+
+        Returns
+        -------
+        tuple
+            ``(x'', y'', a1'', b1'', a2'', b2'')``.
+        """
+        if model == "linear":
+            trolley = self.trolley_acceleration(model, swing, force, rope)
+            return (*trolley, *self._linear(swing, trolley, rope))
+        system = self._system(swing, rope)
+        trolley = _trolley_solve(system, force, swing[0])
+        return (*trolley, *_swing_solve(system, trolley, swing[0]))
+
+
+def _trolley_solve(system: tuple[Any, Any], force: tuple[Any, Any], like: Any
+                   ) -> tuple[Any, Any]:
+    """``(x'', y'')`` of the full 6 x 6 system ``(mass, rhs)`` under drive forces."""
+    mass, rhs = system
+    rhs = rhs.copy()
+    rhs[..., 0] += force[0]
+    rhs[..., 1] += force[1]
+    acc = np.linalg.solve(mass, rhs[..., None])[..., 0]
+    return _like(acc[..., 0], like), _like(acc[..., 1], like)
+
+
+def _swing_solve(system: tuple[Any, Any], trolley_acc: tuple[Any, Any], like: Any
+                 ) -> tuple[Any, ...]:
+    """The four angle accelerations of the system ``(mass, rhs)`` at given trolley ones."""
+    mass, rhs = system
+    ax, ay = (np.asarray(v, dtype=float) for v in trolley_acc)
+    b = rhs[..., 2:] - mass[..., 2:, 0] * ax[..., None] - mass[..., 2:, 1] * ay[..., None]
+    acc = np.linalg.solve(mass[..., 2:, 2:], b[..., None])[..., 0]
+    return tuple(_like(acc[..., k], like) for k in range(4))
 
 
 def _like(value: NDArray[np.float64], template: Any) -> Any:

@@ -337,6 +337,32 @@ class CraneDynamics:
         det = a11 * a22 - a12 * a12
         return (a22 * bx - a12 * by) / det, (a11 * by - a12 * bx) / det
 
+    def drive_accelerations(self, model: str, swing: tuple[Any, ...], force: tuple[Any, Any],
+                            rope: tuple[Any, ...]) -> tuple[Any, ...]:
+        """Trolley then swing accelerations under drive forces: ``(x'', y'', thx'', thy'')``.
+
+        :meth:`trolley_acceleration`, then :meth:`swing_acceleration` at those trolley
+        accelerations (the interface the double pendulum shares, which builds its system once).
+
+        Parameters
+        ----------
+        model : {"nonlinear", "linear"}
+            The equations (not checked).
+        swing : tuple
+            ``(thx, thy, thx', thy')``.
+        force : tuple
+            ``(fx, fy)`` in N.
+        rope : tuple
+            ``(l, l', l'')``.
+
+        Returns
+        -------
+        tuple
+            ``(x'', y'', thx'', thy'')``.
+        """
+        trolley = self.trolley_acceleration(model, swing, force, rope)
+        return (*trolley, *self.swing_acceleration(model, swing, trolley, rope))
+
 
 def generalized_accelerations(crane: Any, state: ArrayLike, force: ArrayLike, model: str,
                               rope: ArrayLike | None) -> NDArray[np.float64]:
@@ -367,8 +393,7 @@ def generalized_accelerations(crane: Any, state: ArrayLike, force: ArrayLike, mo
     dyn = crane.dynamics()
     k = crane.n_angles
     swing = (*s[2:2 + k], *s[4 + k:])
-    ax, ay = dyn.trolley_acceleration(model, swing, (fx, fy), r)
-    return np.array([ax, ay, *dyn.swing_acceleration(model, swing, (ax, ay), r)])
+    return np.array(dyn.drive_accelerations(model, swing, (fx, fy), r))
 
 
 def sin_cos(thx: Any, thy: Any) -> tuple[Any, Any, Any, Any]:

@@ -155,7 +155,7 @@ def _piece_rhs(k0: int, fs: float, cmd: Any, *, gains: tuple[Any, Any], rope_fn:
                dyn: Any, model: str, drive: str, n_angles: int) -> Any:
     """solve_ivp's right-hand side on the piece starting at sample `k0` (floats: speed)."""
     k = n_angles
-    swing_acc, trolley_acc = dyn.swing_acceleration, dyn.trolley_acceleration
+    swing_acc, drive_acc = dyn.swing_acceleration, dyn.drive_accelerations
     force_drive = drive == "force"
     t0 = k0 / fs
     v0x, v0y = float(cmd.velocity[0, k0]), float(cmd.velocity[1, k0])
@@ -175,9 +175,7 @@ def _piece_rhs(k0: int, fs: float, cmd: Any, *, gains: tuple[Any, Any], rope_fn:
                 v0x + ax_c * tau - vx)
             fy = kpy * (y0 + v0y * tau + 0.5 * ay_c * tau * tau - y) + kdy * (
                 v0y + ay_c * tau - vy)
-            ax, ay = trolley_acc(model, swing, (fx, fy), r)
-        else:
-            ax, ay = ax_c, ay_c
-        return [vx, vy, *q[4 + k:], ax, ay, *swing_acc(model, swing, (ax, ay), r)]
+            return [vx, vy, *q[4 + k:], *drive_acc(model, swing, (fx, fy), r)]
+        return [vx, vy, *q[4 + k:], ax_c, ay_c, *swing_acc(model, swing, (ax_c, ay_c), r)]
 
     return rhs
