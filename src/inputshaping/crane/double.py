@@ -488,21 +488,8 @@ class DoublePendulumDynamics:
         :meth:`trolley_acceleration`, then :meth:`swing_acceleration` at those trolley
         accelerations (the same numbers), building the system once.
 
-        Parameters
-        ----------
-        model : {"nonlinear", "linear"}
-            The equations (not checked).
-        swing : tuple
-            ``(a1, b1, a2, b2, a1', b1', a2', b2')``.
-        force : tuple
-            ``(fx, fy)`` in N.
-        rope : tuple
-            ``(l1, l1', l1'')``.
-
-        Returns
-        -------
-        tuple
-            ``(x'', y'', a1'', b1'', a2'', b2'')``.
+        The arguments are those of :meth:`trolley_acceleration`; returns
+        ``(x'', y'', a1'', b1'', a2'', b2'')``.
         """
         if model == "linear":
             trolley = self.trolley_acceleration(model, swing, force, rope)

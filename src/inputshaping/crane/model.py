@@ -344,21 +344,8 @@ class CraneDynamics:
         :meth:`trolley_acceleration`, then :meth:`swing_acceleration` at those trolley
         accelerations (the interface the double pendulum shares, which builds its system once).
 
-        Parameters
-        ----------
-        model : {"nonlinear", "linear"}
-            The equations (not checked).
-        swing : tuple
-            ``(thx, thy, thx', thy')``.
-        force : tuple
-            ``(fx, fy)`` in N.
-        rope : tuple
-            ``(l, l', l'')``.
-
-        Returns
-        -------
-        tuple
-            ``(x'', y'', thx'', thy'')``.
+        The arguments are those of :meth:`trolley_acceleration`; returns
+        ``(x'', y'', thx'', thy'')``.
         """
         trolley = self.trolley_acceleration(model, swing, force, rope)
         return (*trolley, *self.swing_acceleration(model, swing, trolley, rope))
