@@ -199,6 +199,15 @@ def test_crane_serial_equals_chunked_and_process_pool():
         same(ref, crane_study(executor=pool, chunk=100))
 
 
+def test_crane_metrics_do_not_depend_on_their_blocks(monkeypatch):
+    # short blocks where malloc's thresholds are fixed (Dask workers), long ones elsewhere
+    from inputshaping.crane import metrics
+
+    ref = crane_study(n=150)
+    monkeypatch.setattr(metrics, "_FIXED_MALLOC", not metrics._FIXED_MALLOC)
+    same(ref, crane_study(n=150))
+
+
 def test_crane_on_a_dask_cluster_is_bit_identical(cluster):
     _, client = cluster
     ref = crane_study()

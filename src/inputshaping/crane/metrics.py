@@ -18,6 +18,7 @@ command for its tail to die out (the default duration adds a swing tail; pass a 
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from typing import Any
 
@@ -31,11 +32,17 @@ __all__ = ["last_moving", "period_samples", "swing_metrics"]
 # the command has ended once its speed stays below this fraction of its peak
 END_FRACTION = 1e-3
 _CHUNK = 128  # samples per block of the metrics pass at most (the blocks stay in cache)
-# bytes of one (samples, angles, batch) temporary of a block at most: below malloc's mmap
-# threshold (128 KiB), so the temporaries are reused heap memory, not fresh pages. Where the
-# threshold is fixed and freed memory trimmed at once (MALLOC_TRIM_THRESHOLD_ set, as Dask's
-# nanny does for its workers), 128-sample blocks of a 256-scenario batch mapped and faulted
-# ~50 MB per call: 2.5x the CPU time of the whole simulation
+# glibc adapts its mmap threshold to the program unless one of these is set; then every
+# temporary of 128 KiB or more is fresh pages and freed memory goes back at once. Dask's nanny
+# sets MALLOC_TRIM_THRESHOLD_ for its workers: there, 128-sample blocks of a 256-scenario
+# batch faulted ~50 MB per call (2.5x the CPU time of the whole simulation), so the blocks keep
+# every temporary small. Elsewhere the longer blocks are 7-10 % faster.
+_FIXED_MALLOC = any(os.environ.get(f"MALLOC_{name}_") for name in (
+    "TRIM_THRESHOLD", "TOP_PAD", "MMAP_THRESHOLD", "MMAP_MAX")) or any(
+    name in os.environ.get("GLIBC_TUNABLES", "")
+    for name in ("trim_threshold", "top_pad", "mmap_threshold", "mmap_max"))
+# bytes of one (samples, angles, batch) temporary at most, with _FIXED_MALLOC: under Dask's
+# trim threshold too (120 KiB blocks: 30 % more faults)
 _BLOCK_BYTES = 65_536
 
 
@@ -125,7 +132,7 @@ def swing_metrics(t: NDArray[np.float64], last: NDArray[np.int64],
     ux, uy = target[:, 0] / np.where(dist > 0, dist, 1.0), target[:, 1] / np.where(dist > 0,
                                                                                  dist, 1.0)
     tol2 = tol * tol  # squared distances against tol^2: no square root per sample
-    block = max(8, min(_CHUNK, _BLOCK_BYTES // (8 * k * bsz)))
+    block = max(8, min(_CHUNK, _BLOCK_BYTES // (8 * k * bsz))) if _FIXED_MALLOC else _CHUNK
     for c0 in range(0, n, block):
         blk = states[c0:c0 + block]
         index = np.arange(c0 + 1, c0 + blk.shape[0] + 1)[:, None]
