@@ -17,8 +17,8 @@ process's and each worker's (``psutil``, read before and after the run). Printed
 - the per-chunk overhead: CPU time of the study cut into chunks (256 scenarios and more)
   against one chunk of all of them, in process and through a 2-worker pool (this process and
   the workers), in % and in ms per chunk; goal <= 5 % from 256 scenarios on. A task runs
-  several whole chunks (``montecarlo.task_size``: about four tasks per worker, a mode's at
-  least 32 blocks), drawing them at once, so a small chunk no longer pays a task: the pool's
+  several whole chunks (``montecarlo.task_size``: about four tasks per worker, a mode's
+  32 to 256 blocks), drawing them at once, so a small chunk no longer pays a task: the pool's
   floor (the CPU time of tasks that compute nothing, as many as the smallest chunks' run
   makes) is printed per task and against a task's compute. A mode study runs whole
   4096-scenario blocks (its V is evaluated block by block), so its chunk is rounded up to
