@@ -11,7 +11,16 @@ STAMP := $(VENV)/.installed
 # the C library and its cffi binding are built by pip (scikit-build-core): rebuild on a change
 C_SOURCES := $(wildcard c/include/*.h c/src/*.c src/inputshaping/_kernels/*.[ch]) CMakeLists.txt src/inputshaping/_cffi_build.py
 BUILD := build
-FUZZ_SECONDS ?= 45
+# libFuzzer's time on the main target (its corpus in build/c-fuzz/corpus is kept: each run goes
+# on from the last; 4000 inputs/s, 46 000 in 11 s) and the runs of the large-buffer target (each
+# input fills 2^26 floats: ~1.5 s of CPU); more under make test-full
+FUZZ_SECONDS ?= $(if $(filter 1,$(ISH_TEST_FULL)),120,20)
+FUZZ_LARGE_RUNS ?= $(if $(filter 1,$(ISH_TEST_FULL)),32,8)
+# Bytecode is kept, under build/pycache, even where PYTHONDONTWRITEBYTECODE is set (some containers
+# set it): without it every interpreter of `make test` recompiles the package, and every pytest
+# process rewrites and compiles each test module again (collection 16 s of CPU -> 8 s per process)
+export PYTHONPYCACHEPREFIX := $(abspath $(BUILD))/pycache
+unexport PYTHONDONTWRITEBYTECODE
 # parallel jobs of the C builds and of CTest
 C_JOBS ?= 2
 # a build started by a parallel make takes its jobs from make's jobserver (the "+" on its line)
@@ -32,9 +41,10 @@ lint: $(STAMP)
 
 # pytest on both cores (pytest-xdist; tests sharing the Dask cluster or the browser run in one
 # group, see tests/conftest.py; one BLAS thread per worker), then the 15 slowest tests
+# (schemathesis's pytest plugin is not loaded: no test uses it, and it costs 2 s per process)
 PYTEST_WORKERS ?= 2
 test-python: $(STAMP)
-	$(PY) -m pytest -q -n $(PYTEST_WORKERS) --dist loadgroup --durations=15
+	$(PY) -m pytest -q -p no:schemathesis -n $(PYTEST_WORKERS) --dist loadgroup --durations=15
 
 test: lint browser test-python test-schema test-c
 
@@ -103,19 +113,7 @@ test-c-install: test-c-release
 C_HEADER := $(BUILD)/c-header
 test-c-header: $(STAMP) c-tools
 	rm -rf $(C_HEADER) && mkdir -p $(C_HEADER)
-	$(VENV)/bin/inputshaping design cv --frequency 4 --damping 0.03 --humps 3 -o $(C_HEADER)/cv.json >/dev/null
-	$(VENV)/bin/inputshaping export $(C_HEADER)/cv.json --format c-header --fs 1000 --name dg \
-		-o $(C_HEADER)/dg.h >/dev/null
-	$(PY) -c "import inputshaping as ish, inputshaping.export as e; print(e.c_header(ish.cheby2_bandstop(4, 20.0, \
-		(0.38, 4.2), fs=100.0), name='so'), end='')" >$(C_HEADER)/so.h
-	$(VENV)/bin/inputshaping schedule --variable-range 0.4 1.0 --pendulum --design zvd --cells 4 \
-		-o $(C_HEADER)/tb.json >/dev/null
-	$(VENV)/bin/inputshaping export $(C_HEADER)/tb.json --format c-header --fs 100 --name tb \
-		-o $(C_HEADER)/tb.h >/dev/null
-	$(VENV)/bin/inputshaping schedule --variable-range 0.4 1.0 --pendulum --design cheby2 \
-		--cells 3 --fs 100 -o $(C_HEADER)/ti.json >/dev/null
-	$(VENV)/bin/inputshaping export $(C_HEADER)/ti.json --format c-header --name ti \
-		-o $(C_HEADER)/ti.h >/dev/null
+	$(PY) tests/c_headers.py $(C_HEADER) >/dev/null
 	gcc -std=c99 -pedantic -Wall -Wextra -Werror -ffp-contract=off -Ic/include -I$(C_HEADER) \
 		c/tests/header_consumer.c c/src/*.c -o $(C_HEADER)/consumer-c99
 	$(C_HEADER)/consumer-c99
@@ -172,6 +170,13 @@ fuzz: c-tools
 		-rss_limit_mb=2048 $(BUILD)/c-fuzz/corpus >$(BUILD)/c-fuzz/fuzz.log 2>&1 \
 		|| { tail -40 $(BUILD)/c-fuzz/fuzz.log; echo "fuzzing found a crash"; exit 1; }
 	@tail -1 $(BUILD)/c-fuzz/fuzz.log
+	@echo "fuzzing float32 time-varying delays on 2^24 and 2^26 samples: $(FUZZ_LARGE_RUNS) inputs"
+	@rm -rf $(BUILD)/c-fuzz/corpus-large && mkdir $(BUILD)/c-fuzz/corpus-large
+	@$(BUILD)/c-fuzz/fuzz_ishape_large -runs=$(FUZZ_LARGE_RUNS) -timeout=$(FUZZ_TIMEOUT) \
+		-artifact_prefix=$(BUILD)/c-fuzz/ -rss_limit_mb=2048 $(BUILD)/c-fuzz/corpus-large \
+		>$(BUILD)/c-fuzz/fuzz-large.log 2>&1 \
+		|| { tail -40 $(BUILD)/c-fuzz/fuzz-large.log; echo "fuzzing found a crash"; exit 1; }
+	@tail -1 $(BUILD)/c-fuzz/fuzz-large.log
 
 vectors-check: $(STAMP)
 	$(PY) tests/vectors/generate.py --check

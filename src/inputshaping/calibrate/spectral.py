@@ -14,12 +14,13 @@ second moment about the grid's middle finds the durations when no starting shape
 Every result is scored with the exact metrics; the caller keeps the best.
 
 Few of the polygon rows bind at the optimum (about 35 of 3600 in a drift program), so each
-program is solved on an active set: one direction per bin and damping first, then each bin's
-most violated direction added and the program re-solved from the last basis, until no row of
-the whole program is violated (by more than 1e-9) - the whole program's optimum, at a tenth
-of its rows. HiGHS is driven through the HiGHS project's own Python binding, ``highspy``
-(scipy's ``linprog`` vendors the same one), because ``linprog`` can neither add rows to a
-solved program nor skip its presolve, which costs more than the solve on these small programs.
+program is solved on an active set (:func:`inputshaping._lp.polygon`, HiGHS through its own
+binding, presolve off): one direction per bin and damping first, then each bin's most
+violated direction added and the program re-solved from the last basis, until no row of the
+whole program is violated (by more than 1e-9) - the whole program's optimum, at a tenth of
+its rows. The first direction of each bin is the one its residual took in the last program
+of the same shape (or, for LP-drift's first, the starting shaper's): half the simplex
+iterations of starting every bin at direction 0, the same optimum (to 1e-7).
 
 The last impulse carries at least 5 %: eq. (1) measures the vibration against an impulse at
 the shaper's LAST time, so a negligible trailing impulse lowers Klipper's remaining vibration
@@ -41,9 +42,10 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import sparse
 
+from inputshaping import _lp as highs
 from inputshaping.calibrate import klipper
+from inputshaping.calibrate.drift import stretched_remaining
 from inputshaping.shaper import Shaper
 
 # polygon sides of the |H| bound, grid points per duration, smallest last impulse (module
@@ -52,8 +54,6 @@ _POLYGON = 12
 _N_TIMES = 48
 _LAST = 0.05
 _DROP = 1e-7
-# a polygon row violated by more than this joins the program (its active set)
-_FEASIBLE = 1e-9
 # the stretch factors a result is checked on; durations tried from a starting shaper,
 # relative to its own
 _CHECK_STEP = 0.0025
@@ -107,40 +107,31 @@ class _Problem:
 
     def each(self, a: NDArray[np.float64], t: NDArray[np.float64]) -> NDArray[np.float64]:
         """Exact worst remaining vibration over the spectra and dampings, per stretch."""
-        lam = np.asarray(self.stretches)
-        return klipper.worst_remaining(a, lam[:, None] * t[None, :], self.spectra, self.dampings)
+        return stretched_remaining(a, t, self.spectra, self.dampings, self.stretches)
 
 
-def _polygon_rows(poly: NDArray[np.float64], g: NDArray[np.intp], d: NDArray[np.intp],
-                  n_t: int) -> tuple[NDArray[np.int32], NDArray[np.int32], NDArray[np.float64]]:
-    """Row-wise (starts, indices, values) of the polygon rows ``(g, d)``: psd Re(.) - u_g."""
-    n = g.size
-    index = np.empty((n, n_t + 1), dtype=np.int32)
-    index[:, :n_t] = np.arange(n_t)
-    index[:, n_t] = n_t + g
-    value = np.empty((n, n_t + 1))
-    value[:, :n_t] = poly[g, d]
-    value[:, n_t] = -1.0
-    return (np.arange(n, dtype=np.int32) * (n_t + 1)), index.ravel(), value.ravel()
+def _grouped(blocks: Sequence[tuple[NDArray[np.float64], float, float, float]]
+             ) -> NDArray[np.float64]:
+    """The polygon rows grouped per (block, damping, bin): (groups, directions, times)."""
+    return np.concatenate([rows.transpose(0, 2, 1, 3).reshape(-1, rows.shape[1], rows.shape[3])
+                           for rows, _, _, _ in blocks])
 
 
 def _solve(blocks: Sequence[tuple[NDArray[np.float64], float, float, float]], *,
-           t: NDArray[np.float64], centre: float, accel: float | None = None
+           t: NDArray[np.float64], centre: float, accel: float | None = None,
+           seed: dict[tuple[int, ...], NDArray[np.intp]] | None = None
            ) -> NDArray[np.float64] | None:
     """Solve one program: amplitudes meeting each block's R <= target, or None if infeasible.
 
     Without `accel` the cost is the second moment about `centre`; with it, Klipper's smoothing
     at that acceleration with the mean time held at `centre`. The polygon rows are generated
-    as needed: the program is solved with one direction per bin, then each bin's most
-    violated row is added and the program solved again from the last basis (HiGHS' dual
-    simplex), until no row is violated: the optimum of the whole program.
+    as needed (:func:`inputshaping._lp.polygon`): the optimum of the whole program. `seed`
+    holds, per program shape, each bin's direction at the last optimum: the next program of
+    that shape starts from them.
     """
-    import highspy as highs
-
     n_t = t.size
     # polygon rows grouped per (block, damping, bin): psd Re(.) - u <= c
-    poly = np.concatenate([rows.transpose(0, 2, 1, 3).reshape(-1, rows.shape[1], n_t)
-                           for rows, _, _, _ in blocks])                 # (G, M, N)
+    poly = _grouped(blocks)                                              # (G, M, N)
     threshold = np.concatenate([np.full(rows.shape[0] * rows.shape[2], c)
                                 for rows, c, _, _ in blocks])
     n_u = poly.shape[0]
@@ -167,43 +158,22 @@ def _solve(blocks: Sequence[tuple[NDArray[np.float64], float, float, float]], *,
     n_k = np.repeat([rows.shape[2] for rows, _, _, _ in blocks], n_d)
     sums = np.zeros((n_k.size, n_var))
     sums[np.repeat(np.arange(n_k.size), n_k), n_t + np.arange(n_u)] = 1.0
-    fixed = sparse.csr_matrix(np.vstack([*dense, sums]))
+    fixed = np.vstack([*dense, sums])
     lower += [-np.inf] * n_k.size
     upper += list(np.repeat([target * total for _, _, total, target in blocks], n_d))
-    program = highs.Highs()
-    program.setOptionValue("output_flag", False)
-    program.setOptionValue("presolve", "off")
-    lp = highs.HighsLp()
-    lp.num_col_, lp.num_row_ = n_var, fixed.shape[0]
-    lp.col_cost_ = cost
     col_lower = np.zeros(n_var)
     col_lower[n_t - 1] = _LAST
-    lp.col_lower_ = col_lower
-    lp.col_upper_ = np.full(n_var, np.inf)
-    lp.row_lower_, lp.row_upper_ = np.asarray(lower), np.asarray(upper)
-    lp.a_matrix_.format_ = highs.MatrixFormat.kRowwise
-    lp.a_matrix_.num_col_, lp.a_matrix_.num_row_ = n_var, fixed.shape[0]
-    lp.a_matrix_.start_, lp.a_matrix_.index_ = fixed.indptr, fixed.indices
-    lp.a_matrix_.value_ = fixed.data
-    program.passModel(lp)
-    active = np.zeros(poly.shape[:2], dtype=bool)
-    g, d = np.arange(n_u), np.zeros(n_u, dtype=np.intp)
-    while True:
-        active[g, d] = True
-        starts, index, value = _polygon_rows(poly, g, d, n_t)
-        program.addRows(g.size, np.full(g.size, -np.inf), threshold[g], index.size, starts,
-                        index, value)
-        program.run()
-        if program.getModelStatus() != highs.HighsModelStatus.kOptimal:
-            return None
-        x = np.asarray(program.getSolution().col_value)
-        a, u = x[:n_t], x[n_t:n_t + n_u]
-        excess = poly @ a - (u + threshold)[:, None]
-        worst = np.argmax(excess, axis=1)
-        add = (excess[np.arange(n_u), worst] > _FEASIBLE) & ~active[np.arange(n_u), worst]
-        if not add.any():
-            return np.clip(a, 0.0, None)
-        g, d = np.flatnonzero(add), worst[add]
+    program = highs.program(cost, (col_lower, np.full(n_var, np.inf)), highs.sparse_rows(fixed),
+                            (np.asarray(lower), np.asarray(upper)))
+    first = None if seed is None else seed.get(poly.shape[:2])
+    solved = highs.polygon(program, poly, (n_t + np.arange(n_u), -1.0), upper=threshold,
+                           first=first)
+    if solved is None:
+        return None
+    x, directions = solved
+    if seed is not None:
+        seed[poly.shape[:2]] = directions
+    return np.clip(x[:n_t], 0.0, None)
 
 
 def _point(a: NDArray[np.float64], t: NDArray[np.float64]) -> tuple[float, float]:
@@ -282,15 +252,17 @@ def spectrum_shaper(frequency: NDArray[np.float64] | None, psd: NDArray[np.float
     scale = np.linspace(0.6, 1.6 * (1.0 + shift), 5)
     found: list[tuple[float, float, NDArray[np.float64], NDArray[np.float64]]] = []
 
+    seed: dict[tuple[int, ...], NDArray[np.intp]] = {}
+
     def attempt(duration: float, refine: tuple[float, float] | None) -> None:
         t = np.linspace(0.0, duration, _N_TIMES + 1)
         held = problem
         for _ in range(3):
             blocks = held.blocks(t)
             if refine is None:
-                a = _solve(blocks, t=t, centre=0.5 * duration)
+                a = _solve(blocks, t=t, centre=0.5 * duration, seed=seed)
             else:
-                a = _solve(blocks, t=t, centre=refine[0], accel=refine[1])
+                a = _solve(blocks, t=t, centre=refine[0], accel=refine[1], seed=seed)
             if a is None:
                 return
             excess = verify.each(a, t) - allowed
@@ -302,6 +274,9 @@ def spectrum_shaper(frequency: NDArray[np.float64] | None, psd: NDArray[np.float
 
     if start is not None:
         point = _point(start.amplitudes, start.times)
+        # the first program starts from the directions of the starting shaper's residuals
+        poly = _grouped(problem.blocks(start.times))
+        seed[poly.shape[:2]] = np.argmax(poly @ start.amplitudes, axis=1)
         for d in _AROUND:
             attempt(d * start.duration, point)
         if not found:
