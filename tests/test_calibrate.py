@@ -546,8 +546,22 @@ def test_stretched_remaining_by_blocks_is_the_direct_sum(negative):
         t = np.concatenate([[0.0], np.sort(rng.uniform(0.0, 0.05, n - 1))])
         for factors in (np.concatenate([1 - s, 1 + s[1:]]),
                         np.concatenate([1 - s[:37], 1 + s[:37], [0.9063, 1.0937]]),
-                        1 + 0.04 * np.linspace(-1, 1, 9)):
+                        1 + 0.04 * np.linspace(-1, 1, 9),
+                        # a fine step far from the rest: summed directly (its span is huge)
+                        np.concatenate([1 + np.arange(8) * 1e-12, [1.5, 2.0]])):
             direct = klipper.worst_remaining(a, factors[:, None] * t, spectra,
                                              klipper.TEST_DAMPINGS)
             got = stretched_remaining(a, t, spectra, klipper.TEST_DAMPINGS, factors)
             np.testing.assert_allclose(got, direct, rtol=1e-12, atol=1e-15)
+
+
+def test_reaching_calibrate_imports_no_scipy():
+    # scipy (its array-API layer alone is ~0.4 s) loads only when a calibration needs it
+    import subprocess
+    import sys
+
+    code = ("import sys, inputshaping as ish; ish.calibrate; "
+            "print(sorted(m for m in sys.modules if m.split('.')[0] in ('scipy', 'highspy')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip() == "[]"
