@@ -6,6 +6,7 @@ import json
 import math
 import os
 import pickle
+import re
 import signal
 import subprocess
 import sys
@@ -197,6 +198,15 @@ def test_crane_serial_equals_chunked_and_process_pool():
     same(ref, crane_study(workers=2))
     with cf.ProcessPoolExecutor(2) as pool:
         same(ref, crane_study(executor=pool, chunk=100))
+
+
+def test_crane_metrics_do_not_depend_on_their_blocks(monkeypatch):
+    # short blocks where malloc's thresholds are fixed (Dask workers), long ones elsewhere
+    from inputshaping.crane import metrics
+
+    ref = crane_study(n=150)
+    monkeypatch.setattr(metrics, "_FIXED_MALLOC", not metrics._FIXED_MALLOC)
+    same(ref, crane_study(n=150))
 
 
 def test_crane_on_a_dask_cluster_is_bit_identical(cluster):
@@ -521,7 +531,9 @@ def test_ctrl_c_cancels_and_leaves_nothing(tmp_path):
             buf = b""
             while chunk := proc.stderr.read1(256):
                 buf += chunk
-                if b"/" in buf:  # the bar (shown from the start) shows done/total
+                # the bar shows done/total; once a task is done the pool is up (a Ctrl-C
+                # while it forks its workers can leave one the pool never stops)
+                if re.search(rb"[1-9]\d*/\d+", buf):
                     seen.set()
 
         reader = threading.Thread(target=watch, daemon=True)
