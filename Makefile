@@ -47,7 +47,10 @@ PYTEST_WORKERS ?= 2
 test-python: $(STAMP)
 	$(PY) -m pytest -q -p no:schemathesis -n $(PYTEST_WORKERS) --dist loadgroup --durations=15
 
-test: lint browser test-python test-schema test-c
+# after pytest (which fills both cores), the schema run (one core: a server and its client) and
+# the C checks at the same time, each one's output printed in one piece when it ends
+test: lint browser test-python
+	@$(MAKE) --no-print-directory -j 2 --output-sync=target test-schema test-c
 
 # everything at full size: the tests that run a seeded part under `make test` (tests/sizes.py)
 # run all of it, and schemathesis its FULL_EXAMPLES per operation
