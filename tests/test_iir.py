@@ -292,6 +292,24 @@ def test_iir_for_range_damped():
     assert np.max(ish.residual_vibration(s, f, 0.1)) <= 0.05 * (1 + 1e-6)
 
 
+@pytest.mark.parametrize(("family", "a_db", "z"), [
+    ("cheby2", 30.0, 0.1), ("cheby2", 80.0, 0.0), ("butter", 0.0, 0.2)])
+@pytest.mark.parametrize("order", [2, 6, 12])
+def test_iir_for_range_reads_v_from_the_roots_as_the_sections_give_it(family, a_db, z, order):
+    # the damped search bisects on V from the design's roots (no sections): it must be the V
+    # that residual_vibration gives for the sections built from the same edges
+    from inputshaping.iir.for_range import _zpk, _zpk_worst
+    from inputshaping.sensitivity import poles
+
+    fs, band = 100.0, (0.9, 2.3)
+    f = np.geomspace(0.8, 2.5, 701)
+    s = ish.iir_bandstop(order, band, fs, family=family, attenuation_db=max(a_db, 1.0))
+    zeros, ps = _zpk(family, order, max(a_db, 1.0), band, fs)
+    at = np.exp(poles(2 * math.pi * f, np.full(f.shape, z)) / fs)
+    want = np.max(ish.residual_vibration(s, f, z))
+    assert _zpk_worst(zeros, ps, at) == pytest.approx(want, rel=1e-9)
+
+
 # --- bad input ---------------------------------------------------------------------------
 @pytest.mark.parametrize(("kwargs", "name"), [
     ({"band": (4.2, 0.38)}, r"band\[0\]"),

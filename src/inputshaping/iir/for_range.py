@@ -10,10 +10,10 @@ import math
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from inputshaping import _validation as check
-from inputshaping.iir.bandstop import MAX_DB, check_band, check_order, iir_bandstop
+from inputshaping.iir.bandstop import MAX_DB, check_band, check_order, digital_zpk, iir_bandstop
 from inputshaping.iir.filter import SosShaper
 
 __all__ = ["iir_for_range"]
@@ -39,6 +39,30 @@ def _edges_for(range_hz: tuple[float, float], omega_v: float, fs: float) -> tupl
     w1 = (-dw + math.sqrt(dw * dw + 4.0 * w0_sq)) / 2.0
     w2 = w1 + dw
     return (fs / math.pi * math.atan(w1 / k), fs / math.pi * math.atan(w2 / k))
+
+
+def _zpk(family: str, n: int, a_db: float, edges: tuple[float, float], fs: float
+         ) -> tuple[NDArray[np.complex128], NDArray[np.complex128]]:
+    """Zeros and poles in z of the band-stop :func:`iir_bandstop` builds (to rounding)."""
+    if family == "cheby2":
+        z, p, _ = digital_zpk(n, a_db, edges, fs, prewarp=True, k=2.0 * fs)
+        return z, p
+    from scipy import signal
+
+    z, p, _ = signal.butter(n // 2, edges, "bandstop", fs=fs, output="zpk")
+    return np.asarray(z, dtype=complex), np.asarray(p, dtype=complex)
+
+
+def _zpk_worst(zeros: NDArray[np.complex128], poles: NDArray[np.complex128],
+               at: NDArray[np.complex128]) -> float:
+    """Largest ``|H(e)| / H(1)`` over the points e of the z-plane, from the roots alone."""
+    num, den = np.ones_like(at), np.ones_like(at)
+    for root in zeros:  # a loop over the few roots, each step over every point
+        num *= at - root
+    for root in poles:
+        den *= at - root
+    dc = abs(np.prod(1.0 - zeros) / np.prod(1.0 - poles))
+    return float(np.max(np.abs(num) / np.abs(den))) / dc
 
 
 def iir_for_range(frequency_range: tuple[float, float], vtol: float, fs: float,
@@ -84,7 +108,7 @@ def iir_for_range(frequency_range: tuple[float, float], vtol: float, fs: float,
         When no candidate meets the tolerance.
     """
     from inputshaping.response import step_costs
-    from inputshaping.sensitivity import residual_vibration
+    from inputshaping.sensitivity import poles, residual_vibration
 
     fs = check.positive("fs", fs)
     f_lo, f_hi = check_band(frequency_range, fs, "frequency_range")
@@ -96,20 +120,33 @@ def iir_for_range(frequency_range: tuple[float, float], vtol: float, fs: float,
     if extras.size == 0 or np.any(extras < 0):
         raise check.ParameterError("attenuations_db must be a non-empty list of values >= 0")
     grid = np.geomspace(f_lo, f_hi, 2001)
+    # the modes' poles mapped to the z-plane: where the search reads V from the roots alone
+    at = np.exp(poles(2.0 * math.pi * grid, np.full(grid.shape, z)) / fs)
 
-    def build(n: int, extra: float, v_eff: float) -> SosShaper:
-        a_db = -20.0 * math.log10(v_eff) + extra
+    def edges_for(n: int, a_db: float, v_eff: float) -> tuple[float, float]:
         if a_db > MAX_DB:
             raise check.DesignError(f"attenuation {a_db:g} dB is beyond {MAX_DB:g} dB")
         edges = _edges_for((f_lo, f_hi), _prototype_edge(family, n // 2, a_db, v_eff), fs)
         if not 0 < edges[0] < edges[1] < fs / 2:
             raise check.DesignError("band edges fell outside (0, fs/2)")
-        return iir_bandstop(n, edges, fs, family=family, attenuation_db=a_db)
+        return edges
+
+    def build(n: int, extra: float, v_eff: float) -> SosShaper:
+        a_db = -20.0 * math.log10(v_eff) + extra
+        return iir_bandstop(n, edges_for(n, a_db, v_eff), fs, family=family, attenuation_db=a_db)
 
     def worst(s: SosShaper) -> float:
         if not s.is_stable:  # rounding at extreme attenuations; V means nothing then
             raise check.DesignError(f"{s.name} is unstable")
         return float(np.max(residual_vibration(s, grid, z)))
+
+    def worst_of_roots(n: int, extra: float, v_eff: float) -> float:
+        """V over the range of the design `build` gives, from its roots (no sections)."""
+        a_db = -20.0 * math.log10(v_eff) + extra
+        zeros, ps = _zpk(family, n, a_db, edges_for(n, a_db, v_eff), fs)
+        if not np.max(np.abs(ps)) < 1.0:
+            raise check.DesignError("unstable")
+        return _zpk_worst(zeros, ps, at)
 
     best: tuple[float, Any, SosShaper, float] | None = None
     tried = 0
@@ -122,7 +159,7 @@ def iir_for_range(frequency_range: tuple[float, float], vtol: float, fs: float,
                     lo_v, hi_v = 1e-3 * vt, vt
                     for _ in range(40):
                         mid = math.sqrt(lo_v * hi_v)
-                        if worst(build(n, float(extra), mid)) > vt:
+                        if worst_of_roots(n, float(extra), mid) > vt:
                             hi_v = mid
                         else:
                             lo_v = mid
