@@ -109,6 +109,10 @@ def test_digital_shaper_validation():
         ish.DigitalShaper([0, 1.5], [0.5, 0.5], 100)
     with pytest.raises(ish.ParameterError, match="fs must be > 0"):
         ish.DigitalShaper([0, 1], [0.5, 0.5], 0)
+    # a rate so small the last tap's time overflows is refused, not computed as inf
+    with pytest.raises(ish.ParameterError, match=r"fs must be >= .* finite time"):
+        ish.DigitalShaper([0, 5], [0.5, 0.5], 1e-308)
+    assert ish.DigitalShaper([0, 5], [0.5, 0.5], 1e-300).duration == pytest.approx(5e300)
     with pytest.raises(ish.ParameterError, match="fs"):
         ish.discretize(ish.zv(1), -5)
     with pytest.raises(ish.ParameterError, match="method"):

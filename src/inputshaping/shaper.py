@@ -7,6 +7,8 @@ normalized so the amplitudes sum to one and the first impulse is at t = 0. A
 
 from __future__ import annotations
 
+import math
+import sys
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -332,6 +334,10 @@ class DigitalShaper(Impulses):
             raise check.ParameterError("delays must be integers")
         if d[0] < 0 or np.any(np.diff(d) <= 0):
             raise check.ParameterError("delays must be >= 0 and strictly increasing")
+        if not math.isfinite(float(d[-1]) / fs):
+            raise check.ParameterError(
+                f"fs must be >= {float(d[-1]) / sys.float_info.max:.3g} Hz so that the last "
+                f"delay ({d[-1]} samples) is a finite time, got {fs:g}")
         object.__setattr__(self, "fs", fs)
         object.__setattr__(self, "gains", frozen(g))
         object.__setattr__(self, "delays", frozen(d))
