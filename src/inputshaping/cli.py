@@ -578,7 +578,7 @@ def design_example(name: str) -> str:
         args = "--band 0.38 4.2 --attenuation-db 20 --order 4 --fs 100"
     elif name == "robust":
         args = "--frequency-range 3 5"
-    elif name == "iir_box":  # undamped: 0.1 s, where a damped box bisects each candidate (4 s)
+    elif name == "iir_box":  # undamped: 0.1 s, where a damped box bisects each candidate (0.8 s)
         args = "--frequency-range 3 5 --vtol 0.1"
     elif name == "smoother_for_box":  # a narrow box: the published six are placed on it too
         args = "--frequency-range 4 4.4 --damping-range 0.05 0.05"
