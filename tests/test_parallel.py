@@ -49,3 +49,24 @@ def test_study_tasks_are_whole_chunks_about_four_per_worker():
     ish.monte_carlo(ish.zv(4.0), plant={"frequency": ("uniform", 3.0, 5.0)}, n=4096 * 40,
                     seed=0, chunk=4096, progress=lambda d, t: calls.append((d, t)))
     assert calls == [(32, 40), (40, 40)]
+
+
+def _fail_first_else_sleep(start, stop):
+    import time
+
+    if start == 0:
+        raise ValueError("chunk 0 failed")
+    time.sleep(60)
+
+
+def test_a_failed_chunk_stops_a_pool_of_its_own_at_once():
+    # the other chunks sleep a minute: waiting for the ones the workers already took would
+    # take that long; the workers are stopped instead (a Ctrl-C is handled the same way)
+    import time
+
+    import pytest
+
+    t = time.perf_counter()
+    with pytest.raises(ValueError, match="chunk 0 failed"):
+        parallel.map_chunks(_fail_first_else_sleep, 6, chunk=1, workers=2)
+    assert time.perf_counter() - t < 30

@@ -170,7 +170,8 @@ def map_chunks(fn: Callable[..., Any], n: int, *, chunk: int, args: ChunkArgs = 
     Notes
     -----
     On any exception, ``KeyboardInterrupt`` included, the chunks not yet started are cancelled
-    before the exception propagates (a chunk already running on a worker finishes there; its
+    before the exception propagates; the workers of a pool of its own (`workers`) are stopped
+    at once, while on the caller's `executor` a chunk already running finishes there (its
     result is dropped).
 
     Examples
@@ -213,10 +214,26 @@ def map_chunks(fn: Callable[..., Any], n: int, *, chunk: int, args: ChunkArgs = 
     except BaseException:
         for f in futures:
             f.cancel()
+        if owned:
+            _stop_workers(pool)
         raise
     finally:
         if owned:
             pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _stop_workers(pool: cf.ProcessPoolExecutor) -> None:
+    """Stop the workers of a pool of our own at once: their running and queued chunks are dropped.
+
+    Cancelling futures leaves the chunks a worker has already taken (one running, one queued
+    per worker): a Ctrl-C would wait for them.
+    """
+    stop = getattr(pool, "terminate_workers", None)     # Python >= 3.14
+    if stop is not None:
+        stop()
+        return
+    for proc in list((getattr(pool, "_processes", None) or {}).values()):
+        proc.terminate()
 
 
 class _OneBlasThread:
