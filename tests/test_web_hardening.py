@@ -159,6 +159,22 @@ def run(coro):
     return asyncio.run(coro)
 
 
+def test_a_worker_that_died_while_idle_is_busy_then_replaced():
+    # killed from outside (the OOM killer, an operator): sending it the job fails; that is a
+    # 503 to retry, never a 500, and a fresh worker takes its place
+    pool = compute.Pool(workers=1)
+    try:
+        assert run(pool.run(np.ones, 2)).tolist() == [1.0, 1.0]
+        (idle,) = pool._idle
+        idle.process.kill()
+        idle.process.join(5)
+        with pytest.raises(compute.BusyError):
+            run(pool.run(np.ones, 2))
+        assert run(pool.run(np.ones, 3)).tolist() == [1.0, 1.0, 1.0]
+    finally:
+        pool.close()
+
+
 def test_a_job_over_its_memory_budget_is_refused():
     pool = compute.Pool(workers=1, memory=256 << 20)
     try:

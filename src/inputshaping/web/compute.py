@@ -271,7 +271,8 @@ class Pool:
         Raises
         ------
         BusyError
-            When the queue is full or no worker came free within :data:`BUSY_WAIT` s.
+            When the queue is full, no worker came free within :data:`BUSY_WAIT` s, or the
+            worker it got had died (a fresh one takes its place).
         OverBudgetError
             When the job needed more memory or CPU time than its budget.
         RefusedError
@@ -283,6 +284,10 @@ class Pool:
         began = time.monotonic()
         try:
             proc.conn.send((fn, args))
+        except OSError:  # the worker died while idle (killed, or it never started): a new one
+            self._replace(proc)
+            raise BusyError(self.retry_after()) from None
+        try:
             outcome = await asyncio.to_thread(proc.wait, began + self.wall)
         except BaseException:  # cancelled (the client went away): stop the computation
             self._replace(proc)
