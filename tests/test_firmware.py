@@ -211,3 +211,32 @@ def test_klipper_ei_is_close_to_the_exact_ei(z):
     np.testing.assert_allclose(k.times, e.times, rtol=5e-3, atol=1e-6)
     # a fit of the exact shaper: V at the design point near vtol, the hump near vtol
     assert abs(float(ish.residual_vibration(k, 40.0, z)) - 0.05) < 0.01
+
+
+def test_the_feasibility_programs_agree_with_scipys_milp():
+    # the pulse budget's programs go to highspy directly; scipy's milp (the HiGHS it vendors)
+    # must give the same verdict, and every point found must meet its rows and be integral
+    from scipy import optimize
+
+    from inputshaping import _lp
+
+    rng = np.random.default_rng(5)
+    verdicts = set()
+    for _ in range(40):
+        m, n = 6, 8
+        a = rng.integers(-3, 4, (m, n)).astype(float)
+        hi = rng.integers(0, 6, m).astype(float)
+        lo = hi - rng.integers(0, 3, m)
+        integer = rng.random(n) < 0.6
+        x = _lp.feasible_point((np.zeros(n), np.full(n, 3.0)), integer, _lp.sparse_rows(a),
+                               (lo, hi), time_limit=10.0)
+        ref = optimize.milp(np.zeros(n), constraints=optimize.LinearConstraint(a, lo, hi),
+                            integrality=integer.astype(int),
+                            bounds=optimize.Bounds(np.zeros(n), np.full(n, 3.0)))
+        assert (x is None) == (ref.x is None)
+        verdicts.add(x is None)
+        if x is not None:
+            assert np.all(a @ x >= lo - 1e-6)
+            assert np.all(a @ x <= hi + 1e-6)
+            np.testing.assert_allclose(x[integer], np.round(x[integer]), atol=1e-6)
+    assert verdicts == {True, False}  # both kinds of program were met

@@ -1,7 +1,10 @@
-"""Linear programs through HiGHS' own Python binding, ``highspy``: the one home of both LP users.
+"""Linear programs through HiGHS' own Python binding, ``highspy``: the one home of their users.
 
 :func:`inputshaping.robust` and the spectrum programs of :mod:`inputshaping.calibrate.spectral`
-solve many small dense programs. scipy's ``linprog`` drives the same solver (it vendors this
+solve many small dense programs, :func:`inputshaping.firmware.pulse_budget` mixed-integer
+feasibility programs (:func:`feasible_point`; scipy's ``milp`` on the HiGHS it vendors took
+5.6 s where ``highspy`` takes 1.9 s on one calibration's ten programs, 3.6 s against 0.36 s
+on the hardest). scipy's ``linprog`` drives the same solver (it vendors this
 binding), but it always runs HiGHS' presolve, which costs more than the solve on these
 programs, converts every matrix to its own sparse format, and cannot add rows to a solved
 program; ``highspy`` does neither and can (the spectral programs grow their active set).
@@ -28,8 +31,9 @@ def sparse_rows(dense: NDArray[np.float64]) -> Rows:
     return starts, cols.astype(np.int32), dense[rows, cols]
 
 
-def program(cost: NDArray[np.float64], columns: Bounds, rows: Rows, row_bounds: Bounds) -> Any:
-    """A HiGHS program ``min cost x`` with bounds on x and on the rows, presolve off.
+def program(cost: NDArray[np.float64], columns: Bounds, rows: Rows, row_bounds: Bounds, *,
+            presolve: bool = False) -> Any:
+    """A HiGHS program ``min cost x`` with bounds on x and on the rows, presolve off by default.
 
     Parameters
     ----------
@@ -42,6 +46,8 @@ def program(cost: NDArray[np.float64], columns: Bounds, rows: Rows, row_bounds: 
         :func:`sparse_rows` gives.
     row_bounds : (ndarray, ndarray)
         Lower and upper bounds of the rows.
+    presolve : bool, optional
+        Run HiGHS' presolve (worth it for a mixed-integer program, not for these LPs).
 
     Returns
     -------
@@ -53,7 +59,7 @@ def program(cost: NDArray[np.float64], columns: Bounds, rows: Rows, row_bounds: 
 
     h = highspy.Highs()
     h.setOptionValue("output_flag", False)
-    h.setOptionValue("presolve", "off")
+    h.setOptionValue("presolve", "on" if presolve else "off")
     # addCols / addRows take the arrays as they are (HighsLp's fields copy them element-wise)
     none = np.zeros(0, dtype=np.int32)
     (col_lower, col_upper), (row_lower, row_upper) = columns, row_bounds
@@ -71,6 +77,26 @@ def solve(h: Any) -> NDArray[np.float64] | None:
 
     h.run()
     if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
+        return None
+    return np.asarray(h.getSolution().col_value)
+
+
+def feasible_point(columns: Bounds, integer: NDArray[np.bool_], rows: Rows, row_bounds: Bounds,
+                   *, time_limit: float) -> NDArray[np.float64] | None:
+    """A point meeting the rows and bounds with the `integer` variables integral, or None.
+
+    None when HiGHS proves there is none, or finds none within `time_limit` seconds (a point
+    found by then is returned).
+    """
+    import highspy
+
+    h = program(np.zeros(integer.size), columns, rows, row_bounds, presolve=True)
+    h.setOptionValue("time_limit", float(time_limit))
+    index = np.flatnonzero(integer).astype(np.int32)
+    h.changeColsIntegrality(index.size, index,
+                            np.full(index.size, highspy.HighsVarType.kInteger))
+    h.run()
+    if h.getInfo().primal_solution_status != highspy.SolutionStatus.kSolutionStatusFeasible:
         return None
     return np.asarray(h.getSolution().col_value)
 

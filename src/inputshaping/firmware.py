@@ -36,7 +36,7 @@ scanned) and the shortest one whose cost is at most ``max(cost before, vtol)`` i
 if none is, the one of least cost. A shaper the firmware runs as it is (a <= 5-impulse shaper
 for RRF, a <= 12-coefficient smoother for Kalico, anything for ``"c"``) is kept. For a pulse
 budget the shortest shaper with at most N impulses over the box is a mixed-integer linear
-program (scipy's ``milp``, HiGHS): impulses on a time grid, a binary per grid time, at most N
+program (HiGHS): impulses on a time grid, a binary per grid time, at most N
 of them on, V inside a 16-gon of radius vtol at every box grid point; a bisection on the
 duration.
 """
@@ -50,8 +50,8 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy import optimize
 
+from inputshaping import _lp
 from inputshaping import _validation as check
 from inputshaping.protocol import AnyShaper, is_filter, is_smoother
 from inputshaping.shaper import Shaper
@@ -430,31 +430,28 @@ def _budget_program(duration: float, target: float, box: Any, *, nt: int, n_max:
     # variables: the amplitude parts (k blocks of n; a = a+ - a-), then their binaries
     part = np.hstack([sign * np.eye(n) for sign in signs])              # a from the parts
     eye, none = np.eye(k * n), np.zeros((k * n, k * n))
-    constraints = [
-        optimize.LinearConstraint(np.hstack([rows @ part, np.zeros((rows.shape[0], k * n))]),
-                                  -np.inf, target * math.cos(math.pi / _POLYGON)),
-        optimize.LinearConstraint(np.concatenate([np.ones(n) @ part, np.zeros(k * n)])[None],
-                                  1, 1),
-        optimize.LinearConstraint(np.concatenate([np.zeros(k * n), np.ones(k * n)])[None],
-                                  0, n_max),
-        optimize.LinearConstraint(np.hstack([eye, -eye]), -np.inf, 0),          # a <= y
-        optimize.LinearConstraint(np.hstack([eye, -a_min * eye]), 0, np.inf),   # a >= a_min y
+    blocks = [  # (rows on the parts, rows on the binaries, lower, upper)
+        (rows @ part, 0.0, -np.inf, target * math.cos(math.pi / _POLYGON)),
+        ((np.ones(n) @ part)[None], 0.0, 1.0, 1.0),
+        (np.zeros((1, k * n)), 1.0, 0.0, n_max),
+        (eye, -eye, -np.inf, 0.0),                      # a <= y
+        (eye, -a_min * eye, 0.0, np.inf),               # a >= a_min y
     ]
     if negative:  # one sign per time; every partial sum in [0, 1]
-        constraints += [
-            optimize.LinearConstraint(np.hstack([none[:n], np.eye(n), np.eye(n)]), 0, 1),
-            optimize.LinearConstraint(np.hstack([np.tril(np.ones((n, n))) @ part,
-                                                 np.zeros((n, k * n))]), 0, 1)]
+        blocks += [(none[:n], np.hstack([np.eye(n), np.eye(n)]), 0.0, 1.0),
+                   (np.tril(np.ones((n, n))) @ part, 0.0, 0.0, 1.0)]
+    matrix = np.vstack([np.hstack([a, np.broadcast_to(b, (a.shape[0], k * n))])
+                        for a, b, _, _ in blocks])
+    row_lower = np.concatenate([np.full(a.shape[0], lo) for a, _, lo, _ in blocks])
+    row_upper = np.concatenate([np.full(a.shape[0], hi) for a, _, _, hi in blocks])
     lower = np.zeros(2 * k * n)
     lower[n - 1] = lower[k * n + n - 1] = max(a_min, 1e-4)   # the last impulse sits at T
-    res = optimize.milp(np.zeros(2 * k * n), constraints=constraints,
-                        integrality=np.concatenate([np.zeros(k * n), np.ones(k * n)]),
-                        bounds=optimize.Bounds(lower, np.ones(2 * k * n)),
-                        options={"time_limit": limit})
-    if res.x is None or res.status not in {0, 1}:  # 1: out of time with impulses found
+    x = _lp.feasible_point((lower, np.ones(2 * k * n)), np.arange(2 * k * n) >= k * n,
+                           _lp.sparse_rows(matrix), (row_lower, row_upper), time_limit=limit)
+    if x is None:
         return None
-    on = res.x[k * n:] > 0.5
-    a = part @ np.where(on, res.x[:k * n], 0.0)
+    on = x[k * n:] > 0.5
+    a = part @ np.where(on, x[:k * n], 0.0)
     return np.stack([a, t])
 
 
@@ -464,14 +461,15 @@ def pulse_budget(frequency_range: Any, damping_range: Any = (0.0, 0.0), vtol: fl
                  negative: bool = False, time_limit: float = 20.0) -> Shaper:
     """The shortest shaper of at most `pulses` impulses keeping V <= vtol on a box.
 
-    A mixed-integer linear program (scipy.optimize.milp, HiGHS) at each duration T, impulses
-    on ``n_times + 1`` grid times over [0, T] with a binary per time (at most `pulses` on,
-    each on impulse >= `min_amplitude`), ``V (eq. 1)`` inside a 16-gon of radius vtol at the
-    box's grid points; a bisection on T (relative 1e-3), then a dense check (the tolerance
-    tightens until it passes). With `negative`, each time has a positive and a negative part
-    with a binary each (at most one on, ``|a| >= min_amplitude``), and every partial sum of
-    the impulses is kept in [0, 1], as :func:`inputshaping.robust` with ``negative=True``:
-    the shaped command never leaves the range of the unshaped one (Kalico's custom shaper
+    A mixed-integer linear program (HiGHS) at each duration T, impulses on ``n_times + 1``
+    grid times over [0, T] with a binary per time (at most `pulses` on, each on impulse >=
+    `min_amplitude`), ``V (eq. 1)`` inside a 16-gon of radius vtol at the box's grid points;
+    a bisection on T (to a tenth of the grid step ``T / n_times``, at least relative 1e-3),
+    then a dense check (the tolerance tightens until it passes). With `negative`, each time
+    has a positive and a negative part with a binary each (at most one on,
+    ``|a| >= min_amplitude``), and every partial sum of the impulses is kept in [0, 1], as
+    :func:`inputshaping.robust` with ``negative=True``: the shaped command never leaves the
+    range of the unshaped one (Kalico's custom shaper
     takes negative amplitudes).
 
     Parameters
@@ -533,6 +531,9 @@ def pulse_budget(frequency_range: Any, damping_range: Any = (0.0, 0.0), vtol: fl
                                negative=negative, limit=limit)
 
 
+    # the duration to a tenth of the grid's step (finer means nothing for impulses on the
+    # grid, and the programs next to the shortest duration are the slowest to refute)
+    rtol = max(1e-3, 0.1 / nt)
     target = vt
     for _ in range(4):
         t_lo, t_hi = 0.0, 0.5 / f_hi
@@ -544,7 +545,7 @@ def pulse_budget(frequency_range: Any, damping_range: Any = (0.0, 0.0), vtol: fl
             raise check.DesignError(
                 f"no shaper of at most {n_max} impulses within {t_max:.4g} s keeps V <= {vt:g} "
                 f"over {f_lo:g}..{f_hi:g} Hz, damping {z_lo:g}..{z_hi:g}")
-        while t_hi - t_lo > 1e-3 * t_hi:
+        while t_hi - t_lo > rtol * t_hi:
             mid = 0.5 * (t_lo + t_hi)
             found = solve(mid, target)
             if found is None:
