@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import functools
 import threading
-from contextlib import AbstractContextManager, nullcontext
+from contextlib import AbstractContextManager, ContextDecorator, nullcontext
 from typing import Any, ClassVar
 
 # products of up to this many matrix entries run on one BLAS thread
@@ -28,8 +28,11 @@ def _blas() -> tuple[Any, ...]:
     return tuple(c for c in ThreadpoolController().lib_controllers if c.user_api == "blas")
 
 
-class _OneThread:
-    """The one-thread limit of :func:`one_blas_thread`, counted over its holders."""
+class _OneThread(ContextDecorator):
+    """The one-thread limit of :func:`one_blas_thread`, counted over its holders.
+
+    Also a decorator: a function made of many small products holds the limit once.
+    """
 
     # holders in this process, across threads: the first one in sets the limit, the last one
     # out restores the thread counts it found

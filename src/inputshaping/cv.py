@@ -10,6 +10,7 @@ shaper's last impulse time.
 from __future__ import annotations
 
 import itertools
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -19,8 +20,9 @@ from numpy.typing import ArrayLike, NDArray
 from scipy import optimize
 
 from inputshaping import _validation as check
+from inputshaping._threads import one_blas_thread
 from inputshaping.impulse import zv_impulses
-from inputshaping.sensitivity import residual_vibration
+from inputshaping.sensitivity import _impulse_vibration
 from inputshaping.shaper import Impulses, Shaper, convolve
 
 __all__ = ["cv"]
@@ -80,7 +82,10 @@ class _Line:
     def vibration(self, impulses: Any, s: ArrayLike) -> NDArray[np.float64]:
         s = np.asarray(s, dtype=float)
         z = s * self.damping if self.along == "diagonal" else np.full(s.shape, self.damping)
-        return residual_vibration(impulses, s * self.frequency, z, definition=_DEFINITION)
+        # residual_vibration's engine without its input checks, thousands of times a design:
+        # the optimizers' scales are finite and > 0, the dampings in [0, 1)
+        return _impulse_vibration(impulses, 2.0 * math.pi * (s * self.frequency), z,
+                                  _DEFINITION)
 
     def zeros(self, impulses: Any, scales: Sequence[float]) -> NDArray[np.float64]:
         """The zeros of V next to each component's design scale.
@@ -140,6 +145,7 @@ def _seed(humps: int, vtol: float, k_max: float) -> NDArray[np.float64]:
     return np.array([k1, min(k[1], 0.8 * k1)])
 
 
+@one_blas_thread()  # thousands of tiny products: the limit set once, not per product
 def cv(frequency: float, damping: float = 0.0, humps: int = 1, vtol: float = 0.05,
        along: str = "diagonal") -> Shaper:
     """Design the robust convolution (CV) shaper with 1 to 4 humps.
