@@ -22,7 +22,7 @@ from scipy import optimize
 from inputshaping import _validation as check
 from inputshaping._threads import one_blas_thread
 from inputshaping.impulse import zv_impulses
-from inputshaping.sensitivity import _impulse_vibration
+from inputshaping.sensitivity import impulse_vibration_at
 from inputshaping.shaper import Impulses, Shaper, convolve
 
 __all__ = ["cv"]
@@ -84,8 +84,8 @@ class _Line:
         z = s * self.damping if self.along == "diagonal" else np.full(s.shape, self.damping)
         # residual_vibration's engine without its input checks, thousands of times a design:
         # the optimizers' scales are finite and > 0, the dampings in [0, 1)
-        return _impulse_vibration(impulses, 2.0 * math.pi * (s * self.frequency), z,
-                                  _DEFINITION)
+        return impulse_vibration_at(impulses, 2.0 * math.pi * (s * self.frequency), z,
+                                    _DEFINITION)
 
     def zeros(self, impulses: Any, scales: Sequence[float]) -> NDArray[np.float64]:
         """The zeros of V next to each component's design scale.

@@ -38,6 +38,7 @@ __all__ = [
     "SensitivitySurface",
     "diagonal_curve",
     "impulse_vibration",
+    "impulse_vibration_at",
     "mode_grid",
     "residual_vibration",
     "resolve_definition",
@@ -134,8 +135,27 @@ def _amplitudes(shaper: AnyShaper) -> NDArray[np.float64]:
     return a
 
 
-def _impulse_vibration(shaper: AnyShaper, w: NDArray[np.float64], z: NDArray[np.float64],
-                       definition: str) -> NDArray[np.float64]:
+def impulse_vibration_at(shaper: AnyShaper, w: NDArray[np.float64], z: NDArray[np.float64],
+                         definition: str) -> NDArray[np.float64]:
+    """V of impulses at checked modes: :func:`impulse_vibration`'s engine, without its checks.
+
+    For a caller that evaluates thousands of valid modes one call at a time (the CV design's
+    hump searches).
+
+    Parameters
+    ----------
+    shaper : Shaper or DigitalShaper
+        Anything with ``amplitudes`` and ``times``.
+    w, z : numpy.ndarray
+        Angular frequencies (rad/s, finite, >= 0) and damping ratios ([0, 1)) of one shape.
+    definition : {"eq1", "ratio"}
+        A resolved definition (not ``"auto"``).
+
+    Returns
+    -------
+    numpy.ndarray
+        V, of the shape of `w`.
+    """
     # exp(p (t_n - t_i)) has modulus <= 1, so eq. (1) never overflows
     a = _amplitudes(shaper)
     t = np.asarray(shaper.times, dtype=float)
@@ -221,7 +241,7 @@ def impulse_vibration(shaper: AnyShaper, frequency: ArrayLike, damping: ArrayLik
     """
     kind = resolve_definition(shaper, definition)
     f, z = mode_grid(frequency, damping)
-    return _impulse_vibration(shaper, 2.0 * math.pi * f, z, kind)
+    return impulse_vibration_at(shaper, 2.0 * math.pi * f, z, kind)
 
 
 def stacked_vibration(shapers: Sequence[AnyShaper], owner: ArrayLike, frequency: ArrayLike,
