@@ -4,17 +4,19 @@
  * process and process_checked of all four filters. Invalid parameters must give a status code;
  * a valid instance must give the same bits from process (in place, in blocks) as from step, and
  * process_checked a documented status (a digital shaper's: a refused block left as it was, the
- * accepted ones the bits of step). The scheduled tables (digital and SOS) and the
- * time-varying shaper get arbitrary tables, edges and tolerances, arbitrary scheduling inputs
- * and delays (NaN, infinities, out of range): a status for bad parameters, process in place in
- * blocks equal to step, a documented status from process. The multi-channel SOS call must give
- * every channel the bits of its own stream. Anything else aborts.
+ * accepted ones the bits of step; on the kernel path the block length picks). The scheduled
+ * tables (digital and SOS) and the time-varying shaper get arbitrary tables, edges and
+ * tolerances, arbitrary scheduling inputs and delays (NaN, infinities, out of range): a status
+ * for bad parameters, process in place in blocks equal to step, a documented status from
+ * process. The multi-channel SOS call must give every channel the bits of its own stream.
+ * Anything else aborts.
  */
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "ishape.h"
+#include "../src/multi_simd.h"
 
 #define MAX_TAPS 40u
 #define MAX_LEN 2048u
@@ -69,7 +71,7 @@ static int same32(float a, float b)
  * input is refused and left as it was (y and the history), an accepted one equals step() over
  * the accepted blocks, and OK means every output is finite. */
 static void checked_f64(ishape_digital_f64 *s, ishape_digital_f64 *ref, const double *x,
-                        double *y, uint32_t n, uint32_t block)
+                        double *y, uint32_t n, uint32_t block, ishape_internal_path path)
 {
     uint32_t k, j;
     memcpy(y, x, n * sizeof *y);
@@ -80,7 +82,7 @@ static void checked_f64(ishape_digital_f64 *s, ishape_digital_f64 *ref, const do
         for (j = k; j < k + m; ++j) {
             finite &= x[j] - x[j] == 0.0;
         }
-        st = ishape_digital_process_checked_f64(s, y + k, y + k, m);
+        st = ishape_internal_digital_checked_f64(s, y + k, y + k, m, path);
         for (j = k; j < k + m; ++j) {
             if (!finite ? memcmp(&y[j], &x[j], sizeof y[j]) != 0
                         : !same64(ishape_digital_step_f64(ref, x[j]), y[j])) {
@@ -97,7 +99,7 @@ static void checked_f64(ishape_digital_f64 *s, ishape_digital_f64 *ref, const do
 }
 
 static void checked_f32(ishape_digital_f32 *s, ishape_digital_f32 *ref, const float *x,
-                        float *y, uint32_t n, uint32_t block)
+                        float *y, uint32_t n, uint32_t block, ishape_internal_path path)
 {
     uint32_t k, j;
     memcpy(y, x, n * sizeof *y);
@@ -108,7 +110,7 @@ static void checked_f32(ishape_digital_f32 *s, ishape_digital_f32 *ref, const fl
         for (j = k; j < k + m; ++j) {
             finite &= x[j] - x[j] == 0.0f;
         }
-        st = ishape_digital_process_checked_f32(s, y + k, y + k, m);
+        st = ishape_internal_digital_checked_f32(s, y + k, y + k, m, path);
         for (j = k; j < k + m; ++j) {
             if (!finite ? memcmp(&y[j], &x[j], sizeof y[j]) != 0
                         : !same32(ishape_digital_step_f32(ref, x[j]), y[j])) {
@@ -140,6 +142,7 @@ static void fuzz_digital(bytes *b, int single)
     const uint32_t n_taps = take_u32(b, 1u) % (MAX_TAPS + 1u);
     const uint32_t stride = take_u32(b, 1u) & 1u;
     uint32_t len, n, k, block;
+    ishape_internal_path path;
     double x0;
     ishape_status st1, st2;
     for (k = 0u; k < n_taps; ++k) {
@@ -152,6 +155,7 @@ static void fuzz_digital(bytes *b, int single)
     x0 = take_value(b);
     n = take_u32(b, 2u) % (MAX_N + 1u);
     block = 1u + take_u32(b, 1u) % 64u;
+    path = (ishape_internal_path)(block % 3u); /* portable, SSE2, AVX2 (or the best below) */
     for (k = 0u; k < n; ++k) {
         x64[k] = take_value(b);
         x32[k] = (float)x64[k];
@@ -167,7 +171,8 @@ static void fuzz_digital(bytes *b, int single)
         }
         memcpy(y64, x64, sizeof y64);
         for (k = 0u; k < n; k += block) {
-            ishape_digital_process_f64(&c, y64 + k, y64 + k, n - k < block ? n - k : block);
+            ishape_internal_digital_process_f64(&c, y64 + k, y64 + k,
+                                                n - k < block ? n - k : block, path);
         }
         for (k = 0u; k < n; ++k) {
             if (!same64(ishape_digital_step_f64(&a, x64[k]), y64[k])) {
@@ -179,7 +184,7 @@ static void fuzz_digital(bytes *b, int single)
             ishape_digital_init_f64(&r, delays, g64, n_taps, chk64[1], len) == ISHAPE_OK &&
             ishape_digital_reset_f64(&d, x0) == ISHAPE_OK &&
             ishape_digital_reset_f64(&r, x0) == ISHAPE_OK) {
-            checked_f64(&d, &r, x64, y64, n, block);
+            checked_f64(&d, &r, x64, y64, n, block, path);
         }
     } else {
         st1 = ishape_digital_init_f32(&a32, delays, g32, n_taps, buf32[0], len);
@@ -192,7 +197,8 @@ static void fuzz_digital(bytes *b, int single)
         }
         memcpy(y32, x32, sizeof y32);
         for (k = 0u; k < n; k += block) {
-            ishape_digital_process_f32(&c32, y32 + k, y32 + k, n - k < block ? n - k : block);
+            ishape_internal_digital_process_f32(&c32, y32 + k, y32 + k,
+                                                n - k < block ? n - k : block, path);
         }
         for (k = 0u; k < n; ++k) {
             if (!same32(ishape_digital_step_f32(&a32, x32[k]), y32[k])) {
@@ -204,7 +210,7 @@ static void fuzz_digital(bytes *b, int single)
             ishape_digital_init_f32(&r32, delays, g32, n_taps, chk32[1], len) == ISHAPE_OK &&
             ishape_digital_reset_f32(&d32, (float)x0) == ISHAPE_OK &&
             ishape_digital_reset_f32(&r32, (float)x0) == ISHAPE_OK) {
-            checked_f32(&d32, &r32, x32, y32, n, block);
+            checked_f32(&d32, &r32, x32, y32, n, block, path);
         }
     }
 }

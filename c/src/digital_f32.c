@@ -97,7 +97,6 @@ float ishape_digital_step_f32(ishape_digital_f32 *s, float x)
 /* Taps per pass over a piece of the output block: their source pointers live on the stack. */
 #define GROUP 32u
 
-#if !ISHAPE_HAVE_SSE2
 /* y[j] += the pass's taps in tap order, sample by sample, so each sample's sum is
  * ((0 + t0) + t1) + ... as in step(); the x86 kernels of digital_simd.c do the same. */
 static void strips(float *y, const float *const *b, const float *g, uint32_t nt, size_t m,
@@ -113,21 +112,26 @@ static void strips(float *y, const float *const *b, const float *g, uint32_t nt,
         y[j] = acc;
     }
 }
-#endif
 
-/* The kernel for this CPU. */
-static ishape_internal_strips_f32 pick(void)
+/* The kernel of a path, or of the best one below it that this CPU runs (the dispatch of the
+ * multi-channel SOS call: ishape_internal_best_path). */
+static ishape_internal_strips_f32 pick(ishape_internal_path path)
 {
+    const ishape_internal_path best = ishape_internal_best_path();
+    if (path > best) {
+        path = best;
+    }
 #if ISHAPE_HAVE_AVX2
-    if (ishape_internal_has_avx2()) {
+    if (path == ISHAPE_PATH_AVX2) {
         return ishape_internal_avx2_strips_f32;
     }
 #endif
 #if ISHAPE_HAVE_SSE2
-    return ishape_internal_sse2_strips_f32;
-#else
-    return strips;
+    if (path == ISHAPE_PATH_SSE2) {
+        return ishape_internal_sse2_strips_f32;
+    }
 #endif
+    return strips;
 }
 
 /* Reverse b[0..n). */
@@ -177,30 +181,31 @@ static void outputs(const ishape_digital_f32 *s, ishape_internal_strips_f32 run,
     }
 }
 
-void ishape_digital_process_f32(ishape_digital_f32 *s, const float *x, float *y, size_t n)
+/* Ask for the next pass's inputs and outputs while this pass computes: a long call streams x
+ * and y through memory, and without this the copy of each pass into the buffer waits on its
+ * cache misses (the hardware prefetcher does not run a whole pass ahead). */
+static void prefetch(const float *x, float *y, size_t n)
 {
-    uint32_t len, h;
-    ishape_internal_strips_f32 run;
-    if (s == NULL || x == NULL || y == NULL) {
-        return;
+#if defined(__GNUC__)
+    size_t j;
+    for (j = 0u; j < n; j += 64u / sizeof *x) {
+        __builtin_prefetch(x + j, 0, 3);
+        __builtin_prefetch(y + j, 1, 3);
     }
-    len = s->buffer_len;
-    if (s->n_taps == 0u) {
-        if (x != y && n > 0u) {
-            memmove(y, x, n * sizeof *y);
-        }
-        return;
-    }
-    h = s->delays[s->n_taps - 1u];
-    /* room for fewer than BLOCK_MIN inputs after the history: sample by sample in the ring */
-    if (len - h < BLOCK_MIN) {
-        size_t j;
-        for (j = 0u; j < n; ++j) {
-            y[j] = ishape_digital_step_f32(s, x[j]);
-        }
-        return;
-    }
-    run = pick();
+#else
+    (void)x;
+    (void)y;
+    (void)n;
+#endif
+}
+
+/* process() with at least BLOCK_MIN entries of room after the history: the inputs pass by
+ * pass through the buffer; with `check`, 1 when an output is not finite (0 without). */
+static int passes(ishape_digital_f32 *s, ishape_internal_strips_f32 run, const float *x,
+                  float *y, size_t n, int check)
+{
+    const uint32_t len = s->buffer_len, h = s->delays[s->n_taps - 1u];
+    int over = 0;
     while (n > 0u) {
         size_t c = n < BLOCK_MAX ? n : BLOCK_MAX;
         uint32_t pos;
@@ -214,12 +219,45 @@ void ishape_digital_process_f32(ishape_digital_f32 *s, const float *x, float *y,
         }
         /* copy the inputs first: with y == x they are overwritten below */
         memcpy(s->buffer + pos, x, c * sizeof *x);
+                prefetch(x + c, y + c, n - c < BLOCK_MAX ? n - c : BLOCK_MAX);
         outputs(s, run, pos, y, c);
+        if (check) {
+            over |= ishape_internal_nonfinite_f32(y, c);
+        }
         s->pos = pos + (uint32_t)c == len ? 0u : pos + (uint32_t)c;
         x += c;
         y += c;
         n -= c;
     }
+    return over;
+}
+
+void ishape_internal_digital_process_f32(ishape_digital_f32 *s, const float *x, float *y,
+                                         size_t n, ishape_internal_path path)
+{
+    if (s == NULL || x == NULL || y == NULL) {
+        return;
+    }
+    if (s->n_taps == 0u) {
+        if (x != y && n > 0u) {
+            memmove(y, x, n * sizeof *y);
+        }
+        return;
+    }
+    /* room for fewer than BLOCK_MIN inputs after the history: sample by sample in the ring */
+    if (s->buffer_len - s->delays[s->n_taps - 1u] < BLOCK_MIN) {
+        size_t j;
+        for (j = 0u; j < n; ++j) {
+            y[j] = ishape_digital_step_f32(s, x[j]);
+        }
+        return;
+    }
+    (void)passes(s, pick(path), x, y, n, 0);
+}
+
+void ishape_digital_process_f32(ishape_digital_f32 *s, const float *x, float *y, size_t n)
+{
+    ishape_internal_digital_process_f32(s, x, y, n, ishape_internal_best_path());
 }
 
 /* dst[0..n) = src[0..n); 1 when src holds a NaN or an infinity (x * 0 is NaN exactly for
@@ -245,8 +283,8 @@ static int copy_nonfinite(float *dst, const float *src, size_t n)
     return acc[0] != acc[0];
 }
 
-ishape_status ishape_digital_process_checked_f32(ishape_digital_f32 *s, const float *x,
-                                                 float *y, size_t n)
+ishape_status ishape_internal_digital_checked_f32(ishape_digital_f32 *s, const float *x,
+                                                  float *y, size_t n, ishape_internal_path path)
 {
     int over = 0;
     uint32_t h, pos;
@@ -267,17 +305,15 @@ ishape_status ishape_digital_process_checked_f32(ishape_digital_f32 *s, const fl
     }
     if (n > (size_t)(s->buffer_len - h) || s->buffer_len - h < BLOCK_MIN) {
         /* more inputs than the room after the history: all are checked before the first is
-         * used (x is read twice), then the outputs block by block, while in the cache */
+         * used (x is read twice), then the outputs pass by pass, while in the cache */
         if (ishape_internal_nonfinite_f32(x, n)) {
             return ISHAPE_ERR_NONFINITE;
         }
-        while (n > 0u) {
-            const size_t c = n < BLOCK_MAX ? n : BLOCK_MAX;
-            ishape_digital_process_f32(s, x, y, c);
-            over |= ishape_internal_nonfinite_f32(y, c);
-            x += c;
-            y += c;
-            n -= c;
+        if (s->buffer_len - h >= BLOCK_MIN) {
+            over = passes(s, pick(path), x, y, n, 1);
+        } else {
+            ishape_internal_digital_process_f32(s, x, y, n, path);
+            over = ishape_internal_nonfinite_f32(y, n);
         }
         return over ? ISHAPE_ERR_OVERFLOW : ISHAPE_OK;
     }
@@ -290,7 +326,7 @@ ishape_status ishape_digital_process_checked_f32(ishape_digital_f32 *s, const fl
     if (copy_nonfinite(s->buffer + pos, x, n)) {
         return ISHAPE_ERR_NONFINITE;
     }
-    run = pick();
+    run = pick(path);
     s->pos = pos + (uint32_t)n == s->buffer_len ? 0u : pos + (uint32_t)n;
     while (n > 0u) {
         const size_t c = n < BLOCK_MAX ? n : BLOCK_MAX;
@@ -301,4 +337,10 @@ ishape_status ishape_digital_process_checked_f32(ishape_digital_f32 *s, const fl
         n -= c;
     }
     return over ? ISHAPE_ERR_OVERFLOW : ISHAPE_OK;
+}
+
+ishape_status ishape_digital_process_checked_f32(ishape_digital_f32 *s, const float *x,
+                                                 float *y, size_t n)
+{
+    return ishape_internal_digital_checked_f32(s, x, y, n, ishape_internal_best_path());
 }

@@ -18,6 +18,16 @@ void ishape_internal_sos_multi_f64(ishape_sos_f64 *s, uint32_t channels, const d
                                    double *y, size_t n, ishape_internal_path path);
 void ishape_internal_sos_multi_f32(ishape_sos_f32 *s, uint32_t channels, const float *x,
                                    float *y, size_t n, ishape_internal_path path);
+/* ishape_digital_process_* and ishape_digital_process_checked_* with the kernel of the given
+ * path, or of the best one below it this CPU runs (the same bits on every path). */
+void ishape_internal_digital_process_f64(ishape_digital_f64 *s, const double *x, double *y,
+                                         size_t n, ishape_internal_path path);
+void ishape_internal_digital_process_f32(ishape_digital_f32 *s, const float *x, float *y,
+                                         size_t n, ishape_internal_path path);
+ishape_status ishape_internal_digital_checked_f64(ishape_digital_f64 *s, const double *x,
+                                                  double *y, size_t n, ishape_internal_path path);
+ishape_status ishape_internal_digital_checked_f32(ishape_digital_f32 *s, const float *x,
+                                                  float *y, size_t n, ishape_internal_path path);
 /* The best path of this CPU (AVX2 found by cpuid at run time). */
 ishape_internal_path ishape_internal_best_path(void);
 /* The flush check point of an SOS cascade (sos_*.c): flush every section, count = 0. */

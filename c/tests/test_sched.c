@@ -641,6 +641,107 @@ static void test_vector(const char *path)
     free_vector(&v);
 }
 
+/* The digital shaper's process and process_checked on every path (portable, SSE2, AVX2 where
+ * the CPU has them) give step()'s bits in both precisions: 1, 31 and 40 taps (two groups of
+ * taps per pass), buffers from step() alone to longer than a pass, calls shorter and longer
+ * than the room (the checked long path reads x twice), in place and mixed with step(); a
+ * checked call refused by a NaN at its end (a long one too) leaves y and the state unchanged. */
+static void test_digital_paths(void)
+{
+    enum { N = 2500, TAPS = 40, ROOM = 700 };
+    static uint32_t d[TAPS];
+    static double g[TAPS], x[N], ref[N], y[N], keep[N], buf[TAPS * 4u + ROOM], rbuf[TAPS * 4u];
+    static float g32[TAPS], x32[N], ref32[N], y32[N], keep32[N], buf32[TAPS * 4u + ROOM],
+        rbuf32[TAPS * 4u];
+    const uint32_t taps[3] = {1u, 31u, TAPS}, rooms[3] = {1u, 20u, ROOM};
+    const size_t splits[4] = {7u, 333u, N, 0u}; /* 0: 97 by a call, then 23 by step */
+    unsigned path, ti, li, si, k, checked;
+    unsigned differ = 0u, touched = 0u, refused = 0u, tries = 0u, runs = 0u;
+    size_t j;
+    for (k = 0u; k < TAPS; ++k) {
+        d[k] = 3u * k + k % 2u + (k > 20u ? 11u : 0u);
+        g[k] = (k % 3u == 0u ? -1.0 : 1.0) / (double)(k + 2u);
+        g32[k] = (float)g[k];
+    }
+    for (j = 0u; j < N; ++j) {
+        x[j] = j % 29u == 0u ? 0.0 : sin(0.01 * (double)j) + (double)(j % 13u) * 0.125;
+        x32[j] = (float)x[j];
+    }
+    for (path = ISHAPE_PATH_PORTABLE; path <= ISHAPE_PATH_AVX2; ++path) {
+        const ishape_internal_path p = (ishape_internal_path)path;
+        for (ti = 0u; ti < 3u; ++ti) {
+            const uint32_t nt = taps[ti], h = d[nt - 1u];
+            ishape_digital_f64 a, b;
+            ishape_digital_f32 a32, b32;
+            ishape_digital_init_f64(&a, d, g, nt, rbuf, h + 1u);
+            ishape_digital_init_f32(&a32, d, g32, nt, rbuf32, h + 1u);
+            for (j = 0u; j < N; ++j) {
+                ref[j] = ishape_digital_step_f64(&a, x[j]);
+                ref32[j] = ishape_digital_step_f32(&a32, x32[j]);
+            }
+            for (li = 0u; li < 3u; ++li) {
+                for (si = 0u; si < 4u; ++si) {
+                    for (checked = 0u; checked < 2u; ++checked) {
+                        size_t done = 0u;
+                        ishape_digital_init_f64(&b, d, g, nt, buf, h + rooms[li]);
+                        ishape_digital_init_f32(&b32, d, g32, nt, buf32, h + rooms[li]);
+                        memcpy(y, x, sizeof y);
+                        memcpy(y32, x32, sizeof y32);
+                        while (done < N) {
+                            const size_t want = splits[si] == 0u ? 97u : splits[si];
+                            const size_t c = N - done < want ? N - done : want;
+                            if (checked) {
+                                /* refused first: the last sample NaN, the block in place */
+                                const double v = y[done + c - 1u];
+                                const float v32 = y32[done + c - 1u];
+                                memcpy(keep, y + done, c * sizeof *y);
+                                memcpy(keep32, y32 + done, c * sizeof *y32);
+                                y[done + c - 1u] = NAN;
+                                y32[done + c - 1u] = NAN;
+                                refused += ishape_internal_digital_checked_f64(
+                                               &b, y + done, y + done, c, p) ==
+                                           ISHAPE_ERR_NONFINITE;
+                                refused += ishape_internal_digital_checked_f32(
+                                               &b32, y32 + done, y32 + done, c, p) ==
+                                           ISHAPE_ERR_NONFINITE;
+                                y[done + c - 1u] = v;
+                                y32[done + c - 1u] = v32;
+                                touched += memcmp(keep, y + done, c * sizeof *y) != 0;
+                                touched += memcmp(keep32, y32 + done, c * sizeof *y32) != 0;
+                                differ += ishape_internal_digital_checked_f64(
+                                              &b, y + done, y + done, c, p) != ISHAPE_OK;
+                                differ += ishape_internal_digital_checked_f32(
+                                              &b32, y32 + done, y32 + done, c, p) != ISHAPE_OK;
+                                tries += 2u;
+                            } else {
+                                ishape_internal_digital_process_f64(&b, y + done, y + done, c,
+                                                                    p);
+                                ishape_internal_digital_process_f32(&b32, y32 + done,
+                                                                    y32 + done, c, p);
+                            }
+                            for (done += c; splits[si] == 0u && done < N && done % 120u != 0u;
+                                 ++done) {
+                                y[done] = ishape_digital_step_f64(&b, y[done]);
+                                y32[done] = ishape_digital_step_f32(&b32, y32[done]);
+                            }
+                        }
+                        differ += memcmp(y, ref, sizeof y) != 0;
+                        differ += memcmp(y32, ref32, sizeof y32) != 0;
+                        ++runs;
+                    }
+                }
+            }
+        }
+    }
+    check(runs == 3u * 3u * 3u * 4u * 2u && differ == 0u,
+          "every path, process and process_checked: step()'s bits in both precisions",
+          "digital paths");
+    check(touched == 0u, "a refused checked call leaves y (x, in place) unchanged",
+          "digital paths");
+    check(tries > 0u && refused == tries, "every checked call with a NaN refused",
+          "digital paths");
+}
+
 int main(int argc, char **argv)
 {
     int i;
@@ -650,6 +751,7 @@ int main(int argc, char **argv)
     test_multi();
     test_multi_paths();
     test_strips_paths();
+    test_digital_paths();
     test_sched_reset();
     test_tv_large();
     for (i = 1; i < argc; ++i) {
