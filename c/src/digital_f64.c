@@ -181,24 +181,6 @@ static void outputs(const ishape_digital_f64 *s, ishape_internal_strips_f64 run,
     }
 }
 
-/* Ask for the next pass's inputs and outputs while this pass computes: a long call streams x
- * and y through memory, and without this the copy of each pass into the buffer waits on its
- * cache misses (the hardware prefetcher does not run a whole pass ahead). */
-static void prefetch(const double *x, double *y, size_t n)
-{
-#if defined(__GNUC__)
-    size_t j;
-    for (j = 0u; j < n; j += 64u / sizeof *x) {
-        __builtin_prefetch(x + j, 0, 3);
-        __builtin_prefetch(y + j, 1, 3);
-    }
-#else
-    (void)x;
-    (void)y;
-    (void)n;
-#endif
-}
-
 /* process() with at least BLOCK_MIN entries of room after the history: the inputs pass by
  * pass through the buffer; with `check`, 1 when an output is not finite (0 without). */
 static int passes(ishape_digital_f64 *s, ishape_internal_strips_f64 run, const double *x,
@@ -219,7 +201,7 @@ static int passes(ishape_digital_f64 *s, ishape_internal_strips_f64 run, const d
         }
         /* copy the inputs first: with y == x they are overwritten below */
         memcpy(s->buffer + pos, x, c * sizeof *x);
-                prefetch(x + c, y + c, n - c < BLOCK_MAX ? n - c : BLOCK_MAX);
+        ishape_internal_prefetch_f64(x + c, y + c, n - c < BLOCK_MAX ? n - c : BLOCK_MAX);
         outputs(s, run, pos, y, c);
         if (check) {
             over |= ishape_internal_nonfinite_f64(y, c);

@@ -33,6 +33,9 @@ ishape_internal_path ishape_internal_best_path(void);
 /* The flush check point of an SOS cascade (sos_*.c): flush every section, count = 0. */
 void ishape_internal_sos_flush_f64(ishape_sos_f64 *s);
 void ishape_internal_sos_flush_f32(ishape_sos_f32 *s);
+/* Prefetch x for reading and y for writing, x, y [size: n] (sos_*.c). */
+void ishape_internal_prefetch_f64(const double *x, double *y, size_t n);
+void ishape_internal_prefetch_f32(const float *x, float *y, size_t n);
 /* 1 when x [size: n] holds a NaN or an infinity (sos_*.c). */
 int ishape_internal_nonfinite_f64(const double *x, size_t n);
 int ishape_internal_nonfinite_f32(const float *x, size_t n);
