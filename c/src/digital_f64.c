@@ -201,7 +201,8 @@ static int passes(ishape_digital_f64 *s, ishape_internal_strips_f64 run, const d
         }
         /* copy the inputs first: with y == x they are overwritten below */
         memcpy(s->buffer + pos, x, c * sizeof *x);
-        ishape_internal_prefetch_f64(x + c, y + c, n - c < BLOCK_MAX ? n - c : BLOCK_MAX);
+        /* the next pass's inputs and outputs, while this one computes */
+        ishape_internal_prefetch(x + c, y + c, (n - c < BLOCK_MAX ? n - c : BLOCK_MAX) * sizeof *x);
         outputs(s, run, pos, y, c);
         if (check) {
             over |= ishape_internal_nonfinite_f64(y, c);

@@ -66,7 +66,7 @@ AVX2 static __m256d run_pd(sec_pd *q, __m256d x)
 }
 
 AVX2 void ishape_internal_avx2_sections4_f64(ishape_sos_f64 *s, uint32_t i, uint32_t ns,
-                                             const double *in, double *out, size_t c)
+                                             const double *in, double *out, size_t c, size_t ahead)
 {
     sec_pd p, q;
     size_t j;
@@ -74,11 +74,13 @@ AVX2 void ishape_internal_avx2_sections4_f64(ishape_sos_f64 *s, uint32_t i, uint
     if (ns == 2u) {
         load_pd(&q, s, 0u, i + 1u);
         for (j = 0u; j < c; ++j) {
+            ishape_internal_ahead(in, out, 4u * sizeof *in, j, c + ahead);
             _mm256_storeu_pd(out + 4u * j, run_pd(&q, run_pd(&p, _mm256_loadu_pd(in + 4u * j))));
         }
         store_pd(&q, s, 0u, i + 1u);
     } else {
         for (j = 0u; j < c; ++j) {
+            ishape_internal_ahead(in, out, 4u * sizeof *in, j, c + ahead);
             _mm256_storeu_pd(out + 4u * j, run_pd(&p, _mm256_loadu_pd(in + 4u * j)));
         }
     }
@@ -86,7 +88,7 @@ AVX2 void ishape_internal_avx2_sections4_f64(ishape_sos_f64 *s, uint32_t i, uint
 }
 
 AVX2 void ishape_internal_avx2_sections8_f64(ishape_sos_f64 *s, uint32_t i, uint32_t ns,
-                                             const double *in, double *out, size_t c)
+                                             const double *in, double *out, size_t c, size_t ahead)
 {
     sec_pd p0, p1, q0, q1; /* section i: lanes 0-3, 4-7; section i + 1: lanes 0-3, 4-7 */
     size_t j;
@@ -96,6 +98,7 @@ AVX2 void ishape_internal_avx2_sections8_f64(ishape_sos_f64 *s, uint32_t i, uint
         load_pd(&q0, s, 0u, i + 1u);
         load_pd(&q1, s, 4u, i + 1u);
         for (j = 0u; j < c; ++j) {
+            ishape_internal_ahead(in, out, 8u * sizeof *in, j, c + ahead);
             const __m256d ta = run_pd(&p0, _mm256_loadu_pd(in + 8u * j));
             const __m256d tb = run_pd(&p1, _mm256_loadu_pd(in + 8u * j + 4u));
             _mm256_storeu_pd(out + 8u * j, run_pd(&q0, ta));
@@ -105,6 +108,7 @@ AVX2 void ishape_internal_avx2_sections8_f64(ishape_sos_f64 *s, uint32_t i, uint
         store_pd(&q1, s, 4u, i + 1u);
     } else {
         for (j = 0u; j < c; ++j) {
+            ishape_internal_ahead(in, out, 8u * sizeof *in, j, c + ahead);
             const __m256d ta = run_pd(&p0, _mm256_loadu_pd(in + 8u * j));
             const __m256d tb = run_pd(&p1, _mm256_loadu_pd(in + 8u * j + 4u));
             _mm256_storeu_pd(out + 8u * j, ta);
@@ -166,7 +170,7 @@ AVX2 static __m256 run_ps(sec_ps *q, __m256 x)
 }
 
 AVX2 void ishape_internal_avx2_sections8_f32(ishape_sos_f32 *s, uint32_t i, uint32_t ns,
-                                             const float *in, float *out, size_t c)
+                                             const float *in, float *out, size_t c, size_t ahead)
 {
     sec_ps p, q;
     size_t j;
@@ -174,11 +178,13 @@ AVX2 void ishape_internal_avx2_sections8_f32(ishape_sos_f32 *s, uint32_t i, uint
     if (ns == 2u) {
         load_ps(&q, s, i + 1u);
         for (j = 0u; j < c; ++j) {
+            ishape_internal_ahead(in, out, 8u * sizeof *in, j, c + ahead);
             _mm256_storeu_ps(out + 8u * j, run_ps(&q, run_ps(&p, _mm256_loadu_ps(in + 8u * j))));
         }
         store_ps(&q, s, i + 1u);
     } else {
         for (j = 0u; j < c; ++j) {
+            ishape_internal_ahead(in, out, 8u * sizeof *in, j, c + ahead);
             _mm256_storeu_ps(out + 8u * j, run_ps(&p, _mm256_loadu_ps(in + 8u * j)));
         }
     }
@@ -187,9 +193,9 @@ AVX2 void ishape_internal_avx2_sections8_f32(ishape_sos_f32 *s, uint32_t i, uint
 
 /* Four float32 lanes fill one SSE register: the SSE2 kernel is the AVX2 path's too. */
 void ishape_internal_avx2_sections4_f32(ishape_sos_f32 *s, uint32_t i, uint32_t ns,
-                                        const float *in, float *out, size_t c)
+                                        const float *in, float *out, size_t c, size_t ahead)
 {
-    ishape_internal_sse2_sections4_f32(s, i, ns, in, out, c);
+    ishape_internal_sse2_sections4_f32(s, i, ns, in, out, c, ahead);
 }
 #endif
 

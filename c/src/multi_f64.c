@@ -19,7 +19,7 @@
 #define DBLOCK 512u
 
 typedef void (*kernel_fn)(ishape_sos_f64 *s, uint32_t i, uint32_t ns, const double *in,
-                          double *out, size_t c);
+                          double *out, size_t c, size_t ahead);
 
 /* Section i of the lanes s[0..m) over a lane block in[j * LANES + l], j < c, into out (which
  * may be in), as ishape_sos_step does it; lanes at or above m are padding (zero input and
@@ -96,7 +96,8 @@ static void lanes(ishape_sos_f64 *s, uint32_t m, uint32_t w, kernel_fn kernel, u
         for (i = 0u; i < n_sections; i += 2u) {
             const uint32_t ns = n_sections - i < 2u ? 1u : 2u;
             if (kernel != NULL) {
-                kernel(s, i, ns, in, out, c);
+                /* a direct group's first pass reads x: the next pass's rows follow */
+                kernel(s, i, ns, in, out, c, direct && i == 0u ? n - c : 0u);
             } else {
                 lane_section(s, m, i, in, out, c);
                 if (ns == 2u) {

@@ -33,9 +33,6 @@ ishape_internal_path ishape_internal_best_path(void);
 /* The flush check point of an SOS cascade (sos_*.c): flush every section, count = 0. */
 void ishape_internal_sos_flush_f64(ishape_sos_f64 *s);
 void ishape_internal_sos_flush_f32(ishape_sos_f32 *s);
-/* Prefetch x for reading and y for writing, x, y [size: n] (sos_*.c). */
-void ishape_internal_prefetch_f64(const double *x, double *y, size_t n);
-void ishape_internal_prefetch_f32(const float *x, float *y, size_t n);
 /* 1 when x [size: n] holds a NaN or an infinity (sos_*.c). */
 int ishape_internal_nonfinite_f64(const double *x, size_t n);
 int ishape_internal_nonfinite_f32(const float *x, size_t n);
@@ -57,8 +54,46 @@ int ishape_internal_nonfinite_f32(const float *x, size_t n);
  * Kernels: sections i and i + 1 (ns == 2) or section i alone (ns == 1) of the lanes s[0..W)
  * over c samples of a lane block, in[j * W + l] -> out[j * W + l] (in place allowed), with the
  * arithmetic of ishape_sos_step in the same order, lane by lane; W = 4 (sections4) or 8
- * (sections8). The lanes' flush check points are the caller's (multi_f64.c).
+ * (sections8). `ahead` rows of in and out follow the c (the caller's next pass; 0 when none):
+ * the kernel prefetches them on the way. The lanes' flush check points are the caller's
+ * (multi_f64.c).
  */
+/* Rows a kernel prefetches ahead of the one it computes (4 KiB of float64 at eight lanes): a
+ * long call streams x and y through memory, and the hardware prefetcher alone leaves the
+ * recurrences waiting on misses. */
+#define ISHAPE_AHEAD 64u
+/* The `bytes` bytes at x for reading and at y for writing: the digital shaper's next pass. */
+static inline void ishape_internal_prefetch(const void *x, void *y, size_t bytes)
+{
+#if defined(__GNUC__)
+    size_t j;
+    for (j = 0u; j < bytes; j += 64u) {
+        __builtin_prefetch((const char *)x + j, 0, 3);
+        __builtin_prefetch((char *)y + j, 1, 3);
+    }
+#else
+    (void)x;
+    (void)y;
+    (void)bytes;
+#endif
+}
+/* Rows row + ISHAPE_AHEAD of in and out (row_bytes each), when below rows. */
+static inline void ishape_internal_ahead(const void *in, void *out, size_t row_bytes, size_t row,
+                                         size_t rows)
+{
+#if defined(__GNUC__)
+    if (row + ISHAPE_AHEAD < rows) {
+        __builtin_prefetch((const char *)in + row_bytes * (row + ISHAPE_AHEAD), 0, 3);
+        __builtin_prefetch((char *)out + row_bytes * (row + ISHAPE_AHEAD), 1, 3);
+    }
+#else
+    (void)in;
+    (void)out;
+    (void)row_bytes;
+    (void)row;
+    (void)rows;
+#endif
+}
 /*
  * Digital shaper kernels (digital_simd.c): y[j] = (add ? y[j] : 0) + the sum over k < nt, in
  * tap order, of g[k] * b[k][j], for j < m (y not overlapping any b[k]).
@@ -82,20 +117,20 @@ void ishape_internal_avx2_strips_f32(float *y, const float *const *b, const floa
 
 #if ISHAPE_HAVE_SSE2
 void ishape_internal_sse2_sections4_f64(ishape_sos_f64 *s, uint32_t i, uint32_t ns,
-                                        const double *in, double *out, size_t c);
+                                        const double *in, double *out, size_t c, size_t ahead);
 void ishape_internal_sse2_sections4_f32(ishape_sos_f32 *s, uint32_t i, uint32_t ns,
-                                        const float *in, float *out, size_t c);
+                                        const float *in, float *out, size_t c, size_t ahead);
 #endif
 #if ISHAPE_HAVE_AVX2
 int ishape_internal_has_avx2(void);
 void ishape_internal_avx2_sections4_f64(ishape_sos_f64 *s, uint32_t i, uint32_t ns,
-                                        const double *in, double *out, size_t c);
+                                        const double *in, double *out, size_t c, size_t ahead);
 void ishape_internal_avx2_sections4_f32(ishape_sos_f32 *s, uint32_t i, uint32_t ns,
-                                        const float *in, float *out, size_t c);
+                                        const float *in, float *out, size_t c, size_t ahead);
 void ishape_internal_avx2_sections8_f64(ishape_sos_f64 *s, uint32_t i, uint32_t ns,
-                                        const double *in, double *out, size_t c);
+                                        const double *in, double *out, size_t c, size_t ahead);
 void ishape_internal_avx2_sections8_f32(ishape_sos_f32 *s, uint32_t i, uint32_t ns,
-                                        const float *in, float *out, size_t c);
+                                        const float *in, float *out, size_t c, size_t ahead);
 #endif
 
 #endif /* ISHAPE_MULTI_SIMD_H */

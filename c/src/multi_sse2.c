@@ -49,7 +49,7 @@ static __m128d run_pd(sec_pd *q, __m128d x)
 }
 
 void ishape_internal_sse2_sections4_f64(ishape_sos_f64 *s, uint32_t i, uint32_t ns,
-                                        const double *in, double *out, size_t c)
+                                        const double *in, double *out, size_t c, size_t ahead)
 {
     sec_pd p0, p1, q0, q1; /* section i: lanes 0-1, 2-3; section i + 1: lanes 0-1, 2-3 */
     size_t j;
@@ -59,6 +59,7 @@ void ishape_internal_sse2_sections4_f64(ishape_sos_f64 *s, uint32_t i, uint32_t 
         load_pd(&q0, s, 0u, i + 1u);
         load_pd(&q1, s, 2u, i + 1u);
         for (j = 0u; j < c; ++j) {
+            ishape_internal_ahead(in, out, 4u * sizeof *in, j, c + ahead);
             const __m128d ta = run_pd(&p0, _mm_loadu_pd(in + 4u * j));
             const __m128d tb = run_pd(&p1, _mm_loadu_pd(in + 4u * j + 2u));
             _mm_storeu_pd(out + 4u * j, run_pd(&q0, ta));
@@ -68,6 +69,7 @@ void ishape_internal_sse2_sections4_f64(ishape_sos_f64 *s, uint32_t i, uint32_t 
         store_pd(&q1, s, 2u, i + 1u);
     } else {
         for (j = 0u; j < c; ++j) {
+            ishape_internal_ahead(in, out, 4u * sizeof *in, j, c + ahead);
             const __m128d ta = run_pd(&p0, _mm_loadu_pd(in + 4u * j));
             const __m128d tb = run_pd(&p1, _mm_loadu_pd(in + 4u * j + 2u));
             _mm_storeu_pd(out + 4u * j, ta);
@@ -123,7 +125,7 @@ static __m128 run_ps(sec_ps *q, __m128 x)
 }
 
 void ishape_internal_sse2_sections4_f32(ishape_sos_f32 *s, uint32_t i, uint32_t ns,
-                                        const float *in, float *out, size_t c)
+                                        const float *in, float *out, size_t c, size_t ahead)
 {
     sec_ps p, q;
     size_t j;
@@ -131,11 +133,13 @@ void ishape_internal_sse2_sections4_f32(ishape_sos_f32 *s, uint32_t i, uint32_t 
     if (ns == 2u) {
         load_ps(&q, s, i + 1u);
         for (j = 0u; j < c; ++j) {
+            ishape_internal_ahead(in, out, 4u * sizeof *in, j, c + ahead);
             _mm_storeu_ps(out + 4u * j, run_ps(&q, run_ps(&p, _mm_loadu_ps(in + 4u * j))));
         }
         store_ps(&q, s, i + 1u);
     } else {
         for (j = 0u; j < c; ++j) {
+            ishape_internal_ahead(in, out, 4u * sizeof *in, j, c + ahead);
             _mm_storeu_ps(out + 4u * j, run_ps(&p, _mm_loadu_ps(in + 4u * j)));
         }
     }

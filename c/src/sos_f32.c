@@ -226,24 +226,6 @@ void ishape_sos_process_f32(ishape_sos_f32 *s, const float *x, float *y, size_t 
 
 /* 1 when x[0..n) holds a NaN or an infinity: x * 0 is NaN exactly for those, and eight
  * independent sums vectorize (digital_f32.c uses it too). */
-/* Ask for x, y [size: n] (inputs and outputs of the next pass) while this pass computes: a long
- * call streams x and y through memory, and without this each pass starts by waiting on its cache
- * misses (the hardware prefetcher does not run a whole pass ahead). */
-void ishape_internal_prefetch_f32(const float *x, float *y, size_t n)
-{
-#if defined(__GNUC__)
-    size_t j;
-    for (j = 0u; j < n; j += 64u / sizeof *x) {
-        __builtin_prefetch(x + j, 0, 3);
-        __builtin_prefetch(y + j, 1, 3);
-    }
-#else
-    (void)x;
-    (void)y;
-    (void)n;
-#endif
-}
-
 int ishape_internal_nonfinite_f32(const float *x, size_t n)
 {
     float acc[8] = {0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f};
