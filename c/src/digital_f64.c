@@ -100,10 +100,11 @@ double ishape_digital_step_f64(ishape_digital_f64 *s, double x)
 /* y[j] += the pass's taps in tap order, sample by sample, so each sample's sum is
  * ((0 + t0) + t1) + ... as in step(); the x86 kernels of digital_simd.c do the same. */
 static void strips(double *y, const double *const *b, const double *g, uint32_t nt, size_t m,
-                   int add)
+                   int add, const double *ax, double *ay, size_t an)
 {
     size_t j;
     uint32_t k;
+    ishape_internal_prefetch(ax, ay, an * sizeof *y);
     for (j = 0u; j < m; ++j) {
         double acc = add ? y[j] : 0.0;
         for (k = 0u; k < nt; ++k) {
@@ -165,9 +166,10 @@ static void rebase(ishape_digital_f64 *s)
     s->pos = h;
 }
 
-/* y[0..c) from the inputs buffer[pos - h .. pos + c), already in place, tap group by group. */
+/* y[0..c) from the inputs buffer[pos - h .. pos + c), already in place, tap group by group;
+ * the first group prefetches ax, ay [size: an] on the way. */
 static void outputs(const ishape_digital_f64 *s, ishape_internal_strips_f64 run, uint32_t pos,
-                    double *y, size_t c)
+                    double *y, size_t c, const double *ax, double *ay, size_t an)
 {
     uint32_t k;
     for (k = 0u; k < s->n_taps; k += GROUP) {
@@ -177,7 +179,7 @@ static void outputs(const ishape_digital_f64 *s, ishape_internal_strips_f64 run,
         for (i = 0u; i < nt; ++i) {
             b[i] = s->buffer + (pos - s->delays[k + i]);
         }
-        run(y, b, s->gains + k, nt, c, k > 0u);
+        run(y, b, s->gains + k, nt, c, k > 0u, ax, ay, k > 0u ? 0u : an);
     }
 }
 
@@ -201,9 +203,8 @@ static int passes(ishape_digital_f64 *s, ishape_internal_strips_f64 run, const d
         }
         /* copy the inputs first: with y == x they are overwritten below */
         memcpy(s->buffer + pos, x, c * sizeof *x);
-        /* the next pass's inputs and outputs, while this one computes */
-        ishape_internal_prefetch(x + c, y + c, (n - c < BLOCK_MAX ? n - c : BLOCK_MAX) * sizeof *x);
-        outputs(s, run, pos, y, c);
+        /* with the next pass's inputs and outputs prefetched */
+        outputs(s, run, pos, y, c, x + c, y + c, n - c < BLOCK_MAX ? n - c : BLOCK_MAX);
         if (check) {
             over |= ishape_internal_nonfinite_f64(y, c);
         }
@@ -313,7 +314,7 @@ ishape_status ishape_internal_digital_checked_f64(ishape_digital_f64 *s, const d
     s->pos = pos + (uint32_t)n == s->buffer_len ? 0u : pos + (uint32_t)n;
     while (n > 0u) {
         const size_t c = n < BLOCK_MAX ? n : BLOCK_MAX;
-        outputs(s, run, pos, y, c);
+        outputs(s, run, pos, y, c, NULL, NULL, 0u);
         over |= ishape_internal_nonfinite_f64(y, c);
         pos += (uint32_t)c;
         y += c;

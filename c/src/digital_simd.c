@@ -17,6 +17,15 @@
 #define INLINE static
 #endif
 
+/* Prefetch elements j .. j + strip of ax and ay (size bytes each) that are below an. */
+INLINE void ahead(const void *ax, void *ay, size_t j, size_t an, size_t strip, size_t size)
+{
+    if (j < an) {
+        const size_t c = an - j < strip ? an - j : strip;
+        ishape_internal_prefetch((const char *)ax + j * size, (char *)ay + j * size, c * size);
+    }
+}
+
 /* the samples after the last strip, one by one */
 static void tail_f64(double *y, const double *const *b, const double *g, uint32_t nt, size_t j,
                      size_t m, int add)
@@ -86,10 +95,12 @@ INLINE void strip_ps(float *y, const float *const *b, const float *g, uint32_t n
 }
 
 void ishape_internal_sse2_strips_f64(double *y, const double *const *b, const double *g,
-                                     uint32_t nt, size_t m, int add)
+                                     uint32_t nt, size_t m, int add, const double *ax, double *ay,
+                                     size_t an)
 {
     size_t j = 0u;
     for (; j + 16u <= m; j += 16u) {
+        ahead(ax, ay, j, an, 16u, sizeof *y);
         strip_pd(y, b, g, nt, j, 8u, add);
     }
     if (j + 8u <= m) {
@@ -108,10 +119,12 @@ void ishape_internal_sse2_strips_f64(double *y, const double *const *b, const do
 }
 
 void ishape_internal_sse2_strips_f32(float *y, const float *const *b, const float *g,
-                                     uint32_t nt, size_t m, int add)
+                                     uint32_t nt, size_t m, int add, const float *ax, float *ay,
+                                     size_t an)
 {
     size_t j = 0u;
     for (; j + 32u <= m; j += 32u) {
+        ahead(ax, ay, j, an, 32u, sizeof *y);
         strip_ps(y, b, g, nt, j, 8u, add);
     }
     if (j + 16u <= m) {
@@ -175,10 +188,12 @@ INLINE AVX2 void strip_ps8(float *y, const float *const *b, const float *g, uint
 }
 
 AVX2 void ishape_internal_avx2_strips_f64(double *y, const double *const *b, const double *g,
-                                          uint32_t nt, size_t m, int add)
+                                          uint32_t nt, size_t m, int add,
+                                          const double *ax, double *ay, size_t an)
 {
     size_t j = 0u;
     for (; j + 32u <= m; j += 32u) {
+        ahead(ax, ay, j, an, 32u, sizeof *y);
         strip_pd4(y, b, g, nt, j, 8u, add);
     }
     if (j + 16u <= m) {
@@ -197,10 +212,12 @@ AVX2 void ishape_internal_avx2_strips_f64(double *y, const double *const *b, con
 }
 
 AVX2 void ishape_internal_avx2_strips_f32(float *y, const float *const *b, const float *g,
-                                          uint32_t nt, size_t m, int add)
+                                          uint32_t nt, size_t m, int add,
+                                          const float *ax, float *ay, size_t an)
 {
     size_t j = 0u;
     for (; j + 64u <= m; j += 64u) {
+        ahead(ax, ay, j, an, 64u, sizeof *y);
         strip_ps8(y, b, g, nt, j, 8u, add);
     }
     if (j + 32u <= m) {

@@ -96,23 +96,31 @@ static inline void ishape_internal_ahead(const void *in, void *out, size_t row_b
 }
 /*
  * Digital shaper kernels (digital_simd.c): y[j] = (add ? y[j] : 0) + the sum over k < nt, in
- * tap order, of g[k] * b[k][j], for j < m (y not overlapping any b[k]).
+ * tap order, of g[k] * b[k][j], for j < m (y not overlapping any b[k]). On the way they
+ * prefetch ax[0..an) for reading and ay[0..an) for writing, strip by strip (the next pass's
+ * inputs and outputs; an = 0: none).
  */
 typedef void (*ishape_internal_strips_f64)(double *y, const double *const *b, const double *g,
-                                           uint32_t nt, size_t m, int add);
+                                           uint32_t nt, size_t m, int add, const double *ax,
+                                           double *ay, size_t an);
 typedef void (*ishape_internal_strips_f32)(float *y, const float *const *b, const float *g,
-                                           uint32_t nt, size_t m, int add);
+                                           uint32_t nt, size_t m, int add, const float *ax,
+                                           float *ay, size_t an);
 #if ISHAPE_HAVE_SSE2
 void ishape_internal_sse2_strips_f64(double *y, const double *const *b, const double *g,
-                                     uint32_t nt, size_t m, int add);
+                                     uint32_t nt, size_t m, int add, const double *ax, double *ay,
+                                     size_t an);
 void ishape_internal_sse2_strips_f32(float *y, const float *const *b, const float *g,
-                                     uint32_t nt, size_t m, int add);
+                                     uint32_t nt, size_t m, int add, const float *ax, float *ay,
+                                     size_t an);
 #endif
 #if ISHAPE_HAVE_AVX2
 void ishape_internal_avx2_strips_f64(double *y, const double *const *b, const double *g,
-                                     uint32_t nt, size_t m, int add);
+                                     uint32_t nt, size_t m, int add, const double *ax, double *ay,
+                                     size_t an);
 void ishape_internal_avx2_strips_f32(float *y, const float *const *b, const float *g,
-                                     uint32_t nt, size_t m, int add);
+                                     uint32_t nt, size_t m, int add, const float *ax, float *ay,
+                                     size_t an);
 #endif
 
 #if ISHAPE_HAVE_SSE2

@@ -277,12 +277,12 @@ static void test_strips_paths(void)
                     y[1][j] = y[2][j] = 0.25 * (double)j;
                     y32[1][j] = y32[2][j] = (float)(0.25 * (double)j);
                 }
-                ishape_internal_sse2_strips_f64(y[1], b, g, nt, m, add);
-                ishape_internal_sse2_strips_f32(y32[1], b32, g32, nt, m, add);
+                ishape_internal_sse2_strips_f64(y[1], b, g, nt, m, add, NULL, NULL, 0u);
+                ishape_internal_sse2_strips_f32(y32[1], b32, g32, nt, m, add, NULL, NULL, 0u);
 #if ISHAPE_HAVE_AVX2
                 if (ishape_internal_has_avx2()) {
-                    ishape_internal_avx2_strips_f64(y[2], b, g, nt, m, add);
-                    ishape_internal_avx2_strips_f32(y32[2], b32, g32, nt, m, add);
+                    ishape_internal_avx2_strips_f64(y[2], b, g, nt, m, add, NULL, NULL, 0u);
+                    ishape_internal_avx2_strips_f32(y32[2], b32, g32, nt, m, add, NULL, NULL, 0u);
                 } else {
                     memcpy(y[2], y[1], sizeof y[1]);
                     memcpy(y32[2], y32[1], sizeof y32[1]);
