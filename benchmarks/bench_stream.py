@@ -23,7 +23,13 @@ write into a preallocated array, as a firmware loop does.
   8 channels >= 7x. Each lane's DF2T recurrence is a chain of dependent operations (add,
   multiply, subtract, add per sample, in sosfilt's order, which bit-exactness keeps), so the
   rate per channel is bounded by that chain's latency: the last row prints the cycles per
-  section per sample this machine needs on one channel, measured.
+  section per sample this machine needs on one channel, measured on cache-resident samples;
+  each channel count prints its C call's cycles per section per sample, that call against
+  the latency bound (rows x one channel's time per sample), the ratio the bound allows, and
+  the share of the finite check StreamShaper.process makes before the call.
+* Where a 10 M FIR call's time goes: bare C on cache-resident samples, one 10 M call
+  streaming x and y, and process_checked (what StreamShaper.process runs: the whole call
+  checked first when it is longer than the buffer, so x is read twice).
 """
 
 from __future__ import annotations
@@ -40,6 +46,7 @@ from inputshaping.stream import StreamShaper, binding
 
 N = 10_000_000
 ROUNDS = 5
+CACHED = 16384    # samples per call of the rows on cache-resident data (x and y fit in L2)
 
 
 def race(runs: dict[str, Callable[[], object]], rounds: int = ROUNDS) -> dict[str, float]:
@@ -117,6 +124,7 @@ def digital(x: np.ndarray) -> None:
           f"{c * 1e6:.2f} us is the shaping at the one-call rate")
     per_call(cv, x)
     hz = _cpu_hz()
+    where_time_goes(cv, x, hz)
     if hz:
         for dtype, size in (("float64", 8), ("float32", 4)):
             cycles = times[f"C backend, out= ({dtype})"] * hz / N
@@ -126,8 +134,9 @@ def digital(x: np.ndarray) -> None:
                   "per sample")
 
 
-def bare_digital(cv: ish.DigitalShaper, dtype: str, block: int) -> Callable[..., None]:
-    """ishape_digital_process_* called through cffi on pointers made once, as C would call it."""
+def bare_digital(cv: ish.DigitalShaper, dtype: str, block: int,
+                 checked: bool = False) -> Callable[..., None]:
+    """ishape_digital_process_* (or _checked_) through cffi on pointers made once, as C calls it."""
     module = binding.load()[0]
     ffi, lib, suffix = module.ffi, module.lib, binding.SUFFIX[dtype]
     delays = np.asarray(cv.delays, dtype=np.uint32)
@@ -138,7 +147,7 @@ def bare_digital(cv: ish.DigitalShaper, dtype: str, block: int) -> Callable[...,
         s, binding.pointer(ffi, delays), binding.pointer(ffi, gains), delays.size,
         binding.pointer(ffi, buffer), buffer.size)
     assert status == 0
-    process = getattr(lib, f"ishape_digital_process_{suffix}")
+    process = getattr(lib, f"ishape_digital_process_{'checked_' if checked else ''}{suffix}")
 
     def run(xp: object, yp: object, n: int, _keep: object = (delays, gains, buffer)) -> None:
         process(s, xp, yp, n)
@@ -192,6 +201,41 @@ def per_call(cv: ish.DigitalShaper, x: np.ndarray) -> None:
               f"{target / 1e6:g} M/s needs {where}")
 
 
+def where_time_goes(cv: ish.DigitalShaper, x: np.ndarray, hz: float | None) -> None:
+    """The 10 M call against the same work on cache-resident data, bare C (no Python).
+
+    "in cache": N / 16384 calls on the same 16384 samples (x and y stay in L2: the kernels
+    and the copy into the buffer alone); "one call": the 10 M samples streamed from and to
+    memory (the kernels prefetch the next pass); "process_checked": what StreamShaper.process
+    runs, which checks the whole call first when it is longer than the buffer (x read twice:
+    a refused call leaves y and the state untouched).
+    """
+    module = binding.load()[0]
+    ffi = module.ffi
+    print("\n  where the time of a 10 M call goes (bare C, best CPU time):")
+    for dtype in ("float64", "float32"):
+        xs = np.ascontiguousarray(x, dtype=dtype)
+        ys = np.empty_like(xs)
+        xp, yp = binding.pointer(ffi, xs), binding.pointer(ffi, ys)
+        process = bare_digital(cv, dtype, 4096)
+        checked = bare_digital(cv, dtype, 4096, checked=True)
+        calls = N // CACHED
+
+        def cached(process: Callable[..., None] = process, xp: object = xp, yp: object = yp,
+                   calls: int = calls) -> None:
+            for _ in range(calls):
+                process(xp, yp, CACHED)
+
+        t = race({"in cache": cached, "one call": lambda p=process, a=xp, b=yp: p(a, b, N),
+                  "process_checked": lambda p=checked, a=xp, b=yp: p(a, b, N)}, rounds=5)
+        rows = [("in cache", t["in cache"], calls * CACHED), ("one call", t["one call"], N),
+                ("process_checked", t["process_checked"], N)]
+        print("    " + dtype + ": " + ", ".join(
+            f"{name} {samples / dt / 1e6:.0f} M/s"
+            + (f" ({dt * hz / samples:.2f} cycles/sample)" if hz else "")
+            for name, dt, samples in rows))
+
+
 def sos(x: np.ndarray) -> None:
     iir, coeffs = band_stop()
     c = StreamShaper(iir, backend="c")
@@ -241,6 +285,14 @@ def channels(x: np.ndarray) -> None:
     single = StreamShaper(iir, backend="c")
     y = np.empty_like(x)
     one = race({"one": lambda: single.process(x, out=y)})["one"]
+    xc, yc = x[:CACHED].copy(), np.empty(CACHED)
+
+    def cached() -> None:
+        for _ in range(N // CACHED):
+            single._impl.process(xc, yc)
+
+    # one channel's recurrence on cache-resident samples: its latency, per sample
+    latency = race({"cached": cached})["cached"] / (N // CACHED * CACHED)
     for count, target in ((4, 4.0), (8, 7.0)):
         xs = x.reshape(-1, count)
         cols = [np.ascontiguousarray(xs[:, c]) for c in range(count)]
@@ -251,18 +303,37 @@ def channels(x: np.ndarray) -> None:
         ys = np.empty_like(xs)
         print(f"\n{count} channels of the band-stop, {xs.shape[0] / 1e6:g} M samples each "
               f"({N / 1e6:g} M in all)")
+        call, check = f"C call alone ({count} channels)", "the finite check of x (numpy sum)"
+        base = f"scipy.signal.sosfilt x {count} channels"
         times = race({f"C backend, {count} channels, out=": lambda m=multi, a=xs, b=ys:
                       m.process(a, out=b),
-                      f"scipy.signal.sosfilt x {count} channels":
-                      lambda a=cols: [signal.sosfilt(coeffs, col) for col in a]})
-        report(times, f"scipy.signal.sosfilt x {count} channels")
-        goal(f"{count} channels vs sosfilt", times[f"scipy.signal.sosfilt x {count} channels"]
+                      call: lambda m=multi, a=xs, b=ys: m._impl.process(a, b),
+                      check: lambda a=xs: np.isfinite(a.sum()),
+                      base: lambda a=cols: [signal.sosfilt(coeffs, col) for col in a]})
+        report(times, base)
+        goal(f"{count} channels vs sosfilt", times[base]
              / times[f"C backend, {count} channels, out="], target)
+        sections = coeffs.shape[0]
+        # the lanes' recurrences are independent: at the latency bound a call of `rows` rows
+        # costs rows x one channel's time per sample (its sections overlap as the lanes do)
+        bound = xs.shape[0] * latency
+        hz = _cpu_hz()
+        per = (f"{times[call] * hz / (xs.shape[0] * sections * count):.2f} cycles per section "
+               f"per sample per channel (nominal {hz / 1e9:.2f} GHz), " if hz else "")
+        print(f"  the C call: {per}{times[call] / bound:.2f}x its latency bound "
+              f"({bound * 1e3:.1f} ms: one channel's time per sample in cache x {xs.shape[0]} "
+              "rows); "
+              f"the bound allows {times[base] / bound:.1f}x sosfilt, "
+              f"{'so it does not forbid' if times[base] / bound >= target else 'below'} the "
+              f"{target:g}x goal; the check of x costs "
+              f"{times[check] / times[f'C backend, {count} channels, out='] * 100:.0f} % of "
+              "the call (a refused block must leave y and the state untouched)")
     hz = _cpu_hz()
     if hz:
-        cycles = one * hz / N / coeffs.shape[0]
+        cycles = latency * hz / coeffs.shape[0]
         print(f"\n  latency bound: one channel needs {cycles:.1f} cycles per section per sample "
-              f"(CPU time at the nominal {hz / 1e9:.2f} GHz of /proc/cpuinfo); the chain "
+              f"on cache-resident samples ({one * hz / N / coeffs.shape[0]:.1f} on the 10 M "
+              f"call; CPU time at the nominal {hz / 1e9:.2f} GHz of /proc/cpuinfo); the chain "
               "add, multiply, subtract, add is 4 latencies of 3-4 cycles")
 
 
