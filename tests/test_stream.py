@@ -389,15 +389,43 @@ def test_each_channel_equals_its_own_stream_bit_for_bit(name, backend, channels)
         np.testing.assert_array_equal(y[:, c], one.process(np.ascontiguousarray(x[:, c])))
 
 
+@pytest.mark.parametrize("channels", [5, 8])
 @pytest.mark.parametrize("dtype", ["float64", "float32"])
-def test_channels_c_equals_python_and_sosfilt(dtype):
+def test_channels_c_equals_python_and_sosfilt(dtype, channels):
+    # 5: a group of four lanes and one alone; 8: eight lanes in lockstep on AVX2, 3000 rows,
+    # so the kernels prefetch the next pass (a direct group's first pass)
     shaper = shapers()["cheby2"]
-    x = np.stack([COMMAND, -COMMAND, 2 * COMMAND, COMMAND[::-1], COMMAND + 1], axis=1)
-    py = StreamShaper(shaper, backend="python", dtype=dtype, channels=5).process(x)
-    c = StreamShaper(shaper, backend="c", dtype=dtype, channels=5).process(x)
+    cols = [COMMAND, -COMMAND, 2 * COMMAND, COMMAND[::-1], COMMAND + 1, COMMAND * 0.5,
+            np.sin(COMMAND), COMMAND - 2]
+    x = np.stack(cols[:channels], axis=1)
+    py = StreamShaper(shaper, backend="python", dtype=dtype, channels=channels).process(x)
+    c = StreamShaper(shaper, backend="c", dtype=dtype, channels=channels).process(x)
     np.testing.assert_array_equal(py, c)
     if dtype == "float64":
         np.testing.assert_array_equal(c, signal.sosfilt(np.array(shaper.sos), x, axis=0))
+
+
+@pytest.mark.parametrize("block", [16, 256, 4096])
+@pytest.mark.parametrize("dtype", ["float64", "float32"])
+def test_c_fir_long_calls_equal_the_reference_and_lfilter(dtype, block):
+    # calls longer than the buffer's room (block) take the checked path that reads x twice
+    # and prefetches the next pass; two taps sum in lfilter's order (b0 x[n] + b1 x[n - d])
+    x = np.concatenate([COMMAND, COMMAND[::-1], -COMMAND]).astype(dtype)
+    cv = ish.discretize(ish.cv(4.0, 0.03, humps=3), FS)
+    two = ish.DigitalShaper([0, 37], [0.375, 0.625], FS)
+    for shaper in (cv, two):
+        c = StreamShaper(shaper, backend="c", dtype=dtype, block=block)
+        py = StreamShaper(shaper, backend="python", dtype=dtype)
+        y = np.concatenate([c.process(x[:5000]), c.process(x[5000:])])
+        assert np.array_equal(y.view(np.uint8), py.process(x).view(np.uint8))
+        taps = np.zeros(shaper.max_delay + 1)
+        taps[shaper.delays] = shaper.gains
+        ref = signal.lfilter(taps, [1.0], x.astype(np.float64))
+        if dtype == "float64" and shaper is two:
+            assert np.array_equal(y, ref)
+        else:
+            np.testing.assert_allclose(y, ref, rtol=0, atol=1e-12 if dtype == "float64"
+                                       else 1e-5)
 
 
 def test_channels_flush_per_channel_like_one_channel():
