@@ -185,7 +185,10 @@ float ishape_digital_step_f32(ishape_digital_f32 *s, float x);
  * start of the buffer when a block would not fit after them (one memmove; a rotation of the
  * buffer when they wrap around its end, as after init, reset or step), so that every tap
  * reads contiguous memory. Only those inputs are ever read, so the buffer's other entries
- * (and pos) may differ from n calls of step; the outputs do not.
+ * (and pos) may differ from n calls of step; the outputs do not. Many outputs are summed side
+ * by side, each in tap order: SSE2 on x86-64, AVX2 where cpuid finds it at run time (the
+ * multi-channel SOS call's choice), portable C elsewhere, every path with the same bits; a
+ * call of several passes prefetches each next pass's x and y while the current one computes.
  */
 void ishape_digital_process_f64(ishape_digital_f64 *s, const double *x, double *y, size_t n);
 void ishape_digital_process_f32(ishape_digital_f32 *s, const float *x, float *y, size_t n);
