@@ -234,6 +234,10 @@ def where_time_goes(cv: ish.DigitalShaper, x: np.ndarray, hz: float | None) -> N
             f"{name} {samples / dt / 1e6:.0f} M/s"
             + (f" ({dt * hz / samples:.2f} cycles/sample)" if hz else "")
             for name, dt, samples in rows))
+        stream = t["one call"] / N / (t["in cache"] / (calls * CACHED)) - 1
+        check = t["process_checked"] / t["one call"] - 1
+        print(f"      streaming x and y from memory: {stream * 100:+.0f} % over cache-resident; "
+              f"the whole-call finite check first (x read twice): {check * 100:+.0f} %")
 
 
 def sos(x: np.ndarray) -> None:
