@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import least_squares
 
 MAX_PENCIL = 400
 
@@ -114,6 +113,9 @@ def fit(t: NDArray[np.float64], y: NDArray[np.float64], fs: float, n_modes: int,
     # MINPACK's Levenberg-Marquardt: unbounded (the pencil start is close), and free of the
     # dense SVD per step that makes the bounded solver slow on long records; the exact Jacobian
     # costs about two model evaluations where finite differences cost one per parameter
+    # imported here: a spectrum's identify (and calibrate) need not import scipy.optimize
+    from scipy.optimize import least_squares
+
     res = least_squares(lambda th: model(th, t) - y, theta0, jac=lambda th: jacobian(th, t),
                         method="lm", x_scale="jac")
     res.x[1::4], res.x[2::4] = np.abs(res.x[1::4]), np.abs(res.x[2::4])

@@ -29,7 +29,8 @@ from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import least_squares
+
+from inputshaping._lsq import least_squares
 
 F_REF = 50.0
 N_GLOBAL = 3
@@ -318,10 +319,9 @@ def fit(f: NDArray[np.float64], logp: NDArray[np.float64], n_modes: int,
     x0 = np.clip(theta0, lo + 1e-9, hi - 1e-9)
     # tolerances 1e-6: the parameters move by ~1 % of their standard errors after that; a fit
     # that has not converged in 60 steps is a poor start (the other start of its order wins)
-    res = least_squares(lambda th: log_model(th, f, smear) - logp, x0, bounds=(lo, hi),
-                        jac=lambda th: jacobian(th, f, smear), x_scale="jac", max_nfev=60,
-                        ftol=1e-6, xtol=1e-6)
-    return res.x
+    return least_squares(lambda th: log_model(th, f, smear) - logp,
+                         lambda th: jacobian(th, f, smear), x0, lo, hi, max_nfev=60,
+                         ftol=1e-6, xtol=1e-6)
 
 
 def mode_effect(theta: NDArray[np.float64], f: NDArray[np.float64], smear=None
