@@ -64,6 +64,20 @@ def test_klipper_families_zero_vibration_and_vibration_matches_eq1():
                                         0.1)) < 1e-12
 
 
+def test_batch_vibration_on_a_scan_grid_matches_eq1_row_by_row():
+    # a scan's impulses (grid, n): evenly spaced types take powers of one complex factor, the
+    # others one term per impulse; every row must equal the engine's V of that shaper
+    f = np.linspace(0.5, 200.0, 300)
+    grid = np.array([21.3, 47.9, 88.8, 149.8])
+    for name in klipper.FAMILIES:
+        a, t = klipper._impulses(name, grid, 0.1)
+        for z in (0.0, 0.075, 0.15):
+            v = klipper.batch_vibration(a, t, f, z)
+            for row, times in zip(v, t, strict=True):
+                np.testing.assert_allclose(row, ish.residual_vibration(
+                    ish.Shaper(a / a.sum(), times), f, z, definition="eq1"), atol=1e-12)
+
+
 def test_remaining_vibration_without_shaping_is_one():
     data = read_resonances(DATA / ROWS[10]["file"])
     one = ish.Shaper([1.0], [0.0])

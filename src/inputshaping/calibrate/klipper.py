@@ -47,7 +47,7 @@ The choice (:func:`klipper_pick`), by revision of ``find_best_shaper``:
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
@@ -200,12 +200,42 @@ def batch_vibration(a: NDArray[np.float64], t: NDArray[np.float64], f: NDArray[n
     residual measured from the first impulse, and the last impulse's term is ``a_n`` itself, so
     only n - 1 terms need transcendentals.
     """
-    x = 2.0 * math.pi * f[:, None] * (t[..., -1:] - t)[..., None, :-1]     # w (t_n - t_i)
-    weighted = a[..., None, :-1] * np.exp(-z * x)
-    phase = math.sqrt(1.0 - z * z) * x
-    c = a[..., -1:] + (weighted * np.cos(phase)).sum(axis=-1)
-    s = (weighted * np.sin(phase)).sum(axis=-1)
-    return np.hypot(c, s) / a.sum(axis=-1)[..., None]
+    return next(_vibrations(a, t, f, (z,)))
+
+
+def _vibrations(a: NDArray[np.float64], t: NDArray[np.float64], f: NDArray[np.float64],
+                dampings: Sequence[float]) -> Iterator[NDArray[np.float64]]:
+    """:func:`batch_vibration` at each damping in turn, the phases computed once for all.
+
+    The impulses' axis is put first: the sum over a few impulses is then a few additions of
+    whole (..., bins) arrays, not a reduction along a short last axis (3x slower in numpy).
+    Evenly spaced impulses (Klipper's ZV, MZV, ZVD) see powers of one complex factor
+    ``exp(p dt)``: one exponential, cosine and sine per bin, the other terms by products.
+    """
+    x = np.moveaxis(t[..., -1:] - t, -1, 0)[:-1, ..., None] * (2.0 * math.pi * f)  # w (t_n - t_i)
+    first = np.moveaxis(np.broadcast_to(a, t.shape), -1, 0)[..., None]
+    last, first = first[-1], first[:-1]
+    total = a.sum(axis=-1)[..., None]
+    n = x.shape[0]
+    steps = np.arange(n, 0, -1).reshape((n,) + (1,) * (x.ndim - 1))
+    even = n > 1 and np.array_equal(x, steps * x[-1])
+    for z in dampings:
+        root = math.sqrt(1.0 - z * z)
+        if even:
+            e = np.exp(-z * x[-1])
+            q_re, q_im = e * np.cos(root * x[-1]), e * np.sin(root * x[-1])
+            c, s = last + first[-1] * q_re, first[-1] * q_im
+            p_re, p_im = q_re, q_im
+            for i in range(n - 2, -1, -1):
+                p_re, p_im = p_re * q_re - p_im * q_im, p_re * q_im + p_im * q_re
+                c += first[i] * p_re
+                s += first[i] * p_im
+        else:
+            weighted = first * np.exp(-z * x)
+            phase = root * x
+            c = last + (weighted * np.cos(phase)).sum(axis=0)
+            s = (weighted * np.sin(phase)).sum(axis=0)
+        yield np.hypot(c, s) / total
 
 
 def _parts(shaper: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -254,8 +284,7 @@ def worst_remaining(a: NDArray[np.float64], t: NDArray[np.float64],
         # bins at or below the threshold add nothing when V <= 1 (non-negative impulses)
         above = p > threshold if np.all(a >= 0) else np.ones(p.shape, dtype=bool)
         total = np.maximum(p - threshold, 0.0).sum()
-        for z in dampings:
-            v = batch_vibration(a, t, f[above], z)
+        for v in _vibrations(a, t, f[above], dampings):
             worst = np.maximum(
                 worst, np.maximum(v * p[above] - threshold, 0.0).sum(axis=-1) / total)
     return worst
