@@ -7,14 +7,16 @@ with its defaults (every candidate: Klipper's fits, our designs, robust(), LP, L
 with ``robust=False``, each warm, best of N CPU times (``time.process_time``: on a shared
 2-core machine wall time moves with the load, CPU time much less), on five representative
 files; then ``calibrate`` once on each of the 44 shared files (median and max). Also the cost
-of the first call in a fresh process (imports included) over a warm call, beside the imports it
-cannot avoid: ``numpy`` and ``scipy.optimize`` (``identify`` fits its peaks with
-``scipy.optimize.least_squares``; scipy.optimize brings scipy's array-API layer, which loads
-numpy.testing, numpy.f2py and unittest) and, for comparison, ``numpy, scipy.signal`` (what
-any scipy.signal program pays), all in fresh interpreters that write their bytecode (as an
-installed package has it). Targets (issue 21 item 4): <= 1 s per file, <= 0.5 s for the
-first call's extra cost; each row says whether it is met. ``benchmarks/calibrate_picks.py``
-checks that the recommendations did not change.
+of the first call in a fresh process (imports included) over a warm call (best of 5), beside
+the imports of scipy the path makes and what they cost alone in a fresh interpreter: identify
+fits its peaks with its own solver (``inputshaping._lsq``) and takes its quantiles from
+``scipy.special``; ``scipy.optimize`` comes with the EI, CV and robust designs and the
+firmware fits (``cv``, ``impulse``, ``robust``, ``firmware``: root finding, bounded scalar
+minimization, SLSQP). Both load scipy's array-API layer (numpy.testing, numpy.f2py, unittest)
+and scipy.optimize also scipy.linalg and scipy.sparse. All in fresh interpreters that write
+their bytecode (as an installed package has it). Targets (issue 21 item 4): <= 1 s per file,
+<= 0.5 s for the first call's extra cost; each row says whether it is met.
+``benchmarks/calibrate_picks.py`` checks that the recommendations did not change.
 """
 
 import os
@@ -72,14 +74,30 @@ def cpu(fn, *args, repeat=REPEAT, **kwargs):
     return min(times), out
 
 
-_FIRST = """import sys, time
+_FIRST = """import sys, time, types
 t0 = time.process_time()
 from inputshaping.calibrate import calibrate
 calibrate(sys.argv[1])
 t1 = time.process_time()
 calibrate(sys.argv[1])
 print(t1 - t0, time.process_time() - t1)
+
+
+def users(pkg):
+    for name, m in sorted(sys.modules.items()):
+        if name.startswith("inputshaping") and m is not None:
+            for v in vars(m).values():
+                mod = v.__name__ if isinstance(v, types.ModuleType) else getattr(
+                    v, "__module__", None)
+                if isinstance(mod, str) and (mod == pkg or mod.startswith(pkg + ".")):
+                    yield name.removeprefix("inputshaping.")
+                    break
+
+
+for pkg in sys.argv[2:]:
+    print(pkg, *(users(pkg) if pkg in sys.modules else ["-"]))
 """
+SCIPY = ("scipy.special", "scipy.optimize")
 
 
 _IMPORT = """import sys, time
@@ -91,21 +109,25 @@ ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
 
 
 def _child(code, *args):
-    return [float(x) for x in subprocess.run([sys.executable, "-c", code, *args],
-                                             capture_output=True, text=True, check=True,
-                                             env=ENV).stdout.split()]
+    return subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True,
+                          check=True, env=ENV).stdout.splitlines()
 
 
-IMPORTS = ("numpy", "numpy, scipy.optimize", "numpy, scipy.signal")
+IMPORTS = ("numpy", "numpy, scipy.special", "numpy, scipy.special, scipy.optimize")
 
 
-def first_call(path, repeat=3):
-    """(first call with imports, warm call, {modules: their import}) CPU s, best of 3."""
-    _child(_FIRST, str(path))  # writes the bytecode
-    runs = [_child(_FIRST, str(path)) for _ in range(repeat)]
-    base = {m: min(_child(_IMPORT, m)[0] for _ in range(repeat)) for m in IMPORTS}
-    first, warm = min(runs, key=lambda r: r[0] - r[1])
-    return first, warm, base
+def first_call(path, repeat=5):
+    """(first call with imports, warm call, {scipy part: its importers}, {modules: import s}).
+
+    CPU seconds, best of `repeat` fresh processes each.
+    """
+    _child(_FIRST, str(path), *SCIPY)  # writes the bytecode
+    runs = [_child(_FIRST, str(path), *SCIPY) for _ in range(repeat)]
+    best = min(runs, key=lambda r: float(r[0].split()[0]) - float(r[0].split()[1]))
+    first, warm = (float(x) for x in best[0].split())
+    importers = {line.split()[0]: line.split()[1:] for line in best[1:]}
+    base = {m: min(float(_child(_IMPORT, m)[0]) for _ in range(repeat)) for m in IMPORTS}
+    return first, warm, importers, base
 
 
 def _met(value, target):
@@ -137,14 +159,17 @@ def main():
     med, top = statistics.median(every), max(every)
     print(f"calibrate on each of the {len(every)} shared files, once (warm): median {med:.3f} s "
           f"({_met(med, TARGET)}), max {top:.3f} s ({_met(top, TARGET)}) per file")
-    first, warm, base = first_call(DATA / FILES[0])
+    first, warm, importers, base = first_call(DATA / FILES[0])
     extra = first - warm
-    floor = base["numpy, scipy.optimize"]
+    floor = base[IMPORTS[-1]]
     print(f"first call in a fresh process (imports included) {first:.3f} s, warm {warm:.3f} s: "
-          f"extra {extra:.3f} s ({_met(extra, FIRST_TARGET)}); of it the imports no calibrate "
-          f"avoids: numpy {base['numpy']:.3f} s, numpy + scipy.optimize {floor:.3f} s "
-          f"({_met(floor, FIRST_TARGET)} alone), so {extra - floor:+.3f} s beyond them; "
-          f"import numpy, scipy.signal {base['numpy, scipy.signal']:.3f} s")
+          f"extra {extra:.3f} s ({_met(extra, FIRST_TARGET)}), best of 5")
+    for pkg, users in importers.items():
+        print(f"  {pkg} imported on the path by: {', '.join(users)}")
+    print(f"  the bound, imports alone in a fresh interpreter: numpy {base['numpy']:.3f} s, "
+          f"+ scipy.special {base[IMPORTS[1]]:.3f} s, + scipy.optimize {floor:.3f} s "
+          f"({_met(floor, FIRST_TARGET)} with no line of ours); the extra beyond them "
+          f"{extra - floor:+.3f} s")
     return 0
 
 
