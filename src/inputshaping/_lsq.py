@@ -47,7 +47,7 @@ def least_squares(fun: Callable[[Vector], Vector], jac: Callable[[Vector], NDArr
     scale_inv[scale_inv == 0] = 1.0
     v, dv = _coleman_li(x, g, lower, upper)
     v[dv != 0] *= scale_inv[dv != 0]
-    delta = float(np.linalg.norm(x * scale_inv / np.sqrt(v))) or 1.0
+    delta = _norm(x * scale_inv / np.sqrt(v)) or 1.0
     alpha = 0.0
     augmented = np.empty((m + n, n))
     f_aug = np.zeros(m + n)
@@ -81,7 +81,7 @@ def least_squares(fun: Callable[[Vector], Vector], jac: Callable[[Vector], NDArr
             x_new = _strictly_inside(x + step, lower, upper, 0.0)
             f_new = fun(x_new)
             nfev += 1
-            step_h_norm = float(np.linalg.norm(step_h))
+            step_h_norm = _norm(step_h)
             if not np.all(np.isfinite(f_new)):
                 delta = 0.25 * step_h_norm
                 continue
@@ -95,7 +95,7 @@ def least_squares(fun: Callable[[Vector], Vector], jac: Callable[[Vector], NDArr
             elif ratio > 0.75 and step_h_norm > 0.95 * delta:
                 new_delta = 2.0 * delta
             if ((reduction < ftol * cost and ratio > 0.25)
-                    or np.linalg.norm(step) < xtol * (xtol + np.linalg.norm(x))):
+                    or _norm(step) < xtol * (xtol + _norm(x))):
                 done = True
                 break
             alpha *= delta / new_delta
@@ -109,6 +109,11 @@ def least_squares(fun: Callable[[Vector], Vector], jac: Callable[[Vector], NDArr
             scale_inv = np.maximum(np.sqrt(np.sum(J * J, axis=0)), scale_inv)
         elif done:
             return x
+
+
+def _norm(x: Vector) -> float:
+    """The Euclidean norm as ``numpy.linalg.norm`` computes it, without its dispatch."""
+    return math.sqrt(float(x.dot(x)))
 
 
 def _strictly_inside(x: Vector, lower: Vector, upper: Vector, rstep: float) -> Vector:
@@ -156,15 +161,15 @@ def _trust_region_step(uf: Vector, s: Vector, Vt: NDArray, *, delta: float, alph
     full_rank = rows >= s.size and s[-1] > _EPS * rows * s[0]
     if full_rank:
         p = -Vt.T.dot(uf / s)
-        if np.linalg.norm(p) <= delta:
+        if _norm(p) <= delta:
             return p, 0.0
 
     def phi(a: float) -> tuple[float, float]:
         denom = s * s + a
-        norm = float(np.linalg.norm(suf / denom))
+        norm = _norm(suf / denom)
         return norm - delta, -float(np.sum(suf**2 / denom**3)) / norm
 
-    upper = float(np.linalg.norm(suf)) / delta
+    upper = _norm(suf) / delta
     lower = 0.0
     if full_rank:
         value, slope = phi(0.0)
@@ -183,7 +188,7 @@ def _trust_region_step(uf: Vector, s: Vector, Vt: NDArray, *, delta: float, alph
         if abs(value) < 0.01 * delta:
             break
     p = -Vt.T.dot(suf / (s * s + alpha))
-    return p * (delta / np.linalg.norm(p)), alpha
+    return p * (delta / _norm(p)), alpha
 
 
 def _to_bound(x: Vector, s: Vector, lower: Vector, upper: Vector) -> tuple[float, Vector]:
@@ -256,7 +261,7 @@ def _select_step(x: Vector, p_h: Vector, *, J_h: NDArray, diag_h: Vector, g_h: V
     p_value = _quadratic(J_h, g_h, diag_h, p_h)
     ag_h = -g_h
     ag = d * ag_h
-    to_tr = delta / float(np.linalg.norm(ag_h))
+    to_tr = delta / _norm(ag_h)
     to_bound = _to_bound(x, ag, lower, upper)[0]
     Jg = J_h.dot(ag_h)
     t, ag_value = _line_minimum(0.5 * (float(Jg.dot(Jg)) + float((ag_h * diag_h).dot(ag_h))),

@@ -235,7 +235,8 @@ def _vibrations(a: NDArray[np.float64], t: NDArray[np.float64], f: NDArray[np.fl
             phase = root * x
             c = last + (weighted * np.cos(phase)).sum(axis=0)
             s = (weighted * np.sin(phase)).sum(axis=0)
-        yield np.hypot(c, s) / total
+        # |V| <= sum |a_i| / sum a_i: no overflow for hypot to guard against (it costs 8x)
+        yield np.sqrt(c * c + s * s) / total
 
 
 def _parts(shaper: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
