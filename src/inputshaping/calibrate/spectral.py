@@ -228,7 +228,7 @@ def spectrum_shaper(frequency: NDArray[np.float64] | None, psd: NDArray[np.float
     start : Shaper, optional
         A shaper meeting the target (a reference): the duration search is skipped and the
         least-smoothing program solved on grids of 1 and 1.15 times its duration at its
-        mean time and max_accel, then at the best result's (`period` and `shortest` unused).
+        mean time and max_accel (`period` and `shortest` unused).
 
     Returns
     -------
@@ -280,12 +280,12 @@ def spectrum_shaper(frequency: NDArray[np.float64] | None, psd: NDArray[np.float
         # the first program starts from the directions of the starting shaper's residuals
         poly = _grouped(problem.blocks(start.times))
         seed[poly.shape[:2]] = np.argmax(poly @ start.amplitudes, axis=1)
+        # no second pass at the best result's own point: on the 44 shared files it found the
+        # same optimum again (max_accel within 5e-10), at a third of LP-drift's programs
         for d in _AROUND:
             attempt(d * start.duration, point)
         if not found:
             return None
-        _, best_d, a, t = max(found, key=lambda x: x[0])
-        attempt(best_d, _point(a, t))
         _, _, a, t = max(found, key=lambda x: x[0])
         return _shaper(a, t, problem, name=name, shortest=min(x[1] for x in found))
     for s in scale:
