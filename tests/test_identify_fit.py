@@ -52,7 +52,9 @@ def synthetic(seed):
     return f, logp, smear
 
 
-@pytest.mark.parametrize("seed", range(30))
+# make test: 16 spectra (1 to 3 modes, about 80 fits: steps cut at the bounds and reflected
+# off them, gradient steps included); make test-full: 64
+@pytest.mark.parametrize("seed", range(64 if FULL else 16))
 def test_each_order_fits_the_same_parameters_as_scipy(seed, monkeypatch):
     f, logp, smear = synthetic(seed)
     ours = _peaks.fit_orders(f, logp, 3, (10.0, 130.0), smear=smear)
@@ -87,18 +89,23 @@ def test_bounds_hold_and_an_active_bound_is_found():
     assert p[0] == pytest.approx(2.0, abs=1e-7)
 
 
-def test_a_non_finite_trial_point_shrinks_the_step():
-    # exp overflows for a long first step: the solver must back off and still converge
+@pytest.mark.parametrize("x0", [-8.0, -3.0, 0.0, 0.5])
+def test_a_non_finite_trial_point_shrinks_the_step(x0):
+    # log(1 - p) is nan beyond p = 1, inside the box: the first long steps land there, the
+    # solver must back off and converge as scipy's does
     def fun(p):
-        with np.errstate(over="ignore"):
-            return np.array([np.exp(p[0]) - 2.0, p[0] - math.log(2.0)])
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.array([np.log(1.0 - p[0]) - math.log(0.01)])
 
     def jac(p):
-        with np.errstate(over="ignore"):
-            return np.array([[np.exp(p[0])], [1.0]])
+        return np.array([[-1.0 / (1.0 - p[0])]])
 
-    p = _lsq.least_squares(fun, jac, np.array([-30.0]), np.array([-50.0]), np.array([800.0]))
-    assert p[0] == pytest.approx(math.log(2.0), abs=1e-6)
+    lo, hi = np.array([-10.0]), np.array([10.0])
+    p = _lsq.least_squares(fun, jac, np.array([x0]), lo, hi)
+    ref = scipy_least_squares(fun, jac, np.array([x0]), lo, hi, max_nfev=100, ftol=1e-8,
+                              xtol=1e-8)
+    assert p[0] == pytest.approx(0.99, abs=1e-9)
+    assert p == pytest.approx(ref, abs=1e-12)
 
 
 def test_identify_gives_the_same_modes_as_with_scipy_on_the_shared_files(monkeypatch):
