@@ -54,6 +54,7 @@ def differs(old, new):
 
 def main(argv):
     files = sorted(DATA.glob("resonances_*.csv"))
+    calibrate(files[0])  # imports and caches: the times below are warm calls
     now, cpus = {}, []
     for path in files:
         cpu, now[path.name] = picks(path)
@@ -76,7 +77,8 @@ def main(argv):
     same = len(now) * len(ROLES) - bad
     print(f"{same} of {len(now) * len(ROLES)} picks ({len(now)} files x {', '.join(ROLES)}) as "
           f"before; largest max_accel change {100 * max(accel):.3f} %")
-    print(f"calibrate CPU per file: median {statistics.median(cpus):.3f} s, max {max(cpus):.3f} s")
+    print(f"calibrate CPU per file (warm): median {statistics.median(cpus):.3f} s, "
+          f"max {max(cpus):.3f} s")
     return 0 if bad == 0 else 1
 
 
