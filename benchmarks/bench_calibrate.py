@@ -10,9 +10,9 @@ files; then ``calibrate`` once on each of the 44 shared files (median and max). 
 of the first call in a fresh process (imports included) over a warm call (best of 5), beside
 the imports of scipy the path makes and what they cost alone in a fresh interpreter: identify
 fits its peaks with its own solver (``inputshaping._lsq``) and takes its quantiles from
-``scipy.special``; ``scipy.optimize`` comes with the EI, CV and robust designs and the
-firmware fits (``cv``, ``impulse``, ``robust``, ``firmware``: root finding, bounded scalar
-minimization, SLSQP). Both load scipy's array-API layer (numpy.testing, numpy.f2py, unittest)
+``scipy.special``; ``scipy.optimize`` comes with the EI, CV and robust designs (``cv``,
+``impulse``, ``robust``: root finding, bounded scalar minimization, SLSQP; the run prints who
+imports it). Both load scipy's array-API layer (numpy.testing, numpy.f2py, unittest)
 and scipy.optimize also scipy.linalg and scipy.sparse. All in fresh interpreters that write
 their bytecode (as an installed package has it). Targets (issue 21 item 4): <= 1 s per file,
 <= 0.5 s for the first call's extra cost; each row says whether it is met.
