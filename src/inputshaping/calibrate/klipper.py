@@ -212,8 +212,9 @@ def _vibrations(a: NDArray[np.float64], t: NDArray[np.float64], f: NDArray[np.fl
     Evenly spaced impulses (Klipper's ZV, MZV, ZVD) see powers of one complex factor
     ``exp(p dt)``: one exponential, cosine and sine per bin, the other terms by products.
     """
+    a, t = np.broadcast_arrays(a, t)
     x = np.moveaxis(t[..., -1:] - t, -1, 0)[:-1, ..., None] * (2.0 * math.pi * f)  # w (t_n - t_i)
-    first = np.moveaxis(np.broadcast_to(a, t.shape), -1, 0)[..., None]
+    first = np.moveaxis(a, -1, 0)[..., None]
     last, first = first[-1], first[:-1]
     total = a.sum(axis=-1)[..., None]
     n = x.shape[0]
