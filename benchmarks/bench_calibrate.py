@@ -6,19 +6,20 @@ at a time, as its script walks the grid), i.e. what a user runs today. Timed: ``
 with its defaults (every candidate: Klipper's fits, our designs, robust(), LP, LP-drift) and
 with ``robust=False``, each warm, best of N CPU times (``time.process_time``: on a shared
 2-core machine wall time moves with the load, CPU time much less), on five representative
-files; then ``calibrate`` once on each of the 44 shared files (median and max). Also the cost
-of the first call in a fresh process (imports included) over a warm call (best of 5), beside
-the imports of scipy the path makes and what they cost alone in a fresh interpreter: identify
-fits its peaks with its own solver (``inputshaping._lsq``) and takes its quantiles from
-``scipy.special``; ``scipy.optimize`` comes with the EI, CV and robust designs (``cv``,
-``impulse``, ``robust``: root finding, bounded scalar minimization, SLSQP; the run prints who
-imports it). Both load scipy's array-API layer (numpy.testing, numpy.f2py, unittest)
-and scipy.optimize also scipy.linalg and scipy.sparse. All in fresh interpreters that write
-their bytecode (as an installed package has it). Targets (issue 21 item 4): <= 1 s per file,
-<= 0.5 s for the first call's extra cost; each row says whether it is met.
+files; then ``calibrate`` on each of the 44 shared files (median and max, best of 2 passes).
+Also the cost of the first call in a fresh process (imports included) over a warm call (best
+of 5), beside the imports of scipy the path makes and what they cost alone in a fresh
+interpreter: identify fits its peaks with its own solver (``inputshaping._lsq``) and takes its
+quantiles from ``scipy.special``; ``scipy.optimize`` comes with the EI, CV and robust designs
+(``cv``, ``impulse``, ``robust``: root finding, bounded scalar minimization, SLSQP; the run
+prints who imports it). Both load scipy's array-API layer (numpy.testing, numpy.f2py,
+unittest) and scipy.optimize also scipy.linalg and scipy.sparse. All in fresh interpreters
+that write their bytecode (as an installed package has it). Targets (issue 21 item 4): <= 1 s
+per file, <= 0.5 s for the first call's extra cost; each row says whether it is met.
 ``benchmarks/calibrate_picks.py`` checks that the recommendations did not change.
 """
 
+import math
 import os
 import statistics
 import subprocess
@@ -151,14 +152,16 @@ def main():
         print(f"| {name} | {t_base:.3f} | {t_cal:.3f} | {t_cal / t_base:.2f} x | "
               f"{_met(t_cal, TARGET)} | {t_fast:.3f} | {t_fast / t_base:.2f} x | {rec.name} |")
     print(f"slowest of these calibrate {worst:.3f} s per file ({_met(worst, TARGET)})")
-    every = []
-    for path in sorted(DATA.glob("resonances_*.csv")):
-        t0 = time.process_time()
-        calibrate(path)
-        every.append(time.process_time() - t0)
+    files = sorted(DATA.glob("resonances_*.csv"))
+    every = [math.inf] * len(files)
+    for _ in range(REPEAT):  # whole passes: each call is a file's first in a while, as in use
+        for i, path in enumerate(files):
+            t0 = time.process_time()
+            calibrate(path)
+            every[i] = min(every[i], time.process_time() - t0)
     med, top = statistics.median(every), max(every)
-    print(f"calibrate on each of the {len(every)} shared files, once (warm): median {med:.3f} s "
-          f"({_met(med, TARGET)}), max {top:.3f} s ({_met(top, TARGET)}) per file")
+    print(f"calibrate on each of the {len(every)} shared files (best of {REPEAT} passes): median "
+          f"{med:.3f} s ({_met(med, TARGET)}), max {top:.3f} s ({_met(top, TARGET)}) per file")
     first, warm, importers, base = first_call(DATA / FILES[0])
     extra = first - warm
     floor = base[IMPORTS[-1]]
