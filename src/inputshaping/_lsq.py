@@ -8,8 +8,9 @@ decomposition (Moré's iteration on the Levenberg-Marquardt parameter); a step t
 box is cut at the bound and either reflected or replaced by the scaled gradient step, whichever
 the quadratic model prefers. Written here for the peak fits of ``inputshaping._peaks``
 (3 to 12 parameters, a few hundred residuals): the same iterates and stopping rules as scipy,
-so identify gives the same modes, without importing ``scipy.optimize`` (0.5 s of a cold start)
-and without its per-step wrappers. scipy stays the reference in the tests.
+so identify gives the same modes, without importing ``scipy.optimize`` (0.2 s of a cold start
+beyond the scipy.special identify needs) and without its per-step wrappers (identify 1.17x
+on the 44 shared files). scipy stays the reference in the tests.
 """
 
 from __future__ import annotations
