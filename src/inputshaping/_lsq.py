@@ -9,7 +9,7 @@ box is cut at the bound and either reflected or replaced by the scaled gradient 
 the quadratic model prefers. Written here for the peak fits of ``inputshaping._peaks``
 (3 to 12 parameters, a few hundred residuals): the same iterates and stopping rules as scipy,
 so identify gives the same modes, without importing ``scipy.optimize`` (0.2 s of a cold start
-beyond the scipy.special identify needs) and without its per-step wrappers (identify 1.17x
+beyond the scipy.special identify needs) and without its per-step wrappers (identify 1.17-1.38x
 on the 44 shared files). scipy stays the reference in the tests.
 """
 
