@@ -123,17 +123,19 @@ def iir_for_range(frequency_range: tuple[float, float], vtol: float, fs: float,
     # the modes' poles mapped to the z-plane: where the search reads V from the roots alone
     at = np.exp(poles(2.0 * math.pi * grid, np.full(grid.shape, z)) / fs)
 
-    def edges_for(n: int, a_db: float, v_eff: float) -> tuple[float, float]:
+    def design_point(n: int, extra: float, v_eff: float) -> tuple[float, tuple[float, float]]:
+        """The attenuation and band edges of a candidate at tolerance v_eff."""
+        a_db = -20.0 * math.log10(v_eff) + extra
         if a_db > MAX_DB:
             raise check.DesignError(f"attenuation {a_db:g} dB is beyond {MAX_DB:g} dB")
         edges = _edges_for((f_lo, f_hi), _prototype_edge(family, n // 2, a_db, v_eff), fs)
         if not 0 < edges[0] < edges[1] < fs / 2:
             raise check.DesignError("band edges fell outside (0, fs/2)")
-        return edges
+        return a_db, edges
 
     def build(n: int, extra: float, v_eff: float) -> SosShaper:
-        a_db = -20.0 * math.log10(v_eff) + extra
-        return iir_bandstop(n, edges_for(n, a_db, v_eff), fs, family=family, attenuation_db=a_db)
+        a_db, edges = design_point(n, extra, v_eff)
+        return iir_bandstop(n, edges, fs, family=family, attenuation_db=a_db)
 
     def worst(s: SosShaper) -> float:
         if not s.is_stable:  # rounding at extreme attenuations; V means nothing then
@@ -142,8 +144,7 @@ def iir_for_range(frequency_range: tuple[float, float], vtol: float, fs: float,
 
     def worst_of_roots(n: int, extra: float, v_eff: float) -> float:
         """V over the range of the design `build` gives, from its roots (no sections)."""
-        a_db = -20.0 * math.log10(v_eff) + extra
-        zeros, ps = _zpk(family, n, a_db, edges_for(n, a_db, v_eff), fs)
+        zeros, ps = _zpk(family, n, *design_point(n, extra, v_eff), fs)
         if not np.max(np.abs(ps)) < 1.0:
             raise check.DesignError("unstable")
         return _zpk_worst(zeros, ps, at)
